@@ -1,7 +1,8 @@
-# One static library per folder; dependencies between them are the architecture:
+# One static library per folder; dependencies between them are the architecture (docs/architecture.md):
 #   core <- geo <- data <- io (GDAL only here)
-#   core, geo <- scene (language);  scene, data <- graph;  data <- terrain;  graph, terrain <- ops
-#   data <- export;  io <- synth;  terrain, export, ops <- tiles;  everything <- cli
+#   core, geo <- scene (language);  scene, data <- graph;  data <- terrain (meshers, draping)
+#   graph, terrain <- ops;  data <- export (glTF writer);  terrain, export <- tiles (tiler, tileset writer)
+#   graph, tiles <- outputs (one file per output format);  io <- synth;  everything <- cli
 add_subdirectory(core)
 add_subdirectory(geo)
 add_subdirectory(data)
@@ -13,6 +14,7 @@ add_subdirectory(terrain)
 add_subdirectory(ops)
 add_subdirectory(export)
 add_subdirectory(tiles)
+add_subdirectory(outputs)
 add_subdirectory(synth)
 add_subdirectory(plugin)
 add_subdirectory(cli)

@@ -13,7 +13,7 @@
 #include "plugin/loader.hpp"
 #include "scene/catalog.hpp"
 #include "scene/scene.hpp"
-#include "tiles/tiles.hpp"
+#include "outputs/output.hpp"
 
 namespace tg {
 
@@ -23,6 +23,7 @@ class App {
  public:
   App();  // registers every operation and output format
   [[nodiscard]] const OperationRegistry& operations() const { return ops_; }
+  [[nodiscard]] const OutputRegistry& outputs() const { return outputs_; }
   [[nodiscard]] const Catalog& catalog() const { return catalog_; }
 
   // Parses and validates; all problems go to `diags`. probe=false skips reading source metadata.
@@ -42,16 +43,7 @@ class App {
   // The plugin file that added `operation` (empty for built-in operations).
   [[nodiscard]] std::filesystem::path pluginOf(const std::string& operation) const;
 
-  struct OutputReport {
-    std::filesystem::path file;
-    std::string format;
-    std::size_t triangles = 0, vertices = 0;
-    std::uintmax_t bytes = 0;
-    double maxError = 0.0;  // metres, measured (0 for full grids)
-    std::string note;       // e.g. "re-meshed adaptively to meet max_triangles"
-    double seconds = 0.0;    // writing the file (computing the data is in BuildReport::timings)
-    bool reused = false;     // incremental build: the file on disk was up to date and not rewritten
-  };
+  using OutputReport = tg::OutputReport;  // outputs/output.hpp
   // Incremental builds: what happened to each data node the outputs depend on.
   struct NodeReport {
     std::string id;
@@ -100,13 +92,24 @@ class App {
 
  private:
   Scene checkScene(const std::filesystem::path& file, const Variables& vars, Diagnostics& diags, bool probe, bool strictProcesses) const;
+  // What writing the outputs of one build shares.
+  struct OutputJob {
+    const Scene& scene;
+    const DataGraph& graph;
+    Evaluator& eval;
+    Diagnostics& diags;
+    const BuildOptions& options;
+    NodeCache* cache;                       // null without the build cache
+    const std::string& code;                // the code identity (cache keys)
+    const std::filesystem::path& description;
+    const std::filesystem::path& base;      // the output folder relative files resolve against
+  };
+  OutputReport writeOutput(const OutputJob& job, const OutputDecl& out) const;
   OperationRegistry ops_;
+  OutputRegistry outputs_;
   Catalog catalog_;
   bool allowExec_ = false;
   std::vector<LoadedPlugin> plugins_;
 };
-
-// Output formats and their constraints (declared once; used by validation, help, docs, schema).
-std::vector<OutputSignature> outputSignatures();
 
 }  // namespace tg

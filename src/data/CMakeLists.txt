@@ -1,3 +1,3 @@
 tg_library(tg_data
-  SOURCES mesh.cpp codec.cpp
+  SOURCES mesh.cpp codec.cpp image_ops.cpp
   PUBLIC_DEPS tg_geo)

@@ -280,6 +280,17 @@ void encodeValue(const DataValue& value, std::string& out) {
     w.pod(static_cast<std::uint8_t>(m.terrain.raster != nullptr));
     if (m.terrain.raster) w.raster(*m.terrain.raster);
     w.vec(m.terrain.keepBelow);
+    w.str(m.terrain.source);
+    w.str(m.terrain.settings.mode);
+    w.pod(m.terrain.settings.maxError);
+    w.u64(m.terrain.settings.maxTriangles);
+    w.str(m.terrain.settings.name);
+    w.u64(m.steps.size());
+    for (const auto& st : m.steps) {
+      w.pod(static_cast<std::uint8_t>(st.kind));
+      w.str(st.id);
+      w.str(st.operation);
+    }
   } else {
     throw std::invalid_argument("encodeValue: no data");
   }
@@ -317,6 +328,17 @@ DataValue decodeValue(const char* data, std::size_t size) {
       m->terrain.keepBelow = r.vec<std::uint8_t>();
       if (!m->terrain.keepBelow.empty() && (!m->terrain.raster || m->terrain.keepBelow.size() != m->terrain.raster->grid.cells()))
         Reader::bad("terrain mask size");
+      m->terrain.source = r.str();
+      m->terrain.settings.mode = r.str();
+      m->terrain.settings.maxError = r.pod<double>();
+      m->terrain.settings.maxTriangles = static_cast<std::size_t>(r.u64());
+      m->terrain.settings.name = r.str();
+      m->steps.resize(r.count(17));
+      for (auto& st : m->steps) {
+        st.kind = static_cast<ModelStep::Kind>(r.u8(static_cast<std::uint8_t>(ModelStep::Kind::Conformed)));
+        st.id = r.str();
+        st.operation = r.str();
+      }
       v = std::shared_ptr<const Model>(std::move(m));
       break;
     }

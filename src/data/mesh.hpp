@@ -3,6 +3,7 @@
 //
 // Coordinates are (east, north, up) in metres relative to `frame.origin` (see LocalFrame).
 // Output writers convert to their own axis convention; nothing here knows any file format.
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -42,12 +43,31 @@ struct Mesh {
   [[nodiscard]] std::size_t triangleCount() const { return indices.size() / 3; }
 };
 
-// What a terrain mesh was made from, so later steps (constraints, tiling) can re-mesh it.
+// How a terrain is meshed from an elevation raster (HeightMapToMesh's arguments). The settings a
+// model carries (TerrainInfo::settings) are the ones its terrain was meshed with, defaults applied
+// (terrain/terrain_mesh.hpp resolveMeshSettings).
+struct TerrainMeshSettings {
+  std::string mode = "grid";     // "grid" (thesis 5.1: every cell a vertex) or "adaptive" (error-bounded TIN)
+  double maxError = 0.0;         // metres, adaptive only: the largest vertical error allowed; 0 = no bound
+  std::size_t maxTriangles = 0;  // adaptive only: triangle budget; 0 = no budget
+  std::string name = "terrain";  // name of the terrain mesh
+};
+
+// The bound of an adaptive terrain given neither a bound nor a budget, metres.
+inline constexpr double kDefaultTerrainMaxError = 0.5;
+
+// The terrain recipe: what a model's terrain mesh was made from and how, so that later steps
+// (output constraints that re-mesh it, tiled outputs, operations that change the ground) re-derive
+// it from this record instead of searching the lineage.
 struct TerrainInfo {
-  std::string mode;        // "grid" or "adaptive"
+  std::string mode;        // "grid" or "adaptive" (as settings.mode); empty: the model has no terrain recipe
   double maxError = 0.0;   // metres; measured max vertical error of the mesh vs its raster (0 for grid)
-  // The raster the terrain mesh was made from when it is not the HeightMapToMesh input's: set by
-  // the operations that change the ground and re-mesh it (flattenTerrain, conformTerrainToRoads),
+  // Data id of the elevation raster the terrain was meshed from (HeightMapToMesh's input); empty
+  // when the mesher was not given a described data (a test, a plugin).
+  std::string source;
+  TerrainMeshSettings settings;  // as meshed, defaults applied
+  // The raster the terrain mesh was made from when it is not `source` as acquired: set by the
+  // operations that change the ground and re-mesh it (flattenTerrain, conformTerrainToRoads),
   // so that outputs which re-mesh the terrain (tiles) keep those changes. Null otherwise.
   std::shared_ptr<const ElevationRaster> raster;
   // Empty, or one flag per cell of `raster`: 1 where another mesh of the model lies on the ground
@@ -56,10 +76,30 @@ struct TerrainInfo {
   std::vector<std::uint8_t> keepBelow;
 };
 
+// One operation that made or changed a model, oldest first: the model's own history, so that an
+// operation re-deriving a model (flattenTerrain, conformTerrainToRoads) finds what to re-apply by
+// what each step did (its kind) and the data id it made, not by searching operation names.
+// Operations that change a model append their step; a model operation that appends none (a
+// plugin's) is invisible to re-derivation (its change is lost when the terrain is re-derived).
+struct ModelStep {
+  enum class Kind : std::uint8_t {
+    Meshed,     // the terrain was meshed from an elevation raster (HeightMapToMesh)
+    Buildings,  // buildings were added on the terrain (addBuildingsToMesh)
+    Roads,      // roads were added on the terrain (addRoadsToMesh)
+    Texture,    // an image was draped on the terrain (textureMesh)
+    Flattened,  // the ground was flattened under buildings and re-meshed (flattenTerrain)
+    Conformed,  // the ground was cut and filled to roads and re-meshed (conformTerrainToRoads)
+  };
+  Kind kind = Kind::Meshed;
+  std::string id;         // the data id the step made
+  std::string operation;  // the operation's name as declared (for messages)
+};
+
 struct Model {
   LocalFrame frame;
   std::vector<Mesh> meshes;
   TerrainInfo terrain;
+  std::vector<ModelStep> steps;
   [[nodiscard]] std::size_t triangleCount() const {
     std::size_t n = 0;
     for (const auto& m : meshes) n += m.triangleCount();

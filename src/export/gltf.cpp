@@ -27,6 +27,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/diagnostics.hpp"
+#include "data/image_ops.hpp"
 #include "export/image_encode.hpp"
 
 #ifndef TG_VERSION

@@ -14,8 +14,5 @@ namespace tg {
 std::vector<std::uint8_t> encodePng(const Image& image);
 // JPEG bytes (quality 1..100); 2- and 4-channel images lose their alpha. Throws tg::Error.
 std::vector<std::uint8_t> encodeJpeg(const Image& image, int quality);
-// The image scaled down by area averaging so that neither side exceeds maxSize (>= 1).
-// Returns a copy of the pixels unchanged when it already fits.
-Image downsampleToFit(const Image& image, int maxSize);
 
 }  // namespace tg

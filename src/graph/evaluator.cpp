@@ -35,6 +35,14 @@ Error locate(const Error& e, const DataNode& n) {
 }
 }  // namespace
 
+std::optional<TerrainInfo> Evaluator::plannedTerrain(const std::string& id) const {
+  const DataNode* n = graph_.find(id);
+  if (!n || n->origin != DataNode::Origin::Operation) return std::nullopt;
+  const OperationDef* def = ops_.find(n->operation);
+  if (!def || !def->plannedTerrain) return std::nullopt;
+  return def->plannedTerrain(*n);
+}
+
 DataValue Evaluator::get(const std::string& id) {
   if (auto it = cache_.find(id); it != cache_.end()) return it->second;
   const DataNode* node = graph_.find(id);

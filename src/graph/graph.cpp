@@ -115,28 +115,6 @@ std::optional<std::string> DataGraph::findInLineage(const std::string& id, DataK
   return std::nullopt;
 }
 
-OpContext::OperationWalk OpContext::walkToOperation(const std::string& operation, const std::string& needs) const {
-  const DataGraph& g = graph();
-  OperationWalk w;
-  const std::string start = node.inputs.empty() ? std::string() : node.inputs[0];
-  std::string cur = start;
-  for (std::size_t guard = 0; guard <= g.nodes().size(); ++guard) {
-    const DataNode* n = g.find(cur);
-    if (!n) fail(needs + "; '" + cur + "' is not declared");
-    if (n->origin == DataNode::Origin::Operation && iequals(n->operation, operation)) {
-      w.found = n;
-      return w;
-    }
-    if (n->origin != DataNode::Origin::Operation || n->inputs.empty()) {
-      w.stop = n;
-      return w;
-    }
-    w.skipped.push_back(cur);
-    cur = n->inputs[0];
-  }
-  fail(needs + "; the lineage of '" + start + "' loops");
-}
-
 std::string madeBy(const DataNode& n) {
   switch (n.origin) {
     case DataNode::Origin::Acquisition: return "an acquisition from source '" + n.operation + "'";

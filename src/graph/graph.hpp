@@ -77,16 +77,6 @@ struct OpContext {
   DataValue get(const std::string& id) const;  // evaluates another node
   // The first positional input as T, or a tg::Error naming the operation, the input and its kind.
   template <class T> std::shared_ptr<const T> input(std::size_t i) const;
-  // The walk of operations that re-derive their input through lineage (paper 4.1 step "d":
-  // flattenTerrain, conformTerrainToRoads): from the first input back along first inputs to the
-  // nearest node made by operation `operation` (case-insensitive). Fails (message prefixed by
-  // `needs`) when an id on the way is not declared or the lineage loops.
-  struct OperationWalk {
-    const DataNode* found = nullptr;   // the node made by `operation`; null when the walk stopped first
-    const DataNode* stop = nullptr;    // when not found: the acquisition, process or input-less node it ended at
-    std::vector<std::string> skipped;  // ids walked through before `found` (the first input included), nearest first
-  };
-  [[nodiscard]] OperationWalk walkToOperation(const std::string& operation, const std::string& needs) const;
   // Data `id` (evaluated) as T, or a tg::Error calling it `what` and naming its kind and `kind`.
   template <class T> std::shared_ptr<const T> data(const std::string& id, const std::string& what, DataKind kind) const;
   [[noreturn]] void fail(const std::string& message, const std::string& hint = {}) const;
@@ -97,6 +87,12 @@ using OperationFn = std::function<DataValue(OpContext&)>;
 struct OperationDef {
   OperationSignature signature;
   OperationFn run;
+  // Operations whose output is a terrain meshed from their first input and nothing else
+  // (HeightMapToMesh): the terrain recipe (data/mesh.hpp TerrainInfo: source id, settings with
+  // defaults applied; no measured error) the model will carry, known from the node before it
+  // runs, so tiled outputs can read the elevation window by window instead of meshing the whole
+  // area first. Null for every other operation.
+  std::function<TerrainInfo(const DataNode&)> plannedTerrain = nullptr;
 };
 
 class OperationRegistry {
@@ -123,6 +119,9 @@ class Evaluator {
   // Computes (once) and returns the data `id`. Throws tg::Error with the node's pointer and id.
   DataValue get(const std::string& id);
   [[nodiscard]] const DataGraph& graph() const { return graph_; }
+  // The terrain recipe of `id` when its operation declares one (OperationDef::plannedTerrain),
+  // without evaluating anything; nullopt otherwise.
+  [[nodiscard]] std::optional<TerrainInfo> plannedTerrain(const std::string& id) const;
   [[nodiscard]] Diagnostics& diagnostics() { return diags_; }
   struct Timing { std::string id; double seconds; };
   // Nodes computed here, in completion order (not those read from the cache).

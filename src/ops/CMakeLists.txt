@@ -1,8 +1,8 @@
 tg_library(tg_ops
   SOURCES register_all.cpp heightmap_to_mesh.cpp
   add_buildings.cpp
-  drape.cpp texture_mesh.cpp feature_lines.cpp
+  texture_mesh.cpp
   pointcloud_to_dem.cpp
   flatten_terrain.cpp rederive.cpp
   roads.cpp conform_roads.cpp road_extract.cpp
-  PUBLIC_DEPS tg_graph tg_terrain tg_geom tg_export)
+  PUBLIC_DEPS tg_graph tg_terrain tg_geom)

@@ -27,6 +27,7 @@
 #include "geom/polygon.hpp"
 #include "ops/buildings.hpp"
 #include "ops/feature_util.hpp"
+#include "ops/rederive.hpp"
 #include "ops/registry.hpp"
 #include "terrain/sampler.hpp"
 
@@ -433,9 +434,9 @@ OperationDef addBuildingsToMeshOperation() {
     if (!features || !*features) ctx.fail("argument 'features' is required");
     const auto* cloud = std::get_if<std::shared_ptr<const PointCloud>>(&pv);
     const auto* surface = std::get_if<std::shared_ptr<const ElevationRaster>>(&sv);
-    return std::shared_ptr<const Model>(addBuildings(*terrain, **features, buildingOptionsFromArgs(ctx.args),
-                                                     cloud ? cloud->get() : nullptr, surface ? surface->get() : nullptr,
-                                                     ctx.diags, ctx.node.pointer, ctx.node.id));
+    return recordStep(addBuildings(*terrain, **features, buildingOptionsFromArgs(ctx.args), cloud ? cloud->get() : nullptr,
+                                   surface ? surface->get() : nullptr, ctx.diags, ctx.node.pointer, ctx.node.id),
+                      ctx, ModelStep::Kind::Buildings);
   };
   return def;
 }

@@ -2,11 +2,11 @@
 // lineage (as flattenTerrain finds the buildings, paper 4.1 step d; the thesis 5.2 left the road
 // and terrain meshes "intercepting each other").
 //
-// The input is only the mesh carrying the roads. Its lineage gives the rest:
-//   input --(first inputs)--> addRoadsToMesh node R (features and road settings)
-//   R.inputs[0] = HeightMapToMesh node T, reached through any addBuildingsToMesh (B, the nearest
-//   one) and flattenTerrain (F) nodes in between
-//   T.inputs[0] = the elevation raster E.
+// The input is only the mesh carrying the roads. The model carries the rest (its history,
+// Model::steps, and its terrain recipe; ops/rederive.hpp):
+//   the nearest roads step: data R, made by addRoadsToMesh (features and road settings);
+//   before it, any buildings (B, the nearest one) and flattening (F) steps, then the step that
+//   meshed the terrain T (HeightMapToMesh); the recipe gives T's settings and its raster E.
 // The roads are rebuilt on R's input with R's settings (the same surface as R's output). The
 // ground they are cut and filled into (conformRaster) is E, or F's flattened raster when the
 // roads were added to a flattened terrain (TerrainInfo::raster), so pads and roads compose. It is
@@ -15,12 +15,11 @@
 #include <cmath>
 #include <numbers>
 
-#include "core/strings.hpp"
 #include "ops/buildings.hpp"
 #include "ops/rederive.hpp"
 #include "ops/registry.hpp"
 #include "ops/roads.hpp"
-#include "ops/terrain_mesh.hpp"
+#include "terrain/terrain_mesh.hpp"
 #include "terrain/sampler.hpp"
 
 namespace tg {
@@ -135,38 +134,39 @@ namespace {
 const char* kNeeds = "conformTerrainToRoads needs a mesh made by addRoadsToMesh from a HeightMapToMesh terrain";
 
 struct Lineage {
-  const DataNode* roads = nullptr;      // addRoadsToMesh
-  const DataNode* buildings = nullptr;  // nearest addBuildingsToMesh between it and the terrain (optional)
-  const DataNode* terrain = nullptr;    // HeightMapToMesh
-  std::vector<std::string> skipped;
+  const DataNode* roads = nullptr;      // the node that added the roads (addRoadsToMesh)
+  std::size_t roadsStep = 0;            // its place in the input model's steps
+  const DataNode* buildings = nullptr;  // the nearest buildings added between the terrain and the roads (optional)
+  std::string terrain;                  // the data id of the meshed terrain (HeightMapToMesh)
+  std::string elevation;                // the raster it was meshed from
+  std::vector<ModelStep> skipped;       // steps after the roads, nearest first
 };
 
-Lineage findLineage(const OpContext& ctx) {
-  const std::string start = ctx.node.inputs.empty() ? std::string() : ctx.node.inputs[0];
+// From the input model's history: the roads step, then back through buildings and flattening
+// steps to the step that meshed the terrain.
+Lineage findLineage(const OpContext& ctx, const Model& input) {
   Lineage l;
-  const auto walk = ctx.walkToOperation("addRoadsToMesh", kNeeds);
-  if (!walk.found)
-    ctx.fail(std::string(kNeeds) + "; '" + start + "' has no addRoadsToMesh in its lineage ('" + walk.stop->id + "' is made by " +
-                 madeBy(*walk.stop) + ")",
+  const auto r = lastStep(input, ModelStep::Kind::Roads);
+  if (!r)
+    ctx.fail(std::string(kNeeds) + "; " + inputOrigin(ctx) + ", with no addRoadsToMesh in its lineage",
              "give conformTerrainToRoads the output of addRoadsToMesh (e.g. \"input\": \"TerrainWithRoads\")");
-  l.roads = walk.found;
-  l.skipped = walk.skipped;
-  const DataGraph& g = ctx.graph();
-  std::string tid = l.roads->inputs.empty() ? std::string() : l.roads->inputs[0];
-  const DataNode* t = g.find(tid);
-  while (t && t->origin == DataNode::Origin::Operation && !t->inputs.empty() &&
-         (iequals(t->operation, "addBuildingsToMesh") || iequals(t->operation, "flattenTerrain"))) {
-    if (!l.buildings && iequals(t->operation, "addBuildingsToMesh")) l.buildings = t;
-    tid = t->inputs[0];
-    t = g.find(tid);
+  l.roads = &nodeOf(ctx, input.steps[*r], kNeeds);
+  l.roadsStep = *r;
+  l.skipped = stepsAfter(input, *r);
+  std::size_t k = *r;
+  while (k > 0 && (input.steps[k - 1].kind == ModelStep::Kind::Buildings || input.steps[k - 1].kind == ModelStep::Kind::Flattened)) {
+    --k;
+    if (!l.buildings && input.steps[k].kind == ModelStep::Kind::Buildings) l.buildings = &nodeOf(ctx, input.steps[k], kNeeds);
   }
-  if (!t || t->origin != DataNode::Origin::Operation || !iequals(t->operation, "HeightMapToMesh") || t->inputs.empty())
+  if (k == 0 || input.steps[k - 1].kind != ModelStep::Kind::Meshed || input.terrain.source.empty()) {
+    const std::string tid = k > 0 ? input.steps[k - 1].id : (l.roads->inputs.empty() ? std::string() : l.roads->inputs[0]);
     ctx.fail(std::string(kNeeds) + "; the terrain '" + tid + "' of '" + l.roads->id + "' is not made by HeightMapToMesh",
              "add the roads to a HeightMapToMesh terrain (optionally with addBuildingsToMesh and flattenTerrain in between)");
-  l.terrain = t;
+  }
+  l.terrain = input.steps[k - 1].id;
+  l.elevation = input.terrain.source;
   return l;
 }
-
 
 }  // namespace
 
@@ -193,9 +193,10 @@ OperationDef conformTerrainToRoadsOperation() {
       option("max_corridor", OptionType::Number, "the terrain changes at most this far beyond the ditch").def(60.0).range(0.0, 1000.0).unit("m"),
   };
   def.run = [](OpContext& ctx) -> DataValue {
-    const Lineage l = findLineage(ctx);
-    warnNotReapplied(ctx, l.skipped, *l.roads);
-    const auto elevation = ctx.data<ElevationRaster>(l.terrain->inputs[0], "the elevation of '" + l.terrain->id + "'", DataKind::Elevation);
+    const auto input = ctx.input<Model>(0);
+    const Lineage l = findLineage(ctx, *input);
+    warnNotReapplied(ctx, l.skipped, l.roads->id);
+    const auto elevation = ctx.data<ElevationRaster>(l.elevation, "the elevation of '" + l.terrain + "'", DataKind::Elevation);
     // R's input: the surface its roads were built on, and the ground (flattened or not) they lie on
     const auto terrain0 = ctx.data<Model>(l.roads->inputs[0], "the terrain of '" + l.roads->id + "'", DataKind::Model);
     const bool flattened = terrain0->terrain.raster && terrain0->terrain.raster->grid.cells() == elevation->grid.cells();
@@ -218,7 +219,7 @@ OperationDef conformTerrainToRoadsOperation() {
       ctx.diags.warning(ctx.node.pointer, ctx.node.id, "no raster cell is under a road: the terrain is re-meshed unchanged",
                         "check that the roads are over the elevation raster");
 
-    const TerrainMeshSettings ts = meshSettingsOf(ctx, *l.terrain);
+    const TerrainMeshSettings ts = meshSettingsOf(ctx, *input);
     std::vector<std::uint8_t> underRoad(cr.owner.size());
     for (std::size_t i = 0; i < cr.owner.size(); ++i) underRoad[i] = cr.owner[i] >= 0 ? 1 : 0;
     if (flattened)  // the pads (every cell the flattening changed) stay at full resolution too
@@ -229,7 +230,9 @@ OperationDef conformTerrainToRoadsOperation() {
     model->meshes.push_back(build.mesh);
     // what tiled outputs re-mesh: the conformed raster, the cells under the road kept below it
     model->terrain.keepBelow = std::move(underRoad);
+    model->terrain.source = l.elevation;
     model->terrain.raster = std::make_shared<const ElevationRaster>(std::move(cr.raster));
+    rederivedSteps(*model, *input, l.roadsStep, ctx, ModelStep::Kind::Conformed);
     return std::shared_ptr<const Model>(model);
   };
   return def;

@@ -30,6 +30,7 @@
 
 #include "core/strings.hpp"
 #include "ops/feature_util.hpp"
+#include "ops/rederive.hpp"
 #include "ops/registry.hpp"
 #include "terrain/sampler.hpp"
 
@@ -719,7 +720,8 @@ OperationDef addRoadsToMeshOperation() {
       throw Error(Diagnostic{Severity::Error, {}, ctx.node.pointer + "/args/features", ctx.node.id,
                              "argument 'features' of addRoadsToMesh is '" + ref + "', a " + toString(kindOf(v)) + ", not features",
                              "give 'features' the id of road centrelines"});
-    return std::shared_ptr<const Model>(addRoads(*terrain, **fs, roadOptionsFromArgs(ctx.args), ctx.diags, ctx.node.pointer, ctx.node.id));
+    return recordStep(addRoads(*terrain, **fs, roadOptionsFromArgs(ctx.args), ctx.diags, ctx.node.pointer, ctx.node.id), ctx,
+                      ModelStep::Kind::Roads);
   };
   return def;
 }

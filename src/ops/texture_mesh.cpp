@@ -1,7 +1,8 @@
 // textureMesh: drapes a georeferenced image on the terrain of a model.
 // Paper section 4.1 step "c" (Listing: "textureMesh" with "image"); the uvs come from
-// georeferencing, not from the 0..1 stretching of thesis 5.1 (see ops/drape.hpp).
-#include "ops/drape.hpp"
+// georeferencing, not from the 0..1 stretching of thesis 5.1 (see terrain/drape.hpp).
+#include "terrain/drape.hpp"
+#include "ops/rederive.hpp"
 #include "ops/registry.hpp"
 
 namespace tg {
@@ -45,7 +46,7 @@ OperationDef textureMeshOperation() {
       throw drapeError(e, "textureMesh: cannot drape '" + ids[0] + "' on '" + ctx.node.inputs.front() + "'", ctx.node.pointer, ctx.node.id);
     }
     drapeWarnings(stats, ids[0], ctx.node.pointer, ctx.node.id, ctx.diags);
-    return std::shared_ptr<const Model>(std::move(out));
+    return recordStep(std::move(out), ctx, ModelStep::Kind::Texture);
   };
   return def;
 }

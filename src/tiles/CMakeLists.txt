@@ -1,4 +1,4 @@
 tg_library(tg_tiles
   SOURCES tiles.cpp
-  PUBLIC_DEPS tg_data tg_terrain tg_export tg_ops
+  PUBLIC_DEPS tg_data tg_terrain tg_export
   PRIVATE_DEPS Threads::Threads)

@@ -27,7 +27,7 @@
 #include "data/height_sampler.hpp"
 #include "data/mesh.hpp"
 #include "export/gltf.hpp"
-#include "ops/drape.hpp"
+#include "terrain/drape.hpp"
 
 namespace tg {
 

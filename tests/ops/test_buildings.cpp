@@ -18,7 +18,7 @@
 #include "export/gltf.hpp"
 #include "geom/polygon.hpp"
 #include "ops/buildings.hpp"
-#include "ops/terrain_mesh.hpp"
+#include "terrain/terrain_mesh.hpp"
 #include "support/support.hpp"
 #include "synth/region.hpp"
 #include "terrain/sampler.hpp"

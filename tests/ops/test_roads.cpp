@@ -20,7 +20,7 @@
 #include "io/sources.hpp"
 #include "io/writers.hpp"
 #include "ops/roads.hpp"
-#include "ops/terrain_mesh.hpp"
+#include "terrain/terrain_mesh.hpp"
 #include "support/support.hpp"
 #include "synth/region.hpp"
 

@@ -1,5 +1,5 @@
 // Features draped on a terrain as lines (see feature_lines.hpp; paper section 4.2, figure 5).
-#include "ops/feature_lines.hpp"
+#include "terrain/feature_lines.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,6 +1,6 @@
 // Draping an image on terrain meshes by georeferencing (paper section 4.1 step "c"; replaces the
 // 0..1 stretching of thesis 5.1). See drape.hpp for the behaviour.
-#include "ops/drape.hpp"
+#include "terrain/drape.hpp"
 
 #include <algorithm>
 #include <array>
@@ -10,7 +10,7 @@
 #include <unordered_map>
 
 #include "core/diagnostics.hpp"
-#include "export/image_encode.hpp"
+#include "data/image_ops.hpp"
 #include "geo/crs.hpp"
 
 namespace tg {

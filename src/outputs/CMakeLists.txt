@@ -1,0 +1,4 @@
+# Output formats: one file per format, registered in register_all.cpp (outputs/output.hpp).
+tg_library(tg_outputs
+  SOURCES output.cpp register_all.cpp gltf_output.cpp tileset_output.cpp tiled_input.cpp
+  PUBLIC_DEPS tg_graph tg_tiles tg_export tg_terrain)

@@ -1,0 +1,41 @@
+// The output registry and what every format's write entry point shares (outputs/output.hpp).
+#include "outputs/output.hpp"
+
+namespace tg {
+
+std::string OutputContext::what() const { return "output " + signature.format; }
+
+void OutputContext::fail(const std::string& where, const std::string& id, const std::string& message, const std::string& hint) const {
+  throw Error(Diagnostic{Severity::Error, {}, decl.pointer + where, id, message, hint});
+}
+
+Json OutputContext::lineage() const {
+  Json out = Json::object();
+  for (const auto& id : decl.data) {
+    const DataNode* n = graph.find(id);
+    if (!n) continue;
+    Json files = Json::array();
+    for (const auto& f : n->sourceFiles) files.push_back(f.string());
+    Json chain = Json::array();
+    chain.push_back(id);
+    for (const auto& a : graph.ancestors(id)) chain.push_back(a);
+    out[id] = {{"lineage", chain}, {"source_files", files}};
+  }
+  return out;
+}
+
+void OutputRegistry::add(OutputFormatDef def) { defs_.push_back(std::move(def)); }
+
+const OutputFormatDef* OutputRegistry::find(const std::string& format) const {
+  for (const auto& d : defs_)
+    if (d.signature.format == format) return &d;
+  return nullptr;
+}
+
+std::vector<OutputSignature> OutputRegistry::signatures() const {
+  std::vector<OutputSignature> out;
+  for (const auto& d : defs_) out.push_back(d.signature);
+  return out;
+}
+
+}  // namespace tg

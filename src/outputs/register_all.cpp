@@ -1,0 +1,11 @@
+#include "outputs/output.hpp"
+
+namespace tg {
+
+// Every built-in output format, one line each; a new format is one file and one line here.
+void registerAllOutputs(OutputRegistry& registry) {
+  registry.add(gltfOutput());
+  registry.add(tilesetOutput());
+}
+
+}  // namespace tg

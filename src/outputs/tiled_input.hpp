@@ -1,0 +1,28 @@
+#pragma once
+// What the tiled outputs (3DTILES, and GLTF split into "tiles") take from a description: one
+// terrain model, read through its terrain recipe, and at most one image to drape. They do not
+// evaluate a model that is its terrain alone (the recipe is declared: OperationDef::
+// plannedTerrain) but read the elevation raster it comes from window by window (tiles/tiles.hpp).
+#include <memory>
+#include <string>
+
+#include "outputs/output.hpp"
+#include "tiles/tiles.hpp"
+
+namespace tg {
+
+struct TiledInput {
+  std::string modelId;                   // the listed model
+  std::string imageId;                   // the listed image (empty: none)
+  std::shared_ptr<HeightSampler> dem;    // the ground to tile
+  std::shared_ptr<const Model> model;    // the listed model when it was evaluated (it holds the overlay)
+  TilingCommon common;                   // threads, identity, overlay, image, drape and glTF settings
+  double leafBound = 0;                  // the leaf meshes' error bound, metres (0 = full grid)
+  std::string note;                      // how the ground was read, for the report
+};
+
+// Reads the listed data and the ground of `ctx`'s output. `tileset`: the 3DTILES format (else a
+// GLTF split, whose leaves default to the terrain's own bound). Fails naming the block and id.
+TiledInput prepareTiled(const OutputContext& ctx, bool tileset);
+
+}  // namespace tg

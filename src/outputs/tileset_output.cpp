@@ -1,0 +1,83 @@
+// Output format 3DTILES: an OGC 3D Tiles 1.1 tileset of the listed terrain model (paper section 5,
+// "georeferenced tiling"; tiles/tiles.hpp writes it, docs/tiles.md describes it).
+#include <chrono>
+#include <sstream>
+
+#include "outputs/output.hpp"
+#include "outputs/tiled_input.hpp"
+
+namespace tg {
+namespace fs = std::filesystem;
+
+namespace {
+
+OutputSignature tilesetSignature() {
+  OutputSignature s;
+  s.format = "3DTILES";
+  s.aliases = {"3D Tiles", "3DTiles", "3dtiles", "Cesium3DTiles", "tileset"};
+  s.description =
+      "OGC 3D Tiles 1.1 tileset: tileset.json (root transform ENU -> ECEF) and one GLB per tile, a quadtree with coarser "
+      "adaptive meshes higher up and full detail at the leaves; buildings as a second content of the leaves; an image "
+      "listed in \"data\" is draped, cropped per tile. \"file\" is the tileset.json path; tiles go to the folder holding it";
+  s.extensions = {".json"};
+  s.constraints = {
+      option("tile_size", OptionType::Number, "side of a leaf tile, rounded to whole cells (0 = from \"levels\", else 256 cells)").def(0.0).range(0.0, std::nullopt).unit("m"),
+      option("levels", OptionType::Integer, "number of levels of the quadtree, root included (0 = as many as \"tile_size\" needs)").def(0).range(0.0, 21.0),
+      option("max_error", OptionType::Number, "largest vertical error of a leaf mesh vs the elevation raster (0 = full grid at the leaves); level k above the leaves meshes its 2^k-coarser lattice to 2^k times this").def(0.5).range(0.0, std::nullopt).unit("m"),
+      option("skirt_depth", OptionType::Number, "depth of the walls hanging from tile borders that hide cracks between levels (0 = automatic: 2 x the level's error bound, at least one cell)").def(0.0).range(0.0, std::nullopt).unit("m"),
+      option("resume", OptionType::Bool, "reuse the complete tiles of an interrupted build with the same settings").def(true),
+  };
+  for (auto& o : textureOptionSpecs()) {
+    if (o.name == "texture_max_size") o.def(1024);
+    s.constraints.push_back(std::move(o));
+  }
+  return s;
+}
+
+OutputReport writeTilesetOutput(const OutputContext& c) {
+  const auto t0 = std::chrono::steady_clock::now();
+  OutputReport rep;
+  rep.file = c.file;
+  rep.format = c.signature.format;
+  rep.recordable = false;  // the tiles resume themselves (records beside them)
+  const TiledInput in = prepareTiled(c, true);
+  rep.note = in.note;
+  TilesetOptions o;
+  static_cast<TilingCommon&>(o) = in.common;
+  o.tileSize = c.constraints.number("tile_size");
+  o.levels = static_cast<int>(c.constraints.integer("levels"));
+  o.maxError = in.leafBound;
+  o.skirtDepth = c.constraints.number("skirt_depth");
+  o.resume = c.constraints.boolean("resume");
+  if (o.tileSize > 0 && o.levels > 0) c.fail("/constraints", {}, "output 3DTILES: give \"tile_size\" or \"levels\", not both", "drop one of them");
+  const TilesetReport r = writeTileset(*in.dem, o, c.file.parent_path());
+  if (!r.warning.empty())
+    c.diags.warning(c.decl.pointer, in.modelId, r.warning,
+                    "install the grid (PROJ's projsync, or a package with it) or give the heights above the ellipsoid");
+  // the tileset is tileset.json in its folder; keep the name the description asked for too
+  if (c.file.filename() != "tileset.json") fs::copy_file(r.tileset, c.file, fs::copy_options::overwrite_existing);
+  rep.triangles = r.triangles;
+  rep.vertices = r.vertices;
+  rep.bytes = r.bytes;
+  rep.maxError = r.leafMaxError;
+  std::ostringstream note;
+  note.setf(std::ios::fixed);
+  note.precision(2);
+  note << r.tiles << " tiles in " << r.levels << " levels (leaf " << r.leafSizeMetres << " m, " << r.tileCells << " cells), "
+       << r.leafTriangles << " leaf triangles, " << r.buildingTriangles << " building and road triangles, root geometric error "
+       << r.rootError << " m";
+  if (r.reused > 0) note << ", " << r.reused << " tiles reused from an interrupted build";
+  note << "; seconds per level, root first:";
+  for (double t : r.levelSeconds) note << " " << t;
+  note << ". ";
+  if (in.common.image) note << "'" << in.imageId << "' draped per tile. ";
+  rep.note += note.str();
+  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return rep;
+}
+
+}  // namespace
+
+OutputFormatDef tilesetOutput() { return {tilesetSignature(), writeTilesetOutput}; }
+
+}  // namespace tg
