@@ -3,13 +3,13 @@
 // height fields" (CMU-CS-95-181, 1995), run independently per block after the block borders
 // are simplified as 1D polylines (Douglas & Peucker 1973).
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <thread>
 #include <vector>
 
 #include "core/diagnostics.hpp"
+#include "core/parallel.hpp"
 #include "terrain/grid_block.hpp"
 #include "terrain/heightfield.hpp"
 #include "terrain/tin_block.hpp"
@@ -146,66 +146,54 @@ RunResult runOnce(const ElevationRaster& r, const std::vector<Leaf>& leaves, dou
   // 2. Leaves, in parallel (each result lands in its own slot: deterministic).
   RunResult res;
   res.meshes.resize(leaves.size());
-  std::atomic<std::size_t> next{0};
-  const auto work = [&]() {
-    for (;;) {
-      const std::size_t i = next.fetch_add(1);
-      if (i >= leaves.size()) return;
-      const Leaf& l = leaves[i];
-      LeafMesh& m = res.meshes[i];
-      if (l.full) {
-        std::vector<std::int32_t> border;
-        const auto addSide = [&](int xa, int ya, int xb, int yb) {
-          const int n = std::max(std::abs(xb - xa), std::abs(yb - ya));
-          const int sx = (xb > xa) - (xb < xa), sy = (yb > ya) - (yb < ya);
-          for (int k = 1; k < n; ++k)
-            if (flags[std::size_t(ya + k * sy) * W + std::size_t(xa + k * sx)] & 3) {
-              border.push_back(xa + k * sx);
-              border.push_back(ya + k * sy);
-            }
-        };
-        addSide(l.x0, l.y0, l.x1, l.y0);
-        addSide(l.x1, l.y0, l.x1, l.y1);
-        addSide(l.x1, l.y1, l.x0, l.y1);
-        addSide(l.x0, l.y1, l.x0, l.y0);
-        TinBlock tin(z, W, l.x0, l.y0, l.x1, l.y1, thr, dataFlips);
-        tin.run(border);
-        m.keys.resize(tin.points.size() / 2);
-        for (std::size_t p = 0; p < m.keys.size(); ++p)
-          m.keys[p] = std::uint64_t(tin.points[2 * p + 1]) * W + std::uint64_t(tin.points[2 * p]);
-        m.tris.assign(tin.tris.begin(), tin.tris.end());
-      } else {
-        // grid-meshed leaf (holds NoData): every valid point, flattest diagonals
-        const int lw = l.x1 - l.x0 + 1, lh = l.y1 - l.y0 + 1;
-        std::vector<std::uint32_t> local(std::size_t(lw) * std::size_t(lh), UINT32_MAX);
-        for (int y = l.y0; y <= l.y1; ++y)
-          for (int x = l.x0; x <= l.x1; ++x)
-            if (!std::isnan(z[std::size_t(y) * W + std::size_t(x)])) {
-              local[std::size_t(y - l.y0) * std::size_t(lw) + std::size_t(x - l.x0)] = std::uint32_t(m.keys.size());
-              m.keys.push_back(std::uint64_t(y) * W + std::uint64_t(x));
-            }
-        for (int y = l.y0; y < l.y1; ++y)
-          for (int x = l.x0; x < l.x1; ++x) {
-            const std::size_t o = std::size_t(y - l.y0) * std::size_t(lw) + std::size_t(x - l.x0);
-            const std::uint32_t ids[4] = {local[o], local[o + 1], local[o + std::size_t(lw)], local[o + std::size_t(lw) + 1]};
-            const float* z0 = z + std::size_t(y) * W + std::size_t(x);
-            // triangulateBlock emits negative grid orientation: store (i, k, j)
-            terrain_detail::triangulateBlock(z0[0], z0[1], z0[W], z0[W + 1], [&](int a, int b, int c) {
-              m.tris.push_back(ids[a]);
-              m.tris.push_back(ids[c]);
-              m.tris.push_back(ids[b]);
-            });
+  parallelFor<NoState>(leaves.size(), threads <= 1 ? 1 : threads, [&](std::size_t i, NoState&) {
+    const Leaf& l = leaves[i];
+    LeafMesh& m = res.meshes[i];
+    if (l.full) {
+      std::vector<std::int32_t> border;
+      const auto addSide = [&](int xa, int ya, int xb, int yb) {
+        const int n = std::max(std::abs(xb - xa), std::abs(yb - ya));
+        const int sx = (xb > xa) - (xb < xa), sy = (yb > ya) - (yb < ya);
+        for (int k = 1; k < n; ++k)
+          if (flags[std::size_t(ya + k * sy) * W + std::size_t(xa + k * sx)] & 3) {
+            border.push_back(xa + k * sx);
+            border.push_back(ya + k * sy);
           }
-      }
+      };
+      addSide(l.x0, l.y0, l.x1, l.y0);
+      addSide(l.x1, l.y0, l.x1, l.y1);
+      addSide(l.x1, l.y1, l.x0, l.y1);
+      addSide(l.x0, l.y1, l.x0, l.y0);
+      TinBlock tin(z, W, l.x0, l.y0, l.x1, l.y1, thr, dataFlips);
+      tin.run(border);
+      m.keys.resize(tin.points.size() / 2);
+      for (std::size_t p = 0; p < m.keys.size(); ++p)
+        m.keys[p] = std::uint64_t(tin.points[2 * p + 1]) * W + std::uint64_t(tin.points[2 * p]);
+      m.tris.assign(tin.tris.begin(), tin.tris.end());
+    } else {
+      // grid-meshed leaf (holds NoData): every valid point, flattest diagonals
+      const int lw = l.x1 - l.x0 + 1, lh = l.y1 - l.y0 + 1;
+      std::vector<std::uint32_t> local(std::size_t(lw) * std::size_t(lh), UINT32_MAX);
+      for (int y = l.y0; y <= l.y1; ++y)
+        for (int x = l.x0; x <= l.x1; ++x)
+          if (!std::isnan(z[std::size_t(y) * W + std::size_t(x)])) {
+            local[std::size_t(y - l.y0) * std::size_t(lw) + std::size_t(x - l.x0)] = std::uint32_t(m.keys.size());
+            m.keys.push_back(std::uint64_t(y) * W + std::uint64_t(x));
+          }
+      for (int y = l.y0; y < l.y1; ++y)
+        for (int x = l.x0; x < l.x1; ++x) {
+          const std::size_t o = std::size_t(y - l.y0) * std::size_t(lw) + std::size_t(x - l.x0);
+          const std::uint32_t ids[4] = {local[o], local[o + 1], local[o + std::size_t(lw)], local[o + std::size_t(lw) + 1]};
+          const float* z0 = z + std::size_t(y) * W + std::size_t(x);
+          // triangulateBlock emits negative grid orientation: store (i, k, j)
+          terrain_detail::triangulateBlock(z0[0], z0[1], z0[W], z0[W + 1], [&](int a, int b, int c) {
+            m.tris.push_back(ids[a]);
+            m.tris.push_back(ids[c]);
+            m.tris.push_back(ids[b]);
+          });
+        }
     }
-  };
-  if (threads <= 1 || leaves.size() < 2) {
-    work();
-  } else {
-    std::vector<std::thread> pool;
-    for (int i = 0; i < threads; ++i) pool.emplace_back(work);
-    for (auto& t : pool) t.join();
-  }
+  });
   for (const auto& m : res.meshes) res.triangles += m.tris.size() / 3;
   return res;
 }

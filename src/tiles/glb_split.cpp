@@ -1,0 +1,173 @@
+// GLB splits: the area cut into cols x rows GLB files with an index (tiles/tiles.hpp writeGlbSplit;
+// the paper's Table 1 "Full zone split into 16 tiles").
+#include <cmath>
+#include <mutex>
+#include <unordered_map>
+
+#include "core/diagnostics.hpp"
+#include "core/parallel.hpp"
+#include "terrain/drape.hpp"
+#include "tiles/tile_parts.hpp"
+#include "tiles/tiles.hpp"
+
+namespace tg {
+namespace fs = std::filesystem;
+using namespace tiling;
+
+namespace {
+
+// The terrain of window `w`, meshed in chunks of kChunk cells (each its own window, so memory
+// stays small whatever the file's area), merged on their shared border samples. `error` is
+// raised to the largest measured error of a chunk.
+Mesh meshInChunks(const HeightSampler& dem, const Window& w, const LocalFrame& frame, double maxError, double& error) {
+  const GridGeometry& full = dem.grid();
+  const int W = full.width;
+  constexpr int kChunk = 1024;
+  Mesh merged;
+  merged.name = "terrain";
+  merged.role = MeshRole::Terrain;
+  std::unordered_map<std::uint64_t, std::uint32_t> byCell;
+  for (int cy = 0; cy < w.ny - 1; cy += kChunk)
+    for (int cx = 0; cx < w.nx - 1; cx += kChunk) {
+      Window c;
+      c.col0 = w.col0 + cx;
+      c.row0 = w.row0 + cy;
+      c.nx = std::min(kChunk, w.nx - 1 - cx) + 1;
+      c.ny = std::min(kChunk, w.ny - 1 - cy) + 1;
+      const ElevationRaster r = dem.sampleRaster(c.col0, c.row0, 1, c.nx, c.ny);
+      if (!anyValid(r.z)) continue;
+      TerrainPiece piece = meshWindow(r, c, full, frame, maxError, 1.0);
+      error = std::max(error, piece.measured);
+      const Mesh& m = piece.terrain;
+      std::vector<std::uint32_t> remap(m.vertexCount());
+      for (std::size_t v = 0; v < m.vertexCount(); ++v) {
+        const double col = (m.positions[3 * v] / frame.unit + frame.origin[0] - full.x0) / full.dx - 0.5;
+        const double row = (m.positions[3 * v + 1] / frame.unit + frame.origin[1] - full.y0) / full.dy - 0.5;
+        const std::uint64_t key = std::uint64_t(std::llround(row)) * std::uint64_t(W) + std::uint64_t(std::llround(col));
+        auto [it, added] = byCell.emplace(key, static_cast<std::uint32_t>(merged.vertexCount()));
+        if (added)
+          for (int d = 0; d < 3; ++d) merged.positions.push_back(m.positions[3 * v + std::size_t(d)]);
+        remap[v] = it->second;
+      }
+      for (auto i : m.indices) merged.indices.push_back(remap[i]);
+    }
+  return merged;
+}
+
+}  // namespace
+
+GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& options, const fs::path& path) {
+  const LocalFrame frame = areaFrame(dem);
+  const GridGeometry& full = dem.grid();
+  const int W = full.width, H = full.height;
+  if (options.cols < 1 || options.rows < 1) throw Error("a split needs at least 1 x 1 tiles");
+  if (W - 1 < options.cols || H - 1 < options.rows)
+    throw Error("cannot split " + std::to_string(W) + " x " + std::to_string(H) + " cells into " + std::to_string(options.cols) + " x " +
+                    std::to_string(options.rows) + " tiles",
+                "use fewer tiles");
+  const auto cut = [](int i, int n, int cells) { return static_cast<int>(std::lround(double(i) * double(cells - 1) / double(n))); };
+  const std::string stem = path.stem().string(), ext = path.extension().string();
+  const fs::path dir = path.parent_path();
+  const auto leafKey = [&](double x, double y) -> long long {
+    const double c = (x - full.x0) / full.dx - 0.5, r = (y - full.y0) / full.dy - 0.5;
+    if (!(c >= -0.5 && r >= -0.5 && c <= W - 0.5 && r <= H - 0.5)) return -1;
+    int tx = 0, ty = 0;
+    while (tx + 1 < options.cols && c >= cut(tx + 1, options.cols, W)) ++tx;
+    while (ty + 1 < options.rows && r >= cut(ty + 1, options.rows, H)) ++ty;
+    return static_cast<long long>(ty) * options.cols + tx;
+  };
+  OverlayParts overlay;
+  const double tileMetres = std::fabs(full.dx) * frame.unit * std::min(double(W - 1) / options.cols, double(H - 1) / options.rows);
+  if (options.overlay) overlay = distribute(*options.overlay, leafKey, tileMetres);
+
+  const std::size_t n = std::size_t(options.cols) * std::size_t(options.rows);
+  struct Entry {
+    fs::path file;
+    Extent extent;
+    std::size_t triangles = 0, vertices = 0;
+    double error = 0;
+  };
+  std::vector<Entry> entries(n);
+  std::mutex progressMutex;
+  TileProgress progress;
+  progress.total = n;
+  parallelFor<NoState>(n, options.threads, [&](std::size_t k, NoState&) {
+    const int tx = static_cast<int>(k % std::size_t(options.cols)), ty = static_cast<int>(k / std::size_t(options.cols));
+    Window w;
+    w.col0 = cut(tx, options.cols, W);
+    w.row0 = cut(ty, options.rows, H);
+    w.nx = cut(tx + 1, options.cols, W) - w.col0 + 1;
+    w.ny = cut(ty + 1, options.rows, H) - w.row0 + 1;
+    Entry& e = entries[k];
+    e.file = dir / (stem + "_" + std::to_string(tx) + "_" + std::to_string(ty) + ext);
+    const GridGeometry g = sampleGrid(full, w);
+    e.extent = Extent{g.cellX(0), g.cellY(w.ny - 1), g.cellX(w.nx - 1), g.cellY(0)};
+    Model tile;
+    tile.frame = frame;
+    tile.frame.extent = e.extent;
+    Mesh merged = meshInChunks(dem, w, frame, options.maxError, e.error);
+    if (!merged.indices.empty()) {
+      computeNormals(merged);
+      tile.meshes.push_back(std::move(merged));
+    }
+    if (options.image && !tile.meshes.empty()) {
+      try {
+        tile = *drapeImage(tile, *options.image, options.drape, nullptr);
+      } catch (const Error&) {
+        // off the image: untextured
+      }
+    }
+    if (options.overlay) {
+      auto it = overlay.find(static_cast<long long>(k));
+      if (it != overlay.end())
+        for (Mesh& m : extractOverlay(*options.overlay, it->second, [&](double* q) {
+               const auto p = frame.toLocal(q[0], q[1], q[2]);
+               q[0] = p[0];
+               q[1] = p[1];
+               q[2] = p[2];
+             }))
+          tile.meshes.push_back(std::move(m));
+    }
+    if (tile.meshes.empty())
+      throw Error("tile " + std::to_string(tx) + ", " + std::to_string(ty) + " of " + path.filename().string() + " has no valid cell",
+                  "split into fewer tiles or acquire a bbox with data");
+    e.triangles = tile.triangleCount();
+    for (const Mesh& m : tile.meshes) e.vertices += m.vertexCount();
+    GltfOptions go = options.gltf;
+    go.extras["tile"] = {{"column", tx}, {"row", ty}, {"columns", options.cols}, {"rows", options.rows}};
+    writeGltf(tile, e.file, go);
+    std::lock_guard<std::mutex> lock(progressMutex);
+    ++progress.done;
+    if (options.progress) options.progress(progress);
+  });
+  GlbSplitReport rep;
+  Json index;
+  index["crs"] = frame.crs.epsgCode().value_or(frame.crs.definition());
+  index["crs_wkt"] = frame.crs.wktWithHeights();
+  index["origin"] = {frame.origin[0], frame.origin[1], frame.origin[2]};
+  index["columns"] = options.cols;
+  index["rows"] = options.rows;
+  index["axes"] = "x=east, y=up, z=-north (metres from origin)";
+  Extent all;
+  for (std::size_t k = 0; k < n; ++k) {
+    const Entry& e = entries[k];
+    all.expand(e.extent);
+    index["tiles"].push_back({{"file", e.file.filename().string()},
+                              {"column", int(k % std::size_t(options.cols))},
+                              {"row", int(k / std::size_t(options.cols))},
+                              {"extent", {e.extent.xmin, e.extent.ymin, e.extent.xmax, e.extent.ymax}},
+                              {"triangles", e.triangles},
+                              {"max_error_m", e.error}});
+    rep.files.push_back(e.file);
+    rep.triangles += e.triangles;
+    rep.vertices += e.vertices;
+    rep.bytes += fileSize(e.file);
+    rep.maxError = std::max(rep.maxError, e.error);
+  }
+  index["extent"] = {all.xmin, all.ymin, all.xmax, all.ymax};
+  rep.index = dir / (stem + "_index.json");
+  writeJsonAtomic(rep.index, index, 1);
+  return rep;
+}
+
+}  // namespace tg

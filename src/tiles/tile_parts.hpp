@@ -1,0 +1,80 @@
+#pragma once
+// What the tiled outputs (tiles/tiles.hpp: the tileset tiler and the GLB split) are made of: the
+// area's local frame, windows of samples, the terrain of one window with its skirt, overlay
+// meshes (buildings, roads) cut into tiles, and placement in the tileset's ENU frame. Internal to
+// src/tiles.
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <limits>
+#include <map>
+#include <vector>
+
+#include "core/options.hpp"
+#include "data/height_sampler.hpp"
+#include "data/mesh.hpp"
+#include "geo/ecef.hpp"
+
+namespace tg::tiling {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+// The local frame of the whole area (origin at its centre, rounded to whole CRS units). Throws
+// tg::Error for a sampler without a projected CRS.
+LocalFrame areaFrame(const HeightSampler& dem);
+
+// A window of samples: cells (col0 + i * stride, row0 + j * stride), i < nx, j < ny.
+struct Window {
+  int col0 = 0, row0 = 0, stride = 1, nx = 0, ny = 0;
+};
+
+// The grid geometry of the samples of `w` in grid `g`.
+GridGeometry sampleGrid(const GridGeometry& g, const Window& w);
+
+// True when some height is not NoData.
+bool anyValid(const std::vector<float>& z);
+
+// The terrain of one window: meshed, vertices snapped to the exact position of their global
+// sample (the same double expression for every tile, so shared samples give identical floats),
+// and its skirt (boundary edges on the window's sides, hung `depth` metres down).
+struct TerrainPiece {
+  Mesh terrain, skirt;
+  std::vector<std::uint32_t> skirtFrom;  // per skirt vertex: the terrain vertex it hangs from
+  double measured = 0;  // metres
+};
+
+// Meshes the samples `r` of window `w` of grid `full` in `frame` (adaptive within maxError, or
+// the full grid when 0), with a skirt `skirtDepth` metres deep.
+TerrainPiece meshWindow(const ElevationRaster& r, const Window& w, const GridGeometry& full, const LocalFrame& frame, double maxError,
+                        double skirtDepth);
+
+// Overlay meshes (buildings, roads...) cut into parts, one per tile key: each feature no wider
+// than `maxWhole` metres (east or north) goes whole to the tile holding its centroid; larger ones
+// (a road network crossing many tiles) and meshes without feature ids go triangle by triangle,
+// each to the tile holding its centroid (the tile's bounding volume then holds the triangle).
+struct OverlayPart {
+  std::size_t mesh = 0;
+  std::vector<std::uint32_t> tris;  // triangle numbers
+};
+using OverlayParts = std::map<long long, std::vector<OverlayPart>>;
+constexpr long long kByTriangle = -2;  // a feature too large for one tile (keys are >= 0, -1 = off the area)
+
+// The overlay meshes of `overlay` cut into parts by the tile key of their map position (keyOf:
+// < 0 = off the area), features no wider than maxWhole metres whole.
+OverlayParts distribute(const Model& overlay, const std::function<long long(double x, double y)>& keyOf, double maxWhole);
+
+// The overlay triangles of `parts` as meshes, vertices as map coordinates -> `place` (in place
+// on a double triplet), feature ids renumbered 0.. with the matching rows of the table.
+std::vector<Mesh> extractOverlay(const Model& overlay, const std::vector<OverlayPart>& parts,
+                                 const std::function<void(double*)>& place);
+
+// Converts a model's meshes from its local frame to the ENU frame (per vertex, with PROJ).
+void toEnu(std::vector<Mesh>& meshes, const LocalFrame& frame, const EnuFrame& enu);
+
+// The size of a file, 0 when it cannot be read.
+std::uintmax_t fileSize(const std::filesystem::path& p);
+
+// Writes `j` to `path` atomically (core/atomic_file.hpp), indented by `indent` (-1 = compact).
+void writeJsonAtomic(const std::filesystem::path& path, const Json& j, int indent);
+
+}  // namespace tg::tiling

@@ -1,0 +1,313 @@
+// The tileset tiler: OGC 3D Tiles 1.1 quadtrees of a terrain (tiles/tiles.hpp writeTileset).
+//
+// Paper (Operational theater generation by a descriptive language): Table 1 ("Full large
+// zone" 3 h 15 min as one file) and section 5 (perspectives: 3D Tiles "allowing georeferenced
+// tiling"). Terrain meshing: terrain/heightfield.hpp (thesis 5.1 grid and the error-bounded
+// adaptive mesher, whose block borders are simplified as shared 1D polylines — the property
+// that makes independently meshed tiles crack-free here).
+//
+// In named phases: plan the quadtree (leaf side, levels, the tiles of each level), key the
+// settings (resume records of an interrupted build are reused only with the same key), cut the
+// overlay (buildings, roads) into leaves, build every level from the leaves up (each tile: its
+// samples, its terrain and skirt, draped, placed in ENU, written with its record; the overlay
+// of a leaf as a second content), then write tileset.json (tileset_writer.hpp).
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <mutex>
+
+#include "core/diagnostics.hpp"
+#include "core/hash.hpp"
+#include "core/parallel.hpp"
+#include "export/gltf.hpp"
+#include "terrain/drape.hpp"
+#include "tiles/tile_parts.hpp"
+#include "tiles/tile_records.hpp"
+#include "tiles/tileset_writer.hpp"
+#include "tiles/tiles.hpp"
+
+namespace tg {
+namespace fs = std::filesystem;
+using namespace tiling;
+
+namespace {
+
+struct TileId {
+  int x, y;
+};
+
+// The quadtree over the area: leaf tiles of N x N sample intervals, levels 0 (root) to D
+// (leaves), a level-l tile sampling every 2^(D-l)-th cell. Only tiles with at least 2 x 2
+// samples inside the grid exist.
+struct Quadtree {
+  GridGeometry full;
+  int W = 0, H = 0, N = 0, D = 0;
+  double cellMetres = 0;
+  std::vector<std::vector<TileId>> tiles;  // per level
+  std::size_t total = 0;
+
+  [[nodiscard]] Window window(int level, int x, int y) const {
+    const int s = 1 << (D - level);
+    Window w;
+    w.stride = s;
+    w.col0 = x * N * s;
+    w.row0 = y * N * s;
+    w.nx = std::min(N, (W - 1) / s - x * N) + 1;
+    w.ny = std::min(N, (H - 1) / s - y * N) + 1;
+    return w;
+  }
+  // The leaf holding map point (x, y), as y * 2^31 + x; -1 off the area.
+  [[nodiscard]] long long leafKey(double x, double y) const {
+    const double c = (x - full.x0) / full.dx - 0.5, r = (y - full.y0) / full.dy - 0.5;
+    if (!(c >= -0.5 && r >= -0.5 && c <= W - 0.5 && r <= H - 0.5)) return -1;
+    const long long tx = std::clamp<long long>(static_cast<long long>(std::floor(c / N)), 0, std::max(0, (W - 2) / N));
+    const long long ty = std::clamp<long long>(static_cast<long long>(std::floor(r / N)), 0, std::max(0, (H - 2) / N));
+    return ty * (1ll << 31) + tx;
+  }
+};
+
+Quadtree planQuadtree(const HeightSampler& dem, const LocalFrame& frame, const TilesetOptions& options) {
+  Quadtree q;
+  q.full = dem.grid();
+  q.W = q.full.width;
+  q.H = q.full.height;
+  const int W = q.W, H = q.H;
+  if (W < 2 || H < 2) throw Error("the elevation raster has " + std::to_string(W) + " x " + std::to_string(H) + " cells; tiles need at least 2 x 2");
+  q.cellMetres = std::fabs(q.full.dx) * frame.unit;
+  const int span = std::max(W, H) - 1;  // sample intervals across the area
+  int N = options.tileCells;
+  if (N <= 0 && options.tileSize > 0) N = static_cast<int>(std::lround(options.tileSize / q.cellMetres));
+  if (N <= 0 && options.levels > 0) N = static_cast<int>(std::ceil(span / std::ldexp(1.0, options.levels - 1)));
+  if (N <= 0) N = 256;
+  N = std::max(N + (N % 2), 2);  // even: a parent's samples are every second sample of its children
+  int D = 0;
+  while (static_cast<long long>(N) << D < span) ++D;
+  if (options.levels > 0 && options.levels - 1 > D) D = options.levels - 1;
+  if (D > 20) throw Error("too many tile levels (" + std::to_string(D + 1) + ")", "raise the tile size");
+  q.N = N;
+  q.D = D;
+  q.tiles.resize(std::size_t(D) + 1);
+  for (int l = 0; l <= D; ++l) {
+    const long long cover = static_cast<long long>(N) << (D - l);
+    for (int y = 0; static_cast<long long>(y) * cover < H - 1; ++y)
+      for (int x = 0; static_cast<long long>(x) * cover < W - 1; ++x) q.tiles[std::size_t(l)].push_back({x, y});
+    q.total += q.tiles[std::size_t(l)].size();
+  }
+  return q;
+}
+
+// Settings key: a tile record from an earlier build is reused only if it matches.
+std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const TilesetOptions& options) {
+  const GridGeometry& full = q.full;
+  Json settingsJson = {{"grid", {q.W, q.H, full.x0, full.y0, full.dx, full.dy}}, {"crs", frame.crs.wkt()}, {"vunit", frame.vunit},
+                       {"N", q.N}, {"D", q.D}, {"max_error", options.maxError}, {"skirt", options.skirtDepth},
+                       {"image", options.image ? Json{options.image->grid.width, options.image->grid.height, options.image->grid.x0,
+                                                      options.image->grid.y0, options.image->pixels.size()}
+                                               : Json()},
+                       {"drape", {options.drape.maxSize, options.drape.format, options.drape.quality}},
+                       {"texture", {options.gltf.textureFormat, options.gltf.jpegQuality, options.gltf.maxTextureSize}},
+                       {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
+                       {"version", 3}};
+  return hashBytes(settingsJson.dump());
+}
+
+std::string stemOf(int l, int x, int y) { return "t/" + std::to_string(l) + "/" + std::to_string(x) + "/" + std::to_string(y); }
+
+// Builds the tiles of every level, leaves first, and keeps their records.
+class Tiler {
+ public:
+  Tiler(const HeightSampler& dem, const TilesetOptions& options, const fs::path& folder, const Quadtree& q, const LocalFrame& frame,
+        const EnuFrame& enuRoot)
+      : dem_(dem), options_(options), folder_(folder), q_(q), frame_(frame), enuRoot_(enuRoot), settings_(settingsKey(q, frame, options)),
+        records_(std::size_t(q.D) + 1) {
+    for (int l = 0; l <= q.D; ++l)
+      for (const TileId& id : q.tiles[std::size_t(l)]) records_[std::size_t(l)][{id.x, id.y}] = TileRecord{};
+    if (options.overlay) overlay_ = distribute(*options.overlay, [&q](double x, double y) { return q.leafKey(x, y); }, q.N * q.cellMetres);
+  }
+
+  // Every level, leaves first, each on the worker threads; seconds per level (root first).
+  std::vector<double> run() {
+    std::vector<double> seconds(std::size_t(q_.D) + 1, 0.0);
+    std::mutex progressMutex;
+    TileProgress progress;
+    progress.total = q_.total;
+    for (int l = q_.D; l >= 0; --l) {
+      const auto levelStart = std::chrono::steady_clock::now();
+      const auto& list = q_.tiles[std::size_t(l)];
+      progress.level = l;
+      parallelFor<std::unique_ptr<EnuFrame>>(list.size(), options_.threads, [&](std::size_t k, std::unique_ptr<EnuFrame>& enuHeld) {
+        const TileId id = list[k];
+        const TileRecord rec = tile(l, id, enuHeld);
+        std::lock_guard<std::mutex> lock(progressMutex);
+        records_[std::size_t(l)][{id.x, id.y}] = rec;
+        ++progress.done;
+        if (rec.reused) ++progress.reused;
+        if (options_.progress) options_.progress(progress);
+      });
+      seconds[std::size_t(l)] = std::chrono::duration<double>(std::chrono::steady_clock::now() - levelStart).count();
+    }
+    return seconds;
+  }
+
+  [[nodiscard]] const std::vector<LevelRecords>& records() const { return records_; }
+
+ private:
+  // One tile: its record from an interrupted build, or built and written now.
+  TileRecord tile(int l, TileId id, std::unique_ptr<EnuFrame>& enuHeld) const {
+    const std::string stem = stemOf(l, id.x, id.y);
+    const fs::path recordFile = folder_ / (stem + ".json");
+    double childError = 0, latticeTruth = 0;
+    if (l < q_.D)
+      for (int c = 0; c < 4; ++c) {
+        auto it = records_[std::size_t(l + 1)].find({2 * id.x + (c & 1), 2 * id.y + (c >> 1)});
+        if (it == records_[std::size_t(l + 1)].end()) continue;
+        childError = std::max(childError, it->second.error);
+        latticeTruth = std::max(latticeTruth, it->second.latticeError + it->second.latticeTruth);
+      }
+    if (auto old = options_.resume && !options_.identity.empty() ? loadRecord(recordFile, folder_, settings_) : std::nullopt) return *old;
+    const Window w = q_.window(l, id.x, id.y);
+    const ElevationRaster r = samples(l, id, w);
+    TileRecord rec;
+    rec.done = true;
+    rec.error = childError;
+    rec.latticeTruth = latticeTruth;
+    if (l > 0) writeLattice(folder_ / (stem + ".lat"), r, &rec.latticeError);
+    if (!enuHeld) enuHeld = std::make_unique<EnuFrame>(enuRoot_.copy());
+    writeTerrain(l, id, w, r, stem, *enuHeld, childError, rec);
+    if (l == q_.D && options_.overlay) writeOverlay(id, stem, *enuHeld, rec);
+    for (const auto& u : rec.uris) rec.bytes += fileSize(folder_ / u);
+    writeJsonAtomic(recordFile, recordJson(rec, settings_), -1);
+    return rec;
+  }
+
+  // The tile's samples: read at the leaves; above them, the children's lattices (every second
+  // sample: no raster read above the leaves), or read when those files are gone (resumed build).
+  ElevationRaster samples(int l, TileId id, const Window& w) const {
+    if (l == q_.D) return dem_.sampleRaster(w.col0, w.row0, 1, w.nx, w.ny);
+    ElevationRaster r;
+    r.crs = dem_.crs();
+    r.verticalUnit = dem_.verticalUnit();
+    r.grid = sampleGrid(q_.full, w);
+    r.z.assign(std::size_t(w.nx) * std::size_t(w.ny), kNaN);
+    const int N = q_.N;
+    for (int c = 0; c < 4; ++c) {
+      const int cx = 2 * id.x + (c & 1), cy = 2 * id.y + (c >> 1);
+      if (!records_[std::size_t(l + 1)].count({cx, cy})) continue;
+      int lx = 0, ly = 0;
+      std::vector<float> z;
+      if (!readLattice(folder_ / (stemOf(l + 1, cx, cy) + ".lat"), lx, ly, z)) return dem_.sampleRaster(w.col0, w.row0, w.stride, w.nx, w.ny);
+      const int ox = (c & 1) * (N / 2), oy = (c >> 1) * (N / 2);
+      for (int j = 0; j < ly && oy + j < w.ny; ++j)
+        for (int i = 0; i < lx && ox + i < w.nx; ++i)
+          r.z[std::size_t(oy + j) * std::size_t(w.nx) + std::size_t(ox + i)] = z[std::size_t(j) * std::size_t(lx) + std::size_t(i)];
+    }
+    return r;
+  }
+
+  // The terrain content: meshed within the level's bound with a skirt, draped, placed in ENU
+  // (normals recomputed, the skirt shaded as its border), written as <stem>.glb.
+  void writeTerrain(int l, TileId id, const Window& w, const ElevationRaster& r, const std::string& stem, const EnuFrame& enu,
+                    double childError, TileRecord& rec) const {
+    if (!anyValid(r.z)) return;
+    const int s = 1 << (q_.D - l);
+    const double levelBound = l == q_.D ? options_.maxError : std::max(options_.maxError, 0.5 * q_.cellMetres) * s;
+    const double skirt = options_.skirtDepth > 0 ? options_.skirtDepth : std::max(2.0 * levelBound, s * q_.cellMetres);
+    TerrainPiece piece = meshWindow(r, w, q_.full, frame_, l == q_.D ? options_.maxError : levelBound, skirt);
+    const std::vector<std::uint32_t> skirtFrom = std::move(piece.skirtFrom);
+    if (piece.terrain.indices.empty()) return;
+    rec.measured = piece.measured;
+    rec.error = std::max(rec.measured + rec.latticeTruth, childError);
+    Model tile;
+    tile.frame = frame_;
+    tile.frame.extent = sampleGrid(q_.full, w).extent();
+    tile.meshes.push_back(std::move(piece.terrain));
+    if (!piece.skirt.indices.empty()) tile.meshes.push_back(std::move(piece.skirt));
+    if (options_.image) {
+      try {
+        DrapeStats ds;
+        tile = *drapeImage(tile, *options_.image, options_.drape, &ds);
+      } catch (const Error&) {
+        // the tile lies off the image: it stays untextured
+      }
+    }
+    std::vector<Mesh> meshes = std::move(tile.meshes);
+    toEnu(meshes, frame_, enu);
+    for (Mesh& m : meshes) {
+      if (m.role == MeshRole::Terrain) computeNormals(m);
+      // the skirt shaded as the border it hangs from: no lit seam where tiles meet
+      if (m.name == "skirt" && !meshes.front().normals.empty() && skirtFrom.size() == m.vertexCount()) {
+        m.normals.resize(m.positions.size());
+        for (std::size_t v = 0; v < skirtFrom.size(); ++v)
+          for (std::size_t c = 0; c < 3; ++c) m.normals[3 * v + c] = meshes.front().normals[3 * std::size_t(skirtFrom[v]) + c];
+      }
+      rec.box.add(m);
+      rec.triangles += m.triangleCount();
+      rec.vertices += m.vertexCount();
+    }
+    Model out;
+    out.meshes = std::move(meshes);
+    GltfOptions go = options_.gltf;
+    go.extras["frame"] = "ENU of the tileset root (tileset.json root.transform); glTF y-up";
+    go.extras["tile"] = {{"level", l}, {"x", id.x}, {"y", id.y}};
+    writeGltf(out, folder_ / (stem + ".glb"), go);
+    rec.uris.push_back(stem + ".glb");
+    rec.content = true;
+  }
+
+  // The overlay of a leaf (buildings, roads) as a second content, <stem>_b.glb.
+  void writeOverlay(TileId id, const std::string& stem, const EnuFrame& enu, TileRecord& rec) const {
+    auto it = overlay_.find(static_cast<long long>(id.y) * (1ll << 31) + id.x);
+    if (it == overlay_.end()) return;
+    Model out;
+    out.meshes = extractOverlay(*options_.overlay, it->second, [&](double* q) { enu.toEnu(q, 1); });
+    for (const Mesh& m : out.meshes) {
+      rec.box.add(m);
+      rec.overlayTriangles += m.triangleCount();
+      rec.vertices += m.vertexCount();
+    }
+    if (out.meshes.empty()) return;
+    GltfOptions go = options_.gltf;
+    go.extras["frame"] = "ENU of the tileset root (tileset.json root.transform); glTF y-up";
+    writeGltf(out, folder_ / (stem + "_b.glb"), go);
+    rec.uris.push_back(stem + "_b.glb");
+    rec.content = true;
+  }
+
+  const HeightSampler& dem_;
+  const TilesetOptions& options_;
+  const fs::path& folder_;
+  const Quadtree& q_;
+  const LocalFrame& frame_;
+  const EnuFrame& enuRoot_;
+  const std::string settings_;
+  OverlayParts overlay_;
+  std::vector<LevelRecords> records_;
+};
+
+}  // namespace
+
+TilesetReport writeTileset(const HeightSampler& dem, const TilesetOptions& options, const fs::path& folder) {
+  const LocalFrame frame = areaFrame(dem);
+  const Quadtree q = planQuadtree(dem, frame, options);
+  const EnuFrame enuRoot(frame.crs, frame.origin[0], frame.origin[1], frame.origin[2]);
+  Tiler tiler(dem, options, folder, q, frame, enuRoot);
+  fs::create_directories(folder);
+  TilesetReport report;
+  report.levels = q.D + 1;
+  report.tileCells = q.N;
+  report.leafSizeMetres = q.N * q.cellMetres;
+  report.levelSeconds = tiler.run();
+  TilesetLayout layout;
+  layout.levels = q.D + 1;
+  layout.tileCells = q.N;
+  layout.leafSizeMetres = q.N * q.cellMetres;
+  layout.leafBound = options.maxError;
+  writeTilesetJson(tiler.records(), layout, frame, enuRoot, folder, report);
+  // the lattices were only needed to build the parents
+  std::error_code ec;
+  for (int l = 1; l <= q.D; ++l)
+    for (const auto& id : q.tiles[std::size_t(l)]) fs::remove(folder / (stemOf(l, id.x, id.y) + ".lat"), ec);
+  return report;
+}
+
+}  // namespace tg
