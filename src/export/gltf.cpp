@@ -289,69 +289,96 @@ void checkMesh(const Mesh& mesh, std::size_t i, const std::filesystem::path& pat
   }
 }
 
-}  // namespace
+// The glTF document of a model, built mesh by mesh: the JSON arrays and the layout of the binary
+// buffer (views are added in the order their bytes are streamed).
+class GltfBuilder {
+ public:
+  GltfBuilder(const std::filesystem::path& path, const GltfOptions& options, bool jpeg) : path_(path), options_(options), jpeg_(jpeg) {}
 
-void writeGltf(const Model& model, const std::filesystem::path& path, const GltfOptions& options) {
-  if (model.meshes.empty())
-    throw Error("cannot write glTF '" + path.string() + "': the model has no meshes",
-                "check the steps that produce the model");
-  for (std::size_t i = 0; i < model.meshes.size(); ++i) checkMesh(model.meshes[i], i, path);
-  const bool jpeg = options.textureFormat == "jpeg" || options.textureFormat == "jpg";
-  if (!jpeg && options.textureFormat != "png")
-    throw Error("cannot write glTF '" + path.string() + "': unknown textureFormat '" + options.textureFormat + "'",
-                "use \"png\" or \"jpeg\"");
-
-  Json accessors = Json::array(), meshes = Json::array(), nodes = Json::array(), materials = Json::array();
-  Json images = Json::array(), textures = Json::array(), sceneNodes = Json::array();
-  Layout layout;
-  std::vector<std::vector<std::uint8_t>> encoded;  // image bytes, alive until streamed
-  encoded.reserve(model.meshes.size());
-  int plainIndex = -1, buildingsIndex = -1;
-  MetadataWriter metadata;
-  bool anyFeatureIds = false;
-  const Json plain = {{"name", "default"},
-                      {"pbrMetallicRoughness", {{"baseColorFactor", {1.0, 1.0, 1.0, 1.0}}, {"metallicFactor", 0.0},
-                                                {"roughnessFactor", 1.0}}}};
-  auto accessor = [&](int view, int componentType, std::size_t count, const char* type) {
-    accessors.push_back({{"bufferView", view}, {"componentType", componentType}, {"count", count}, {"type", type}});
-    return static_cast<int>(accessors.size() - 1);
-  };
-
-  // Mesh::lines: a LINES primitive (mode 1) on the mesh's attributes, one light-red material.
-  int linesMaterial = -1;
-  auto linePrimitive = [&](const Mesh& mesh, const Json& attributes) {
-    const std::uint32_t* lx = mesh.lines.data();
-    const std::size_t nl = mesh.lines.size();
-    int acc;
-    if (mesh.vertexCount() < 65536) {
-      const int v = layout.add(nl * 2, kElementArrayBuffer, [lx, nl](Sink& s) {
-        streamConverted<std::uint16_t>(s, nl, 1, [lx](std::size_t first, std::size_t n, std::uint16_t* o) {
-          for (std::size_t i = 0; i < n; ++i) o[i] = static_cast<std::uint16_t>(lx[first + i]);
-        });
-      });
-      acc = accessor(v, kUint16, nl, "SCALAR");
-    } else {
-      acc = accessor(layout.add(nl * 4, kElementArrayBuffer, [lx, nl](Sink& s) { s.write(lx, nl * 4); }), kUint32, nl, "SCALAR");
-    }
-    if (linesMaterial < 0) {
-      Json mat = plain;
-      mat["name"] = "lines";
-      mat["pbrMetallicRoughness"]["baseColorFactor"] = {0.9, 0.2, 0.1, 1.0};
-      materials.push_back(std::move(mat));
-      linesMaterial = static_cast<int>(materials.size() - 1);
-    }
-    return Json{{"attributes", attributes}, {"indices", acc}, {"material", linesMaterial}, {"mode", 1}};
-  };
-
-  const LocalFrame& f = model.frame;
-  Extent bbox;
-  for (std::size_t mi = 0; mi < model.meshes.size(); ++mi) {
-    const Mesh& mesh = model.meshes[mi];
-    const std::size_t nv = mesh.vertexCount();
+  // One mesh: positions (east, north, up -> east, up, -north), then either a lines-only mesh
+  // or normals, uvs, indices, its material, feature ids and its lines.
+  void addMesh(const Mesh& mesh, std::size_t mi, const LocalFrame& f) {
     Json attributes = Json::object();
+    attributes["POSITION"] = positions(mesh, f);
+    if (mesh.indices.empty()) {  // lines only (e.g. contours draped on a terrain): positions and one LINES primitive
+      addNode(meshLabel(mesh, mi), Json::array({linePrimitive(mesh, attributes)}));
+      return;
+    }
+    const std::size_t nv = mesh.vertexCount();
+    if (!mesh.normals.empty()) attributes["NORMAL"] = normals(mesh);
+    if (!mesh.uvs.empty()) {
+      const float* uv = mesh.uvs.data();
+      const int view = layout_.add(nv * 8, kArrayBuffer, [uv, nv](Sink& s) { s.write(uv, nv * 8); });
+      attributes["TEXCOORD_0"] = accessor(view, kFloat, nv, "VEC2");
+    }
+    const int indices = indexAccessor(mesh.indices, nv);
+    const int material = materialOf(mesh, mi);
+    Json primitiveExt = featureIds(mesh, attributes);
+    Json primitive = {{"attributes", attributes}, {"indices", indices}, {"material", material}, {"mode", 4}};
+    if (!primitiveExt.empty()) primitive["extensions"] = std::move(primitiveExt);
+    Json primitives = Json::array({std::move(primitive)});
+    if (!mesh.lines.empty()) primitives.push_back(linePrimitive(mesh, attributes));
+    addNode(meshLabel(mesh, mi), std::move(primitives));
+  }
 
-    // Positions: (east, north, up) -> (east, up, -north). This is a rotation (determinant +1),
-    // so counter-clockwise triangles stay counter-clockwise seen from outside.
+  // The whole document, with `extras` as asset.extras and the buffer (a placeholder uri for .gltf).
+  Json document(const Json& extras) {
+    Json gltf = {{"asset", {{"version", "2.0"}, {"generator", std::string("theatergen ") + TG_VERSION}, {"extras", extras}}},
+                 {"scene", 0},
+                 {"scenes", Json::array({{{"nodes", sceneNodes_}}})},
+                 {"nodes", nodes_},
+                 {"meshes", meshes_},
+                 {"materials", materials_},
+                 {"accessors", accessors_}};
+    const bool structural = !metadata_.tables.empty();
+    if (anyFeatureIds_) {
+      Json used = Json::array({"EXT_mesh_features"});
+      if (structural) used.push_back("EXT_structural_metadata");
+      gltf["extensionsUsed"] = std::move(used);
+    }
+    if (structural) {
+      gltf["extensions"]["EXT_structural_metadata"] = {
+          {"schema", {{"id", "theatergen"}, {"classes", std::move(metadata_.classes)}}},
+          {"propertyTables", std::move(metadata_.tables)}};
+      layout_.endAlign = 8;  // EXT_structural_metadata: BIN (and JSON) chunks padded to 8 bytes
+    }
+    gltf["bufferViews"] = bufferViews();
+    if (!images_.empty()) {
+      gltf["images"] = std::move(images_);
+      gltf["textures"] = std::move(textures_);
+      gltf["samplers"] = Json::array({{{"magFilter", 9729}, {"minFilter", 9729}, {"wrapS", 33071}, {"wrapT", 33071}}});
+    }
+    // With 8-byte padding the padding is part of the buffer (so the BIN chunk is not "too big").
+    const std::size_t bufferLength = structural ? layout_.paddedSize() : layout_.size;
+    if (options_.binary) {
+      gltf["buffers"] = Json::array({{{"byteLength", bufferLength}}});
+    } else {
+      gltf["buffers"] = Json::array({{{"byteLength", bufferLength}, {"uri", kPlaceholder}}});
+    }
+    return gltf;
+  }
+
+  [[nodiscard]] const Extent& bbox() const { return bbox_; }
+  Layout& layout() { return layout_; }
+
+  static constexpr const char* kPlaceholder = "@@theatergen-buffer-data@@";
+
+ private:
+  int accessor(int view, int componentType, std::size_t count, const char* type) {
+    accessors_.push_back({{"bufferView", view}, {"componentType", componentType}, {"count", count}, {"type", type}});
+    return static_cast<int>(accessors_.size() - 1);
+  }
+
+  void addNode(const std::string& name, Json primitives) {
+    meshes_.push_back({{"name", name}, {"primitives", std::move(primitives)}});
+    nodes_.push_back({{"name", name}, {"mesh", meshes_.size() - 1}});
+    sceneNodes_.push_back(nodes_.size() - 1);
+  }
+
+  // Positions: (east, north, up) -> (east, up, -north). This is a rotation (determinant +1),
+  // so counter-clockwise triangles stay counter-clockwise seen from outside. Grows the bbox.
+  int positions(const Mesh& mesh, const LocalFrame& f) {
+    const std::size_t nv = mesh.vertexCount();
     std::array<float, 3> mn{}, mx{};
     mn.fill(std::numeric_limits<float>::infinity());
     mx.fill(-std::numeric_limits<float>::infinity());
@@ -360,136 +387,172 @@ void writeGltf(const Model& model, const std::filesystem::path& path, const Gltf
       const float c[3] = {p[3 * v], p[3 * v + 2], -p[3 * v + 1]};
       for (std::size_t k = 0; k < 3; ++k) { mn[k] = std::min(mn[k], c[k]); mx[k] = std::max(mx[k], c[k]); }
     }
-    bbox.expand(mn[0] / f.unit + f.origin[0], -mx[2] / f.unit + f.origin[1]);
-    bbox.expand(mx[0] / f.unit + f.origin[0], -mn[2] / f.unit + f.origin[1]);
-    int view = layout.add(nv * 12, kArrayBuffer, [p, nv](Sink& s) {
+    bbox_.expand(mn[0] / f.unit + f.origin[0], -mx[2] / f.unit + f.origin[1]);
+    bbox_.expand(mx[0] / f.unit + f.origin[0], -mn[2] / f.unit + f.origin[1]);
+    const int view = layout_.add(nv * 12, kArrayBuffer, [p, nv](Sink& s) {
       streamConverted<float>(s, nv, 3, [p](std::size_t first, std::size_t n, float* o) {
         for (std::size_t v = first; v < first + n; ++v, o += 3) { o[0] = p[3 * v]; o[1] = p[3 * v + 2]; o[2] = -p[3 * v + 1]; }
       });
     });
-    attributes["POSITION"] = accessor(view, kFloat, nv, "VEC3");
-    accessors.back()["min"] = {mn[0], mn[1], mn[2]};
-    accessors.back()["max"] = {mx[0], mx[1], mx[2]};
-    if (mesh.indices.empty()) {  // lines only (e.g. contours draped on a terrain): positions and one LINES primitive
-      meshes.push_back({{"name", meshLabel(mesh, mi)}, {"primitives", Json::array({linePrimitive(mesh, attributes)})}});
-      nodes.push_back({{"name", meshLabel(mesh, mi)}, {"mesh", meshes.size() - 1}});
-      sceneNodes.push_back(nodes.size() - 1);
-      continue;
-    }
+    const int acc = accessor(view, kFloat, nv, "VEC3");
+    accessors_.back()["min"] = {mn[0], mn[1], mn[2]};
+    accessors_.back()["max"] = {mx[0], mx[1], mx[2]};
+    return acc;
+  }
 
-    if (!mesh.normals.empty()) {
-      const float* q = mesh.normals.data();
-      view = layout.add(nv * 12, kArrayBuffer, [q, nv](Sink& s) {
-        streamConverted<float>(s, nv, 3, [q](std::size_t first, std::size_t n, float* o) {
-          for (std::size_t v = first; v < first + n; ++v, o += 3) {
-            float c[3] = {q[3 * v], q[3 * v + 2], -q[3 * v + 1]};
-            const float len = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
-            if (!(len > 1e-12f) || !std::isfinite(len)) {
-              c[0] = 0; c[1] = 1; c[2] = 0;  // degenerate normal: point up
-            } else if (std::fabs(len - 1.0f) > 1e-4f) {
-              for (float& x : c) x /= len;
-            }
-            o[0] = c[0]; o[1] = c[1]; o[2] = c[2];
+  // Normals, rotated as positions, unit length (degenerate ones point up).
+  int normals(const Mesh& mesh) {
+    const std::size_t nv = mesh.vertexCount();
+    const float* q = mesh.normals.data();
+    const int view = layout_.add(nv * 12, kArrayBuffer, [q, nv](Sink& s) {
+      streamConverted<float>(s, nv, 3, [q](std::size_t first, std::size_t n, float* o) {
+        for (std::size_t v = first; v < first + n; ++v, o += 3) {
+          float c[3] = {q[3 * v], q[3 * v + 2], -q[3 * v + 1]};
+          const float len = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+          if (!(len > 1e-12f) || !std::isfinite(len)) {
+            c[0] = 0; c[1] = 1; c[2] = 0;  // degenerate normal: point up
+          } else if (std::fabs(len - 1.0f) > 1e-4f) {
+            for (float& x : c) x /= len;
           }
-        });
+          o[0] = c[0]; o[1] = c[1]; o[2] = c[2];
+        }
       });
-      attributes["NORMAL"] = accessor(view, kFloat, nv, "VEC3");
-    }
+    });
+    return accessor(view, kFloat, nv, "VEC3");
+  }
 
-    if (!mesh.uvs.empty()) {
-      const float* uv = mesh.uvs.data();
-      view = layout.add(nv * 8, kArrayBuffer, [uv, nv](Sink& s) { s.write(uv, nv * 8); });
-      attributes["TEXCOORD_0"] = accessor(view, kFloat, nv, "VEC2");
-    }
-
-    const std::uint32_t* ix = mesh.indices.data();
-    const std::size_t ni = mesh.indices.size();
-    int indices;
+  // Triangle or line indices: uint16 below 65536 vertices, else uint32.
+  int indexAccessor(const std::vector<std::uint32_t>& idx, std::size_t nv) {
+    const std::uint32_t* ix = idx.data();
+    const std::size_t ni = idx.size();
     if (nv < 65536) {
-      view = layout.add(ni * 2, kElementArrayBuffer, [ix, ni](Sink& s) {
+      const int view = layout_.add(ni * 2, kElementArrayBuffer, [ix, ni](Sink& s) {
         streamConverted<std::uint16_t>(s, ni, 1, [ix](std::size_t first, std::size_t n, std::uint16_t* o) {
           for (std::size_t i = 0; i < n; ++i) o[i] = static_cast<std::uint16_t>(ix[first + i]);
         });
       });
-      indices = accessor(view, kUint16, ni, "SCALAR");
-    } else {
-      view = layout.add(ni * 4, kElementArrayBuffer, [ix, ni](Sink& s) { s.write(ix, ni * 4); });
-      indices = accessor(view, kUint32, ni, "SCALAR");
+      return accessor(view, kUint16, ni, "SCALAR");
     }
-
-    int material;
-    if (mesh.texture && !mesh.uvs.empty()) {
-      try {
-        const Image img = downsampleToFit(*mesh.texture, options.maxTextureSize);
-        encoded.push_back(jpeg ? encodeJpeg(img, options.jpegQuality) : encodePng(img));
-      } catch (const Error& e) {
-        throw Error("cannot write glTF '" + path.string() + "': texture of mesh '" + meshLabel(mesh, mi) + "': " + e.what());
-      }
-      const auto* bytes = &encoded.back();
-      view = layout.add(bytes->size(), 0, [bytes](Sink& s) { s.write(bytes->data(), bytes->size()); });
-      images.push_back({{"name", meshLabel(mesh, mi) + "_texture"}, {"mimeType", jpeg ? "image/jpeg" : "image/png"},
-                        {"bufferView", view}});
-      textures.push_back({{"sampler", 0}, {"source", images.size() - 1}});
-      Json mat = plain;
-      mat["name"] = meshLabel(mesh, mi) + "_material";
-      mat["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", textures.size() - 1}};
-      materials.push_back(std::move(mat));
-      material = static_cast<int>(materials.size() - 1);
-    } else if (mesh.role == MeshRole::Buildings) {
-      if (buildingsIndex < 0) {
-        Json mat = plain;
-        mat["name"] = "buildings";
-        mat["pbrMetallicRoughness"]["baseColorFactor"] = {0.8, 0.8, 0.78, 1.0};  // light grey
-        materials.push_back(std::move(mat));
-        buildingsIndex = static_cast<int>(materials.size() - 1);
-      }
-      material = buildingsIndex;
-    } else {
-      if (plainIndex < 0) {
-        materials.push_back(plain);
-        plainIndex = static_cast<int>(materials.size() - 1);
-      }
-      material = plainIndex;
-    }
-
-    // Feature ids (EXT_mesh_features): `_FEATURE_ID_0`, UNSIGNED_BYTE / UNSIGNED_SHORT (4-byte
-    // stride: vertex attributes are 4-byte aligned) or FLOAT above 65535, exact up to 2^24.
-    Json primitiveExt = Json::object();
-    if (!mesh.featureIds.empty()) {
-      const std::uint32_t* fid = mesh.featureIds.data();
-      const std::uint32_t top = *std::max_element(mesh.featureIds.begin(), mesh.featureIds.end());
-      const int type = top < 256 ? kUint8 : top < 65536 ? kUint16 : kFloat;
-      view = layout.add(nv * 4, kArrayBuffer, [fid, nv, type](Sink& s) {
-        streamConverted<std::uint32_t>(s, nv, 1, [fid, type](std::size_t first, std::size_t n, std::uint32_t* o) {
-          for (std::size_t i = 0; i < n; ++i) {
-            const std::uint32_t v = fid[first + i];
-            if (type == kFloat) {
-              const auto f32 = static_cast<float>(v);
-              std::memcpy(&o[i], &f32, 4);
-            } else {
-              o[i] = v;  // little-endian: the low byte / short first, zero padding after
-            }
-          }
-        });
-      });
-      const int acc = accessor(view, type, nv, "SCALAR");
-      attributes["_FEATURE_ID_0"] = acc;
-      const std::set<std::uint32_t> distinct(mesh.featureIds.begin(), mesh.featureIds.end());
-      Json fidDef = {{"featureCount", distinct.size()}, {"attribute", 0}};
-      if (mesh.table) fidDef["propertyTable"] = metadata.add(*mesh.table, layout);
-      primitiveExt["EXT_mesh_features"] = {{"featureIds", Json::array({fidDef})}};
-      anyFeatureIds = true;
-    }
-
-    Json primitive = {{"attributes", attributes}, {"indices", indices}, {"material", material}, {"mode", 4}};
-    if (!primitiveExt.empty()) primitive["extensions"] = std::move(primitiveExt);
-    Json primitives = Json::array({std::move(primitive)});
-    if (!mesh.lines.empty()) primitives.push_back(linePrimitive(mesh, attributes));
-    meshes.push_back({{"name", meshLabel(mesh, mi)}, {"primitives", std::move(primitives)}});
-    nodes.push_back({{"name", meshLabel(mesh, mi)}, {"mesh", meshes.size() - 1}});
-    sceneNodes.push_back(nodes.size() - 1);
+    return accessor(layout_.add(ni * 4, kElementArrayBuffer, [ix, ni](Sink& s) { s.write(ix, ni * 4); }), kUint32, ni, "SCALAR");
   }
 
+  // Mesh::lines: a LINES primitive (mode 1) on the mesh's attributes, one light-red material.
+  Json linePrimitive(const Mesh& mesh, const Json& attributes) {
+    const int acc = indexAccessor(mesh.lines, mesh.vertexCount());
+    if (linesMaterial_ < 0) {
+      Json mat = plainMaterial();
+      mat["name"] = "lines";
+      mat["pbrMetallicRoughness"]["baseColorFactor"] = {0.9, 0.2, 0.1, 1.0};
+      materials_.push_back(std::move(mat));
+      linesMaterial_ = static_cast<int>(materials_.size() - 1);
+    }
+    return Json{{"attributes", attributes}, {"indices", acc}, {"material", linesMaterial_}, {"mode", 1}};
+  }
+
+  static Json plainMaterial() {
+    return {{"name", "default"},
+            {"pbrMetallicRoughness", {{"baseColorFactor", {1.0, 1.0, 1.0, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}};
+  }
+
+  // The mesh's material: its texture (encoded here), the buildings' light grey, or the default.
+  int materialOf(const Mesh& mesh, std::size_t mi) {
+    if (mesh.texture && !mesh.uvs.empty()) {
+      try {
+        const Image img = downsampleToFit(*mesh.texture, options_.maxTextureSize);
+        encoded_.push_back(jpeg_ ? encodeJpeg(img, options_.jpegQuality) : encodePng(img));
+      } catch (const Error& e) {
+        throw Error("cannot write glTF '" + path_.string() + "': texture of mesh '" + meshLabel(mesh, mi) + "': " + e.what());
+      }
+      const auto* bytes = &encoded_.back();
+      const int view = layout_.add(bytes->size(), 0, [bytes](Sink& s) { s.write(bytes->data(), bytes->size()); });
+      images_.push_back({{"name", meshLabel(mesh, mi) + "_texture"}, {"mimeType", jpeg_ ? "image/jpeg" : "image/png"},
+                         {"bufferView", view}});
+      textures_.push_back({{"sampler", 0}, {"source", images_.size() - 1}});
+      Json mat = plainMaterial();
+      mat["name"] = meshLabel(mesh, mi) + "_material";
+      mat["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", textures_.size() - 1}};
+      materials_.push_back(std::move(mat));
+      return static_cast<int>(materials_.size() - 1);
+    }
+    if (mesh.role == MeshRole::Buildings) {
+      if (buildingsIndex_ < 0) {
+        Json mat = plainMaterial();
+        mat["name"] = "buildings";
+        mat["pbrMetallicRoughness"]["baseColorFactor"] = {0.8, 0.8, 0.78, 1.0};  // light grey
+        materials_.push_back(std::move(mat));
+        buildingsIndex_ = static_cast<int>(materials_.size() - 1);
+      }
+      return buildingsIndex_;
+    }
+    if (plainIndex_ < 0) {
+      materials_.push_back(plainMaterial());
+      plainIndex_ = static_cast<int>(materials_.size() - 1);
+    }
+    return plainIndex_;
+  }
+
+  // Feature ids (EXT_mesh_features): `_FEATURE_ID_0`, UNSIGNED_BYTE / UNSIGNED_SHORT (4-byte
+  // stride: vertex attributes are 4-byte aligned) or FLOAT above 65535, exact up to 2^24; the
+  // property table through EXT_structural_metadata. Returns the primitive's extensions.
+  Json featureIds(const Mesh& mesh, Json& attributes) {
+    Json primitiveExt = Json::object();
+    if (mesh.featureIds.empty()) return primitiveExt;
+    const std::size_t nv = mesh.vertexCount();
+    const std::uint32_t* fid = mesh.featureIds.data();
+    const std::uint32_t top = *std::max_element(mesh.featureIds.begin(), mesh.featureIds.end());
+    const int type = top < 256 ? kUint8 : top < 65536 ? kUint16 : kFloat;
+    const int view = layout_.add(nv * 4, kArrayBuffer, [fid, nv, type](Sink& s) {
+      streamConverted<std::uint32_t>(s, nv, 1, [fid, type](std::size_t first, std::size_t n, std::uint32_t* o) {
+        for (std::size_t i = 0; i < n; ++i) {
+          const std::uint32_t v = fid[first + i];
+          if (type == kFloat) {
+            const auto f32 = static_cast<float>(v);
+            std::memcpy(&o[i], &f32, 4);
+          } else {
+            o[i] = v;  // little-endian: the low byte / short first, zero padding after
+          }
+        }
+      });
+    });
+    attributes["_FEATURE_ID_0"] = accessor(view, type, nv, "SCALAR");
+    const std::set<std::uint32_t> distinct(mesh.featureIds.begin(), mesh.featureIds.end());
+    Json fidDef = {{"featureCount", distinct.size()}, {"attribute", 0}};
+    if (mesh.table) fidDef["propertyTable"] = metadata_.add(*mesh.table, layout_);
+    primitiveExt["EXT_mesh_features"] = {{"featureIds", Json::array({fidDef})}};
+    anyFeatureIds_ = true;
+    return primitiveExt;
+  }
+
+  Json bufferViews() const {
+    Json views = Json::array();
+    for (const auto& v : layout_.views) {
+      Json jv = {{"buffer", 0}, {"byteOffset", v.offset}, {"byteLength", v.length}};
+      if (v.target) jv["target"] = v.target;
+      views.push_back(std::move(jv));
+    }
+    // The feature id views hold 1- or 2-byte scalars in 4-byte slots.
+    for (const auto& a : accessors_)
+      if (a.contains("bufferView") && (a["componentType"] == kUint8 || a["componentType"] == kUint16) &&
+          views[a["bufferView"].get<std::size_t>()].value("target", 0) == kArrayBuffer)
+        views[a["bufferView"].get<std::size_t>()]["byteStride"] = 4;
+    return views;
+  }
+
+  const std::filesystem::path& path_;
+  const GltfOptions& options_;
+  const bool jpeg_;
+  Json accessors_ = Json::array(), meshes_ = Json::array(), nodes_ = Json::array(), materials_ = Json::array();
+  Json images_ = Json::array(), textures_ = Json::array(), sceneNodes_ = Json::array();
+  Layout layout_;
+  std::deque<std::vector<std::uint8_t>> encoded_;  // image bytes, alive (and in place) until streamed
+  int plainIndex_ = -1, buildingsIndex_ = -1, linesMaterial_ = -1;
+  MetadataWriter metadata_;
+  bool anyFeatureIds_ = false;
+  Extent bbox_;
+};
+
+// asset.extras: the georeference (CRS, origin, unit, bbox in CRS units), axes, then options.extras.
+Json assetExtras(const LocalFrame& f, const Extent& bbox, const GltfOptions& options) {
   Json extras = Json::object();
   if (!f.crs.empty()) {
     const auto code = f.crs.epsgCode();
@@ -504,86 +567,66 @@ void writeGltf(const Model& model, const std::filesystem::path& path, const Gltf
   extras["generator"] = "theatergen";
   if (options.extras.is_object())
     for (auto it = options.extras.begin(); it != options.extras.end(); ++it) extras[it.key()] = it.value();
+  return extras;
+}
 
-  Json gltf = {{"asset", {{"version", "2.0"}, {"generator", std::string("theatergen ") + TG_VERSION}, {"extras", extras}}},
-               {"scene", 0},
-               {"scenes", Json::array({{{"nodes", sceneNodes}}})},
-               {"nodes", nodes},
-               {"meshes", meshes},
-               {"materials", materials},
-               {"accessors", accessors}};
-  const bool structural = !metadata.tables.empty();
-  if (anyFeatureIds) {
-    Json used = Json::array({"EXT_mesh_features"});
-    if (structural) used.push_back("EXT_structural_metadata");
-    gltf["extensionsUsed"] = std::move(used);
-  }
-  if (structural) {
-    gltf["extensions"]["EXT_structural_metadata"] = {
-        {"schema", {{"id", "theatergen"}, {"classes", std::move(metadata.classes)}}},
-        {"propertyTables", std::move(metadata.tables)}};
-    layout.endAlign = 8;  // EXT_structural_metadata: BIN (and JSON) chunks padded to 8 bytes
-  }
-  Json views = Json::array();
-  for (const auto& v : layout.views) {
-    Json jv = {{"buffer", 0}, {"byteOffset", v.offset}, {"byteLength", v.length}};
-    if (v.target) jv["target"] = v.target;
-    views.push_back(std::move(jv));
-  }
-  // The feature id views hold 1- or 2-byte scalars in 4-byte slots.
-  for (const auto& a : accessors)
-    if (a.contains("bufferView") && (a["componentType"] == kUint8 || a["componentType"] == kUint16) &&
-        views[a["bufferView"].get<std::size_t>()].value("target", 0) == kArrayBuffer)
-      views[a["bufferView"].get<std::size_t>()]["byteStride"] = 4;
-  gltf["bufferViews"] = std::move(views);
-  if (!images.empty()) {
-    gltf["images"] = std::move(images);
-    gltf["textures"] = std::move(textures);
-    gltf["samplers"] = Json::array({{{"magFilter", 9729}, {"minFilter", 9729}, {"wrapS", 33071}, {"wrapT", 33071}}});
-  }
-  static const std::string placeholder = "@@theatergen-buffer-data@@";
-  // With 8-byte padding the padding is part of the buffer (so the BIN chunk is not "too big").
-  const std::size_t bufferLength = structural ? layout.paddedSize() : layout.size;
-  if (options.binary) {
-    gltf["buffers"] = Json::array({{{"byteLength", bufferLength}}});
-  } else {
-    gltf["buffers"] = Json::array({{{"byteLength", bufferLength}, {"uri", placeholder}}});
-  }
+// GLB: 12-byte header, the JSON chunk padded with spaces, the BIN chunk streamed from the meshes.
+void writeGlb(std::ostream& out, const Json& gltf, Layout& layout, const std::filesystem::path& path) {
+  std::string json = gltf.dump();
+  while (json.size() % layout.endAlign) json.push_back(' ');
+  const std::size_t bin = layout.paddedSize();
+  const std::size_t total = 12 + 8 + json.size() + 8 + bin;
+  if (total > std::numeric_limits<std::uint32_t>::max())
+    throw Error("cannot write glTF '" + path.string() + "': the model needs " + std::to_string(total / 1000000) +
+                " MB, over the 4 GB limit of GLB", "split the model, or use coarser terrain");
+  auto u32 = [&](std::size_t v) {
+    const auto x = static_cast<std::uint32_t>(v);
+    out.write(reinterpret_cast<const char*>(&x), 4);  // GLB is little-endian, as is every target
+  };
+  out.write("glTF", 4);
+  u32(2);
+  u32(total);
+  u32(json.size());
+  u32(0x4E4F534Au);  // "JSON"
+  out.write(json.data(), static_cast<std::streamsize>(json.size()));
+  u32(bin);
+  u32(0x004E4942u);  // "BIN\0"
+  Sink sink(out, false);
+  layout.stream(sink);
+}
 
+// .gltf: the JSON with the buffer streamed as base64 into a data: URI where the placeholder is.
+void writeGltfJson(std::ostream& out, const Json& gltf, Layout& layout) {
+  const std::string placeholder = GltfBuilder::kPlaceholder;
+  const std::string json = gltf.dump(1);
+  const std::size_t at = json.find(placeholder);
+  out.write(json.data(), static_cast<std::streamsize>(at));
+  out << "data:application/octet-stream;base64,";
+  Sink sink(out, true);
+  layout.stream(sink);
+  sink.finish();
+  out.write(json.data() + at + placeholder.size(), static_cast<std::streamsize>(json.size() - at - placeholder.size()));
+}
+
+}  // namespace
+
+void writeGltf(const Model& model, const std::filesystem::path& path, const GltfOptions& options) {
+  if (model.meshes.empty())
+    throw Error("cannot write glTF '" + path.string() + "': the model has no meshes",
+                "check the steps that produce the model");
+  for (std::size_t i = 0; i < model.meshes.size(); ++i) checkMesh(model.meshes[i], i, path);
+  const bool jpeg = options.textureFormat == "jpeg" || options.textureFormat == "jpg";
+  if (!jpeg && options.textureFormat != "png")
+    throw Error("cannot write glTF '" + path.string() + "': unknown textureFormat '" + options.textureFormat + "'",
+                "use \"png\" or \"jpeg\"");
+  GltfBuilder builder(path, options, jpeg);
+  for (std::size_t mi = 0; mi < model.meshes.size(); ++mi) builder.addMesh(model.meshes[mi], mi, model.frame);
+  const Json gltf = builder.document(assetExtras(model.frame, builder.bbox(), options));
   AtomicFile file(path);
-  std::ostream& out = file.stream();
-  if (options.binary) {
-    std::string json = gltf.dump();
-    while (json.size() % layout.endAlign) json.push_back(' ');
-    const std::size_t bin = layout.paddedSize();
-    const std::size_t total = 12 + 8 + json.size() + 8 + bin;
-    if (total > std::numeric_limits<std::uint32_t>::max())
-      throw Error("cannot write glTF '" + path.string() + "': the model needs " + std::to_string(total / 1000000) +
-                  " MB, over the 4 GB limit of GLB", "split the model, or use coarser terrain");
-    auto u32 = [&](std::size_t v) {
-      const auto x = static_cast<std::uint32_t>(v);
-      out.write(reinterpret_cast<const char*>(&x), 4);  // GLB is little-endian, as is every target
-    };
-    out.write("glTF", 4);
-    u32(2);
-    u32(total);
-    u32(json.size());
-    u32(0x4E4F534Au);  // "JSON"
-    out.write(json.data(), static_cast<std::streamsize>(json.size()));
-    u32(bin);
-    u32(0x004E4942u);  // "BIN\0"
-    Sink sink(out, false);
-    layout.stream(sink);
-  } else {
-    const std::string json = gltf.dump(1);
-    const std::size_t at = json.find(placeholder);
-    out.write(json.data(), static_cast<std::streamsize>(at));
-    out << "data:application/octet-stream;base64,";
-    Sink sink(out, true);
-    layout.stream(sink);
-    sink.finish();
-    out.write(json.data() + at + placeholder.size(), static_cast<std::streamsize>(json.size() - at - placeholder.size()));
-  }
+  if (options.binary)
+    writeGlb(file.stream(), gltf, builder.layout(), path);
+  else
+    writeGltfJson(file.stream(), gltf, builder.layout());
   file.commit();
 }
 
