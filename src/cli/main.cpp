@@ -59,6 +59,186 @@ void writeText(const fs::path& path, const std::string& text) {
 
 }  // namespace
 
+namespace {
+
+// The operations and output formats, for the help's footer.
+std::string helpFooter(const App& app) {
+  std::string s = "\nOperations (use `theatergen ops NAME` for arguments):\n";
+  for (const auto& d : app.operations().all()) {
+    s += "  " + d.signature.name + "  " + d.signature.description + "\n";
+    if (const fs::path p = app.pluginOf(d.signature.name); !p.empty()) s += "      (plugin: " + p.string() + ")\n";
+  }
+  s += "\nOutput formats:\n";
+  for (const auto& o : app.catalog().outputs) s += "  " + o.format + " (" + join(o.extensions, ", ") + ")  " + o.description + "\n";
+  return s;
+}
+
+// Every option of every subcommand, and the subcommands (set when given).
+struct Command {
+  CLI::App *check = nullptr, *build = nullptr, *graph = nullptr, *ops = nullptr, *synth = nullptr, *schema = nullptr,
+           *docs = nullptr, *view = nullptr;
+  std::vector<std::string> pluginDirsGiven;  // read before parsing (pluginArgs); declared so CLI11 accepts it
+  std::string file, outDir, graphFormat = "text", opName, schemaOut, docsOut = "docs";
+  std::vector<std::string> vars;
+  bool noProbe = false, allowExec = false, noBuildCache = false, noProgress = false;
+  std::string reportFile, cacheDir, buildCacheDir;
+  App::BuildOptions buildOptions;
+  RegionOptions region;
+  std::string synthDir;
+  double heightM = 0;
+  ViewOptions viewOptions;
+  std::string viewPath, viewCesium;
+};
+
+void addCheckAndBuild(CLI::App& cli, Command& c) {
+  c.check = cli.add_subcommand("check", "Validate a description: every problem, with its JSON pointer and id; exit 1 on errors");
+  c.check->add_option("FILE", c.file, "description file (.json)")->required();
+  c.check->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
+  c.check->add_flag("--no-probe", c.noProbe, "do not open source files (skip extent checks)");
+
+  auto* build = c.build = cli.add_subcommand("build", "Build every output of a description");
+  build->add_option("FILE", c.file, "description file (.json)")->required();
+  build->add_option("-o,--output", c.outDir, "folder for relative output files (default: the description's folder)");
+  build->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
+  build->add_option("--report", c.reportFile, "also write the build report as JSON to this file");
+  build->add_flag("--allow-exec", c.allowExec,
+                  "let external process blocks run any program (else only those in allow_exec of ~/.config/theatergen/config.json)");
+  c.check->add_flag("--allow-exec", c.allowExec, "check as if processes were allowed (no warning for them)");
+  build->add_option("--cache", c.cacheDir, "download cache of geoserver sources (default: $XDG_CACHE_HOME/theatergen or ~/.cache/theatergen)");
+  build->add_flag("--offline", c.buildOptions.remote.offline, "contact no server: geoserver sources are read from the download cache only");
+  build->add_option("--cache-dir", c.buildCacheDir,
+                    "incremental-build cache: reused data nodes and outputs (default: <output folder>/.theatergen-cache; docs/incremental.md)");
+  build->add_flag("--no-cache", c.noBuildCache, "rebuild everything; neither read nor write the incremental-build cache");
+  build->add_option("--threads", c.buildOptions.threads, "worker threads of tiled outputs (0 = every core)")->check(CLI::Range(0, 1024))->capture_default_str();
+  build->add_flag("--no-progress", c.noProgress, "no progress output for tiled outputs");
+}
+
+void addOthers(CLI::App& cli, Command& c) {
+  c.graph = cli.add_subcommand("graph", "Print the data DAG (lineage) of a description");
+  c.graph->add_option("FILE", c.file, "description file (.json)")->required();
+  c.graph->add_option("--format", c.graphFormat, "text (tree per output) or dot (Graphviz)")->check(CLI::IsMember({"text", "dot"}));
+  c.graph->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
+
+  c.ops = cli.add_subcommand("ops", "List operations and their arguments");
+  c.ops->add_option("NAME", c.opName, "one operation");
+
+  auto* synth = c.synth = cli.add_subcommand("synth", "Generate the deterministic synthetic region (DEM, orthophoto, buildings, roads, LAS)");
+  RegionOptions& region = c.region;
+  synth->add_option("DIR", c.synthDir, "output folder")->required();
+  synth->add_option("--size", region.width, "east-west size in metres")->capture_default_str();
+  synth->add_option("--height", c.heightM, "north-south size in metres (default: same as --size)");
+  synth->add_option("--resolution", region.resolution, "DEM cell size in metres")->capture_default_str();
+  synth->add_option("--ortho-resolution", region.orthoResolution, "orthophoto pixel size in metres")->capture_default_str();
+  synth->add_option("--seed", region.seed, "random seed (same seed, same files)")->capture_default_str();
+  synth->add_option("--las-density", region.lasDensity, "LAS points per square metre (0: no LAS)")->capture_default_str();
+  synth->add_option("--crs", region.crs, "projected CRS of the region")->capture_default_str();
+  synth->add_option("--x0", region.x0, "west edge (CRS units)")->capture_default_str();
+  synth->add_option("--y0", region.y0, "south edge (CRS units)")->capture_default_str();
+
+  c.schema = cli.add_subcommand("schema", "Print the JSON Schema of the description language (for editors)");
+  c.schema->add_option("-o,--output", c.schemaOut, "write to this file instead of stdout");
+
+  c.docs = cli.add_subcommand("docs", "Write docs/operations.md from the operation declarations");
+  c.docs->add_option("-o,--output", c.docsOut, "folder")->capture_default_str();
+
+  auto* view = c.view = cli.add_subcommand("view", "Serve an output folder (tileset.json or GLB files) on 127.0.0.1 with a CesiumJS globe page");
+  view->add_option("PATH", c.viewPath, "output folder, tileset.json or .glb")->required();
+  view->add_option("--port", c.viewOptions.port, "TCP port (0: any free port; the URL printed says which)")->capture_default_str();
+  view->add_option("--host", c.viewOptions.host, "address to listen on (keep the loopback unless you mean to share it)")->capture_default_str();
+  view->add_option("--cesium", c.viewCesium, "CesiumJS Build/Cesium folder (default: tools/node_modules/cesium/Build/Cesium, $THEATERGEN_CESIUM)");
+}
+
+int runCheck(const App& app, const Command& c) {
+  Diagnostics d;
+  app.check(c.file, parseVars(c.vars), d, !c.noProbe);
+  printDiagnostics(d);
+  if (d.hasErrors()) {
+    std::cerr << c.file << ": " << d.errorCount() << " error(s)\n";
+    return 1;
+  }
+  std::cout << c.file << ": ok\n";
+  return 0;
+}
+
+int runBuild(const App& app, Command& c) {
+  Diagnostics d;
+  try {
+    c.buildOptions.remote.cacheDir = c.cacheDir;
+    c.buildOptions.incremental = !c.noBuildCache;
+    c.buildOptions.cacheDir = c.buildCacheDir;
+    if (!c.noProgress) c.buildOptions.progress = TileProgressPrinter();
+    const auto report = app.build(c.file, c.outDir, parseVars(c.vars), d, c.buildOptions);
+    printDiagnostics(d);
+    std::cout << "built " << c.file << "\n" << report.toText();
+    if (!c.reportFile.empty()) writeText(c.reportFile, report.toJson().dump(2) + "\n");
+    return 0;
+  } catch (const Error& e) {
+    printDiagnostics(d);
+    printDiagnostics(e.diagnostics());
+    std::cerr << "build failed: " << e.diagnostics().errorCount() << " error(s); no output was left incomplete\n";
+    return 1;
+  }
+}
+
+int runGraph(const App& app, const Command& c) {
+  Diagnostics d;
+  const Scene scene = app.check(c.file, parseVars(c.vars), d, false);
+  if (d.hasErrors()) {
+    printDiagnostics(d);
+    return 1;
+  }
+  const DataGraph g = DataGraph::fromScene(scene, app.catalog());
+  std::cout << (c.graphFormat == "dot" ? g.toDot() : g.toText());
+  return 0;
+}
+
+int runSynth(Command& c) {
+  RegionOptions& region = c.region;
+  region.height = c.heightM > 0 ? c.heightM : region.width;
+  const RegionFiles files = generateRegion(region, c.synthDir);
+  std::cout << "synthetic region (" << region.width << " m x " << region.height << " m, " << region.resolution << " m, " << region.crs
+            << ") written to " << fs::absolute(c.synthDir).string() << "\n";
+  for (const auto& p : {files.dem, files.ortho, files.buildings, files.roads, files.las})
+    if (!p.empty()) std::cout << "  " << p.string() << "\n";
+  return 0;
+}
+
+// Runs the subcommand given.
+int run(App& app, Command& c) {
+  app.setAllowExec(c.allowExec);
+  if (*c.check) return runCheck(app, c);
+  if (*c.build) return runBuild(app, c);
+  if (*c.view) {
+    c.viewOptions.path = c.viewPath;
+    c.viewOptions.cesiumDir = c.viewCesium;
+    const std::string path = c.viewPath;
+    c.viewOptions.onListening = [path](const std::string& url) {
+      std::cout << "serving " << fs::absolute(path).lexically_normal().string() << " at " << url << " (Ctrl-C to stop)" << std::endl;
+    };
+    serveView(c.viewOptions);
+    return 0;
+  }
+  if (*c.graph) return runGraph(app, c);
+  if (*c.ops) {
+    std::cout << app.operationsHelp(c.opName);
+    return 0;
+  }
+  if (*c.synth) return runSynth(c);
+  if (*c.schema) {
+    const std::string text = sceneSchema(app.catalog()).dump(2) + "\n";
+    if (c.schemaOut.empty()) std::cout << text;
+    else writeText(c.schemaOut, text);
+    return 0;
+  }
+  if (*c.docs) {
+    writeText(fs::path(c.docsOut) / "operations.md", app.operationsMarkdown());
+    std::cout << "wrote " << (fs::path(c.docsOut) / "operations.md").string() << "\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   try {
     App app;
@@ -71,166 +251,14 @@ int main(int argc, char** argv) {
     CLI::App cli{"theatergen: simulation-ready 3D operational theaters from one JSON description"};
     cli.require_subcommand(1);
     cli.fallthrough();
-    std::vector<std::string> pluginDirsGiven;  // read above (pluginArgs); declared so CLI11 accepts it
-    cli.add_option("--plugins", pluginDirsGiven,
+    Command c;
+    cli.add_option("--plugins", c.pluginDirsGiven,
                    "folder of plugins to load (repeatable; also $THEATERGEN_PLUGIN_PATH, default <exe dir>/../lib/theatergen/plugins)");
-    cli.footer("\nOperations (use `theatergen ops NAME` for arguments):\n" + [&] {
-      std::string s;
-      for (const auto& d : app.operations().all()) {
-        s += "  " + d.signature.name + "  " + d.signature.description + "\n";
-        if (const fs::path p = app.pluginOf(d.signature.name); !p.empty()) s += "      (plugin: " + p.string() + ")\n";
-      }
-      s += "\nOutput formats:\n";
-      for (const auto& o : app.catalog().outputs) s += "  " + o.format + " (" + join(o.extensions, ", ") + ")  " + o.description + "\n";
-      return s;
-    }());
-
-    std::string file, outDir, graphFormat = "text", opName, schemaOut, docsOut = "docs";
-    std::vector<std::string> vars;
-    bool noProbe = false;
-
-    auto* check = cli.add_subcommand("check", "Validate a description: every problem, with its JSON pointer and id; exit 1 on errors");
-    check->add_option("FILE", file, "description file (.json)")->required();
-    check->add_option("--var", vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
-    check->add_flag("--no-probe", noProbe, "do not open source files (skip extent checks)");
-
-    auto* build = cli.add_subcommand("build", "Build every output of a description");
-    build->add_option("FILE", file, "description file (.json)")->required();
-    build->add_option("-o,--output", outDir, "folder for relative output files (default: the description's folder)");
-    build->add_option("--var", vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
-    std::string reportFile;
-    build->add_option("--report", reportFile, "also write the build report as JSON to this file");
-    bool allowExec = false;
-    build->add_flag("--allow-exec", allowExec,
-                    "let external process blocks run any program (else only those in allow_exec of ~/.config/theatergen/config.json)");
-    check->add_flag("--allow-exec", allowExec, "check as if processes were allowed (no warning for them)");
-    App::BuildOptions buildOptions;
-    std::string cacheDir;
-    build->add_option("--cache", cacheDir, "download cache of geoserver sources (default: $XDG_CACHE_HOME/theatergen or ~/.cache/theatergen)");
-    build->add_flag("--offline", buildOptions.remote.offline, "contact no server: geoserver sources are read from the download cache only");
-    std::string buildCacheDir;
-    build->add_option("--cache-dir", buildCacheDir,
-                      "incremental-build cache: reused data nodes and outputs (default: <output folder>/.theatergen-cache; docs/incremental.md)");
-    bool noBuildCache = false;
-    build->add_flag("--no-cache", noBuildCache, "rebuild everything; neither read nor write the incremental-build cache");
-    build->add_option("--threads", buildOptions.threads, "worker threads of tiled outputs (0 = every core)")->check(CLI::Range(0, 1024))->capture_default_str();
-    bool noProgress = false;
-    build->add_flag("--no-progress", noProgress, "no progress output for tiled outputs");
-
-    auto* graph = cli.add_subcommand("graph", "Print the data DAG (lineage) of a description");
-    graph->add_option("FILE", file, "description file (.json)")->required();
-    graph->add_option("--format", graphFormat, "text (tree per output) or dot (Graphviz)")->check(CLI::IsMember({"text", "dot"}));
-    graph->add_option("--var", vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
-
-    auto* ops = cli.add_subcommand("ops", "List operations and their arguments");
-    ops->add_option("NAME", opName, "one operation");
-
-    RegionOptions region;
-    std::string synthDir;
-    auto* synth = cli.add_subcommand("synth", "Generate the deterministic synthetic region (DEM, orthophoto, buildings, roads, LAS)");
-    synth->add_option("DIR", synthDir, "output folder")->required();
-    synth->add_option("--size", region.width, "east-west size in metres")->capture_default_str();
-    double heightM = 0;
-    synth->add_option("--height", heightM, "north-south size in metres (default: same as --size)");
-    synth->add_option("--resolution", region.resolution, "DEM cell size in metres")->capture_default_str();
-    synth->add_option("--ortho-resolution", region.orthoResolution, "orthophoto pixel size in metres")->capture_default_str();
-    synth->add_option("--seed", region.seed, "random seed (same seed, same files)")->capture_default_str();
-    synth->add_option("--las-density", region.lasDensity, "LAS points per square metre (0: no LAS)")->capture_default_str();
-    synth->add_option("--crs", region.crs, "projected CRS of the region")->capture_default_str();
-    synth->add_option("--x0", region.x0, "west edge (CRS units)")->capture_default_str();
-    synth->add_option("--y0", region.y0, "south edge (CRS units)")->capture_default_str();
-
-    auto* schema = cli.add_subcommand("schema", "Print the JSON Schema of the description language (for editors)");
-    schema->add_option("-o,--output", schemaOut, "write to this file instead of stdout");
-
-    auto* docs = cli.add_subcommand("docs", "Write docs/operations.md from the operation declarations");
-    docs->add_option("-o,--output", docsOut, "folder")->capture_default_str();
-
-    ViewOptions viewOptions;
-    std::string viewPath, viewCesium;
-    auto* view = cli.add_subcommand("view", "Serve an output folder (tileset.json or GLB files) on 127.0.0.1 with a CesiumJS globe page");
-    view->add_option("PATH", viewPath, "output folder, tileset.json or .glb")->required();
-    view->add_option("--port", viewOptions.port, "TCP port (0: any free port; the URL printed says which)")->capture_default_str();
-    view->add_option("--host", viewOptions.host, "address to listen on (keep the loopback unless you mean to share it)")->capture_default_str();
-    view->add_option("--cesium", viewCesium, "CesiumJS Build/Cesium folder (default: tools/node_modules/cesium/Build/Cesium, $THEATERGEN_CESIUM)");
-
+    cli.footer(helpFooter(app));
+    addCheckAndBuild(cli, c);
+    addOthers(cli, c);
     CLI11_PARSE(cli, argc, argv);
-    app.setAllowExec(allowExec);
-
-    if (*check) {
-      Diagnostics d;
-      app.check(file, parseVars(vars), d, !noProbe);
-      printDiagnostics(d);
-      if (d.hasErrors()) {
-        std::cerr << file << ": " << d.errorCount() << " error(s)\n";
-        return 1;
-      }
-      std::cout << file << ": ok\n";
-      return 0;
-    }
-    if (*build) {
-      Diagnostics d;
-      try {
-        buildOptions.remote.cacheDir = cacheDir;
-        buildOptions.incremental = !noBuildCache;
-        buildOptions.cacheDir = buildCacheDir;
-        if (!noProgress) buildOptions.progress = TileProgressPrinter();
-        const auto report = app.build(file, outDir, parseVars(vars), d, buildOptions);
-        printDiagnostics(d);
-        std::cout << "built " << file << "\n" << report.toText();
-        if (!reportFile.empty()) writeText(reportFile, report.toJson().dump(2) + "\n");
-        return 0;
-      } catch (const Error& e) {
-        printDiagnostics(d);
-        printDiagnostics(e.diagnostics());
-        std::cerr << "build failed: " << e.diagnostics().errorCount() << " error(s); no output was left incomplete\n";
-        return 1;
-      }
-    }
-    if (*view) {
-      viewOptions.path = viewPath;
-      viewOptions.cesiumDir = viewCesium;
-      viewOptions.onListening = [&](const std::string& url) {
-        std::cout << "serving " << fs::absolute(viewPath).lexically_normal().string() << " at " << url << " (Ctrl-C to stop)" << std::endl;
-      };
-      serveView(viewOptions);
-      return 0;
-    }
-    if (*graph) {
-      Diagnostics d;
-      const Scene scene = app.check(file, parseVars(vars), d, false);
-      if (d.hasErrors()) {
-        printDiagnostics(d);
-        return 1;
-      }
-      const DataGraph g = DataGraph::fromScene(scene, app.catalog());
-      std::cout << (graphFormat == "dot" ? g.toDot() : g.toText());
-      return 0;
-    }
-    if (*ops) {
-      std::cout << app.operationsHelp(opName);
-      return 0;
-    }
-    if (*synth) {
-      region.height = heightM > 0 ? heightM : region.width;
-      const RegionFiles files = generateRegion(region, synthDir);
-      std::cout << "synthetic region (" << region.width << " m x " << region.height << " m, " << region.resolution
-                << " m, " << region.crs << ") written to " << fs::absolute(synthDir).string() << "\n";
-      for (const auto& p : {files.dem, files.ortho, files.buildings, files.roads, files.las})
-        if (!p.empty()) std::cout << "  " << p.string() << "\n";
-      return 0;
-    }
-    if (*schema) {
-      const std::string text = sceneSchema(app.catalog()).dump(2) + "\n";
-      if (schemaOut.empty()) std::cout << text;
-      else writeText(schemaOut, text);
-      return 0;
-    }
-    if (*docs) {
-      writeText(fs::path(docsOut) / "operations.md", app.operationsMarkdown());
-      std::cout << "wrote " << (fs::path(docsOut) / "operations.md").string() << "\n";
-      return 0;
-    }
+    return run(app, c);
   } catch (const Error& e) {
     for (const auto& item : e.diagnostics().items()) std::cerr << item.format() << "\n";
     return 1;
@@ -238,5 +266,4 @@ int main(int argc, char** argv) {
     std::cerr << "theatergen: internal error: " << e.what() << "\n";
     return 2;
   }
-  return 0;
 }

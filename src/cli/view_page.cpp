@@ -4,8 +4,10 @@
 
 namespace tg {
 
-const char* viewPageHtml() {
-  return R"HTML(<!DOCTYPE html>
+namespace {
+
+// The page (data, not code: the function below only hands it out).
+constexpr const char kViewPage[] = R"HTML(<!DOCTYPE html>
 <html lang="en">
 <head>
 <meta charset="utf-8">
@@ -154,6 +156,9 @@ main().catch(e => { tg.errors.push("main: " + String(e && e.message || e)); tg.r
 </body>
 </html>
 )HTML";
-}
+
+}  // namespace
+
+const char* viewPageHtml() { return kViewPage; }
 
 }  // namespace tg
