@@ -31,3 +31,8 @@ add_subdirectory(terrain)
 add_subdirectory(export)
 add_subdirectory(synth)
 add_subdirectory(cli)
+
+# The architecture's size limits (docs/architecture.md): no function in src/ over 150 lines, no
+# file over 800 (tools/source_sizes.py lists the offenders).
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME SourceSizes COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/source_sizes.py ${PROJECT_SOURCE_DIR}/src)

@@ -38,7 +38,7 @@ OutputSignature gltfSignature() {
   gltf.extensions = {".glb", ".gltf"};
   gltf.constraints = {
       option("max_triangles", OptionType::Integer, "largest triangle count of the file; terrains are re-meshed adaptively to fit (0 = unlimited)").def(0).range(0.0, 4.0e9),
-      option("max_error", OptionType::Number, "largest vertical error of re-meshed terrain vs its elevation raster (0 = exact / not re-meshed)").def(0.0).range(0.0, std::nullopt).unit("m"),
+      option("max_error", OptionType::Number, "bound of the terrains this output re-meshes from their elevation raster: an adaptive terrain measured above it is re-meshed to it (0 = no bound: terrains are re-meshed only to meet max_triangles)").def(0.0).range(0.0, std::nullopt).unit("m"),
   };
   // Images listed in "data" are draped on the terrain of the models listed with them (paper 4.1 c).
   for (auto& o : textureOptionSpecs()) gltf.constraints.push_back(std::move(o));
