@@ -29,6 +29,7 @@ add_subdirectory(graph)
 add_subdirectory(ops)
 add_subdirectory(terrain)
 add_subdirectory(export)
+add_subdirectory(outputs)
 add_subdirectory(synth)
 add_subdirectory(cli)
 

@@ -29,6 +29,11 @@ App::App() {
   catalog_.probe = [](const SourceDecl& s) { return probeSource(s); };
 }
 
+void App::addOutputFormat(OutputFormatDef def) {
+  outputs_.add(std::move(def));
+  catalog_.outputs = outputs_.signatures();
+}
+
 void App::loadPlugins(const std::vector<fs::path>& dirs, const std::vector<fs::path>& explicitDirs, Diagnostics& diags) {
   for (auto& p : tg::loadPlugins(dirs, explicitDirs, ops_, diags)) plugins_.push_back(std::move(p));
   catalog_.operations = ops_.signatures();

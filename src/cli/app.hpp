@@ -24,6 +24,9 @@ class App {
   App();  // registers every operation and output format
   [[nodiscard]] const OperationRegistry& operations() const { return ops_; }
   [[nodiscard]] const OutputRegistry& outputs() const { return outputs_; }
+  // Adds an output format (outputs/output.hpp) beside the built-in ones: validation, help, docs
+  // and the schema then know it, and build() dispatches to it. Call before check/build.
+  void addOutputFormat(OutputFormatDef def);
   [[nodiscard]] const Catalog& catalog() const { return catalog_; }
 
   // Parses and validates; all problems go to `diags`. probe=false skips reading source metadata.
