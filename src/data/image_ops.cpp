@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #include "core/diagnostics.hpp"
@@ -53,6 +54,26 @@ Image downsampleToFit(const Image& image, int maxSize) {
       const std::size_t o = (static_cast<std::size_t>(oy) * static_cast<std::size_t>(nw) + static_cast<std::size_t>(ox)) * ch;
       for (std::size_t c = 0; c < ch; ++c) out.pixels[o + c] = static_cast<std::uint8_t>(std::lround(acc[c] / n));
     }
+  }
+  return out;
+}
+
+Image cropImage(const Image& img, int c0, int r0, int w, int h) {
+  Image out;
+  out.georeferenced = img.georeferenced;
+  out.crs = img.crs;
+  out.channels = img.channels;
+  out.grid = img.grid;
+  out.grid.width = w;
+  out.grid.height = h;
+  out.grid.x0 = img.grid.x0 + c0 * img.grid.dx;
+  out.grid.y0 = img.grid.y0 + r0 * img.grid.dy;
+  const auto ch = static_cast<std::size_t>(img.channels);
+  const auto rowBytes = static_cast<std::size_t>(w) * ch;
+  out.pixels.resize(rowBytes * static_cast<std::size_t>(h));
+  for (int r = 0; r < h; ++r) {
+    const std::size_t src = (static_cast<std::size_t>(r0 + r) * static_cast<std::size_t>(img.grid.width) + static_cast<std::size_t>(c0)) * ch;
+    std::memcpy(out.pixels.data() + static_cast<std::size_t>(r) * rowBytes, img.pixels.data() + src, rowBytes);
   }
   return out;
 }

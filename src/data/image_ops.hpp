@@ -12,4 +12,7 @@ void checkImage(const Image& image);
 // less = no limit). Returns a copy of the pixels unchanged when it already fits.
 Image downsampleToFit(const Image& image, int maxSize);
 
+// The w x h pixels of `img` from column c0, row r0 (inside the image), georeference moved with them.
+Image cropImage(const Image& img, int c0, int r0, int w, int h);
+
 }  // namespace tg
