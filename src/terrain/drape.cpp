@@ -1,6 +1,6 @@
 // Draping an image on terrain meshes by georeferencing (paper section 4.1 step "c"; replaces the
 // 0..1 stretching of thesis 5.1). See drape.hpp for the behaviour.
-#include "ops/drape.hpp"
+#include "terrain/drape.hpp"
 
 #include <algorithm>
 #include <array>
@@ -10,7 +10,7 @@
 #include <unordered_map>
 
 #include "core/diagnostics.hpp"
-#include "export/image_encode.hpp"
+#include "data/image_ops.hpp"
 #include "geo/crs.hpp"
 
 namespace tg {
@@ -190,26 +190,6 @@ struct Part {
     }
   }
 };
-
-Image cropImage(const Image& img, int c0, int r0, int w, int h) {
-  Image out;
-  out.georeferenced = img.georeferenced;
-  out.crs = img.crs;
-  out.channels = img.channels;
-  out.grid = img.grid;
-  out.grid.width = w;
-  out.grid.height = h;
-  out.grid.x0 = img.grid.x0 + c0 * img.grid.dx;
-  out.grid.y0 = img.grid.y0 + r0 * img.grid.dy;
-  const auto ch = static_cast<std::size_t>(img.channels);
-  const auto rowBytes = static_cast<std::size_t>(w) * ch;
-  out.pixels.resize(rowBytes * static_cast<std::size_t>(h));
-  for (int r = 0; r < h; ++r) {
-    const std::size_t src = (static_cast<std::size_t>(r0 + r) * static_cast<std::size_t>(img.grid.width) + static_cast<std::size_t>(c0)) * ch;
-    std::memcpy(out.pixels.data() + static_cast<std::size_t>(r) * rowBytes, img.pixels.data() + src, rowBytes);
-  }
-  return out;
-}
 
 }  // namespace
 
