@@ -110,10 +110,13 @@ struct LayerState {
   bool skip = false;          // the "where" filter does not apply to this layer
 };
 
-}  // namespace
+// Why "where" fits no layer (the last layer that refused it), reported when it fits none.
+struct WhereFailure {
+  std::string message, hint;
+};
 
-FeatureSet readFeatures(OpenedSource& src, const ReadRequest& req) {
-  GDALDataset& ds = *src.ds;
+// The layers to read: the one named in "layer" (else an error suggesting a name), or all.
+std::vector<OGRLayer*> selectLayers(GDALDataset& ds, const ReadRequest& req) {
   std::vector<OGRLayer*> layers;
   if (req.args.has("layer")) {
     const std::string name = req.args.string("layer");
@@ -127,12 +130,12 @@ FeatureSet readFeatures(OpenedSource& src, const ReadRequest& req) {
   } else {
     for (int i = 0; i < ds.GetLayerCount(); ++i) layers.push_back(ds.GetLayer(i));
   }
+  return layers;
+}
 
-  FeatureSet out;
-  out.crs = req.target;
-  out.layer = layers.size() == 1 ? std::string(layers[0]->GetName()) : std::filesystem::path(src.path).stem().string();
-
-  // Fields: the union over the layers (Integer + Real -> Real, other clashes -> String).
+// The output fields: the union over the layers (Integer + Real -> Real, other clashes -> String).
+// One state per layer, with its field map.
+std::vector<LayerState> unionFields(const std::vector<OGRLayer*>& layers, FeatureSet& out) {
   std::vector<LayerState> states;
   for (OGRLayer* l : layers) {
     LayerState st;
@@ -155,113 +158,166 @@ FeatureSet readFeatures(OpenedSource& src, const ReadRequest& req) {
     }
     states.push_back(std::move(st));
   }
-  int layerField = -1;
-  if (layers.size() > 1) {
-    out.fields.push_back(Field{Field::Type::String, "_layer"});
-    layerField = static_cast<int>(out.fields.size()) - 1;
+  return states;
+}
+
+// The layer's CRS (the source's declared one, else the layer's own), its axis order, and the
+// transformation into `target` when they differ.
+Crs layerCrs(LayerState& st, const OpenedSource& src, const ReadRequest& req, const Crs& target) {
+  const OGRSpatialReference* srs = st.layer->GetSpatialRef();
+  Crs crs = src.crs;
+  if (!src.crsDeclared && srs) {
+    try {
+      crs = crsFromSrs(srs);
+    } catch (const Error& e) {
+      fail(req, "layer '" + st.name + "' has a CRS PROJ cannot read: " + e.what(), "declare \"crs\" on the source");
+    }
+    st.conv.swap = dataIsNorthFirst(*srs);
   }
+  if (!target.empty() && crs.empty())
+    fail(req, "layer '" + st.name + "' has no CRS, so it cannot be read in " + target.name(), "declare \"crs\" on the source");
+  if (!target.empty() && !crs.equivalentTo(target)) st.toTarget = std::make_unique<Transformer>(crs, target);
+  return crs;
+}
 
-  GdalErrorCapture cap;
-  std::string whereError, whereHint;
-  Extent layersExtent;  // in the output CRS, when the drivers know it cheaply
+// Sets "where" (OGR SQL) as the layer's attribute filter, or clears it. False when the layer
+// refuses it (`failure` says why): an error when it is the only layer, else the layer is skipped.
+bool applyWhere(LayerState& st, const ReadRequest& req, bool onlyLayer, GdalErrorCapture& cap, WhereFailure& failure) {
+  OGRLayer* l = st.layer;
+  cap.clear();
+  if (!req.args.has("where")) {
+    l->SetAttributeFilter(nullptr);
+    return true;
+  }
+  const std::string where = req.args.string("where");
+  if (l->SetAttributeFilter(where.c_str()) == OGRERR_NONE) return true;
+  std::vector<std::string> names;
+  for (int i = 0; i < l->GetLayerDefn()->GetFieldCount(); ++i) names.emplace_back(l->GetLayerDefn()->GetFieldDefn(i)->GetNameRef());
+  failure.message = "\"where\": '" + where + "' is not a valid OGR SQL filter on layer '" + st.name + "': " + cap.message();
+  failure.hint = "e.g. \"highway IS NOT NULL\" or \"type = 'house'\"; fields of '" + st.name + "' are: " + join(names, ", ");
+  // Reading every layer: the filter applies to the layers that have its fields.
+  if (onlyLayer) fail(req, failure.message, failure.hint);
+  st.skip = true;
+  return false;
+}
+
+// The layer's extent in the output CRS, when the driver knows it cheaply (not OSM) and a bbox
+// asks for it; invalid otherwise.
+Extent layerExtent(const LayerState& st, GDALDataset& ds, const ReadRequest& req) {
+  Extent e;
+  if (!req.bbox || !ds.GetDriver() || EQUAL(ds.GetDriver()->GetDescription(), "OSM")) return e;
+  OGREnvelope env;
+  if (st.layer->GetExtent(&env, TRUE) != OGRERR_NONE) return e;
+  e = st.conv.swap ? Extent{env.MinY, env.MinX, env.MaxY, env.MaxX} : Extent{env.MinX, env.MinY, env.MaxX, env.MaxY};
+  if (st.toTarget) e = st.toTarget->transformExtent(e);
+  return e;
+}
+
+// The bbox as the layer's spatial filter, in the layer's CRS and axis order (none without a bbox).
+void applySpatialFilter(const LayerState& st, const ReadRequest& req, const Crs& target, const Crs& crs) {
+  OGRLayer* l = st.layer;
+  if (!req.bbox) {
+    l->SetSpatialFilter(nullptr);
+    return;
+  }
+  Extent f = *req.bbox;
+  if (st.toTarget) f = Transformer(target, crs).transformExtent(*req.bbox);
+  if (!f.valid()) fail(req, "bbox " + req.bbox->str() + " cannot be transformed to the CRS of layer '" + st.name + "'");
+  if (st.conv.swap) l->SetSpatialFilterRect(f.ymin, f.xmin, f.ymax, f.xmax);
+  else l->SetSpatialFilterRect(f.xmin, f.ymin, f.xmax, f.ymax);
+}
+
+// Sets up every layer for reading (CRS, filters, reading reset), layer after layer. Returns the
+// layers' extent in the output CRS (invalid when unknown); "where" fitting no layer is an error.
+Extent prepareLayers(std::vector<LayerState>& states, const OpenedSource& src, const ReadRequest& req, const Crs& target,
+                     GdalErrorCapture& cap) {
+  WhereFailure whereFailure;
+  Extent layersExtent;
   for (LayerState& st : states) {
-    OGRLayer* l = st.layer;
-    const OGRSpatialReference* srs = l->GetSpatialRef();
-    Crs layerCrs = src.crs;
-    if (!src.crsDeclared && srs) {
-      try {
-        layerCrs = crsFromSrs(srs);
-      } catch (const Error& e) {
-        fail(req, "layer '" + st.name + "' has a CRS PROJ cannot read: " + e.what(), "declare \"crs\" on the source");
-      }
-      st.conv.swap = dataIsNorthFirst(*srs);
-    }
-    if (!out.crs.empty() && layerCrs.empty())
-      fail(req, "layer '" + st.name + "' has no CRS, so it cannot be read in " + out.crs.name(), "declare \"crs\" on the source");
-    if (!out.crs.empty() && !layerCrs.equivalentTo(out.crs)) st.toTarget = std::make_unique<Transformer>(layerCrs, out.crs);
-
-    cap.clear();
-    if (req.args.has("where")) {
-      const std::string where = req.args.string("where");
-      if (l->SetAttributeFilter(where.c_str()) != OGRERR_NONE) {
-        std::vector<std::string> names;
-        for (int i = 0; i < l->GetLayerDefn()->GetFieldCount(); ++i)
-          names.emplace_back(l->GetLayerDefn()->GetFieldDefn(i)->GetNameRef());
-        whereError = "\"where\": '" + where + "' is not a valid OGR SQL filter on layer '" + st.name + "': " + cap.message();
-        whereHint = "e.g. \"highway IS NOT NULL\" or \"type = 'house'\"; fields of '" + st.name + "' are: " + join(names, ", ");
-        // Reading every layer: the filter applies to the layers that have its fields.
-        if (states.size() == 1) fail(req, whereError, whereHint);
-        st.skip = true;
-        continue;
-      }
-    } else {
-      l->SetAttributeFilter(nullptr);
-    }
-    if (req.bbox && ds.GetDriver() && !EQUAL(ds.GetDriver()->GetDescription(), "OSM")) {
-      OGREnvelope env;
-      if (l->GetExtent(&env, TRUE) == OGRERR_NONE) {
-        Extent e = st.conv.swap ? Extent{env.MinY, env.MinX, env.MaxY, env.MaxX} : Extent{env.MinX, env.MinY, env.MaxX, env.MaxY};
-        if (st.toTarget) e = st.toTarget->transformExtent(e);
-        layersExtent.expand(e);
-      }
-    }
-    if (req.bbox) {
-      Extent f = *req.bbox;
-      if (st.toTarget) f = Transformer(out.crs, layerCrs).transformExtent(*req.bbox);
-      if (!f.valid()) fail(req, "bbox " + req.bbox->str() + " cannot be transformed to the CRS of layer '" + st.name + "'");
-      if (st.conv.swap) l->SetSpatialFilterRect(f.ymin, f.xmin, f.ymax, f.xmax);
-      else l->SetSpatialFilterRect(f.xmin, f.ymin, f.xmax, f.ymax);
-    } else {
-      l->SetSpatialFilter(nullptr);
-    }
-    l->ResetReading();
+    const Crs crs = layerCrs(st, src, req, target);
+    if (!applyWhere(st, req, states.size() == 1, cap, whereFailure)) continue;
+    layersExtent.expand(layerExtent(st, *src.ds, req));
+    applySpatialFilter(st, req, target, crs);
+    st.layer->ResetReading();
   }
   if (std::all_of(states.begin(), states.end(), [](const LayerState& st) { return st.skip; }))
-    fail(req, whereError, whereHint);
+    fail(req, whereFailure.message, whereFailure.hint);
+  return layersExtent;
+}
+
+// A bbox outside the features' known extent is an error naming both.
+void requireOverlap(const ReadRequest& req, const Crs& target, const Extent& layersExtent) {
   if (req.bbox && layersExtent.valid() && !layersExtent.intersects(*req.bbox))
-    fail(req, "bbox " + req.bbox->str() + " (" + (out.crs.empty() ? std::string("unknown CRS") : out.crs.epsgCode().value_or(out.crs.name())) +
+    fail(req, "bbox " + req.bbox->str() + " (" + (target.empty() ? std::string("unknown CRS") : target.epsgCode().value_or(target.name())) +
                   ") does not intersect the features' extent " + layersExtent.str(),
          "give a bbox inside the features' extent, in the acquisition's CRS");
+}
 
-  std::vector<double> xs, ys;
-  auto take = [&](LayerState& st, OGRFeature& f) {
-    Feature feat;
-    feat.fid = f.GetFID() == OGRNullFID ? static_cast<std::int64_t>(out.features.size()) : f.GetFID();
-    for (int gi = 0; gi < f.GetGeomFieldCount(); ++gi) st.conv.add(f.GetGeomFieldRef(gi), feat.geometry);
-    if (st.toTarget && !feat.geometry.empty()) {
-      xs.clear();
-      ys.clear();
-      forEachPoint(feat.geometry, [&](Point3& p) { xs.push_back(p.x); ys.push_back(p.y); });
-      if (!st.toTarget->transform(xs.data(), ys.data(), nullptr, xs.size())) return;  // outside the target CRS
-      std::size_t i = 0;
-      forEachPoint(feat.geometry, [&](Point3& p) { p.x = xs[i]; p.y = ys[i]; ++i; });
+// Moves every point of `g` into the target CRS; false when one cannot be (outside the target
+// CRS). `xs` and `ys` are scratch buffers.
+bool reproject(const Transformer& t, Geometry& g, std::vector<double>& xs, std::vector<double>& ys) {
+  xs.clear();
+  ys.clear();
+  forEachPoint(g, [&](Point3& p) { xs.push_back(p.x); ys.push_back(p.y); });
+  if (!t.transform(xs.data(), ys.data(), nullptr, xs.size())) return false;
+  std::size_t i = 0;
+  forEachPoint(g, [&](Point3& p) { p.x = xs[i]; p.y = ys[i]; ++i; });
+  return true;
+}
+
+Geometry::Type geometryType(const Geometry& g) {
+  return !g.polygons.empty() ? Geometry::Type::Polygon
+         : !g.lines.empty()  ? Geometry::Type::Line
+         : !g.points.empty() ? Geometry::Type::Point
+                             : Geometry::Type::None;
+}
+
+// The feature's set fields as the output fields' types (null and unset fields stay monostate).
+void copyAttributes(OGRFeature& f, const LayerState& st, const std::vector<Field>& fields, std::vector<AttributeValue>& out) {
+  out.assign(fields.size(), std::monostate{});
+  for (std::size_t i = 0; i < st.fieldMap.size(); ++i) {
+    const int fi = static_cast<int>(i);
+    if (!f.IsFieldSetAndNotNull(fi)) continue;
+    const auto oi = static_cast<std::size_t>(st.fieldMap[i]);
+    switch (fields[oi].type) {
+      case Field::Type::Integer: out[oi] = static_cast<std::int64_t>(f.GetFieldAsInteger64(fi)); break;
+      case Field::Type::Real: out[oi] = f.GetFieldAsDouble(fi); break;
+      case Field::Type::String: out[oi] = std::string(f.GetFieldAsString(fi)); break;
     }
+  }
+}
+
+// Converts OGR features into the output set: geometry (reprojected), attributes, "_layer".
+class FeatureSink {
+ public:
+  FeatureSink(FeatureSet& out, const ReadRequest& req, int layerField) : out_(out), req_(req), layerField_(layerField) {}
+
+  void take(const LayerState& st, OGRFeature& f) {
+    Feature feat;
+    feat.fid = f.GetFID() == OGRNullFID ? static_cast<std::int64_t>(out_.features.size()) : f.GetFID();
+    for (int gi = 0; gi < f.GetGeomFieldCount(); ++gi) st.conv.add(f.GetGeomFieldRef(gi), feat.geometry);
+    if (st.toTarget && !feat.geometry.empty() && !reproject(*st.toTarget, feat.geometry, xs_, ys_)) return;  // outside the target CRS
     Extent env;
     forEachPoint(feat.geometry, [&](Point3& p) { env.expand(p.x, p.y); });
     // OGR filtered in the layer's CRS with the bbox's transformed envelope: keep only what still
     // touches the bbox in the target CRS.
-    if (req.bbox && st.toTarget && !env.intersects(*req.bbox)) return;
-    feat.geometry.type = !feat.geometry.polygons.empty() ? Geometry::Type::Polygon
-                         : !feat.geometry.lines.empty()  ? Geometry::Type::Line
-                         : !feat.geometry.points.empty() ? Geometry::Type::Point
-                                                         : Geometry::Type::None;
-    feat.attributes.assign(out.fields.size(), std::monostate{});
-    for (std::size_t i = 0; i < st.fieldMap.size(); ++i) {
-      const int fi = static_cast<int>(i);
-      if (!f.IsFieldSetAndNotNull(fi)) continue;
-      const auto oi = static_cast<std::size_t>(st.fieldMap[i]);
-      switch (out.fields[oi].type) {
-        case Field::Type::Integer: feat.attributes[oi] = static_cast<std::int64_t>(f.GetFieldAsInteger64(fi)); break;
-        case Field::Type::Real: feat.attributes[oi] = f.GetFieldAsDouble(fi); break;
-        case Field::Type::String: feat.attributes[oi] = std::string(f.GetFieldAsString(fi)); break;
-      }
-    }
-    if (layerField >= 0) feat.attributes[static_cast<std::size_t>(layerField)] = st.name;
-    out.extent.expand(env);
-    out.features.push_back(std::move(feat));
-  };
+    if (req_.bbox && st.toTarget && !env.intersects(*req_.bbox)) return;
+    feat.geometry.type = geometryType(feat.geometry);
+    copyAttributes(f, st, out_.fields, feat.attributes);
+    if (layerField_ >= 0) feat.attributes[static_cast<std::size_t>(layerField_)] = st.name;
+    out_.extent.expand(env);
+    out_.features.push_back(std::move(feat));
+  }
 
-  cap.clear();
+ private:
+  FeatureSet& out_;
+  const ReadRequest& req_;
+  int layerField_;
+  std::vector<double> xs_, ys_;
+};
+
+// Feeds the features of the layers not skipped to `sink`, in the order the driver gives them.
+void readLayers(GDALDataset& ds, const std::vector<LayerState>& states, FeatureSink& sink) {
   if (ds.TestCapability(ODsCRandomLayerRead)) {
     // Drivers such as OSM produce the features of all layers in one pass over the file.
     ds.ResetReading();
@@ -269,18 +325,42 @@ FeatureSet readFeatures(OpenedSource& src, const ReadRequest& req) {
       OGRLayer* from = nullptr;
       OGRFeatureUniquePtr f(ds.GetNextFeature(&from, nullptr, nullptr, nullptr));
       if (!f) break;
-      for (LayerState& st : states)
+      for (const LayerState& st : states)
         if (st.layer == from) {
-          if (!st.skip) take(st, *f);
+          if (!st.skip) sink.take(st, *f);
           break;
         }
     }
-  } else {
-    for (LayerState& st : states) {
-      if (st.skip) continue;
-      while (OGRFeatureUniquePtr f{st.layer->GetNextFeature()}) take(st, *f);
-    }
+    return;
   }
+  for (const LayerState& st : states) {
+    if (st.skip) continue;
+    while (OGRFeatureUniquePtr f{st.layer->GetNextFeature()}) sink.take(st, *f);
+  }
+}
+
+}  // namespace
+
+FeatureSet readFeatures(OpenedSource& src, const ReadRequest& req) {
+  GDALDataset& ds = *src.ds;
+  const std::vector<OGRLayer*> layers = selectLayers(ds, req);
+  FeatureSet out;
+  out.crs = req.target;
+  out.layer = layers.size() == 1 ? std::string(layers[0]->GetName()) : std::filesystem::path(src.path).stem().string();
+  std::vector<LayerState> states = unionFields(layers, out);
+  int layerField = -1;  // several layers: a string field names each feature's layer
+  if (layers.size() > 1) {
+    out.fields.push_back(Field{Field::Type::String, "_layer"});
+    layerField = static_cast<int>(out.fields.size()) - 1;
+  }
+
+  GdalErrorCapture cap;
+  const Extent layersExtent = prepareLayers(states, src, req, out.crs, cap);
+  requireOverlap(req, out.crs, layersExtent);
+
+  cap.clear();
+  FeatureSink sink(out, req, layerField);
+  readLayers(ds, states, sink);
   if (!cap.errors().empty() && out.features.empty())
     fail(req, "reading features failed: " + cap.errors(), "check the file is complete and valid");
   return out;
