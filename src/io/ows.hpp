@@ -8,9 +8,10 @@
 //   WCS 1.0.0 / 2.0.1 GetCoverage -> ElevationRaster (GeoTIFF)
 //   WPS 1.0.0 Execute (POST)      -> the raw output decoded as features, elevation or image
 //
-// Requests are built here and sent with io/http (timeout, retries, cache); payloads are decoded
-// with GDAL from memory (/vsimem/). Every failure is a tg::Error naming the acquisition, the
-// source, the URL and the server's own message.
+// One file per protocol (ows_wms.cpp, ows_wfs.cpp, ows_wcs.cpp, ows_wps.cpp; what they share in
+// io/ows_common.hpp, the "where" parser in ows_where.cpp). Requests are sent with io/http
+// (timeout, retries, cache); payloads are decoded with GDAL from memory (/vsimem/). Every failure
+// is a tg::Error naming the acquisition, the source, the URL and the server's own message.
 #include <string>
 #include <vector>
 
