@@ -6,7 +6,6 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
-#include <cmath>
 #include <cstdlib>
 
 #include "core/strings.hpp"
@@ -64,6 +63,10 @@ FetchPolicy fetchPolicy(const ows::Remote& r, const RemoteOptions& remote) {
 
 }  // namespace
 
+std::string describeRemote(const SourceDecl& source) {
+  return "source '" + source.id + "' (" + upperCase(source.protocol) + " " + source.url + ")";
+}
+
 std::vector<OptionSpec> remoteOptions(const std::string& protocol) {
   std::vector<OptionSpec> o = {
       option("timeout", OptionType::Number, "seconds one request may take (connection and whole answer) before it is abandoned and retried")
@@ -82,55 +85,34 @@ std::vector<OptionSpec> remoteOptions(const std::string& protocol) {
   return o;
 }
 
-DataValue acquireRemote(const AcquisitionDecl& acquisition, const SourceDecl& source, const RemoteOptions& remote) {
+DataValue acquireRemote(const Acquisition& acquisition, const RemoteOptions& remote) {
   ensureGdal();
+  const AcquisitionDecl& decl = acquisition.decl;
+  const SourceDecl& source = acquisition.source;
   ows::Remote r;
-  r.acq = &acquisition;
+  r.acq = &decl;
   r.src = &source;
   r.protocol = upperCase(source.protocol);
-  r.ctx.label = "acquisition '" + acquisition.id + "' of source '" + source.id + "' (" + r.protocol + " " + source.url + ")";
-  r.ctx.pointer = acquisition.pointer;
-  r.ctx.id = acquisition.id;
+  r.ctx.label = acquisition.label;
+  r.ctx.pointer = decl.pointer;
+  r.ctx.id = decl.id;
   const Protocol* protocol = protocolFor(r.protocol);
   if (!protocol) ows::failR(r, "unknown protocol '" + source.protocol + "'", "use one of WMS, WFS, WCS, WPS");
   if (source.url.rfind("http://", 0) != 0 && source.url.rfind("https://", 0) != 0)
     ows::failR(r, "url '" + source.url + "' is not an http(s) address", "e.g. \"url\": \"http://127.0.0.1:8080/cgi-bin/mapserv?map=/srv/x.map\"");
 
-  // Source args are defaults for each acquisition; the acquisition's win.
-  const std::vector<OptionSpec> specs = remoteOptions(r.protocol);
-  auto known = [&](const std::string& k) {
-    return std::any_of(specs.begin(), specs.end(), [&](const OptionSpec& s) {
-      return s.name == k || std::find(s.aliases.begin(), s.aliases.end(), k) != s.aliases.end();
-    });
-  };
-  Json merged = Json::object();
-  if (source.args.is_object())
-    for (const auto& [k, v] : source.args.items())
-      if (known(k)) merged[k] = v;
-  if (acquisition.args.is_object())
-    for (const auto& [k, v] : acquisition.args.items()) merged[k] = v;
-  else if (!acquisition.args.is_null())
-    merged = acquisition.args;
-  Diagnostics diags;
-  r.args = Args(validateOptions(merged, specs, acquisition.pointer + "/args", "acquisition", acquisition.id, diags));
-  if (diags.hasErrors()) throw Error(diags);
+  r.args = acquisitionArgs(acquisition, remoteOptions(r.protocol));
   r.version = r.args.has("version") ? r.args.string("version") : std::string();
   r.policy = fetchPolicy(r, remote);
 
-  const std::string crsText = !acquisition.crs.empty() ? acquisition.crs : source.crs;
+  const std::string crsText = !decl.crs.empty() ? decl.crs : source.crs;
   if (!crsText.empty()) {
     std::string why;
     auto c = Crs::tryFromUser(crsText, &why);
     if (!c) ows::failR(r, "unknown crs '" + crsText.substr(0, 200) + "': " + why, "use an authority code such as \"EPSG:3946\"");
     r.target = *c;
   }
-  if (acquisition.bbox) {
-    const auto& b = *acquisition.bbox;
-    const Extent e{b[0], b[1], b[2], b[3]};
-    if (!(e.xmin < e.xmax && e.ymin < e.ymax) || !std::isfinite(e.width()) || !std::isfinite(e.height()))
-      ows::failR(r, "bbox " + e.str() + " is empty or inverted", "give [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax");
-    r.bbox = e;
-  }
+  r.bbox = acquisition.bbox;
   return protocol->acquire(r);
 }
 

@@ -17,12 +17,17 @@
 
 #include "core/options.hpp"
 #include "data/value.hpp"
+#include "io/acquisition.hpp"
 #include "io/sources.hpp"
 #include "scene/scene.hpp"
 
 namespace tg::io {
 
-DataValue acquireRemote(const AcquisitionDecl& acquisition, const SourceDecl& source, const RemoteOptions& remote);
+// "source 'id' (WMS http://...)": how acquisition labels name a geoserver source.
+std::string describeRemote(const SourceDecl& source);
+
+// Reads one geoserver acquisition (its bbox already checked, io/acquisition.hpp).
+DataValue acquireRemote(const Acquisition& acquisition, const RemoteOptions& remote);
 
 // The args a geoserver acquisition (or its source, as defaults) accepts for `protocol` (WMS, WFS,
 // WCS, WPS; any case). Unknown protocol: the common ones only.

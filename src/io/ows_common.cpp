@@ -17,12 +17,7 @@
 namespace tg::io::ows {
 
 void failR(const Remote& r, const std::string& message, const std::string& hint) {
-  Diagnostic d;
-  d.pointer = r.acq->pointer;
-  d.id = r.acq->id;
-  d.message = r.ctx.label + ": " + message;
-  d.hint = hint;
-  throw Error(d);
+  failAcquisition(r.acq->pointer, r.acq->id, r.ctx.label, message, hint);
 }
 
 void failUrl(const Remote& r, const std::string& url, const std::string& message, const std::string& hint) {

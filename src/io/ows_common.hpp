@@ -13,6 +13,7 @@
 
 #include "core/options.hpp"
 #include "data/value.hpp"
+#include "io/acquisition.hpp"
 #include "io/http.hpp"
 #include "io/readers.hpp"
 #include "scene/scene.hpp"

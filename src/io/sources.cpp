@@ -1,15 +1,19 @@
-// Local sources through GDAL/OGR: format names, probing (metadata only) and acquisition dispatch.
+// Local and remote sources behind one reader table: format names, probing (metadata only),
+// acquisition and windowed elevation sampling, each dispatched to the reader that takes the
+// source (geoserver, LAS, GDAL/OGR), as GDAL picks a driver for a file.
 #include "io/sources.hpp"
 
 #include <glob.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <optional>
 #include <system_error>
 
 #include "core/strings.hpp"
+#include "io/acquisition.hpp"
 #include "io/gdal_util.hpp"
 #include "io/las_header.hpp"
 #include "io/las_reader.hpp"
@@ -65,10 +69,16 @@ bool isLasPath(const std::filesystem::path& p) {
   return ext == ".las" || ext == ".laz";
 }
 
+bool isLazPath(const std::filesystem::path& p) { return toLower(p.extension().string()) == ".laz"; }
+
 // A LAS source's file name may be a glob pattern (`*`, `?`, `[...]`) naming the tiles of one
 // survey, e.g. "ahn3_cropped_*.las": the matches, sorted, are read as one cloud.
 bool isPattern(const std::filesystem::path& p) { return p.filename().string().find_first_of("*?[") != std::string::npos; }
 
+// LAZ (by name or by the header's compression bits) is refused with how to decompress it.
+[[noreturn]] void refuseCompressed(const SourceDecl& s, const std::filesystem::path& file) {
+  sourceFail(s, io::lasCompressedMessage(file.string()), "then point the source at the .las file");
+}
 
 // Checks the file exists; suggests a close file name in the same folder otherwise.
 void requireFile(const SourceDecl& s) {
@@ -152,15 +162,12 @@ DataKind guessRasterKind(GDALDataset& ds, const std::string& driver) {
   return DataKind::Elevation;
 }
 
+// The source's GDAL dataset, opened as the `wanted` kind (Any: guessed from the file), with its
+// effective CRS. LAS and geoserver sources never come here (see the reader table).
 io::OpenedSource openSource(const SourceDecl& s, DataKind wanted) {
   io::ensureGdal();
-  if (s.type != SourceDecl::Type::Local)
-    sourceFail(s, "is not a local source", "Geoserver sources are read by the remote-service reader");
   requireFile(s);
   const std::string driver = resolveFormat(s);
-  if (driver == "LAS" || (driver.empty() && isLasPath(s.path)))
-    sourceFail(s, "LAS point clouds are read by the point-cloud reader, not through GDAL",
-               "drop \"kind\" (or use \"kind\": \"pointcloud\") for LAS sources");
 
   // Both kinds are asked for: a kind that does not fit the file is reported below, by name.
   const unsigned flags = GDAL_OF_READONLY | GDAL_OF_VERBOSE_ERROR | GDAL_OF_RASTER | GDAL_OF_VECTOR;
@@ -257,93 +264,6 @@ Extent vectorExtent(GDALDataset& ds, const std::string& driver, const std::strin
   throw Error(out);
 }
 
-// LAS acquisitions: header, CRS (declared > WKT > GeoTIFF keys), bbox in the acquisition CRS,
-// x/y reprojected (z kept), class list and thinning, read in chunks (io/las_reader.hpp).
-// Several tiles (a pattern): each read the same way, appended in file-name order.
-PointCloud acquireLasFile(const AcquisitionDecl& acquisition, const SourceDecl& source, io::ReadRequest& req,
-                          const std::filesystem::path& file, io::LasReadStats& stats, Extent& fileExtent) {
-  const std::string name = file.string();
-  const std::string fixLaz = "then point the source at the .las file";
-  if (toLower(file.extension().string()) == ".laz") sourceFail(source, io::lasCompressedMessage(name), fixLaz);
-  std::optional<io::LasFileBytes> bytes;
-  io::LasHeader h;
-  try {
-    bytes.emplace(file);
-    h = io::readLasHeader(*bytes, name);
-  } catch (const Error& e) {
-    rethrowFor(req, source, e);
-  }
-  if (h.compressed) sourceFail(source, io::lasCompressedMessage(name), fixLaz);
-  const Crs declared = declaredCrs(source);
-  std::string why;
-  const std::optional<Crs> crs = io::lasCrs(h, declared, &why);
-  if (!crs)
-    io::fail(req, "the LAS file has " + why + ", so its coordinates cannot be placed",
-             "declare \"crs\" on the source, e.g. \"crs\": \"EPSG:2154\" (see the data's documentation)");
-  req.target = *crs;
-  if (!acquisition.crs.empty()) {
-    std::string err;
-    auto t = Crs::tryFromUser(acquisition.crs, &err);
-    if (!t) io::fail(req, "unknown crs '" + acquisition.crs.substr(0, 200) + "': " + err,
-                     "use an authority code such as \"EPSG:4326\", a WKT string or a PROJ string");
-    req.target = *t;
-    req.reproject = !crs->equivalentTo(req.target);
-  }
-
-  io::LasReadOptions o;
-  const std::vector<long long> classes = req.args.integers("classes");
-  if (req.args.has("classes")) {
-    o.keepClass.fill(false);
-    for (long long c : classes) o.keepClass[static_cast<std::size_t>(c)] = true;
-  }
-  o.thin = static_cast<std::uint64_t>(req.args.integer("thin"));
-  std::optional<Transformer> forward;
-  if (req.reproject) {
-    try {
-      forward.emplace(*crs, req.target);
-    } catch (const Error& e) {
-      rethrowFor(req, source, e);
-    }
-    o.transform = &*forward;
-  }
-  if (acquisition.bbox) {
-    const auto& b = *acquisition.bbox;
-    const Extent e{b[0], b[1], b[2], b[3]};
-    if (!(e.xmin < e.xmax && e.ymin < e.ymax) || !std::isfinite(e.width()) || !std::isfinite(e.height()))
-      io::fail(req, "bbox " + e.str() + " is empty or inverted", "give [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax");
-    o.bbox = e;
-    fileExtent = h.extent;
-    if (req.reproject) {
-      try {
-        fileExtent = forward->transformExtent(h.extent);
-        Extent pre = Transformer(req.target, *crs).transformExtent(e);
-        const double mx = 0.01 * pre.width(), my = 0.01 * pre.height();
-        if (pre.valid() && std::isfinite(mx) && std::isfinite(my)) o.prefilter = Extent{pre.xmin - mx, pre.ymin - my, pre.xmax + mx, pre.ymax + my};
-      } catch (const Error& err) {
-        rethrowFor(req, source, err);
-      }
-    }
-    if (fileExtent.valid() && !fileExtent.intersects(e)) return {};  // this tile lies outside
-  }
-
-  PointCloud pc;
-  io::LasReadStats st;
-  try {
-    pc = io::readLasPoints(*bytes, h, o, name, &st);
-  } catch (const Error& e) {
-    rethrowFor(req, source, e);
-  }
-  stats.records += st.records;
-  stats.otherClass += st.otherClass;
-  stats.outside += st.outside;
-  stats.thinned += st.thinned;
-  stats.failedTransform += st.failedTransform;
-  for (std::size_t c = 0; c < st.classes.size(); ++c) stats.classes[c] += st.classes[c];
-  pc.crs = req.target;
-  pc.verticalUnit = io::lasVerticalUnit(h, *crs, !declared.empty());
-  return pc;
-}
-
 void append(PointCloud& to, PointCloud&& from) {
   if (from.size() == 0) return;
   if (to.size() == 0) {
@@ -369,32 +289,173 @@ void append(PointCloud& to, PointCloud&& from) {
   to.extent.expand(from.extent);
 }
 
-DataValue acquireLas(const AcquisitionDecl& acquisition, const SourceDecl& source, io::ReadRequest& req) {
-  const std::vector<std::filesystem::path> files = lasFiles(source);
+// The read request of a local acquisition: its label, bbox and args (acquisitionOptions(), the
+// source's args as defaults). The target CRS is set by the reader.
+io::ReadRequest localRequest(const io::Acquisition& a) {
+  io::ReadRequest req;
+  req.id = a.decl.id;
+  req.pointer = a.decl.pointer;
+  req.label = a.label;
+  req.bbox = a.bbox;
+  req.args = io::acquisitionArgs(a, acquisitionOptions());
+  return req;
+}
+
+// The acquisition's own `crs`, or an error naming it.
+Crs acquisitionCrs(const io::ReadRequest& req, const std::string& text) {
+  std::string why;
+  auto t = Crs::tryFromUser(text, &why);
+  if (!t) io::fail(req, "unknown crs '" + text.substr(0, 200) + "': " + why,
+                   "use an authority code such as \"EPSG:4326\", a WKT string or a PROJ string");
+  return *t;
+}
+
+// ---------------------------------------------------------------------------------------------
+// LAS: read by theatergen (io/las_reader.hpp), never through GDAL
+
+// "format" names LAS (or LAZ), or there is none and the file name ends in .las or .laz.
+bool isLasSource(const SourceDecl& s) {
+  if (s.type != SourceDecl::Type::Local) return false;
+  return s.format.empty() ? isLasPath(s.path) : gdalDriverFor(s.format) == "LAS";
+}
+
+SourceInfo probeLas(const SourceDecl& source) {
+  SourceInfo info;
+  info.kind = DataKind::PointCloud;
+  info.driver = "LAS";
+  for (const auto& file : lasFiles(source)) {
+    if (isLazPath(file)) refuseCompressed(source, file);
+    io::LasHeader h;
+    try {
+      h = io::readLasHeader(file);
+    } catch (const Error& e) {
+      sourceFail(source, e.what(), "give a LAS 1.0-1.4 file");
+    }
+    if (h.compressed) refuseCompressed(source, file);
+    if (source.crs.empty() && !info.crs.empty() && h.crs != info.crs)
+      sourceFail(source, "the tiles matching '" + source.path.string() + "' declare different CRSs ('" + file.string() + "' differs)",
+                 "declare \"crs\" on the source if they are in fact the same, else give each its own source");
+    if (info.crs.empty()) info.crs = source.crs.empty() ? h.crs : source.crs;
+    info.extent.expand(h.extent);
+  }
+  return info;
+}
+
+// The class list ("classes", default all) and thinning ("thin") of a LAS acquisition.
+io::LasReadOptions lasFilters(const Args& args) {
+  io::LasReadOptions o;
+  const std::vector<long long> classes = args.integers("classes");
+  if (args.has("classes")) {
+    o.keepClass.fill(false);
+    for (long long c : classes) o.keepClass[static_cast<std::size_t>(c)] = true;
+  }
+  o.thin = static_cast<std::uint64_t>(args.integer("thin"));
+  return o;
+}
+
+void addStats(io::LasReadStats& to, const io::LasReadStats& from) {
+  to.records += from.records;
+  to.otherClass += from.otherClass;
+  to.outside += from.outside;
+  to.thinned += from.thinned;
+  to.failedTransform += from.failedTransform;
+  for (std::size_t c = 0; c < from.classes.size(); ++c) to.classes[c] += from.classes[c];
+}
+
+// One LAS file of an acquisition: header, CRS (declared > WKT > GeoTIFF keys), the bbox in the
+// acquisition CRS, x/y reprojected (z kept), class list and thinning, read in chunks. Sets
+// `fileExtent` (in the acquisition CRS) when there is a bbox; a tile outside it gives no point.
+PointCloud acquireLasFile(const io::Acquisition& a, io::ReadRequest& req, const std::filesystem::path& file,
+                          io::LasReadStats& stats, Extent& fileExtent) {
+  const SourceDecl& source = a.source;
+  const std::string name = file.string();
+  if (isLazPath(file)) refuseCompressed(source, file);
+  std::optional<io::LasFileBytes> bytes;
+  io::LasHeader h;
+  try {
+    bytes.emplace(file);
+    h = io::readLasHeader(*bytes, name);
+  } catch (const Error& e) {
+    rethrowFor(req, source, e);
+  }
+  if (h.compressed) refuseCompressed(source, file);
+  const Crs declared = declaredCrs(source);
+  std::string why;
+  const std::optional<Crs> crs = io::lasCrs(h, declared, &why);
+  if (!crs)
+    io::fail(req, "the LAS file has " + why + ", so its coordinates cannot be placed",
+             "declare \"crs\" on the source, e.g. \"crs\": \"EPSG:2154\" (see the data's documentation)");
+  req.target = *crs;
+  if (!a.decl.crs.empty()) {
+    req.target = acquisitionCrs(req, a.decl.crs);
+    req.reproject = !crs->equivalentTo(req.target);
+  }
+
+  io::LasReadOptions o = lasFilters(req.args);
+  std::optional<Transformer> forward;
+  if (req.reproject) {
+    try {
+      forward.emplace(*crs, req.target);
+    } catch (const Error& e) {
+      rethrowFor(req, source, e);
+    }
+    o.transform = &*forward;
+  }
+  if (req.bbox) {
+    const Extent& e = *req.bbox;
+    o.bbox = e;
+    fileExtent = h.extent;
+    if (req.reproject) {
+      try {
+        fileExtent = forward->transformExtent(h.extent);
+        Extent pre = Transformer(req.target, *crs).transformExtent(e);
+        const double mx = 0.01 * pre.width(), my = 0.01 * pre.height();
+        if (pre.valid() && std::isfinite(mx) && std::isfinite(my)) o.prefilter = Extent{pre.xmin - mx, pre.ymin - my, pre.xmax + mx, pre.ymax + my};
+      } catch (const Error& err) {
+        rethrowFor(req, source, err);
+      }
+    }
+    if (fileExtent.valid() && !fileExtent.intersects(e)) return {};  // this tile lies outside
+  }
+
+  PointCloud pc;
+  io::LasReadStats st;
+  try {
+    pc = io::readLasPoints(*bytes, h, o, name, &st);
+  } catch (const Error& e) {
+    rethrowFor(req, source, e);
+  }
+  addStats(stats, st);
+  pc.crs = req.target;
+  pc.verticalUnit = io::lasVerticalUnit(h, *crs, !declared.empty());
+  return pc;
+}
+
+// A LAS acquisition: the file, or the tiles of a pattern each read the same way and appended in
+// file-name order.
+DataValue acquireLas(const io::Acquisition& a, const RemoteOptions& /*remote*/) {
+  io::ReadRequest req = localRequest(a);
+  const std::vector<std::filesystem::path> files = lasFiles(a.source);
   io::LasReadStats stats;
   auto pc = std::make_shared<PointCloud>();
   Extent all;
   double verticalUnit = 0;
   for (const auto& f : files) {
     Extent fileExtent;
-    PointCloud one = acquireLasFile(acquisition, source, req, f, stats, fileExtent);
+    PointCloud one = acquireLasFile(a, req, f, stats, fileExtent);
     all.expand(fileExtent);
     if (one.size() == 0) continue;
     if (verticalUnit != 0 && std::fabs(one.verticalUnit - verticalUnit) > 1e-12)
-      io::fail(req, "the tiles matching '" + source.path.string() + "' have different height units (" + std::to_string(verticalUnit) +
+      io::fail(req, "the tiles matching '" + a.source.path.string() + "' have different height units (" + std::to_string(verticalUnit) +
                         " and " + std::to_string(one.verticalUnit) + " m per unit, in '" + f.string() + "')",
                "read tiles of one survey through one source, others through their own sources");
     verticalUnit = one.verticalUnit;
     append(*pc, std::move(one));
   }
-  if (acquisition.bbox && pc->size() == 0 && all.valid()) {
-    const auto& b = *acquisition.bbox;
-    const Extent e{b[0], b[1], b[2], b[3]};
-    if (!all.intersects(e))
-      io::fail(req, "bbox " + e.str() + " does not intersect the point cloud, whose header extent is " + all.str() +
-                        (req.reproject ? " in " + req.target.name() : ""),
-               "give a bbox inside the cloud's extent (in the acquisition's CRS)");
-  }
+  if (req.bbox && pc->size() == 0 && all.valid() && !all.intersects(*req.bbox))
+    io::fail(req, "bbox " + req.bbox->str() + " does not intersect the point cloud, whose header extent is " + all.str() +
+                      (req.reproject ? " in " + req.target.name() : ""),
+             "give a bbox inside the cloud's extent (in the acquisition's CRS)");
   if (pc->size() == 0)
     io::fail(req, "no point is left: " + std::to_string(stats.records) + " read, " + std::to_string(stats.otherClass) +
                       " of other classes, " + std::to_string(stats.outside) + " outside the bbox, " +
@@ -402,6 +463,119 @@ DataValue acquireLas(const AcquisitionDecl& acquisition, const SourceDecl& sourc
              "check \"bbox\" (in the acquisition's CRS) and \"classes\"");
   pc->crs = req.target;
   return std::shared_ptr<const PointCloud>(std::move(pc));
+}
+
+// ---------------------------------------------------------------------------------------------
+// GDAL/OGR: every other local file (rasters as elevation or image, vector layers as features)
+
+bool isLocal(const SourceDecl& s) { return s.type == SourceDecl::Type::Local; }
+
+SourceInfo probeGdal(const SourceDecl& source) {
+  if (!isPattern(source.path)) requireFile(source);
+  resolveFormat(source);  // a mistyped format is named as such, even when the path is a pattern
+  io::OpenedSource src = openSource(source, kindFromArg(source.args, source));
+  SourceInfo info;
+  info.kind = src.kind;
+  info.driver = src.driver;
+  if (!source.crs.empty()) info.crs = source.crs;
+  else if (src.kind == DataKind::Features) {
+    for (int i = 0; i < src.ds->GetLayerCount() && info.crs.empty(); ++i) info.crs = io::srsText(src.ds->GetLayer(i)->GetSpatialRef());
+  } else {
+    info.crs = io::srsText(src.ds->GetSpatialRef());
+  }
+  io::GdalErrorCapture quiet;
+  info.extent = src.kind == DataKind::Features ? vectorExtent(*src.ds, src.driver, {}) : io::rasterExtent(*src.ds);
+  return info;
+}
+
+// The dataset of a local acquisition, opened as its "kind"; sets the request's target CRS (the
+// acquisition's `crs`, else the source's) and whether it reprojects.
+io::OpenedSource openForRequest(const io::Acquisition& a, io::ReadRequest& req) {
+  io::OpenedSource src = openSource(a.source, kindFromArg(req.args.json(), a.source));
+  if (!a.decl.crs.empty()) {
+    req.target = acquisitionCrs(req, a.decl.crs);
+    if (src.crs.empty())
+      io::fail(req, "the source has no CRS, so it cannot be read in " + req.target.name(),
+               "declare \"crs\" on the source");
+    req.reproject = !src.crs.equivalentTo(req.target);
+  } else {
+    req.target = src.crs;
+  }
+  return src;
+}
+
+DataValue acquireGdal(const io::Acquisition& a, const RemoteOptions& /*remote*/) {
+  io::ReadRequest req = localRequest(a);
+  io::OpenedSource src = openForRequest(a, req);
+  switch (src.kind) {
+    case DataKind::Elevation: return std::make_shared<const ElevationRaster>(io::readElevation(src, req));
+    case DataKind::Image: return std::make_shared<const Image>(io::readImage(src, req));
+    case DataKind::Features: return std::make_shared<const FeatureSet>(io::readFeatures(src, req));
+    default: break;
+  }
+  io::fail(req, std::string("cannot read a ") + toString(src.kind) + " through GDAL");
+}
+
+constexpr const char* kNotElevation = "the source is not an elevation raster";
+
+std::shared_ptr<HeightSampler> gdalSampler(const io::Acquisition& a, std::string* whyNot) {
+  io::ReadRequest req = localRequest(a);
+  io::OpenedSource src = openForRequest(a, req);
+  if (src.kind != DataKind::Elevation) {
+    if (whyNot) *whyNot = kNotElevation;
+    return nullptr;
+  }
+  return io::elevationSampler(src, req, whyNot);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Geoserver: WMS, WFS, WCS, WPS (io/ows.hpp)
+
+bool isGeoserver(const SourceDecl& s) { return s.type == SourceDecl::Type::Geoserver; }
+
+SourceInfo probeGeoserver(const SourceDecl& source) {
+  sourceFail(source, "is not a local source", "Geoserver sources are probed by the remote-service reader");
+}
+
+// ---------------------------------------------------------------------------------------------
+// The reader table
+
+// One kind of source, as a GDAL driver is one kind of file: whether it takes a source, and how it
+// probes, acquires and samples it.
+struct SourceReader {
+  bool (*identify)(const SourceDecl&);
+  std::string (*describe)(const SourceDecl&);  // how acquisition labels name the source
+  SourceInfo (*probe)(const SourceDecl&);
+  DataValue (*acquire)(const io::Acquisition&, const RemoteOptions&);
+  // The windowed elevation sampler; nullptr when this kind has none, for the reason `noSampler`.
+  std::shared_ptr<HeightSampler> (*sampler)(const io::Acquisition&, std::string* whyNot);
+  const char* noSampler;
+};
+
+// The first reader whose identify() takes the source (the last one takes every local source).
+const SourceReader& readerFor(const SourceDecl& s) {
+  static const std::array<SourceReader, 3> table = {{
+      {isGeoserver, io::describeRemote, probeGeoserver, io::acquireRemote, nullptr, "the source is a geoserver"},
+      {isLasSource, describe, probeLas, acquireLas, nullptr, kNotElevation},
+      {isLocal, describe, probeGdal, acquireGdal, gdalSampler, nullptr},
+  }};
+  const auto r = std::find_if(table.begin(), table.end(), [&s](const SourceReader& x) { return x.identify(s); });
+  return r != table.end() ? *r : table.back();
+}
+
+// The acquisition as the readers get it: its label (naming the source as `reader` does) and its
+// bbox, checked here once for every kind of source.
+io::Acquisition acquisitionOf(const SourceReader& reader, const AcquisitionDecl& decl, const SourceDecl& source) {
+  io::Acquisition a{decl, source, "acquisition '" + decl.id + "' of " + reader.describe(source), std::nullopt};
+  if (decl.bbox) {
+    const auto& b = *decl.bbox;
+    const Extent e{b[0], b[1], b[2], b[3]};
+    if (!(e.xmin < e.xmax && e.ymin < e.ymax) || !std::isfinite(e.width()) || !std::isfinite(e.height()))
+      io::failAcquisition(decl.pointer, decl.id, a.label, "bbox " + e.str() + " is empty or inverted",
+                          "give [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax");
+    a.bbox = e;
+  }
+  return a;
 }
 
 }  // namespace
@@ -462,148 +636,59 @@ std::vector<OptionSpec> acquisitionOptions() {
   };
 }
 
-SourceInfo probeSource(const SourceDecl& source) {
-  SourceInfo info;
-  const std::string driver = [&] {
-    if (source.type != SourceDecl::Type::Local)
-      sourceFail(source, "is not a local source", "Geoserver sources are probed by the remote-service reader");
-    if (!isPattern(source.path)) requireFile(source);
-    return resolveFormat(source);
-  }();
-  if (driver == "LAS" || (driver.empty() && isLasPath(source.path))) {
-    info.kind = DataKind::PointCloud;
-    info.driver = "LAS";
-    for (const auto& file : lasFiles(source)) {
-      if (toLower(file.extension().string()) == ".laz")
-        sourceFail(source, io::lasCompressedMessage(file.string()), "then point the source at the .las file");
-      io::LasHeader h;
-      try {
-        h = io::readLasHeader(file);
-      } catch (const Error& e) {
-        sourceFail(source, e.what(), "give a LAS 1.0-1.4 file");
-      }
-      if (h.compressed) sourceFail(source, io::lasCompressedMessage(file.string()), "then point the source at the .las file");
-      if (source.crs.empty() && !info.crs.empty() && h.crs != info.crs)
-        sourceFail(source, "the tiles matching '" + source.path.string() + "' declare different CRSs ('" + file.string() + "' differs)",
-                   "declare \"crs\" on the source if they are in fact the same, else give each its own source");
-      if (info.crs.empty()) info.crs = source.crs.empty() ? h.crs : source.crs;
-      info.extent.expand(h.extent);
-    }
-    return info;
-  }
-  io::OpenedSource src = openSource(source, kindFromArg(source.args, source));
-  info.kind = src.kind;
-  info.driver = src.driver;
-  if (!source.crs.empty()) info.crs = source.crs;
-  else if (src.kind == DataKind::Features) {
-    for (int i = 0; i < src.ds->GetLayerCount() && info.crs.empty(); ++i) info.crs = io::srsText(src.ds->GetLayer(i)->GetSpatialRef());
-  } else {
-    info.crs = io::srsText(src.ds->GetSpatialRef());
-  }
-  io::GdalErrorCapture quiet;
-  info.extent = src.kind == DataKind::Features ? vectorExtent(*src.ds, src.driver, {}) : io::rasterExtent(*src.ds);
-  return info;
+SourceInfo probeSource(const SourceDecl& source) { return readerFor(source).probe(source); }
+
+void io::failAcquisition(const std::string& pointer, const std::string& id, const std::string& label,
+                         const std::string& message, const std::string& hint) {
+  Diagnostic d;
+  d.pointer = pointer;
+  d.id = id;
+  d.message = label + ": " + message;
+  d.hint = hint;
+  throw Error(d);
 }
 
 void io::fail(const ReadRequest& req, const std::string& message, const std::string& hint) {
-  Diagnostic d;
-  d.pointer = req.pointer;
-  d.id = req.id;
-  d.message = req.label + ": " + message;
-  d.hint = hint;
-  throw Error(d);
+  failAcquisition(req.pointer, req.id, req.label, message, hint);
+}
+
+Args io::acquisitionArgs(const Acquisition& acquisition, const std::vector<OptionSpec>& specs) {
+  const AcquisitionDecl& a = acquisition.decl;
+  auto known = [&specs](const std::string& key) {
+    return std::any_of(specs.begin(), specs.end(), [&key](const OptionSpec& o) {
+      return o.name == key || std::find(o.aliases.begin(), o.aliases.end(), key) != o.aliases.end();
+    });
+  };
+  Json merged = Json::object();
+  if (acquisition.source.args.is_object())
+    for (const auto& [k, v] : acquisition.source.args.items())
+      if (known(k)) merged[k] = v;
+  if (a.args.is_object())
+    for (const auto& [k, v] : a.args.items()) merged[k] = v;
+  else if (!a.args.is_null())
+    merged = a.args;  // let validateOptions report the wrong type
+  Diagnostics diags;
+  Args out(validateOptions(merged, specs, a.pointer + "/args", "acquisition", a.id, diags));
+  if (diags.hasErrors()) throw Error(diags);
+  return out;
 }
 
 DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source) {
   return acquire(acquisition, source, RemoteOptions{});
 }
 
-namespace {
-// The read request of a local acquisition: merged and validated args, target CRS, bbox.
-// Sets *las (and returns without opening) for LAS sources.
-io::OpenedSource prepareLocal(const AcquisitionDecl& acquisition, const SourceDecl& source, io::ReadRequest& req, bool* las) {
-  Diagnostics diags;
-  req.id = acquisition.id;
-  req.pointer = acquisition.pointer;
-  req.label = "acquisition '" + acquisition.id + "' of " + describe(source);
-  // The source's own args (e.g. {"kind": "elevation", "nodata": -9999}) are defaults for every
-  // acquisition of it; the acquisition's args win.
-  const std::vector<OptionSpec> specs = acquisitionOptions();
-  Json merged = Json::object();
-  if (source.args.is_object())
-    for (const auto& [k, v] : source.args.items()) {
-      const std::string& key = k;  // clang 14 cannot capture structured bindings
-      if (std::any_of(specs.begin(), specs.end(), [&key](const OptionSpec& o) { return o.name == key; })) merged[key] = v;
-    }
-  if (acquisition.args.is_object())
-    for (const auto& [k, v] : acquisition.args.items()) merged[k] = v;
-  else if (!acquisition.args.is_null())
-    merged = acquisition.args;  // let validateOptions report the wrong type
-  req.args = Args(validateOptions(merged, specs, acquisition.pointer + "/args", "acquisition", acquisition.id, diags));
-  if (diags.hasErrors()) throw Error(diags);
-
-  const DataKind wanted = kindFromArg(req.args.json(), source);
-  if (source.type == SourceDecl::Type::Local && (gdalDriverFor(source.format) == "LAS" ||
-                                                 (source.format.empty() && isLasPath(source.path)))) {
-    *las = true;
-    return {};
-  }
-  io::OpenedSource src = openSource(source, wanted);
-
-  if (!acquisition.crs.empty()) {
-    std::string why;
-    auto t = Crs::tryFromUser(acquisition.crs, &why);
-    if (!t) io::fail(req, "unknown crs '" + acquisition.crs.substr(0, 200) + "': " + why,
-                     "use an authority code such as \"EPSG:4326\", a WKT string or a PROJ string");
-    req.target = *t;
-    if (src.crs.empty())
-      io::fail(req, "the source has no CRS, so it cannot be read in " + req.target.name(),
-               "declare \"crs\" on the source");
-    req.reproject = !src.crs.equivalentTo(req.target);
-  } else {
-    req.target = src.crs;
-  }
-  if (acquisition.bbox) {
-    const auto& b = *acquisition.bbox;
-    Extent e{b[0], b[1], b[2], b[3]};
-    if (!(e.xmin < e.xmax && e.ymin < e.ymax) || !std::isfinite(e.width()) || !std::isfinite(e.height()))
-      io::fail(req, "bbox " + e.str() + " is empty or inverted", "give [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax");
-    req.bbox = e;
-  }
-
-  return src;
-}
-}  // namespace
-
 DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source, const RemoteOptions& remote) {
-  if (source.type == SourceDecl::Type::Geoserver) return io::acquireRemote(acquisition, source, remote);
-  io::ReadRequest req;
-  bool las = false;
-  io::OpenedSource src = prepareLocal(acquisition, source, req, &las);
-  if (las) return acquireLas(acquisition, source, req);
-
-  switch (src.kind) {
-    case DataKind::Elevation: return std::make_shared<const ElevationRaster>(io::readElevation(src, req));
-    case DataKind::Image: return std::make_shared<const Image>(io::readImage(src, req));
-    case DataKind::Features: return std::make_shared<const FeatureSet>(io::readFeatures(src, req));
-    default: break;
-  }
-  io::fail(req, std::string("cannot read a ") + toString(src.kind) + " through GDAL");
+  const SourceReader& reader = readerFor(source);
+  return reader.acquire(acquisitionOf(reader, acquisition, source), remote);
 }
 
 std::shared_ptr<HeightSampler> openElevationSampler(const AcquisitionDecl& acquisition, const SourceDecl& source, std::string* whyNot) {
-  if (source.type == SourceDecl::Type::Geoserver) {
-    if (whyNot) *whyNot = "the source is a geoserver";
+  const SourceReader& reader = readerFor(source);
+  if (!reader.sampler) {
+    if (whyNot) *whyNot = reader.noSampler;
     return nullptr;
   }
-  io::ReadRequest req;
-  bool las = false;
-  io::OpenedSource src = prepareLocal(acquisition, source, req, &las);
-  if (las || src.kind != DataKind::Elevation) {
-    if (whyNot) *whyNot = "the source is not an elevation raster";
-    return nullptr;
-  }
-  return io::elevationSampler(src, req, whyNot);
+  return reader.sampler(acquisitionOf(reader, acquisition, source), whyNot);
 }
 
 }  // namespace tg
