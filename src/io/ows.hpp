@@ -8,20 +8,26 @@
 //   WCS 1.0.0 / 2.0.1 GetCoverage -> ElevationRaster (GeoTIFF)
 //   WPS 1.0.0 Execute (POST)      -> the raw output decoded as features, elevation or image
 //
-// Requests are built here and sent with io/http (timeout, retries, cache); payloads are decoded
-// with GDAL from memory (/vsimem/). Every failure is a tg::Error naming the acquisition, the
-// source, the URL and the server's own message.
+// One file per protocol (ows_wms.cpp, ows_wfs.cpp, ows_wcs.cpp, ows_wps.cpp; what they share in
+// io/ows_common.hpp, the "where" parser in ows_where.cpp). Requests are sent with io/http
+// (timeout, retries, cache); payloads are decoded with GDAL from memory (/vsimem/). Every failure
+// is a tg::Error naming the acquisition, the source, the URL and the server's own message.
 #include <string>
 #include <vector>
 
 #include "core/options.hpp"
 #include "data/value.hpp"
+#include "io/acquisition.hpp"
 #include "io/sources.hpp"
 #include "scene/scene.hpp"
 
 namespace tg::io {
 
-DataValue acquireRemote(const AcquisitionDecl& acquisition, const SourceDecl& source, const RemoteOptions& remote);
+// "source 'id' (WMS http://...)": how acquisition labels name a geoserver source.
+std::string describeRemote(const SourceDecl& source);
+
+// Reads one geoserver acquisition (its bbox already checked, io/acquisition.hpp).
+DataValue acquireRemote(const Acquisition& acquisition, const RemoteOptions& remote);
 
 // The args a geoserver acquisition (or its source, as defaults) accepts for `protocol` (WMS, WFS,
 // WCS, WPS; any case). Unknown protocol: the common ones only.
