@@ -1,13 +1,14 @@
 #pragma once
 // Helpers shared by the feature operations (addBuildingsToMesh, addRoadsToMesh,
 // extractRoadsFromLidar): attribute parsing (numbers with units, OSM other_tags), feature labels
-// for messages, capped warnings, and a bucket grid of 3D points.
+// for messages, capped warnings, a bucket grid of 3D points, and the per-feature property table.
 #include <algorithm>
 #include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "core/diagnostics.hpp"
 #include "core/strings.hpp"
 #include "data/features.hpp"
+#include "data/mesh.hpp"
 
 namespace tg::opsupport {
 
@@ -156,6 +158,29 @@ inline std::vector<std::string> fieldNames(const FeatureSet& fs) {
   std::vector<std::string> names;
   for (const auto& f : fs.fields) names.push_back(f.name);
   return names;
+}
+
+// The property table of the meshes made from `fs` (class `name`, one row per feature made): the
+// source fields, then fid and `computed`. A computed column whose name a source field already
+// has is called tg_<name>.
+inline std::shared_ptr<PropertyTable> featureTable(const FeatureSet& fs, std::string name, const std::vector<Field>& computed) {
+  auto table = std::make_shared<PropertyTable>();
+  table->name = std::move(name);
+  table->fields = fs.fields;
+  auto computedName = [&](const std::string& n) { return fs.fieldIndex(n) >= 0 ? "tg_" + n : n; };
+  table->fields.push_back({Field::Type::Integer, computedName("fid")});
+  for (const Field& c : computed) table->fields.push_back({c.type, computedName(c.name)});
+  return table;
+}
+
+// Appends the row of feature `f` of `fs` to a featureTable: its source attributes (missing ones
+// null), its fid, then `computed` (in the order of the table's computed columns).
+inline void addFeatureRow(PropertyTable& table, const FeatureSet& fs, const Feature& f, std::vector<AttributeValue> computed) {
+  std::vector<AttributeValue> values = f.attributes;
+  values.resize(fs.fields.size());
+  values.emplace_back(std::int64_t{f.fid});
+  for (AttributeValue& v : computed) values.push_back(std::move(v));
+  table.rows.push_back(std::move(values));
 }
 
 
