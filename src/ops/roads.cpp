@@ -20,6 +20,8 @@
 //     height of the road covering it (highest priority); a vertical skirt below the outline
 //     closes any gap with the terrain; one feature id per road and a PropertyTable (class,
 //     width, width source, length and the source attributes) for EXT_structural_metadata.
+// buildRoads drives these as named phases: RoadsRun (checks, fields, pass 1, centrelines and
+// profiles), blendJunctions, then meshRoadArea (road_surface.cpp) for the geometry.
 #include "ops/roads.hpp"
 
 #include <algorithm>
@@ -30,6 +32,7 @@
 
 #include "core/strings.hpp"
 #include "ops/feature_util.hpp"
+#include "ops/road_surface.hpp"
 #include "ops/registry.hpp"
 #include "terrain/sampler.hpp"
 
@@ -51,9 +54,6 @@ const std::map<std::string, double>& defaultRoadWidths() {
 }
 
 namespace {
-
-constexpr double kMinArea = 0.05;  // m²
-constexpr double kTile = 250.0;    // metres: the road area is triangulated per tile
 
 int classRank(const std::string& c) {
   static const std::map<std::string, int> rank = {{"motorway", 10}, {"trunk", 9},        {"primary", 8},       {"secondary", 7},
@@ -222,6 +222,331 @@ RoadProjection projectOnSegment(const RoadGeometry& r, std::size_t i, double e, 
   return p;
 }
 
+// Plan extent (local metres) of the prepared roads' vertices.
+struct PlanBox {
+  double emin = 1e300, nmin = 1e300, emax = -1e300, nmax = -1e300;
+};
+
+// A road of pass 1: its row in the property table, half width, junction priority (class rank,
+// then width) and its lines in local metres.
+struct PreparedRoad {
+  std::uint32_t row;
+  double halfWidth;
+  int priority;
+  std::vector<Line> lines;
+};
+
+// A road's width (metres) and where it came from.
+struct RoadWidth {
+  double width;
+  std::string source;
+};
+
+// One buildRoads call up to the smoothed centrelines: its inputs, the attribute fields, the
+// transform to the frame, the warnings and the property table. The driver buildRoads runs the
+// phases in order.
+class RoadsRun {
+ public:
+  RoadsRun(const Model& terrain, const FeatureSet& roads, const RoadOptions& options, Diagnostics& diags,
+           const std::string& pointer, const std::string& id)
+      : terrain_(terrain), roads_(roads), options_(options), diags_(diags), pointer_(pointer), id_(id), argPtr_(pointer + "/args"),
+        frame_(terrain.frame), warn_(diags, pointer, id),
+        table_(featureTable(roads, "road",
+                            {{Field::Type::String, "road_class"}, {Field::Type::Real, "width_m"},
+                             {Field::Type::String, "width_source"}, {Field::Type::Real, "length_m"}})) {}
+
+  // The terrain meshes of the input model; throws when there is none or spacing is not > 0.
+  [[nodiscard]] std::vector<const Mesh*> checkInputs() const;
+  // The class, width, lanes and OSM tags fields (explicit ones must exist) and the class filter.
+  void findFields();
+  // The roads' transform to the frame when their CRS differs.
+  void frameTransform();
+  // Pass 1: the kept line features in local metres with class, width and a table row each (the
+  // others skipped, with a warning); `box` grows by their vertices. Throws when no road is left.
+  [[nodiscard]] std::vector<PreparedRoad> prepareRoads(PlanBox& box);
+  // Pass 2: the smoothed centrelines with height and cross-slope profiles, one per part of a
+  // line over the terrain (a warning for the parts off it). Throws when no part is over it.
+  [[nodiscard]] std::vector<RoadGeometry> centrelines(const std::vector<PreparedRoad>& prepared, const TerrainSampler& sampler) const;
+  [[nodiscard]] std::shared_ptr<const PropertyTable> table() const { return table_; }
+
+ private:
+  // Width of feature `f` of class `cls`: width attribute, else lanes x laneWidth, else the class table, else the default.
+  [[nodiscard]] RoadWidth widthOf(const Feature& f, const std::string& cls) const;
+  // The lines of `f` in local metres (repeated points dropped; lines under 2 points left out);
+  // `box` grows by their points, `len` by their lengths.
+  [[nodiscard]] std::vector<Line> linesToFrame(const Feature& f, PlanBox& box, double& len) const;
+  // The runs of the resampled spline `fine` of road `p` over the terrain, as RoadGeometry added
+  // to `geo`; `offTerrain` counts the points off it (and single-point runs).
+  void splitOverTerrain(const PreparedRoad& p, const Line& fine, const TerrainSampler& sampler, std::size_t k,
+                        std::vector<RoadGeometry>& geo, std::size_t& offTerrain) const;
+  // One run over the terrain of road `p`: arc lengths, heights `zs` smoothed over k samples each
+  // side, cross slope from the terrain at the edges smoothed likewise and clamped.
+  [[nodiscard]] RoadGeometry profile(const PreparedRoad& p, const Line& run, const std::vector<double>& zs, std::size_t k,
+                                     const TerrainSampler& sampler) const;
+
+  const Model& terrain_;
+  const FeatureSet& roads_;
+  const RoadOptions& options_;
+  Diagnostics& diags_;
+  const std::string& pointer_;
+  const std::string& id_;
+  const std::string argPtr_;
+  const LocalFrame& frame_;
+  int classField_ = -1, widthField_ = -1, lanesField_ = -1, tagsField_ = -1;
+  bool allClasses_ = false;
+  std::vector<std::string> keep_;  // classes kept (unless allClasses_)
+  std::optional<Transformer> toFrame_;
+  WarningSink warn_;
+  std::shared_ptr<PropertyTable> table_;
+};
+
+std::vector<const Mesh*> RoadsRun::checkInputs() const {
+  std::vector<const Mesh*> ground;
+  for (const auto& m : terrain_.meshes)
+    if (m.role == MeshRole::Terrain && m.triangleCount() > 0) ground.push_back(&m);
+  if (ground.empty())
+    throw Error(Diagnostic{Severity::Error, {}, pointer_, id_, "the input model has no terrain mesh to put the roads on",
+                           "give addRoadsToMesh a terrain, e.g. the result of HeightMapToMesh"});
+  if (!(options_.spacing > 0))
+    throw Error(Diagnostic{Severity::Error, {}, argPtr_ + "/spacing", id_, "spacing must be > 0 metres", "e.g. 2"});
+  return ground;
+}
+
+void RoadsRun::findFields() {
+  auto explicitField = [&](const std::string& name, const char* arg) {
+    const int f = roads_.fieldIndex(name);
+    if (f < 0)
+      throw Error(Diagnostic{Severity::Error, {}, argPtr_ + "/" + arg, id_, "the road features have no field '" + name + "'",
+                             didYouMean(name, fieldNames(roads_))});
+    return f;
+  };
+  classField_ = options_.classAttribute.empty() ? findField(roads_, {"highway", "class", "fclass", "type", "road_class"})
+                                                : explicitField(options_.classAttribute, "class_attribute");
+  widthField_ = options_.widthAttribute.empty() ? findField(roads_, {"width", "breedte", "largeur"}) : explicitField(options_.widthAttribute, "width_attribute");
+  lanesField_ = options_.lanesAttribute.empty() ? findField(roads_, {"lanes"}) : explicitField(options_.lanesAttribute, "lanes_attribute");
+  tagsField_ = findField(roads_, {"other_tags"});
+  allClasses_ = options_.classes.size() == 1 && options_.classes[0] == "*";
+  keep_ = options_.classes.empty() ? kDefaultRoadClasses : options_.classes;
+  if (classField_ < 0 && !allClasses_ && !options_.classes.empty())
+    throw Error(Diagnostic{Severity::Error, {}, argPtr_ + "/classes", id_,
+                           "classes are given but the road features have no class field (highway, class, fclass, type)",
+                           "set class_attribute to the field holding the road class, or \"classes\": \"*\""});
+}
+
+void RoadsRun::frameTransform() {
+  if (!roads_.crs.empty() && !frame_.crs.empty() && !roads_.crs.equivalentTo(frame_.crs)) toFrame_.emplace(roads_.crs, frame_.crs);
+}
+
+RoadWidth RoadsRun::widthOf(const Feature& f, const std::string& cls) const {
+  std::optional<std::string> tags;
+  if (tagsField_ >= 0)
+    if (const auto* s = std::get_if<std::string>(&f.attributes[static_cast<std::size_t>(tagsField_)])) tags = *s;
+  auto attr = [&](int field, const char* tag) -> std::optional<double> {
+    if (field >= 0) {
+      const auto& v = f.attributes[static_cast<std::size_t>(field)];
+      if (!std::holds_alternative<std::monostate>(v)) return numberOf(v);
+    }
+    if (tags)
+      if (auto t = hstoreValue(*tags, tag)) return numberOf(AttributeValue(*t));
+    return std::nullopt;
+  };
+  if (auto w = attr(widthField_, "width"); w && *w >= 1.0 && *w <= 60.0) return {*w, "attribute"};
+  if (auto l = attr(lanesField_, "lanes"); l && *l >= 1 && *l <= 12) return {std::round(*l) * options_.laneWidth, "lanes"};
+  if (auto it = options_.widths.find(cls); it != options_.widths.end()) return {it->second, "class"};
+  if (auto it2 = defaultRoadWidths().find(cls); it2 != defaultRoadWidths().end()) return {it2->second, "class"};
+  return {options_.defaultWidth, "default"};
+}
+
+std::vector<Line> RoadsRun::linesToFrame(const Feature& f, PlanBox& box, double& len) const {
+  std::vector<Line> lines;
+  for (const auto& line : f.geometry.lines) {
+    std::vector<double> xs, ys;
+    for (const Point3& q : line) {
+      xs.push_back(q.x);
+      ys.push_back(q.y);
+    }
+    if (toFrame_) toFrame_->transform(xs.data(), ys.data(), nullptr, xs.size());
+    Line l;
+    for (std::size_t i = 0; i < xs.size(); ++i) {
+      if (!std::isfinite(xs[i]) || !std::isfinite(ys[i])) continue;
+      const auto q = frame_.toLocal(xs[i], ys[i], 0.0);
+      if (!l.empty() && std::hypot(q[0] - l.back()[0], q[1] - l.back()[1]) < 1e-3) continue;
+      l.push_back({q[0], q[1]});
+      box.emin = std::min(box.emin, q[0]); box.emax = std::max(box.emax, q[0]);
+      box.nmin = std::min(box.nmin, q[1]); box.nmax = std::max(box.nmax, q[1]);
+    }
+    if (l.size() < 2) continue;
+    len += length(l);
+    lines.push_back(std::move(l));
+  }
+  return lines;
+}
+
+std::vector<PreparedRoad> RoadsRun::prepareRoads(PlanBox& box) {
+  std::vector<PreparedRoad> prepared;
+  std::size_t notLines = 0, otherClass = 0;
+  for (const Feature& f : roads_.features) {
+    const std::string label = featureLabel(roads_, f);
+    if (f.geometry.type != Geometry::Type::Line || f.geometry.lines.empty()) {
+      ++notLines;
+      warn_.add("not a line (skipped)", label + " is not a line: skipped", "addRoadsToMesh takes road centrelines (lines)");
+      continue;
+    }
+    std::string cls;
+    if (classField_ >= 0)
+      if (const auto* s = std::get_if<std::string>(&f.attributes[static_cast<std::size_t>(classField_)])) cls = baseClass(*s);
+    if (!allClasses_ && classField_ >= 0 && std::find(keep_.begin(), keep_.end(), cls) == keep_.end()) {
+      ++otherClass;
+      continue;
+    }
+    const RoadWidth width = widthOf(f, cls);
+    PreparedRoad p;
+    p.halfWidth = width.width / 2;
+    p.priority = classRank(cls) * 1000 + static_cast<int>(std::lround(width.width * 10));
+    double len = 0;
+    p.lines = linesToFrame(f, box, len);
+    if (p.lines.empty()) {
+      warn_.add("degenerate line (skipped)", label + " has fewer than 2 distinct points: skipped", "fix the geometry in the source");
+      continue;
+    }
+    p.row = static_cast<std::uint32_t>(table_->rows.size());
+    addFeatureRow(*table_, roads_, f, {cls, width.width, width.source, len});
+    prepared.push_back(std::move(p));
+  }
+  warn_.flush();
+  if (prepared.empty()) {
+    std::string why = std::to_string(roads_.features.size()) + " features: ";
+    why += std::to_string(notLines) + " not lines, " + std::to_string(otherClass) + " of other classes";
+    throw Error(Diagnostic{Severity::Error, {}, pointer_, id_, "no road to build (" + why + ")",
+                           notLines == roads_.features.size() ? "give road centrelines (lines)"
+                                                              : "check \"classes\" (default: " + join(kDefaultRoadClasses, ",") + ") and class_attribute"});
+  }
+  return prepared;
+}
+
+RoadGeometry RoadsRun::profile(const PreparedRoad& p, const Line& run, const std::vector<double>& zs, std::size_t k,
+                               const TerrainSampler& sampler) const {
+  RoadGeometry g;
+  g.row = p.row;
+  g.halfWidth = p.halfWidth;
+  g.priority = p.priority;
+  g.pts = run;
+  g.s.resize(run.size());
+  g.s[0] = 0;
+  for (std::size_t i = 1; i < run.size(); ++i) g.s[i] = g.s[i - 1] + std::hypot(run[i][0] - run[i - 1][0], run[i][1] - run[i - 1][1]);
+  g.z = smooth(zs, k);
+  std::vector<double> tilt(run.size(), 0.0);
+  for (std::size_t i = 0; i < run.size(); ++i) {
+    const geom::Pt& a = run[i > 0 ? i - 1 : i];
+    const geom::Pt& b = run[i + 1 < run.size() ? i + 1 : i];
+    const double de = b[0] - a[0], dn = b[1] - a[1], L = std::hypot(de, dn);
+    if (!(L > 0)) continue;
+    const double le = -dn / L, ln = de / L;  // unit vector to the left
+    const double zl = sampler.heightAt(run[i][0] + le * p.halfWidth, run[i][1] + ln * p.halfWidth);
+    const double zr = sampler.heightAt(run[i][0] - le * p.halfWidth, run[i][1] - ln * p.halfWidth);
+    if (std::isfinite(zl) && std::isfinite(zr)) tilt[i] = (zl - zr) / (2 * p.halfWidth);
+  }
+  g.tilt = smooth(tilt, k);
+  for (double& t : g.tilt) t = std::clamp(t, -options_.maxCrossSlope, options_.maxCrossSlope);
+  return g;
+}
+
+void RoadsRun::splitOverTerrain(const PreparedRoad& p, const Line& fine, const TerrainSampler& sampler, std::size_t k,
+                                std::vector<RoadGeometry>& geo, std::size_t& offTerrain) const {
+  Line run;
+  std::vector<double> zs;
+  auto flush = [&]() {
+    if (run.size() >= 2) {
+      geo.push_back(profile(p, run, zs, k, sampler));
+    } else if (!run.empty()) {
+      ++offTerrain;
+    }
+    run.clear();
+    zs.clear();
+  };
+  for (const auto& q : fine) {
+    const double z = sampler.heightAt(q[0], q[1]);
+    if (!std::isfinite(z)) {
+      ++offTerrain;
+      flush();
+      continue;
+    }
+    run.push_back(q);
+    zs.push_back(z);
+  }
+  flush();
+}
+
+std::vector<RoadGeometry> RoadsRun::centrelines(const std::vector<PreparedRoad>& prepared, const TerrainSampler& sampler) const {
+  std::vector<RoadGeometry> geo;
+  const auto k = static_cast<std::size_t>(std::lround(options_.profileWindow / 2 / options_.spacing));
+  std::size_t offTerrain = 0;
+  for (const PreparedRoad& p : prepared)
+    for (const Line& line : p.lines) {
+      Line ctrl = options_.controlSpacing > 0 ? resampleLine(line, options_.controlSpacing) : line;
+      const int per = std::max(2, static_cast<int>(std::ceil(std::max(options_.controlSpacing, 1.0) / options_.spacing)) * 2);
+      splitOverTerrain(p, resampleLine(catmullRom(ctrl, per), options_.spacing), sampler, k, geo, offTerrain);
+    }
+  if (offTerrain > 0)
+    diags_.warning(pointer_, id_,
+                   "about " + std::to_string(static_cast<long>(std::lround(static_cast<double>(offTerrain) * options_.spacing))) +
+                       " m of road centreline are off the terrain and left out",
+                   "acquire the elevation over the roads' bbox (or clip the roads to it)");
+  if (geo.empty())
+    throw Error(Diagnostic{Severity::Error, {}, pointer_, id_, "no road is over the terrain", "acquire the elevation over the roads"});
+  return geo;
+}
+
+// Junctions: from the highest priority down, minor profiles (z, tilt) blend into the surfaces of
+// the major roads already done within junctionBlend metres of their edges.
+void blendJunctions(std::vector<RoadGeometry>& geo, double junctionBlend) {
+  std::vector<std::size_t> order(geo.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return geo[a].priority > geo[b].priority; });
+  RoadNetwork done;
+  std::vector<std::array<double, 4>> boxes;  // of the finished roads
+  auto bboxOf = [](const RoadGeometry& g) {
+    std::array<double, 4> b{1e300, 1e300, -1e300, -1e300};
+    for (const auto& q : g.pts) {
+      b[0] = std::min(b[0], q[0]); b[1] = std::min(b[1], q[1]);
+      b[2] = std::max(b[2], q[0]); b[3] = std::max(b[3], q[1]);
+    }
+    return b;
+  };
+  for (std::size_t oi = 0; oi < order.size(); ++oi) {
+    RoadGeometry& g = geo[order[oi]];
+    const auto gb = bboxOf(g);
+    std::vector<std::size_t> near;
+    for (std::size_t j = 0; j < done.roads.size(); ++j) {
+      const double r = done.roads[j].halfWidth + g.halfWidth + junctionBlend;
+      if (gb[0] <= boxes[j][2] + r && gb[2] >= boxes[j][0] - r && gb[1] <= boxes[j][3] + r && gb[3] >= boxes[j][1] - r) near.push_back(j);
+    }
+    if (!near.empty()) {
+      for (std::size_t i = 0; i < g.pts.size(); ++i) {
+        double bestW = 0, target = g.z[i];
+        for (std::size_t j : near) {
+          const RoadGeometry& h = done.roads[j];
+          const double r = h.halfWidth + g.halfWidth + junctionBlend;
+          if (g.pts[i][0] < boxes[j][0] - r || g.pts[i][0] > boxes[j][2] + r || g.pts[i][1] < boxes[j][1] - r || g.pts[i][1] > boxes[j][3] + r) continue;
+          const RoadProjection pr = done.project(static_cast<int>(j), g.pts[i][0], g.pts[i][1]);
+          const double touch = h.halfWidth + g.halfWidth;
+          const double w = pr.dist <= touch ? 1.0 : 1.0 - smoothstep((pr.dist - touch) / std::max(junctionBlend, 1e-6));
+          if (w > bestW) {
+            bestW = w;
+            target = pr.surface;
+          }
+        }
+        if (bestW > 0) {
+          g.z[i] += (target - g.z[i]) * bestW;
+          g.tilt[i] *= 1.0 - bestW;
+        }
+      }
+    }
+    done.roads.push_back(g);
+    boxes.push_back(gb);
+  }
+}
+
 }  // namespace
 
 RoadProjection RoadNetwork::project(int r, double e, double n) const {
@@ -309,358 +634,27 @@ RoadOptions roadOptionsFromArgs(const Args& args) {
 
 RoadBuild buildRoads(const Model& terrain, const FeatureSet& roads, const RoadOptions& options, Diagnostics& diags,
                      const std::string& pointer, const std::string& id) {
-  const std::string argPtr = pointer + "/args";
-  const LocalFrame& frame = terrain.frame;
-  std::vector<const Mesh*> ground;
-  for (const auto& m : terrain.meshes)
-    if (m.role == MeshRole::Terrain && m.triangleCount() > 0) ground.push_back(&m);
-  if (ground.empty())
-    throw Error(Diagnostic{Severity::Error, {}, pointer, id, "the input model has no terrain mesh to put the roads on",
-                           "give addRoadsToMesh a terrain, e.g. the result of HeightMapToMesh"});
-  if (!(options.spacing > 0))
-    throw Error(Diagnostic{Severity::Error, {}, argPtr + "/spacing", id, "spacing must be > 0 metres", "e.g. 2"});
-
-  // Fields.
-  int classField = -1, widthField = -1, lanesField = -1;
-  auto explicitField = [&](const std::string& name, const char* arg) {
-    const int f = roads.fieldIndex(name);
-    if (f < 0)
-      throw Error(Diagnostic{Severity::Error, {}, argPtr + "/" + arg, id, "the road features have no field '" + name + "'",
-                             didYouMean(name, fieldNames(roads))});
-    return f;
-  };
-  classField = options.classAttribute.empty() ? findField(roads, {"highway", "class", "fclass", "type", "road_class"})
-                                              : explicitField(options.classAttribute, "class_attribute");
-  widthField = options.widthAttribute.empty() ? findField(roads, {"width", "breedte", "largeur"}) : explicitField(options.widthAttribute, "width_attribute");
-  lanesField = options.lanesAttribute.empty() ? findField(roads, {"lanes"}) : explicitField(options.lanesAttribute, "lanes_attribute");
-  const int tagsField = findField(roads, {"other_tags"});
-  const bool allClasses = options.classes.size() == 1 && options.classes[0] == "*";
-  const std::vector<std::string>& keep = options.classes.empty() ? kDefaultRoadClasses : options.classes;
-  if (classField < 0 && !allClasses && !options.classes.empty())
-    throw Error(Diagnostic{Severity::Error, {}, argPtr + "/classes", id,
-                           "classes are given but the road features have no class field (highway, class, fclass, type)",
-                           "set class_attribute to the field holding the road class, or \"classes\": \"*\""});
-
-  std::optional<Transformer> toFrame;
-  if (!roads.crs.empty() && !frame.crs.empty() && !roads.crs.equivalentTo(frame.crs)) toFrame.emplace(roads.crs, frame.crs);
-
-  WarningSink warn(diags, pointer, id);
-  auto table = std::make_shared<PropertyTable>();
-  table->name = "road";
-  table->fields = roads.fields;
-  auto computedName = [&](const std::string& n) { return roads.fieldIndex(n) >= 0 ? "tg_" + n : n; };
-  table->fields.push_back({Field::Type::Integer, computedName("fid")});
-  table->fields.push_back({Field::Type::String, computedName("road_class")});
-  table->fields.push_back({Field::Type::Real, computedName("width_m")});
-  table->fields.push_back({Field::Type::String, computedName("width_source")});
-  table->fields.push_back({Field::Type::Real, computedName("length_m")});
+  RoadsRun run(terrain, roads, options, diags, pointer, id);
+  const std::vector<const Mesh*> ground = run.checkInputs();
+  run.findFields();
+  run.frameTransform();
 
   // Pass 1: lines in the frame, class, width.
-  struct Prepared {
-    std::uint32_t row;
-    double halfWidth;
-    int priority;
-    std::vector<Line> lines;
-  };
-  std::vector<Prepared> prepared;
-  std::size_t notLines = 0, otherClass = 0;
-  double emin = 1e300, nmin = 1e300, emax = -1e300, nmax = -1e300;
-  for (const Feature& f : roads.features) {
-    const std::string label = featureLabel(roads, f);
-    if (f.geometry.type != Geometry::Type::Line || f.geometry.lines.empty()) {
-      ++notLines;
-      warn.add("not a line (skipped)", label + " is not a line: skipped", "addRoadsToMesh takes road centrelines (lines)");
-      continue;
-    }
-    std::string cls;
-    if (classField >= 0)
-      if (const auto* s = std::get_if<std::string>(&f.attributes[static_cast<std::size_t>(classField)])) cls = baseClass(*s);
-    if (!allClasses && classField >= 0 && std::find(keep.begin(), keep.end(), cls) == keep.end()) {
-      ++otherClass;
-      continue;
-    }
-    std::optional<std::string> tags;
-    if (tagsField >= 0)
-      if (const auto* s = std::get_if<std::string>(&f.attributes[static_cast<std::size_t>(tagsField)])) tags = *s;
-    std::optional<double> width;
-    std::string source;
-    auto attr = [&](int field, const char* tag) -> std::optional<double> {
-      if (field >= 0) {
-        const auto& v = f.attributes[static_cast<std::size_t>(field)];
-        if (!std::holds_alternative<std::monostate>(v)) return numberOf(v);
-      }
-      if (tags)
-        if (auto t = hstoreValue(*tags, tag)) return numberOf(AttributeValue(*t));
-      return std::nullopt;
-    };
-    if (auto w = attr(widthField, "width"); w && *w >= 1.0 && *w <= 60.0) {
-      width = *w;
-      source = "attribute";
-    } else if (auto l = attr(lanesField, "lanes"); l && *l >= 1 && *l <= 12) {
-      width = std::round(*l) * options.laneWidth;
-      source = "lanes";
-    } else if (auto it = options.widths.find(cls); it != options.widths.end()) {
-      width = it->second;
-      source = "class";
-    } else if (auto it2 = defaultRoadWidths().find(cls); it2 != defaultRoadWidths().end()) {
-      width = it2->second;
-      source = "class";
-    } else {
-      width = options.defaultWidth;
-      source = "default";
-    }
-    Prepared p;
-    p.halfWidth = *width / 2;
-    p.priority = classRank(cls) * 1000 + static_cast<int>(std::lround(*width * 10));
-    double len = 0;
-    for (const auto& line : f.geometry.lines) {
-      std::vector<double> xs, ys;
-      for (const Point3& q : line) {
-        xs.push_back(q.x);
-        ys.push_back(q.y);
-      }
-      if (toFrame) toFrame->transform(xs.data(), ys.data(), nullptr, xs.size());
-      Line l;
-      for (std::size_t i = 0; i < xs.size(); ++i) {
-        if (!std::isfinite(xs[i]) || !std::isfinite(ys[i])) continue;
-        const auto q = frame.toLocal(xs[i], ys[i], 0.0);
-        if (!l.empty() && std::hypot(q[0] - l.back()[0], q[1] - l.back()[1]) < 1e-3) continue;
-        l.push_back({q[0], q[1]});
-        emin = std::min(emin, q[0]); emax = std::max(emax, q[0]);
-        nmin = std::min(nmin, q[1]); nmax = std::max(nmax, q[1]);
-      }
-      if (l.size() < 2) continue;
-      len += length(l);
-      p.lines.push_back(std::move(l));
-    }
-    if (p.lines.empty()) {
-      warn.add("degenerate line (skipped)", label + " has fewer than 2 distinct points: skipped", "fix the geometry in the source");
-      continue;
-    }
-    p.row = static_cast<std::uint32_t>(table->rows.size());
-    std::vector<AttributeValue> values = f.attributes;
-    values.resize(roads.fields.size());
-    values.emplace_back(std::int64_t{f.fid});
-    values.emplace_back(cls);
-    values.emplace_back(*width);
-    values.emplace_back(source);
-    values.emplace_back(len);
-    table->rows.push_back(std::move(values));
-    prepared.push_back(std::move(p));
-  }
-  warn.flush();
-  if (prepared.empty()) {
-    std::string why = std::to_string(roads.features.size()) + " features: ";
-    why += std::to_string(notLines) + " not lines, " + std::to_string(otherClass) + " of other classes";
-    throw Error(Diagnostic{Severity::Error, {}, pointer, id, "no road to build (" + why + ")",
-                           notLines == roads.features.size() ? "give road centrelines (lines)"
-                                                             : "check \"classes\" (default: " + join(kDefaultRoadClasses, ",") + ") and class_attribute"});
-  }
-
-  std::optional<std::array<double, 4>> area = std::array<double, 4>{emin - 50, nmin - 50, emax + 50, nmax + 50};
+  PlanBox box;
+  const std::vector<PreparedRoad> prepared = run.prepareRoads(box);
+  std::optional<std::array<double, 4>> area = std::array<double, 4>{box.emin - 50, box.nmin - 50, box.emax + 50, box.nmax + 50};
   const TerrainSampler sampler(ground, area);
 
-  // Pass 2: smoothed centrelines with profiles, per part over the terrain.
+  // Pass 2: smoothed centrelines with profiles, per part over the terrain; junctions blended.
   RoadBuild out;
-  std::vector<RoadGeometry>& geo = out.network.roads;
-  const auto k = static_cast<std::size_t>(std::lround(options.profileWindow / 2 / options.spacing));
-  std::size_t offTerrain = 0;
-  for (const Prepared& p : prepared)
-    for (const Line& line : p.lines) {
-      Line ctrl = options.controlSpacing > 0 ? resampleLine(line, options.controlSpacing) : line;
-      const int per = std::max(2, static_cast<int>(std::ceil(std::max(options.controlSpacing, 1.0) / options.spacing)) * 2);
-      const Line fine = resampleLine(catmullRom(ctrl, per), options.spacing);
-      // Split at points off the terrain.
-      Line run;
-      std::vector<double> zs;
-      auto flush = [&]() {
-        if (run.size() >= 2) {
-          RoadGeometry g;
-          g.row = p.row;
-          g.halfWidth = p.halfWidth;
-          g.priority = p.priority;
-          g.pts = run;
-          g.s.resize(run.size());
-          g.s[0] = 0;
-          for (std::size_t i = 1; i < run.size(); ++i) g.s[i] = g.s[i - 1] + std::hypot(run[i][0] - run[i - 1][0], run[i][1] - run[i - 1][1]);
-          g.z = smooth(zs, k);
-          std::vector<double> tilt(run.size(), 0.0);
-          for (std::size_t i = 0; i < run.size(); ++i) {
-            const geom::Pt& a = run[i > 0 ? i - 1 : i];
-            const geom::Pt& b = run[i + 1 < run.size() ? i + 1 : i];
-            const double de = b[0] - a[0], dn = b[1] - a[1], L = std::hypot(de, dn);
-            if (!(L > 0)) continue;
-            const double le = -dn / L, ln = de / L;  // unit vector to the left
-            const double zl = sampler.heightAt(run[i][0] + le * p.halfWidth, run[i][1] + ln * p.halfWidth);
-            const double zr = sampler.heightAt(run[i][0] - le * p.halfWidth, run[i][1] - ln * p.halfWidth);
-            if (std::isfinite(zl) && std::isfinite(zr)) tilt[i] = (zl - zr) / (2 * p.halfWidth);
-          }
-          g.tilt = smooth(tilt, k);
-          for (double& t : g.tilt) t = std::clamp(t, -options.maxCrossSlope, options.maxCrossSlope);
-          geo.push_back(std::move(g));
-        } else if (!run.empty()) {
-          ++offTerrain;
-        }
-        run.clear();
-        zs.clear();
-      };
-      for (const auto& q : fine) {
-        const double z = sampler.heightAt(q[0], q[1]);
-        if (!std::isfinite(z)) {
-          ++offTerrain;
-          flush();
-          continue;
-        }
-        run.push_back(q);
-        zs.push_back(z);
-      }
-      flush();
-    }
-  if (offTerrain > 0)
-    diags.warning(pointer, id,
-                  "about " + std::to_string(static_cast<long>(std::lround(static_cast<double>(offTerrain) * options.spacing))) +
-                      " m of road centreline are off the terrain and left out",
-                  "acquire the elevation over the roads' bbox (or clip the roads to it)");
-  if (geo.empty())
-    throw Error(Diagnostic{Severity::Error, {}, pointer, id, "no road is over the terrain", "acquire the elevation over the roads"});
-
-  // Junctions: from the highest priority down, minor profiles blend into the major surfaces.
-  std::vector<std::size_t> order(geo.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return geo[a].priority > geo[b].priority; });
-  {
-    RoadNetwork done;
-    std::vector<std::array<double, 4>> boxes;  // of the finished roads
-    auto bboxOf = [](const RoadGeometry& g) {
-      std::array<double, 4> b{1e300, 1e300, -1e300, -1e300};
-      for (const auto& q : g.pts) {
-        b[0] = std::min(b[0], q[0]); b[1] = std::min(b[1], q[1]);
-        b[2] = std::max(b[2], q[0]); b[3] = std::max(b[3], q[1]);
-      }
-      return b;
-    };
-    for (std::size_t oi = 0; oi < order.size(); ++oi) {
-      RoadGeometry& g = geo[order[oi]];
-      const auto gb = bboxOf(g);
-      std::vector<std::size_t> near;
-      for (std::size_t j = 0; j < done.roads.size(); ++j) {
-        const double r = done.roads[j].halfWidth + g.halfWidth + options.junctionBlend;
-        if (gb[0] <= boxes[j][2] + r && gb[2] >= boxes[j][0] - r && gb[1] <= boxes[j][3] + r && gb[3] >= boxes[j][1] - r) near.push_back(j);
-      }
-      if (!near.empty()) {
-        for (std::size_t i = 0; i < g.pts.size(); ++i) {
-          double bestW = 0, target = g.z[i];
-          for (std::size_t j : near) {
-            const RoadGeometry& h = done.roads[j];
-            const double r = h.halfWidth + g.halfWidth + options.junctionBlend;
-            if (g.pts[i][0] < boxes[j][0] - r || g.pts[i][0] > boxes[j][2] + r || g.pts[i][1] < boxes[j][1] - r || g.pts[i][1] > boxes[j][3] + r) continue;
-            const RoadProjection pr = done.project(static_cast<int>(j), g.pts[i][0], g.pts[i][1]);
-            const double touch = h.halfWidth + g.halfWidth;
-            const double w = pr.dist <= touch ? 1.0 : 1.0 - smoothstep((pr.dist - touch) / std::max(options.junctionBlend, 1e-6));
-            if (w > bestW) {
-              bestW = w;
-              target = pr.surface;
-            }
-          }
-          if (bestW > 0) {
-            g.z[i] += (target - g.z[i]) * bestW;
-            g.tilt[i] *= 1.0 - bestW;
-          }
-        }
-      }
-      done.roads.push_back(g);
-      boxes.push_back(gb);
-    }
-  }
-  out.network.index = buildIndex(geo);
+  out.network.roads = run.centrelines(prepared, sampler);
+  blendJunctions(out.network.roads, options.junctionBlend);
+  out.network.index = buildIndex(out.network.roads);
   out.network.maxHalfWidth = out.network.index->maxHalfWidth;
 
-  // Area: the union of the corridors, densified, triangulated per tile.
-  std::vector<geom::Ring2> lines;
-  std::vector<double> hws;
-  for (const auto& g : geo) {
-    lines.push_back(g.pts);
-    hws.push_back(g.halfWidth);
-  }
-  out.network.area = geom::bufferedLinesUnion(lines, hws, options.spacing, kMinArea);
-
-  Mesh& surf = out.surface;
-  surf.name = id;
-  surf.role = MeshRole::Roads;
-  std::map<std::pair<double, double>, std::uint32_t> vidx;
-  std::vector<std::uint32_t> fids;
-  const double radius = out.network.index->maxHalfWidth + options.spacing + 1.0;
-  auto vertexAt = [&](const geom::Pt& q) {
-    auto [it, fresh] = vidx.try_emplace({q[0], q[1]}, 0);
-    if (fresh) {
-      const RoadProjection pr = out.network.locate(q[0], q[1], radius);
-      const double z = pr.road >= 0 ? pr.surface : sampler.heightAt(q[0], q[1]);
-      it->second = static_cast<std::uint32_t>(surf.vertexCount());
-      surf.positions.insert(surf.positions.end(), {static_cast<float>(q[0]), static_cast<float>(q[1]), static_cast<float>(std::isfinite(z) ? z : 0.0)});
-      fids.push_back(pr.road >= 0 ? geo[static_cast<std::size_t>(pr.road)].row : 0);
-    }
-    return it->second;
-  };
-  for (const geom::Poly2& poly : out.network.area) {
-    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-    for (const auto& q : poly.rings[0]) {
-      x0 = std::min(x0, q[0]); x1 = std::max(x1, q[0]);
-      y0 = std::min(y0, q[1]); y1 = std::max(y1, q[1]);
-    }
-    const bool small = x1 - x0 <= kTile && y1 - y0 <= kTile;
-    std::vector<geom::Poly2> pieces;
-    if (small) {
-      pieces.push_back(poly);
-    } else {
-      for (double ty = std::floor(y0 / kTile) * kTile; ty < y1; ty += kTile)
-        for (double tx = std::floor(x0 / kTile) * kTile; tx < x1; tx += kTile)
-          for (auto& piece : geom::clipToRect(poly, tx, ty, tx + kTile, ty + kTile, 1e-6)) pieces.push_back(std::move(piece));
-    }
-    for (const auto& piece : pieces)
-      for (const auto& t : geom::triangulate(piece)) {
-        const std::uint32_t a = vertexAt(t[0]), b = vertexAt(t[1]), c = vertexAt(t[2]);
-        surf.indices.insert(surf.indices.end(), {a, b, c});
-      }
-  }
-  surf.featureIds = fids;
-  computeNormals(surf);
-
-  // Output mesh: surface + skirt (one quad per outline edge of the union, own vertices).
-  Mesh mesh = surf;
-  if (options.skirt > 0) {
-    for (const geom::Poly2& poly : out.network.area)
-      for (const auto& ring : poly.rings)
-        for (std::size_t i = 0; i < ring.size(); ++i) {
-          const geom::Pt& a = ring[i];
-          const geom::Pt& b = ring[(i + 1) % ring.size()];
-          const double de = b[0] - a[0], dn = b[1] - a[1], len = std::hypot(de, dn);
-          if (!(len > 0)) continue;
-          const auto ia = vidx.find({a[0], a[1]}), ib = vidx.find({b[0], b[1]});
-          // Outline edges cut at tile borders have their own vertices there; the ring's
-          // corners are always vertices. Heights from the road surface as for the top.
-          const std::uint32_t va = ia != vidx.end() ? ia->second : vertexAt(a);
-          const std::uint32_t vb = ib != vidx.end() ? ib->second : vertexAt(b);
-          const float za = surf.positions.size() > 3 * std::size_t(va) ? surf.positions[3 * std::size_t(va) + 2] : 0.f;
-          const float zb = surf.positions.size() > 3 * std::size_t(vb) ? surf.positions[3 * std::size_t(vb) + 2] : 0.f;
-          const auto nx = static_cast<float>(dn / len), ny = static_cast<float>(-de / len);
-          const auto base = static_cast<std::uint32_t>(mesh.vertexCount());
-          const auto fa = fids[va], fb = fids[vb];
-          const float sk = static_cast<float>(options.skirt);
-          const float P[4][3] = {{float(a[0]), float(a[1]), za - sk}, {float(b[0]), float(b[1]), zb - sk}, {float(b[0]), float(b[1]), zb}, {float(a[0]), float(a[1]), za}};
-          const std::uint32_t F[4] = {fa, fb, fb, fa};
-          for (int v = 0; v < 4; ++v) {
-            mesh.positions.insert(mesh.positions.end(), P[v], P[v] + 3);
-            mesh.normals.insert(mesh.normals.end(), {nx, ny, 0.f});
-            mesh.featureIds.push_back(F[v]);
-          }
-          mesh.indices.insert(mesh.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
-        }
-  }
-  // vertexAt may have added vertices to `surf` after the copy (outline points not on any
-  // triangle: not expected, the triangulation uses every ring vertex); keep them consistent.
-  surf.featureIds = fids;
-  mesh.table = table;
-  out.mesh = std::move(mesh);
+  // Area, surface and skirt (road_surface.cpp).
+  meshRoadArea(out, sampler, options, id);
+  out.mesh.table = run.table();
   return out;
 }
 
