@@ -22,6 +22,7 @@
 #include "data/point_cloud.hpp"
 #include "data/raster.hpp"
 #include "io/writers.hpp"
+#include "synth/grid_index.hpp"
 #include "synth/noise.hpp"
 
 namespace tg {
@@ -61,42 +62,6 @@ bool pointInRing(const std::vector<std::array<double, 2>>& r, double x, double y
   }
   return in;
 }
-
-// Uniform-grid index (CSR layout) of items by bounding box.
-struct GridIndex {
-  double cell = 32;
-  int nx = 1, ny = 1;
-  std::vector<std::uint32_t> start, items;
-  void build(double w, double h, double cellSize, const std::vector<std::array<double, 4>>& boxes) {
-    cell = cellSize;
-    nx = std::max(1, static_cast<int>(std::ceil(w / cell)));
-    ny = std::max(1, static_cast<int>(std::ceil(h / cell)));
-    std::vector<std::uint32_t> count(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny) + 1, 0);
-    auto forCells = [&](const std::array<double, 4>& b, auto&& fn) {
-      const int c0 = std::clamp(static_cast<int>(std::floor(b[0] / cell)), 0, nx - 1);
-      const int c1 = std::clamp(static_cast<int>(std::floor(b[2] / cell)), 0, nx - 1);
-      const int r0 = std::clamp(static_cast<int>(std::floor(b[1] / cell)), 0, ny - 1);
-      const int r1 = std::clamp(static_cast<int>(std::floor(b[3] / cell)), 0, ny - 1);
-      if (b[2] < 0 || b[3] < 0 || b[0] > w || b[1] > h) return;
-      for (int r = r0; r <= r1; ++r)
-        for (int c = c0; c <= c1; ++c) fn(static_cast<std::size_t>(r) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(c));
-    };
-    for (const auto& b : boxes) forCells(b, [&](std::size_t k) { ++count[k + 1]; });
-    for (std::size_t k = 1; k < count.size(); ++k) count[k] += count[k - 1];
-    start = count;
-    items.resize(count.back());
-    std::vector<std::uint32_t> fill(count.begin(), count.end() - 1);
-    for (std::size_t i = 0; i < boxes.size(); ++i)
-      forCells(boxes[i], [&](std::size_t k) { items[fill[k]++] = static_cast<std::uint32_t>(i); });
-  }
-  // Items whose box may contain (x, y): [begin, end) into `items`.
-  [[nodiscard]] std::pair<const std::uint32_t*, const std::uint32_t*> at(double x, double y) const {
-    const int c = static_cast<int>(std::floor(x / cell)), r = static_cast<int>(std::floor(y / cell));
-    if (c < 0 || r < 0 || c >= nx || r >= ny) return {nullptr, nullptr};
-    const std::size_t k = static_cast<std::size_t>(r) * static_cast<std::size_t>(nx) + static_cast<std::size_t>(c);
-    return {items.data() + start[k], items.data() + start[k + 1]};
-  }
-};
 
 struct RoadHit {
   int road = -1;
@@ -559,6 +524,164 @@ Rgb landColour(const Region& R, double u, double v, const Sample& sm, std::uint6
 
 std::uint8_t byte(double v) { return static_cast<std::uint8_t>(std::clamp(std::round(v), 0.0, 255.0)); }
 
+// The buildings as polygon features (id, name, height, levels) at the region's origin.
+FeatureSet buildingFeatures(const Region& R, const RegionOptions& o, const Crs& crs) {
+  FeatureSet b;
+  b.layer = "buildings";
+  b.crs = crs;
+  b.fields = {{Field::Type::Integer, "id"}, {Field::Type::String, "name"}, {Field::Type::Real, "height"},
+              {Field::Type::Integer, "levels"}};
+  for (const auto& bd : R.buildings) {
+    Feature f;
+    f.fid = bd.id;
+    f.geometry.type = Geometry::Type::Polygon;
+    Polygon pg;
+    for (const auto& ring : bd.rings) {
+      Ring rg;
+      for (const auto& p : ring) rg.push_back({o.x0 + p[0], o.y0 + p[1]});
+      pg.rings.push_back(std::move(rg));
+    }
+    f.geometry.polygons.push_back(std::move(pg));
+    f.attributes = {bd.id, bd.name, bd.height, static_cast<std::int64_t>(bd.levels)};
+    b.extent.expand(o.x0 + bd.bx0, o.y0 + bd.by0);
+    b.extent.expand(o.x0 + bd.bx1, o.y0 + bd.by1);
+    b.features.push_back(std::move(f));
+  }
+  return b;
+}
+
+// The road centrelines as line features (id, name, class, width) at the region's origin.
+FeatureSet roadFeatures(const Region& R, const RegionOptions& o, const Crs& crs) {
+  FeatureSet r;
+  r.layer = "roads";
+  r.crs = crs;
+  r.fields = {{Field::Type::Integer, "id"}, {Field::Type::String, "name"}, {Field::Type::String, "class"},
+              {Field::Type::Real, "width"}};
+  std::int64_t id = 1;
+  for (const auto& rd : R.roads) {
+    Feature f;
+    f.fid = id;
+    f.geometry.type = Geometry::Type::Line;
+    std::vector<Point3> line;
+    for (const auto& p : rd.pts) {
+      line.push_back({o.x0 + p[0], o.y0 + p[1]});
+      r.extent.expand(o.x0 + p[0], o.y0 + p[1]);
+    }
+    f.geometry.lines.push_back(std::move(line));
+    f.attributes = {id, rd.name, std::string(className(rd.cls)), rd.width};
+    r.features.push_back(std::move(f));
+    ++id;
+  }
+  return r;
+}
+
+// DEM rows [r0, r1) into `s` with a halo row each side (clamped), and the land-cover fields
+// (seeded by `pix`) when `landCover`.
+void fillStrip(const Region& R, const RegionOptions& o, int r0, int r1, bool landCover, std::uint64_t pix, Strip& s) {
+  s.first = std::max(0, r0 - 1);
+  const int last = std::min(R.rows - 1, r1);
+  s.count = last - s.first + 1;
+  const std::size_t cells = static_cast<std::size_t>(s.count) * static_cast<std::size_t>(s.cols);
+  s.z.resize(cells);
+  s.forest.resize(cells);
+  s.wu.resize(cells);
+  s.wv.resize(cells);
+  for (int r = s.first; r <= last; ++r) {
+    const double v = s.rowAt(r);
+    const std::size_t base = static_cast<std::size_t>(r - s.first) * static_cast<std::size_t>(s.cols);
+    for (int c = 0; c < s.cols; ++c) {
+      const double u = (c + 0.5) * o.resolution;
+      const std::size_t k = base + static_cast<std::size_t>(c);
+      s.z[k] = static_cast<float>(R.height(u, v));
+      if (landCover) {
+        s.forest[k] = static_cast<float>(fbm(u / 500.0, v / 500.0, pix + 32, 2));
+        s.wu[k] = static_cast<float>(30.0 * gnoise(u / 300.0, v / 300.0, pix + 34));
+        s.wv[k] = static_cast<float>(30.0 * gnoise(u / 300.0 + 5.0, v / 300.0, pix + 35));
+      }
+    }
+  }
+}
+
+// The orthophoto made strip by strip: `rgb` holds its rows [first, next) of the latest strip.
+struct OrthoRows {
+  GridGeometry grid;
+  std::vector<Axis> cols;  // DEM column weights of each pixel column
+  std::vector<std::uint8_t> rgb;
+  int first = 0, next = 0;
+};
+
+// The orthophoto rows whose centres fall in strip `s` (down to vBottom; the last strip takes the rest).
+void orthoRows(const Region& R, const RegionOptions& o, const Strip& s, bool lastStrip, double vBottom, std::uint64_t pix,
+               OrthoRows& out) {
+  const GridGeometry& og = out.grid;
+  int k1 = lastStrip ? og.height : std::min(og.height, static_cast<int>(std::ceil((R.H - vBottom) / -og.dy - 0.5)));
+  k1 = std::max(k1, out.next);
+  out.first = out.next;
+  out.rgb.resize(static_cast<std::size_t>(k1 - out.first) * static_cast<std::size_t>(og.width) * 3);
+  for (int k = out.first; k < k1; ++k) {
+    const double v = R.H + (k + 0.5) * og.dy;
+    const Axis ar = axis((R.H - v) / o.resolution - 0.5, s.first, s.first + s.count - 1);
+    std::uint8_t* px = out.rgb.data() + static_cast<std::size_t>(k - out.first) * static_cast<std::size_t>(og.width) * 3;
+    for (int i = 0; i < og.width; ++i) {
+      const double u = (i + 0.5) * og.dx;
+      const Rgb c = landColour(R, u, v, sample(s, out.cols[static_cast<std::size_t>(i)], ar), pix);
+      px[3 * i] = byte(c.r); px[3 * i + 1] = byte(c.g); px[3 * i + 2] = byte(c.b);
+    }
+  }
+  out.next = k1;
+}
+
+// The LAS points of strip `s` (starting at DEM row r0, from vBottom to vTop): density lasDensity,
+// class and height of the surface there, intensity by class, colour from the strip's orthophoto
+// rows (`ortho`, may be null) or computed.
+PointCloud lasPoints(const Region& R, const RegionOptions& o, const Strip& s, int r0, double vTop, double vBottom,
+                     std::uint64_t pix, const OrthoRows* ortho) {
+  SplitMix64 rng(mix64(o.seed ^ 0x6C6173ull) + static_cast<std::uint64_t>(r0));
+  const double area = R.W * (vTop - vBottom);
+  const auto n = static_cast<std::size_t>(std::llround(area * o.lasDensity));
+  PointCloud pts;
+  pts.x.reserve(n); pts.y.reserve(n); pts.z.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double u = rng.uniform() * R.W, v = vBottom + rng.uniform() * (vTop - vBottom);
+    const Sample sm = sampleAt(s, u, v);
+    int b = -1;
+    const int cls = surfaceClass(R, u, v, &b);
+    double z = sm.h + 0.03 * (rng.uniform() + rng.uniform() + rng.uniform() - 1.5);
+    std::uint16_t inten = 140;
+    if (cls == 6) {
+      z = R.pad_ + R.buildings[static_cast<std::size_t>(b)].height + 0.02 * (rng.uniform() - 0.5);
+      inten = 180;
+    } else if (cls == 9) {
+      z = R.water_ + 0.01 * (rng.uniform() - 0.5);
+      inten = 20;
+    } else if (cls == 11) {
+      inten = 90;
+    }
+    inten = static_cast<std::uint16_t>(inten * 256 + rng.below(2048));
+    // Colour: the orthophoto pixel under the point (this strip's rows), else computed.
+    std::array<std::uint8_t, 3> rgb{};
+    if (ortho && ortho->next > ortho->first) {
+      const GridGeometry& og = ortho->grid;
+      const int k = std::clamp(static_cast<int>(std::floor((R.H - v) / -og.dy)), ortho->first, ortho->next - 1);
+      const int col = std::clamp(static_cast<int>(std::floor(u / og.dx)), 0, og.width - 1);
+      const std::uint8_t* px = ortho->rgb.data() + (static_cast<std::size_t>(k - ortho->first) * static_cast<std::size_t>(og.width) + static_cast<std::size_t>(col)) * 3;
+      rgb = {px[0], px[1], px[2]};
+    } else {
+      const Rgb c = landColour(R, u, v, sm, pix);
+      rgb = {byte(c.r), byte(c.g), byte(c.b)};
+    }
+    pts.x.push_back(o.x0 + u);
+    pts.y.push_back(o.y0 + v);
+    pts.z.push_back(z);
+    pts.classification.push_back(static_cast<std::uint8_t>(cls));
+    pts.intensity.push_back(inten);
+    pts.r.push_back(static_cast<std::uint16_t>(rgb[0] * 257));
+    pts.g.push_back(static_cast<std::uint16_t>(rgb[1] * 257));
+    pts.b.push_back(static_cast<std::uint16_t>(rgb[2] * 257));
+  }
+  return pts;
+}
+
 }  // namespace
 
 double regionHeight(const RegionOptions& options, double x, double y) {
@@ -590,56 +713,14 @@ RegionFiles generateRegion(const RegionOptions& o, const std::filesystem::path& 
   std::filesystem::create_directories(folder, ec);
   if (ec) throw Error("cannot create folder '" + folder.string() + "': " + ec.message());
   RegionFiles files;
-
   if (o.vectors) {
-    FeatureSet b;
-    b.layer = "buildings";
-    b.crs = crs;
-    b.fields = {{Field::Type::Integer, "id"}, {Field::Type::String, "name"}, {Field::Type::Real, "height"},
-                {Field::Type::Integer, "levels"}};
-    for (const auto& bd : R.buildings) {
-      Feature f;
-      f.fid = bd.id;
-      f.geometry.type = Geometry::Type::Polygon;
-      Polygon pg;
-      for (const auto& ring : bd.rings) {
-        Ring rg;
-        for (const auto& p : ring) rg.push_back({o.x0 + p[0], o.y0 + p[1]});
-        pg.rings.push_back(std::move(rg));
-      }
-      f.geometry.polygons.push_back(std::move(pg));
-      f.attributes = {bd.id, bd.name, bd.height, static_cast<std::int64_t>(bd.levels)};
-      b.extent.expand(o.x0 + bd.bx0, o.y0 + bd.by0);
-      b.extent.expand(o.x0 + bd.bx1, o.y0 + bd.by1);
-      b.features.push_back(std::move(f));
-    }
     files.buildings = folder / "buildings.gpkg";
-    writeFeatures(b, files.buildings);
-
-    FeatureSet r;
-    r.layer = "roads";
-    r.crs = crs;
-    r.fields = {{Field::Type::Integer, "id"}, {Field::Type::String, "name"}, {Field::Type::String, "class"},
-                {Field::Type::Real, "width"}};
-    std::int64_t id = 1;
-    for (const auto& rd : R.roads) {
-      Feature f;
-      f.fid = id;
-      f.geometry.type = Geometry::Type::Line;
-      std::vector<Point3> line;
-      for (const auto& p : rd.pts) {
-        line.push_back({o.x0 + p[0], o.y0 + p[1]});
-        r.extent.expand(o.x0 + p[0], o.y0 + p[1]);
-      }
-      f.geometry.lines.push_back(std::move(line));
-      f.attributes = {id, rd.name, std::string(className(rd.cls)), rd.width};
-      r.features.push_back(std::move(f));
-      ++id;
-    }
+    writeFeatures(buildingFeatures(R, o, crs), files.buildings);
     files.roads = folder / "roads.gpkg";
-    writeFeatures(r, files.roads);
+    writeFeatures(roadFeatures(R, o, crs), files.roads);
   }
 
+  // Writers: the DEM, the orthophoto (same extent) and the LAS when asked for.
   GridGeometry dg;
   dg.width = R.cols;
   dg.height = R.rows;
@@ -649,8 +730,8 @@ RegionFiles generateRegion(const RegionOptions& o, const std::filesystem::path& 
   dg.dy = -o.resolution;
   files.dem = folder / "dem.tif";
   auto dem = GeoTiffStreamWriter::elevation(dg, crs, files.dem);
-
-  GridGeometry og;
+  OrthoRows orows;
+  GridGeometry& og = orows.grid;
   std::optional<GeoTiffStreamWriter> ortho;
   if (o.ortho) {
     og.width = std::max(1, static_cast<int>(std::lround(R.W / o.orthoResolution)));
@@ -661,6 +742,8 @@ RegionFiles generateRegion(const RegionOptions& o, const std::filesystem::path& 
     og.dy = -R.H / og.height;
     files.ortho = folder / "ortho.tif";
     ortho.emplace(GeoTiffStreamWriter::image(og, crs, 3, files.ortho));
+    orows.cols.resize(static_cast<std::size_t>(og.width));
+    for (int i = 0; i < og.width; ++i) orows.cols[static_cast<std::size_t>(i)] = axis(((i + 0.5) * og.dx) / o.resolution - 0.5, 0, R.cols - 1);
   }
   std::optional<LasStreamWriter> las;
   if (o.lasDensity > 0) {
@@ -671,113 +754,23 @@ RegionFiles generateRegion(const RegionOptions& o, const std::filesystem::path& 
     las.emplace(files.las, crs, e);
   }
 
+  // Strip by strip: DEM rows, then the orthophoto rows and LAS points over them.
   const std::uint64_t pix = mix64(o.seed ^ 0x6F7274686Full);
   const int stripRows = 256;
   Strip s;
   s.cols = R.cols;
   s.res = o.resolution;
   s.H = R.H;
-  std::vector<std::uint8_t> orow;
-  int orthoNext = 0;
-  std::vector<Axis> orthoCols;
-  if (ortho) {
-    orthoCols.resize(static_cast<std::size_t>(og.width));
-    for (int i = 0; i < og.width; ++i) orthoCols[static_cast<std::size_t>(i)] = axis(((i + 0.5) * og.dx) / o.resolution - 0.5, 0, R.cols - 1);
-  }
-  PointCloud pts;
   for (int r0 = 0; r0 < R.rows; r0 += stripRows) {
     const int r1 = std::min(R.rows, r0 + stripRows);
-    s.first = std::max(0, r0 - 1);
-    const int last = std::min(R.rows - 1, r1);
-    s.count = last - s.first + 1;
-    const std::size_t cells = static_cast<std::size_t>(s.count) * static_cast<std::size_t>(s.cols);
-    s.z.resize(cells);
-    s.forest.resize(cells);
-    s.wu.resize(cells);
-    s.wv.resize(cells);
-    for (int r = s.first; r <= last; ++r) {
-      const double v = s.rowAt(r);
-      const std::size_t base = static_cast<std::size_t>(r - s.first) * static_cast<std::size_t>(s.cols);
-      for (int c = 0; c < s.cols; ++c) {
-        const double u = (c + 0.5) * o.resolution;
-        const std::size_t k = base + static_cast<std::size_t>(c);
-        s.z[k] = static_cast<float>(R.height(u, v));
-        if (ortho || las) {
-          s.forest[k] = static_cast<float>(fbm(u / 500.0, v / 500.0, pix + 32, 2));
-          s.wu[k] = static_cast<float>(30.0 * gnoise(u / 300.0, v / 300.0, pix + 34));
-          s.wv[k] = static_cast<float>(30.0 * gnoise(u / 300.0 + 5.0, v / 300.0, pix + 35));
-        }
-      }
-    }
+    fillStrip(R, o, r0, r1, ortho || las, pix, s);
     dem.writeRows(r0, r1 - r0, s.z.data() + static_cast<std::size_t>(r0 - s.first) * static_cast<std::size_t>(s.cols));
-
     const double vTop = R.H - r0 * o.resolution, vBottom = R.H - r1 * o.resolution;
-    const int orthoFirst = orthoNext;
     if (ortho) {
-      // Orthophoto rows whose centres fall in this strip (the last strip takes the rest).
-      int k1 = r1 == R.rows ? og.height
-                            : std::min(og.height, static_cast<int>(std::ceil((R.H - vBottom) / -og.dy - 0.5)));
-      k1 = std::max(k1, orthoNext);
-      orow.resize(static_cast<std::size_t>(k1 - orthoNext) * static_cast<std::size_t>(og.width) * 3);
-      for (int k = orthoNext; k < k1; ++k) {
-        const double v = R.H + (k + 0.5) * og.dy;
-        const Axis ar = axis((R.H - v) / o.resolution - 0.5, s.first, s.first + s.count - 1);
-        std::uint8_t* out = orow.data() + static_cast<std::size_t>(k - orthoNext) * static_cast<std::size_t>(og.width) * 3;
-        for (int i = 0; i < og.width; ++i) {
-          const double u = (i + 0.5) * og.dx;
-          const Rgb c = landColour(R, u, v, sample(s, orthoCols[static_cast<std::size_t>(i)], ar), pix);
-          out[3 * i] = byte(c.r); out[3 * i + 1] = byte(c.g); out[3 * i + 2] = byte(c.b);
-        }
-      }
-      ortho->writeRows(orthoNext, k1 - orthoNext, orow.data());
-      orthoNext = k1;
+      orthoRows(R, o, s, r1 == R.rows, vBottom, pix, orows);
+      ortho->writeRows(orows.first, orows.next - orows.first, orows.rgb.data());
     }
-
-    if (las) {
-      SplitMix64 rng(mix64(o.seed ^ 0x6C6173ull) + static_cast<std::uint64_t>(r0));
-      const double area = R.W * (vTop - vBottom);
-      const auto n = static_cast<std::size_t>(std::llround(area * o.lasDensity));
-      pts = PointCloud{};
-      pts.x.reserve(n); pts.y.reserve(n); pts.z.reserve(n);
-      for (std::size_t i = 0; i < n; ++i) {
-        const double u = rng.uniform() * R.W, v = vBottom + rng.uniform() * (vTop - vBottom);
-        const Sample sm = sampleAt(s, u, v);
-        int b = -1;
-        const int cls = surfaceClass(R, u, v, &b);
-        double z = sm.h + 0.03 * (rng.uniform() + rng.uniform() + rng.uniform() - 1.5);
-        std::uint16_t inten = 140;
-        if (cls == 6) {
-          z = R.pad_ + R.buildings[static_cast<std::size_t>(b)].height + 0.02 * (rng.uniform() - 0.5);
-          inten = 180;
-        } else if (cls == 9) {
-          z = R.water_ + 0.01 * (rng.uniform() - 0.5);
-          inten = 20;
-        } else if (cls == 11) {
-          inten = 90;
-        }
-        inten = static_cast<std::uint16_t>(inten * 256 + rng.below(2048));
-        // Colour: the orthophoto pixel under the point (this strip's rows), else computed.
-        std::array<std::uint8_t, 3> rgb{};
-        if (ortho && orthoNext > orthoFirst) {
-          const int k = std::clamp(static_cast<int>(std::floor((R.H - v) / -og.dy)), orthoFirst, orthoNext - 1);
-          const int col = std::clamp(static_cast<int>(std::floor(u / og.dx)), 0, og.width - 1);
-          const std::uint8_t* px = orow.data() + (static_cast<std::size_t>(k - orthoFirst) * static_cast<std::size_t>(og.width) + static_cast<std::size_t>(col)) * 3;
-          rgb = {px[0], px[1], px[2]};
-        } else {
-          const Rgb c = landColour(R, u, v, sm, pix);
-          rgb = {byte(c.r), byte(c.g), byte(c.b)};
-        }
-        pts.x.push_back(o.x0 + u);
-        pts.y.push_back(o.y0 + v);
-        pts.z.push_back(z);
-        pts.classification.push_back(static_cast<std::uint8_t>(cls));
-        pts.intensity.push_back(inten);
-        pts.r.push_back(static_cast<std::uint16_t>(rgb[0] * 257));
-        pts.g.push_back(static_cast<std::uint16_t>(rgb[1] * 257));
-        pts.b.push_back(static_cast<std::uint16_t>(rgb[2] * 257));
-      }
-      las->append(pts);
-    }
+    if (las) las->append(lasPoints(R, o, s, r0, vTop, vBottom, pix, ortho ? &orows : nullptr));
   }
   dem.commit();
   if (ortho) ortho->commit();
