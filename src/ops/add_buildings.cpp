@@ -55,6 +55,21 @@ bool containsAny(const std::vector<geom::Poly2>& polys, double e, double n) {
   return false;
 }
 
+}  // namespace
+
+BuildingOptions buildingOptionsFromArgs(const Args& args) {
+  BuildingOptions o;
+  if (args.has("height_attribute")) o.heightAttribute = args.string("height_attribute");
+  if (args.has("levels_attribute")) o.levelsAttribute = args.string("levels_attribute");
+  if (args.has("storey_height")) o.storeyHeight = args.number("storey_height");
+  if (args.has("default_height")) o.defaultHeight = args.number("default_height");
+  if (args.has("height_source")) o.heightSource = args.string("height_source");
+  if (args.has("percentile")) o.percentile = args.number("percentile");
+  return o;
+}
+
+namespace {
+
 // The attribute fields a footprint's height may come from (-1: none).
 struct HeightFields {
   bool use = false;  // height_source "auto" or "attribute"
@@ -452,17 +467,6 @@ std::shared_ptr<Model> BuildingsRun::finish() {
 }
 
 }  // namespace
-
-BuildingOptions buildingOptionsFromArgs(const Args& args) {
-  BuildingOptions o;
-  if (args.has("height_attribute")) o.heightAttribute = args.string("height_attribute");
-  if (args.has("levels_attribute")) o.levelsAttribute = args.string("levels_attribute");
-  if (args.has("storey_height")) o.storeyHeight = args.number("storey_height");
-  if (args.has("default_height")) o.defaultHeight = args.number("default_height");
-  if (args.has("height_source")) o.heightSource = args.string("height_source");
-  if (args.has("percentile")) o.percentile = args.number("percentile");
-  return o;
-}
 
 std::shared_ptr<Model> addBuildings(const Model& terrain, const FeatureSet& footprints, const BuildingOptions& options,
                                     const PointCloud* cloud, const ElevationRaster* surface, Diagnostics& diags,
