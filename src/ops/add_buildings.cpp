@@ -163,9 +163,7 @@ class BuildingsRun {
 };
 
 std::vector<const Mesh*> BuildingsRun::checkInputs() const {
-  std::vector<const Mesh*> ground;
-  for (const auto& m : terrain_.meshes)
-    if (m.role == MeshRole::Terrain && m.triangleCount() > 0) ground.push_back(&m);
+  std::vector<const Mesh*> ground = terrainMeshes(terrain_);
   if (ground.empty())
     throw Error(Diagnostic{Severity::Error, {}, pointer_, id_, "the input model has no terrain mesh to put the buildings on",
                            "give addBuildingsToMesh a terrain, e.g. the result of HeightMapToMesh"});

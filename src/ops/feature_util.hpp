@@ -1,7 +1,8 @@
 #pragma once
 // Helpers shared by the feature operations (addBuildingsToMesh, addRoadsToMesh,
 // extractRoadsFromLidar): attribute parsing (numbers with units, OSM other_tags), feature labels
-// for messages, capped warnings, a bucket grid of 3D points, and the per-feature property table.
+// for messages, capped warnings, a bucket grid of 3D points, the terrain meshes of a model, and
+// the per-feature property table.
 #include <algorithm>
 #include <array>
 #include <cctype>
@@ -158,6 +159,14 @@ inline std::vector<std::string> fieldNames(const FeatureSet& fs) {
   std::vector<std::string> names;
   for (const auto& f : fs.fields) names.push_back(f.name);
   return names;
+}
+
+// The terrain meshes (role Terrain, with triangles) of `model`: the ground features are put on.
+inline std::vector<const Mesh*> terrainMeshes(const Model& model) {
+  std::vector<const Mesh*> ground;
+  for (const auto& m : model.meshes)
+    if (m.role == MeshRole::Terrain && m.triangleCount() > 0) ground.push_back(&m);
+  return ground;
 }
 
 // The property table of the meshes made from `fs` (class `name`, one row per feature made): the

@@ -301,9 +301,7 @@ class RoadsRun {
 };
 
 std::vector<const Mesh*> RoadsRun::checkInputs() const {
-  std::vector<const Mesh*> ground;
-  for (const auto& m : terrain_.meshes)
-    if (m.role == MeshRole::Terrain && m.triangleCount() > 0) ground.push_back(&m);
+  std::vector<const Mesh*> ground = terrainMeshes(terrain_);
   if (ground.empty())
     throw Error(Diagnostic{Severity::Error, {}, pointer_, id_, "the input model has no terrain mesh to put the roads on",
                            "give addRoadsToMesh a terrain, e.g. the result of HeightMapToMesh"});
