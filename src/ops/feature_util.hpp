@@ -161,7 +161,7 @@ inline std::vector<std::string> fieldNames(const FeatureSet& fs) {
   return names;
 }
 
-// The terrain meshes (role Terrain, with triangles) of `model`: the ground features are put on.
+// The terrain meshes of `model` (role Terrain, with triangles): the ground buildings and roads go on.
 inline std::vector<const Mesh*> terrainMeshes(const Model& model) {
   std::vector<const Mesh*> ground;
   for (const auto& m : model.meshes)
