@@ -22,6 +22,7 @@
 #include <deque>
 #include <functional>
 #include <limits>
+#include <map>
 #include <set>
 #include <string>
 
@@ -457,6 +458,8 @@ class GltfBuilder {
   // The mesh's material: its texture (encoded here), the buildings' light grey, or the default.
   int materialOf(const Mesh& mesh, std::size_t mi) {
     if (mesh.texture && !mesh.uvs.empty()) {
+      // meshes sharing an image (a tile's terrain and its skirt) share its texture and material
+      if (auto it = textureMaterials_.find(mesh.texture.get()); it != textureMaterials_.end()) return it->second;
       try {
         const Image img = downsampleToFit(*mesh.texture, options_.maxTextureSize);
         encoded_.push_back(jpeg_ ? encodeJpeg(img, options_.jpegQuality) : encodePng(img));
@@ -472,6 +475,7 @@ class GltfBuilder {
       mat["name"] = meshLabel(mesh, mi) + "_material";
       mat["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", textures_.size() - 1}};
       materials_.push_back(std::move(mat));
+      textureMaterials_[mesh.texture.get()] = static_cast<int>(materials_.size() - 1);
       return static_cast<int>(materials_.size() - 1);
     }
     if (mesh.role == MeshRole::Buildings) {
@@ -543,6 +547,7 @@ class GltfBuilder {
   const bool jpeg_;
   Json accessors_ = Json::array(), meshes_ = Json::array(), nodes_ = Json::array(), materials_ = Json::array();
   Json images_ = Json::array(), textures_ = Json::array(), sceneNodes_ = Json::array();
+  std::map<const Image*, int> textureMaterials_;  // image -> its material
   Layout layout_;
   std::deque<std::vector<std::uint8_t>> encoded_;  // image bytes, alive (and in place) until streamed
   int plainIndex_ = -1, buildingsIndex_ = -1, linesMaterial_ = -1;

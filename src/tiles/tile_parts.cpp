@@ -125,11 +125,12 @@ TerrainPiece meshWindow(const ElevationRaster& r, const Window& w, const GridGeo
   return out;
 }
 
-OverlayParts distribute(const Model& overlay, const std::function<long long(double x, double y)>& keyOf, double maxWhole) {
+OverlayParts distribute(const Model& overlay, const std::function<long long(double x, double y)>& keyOf, double maxWhole,
+                        const std::function<bool(const Mesh&)>& take) {
   OverlayParts parts;
   for (std::size_t mi = 0; mi < overlay.meshes.size(); ++mi) {
     const Mesh& m = overlay.meshes[mi];
-    if (m.role == MeshRole::Terrain || m.indices.empty()) continue;
+    if (m.role == MeshRole::Terrain || m.indices.empty() || (take && !take(m))) continue;
     std::vector<long long> featureKey;
     const bool byFeature = !m.featureIds.empty() && m.featureIds.size() == m.vertexCount();
     if (byFeature) {
@@ -174,6 +175,169 @@ OverlayParts distribute(const Model& overlay, const std::function<long long(doub
     }
   }
   return parts;
+}
+
+bool isLevelledFeatureMesh(const Mesh& m) {
+  return m.role == MeshRole::Buildings && !m.indices.empty() && !m.featureIds.empty() && m.featureIds.size() == m.vertexCount();
+}
+
+namespace {
+
+// The box of every feature of a mesh (local metres of the mesh's model).
+struct FeatureBoxes {
+  std::vector<double> lo, hi;  // x, y, z triplets per feature
+  std::vector<double> cx, cy;  // centroid of the feature's vertices
+  std::vector<double> n;
+
+  explicit FeatureBoxes(const Mesh& m) {
+    std::uint32_t nf = 0;
+    for (auto f : m.featureIds) nf = std::max(nf, f + 1);
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    lo.assign(3 * std::size_t(nf), inf);
+    hi.assign(3 * std::size_t(nf), -inf);
+    cx.assign(nf, 0);
+    cy.assign(nf, 0);
+    n.assign(nf, 0);
+    for (std::size_t v = 0; v < m.vertexCount(); ++v) {
+      const std::size_t f = m.featureIds[v];
+      for (std::size_t k = 0; k < 3; ++k) {
+        lo[3 * f + k] = std::min(lo[3 * f + k], double(m.positions[3 * v + k]));
+        hi[3 * f + k] = std::max(hi[3 * f + k], double(m.positions[3 * v + k]));
+      }
+      cx[f] += m.positions[3 * v];
+      cy[f] += m.positions[3 * v + 1];
+      n[f] += 1;
+    }
+  }
+  [[nodiscard]] std::size_t size() const { return n.size(); }
+  [[nodiscard]] double sizeOf(std::size_t f) const {
+    return std::max({hi[3 * f] - lo[3 * f], hi[3 * f + 1] - lo[3 * f + 1], hi[3 * f + 2] - lo[3 * f + 2]});
+  }
+};
+
+}  // namespace
+
+LevelledFeatures distributeByLevel(const Model& overlay, int D, const std::function<long long(int level, double x, double y)>& keyOf,
+                                   const std::function<double(int level)>& sideOf) {
+  LevelledFeatures out;
+  out.parts.resize(std::size_t(D) + 1);
+  out.omitted.resize(std::size_t(D) + 1);
+  for (std::size_t mi = 0; mi < overlay.meshes.size(); ++mi) {
+    const Mesh& m = overlay.meshes[mi];
+    if (!isLevelledFeatureMesh(m)) continue;
+    const FeatureBoxes boxes(m);
+    // per feature: its level and its tile key at every level (< 0: off the area)
+    std::vector<int> level(boxes.size(), D + 1);
+    std::vector<long long> keys(boxes.size() * (std::size_t(D) + 1), -1);
+    for (std::size_t f = 0; f < boxes.size(); ++f) {
+      if (boxes.n[f] <= 0) continue;
+      const double size = boxes.sizeOf(f);
+      int l = 0;
+      while (l < D && sideOf(l) > kFeatureTileRatio * size) ++l;
+      level[f] = l;
+      const auto p = overlay.frame.toMap(boxes.cx[f] / boxes.n[f], boxes.cy[f] / boxes.n[f], 0);
+      for (int k = 0; k <= D; ++k) {
+        const long long key = keyOf(k, p[0], p[1]);
+        keys[f * (std::size_t(D) + 1) + std::size_t(k)] = key;
+        if (k < l && key >= 0) {
+          double& o = out.omitted[std::size_t(k)][key];
+          o = std::max(o, size);
+        }
+      }
+    }
+    // every triangle to its feature's tile at each level from the feature's own down
+    std::vector<std::map<long long, std::size_t>> where(std::size_t(D) + 1);  // key -> index in parts[level][key]
+    for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+      const std::size_t f = m.featureIds[m.indices[t]];
+      for (int k = level[f]; k <= D; ++k) {
+        const long long key = keys[f * (std::size_t(D) + 1) + std::size_t(k)];
+        if (key < 0) continue;
+        auto& list = out.parts[std::size_t(k)][key];
+        auto it = where[std::size_t(k)].find(key);
+        if (it == where[std::size_t(k)].end()) {
+          list.push_back(OverlayPart{mi, {}});
+          it = where[std::size_t(k)].emplace(key, list.size() - 1).first;
+        }
+        list[it->second].tris.push_back(static_cast<std::uint32_t>(t / 3));
+      }
+    }
+  }
+  return out;
+}
+
+TerrainHeights::TerrainHeights(const Mesh& terrain) : m_(terrain) {
+  const std::size_t nt = terrain.triangleCount();
+  if (nt == 0) return;
+  double lo[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()}, hi[2] = {-lo[0], -lo[1]};
+  for (std::size_t v = 0; v < terrain.vertexCount(); ++v)
+    for (std::size_t k = 0; k < 2; ++k) {
+      lo[k] = std::min(lo[k], double(terrain.positions[3 * v + k]));
+      hi[k] = std::max(hi[k], double(terrain.positions[3 * v + k]));
+    }
+  x0_ = lo[0];
+  y0_ = lo[1];
+  cell_ = std::max(std::sqrt((hi[0] - lo[0]) * (hi[1] - lo[1]) / double(nt)) * 2.0, 1e-3);
+  nx_ = std::max(1, static_cast<int>(std::ceil((hi[0] - lo[0]) / cell_)) + 1);
+  ny_ = std::max(1, static_cast<int>(std::ceil((hi[1] - lo[1]) / cell_)) + 1);
+  buckets_.resize(std::size_t(nx_) * std::size_t(ny_));
+  for (std::size_t t = 0; t < nt; ++t) {
+    double tlo[2] = {1e300, 1e300}, thi[2] = {-1e300, -1e300};
+    for (std::size_t c = 0; c < 3; ++c) {
+      const std::size_t v = terrain.indices[3 * t + c];
+      for (std::size_t k = 0; k < 2; ++k) {
+        tlo[k] = std::min(tlo[k], double(terrain.positions[3 * v + k]));
+        thi[k] = std::max(thi[k], double(terrain.positions[3 * v + k]));
+      }
+    }
+    const int i0 = static_cast<int>((tlo[0] - x0_) / cell_), i1 = static_cast<int>((thi[0] - x0_) / cell_);
+    const int j0 = static_cast<int>((tlo[1] - y0_) / cell_), j1 = static_cast<int>((thi[1] - y0_) / cell_);
+    for (int j = std::max(j0, 0); j <= std::min(j1, ny_ - 1); ++j)
+      for (int i = std::max(i0, 0); i <= std::min(i1, nx_ - 1); ++i)
+        buckets_[std::size_t(j) * std::size_t(nx_) + std::size_t(i)].push_back(static_cast<std::uint32_t>(t));
+  }
+}
+
+double TerrainHeights::at(double x, double y) const {
+  constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+  if (buckets_.empty()) return nan;
+  const int i = static_cast<int>(std::floor((x - x0_) / cell_)), j = static_cast<int>(std::floor((y - y0_) / cell_));
+  if (i < 0 || j < 0 || i >= nx_ || j >= ny_) return nan;
+  for (const std::uint32_t t : buckets_[std::size_t(j) * std::size_t(nx_) + std::size_t(i)]) {
+    const float* a = &m_.positions[3 * std::size_t(m_.indices[3 * std::size_t(t)])];
+    const float* b = &m_.positions[3 * std::size_t(m_.indices[3 * std::size_t(t) + 1])];
+    const float* c = &m_.positions[3 * std::size_t(m_.indices[3 * std::size_t(t) + 2])];
+    const double det = (double(b[1]) - c[1]) * (double(a[0]) - c[0]) + (double(c[0]) - b[0]) * (double(a[1]) - c[1]);
+    if (det == 0) continue;
+    const double wa = ((double(b[1]) - c[1]) * (x - c[0]) + (double(c[0]) - b[0]) * (y - c[1])) / det;
+    const double wb = ((double(c[1]) - a[1]) * (x - c[0]) + (double(a[0]) - c[0]) * (y - c[1])) / det;
+    const double wc = 1 - wa - wb;
+    constexpr double eps = -1e-9;
+    if (wa >= eps && wb >= eps && wc >= eps) return wa * a[2] + wb * b[2] + wc * c[2];
+  }
+  return nan;
+}
+
+std::size_t groundFeatures(std::vector<Mesh>& meshes, const TerrainHeights& ground, double foundation) {
+  std::size_t lowered = 0;
+  for (Mesh& m : meshes) {
+    if (!isLevelledFeatureMesh(m)) continue;
+    const FeatureBoxes boxes(m);
+    std::vector<double> drop(boxes.size(), 0.0);
+    for (std::size_t v = 0; v < m.vertexCount(); ++v) {
+      const std::size_t f = m.featureIds[v];
+      const double z = m.positions[3 * v + 2];
+      if (z > boxes.lo[3 * f + 2] + 1e-3) continue;  // not on the base
+      const double g = ground.at(m.positions[3 * v], m.positions[3 * v + 1]);
+      if (std::isfinite(g)) drop[f] = std::max(drop[f], z - (g - foundation));
+    }
+    for (std::size_t f = 0; f < boxes.size(); ++f) lowered += drop[f] > 0 ? 1 : 0;
+    for (std::size_t v = 0; v < m.vertexCount(); ++v) {
+      const std::size_t f = m.featureIds[v];
+      if (drop[f] > 0 && m.positions[3 * v + 2] <= boxes.lo[3 * f + 2] + 1e-3)
+        m.positions[3 * v + 2] = static_cast<float>(double(m.positions[3 * v + 2]) - drop[f]);
+    }
+  }
+  return lowered;
 }
 
 std::vector<Mesh> extractOverlay(const Model& overlay, const std::vector<OverlayPart>& parts,

@@ -60,8 +60,53 @@ using OverlayParts = std::map<long long, std::vector<OverlayPart>>;
 constexpr long long kByTriangle = -2;  // a feature too large for one tile (keys are >= 0, -1 = off the area)
 
 // The overlay meshes of `overlay` cut into parts by the tile key of their map position (keyOf:
-// < 0 = off the area), features no wider than maxWhole metres whole.
-OverlayParts distribute(const Model& overlay, const std::function<long long(double x, double y)>& keyOf, double maxWhole);
+// < 0 = off the area), features no wider than maxWhole metres whole. Only the meshes `take`
+// accepts (all when empty).
+OverlayParts distribute(const Model& overlay, const std::function<long long(double x, double y)>& keyOf, double maxWhole,
+                        const std::function<bool(const Mesh&)>& take = {});
+
+// True for the meshes that go to every level of detail (buildings with feature ids: whole
+// features, each copied into its tile at every level from its own level down to the leaves).
+bool isLevelledFeatureMesh(const Mesh& m);
+
+// A feature of a levelled mesh may be omitted from a tile only while it covers at most 2 pixels at
+// the default maximum screen-space error (16 px): a tile that omits a feature of size s (the
+// largest side of its box, metres) has a geometric error of at least kOmittedFeatureError * s.
+constexpr double kOmittedFeatureError = 8.0;
+// A feature's level is the shallowest whose tile side is at most kFeatureTileRatio times its size
+// (bounds the features of one tile: a 20 m building first appears in tiles up to 1,280 m wide).
+constexpr double kFeatureTileRatio = 64.0;
+
+// The levelled features (buildings) over the levels 0..D of a quadtree: per level, the parts of
+// each tile (whole features, by the tile key of their centroid: keyOf(level, x, y), < 0 = off
+// the area), and per level the largest size of the features its tiles' descendants hold and the
+// tile omits. sideOf(level) = the side of a tile of that level in metres.
+struct LevelledFeatures {
+  std::vector<OverlayParts> parts;                   // per level
+  std::vector<std::map<long long, double>> omitted;  // per level: tile key -> metres
+};
+LevelledFeatures distributeByLevel(const Model& overlay, int D, const std::function<long long(int level, double x, double y)>& keyOf,
+                                   const std::function<double(int level)>& sideOf);
+
+// Heights of a terrain mesh (x, y in its own frame) at any point inside it, by its triangles.
+class TerrainHeights {
+ public:
+  explicit TerrainHeights(const Mesh& terrain);
+  // The height of the terrain's surface at (x, y), NaN outside every triangle.
+  [[nodiscard]] double at(double x, double y) const;
+
+ private:
+  const Mesh& m_;
+  double x0_ = 0, y0_ = 0, cell_ = 1;
+  int nx_ = 0, ny_ = 0;
+  std::vector<std::vector<std::uint32_t>> buckets_;  // triangle numbers per bucket
+};
+
+// Lowers the base of every feature of the levelled meshes `meshes` (vertices at the feature's
+// lowest height, in the frame of `ground`) to at least `foundation` metres below the terrain
+// `ground` under each of them, so no base floats above this tile's terrain. Returns the number
+// of features lowered.
+std::size_t groundFeatures(std::vector<Mesh>& meshes, const TerrainHeights& ground, double foundation);
 
 // The overlay triangles of `parts` as meshes, vertices as map coordinates -> `place` (in place
 // on a double triplet), feature ids renumbered 0.. with the matching rows of the table.

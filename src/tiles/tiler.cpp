@@ -32,6 +32,8 @@ using namespace tiling;
 
 namespace {
 
+constexpr double kFoundation = 0.1;  // metres of wall below a tile's terrain, as addBuildingsToMesh does
+
 struct TileId {
   int x, y;
 };
@@ -64,7 +66,18 @@ struct Quadtree {
     const long long ty = std::clamp<long long>(static_cast<long long>(std::floor(r / N)), 0, std::max(0, (H - 2) / N));
     return ty * (1ll << 31) + tx;
   }
+  // The level-`level` tile holding map point (x, y), as y * 2^31 + x; -1 off the area.
+  [[nodiscard]] long long tileKey(int level, double x, double y) const {
+    const long long leaf = leafKey(x, y);
+    if (leaf < 0) return -1;
+    const int up = D - level;
+    return ((leaf >> 31) >> up) * (1ll << 31) + ((leaf & ((1ll << 31) - 1)) >> up);
+  }
+  // The side of a level-`level` tile, metres.
+  [[nodiscard]] double side(int level) const { return std::ldexp(N * cellMetres, D - level); }
 };
+
+long long keyOf(TileId id) { return static_cast<long long>(id.y) * (1ll << 31) + id.x; }
 
 Quadtree planQuadtree(const HeightSampler& dem, const LocalFrame& frame, const TilesetOptions& options) {
   Quadtree q;
@@ -107,7 +120,7 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                        {"drape", {options.drape.maxSize, options.drape.format, options.drape.quality}},
                        {"texture", {options.gltf.textureFormat, options.gltf.jpegQuality, options.gltf.maxTextureSize}},
                        {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
-                       {"version", 3}};
+                       {"version", 4}};
   return hashBytes(settingsJson.dump());
 }
 
@@ -122,7 +135,12 @@ class Tiler {
         records_(std::size_t(q.D) + 1) {
     for (int l = 0; l <= q.D; ++l)
       for (const TileId& id : q.tiles[std::size_t(l)]) records_[std::size_t(l)][{id.x, id.y}] = TileRecord{};
-    if (options.overlay) overlay_ = distribute(*options.overlay, [&q](double x, double y) { return q.leafKey(x, y); }, q.N * q.cellMetres);
+    if (!options.overlay) return;
+    // buildings at every level from their own down; the other overlay meshes (roads) at the leaves
+    overlay_ = distribute(*options.overlay, [&q](double x, double y) { return q.leafKey(x, y); }, q.N * q.cellMetres,
+                          [](const Mesh& m) { return !isLevelledFeatureMesh(m); });
+    levelled_ = distributeByLevel(
+        *options.overlay, q.D, [&q](int l, double x, double y) { return q.tileKey(l, x, y); }, [&q](int l) { return q.side(l); });
   }
 
   // Every level, leaves first, each on the worker threads; seconds per level (root first).
@@ -169,12 +187,29 @@ class Tiler {
     const ElevationRaster r = samples(l, id, w);
     TileRecord rec;
     rec.done = true;
-    rec.error = childError;
+    rec.error = std::max(childError, omittedError(l, id));
     rec.latticeTruth = latticeTruth;
     if (l > 0) writeLattice(folder_ / (stem + ".lat"), r, &rec.latticeError);
     if (!enuHeld) enuHeld = std::make_unique<EnuFrame>(enuRoot_.copy());
-    writeTerrain(l, id, w, r, stem, *enuHeld, childError, rec);
-    if (l == q_.D && options_.overlay) writeOverlay(id, stem, *enuHeld, rec);
+    std::vector<Mesh> meshes = terrain(l, w, r, *enuHeld, childError, rec);
+    std::vector<Mesh> features = overlay(l, id, *enuHeld);
+    if (!meshes.empty() && !features.empty()) groundFeatures(features, TerrainHeights(meshes.front()), kFoundation);
+    for (Mesh& m : features) {
+      rec.box.add(m);
+      rec.overlayTriangles += m.triangleCount();
+      rec.vertices += m.vertexCount();
+      meshes.push_back(std::move(m));
+    }
+    if (!meshes.empty()) {
+      Model out;
+      out.meshes = std::move(meshes);
+      GltfOptions go = options_.gltf;
+      go.extras["frame"] = "ENU of the tileset root (tileset.json root.transform); glTF y-up";
+      go.extras["tile"] = {{"level", l}, {"x", id.x}, {"y", id.y}};
+      writeGltf(out, folder_ / (stem + ".glb"), go);
+      rec.uris.push_back(stem + ".glb");
+      rec.content = true;
+    }
     for (const auto& u : rec.uris) rec.bytes += fileSize(folder_ / u);
     writeJsonAtomic(recordFile, recordJson(rec, settings_), -1);
     return rec;
@@ -204,19 +239,28 @@ class Tiler {
     return r;
   }
 
-  // The terrain content: meshed within the level's bound with a skirt, draped, placed in ENU
-  // (normals recomputed, the skirt shaded as its border), written as <stem>.glb.
-  void writeTerrain(int l, TileId id, const Window& w, const ElevationRaster& r, const std::string& stem, const EnuFrame& enu,
-                    double childError, TileRecord& rec) const {
-    if (!anyValid(r.z)) return;
+  // The error of the features the tile omits and its descendants hold (buildings of deeper levels).
+  [[nodiscard]] double omittedError(int l, TileId id) const {
+    if (levelled_.omitted.empty()) return 0;
+    const auto& o = levelled_.omitted[std::size_t(l)];
+    auto it = o.find(keyOf(id));
+    return it == o.end() ? 0 : kOmittedFeatureError * it->second;
+  }
+
+  // The terrain of a tile, in ENU: meshed within the level's bound with a skirt, draped (the skirt
+  // with its border's texture coordinates and normals, so it looks like the ground beside it); the
+  // terrain mesh first. Empty when the window has no valid sample.
+  std::vector<Mesh> terrain(int l, const Window& w, const ElevationRaster& r, const EnuFrame& enu, double childError,
+                            TileRecord& rec) const {
+    if (!anyValid(r.z)) return {};
     const int s = 1 << (q_.D - l);
     const double levelBound = l == q_.D ? options_.maxError : std::max(options_.maxError, 0.5 * q_.cellMetres) * s;
     const double skirt = options_.skirtDepth > 0 ? options_.skirtDepth : std::max(2.0 * levelBound, s * q_.cellMetres);
     TerrainPiece piece = meshWindow(r, w, q_.full, frame_, l == q_.D ? options_.maxError : levelBound, skirt);
     const std::vector<std::uint32_t> skirtFrom = std::move(piece.skirtFrom);
-    if (piece.terrain.indices.empty()) return;
+    if (piece.terrain.indices.empty()) return {};
     rec.measured = piece.measured;
-    rec.error = std::max(rec.measured + rec.latticeTruth, childError);
+    rec.error = std::max({rec.measured + rec.latticeTruth, childError, rec.error});
     Model tile;
     tile.frame = frame_;
     tile.frame.extent = sampleGrid(q_.full, w).extent();
@@ -232,45 +276,46 @@ class Tiler {
     }
     std::vector<Mesh> meshes = std::move(tile.meshes);
     toEnu(meshes, frame_, enu);
+    const Mesh& ground = meshes.front();
     for (Mesh& m : meshes) {
       if (m.role == MeshRole::Terrain) computeNormals(m);
-      // the skirt shaded as the border it hangs from: no lit seam where tiles meet
-      if (m.name == "skirt" && !meshes.front().normals.empty() && skirtFrom.size() == m.vertexCount()) {
-        m.normals.resize(m.positions.size());
-        for (std::size_t v = 0; v < skirtFrom.size(); ++v)
-          for (std::size_t c = 0; c < 3; ++c) m.normals[3 * v + c] = meshes.front().normals[3 * std::size_t(skirtFrom[v]) + c];
-      }
+      if (m.name == "skirt" && skirtFrom.size() == m.vertexCount()) shadeAsBorder(m, ground, skirtFrom);
       rec.box.add(m);
       rec.triangles += m.triangleCount();
       rec.vertices += m.vertexCount();
     }
-    Model out;
-    out.meshes = std::move(meshes);
-    GltfOptions go = options_.gltf;
-    go.extras["frame"] = "ENU of the tileset root (tileset.json root.transform); glTF y-up";
-    go.extras["tile"] = {{"level", l}, {"x", id.x}, {"y", id.y}};
-    writeGltf(out, folder_ / (stem + ".glb"), go);
-    rec.uris.push_back(stem + ".glb");
-    rec.content = true;
+    return meshes;
   }
 
-  // The overlay of a leaf (buildings, roads) as a second content, <stem>_b.glb.
-  void writeOverlay(TileId id, const std::string& stem, const EnuFrame& enu, TileRecord& rec) const {
-    auto it = overlay_.find(static_cast<long long>(id.y) * (1ll << 31) + id.x);
-    if (it == overlay_.end()) return;
-    Model out;
-    out.meshes = extractOverlay(*options_.overlay, it->second, [&](double* q) { enu.toEnu(q, 1); });
-    for (const Mesh& m : out.meshes) {
-      rec.box.add(m);
-      rec.overlayTriangles += m.triangleCount();
-      rec.vertices += m.vertexCount();
+  // The skirt takes the normals, texture coordinates and texture of the border vertices it hangs
+  // from: no lit or white seam where tiles meet.
+  static void shadeAsBorder(Mesh& skirt, const Mesh& ground, const std::vector<std::uint32_t>& from) {
+    const bool normals = ground.normals.size() == ground.positions.size(), uvs = ground.uvs.size() == 2 * ground.vertexCount();
+    if (normals) skirt.normals.resize(skirt.positions.size());
+    if (uvs) skirt.uvs.resize(2 * skirt.vertexCount());
+    for (std::size_t v = 0; v < from.size(); ++v) {
+      for (std::size_t c = 0; normals && c < 3; ++c) skirt.normals[3 * v + c] = ground.normals[3 * std::size_t(from[v]) + c];
+      for (std::size_t c = 0; uvs && c < 2; ++c) skirt.uvs[2 * v + c] = ground.uvs[2 * std::size_t(from[v]) + c];
     }
-    if (out.meshes.empty()) return;
-    GltfOptions go = options_.gltf;
-    go.extras["frame"] = "ENU of the tileset root (tileset.json root.transform); glTF y-up";
-    writeGltf(out, folder_ / (stem + "_b.glb"), go);
-    rec.uris.push_back(stem + "_b.glb");
-    rec.content = true;
+    if (uvs) skirt.texture = ground.texture;
+  }
+
+  // The overlay meshes a tile draws, in ENU: the buildings of its level and coarser ones, and at
+  // the leaves the other overlay meshes (roads).
+  std::vector<Mesh> overlay(int l, TileId id, const EnuFrame& enu) const {
+    std::vector<Mesh> out;
+    if (!options_.overlay) return out;
+    const auto place = [&](double* p) { enu.toEnu(p, 1); };
+    if (!levelled_.parts.empty()) {
+      auto it = levelled_.parts[std::size_t(l)].find(keyOf(id));
+      if (it != levelled_.parts[std::size_t(l)].end()) out = extractOverlay(*options_.overlay, it->second, place);
+    }
+    if (l == q_.D) {
+      auto it = overlay_.find(keyOf(id));
+      if (it != overlay_.end())
+        for (Mesh& m : extractOverlay(*options_.overlay, it->second, place)) out.push_back(std::move(m));
+    }
+    return out;
   }
 
   const HeightSampler& dem_;
@@ -280,7 +325,8 @@ class Tiler {
   const LocalFrame& frame_;
   const EnuFrame& enuRoot_;
   const std::string settings_;
-  OverlayParts overlay_;
+  OverlayParts overlay_;         // leaves: roads and other overlay meshes
+  LevelledFeatures levelled_;    // every level: buildings
   std::vector<LevelRecords> records_;
 };
 

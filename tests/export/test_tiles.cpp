@@ -12,6 +12,7 @@
 #include <array>
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <set>
 
@@ -147,7 +148,7 @@ std::size_t checkTileset(const fs::path& tilesetFile) {
     if (t.contains("refine")) {
       EXPECT_TRUE(t["refine"] == "REPLACE" || t["refine"] == "ADD");
     }
-    EXPECT_FALSE(t.contains("content") && t.contains("contents"));
+    EXPECT_FALSE(t.contains("contents")) << "one content per tile (cesium-native reads no contents arrays)";
     if (ref.parent >= 0) {
       const Json& p = *tiles[std::size_t(ref.parent)].tile;
       EXPECT_LE(t["geometricError"].get<double>(), p["geometricError"].get<double>()) << "geometric error grows downwards";
@@ -192,6 +193,16 @@ void validateAll(const std::vector<fs::path>& files) {
   for (const auto& r : report) EXPECT_EQ(r["errors"].get<int>(), 0) << r.dump();
 }
 
+// The index of the buildings' mesh of a GLB (feature ids and the "buildings" material), -1 if none.
+int buildingMeshOf(const tg::test::Gltf& g) {
+  for (std::size_t m = 0; m < g.json["meshes"].size(); ++m) {
+    const Json& prim = g.json["meshes"][m]["primitives"][0];
+    if (!prim["attributes"].contains("_FEATURE_ID_0") || !prim.contains("material")) continue;
+    if (g.json["materials"][prim["material"].get<std::size_t>()].value("name", "") == "buildings") return int(m);
+  }
+  return -1;
+}
+
 TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
   const Region region = makeRegion("tiles_valid");
   const fs::path desc = writeDescription(
@@ -207,21 +218,145 @@ TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
   std::ifstream in(tileset);
   const Json ts = Json::parse(in);
   EXPECT_EQ(ts["extras"]["levels"], 4);
-  std::size_t buildings = 0, textured = 0, withFeatures = 0;
+  std::size_t textured = 0, withFeatures = 0, skirtsTextured = 0, skirts = 0;
+  std::map<int, std::size_t> buildingTilesPerLevel;
   for (const auto& f : files) {
     const auto g = readGltf(f);
-    if (f.filename().string().find("_b.glb") != std::string::npos) {
-      ++buildings;
+    std::map<std::string, const Json*> meshes;
+    for (const auto& m : g.json["meshes"]) meshes[m["name"].get<std::string>()] = &m;
+    if (buildingMeshOf(g) >= 0) {
+      ++buildingTilesPerLevel[g.json["asset"]["extras"]["tile"]["level"].get<int>()];
       const std::string text = g.json.dump();
       if (text.find("EXT_mesh_features") != std::string::npos && text.find("EXT_structural_metadata") != std::string::npos) ++withFeatures;
-    } else if (g.json.contains("textures") && !g.json["textures"].empty()) {
-      ++textured;
+    }
+    if (g.json.contains("textures") && !g.json["textures"].empty()) ++textured;
+    if (meshes.count("skirt") && meshes.count("terrain")) {
+      ++skirts;
+      const Json& sp = (*meshes["skirt"])["primitives"][0];
+      const Json& tp = (*meshes["terrain"])["primitives"][0];
+      if (sp["attributes"].contains("TEXCOORD_0") && sp.value("material", -1) == tp.value("material", -2)) ++skirtsTextured;
     }
   }
-  EXPECT_GT(buildings, 0u) << "the buildings go to leaf tiles";
-  EXPECT_EQ(withFeatures, buildings) << "building tiles keep their metadata";
-  EXPECT_EQ(textured, files.size() - buildings) << "every terrain tile carries its crop of the orthophoto";
+  std::size_t buildingTiles = 0;
+  for (const auto& [level, n] : buildingTilesPerLevel) buildingTiles += n;
+  EXPECT_GT(buildingTilesPerLevel[3], 0u) << "the leaves draw buildings";
+  EXPECT_GT(buildingTilesPerLevel[0] + buildingTilesPerLevel[1], 0u) << "coarse tiles draw the large buildings";
+  EXPECT_EQ(withFeatures, buildingTiles) << "building tiles keep their metadata";
+  EXPECT_EQ(textured, files.size()) << "every tile carries its crop of the orthophoto";
+  EXPECT_GT(skirts, 0u);
+  EXPECT_EQ(skirtsTextured, skirts) << "skirts are textured with their terrain's material (no white seams)";
   validateAll(files);
+}
+
+// The terrain mesh of a tile GLB, for heights at any (east, north) of the tile frame.
+struct TileGround {
+  std::vector<std::array<double, 3>> v;
+  std::vector<std::uint32_t> idx;
+  // The terrain's height at (e, n); NaN outside every triangle.
+  [[nodiscard]] double at(double e, double n) const {
+    for (std::size_t t = 0; t + 2 < idx.size(); t += 3) {
+      const auto &a = v[idx[t]], &b = v[idx[t + 1]], &c = v[idx[t + 2]];
+      const double det = (b[1] - c[1]) * (a[0] - c[0]) + (c[0] - b[0]) * (a[1] - c[1]);
+      if (det == 0) continue;
+      const double wa = ((b[1] - c[1]) * (e - c[0]) + (c[0] - b[0]) * (n - c[1])) / det;
+      const double wb = ((c[1] - a[1]) * (e - c[0]) + (a[0] - c[0]) * (n - c[1])) / det;
+      if (wa >= -1e-9 && wb >= -1e-9 && 1 - wa - wb >= -1e-9) return wa * a[2] + wb * b[2] + (1 - wa - wb) * c[2];
+    }
+    return std::nan("");
+  }
+};
+
+struct Grounding {
+  std::size_t tiles = 0, buildings = 0, baseVertices = 0, above = 0, offTerrain = 0;
+  std::set<int> levels;
+  double worst = -1e9;  // largest base height above the tile's terrain, metres
+};
+
+// Every building of every tile GLB against that tile's own terrain, at each base vertex (the
+// vertices at the building's lowest height).
+Grounding groundingOf(const fs::path& dir) {
+  Grounding out;
+  for (const auto& f : glbFiles(dir)) {
+    const auto g = readGltf(f);
+    int terrainMesh = -1;
+    for (std::size_t m = 0; m < g.json["meshes"].size(); ++m) {
+      if (g.json["meshes"][m]["name"] == "terrain") terrainMesh = int(m);
+    }
+    const int buildingMesh = buildingMeshOf(g);
+    if (buildingMesh < 0) continue;
+    EXPECT_GE(terrainMesh, 0) << f << ": buildings without terrain";
+    if (terrainMesh < 0) continue;
+    ++out.tiles;
+    out.levels.insert(g.json["asset"]["extras"]["tile"]["level"].get<int>());
+    TileGround ground;
+    const auto tp = g.positions(terrainMesh, 0);
+    for (std::size_t v = 0; v < tp.size() / 3; ++v) ground.v.push_back(zUp(tp, v));
+    for (double i : g.indices(terrainMesh, 0)) ground.idx.push_back(static_cast<std::uint32_t>(i));
+    const Json& prim = g.json["meshes"][std::size_t(buildingMesh)]["primitives"][0];
+    const auto bp = g.positions(buildingMesh, 0);
+    const auto fid = g.accessor(prim["attributes"]["_FEATURE_ID_0"].get<int>());
+    std::map<int, double> lowest;
+    for (std::size_t v = 0; v < fid.size(); ++v) {
+      auto [it, fresh] = lowest.emplace(int(fid[v]), zUp(bp, v)[2]);
+      if (!fresh) it->second = std::min(it->second, zUp(bp, v)[2]);
+    }
+    out.buildings += lowest.size();
+    for (std::size_t v = 0; v < fid.size(); ++v) {
+      const auto p = zUp(bp, v);
+      if (p[2] > lowest[int(fid[v])] + 1e-3) continue;
+      ++out.baseVertices;
+      const double z = ground.at(p[0], p[1]);
+      if (std::isnan(z)) {
+        ++out.offTerrain;
+        continue;
+      }
+      out.worst = std::max(out.worst, p[2] - z);
+      if (p[2] > z + 1e-3) ++out.above;
+    }
+  }
+  return out;
+}
+
+TEST(Tiles, BuildingsAreDrawnAtCoarseLevelsAndGroundedInEveryTile) {
+  const Region region = makeRegion("tiles_grounded");
+  const fs::path desc = writeDescription(
+      region.dir, R"({ "format": "3DTILES", "data": ["TB"], "file": "tiles/tileset.json", "constraints": { "tile_size": 128 } })");
+  build(desc, region.dir / "out");
+  const Grounding g = groundingOf(region.dir / "out/tiles");
+  std::cout << "synthetic town: " << g.buildings << " building copies in " << g.tiles << " tiles of " << g.levels.size()
+            << " levels, " << g.baseVertices << " base vertices, " << g.offTerrain << " off their tile's terrain, worst base "
+            << g.worst << " m above\n";
+  EXPECT_GE(g.levels.size(), 3u) << "buildings are drawn at several levels of detail";
+  EXPECT_GT(g.baseVertices, 0u);
+  EXPECT_EQ(g.above, 0u) << "a building base floats above the terrain of a tile that draws it (by " << g.worst << " m)";
+}
+
+TEST(Tiles, RealBuildingsAreGroundedInEveryTile) {
+  TG_REQUIRE_SHARED(dtm, "taunton/dtm.tif");
+  TG_REQUIRE_SHARED(shp, "taunton/buildings.shp");
+  const fs::path dir = tg::test::scratchDir("tiles_grounded_taunton");
+  const fs::path file = dir / "taunton.json";
+  std::ofstream(file) << R"({
+  "Sources": [
+    { "id": "Dem", "type": "localAccess", "path": ")" << dtm.string() << R"(", "crs": "EPSG:27700" },
+    { "id": "Bld", "type": "localAccess", "path": ")" << shp.string() << R"(", "crs": "EPSG:27700" }
+  ],
+  "Populate": [ { "source": "Dem", "id": "H", "bbox": [321000, 129000, 322000, 130000], "crs": "EPSG:27700" },
+                { "source": "Bld", "id": "B", "bbox": [321000, 129000, 322000, 130000], "crs": "EPSG:27700" } ],
+  "Build": [
+    { "operation": "HeightMapToMesh", "input": "H", "id": "T", "args": { "mode": "adaptive", "max_error": 0.25 } },
+    { "operation": "addBuildingsToMesh", "input": "T", "id": "TB", "args": { "features": "B", "default_height": 7.5 } }
+  ],
+  "Outputs": [ { "format": "3DTILES", "data": ["TB"], "file": "tiles/tileset.json", "constraints": { "tile_size": 128 } } ]
+})";
+  build(file, dir / "out");
+  const Grounding g = groundingOf(dir / "out/tiles");
+  std::cout << "taunton: " << g.buildings << " building copies in " << g.tiles << " tiles of " << g.levels.size() << " levels, "
+            << g.baseVertices << " base vertices, " << g.offTerrain << " off their tile's terrain, worst base " << g.worst
+            << " m above\n";
+  EXPECT_GT(g.buildings, 100u);
+  EXPECT_GE(g.levels.size(), 2u);
+  EXPECT_EQ(g.above, 0u) << "a building base floats above the terrain of a tile that draws it (by " << g.worst << " m)";
 }
 
 // Tiles read back into map coordinates (EPSG:3946), with their level and position.
