@@ -3,8 +3,26 @@
 // that must be reported as failing.
 #include <gtest/gtest.h>
 
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wconversion"
+#pragma GCC diagnostic ignored "-Wsign-conversion"
+#pragma GCC diagnostic ignored "-Wdouble-promotion"
+#pragma GCC diagnostic ignored "-Wcast-qual"
+#pragma GCC diagnostic ignored "-Wold-style-cast"
+#pragma GCC diagnostic ignored "-Wuseless-cast"
+#pragma GCC diagnostic ignored "-Wshadow"
+#pragma GCC diagnostic ignored "-Wunused-function"
+#pragma GCC diagnostic ignored "-Wcast-align"
+#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#define STB_IMAGE_IMPLEMENTATION
+#define STBI_ONLY_PNG
+#include <stb/stb_image.h>
+#pragma GCC diagnostic pop
+
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <map>
 
 #include "cli/app.hpp"
@@ -232,4 +250,71 @@ TEST(View, ChromiumReportsATileThatFailsToLoad) {
   EXPECT_NE(r.report["failures"][0]["url"].get<std::string>().find("missing.glb"), std::string::npos) << describe(r);
   EXPECT_FALSE(r.report["ok"]);
   EXPECT_EQ(r.exitCode, 1);
+}
+
+namespace {
+
+// The pixels of a PNG screenshot (RGB), empty when it cannot be read.
+std::vector<unsigned char> pixelsOf(const fs::path& png, int& w, int& h) {
+  int n = 0;
+  unsigned char* p = stbi_load(png.string().c_str(), &w, &h, &n, 3);
+  if (!p) return {};
+  std::vector<unsigned char> out(p, p + std::size_t(w) * std::size_t(h) * 3);
+  stbi_image_free(p);
+  return out;
+}
+
+}  // namespace
+
+// Issue 10: at the view that frames the whole town (the page's default camera), where coarse
+// terrain tiles are drawn, the buildings are drawn too: the screenshot differs from the same view
+// of the terrain alone over the town.
+TEST(View, ChromiumDrawsTheBuildingsInTheWholeTownView) {
+  TG_REQUIRE_CESIUM();
+  const fs::path dir = tg::test::scratchDir("view_town_lod");
+  RegionOptions o;
+  o.width = 640;
+  o.height = 560;
+  o.resolution = 1;
+  o.ortho = false;
+  o.lasDensity = 0;
+  o.seed = 3;
+  generateRegion(o, dir / "region");
+  const Json j = {
+      {"Sources",
+       {{{"id", "Dem"}, {"type", "localAccess"}, {"path", (dir / "region" / "dem.tif").string()}},
+        {{"id", "Houses"}, {"type", "localAccess"}, {"path", (dir / "region" / "buildings.gpkg").string()}}}},
+      {"Populate", {{{"source", "Dem"}, {"id", "Heights"}}, {{"source", "Houses"}, {"id", "Footprints"}}}},
+      {"Build",
+       {{{"operation", "HeightMapToMesh"}, {"input", "Heights"}, {"id", "Terrain"}, {"args", {{"mode", "adaptive"}}}},
+        {{"operation", "addBuildingsToMesh"}, {"input", "Terrain"}, {"id", "Town"}, {"args", {{"features", "Footprints"}}}}}},
+      {"Outputs",
+       {{{"format", "3DTILES"}, {"data", {"Town"}}, {"file", "town/tileset.json"}, {"constraints", {{"tile_size", 128}}}},
+        {{"format", "3DTILES"}, {"data", {"Terrain"}}, {"file", "bare/tileset.json"}, {"constraints", {{"tile_size", 128}}}}}}};
+  std::ofstream(dir / "town.json") << j.dump(2);
+  App app;
+  Diagnostics d;
+  app.build(dir / "town.json", dir / "out", {}, d);
+  ASSERT_TRUE(fs::exists(dir / "out/town/tileset.json") && fs::exists(dir / "out/bare/tileset.json")) << d.format();
+  tg::test::CesiumCheckOptions opt;
+  opt.screenshot = dir / "town.png";
+  const auto town = tg::test::cesiumCheck(dir / "out/town", opt);
+  opt.screenshot = dir / "bare.png";
+  const auto bare = tg::test::cesiumCheck(dir / "out/bare", opt);
+  ASSERT_TRUE(town.ran && bare.ran) << town.output << bare.output;
+  ASSERT_TRUE(town.report["ok"]) << describe(town);
+  ASSERT_TRUE(bare.report["ok"]) << describe(bare);
+  int w1 = 0, h1 = 0, w2 = 0, h2 = 0;
+  const auto a = pixelsOf(dir / "town.png", w1, h1), b = pixelsOf(dir / "bare.png", w2, h2);
+  ASSERT_FALSE(a.empty());
+  ASSERT_EQ(a.size(), b.size());
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i + 2 < a.size(); i += 3) {
+    int delta = 0;
+    for (std::size_t c = 0; c < 3; ++c) delta += std::abs(int(a[i + c]) - int(b[i + c]));
+    differ += delta > 24 ? 1 : 0;
+  }
+  const double share = double(differ) / (double(w1) * double(h1));
+  std::cout << "whole-town view: " << differ << " pixels (" << 100 * share << " %) differ with the buildings\n";
+  EXPECT_GT(share, 0.0008) << "no building drawn in the whole-town view";
 }
