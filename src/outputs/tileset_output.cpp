@@ -17,7 +17,7 @@ OutputSignature tilesetSignature() {
   s.aliases = {"3D Tiles", "3DTiles", "3dtiles", "Cesium3DTiles", "tileset"};
   s.description =
       "OGC 3D Tiles 1.1 tileset: tileset.json (root transform ENU -> ECEF) and one GLB per tile, a quadtree with coarser "
-      "adaptive meshes higher up and full detail at the leaves; buildings as a second content of the leaves; an image "
+      "adaptive meshes higher up and full detail at the leaves; buildings in the tiles of every level from their own (one GLB per tile), roads in the leaves; an image "
       "listed in \"data\" is draped, cropped per tile. \"file\" is the tileset.json path; tiles go to the folder holding it";
   s.extensions = {".json"};
   s.constraints = {

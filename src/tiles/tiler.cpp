@@ -8,9 +8,9 @@
 //
 // In named phases: plan the quadtree (leaf side, levels, the tiles of each level), key the
 // settings (resume records of an interrupted build are reused only with the same key), cut the
-// overlay (buildings, roads) into leaves, build every level from the leaves up (each tile: its
-// samples, its terrain and skirt, draped, placed in ENU, written with its record; the overlay
-// of a leaf as a second content), then write tileset.json (tileset_writer.hpp).
+// overlay (buildings over the levels, roads into leaves), build every level from the leaves up
+// (each tile: its samples, its terrain and skirt, draped, its buildings grounded on it, placed in
+// ENU, one GLB written with its record), then write tileset.json (tileset_writer.hpp).
 #include <chrono>
 #include <cmath>
 #include <memory>

@@ -4,9 +4,11 @@
 //
 //  - writeTileset: OGC 3D Tiles 1.1 — tileset.json plus one GLB per tile, a quadtree over the
 //    area with coarser adaptive meshes higher up (LoD by geometric error) and full detail at
-//    the leaves; buildings and roads (any non-terrain meshes) as a second content of the leaves
-//    (a feature smaller than a leaf whole in the leaf holding its centroid, larger ones triangle
-//    by triangle); the orthophoto cropped per tile.
+//    the leaves; buildings in the same GLB as the terrain of every tile from their own level
+//    (tile side <= 64 x their size) to the leaves, each copy grounded on its tile's terrain;
+//    roads (the other non-terrain meshes) in the leaves (a feature smaller than a leaf whole in
+//    the leaf holding its centroid, larger ones triangle by triangle); the orthophoto cropped
+//    per tile. One content per tile.
 //  - writeGlbSplit: the area cut into cols x rows GLB files with an index JSON.
 //
 // Both never hold the area: every tile reads its own window of the elevation raster through a
@@ -77,8 +79,8 @@ struct TilesetReport {
   std::string warning;         // non-empty: the placement is approximate (e.g. no geoid grid)
 };
 
-// Writes `folder`/tileset.json and `folder`/t/<level>/<x>/<y>.glb (terrain + skirt),
-// <y>_b.glb (overlay meshes of a leaf) and <y>.json (the tile's record, written last: a tile is
+// Writes `folder`/tileset.json and `folder`/t/<level>/<x>/<y>.glb (terrain, skirt, buildings,
+// at the leaves roads) and <y>.json (the tile's record, written last: a tile is
 // complete when its record is). tileset.json is written last, atomically. The tileset's root
 // transform is the ENU -> ECEF matrix at the centre of the area (geo/ecef.hpp); every vertex is
 // stored in that ENU frame (converted per vertex with PROJ), glTF y-up as 3D Tiles expects.
