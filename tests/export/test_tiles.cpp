@@ -125,8 +125,27 @@ std::vector<std::array<double, 3>> allPositions(const tg::test::Gltf& g) {
   return out;
 }
 
+// tileset.json against the official 3D Tiles 1.1 JSON Schemas (../shared/schemas/3d-tiles-1.1,
+// tools/validate-tileset.py with python3-jsonschema); a note when the schemas are absent.
+void expectSchemaValid(const fs::path& tilesetFile) {
+  const auto schemas = tg::test::sharedData("../schemas/3d-tiles-1.1");
+  if (!schemas || !fs::exists(*schemas / "tileset.schema.json")) {
+    std::cout << "note: 3D Tiles 1.1 schemas not found beside the shared data: tileset.json not schema-checked\n";
+    return;
+  }
+  std::string out;
+  const int rc = tg::test::run({"python3", (tg::test::sourceDir() / "tools/validate-tileset.py").string(), schemas->string(),
+                                tilesetFile.string()},
+                               &out);
+  ASSERT_TRUE(rc == 0 || rc == 1) << "schema check could not run: " << out.substr(0, 2000);
+  const Json report = Json::parse(out);
+  ASSERT_EQ(report.size(), 1u);
+  EXPECT_TRUE(report[0]["errors"].empty()) << tilesetFile << " breaks the 3D Tiles 1.1 schemas: " << report[0]["errors"].dump(1);
+}
+
 // The structural check of a 3D Tiles 1.1 tileset.json; returns the number of contents checked.
 std::size_t checkTileset(const fs::path& tilesetFile) {
+  expectSchemaValid(tilesetFile);
   std::ifstream in(tilesetFile);
   const Json ts = Json::parse(in);
   const fs::path dir = tilesetFile.parent_path();
