@@ -148,6 +148,19 @@ std::vector<App::NodeReport> nodeReports(const Scene& scene, const DataGraph& gr
   return nodes;
 }
 
+// Refuses an output whose folder, through a symbolic link, lies outside the output folder.
+void requireInside(const fs::path& base, const fs::path& file, const std::string& pointer) {
+  std::error_code ec;
+  const fs::path root = fs::weakly_canonical(fs::absolute(base), ec);
+  const fs::path where = fs::weakly_canonical(fs::absolute(file).parent_path(), ec);
+  const auto [r, w] = std::mismatch(root.begin(), root.end(), where.begin(), where.end());
+  if (ec || r != root.end())
+    throw Error(Diagnostic{Severity::Error, {}, pointer + "/file", {},
+                           "output file '" + file.string() + "' lies outside the output folder '" + base.string() +
+                               "' through a symbolic link (to '" + where.string() + "')",
+                           "remove the link, or choose another output folder"});
+}
+
 }  // namespace
 
 // One E block: its constraints validated, its file resolved, kept when the cache says it is up
@@ -159,7 +172,8 @@ App::OutputReport App::writeOutput(const OutputJob& job, const OutputDecl& out) 
   Diagnostics ignored;  // validated by check
   const Args constraints(validateOptions(out.constraints, sig->constraints, out.pointer + "/constraints", "output " + sig->format, {}, ignored));
   OutputReport rep;
-  rep.file = out.file.is_absolute() ? out.file : job.base / out.file;
+  rep.file = job.base / out.file;  // relative, without '..' (checked by validateScene)
+  requireInside(job.base, rep.file, out.pointer);
   rep.format = sig->format;
   std::string key;
   if (job.cache) {

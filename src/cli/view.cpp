@@ -164,6 +164,26 @@ void serveView(const ViewOptions& options) {
   server.Get("/favicon.ico", [](const httplib::Request&, httplib::Response& res) { res.status = 204; });
   if (!server.set_mount_point("/data", root.string()) || !server.set_mount_point("/cesium", cesium.string()))
     throw Error("cannot serve '" + root.string() + "'");
+  // Only regular files inside the served folder: no symbolic link out of it (a link to
+  // /etc/passwd in the folder is answered 403, not served).
+  server.set_pre_routing_handler([served = fs::weakly_canonical(fs::absolute(root))](const httplib::Request& req, httplib::Response& res) {
+    if (req.path.rfind("/data/", 0) != 0) return httplib::Server::HandlerResponse::Unhandled;
+    std::error_code err;
+    const fs::path file = fs::weakly_canonical(served / fs::path(req.path.substr(6)).relative_path(), err);
+    const auto [a, b] = std::mismatch(served.begin(), served.end(), file.begin(), file.end());
+    if (err || a != served.end() || (fs::exists(file, err) && !fs::is_regular_file(file, err))) {
+      res.status = 403;
+      res.set_content("outside the served folder, or not a regular file", "text/plain");
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+  // SO_REUSEADDR without httplib's default SO_REUSEPORT: a second `view` on a port in use fails
+  // instead of sharing the requests with the first.
+  server.set_socket_options([](socket_t sock) {
+    int yes = 1;
+    ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+  });
   // No caching by the browser: a rebuilt theater shows on reload.
   server.set_post_routing_handler([](const httplib::Request&, httplib::Response& res) { res.set_header("Cache-Control", "no-store"); });
 

@@ -14,7 +14,22 @@ fs::path tempPathFor(const fs::path& target) {
                   std::to_string(counter++));
 }
 
+void requireRegularTarget(const fs::path& target) {
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(target, ec);
+  if (ec || !fs::exists(st) || fs::is_regular_file(st)) return;
+  const char* what = fs::is_symlink(st)     ? "a symbolic link"
+                     : fs::is_directory(st) ? "a folder"
+                     : fs::is_fifo(st)      ? "a FIFO"
+                     : fs::is_socket(st)    ? "a socket"
+                     : fs::is_character_file(st) || fs::is_block_file(st) ? "a device"
+                                                                         : "not a regular file";
+  throw Error("cannot write '" + target.string() + "': it is " + what + ", and theatergen writes only regular files",
+              "remove it, or write to another path");
+}
+
 AtomicFile::AtomicFile(fs::path target) : target_(std::move(target)) {
+  requireRegularTarget(target_);
   std::error_code ec;
   if (target_.has_parent_path()) fs::create_directories(target_.parent_path(), ec);
   if (ec) throw Error("cannot create folder '" + target_.parent_path().string() + "': " + ec.message());
@@ -47,6 +62,12 @@ void AtomicFile::commit() {
 
 void commitTempFile(const fs::path& temp, const fs::path& target) {
   std::error_code ec;
+  try {
+    requireRegularTarget(target);
+  } catch (const Error&) {
+    fs::remove(temp, ec);
+    throw;
+  }
   fs::rename(temp, target, ec);
   if (ec) {
     std::error_code ec2;

@@ -30,6 +30,9 @@ class AtomicFile {
 // Renames a finished temporary file (written by a library that wants a path, e.g. GDAL) over
 // `target`, removing the temporary on failure. Throws tg::Error.
 void commitTempFile(const std::filesystem::path& temp, const std::filesystem::path& target);
+// Throws tg::Error when `target` exists and is not a regular file (a device such as /dev/null, a
+// FIFO, a socket, a folder or a symbolic link): writers replace only regular files.
+void requireRegularTarget(const std::filesystem::path& target);
 // A unique temporary path next to `target` (same filesystem so rename is atomic).
 std::filesystem::path tempPathFor(const std::filesystem::path& target);
 

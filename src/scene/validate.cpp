@@ -442,8 +442,38 @@ class Validator {
     }
   }
 
+  // Why an output's file would be written outside the output folder or over what theatergen
+  // owns there ("" = fine): absolute, climbing out with '..', control characters (a NUL would
+  // cut the name), or inside the build cache.
+  static std::string outputPathProblem(const std::filesystem::path& file) {
+    const std::string text = file.string();
+    if (std::any_of(text.begin(), text.end(), [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
+      return "has a control character in its name";
+    if (file.is_absolute() || file.has_root_name() || file.has_root_directory()) return "is an absolute path, outside the output folder";
+    const std::filesystem::path norm = file.lexically_normal();
+    if (!norm.empty() && *norm.begin() == "..") return "climbs out of the output folder";
+    if (norm.empty() || norm == "." || norm.filename().empty()) return "names a folder, not a file";
+    if (!norm.empty() && *norm.begin() == ".theatergen-cache") return "is inside the build cache (.theatergen-cache)";
+    return "";
+  }
+  static std::string printable(const std::string& s) {
+    std::string out;
+    for (char c : s) {
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) {
+        static const char* hex = "0123456789abcdef";
+        out += "\\x";
+        out += hex[(static_cast<unsigned char>(c) >> 4) & 15];
+        out += hex[static_cast<unsigned char>(c) & 15];
+      } else {
+        out += c;
+      }
+    }
+    return out;
+  }
+
   void outputs() {
     const auto& T = scene_keys::outputKeys();
+    std::map<std::string, std::string> files;  // normalised file -> pointer of the output writing it
     const std::size_t end = s_.acquisitions.size() + s_.operations.size();
     for (const OutputDecl& out : s_.outputs) {
       const std::string& p = out.pointer;
@@ -476,6 +506,12 @@ class Validator {
         ref(out.data[k], end, {}, dataArray ? dp + "/" + std::to_string(k) : dp, p, label);
       if (out.file.empty()) {
         d_.error(p, label, "output has no 'file'", "give the file to write, e.g. \"file\": \"theater.glb\"");
+      } else if (const std::string why = outputPathProblem(out.file); !why.empty()) {
+        d_.error(keyPtr(p, T, "file"), label, "output file '" + printable(out.file.string()) + "' " + why,
+                 "give a path relative to the output folder (-o), without '..', e.g. \"tiles/tileset.json\"");
+      } else if (auto [it, fresh] = files.emplace(out.file.lexically_normal().generic_string(), p); !fresh) {
+        d_.error(keyPtr(p, T, "file"), label, "output file '" + label + "' is also written by the output at " + it->second,
+                 "give each output its own file");
       } else if (sig && !sig->extensions.empty()) {
         const std::string ext = toLower(out.file.extension().string());
         bool ok = false;

@@ -318,3 +318,78 @@ TEST(View, ChromiumDrawsTheBuildingsInTheWholeTownView) {
   std::cout << "whole-town view: " << differ << " pixels (" << 100 * share << " %) differ with the buildings\n";
   EXPECT_GT(share, 0.0008) << "no building drawn in the whole-town view";
 }
+
+namespace {
+
+// Runs `theatergen view dir --port 0`, GETs each path and prints "path status" lines; then a
+// second `view` on the same port, whose exit status is printed as "second N".
+const char* kViewProbe = R"py(
+import subprocess, sys, urllib.request, urllib.error, re
+exe, folder, paths = sys.argv[1], sys.argv[2], sys.argv[3:]
+p = subprocess.Popen([exe, "view", folder, "--port", "0"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+try:
+    line = p.stdout.readline()
+    url = re.search(r"(http://\S+/)", line).group(1)
+    for path in paths:
+        try:
+            code = urllib.request.urlopen(url + path, timeout=10).status
+        except urllib.error.HTTPError as e:
+            code = e.code
+        print(path, code)
+    port = url.rstrip("/").rsplit(":", 1)[1]
+    try:
+        second = subprocess.run([exe, "view", folder, "--port", port], capture_output=True, text=True, timeout=5).returncode
+    except subprocess.TimeoutExpired:
+        second = "still-running"
+    print("second", second)
+finally:
+    p.kill()
+)py";
+
+}  // namespace
+
+// Issue 11, items 3 and 19: `view` serves only regular files inside its folder (a symbolic link
+// to a file outside it is refused), and a second `view` on a port in use fails.
+TEST(View, ServesNothingOutsideItsFolderAndRefusesATakenPort) {
+  TG_REQUIRE_CESIUM();
+  const fs::path dir = tg::test::scratchDir("view_containment");
+  const fs::path glb = buildSmallTheater(dir);
+  const fs::path served = dir / "out";
+  std::ofstream(dir / "secret.txt") << "secret";
+  fs::create_symlink(dir / "secret.txt", served / "secret.txt");
+  fs::create_symlink(dir, served / "up");
+  std::string out;
+  const int rc = tg::test::run({"python3", "-c", kViewProbe, tg::test::theatergenExe().string(), served.string(), "data/theater.glb",
+                                "data/secret.txt", "data/up/secret.txt", "data/../secret.txt"},
+                               &out);
+  ASSERT_EQ(rc, 0) << out;
+  EXPECT_NE(out.find("data/theater.glb 200"), std::string::npos) << out;
+  EXPECT_NE(out.find("data/secret.txt 403"), std::string::npos) << out;
+  EXPECT_NE(out.find("data/up/secret.txt 403"), std::string::npos) << out;
+  EXPECT_EQ(out.find("data/../secret.txt 200"), std::string::npos) << out;
+  EXPECT_EQ(out.find("second 0"), std::string::npos) << "a second view shares the port: " << out;
+  EXPECT_EQ(out.find("second still-running"), std::string::npos) << "a second view shares the port: " << out;
+}
+
+// Issue 11, item 1: an output folder reached through a symbolic link out of the output folder
+// is refused, and nothing is written where the link points.
+TEST(View, BuildRefusesAnOutputThroughASymlinkOutOfTheOutputFolder) {
+  const fs::path dir = tg::test::scratchDir("out_symlink");
+  buildSmallTheater(dir);
+  Json j = Json::parse(std::ifstream(dir / "theater.json"));
+  j["Outputs"][0]["file"] = "sub/theater.glb";
+  std::ofstream(dir / "linked.json") << j.dump(2);
+  fs::create_directories(dir / "elsewhere");
+  fs::create_directories(dir / "out2");
+  fs::create_symlink(dir / "elsewhere", dir / "out2" / "sub");
+  App app;
+  Diagnostics d;
+  try {
+    app.build(dir / "linked.json", dir / "out2", {}, d);
+    ADD_FAILURE() << "built through the link";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("outside the output folder"), std::string::npos) << e.what();
+    EXPECT_EQ(e.diagnostics().items().at(0).pointer, "/Outputs/0/file");
+  }
+  EXPECT_TRUE(fs::is_empty(dir / "elsewhere"));
+}

@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <fstream>
 
+#include <sys/stat.h>
+
 #include "core/atomic_file.hpp"
 #include "core/diagnostics.hpp"
 #include "core/options.hpp"
@@ -81,4 +83,40 @@ TEST(AtomicFile, CommittedFileAppearsAndAbandonedOneLeavesNothing) {
   for (const auto& e : fs::recursive_directory_iterator(dir)) n += e.is_regular_file();
   EXPECT_EQ(n, 1u);
   EXPECT_THROW(AtomicFile(fs::path("/proc/forbidden/x.glb")), Error);
+}
+
+// Issue 11, item 2: a writer never replaces a device, FIFO, socket, folder or symbolic link (run
+// as root, `--report /dev/full` used to turn /dev/full into a regular file).
+TEST(AtomicFile, OnlyRegularFilesAreReplaced) {
+  const fs::path dir = tg::test::scratchDir("atomic_special");
+  const fs::path fifo = dir / "pipe", link = dir / "link", folder = dir / "folder", target = dir / "target.txt";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::ofstream(target) << "untouched";
+  fs::create_symlink(target, link);
+  fs::create_directories(folder);
+  for (const fs::path& p : {fifo, link, folder, fs::path("/dev/null")}) {
+    try {
+      AtomicFile f(p);
+      f.stream() << "x";
+      f.commit();
+      ADD_FAILURE() << p << " was replaced";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("writes only regular files"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_TRUE(fs::is_fifo(fs::symlink_status(fifo)));
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(link)));
+  EXPECT_TRUE(fs::is_character_file(fs::status("/dev/null")));
+  // a temporary written by a library is not renamed over a special file either, and is removed
+  const fs::path temp = tempPathFor(fifo);
+  std::ofstream(temp) << "x";
+  EXPECT_THROW(commitTempFile(temp, fifo), Error);
+  EXPECT_FALSE(fs::exists(temp));
+  std::size_t partials = 0;
+  for (const auto& e : fs::directory_iterator(dir)) partials += e.path().string().find(".partial-") != std::string::npos;
+  EXPECT_EQ(partials, 0u);
+  std::ifstream in(target);
+  std::string text;
+  in >> text;
+  EXPECT_EQ(text, "untouched");
 }

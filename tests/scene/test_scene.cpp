@@ -412,3 +412,45 @@ sys.exit(bad)
     EXPECT_EQ(test::run({"python3", "-c", script, schemaFile.string(), (kDir / "invalid" / b).string()}, &o), 1) << b << o;
   }
 }
+
+namespace {
+
+// A description with one GLTF output per file name (JSON-escaped).
+std::string outputsText(const std::vector<std::string>& files) {
+  std::string outs;
+  for (const auto& f : files) outs += std::string(outs.empty() ? "" : ",") + R"({"format":"GLTF","data":"H","file":")" + f + R"("})";
+  return R"({"Sources":[{"id":"S","type":"localAccess","path":"dem.tif"}],"Populate":[{"source":"S","id":"H"}],"Outputs":[)" + outs +
+         "]}";
+}
+
+}  // namespace
+
+// Issue 11, item 1: nothing a description names is written outside the output folder, and
+// `check` refuses it with the output's JSON pointer.
+TEST(Validate, OutputFilesStayInsideTheOutputFolder) {
+  EXPECT_TRUE(checkText(outputsText({"theater.glb", "sub/dir/t.glb", "./a/../b.glb"})).empty())
+      << checkText(outputsText({"theater.glb"})).format();
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"../../x.glb", "climbs out of the output folder"},
+      {"a/../../x.glb", "climbs out of the output folder"},
+      {"/tmp/x.glb", "is an absolute path"},
+      {"thea\\u0000ter.glb", "control character"},
+      {"line\\nbreak.glb", "control character"},
+      {".theatergen-cache/files.glb", "inside the build cache"},
+  };
+  for (const auto& [file, words] : bad) {
+    const Diagnostics d = checkText(outputsText({file}));
+    ASSERT_EQ(d.errorCount(), 1u) << file << ": " << d.format();
+    EXPECT_EQ(d.items()[0].pointer, "/Outputs/0/file") << file;
+    EXPECT_NE(d.items()[0].message.find(words), std::string::npos) << file << ": " << d.format();
+    EXPECT_EQ(d.items()[0].message.find('\0'), std::string::npos) << "the message shows the NUL escaped";
+  }
+}
+
+// Issue 11, item 14: two outputs naming one file (after normalisation) are an error at the second.
+TEST(Validate, TwoOutputsCannotNameOneFile) {
+  const Diagnostics d = checkText(outputsText({"t.glb", "x/../t.glb"}));
+  ASSERT_EQ(d.errorCount(), 1u) << d.format();
+  EXPECT_EQ(d.items()[0].pointer, "/Outputs/1/file");
+  EXPECT_NE(d.items()[0].message.find("also written by the output at /Outputs/0"), std::string::npos) << d.format();
+}
