@@ -1,0 +1,209 @@
+// Crack-free 3D Tiles on real rasters with NoData (issue 10): neighbouring leaf tiles share
+// identical border vertices, also next to NoData and on reprojected rasters.
+//
+// What is measured: a tileset is built through the CLI library (App::build) from a shared DEM;
+// every leaf GLB is read back into map coordinates (through root.transform and PROJ); for each
+// pair of neighbouring leaves the terrain vertices on their shared lattice column (or row) are
+// compared as sets of (position along the border, height). A pair mismatches when the sets
+// differ; its gap is the largest height difference between a vertex of one side and the other
+// side's border polyline at that position. Cases: devils_tower (UTM, NoData cells on the raster
+// border, 64 m leaves) and khlong_toei (a degree DEM, half NoData, acquired in UTM 47N: the
+// acquisition warps it, so the tiler gets it reprojected).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <climits>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <set>
+
+#include "cli/app.hpp"
+#include "geo/crs.hpp"
+#include "geo/ecef.hpp"
+#include "support/support.hpp"
+
+namespace {
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+struct Leaf {
+  int level = 0, x = 0, y = 0;
+  std::vector<std::array<double, 3>> map;  // terrain vertices used by a triangle: map x, y, height
+};
+
+std::array<double, 3> applyTransform(const Json& m, const std::array<double, 3>& p) {
+  std::array<double, 3> e{};
+  for (int r = 0; r < 3; ++r)
+    e[std::size_t(r)] = m[std::size_t(r)].get<double>() * p[0] + m[std::size_t(4 + r)].get<double>() * p[1] +
+                        m[std::size_t(8 + r)].get<double>() * p[2] + m[std::size_t(12 + r)].get<double>();
+  return e;
+}
+
+// The deepest level's terrain contents, in map coordinates of `crs`.
+std::vector<Leaf> readLeaves(const fs::path& tilesetFile, const std::string& crs) {
+  std::ifstream in(tilesetFile);
+  const Json ts = Json::parse(in);
+  const Json& m = ts["root"]["transform"];
+  tg::Transformer back(tg::Crs::fromUser("EPSG:4978"), tg::Crs::fromUser(crs));
+  std::vector<Leaf> out;
+  int deepest = 0;
+  for (const auto& e : fs::recursive_directory_iterator(tilesetFile.parent_path())) {
+    if (e.path().extension() != ".glb" || e.path().stem().string().find("_b") != std::string::npos) continue;
+    const auto g = tg::test::readGltf(e.path());
+    Leaf t;
+    t.level = g.json["asset"]["extras"]["tile"]["level"];
+    t.x = g.json["asset"]["extras"]["tile"]["x"];
+    t.y = g.json["asset"]["extras"]["tile"]["y"];
+    deepest = std::max(deepest, t.level);
+    for (std::size_t mi = 0; mi < g.json["meshes"].size(); ++mi) {
+      if (g.json["meshes"][mi]["name"] != "terrain") continue;
+      const auto p = g.positions(static_cast<int>(mi), 0);
+      std::set<std::size_t> used;
+      for (double i : g.indices(static_cast<int>(mi), 0)) used.insert(static_cast<std::size_t>(i));
+      for (std::size_t v : used) {
+        // glTF y-up (x = east, y = up, z = -north) -> ENU -> ECEF -> map
+        const auto ecef = applyTransform(m, {p[3 * v], -p[3 * v + 2], p[3 * v + 1]});
+        t.map.push_back(back.transform(ecef[0], ecef[1], ecef[2]));
+      }
+    }
+    out.push_back(std::move(t));
+  }
+  std::erase_if(out, [&](const Leaf& t) { return t.level != deepest; });
+  return out;
+}
+
+// The lattice of the vertices along one axis: its step (the smallest gap between distinct
+// coordinates) and a reference coordinate, so that index = round((v - ref) / step).
+struct Axis {
+  double ref = 0, step = 1;
+  [[nodiscard]] long index(double v) const { return std::lround((v - ref) / step); }
+};
+Axis axisOf(const std::vector<Leaf>& leaves, int k) {
+  std::vector<double> v;
+  for (const auto& t : leaves)
+    for (const auto& p : t.map) v.push_back(p[std::size_t(k)]);
+  std::sort(v.begin(), v.end());
+  Axis a;
+  a.ref = v.front();
+  a.step = INFINITY;
+  for (std::size_t i = 1; i < v.size(); ++i)
+    if (v[i] - v[i - 1] > 1e-3) a.step = std::min(a.step, v[i] - v[i - 1]);
+  return a;
+}
+
+struct Cracks {
+  std::size_t pairs = 0, mismatching = 0;
+  double maxGap = 0;  // metres
+  std::string worst;
+};
+
+// Height of the polyline `line` (position -> height) at `pos`; NaN outside it.
+double along(const std::map<long, double>& line, long pos) {
+  auto hi = line.lower_bound(pos);
+  if (hi == line.end()) return NAN;
+  if (hi->first == pos) return hi->second;
+  if (hi == line.begin()) return NAN;
+  auto lo = std::prev(hi);
+  const double t = double(pos - lo->first) / double(hi->first - lo->first);
+  return lo->second + t * (hi->second - lo->second);
+}
+
+Cracks measureCracks(const fs::path& tilesetFile, const std::string& crs) {
+  const auto leaves = readLeaves(tilesetFile, crs);
+  EXPECT_GT(leaves.size(), 4u);
+  if (leaves.size() <= 4) return {};
+  // global column / row indices, offset so that leaf (x, y) spans [x N, (x + 1) N]
+  const Axis ax = axisOf(leaves, 0), ay = axisOf(leaves, 1);
+  long N = 0;
+  for (const auto& t : leaves) {
+    long c0 = LONG_MAX, c1 = LONG_MIN;
+    for (const auto& p : t.map) c0 = std::min(c0, ax.index(p[0])), c1 = std::max(c1, ax.index(p[0]));
+    N = std::max(N, c1 - c0);
+  }
+  // the tightest bounds: column = index + cOff, row = rOff - index (rows run north to south)
+  long cOff = LONG_MIN, rOff = LONG_MIN;
+  for (const auto& t : leaves)
+    for (const auto& p : t.map) {
+      cOff = std::max(cOff, t.x * N - ax.index(p[0]));
+      rOff = std::max(rOff, t.y * N + ay.index(p[1]));
+    }
+  std::map<std::pair<int, int>, const Leaf*> byId;
+  for (const auto& t : leaves) byId[{t.x, t.y}] = &t;
+  Cracks out;
+  for (const auto& t : leaves)
+    for (int east = 0; east < 2; ++east) {
+      auto it = byId.find({t.x + east, t.y + 1 - east});
+      if (it == byId.end()) continue;
+      const long shared = east ? (t.x + 1) * N : (t.y + 1) * N;
+      const auto border = [&](const Leaf& l) {
+        std::map<long, double> line;  // position along the border -> height
+        for (const auto& p : l.map) {
+          const long c = ax.index(p[0]) + cOff, r = rOff - ay.index(p[1]);
+          if ((east ? c : r) == shared) line[east ? r : c] = p[2];
+        }
+        return line;
+      };
+      const auto a = border(t), b = border(*it->second);
+      ++out.pairs;
+      double gap = 0;
+      bool differ = a.size() != b.size();
+      for (const auto& [one, other] : {std::pair{&a, &b}, std::pair{&b, &a}})
+        for (const auto& [pos, z] : *one) {
+          auto o = other->find(pos);
+          if (o == other->end() || std::fabs(o->second - z) > 1e-4) differ = true;
+          const double h = along(*other, pos);
+          if (!std::isnan(h)) gap = std::max(gap, std::fabs(h - z));
+        }
+      if (!differ) continue;
+      ++out.mismatching;
+      if (gap >= out.maxGap) {
+        out.maxGap = gap;
+        out.worst = "(" + std::to_string(t.x) + "," + std::to_string(t.y) + ")-(" + std::to_string(it->second->x) + "," +
+                    std::to_string(it->second->y) + ")";
+      }
+    }
+  return out;
+}
+
+// Builds a 3DTILES output of an adaptive terrain of `dem` (acquired in `crs` when given).
+fs::path buildTileset(const std::string& name, const fs::path& dem, const std::string& crs, double tileSize) {
+  const fs::path dir = tg::test::scratchDir(name);
+  const fs::path file = dir / "tiles.json";
+  Json populate = {{"source", "Dem"}, {"id", "H"}};
+  if (!crs.empty()) populate["crs"] = crs;
+  const Json desc = {
+      {"Sources", {{{"id", "Dem"}, {"type", "localAccess"}, {"path", dem.string()}}}},
+      {"Populate", {populate}},
+      {"Build", {{{"operation", "HeightMapToMesh"}, {"input", "H"}, {"id", "T"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}}}}},
+      {"Outputs", {{{"format", "3DTILES"}, {"data", {"T"}}, {"file", "tiles/tileset.json"}, {"constraints", {{"tile_size", tileSize}}}}}}};
+  std::ofstream(file) << desc.dump(2);
+  tg::App app;
+  tg::Diagnostics d;
+  tg::App::BuildOptions opts;
+  opts.threads = 2;
+  app.build(file, dir, {}, d, opts);
+  return dir / "tiles" / "tileset.json";
+}
+
+TEST(TileCracks, NoDataNextToTileBordersLeavesNoCrack) {
+  TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
+  const Cracks c = measureCracks(buildTileset("tile_cracks_devils", dem, "", 64.0), "EPSG:32613");
+  // 227 x 228 cells of 2 m, 32-cell leaves: 8 x 8 leaves, 2 x 8 x 7 neighbouring pairs
+  EXPECT_EQ(c.pairs, 112u);
+  EXPECT_EQ(c.mismatching, 0u) << "max gap " << c.maxGap << " m at " << c.worst;
+  std::cout << "devils_tower: " << c.mismatching << " of " << c.pairs << " pairs differ, max gap " << c.maxGap << " m\n";
+}
+
+TEST(TileCracks, ReprojectedDegreeDemLeavesNoCrack) {
+  TG_REQUIRE_SHARED(dem, "khlong_toei/dem_nasa_1arcsec.tif");
+  const Cracks c = measureCracks(buildTileset("tile_cracks_khlong", dem, "EPSG:32647", 500.0), "EPSG:32647");
+  EXPECT_GT(c.pairs, 40u);
+  EXPECT_EQ(c.mismatching, 0u) << "max gap " << c.maxGap << " m at " << c.worst;
+  std::cout << "khlong_toei (EPSG:4326 -> 32647): " << c.mismatching << " of " << c.pairs << " pairs differ, max gap " << c.maxGap
+            << " m\n";
+}
+
+}  // namespace
