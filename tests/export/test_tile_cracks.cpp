@@ -4,9 +4,11 @@
 // What is measured: a tileset is built through the CLI library (App::build) from a shared DEM;
 // every leaf GLB is read back into map coordinates (through root.transform and PROJ); for each
 // pair of neighbouring leaves the terrain vertices on their shared lattice column (or row) are
-// compared as sets of (position along the border, height). A pair mismatches when the sets
-// differ; its gap is the largest height difference between a vertex of one side and the other
-// side's border polyline at that position. Cases: devils_tower (UTM, NoData cells on the raster
+// compared as (position along the border, height). A pair mismatches when a border vertex of one
+// side, where the other side has surface (a vertex, or a border edge spanning it), is not a
+// vertex of the same height there (a T-junction or a step); its gap is the largest height
+// difference between a vertex of one side and the other side's surface. Where one side has no
+// surface (a NoData hole next to the border) nothing can crack. Cases: devils_tower (UTM, NoData cells on the raster
 // border, 64 m leaves) and khlong_toei (a degree DEM, half NoData, acquired in UTM 47N: the
 // acquisition warps it, so the tiler gets it reprojected).
 #include <gtest/gtest.h>
@@ -31,7 +33,8 @@ using Json = nlohmann::json;
 
 struct Leaf {
   int level = 0, x = 0, y = 0;
-  std::vector<std::array<double, 3>> map;  // terrain vertices used by a triangle: map x, y, height
+  std::vector<std::array<double, 3>> map;  // terrain vertices: map x, y, height
+  std::vector<std::uint32_t> indices;      // terrain triangles
 };
 
 std::array<double, 3> applyTransform(const Json& m, const std::array<double, 3>& p) {
@@ -61,13 +64,12 @@ std::vector<Leaf> readLeaves(const fs::path& tilesetFile, const std::string& crs
     for (std::size_t mi = 0; mi < g.json["meshes"].size(); ++mi) {
       if (g.json["meshes"][mi]["name"] != "terrain") continue;
       const auto p = g.positions(static_cast<int>(mi), 0);
-      std::set<std::size_t> used;
-      for (double i : g.indices(static_cast<int>(mi), 0)) used.insert(static_cast<std::size_t>(i));
-      for (std::size_t v : used) {
+      for (std::size_t v = 0; v < p.size() / 3; ++v) {
         // glTF y-up (x = east, y = up, z = -north) -> ENU -> ECEF -> map
         const auto ecef = applyTransform(m, {p[3 * v], -p[3 * v + 2], p[3 * v + 1]});
         t.map.push_back(back.transform(ecef[0], ecef[1], ecef[2]));
       }
+      for (double i : g.indices(static_cast<int>(mi), 0)) t.indices.push_back(static_cast<std::uint32_t>(i));
     }
     out.push_back(std::move(t));
   }
@@ -100,13 +102,22 @@ struct Cracks {
   std::string worst;
 };
 
-// Height of the polyline `line` (position -> height) at `pos`; NaN outside it.
-double along(const std::map<long, double>& line, long pos) {
-  auto hi = line.lower_bound(pos);
-  if (hi == line.end()) return NAN;
+// One side of a shared border: its vertices (position along the border -> height) and its
+// border edges (consecutive positions joined by a triangle edge).
+struct BorderLine {
+  std::map<long, double> at;
+  std::set<std::pair<long, long>> edges;
+};
+
+// Height of the surface of `line` at `pos`: its vertex there, or the edge spanning it; NaN where
+// it has none (off its ends or over a NoData gap, where there is no surface to crack against).
+double surfaceAt(const BorderLine& line, long pos) {
+  auto hi = line.at.lower_bound(pos);
+  if (hi == line.at.end()) return NAN;
   if (hi->first == pos) return hi->second;
-  if (hi == line.begin()) return NAN;
+  if (hi == line.at.begin()) return NAN;
   auto lo = std::prev(hi);
+  if (!line.edges.count({lo->first, hi->first})) return NAN;
   const double t = double(pos - lo->first) / double(hi->first - lo->first);
   return lo->second + t * (hi->second - lo->second);
 }
@@ -139,25 +150,43 @@ Cracks measureCracks(const fs::path& tilesetFile, const std::string& crs) {
       if (it == byId.end()) continue;
       const long shared = east ? (t.x + 1) * N : (t.y + 1) * N;
       const auto border = [&](const Leaf& l) {
-        std::map<long, double> line;  // position along the border -> height
-        for (const auto& p : l.map) {
-          const long c = ax.index(p[0]) + cOff, r = rOff - ay.index(p[1]);
-          if ((east ? c : r) == shared) line[east ? r : c] = p[2];
+        BorderLine line;
+        std::vector<long> pos(l.map.size(), LONG_MIN);  // position along the border, LONG_MIN off it
+        for (std::size_t v = 0; v < l.map.size(); ++v) {
+          const long c = ax.index(l.map[v][0]) + cOff, r = rOff - ay.index(l.map[v][1]);
+          if ((east ? c : r) == shared) pos[v] = east ? r : c;
         }
+        for (std::size_t i = 0; i + 2 < l.indices.size(); i += 3)
+          for (int k = 0; k < 3; ++k) {
+            const std::uint32_t u = l.indices[i + std::size_t(k)], v = l.indices[i + std::size_t((k + 1) % 3)];
+            if (pos[u] == LONG_MIN || pos[v] == LONG_MIN) continue;
+            line.at[pos[u]] = l.map[u][2];
+            line.at[pos[v]] = l.map[v][2];
+            line.edges.insert({std::min(pos[u], pos[v]), std::max(pos[u], pos[v])});
+          }
         return line;
       };
       const auto a = border(t), b = border(*it->second);
       ++out.pairs;
+      // a vertex of one side where the other has surface but no vertex of the same height
       double gap = 0;
-      bool differ = a.size() != b.size();
+      bool differ = false;
       for (const auto& [one, other] : {std::pair{&a, &b}, std::pair{&b, &a}})
-        for (const auto& [pos, z] : *one) {
-          auto o = other->find(pos);
-          if (o == other->end() || std::fabs(o->second - z) > 1e-4) differ = true;
-          const double h = along(*other, pos);
-          if (!std::isnan(h)) gap = std::max(gap, std::fabs(h - z));
+        for (const auto& [pos, z] : one->at) {
+          const double h = surfaceAt(*other, pos);
+          if (std::isnan(h)) continue;
+          auto o = other->at.find(pos);
+          if (o == other->at.end() || std::fabs(o->second - z) > 1e-4) differ = true;
+          gap = std::max(gap, std::fabs(h - z));
         }
       if (!differ) continue;
+      if (std::getenv("TG_CRACK_DEBUG")) {
+        std::cerr << "pair (" << t.x << "," << t.y << ") east " << east << "\n A:";
+        for (auto& [k, v] : a.at) std::cerr << " " << k;
+        std::cerr << "\n B:";
+        for (auto& [k, v] : b.at) std::cerr << " " << k;
+        std::cerr << "\n";
+      }
       ++out.mismatching;
       if (gap >= out.maxGap) {
         out.maxGap = gap;
