@@ -109,7 +109,8 @@ struct RunResult {
   std::size_t triangles = 0;
 };
 
-RunResult runOnce(const ElevationRaster& r, const std::vector<Leaf>& leaves, double thr, int threads, bool dataFlips) {
+RunResult runOnce(const ElevationRaster& r, const std::vector<Leaf>& leaves, double thr, int threads, bool dataFlips,
+                  unsigned keepSides) {
   const int w = r.grid.width;
   const std::size_t W = std::size_t(w);
   const float* z = r.z.data();
@@ -122,6 +123,13 @@ RunResult runOnce(const ElevationRaster& r, const std::vector<Leaf>& leaves, dou
       for (int x = l.x0; x <= l.x1; ++x) { at(x, l.y0) |= 1; at(x, l.y1) |= 1; }
       for (int y = l.y0; y <= l.y1; ++y) { at(l.x0, y) |= 1; at(l.x1, y) |= 1; }
     }
+  }
+  const int h = r.grid.height;
+  if (w > 0 && h > 0) {
+    if (keepSides & 1u) for (int x = 0; x < w; ++x) at(x, 0) |= 1;
+    if (keepSides & 2u) for (int y = 0; y < h; ++y) at(w - 1, y) |= 1;
+    if (keepSides & 4u) for (int x = 0; x < w; ++x) at(x, h - 1) |= 1;
+    if (keepSides & 8u) for (int y = 0; y < h; ++y) at(0, y) |= 1;
   }
   for (const Leaf& l : leaves) {
     if (!l.full) continue;
@@ -297,17 +305,17 @@ Mesh triangulateAdaptive(const ElevationRaster& raster, const GridPlacement& pla
   RunResult res;
   if (options.maxError > 0) {
     const double thr = std::max((options.maxError - margin) / scale, minThr);
-    res = runOnce(raster, leaves, thr, threads, options.dataFlips);
+    res = runOnce(raster, leaves, thr, threads, options.dataFlips, options.keepSides);
   }
   if (options.maxTriangles > 0 && (options.maxError <= 0 || res.triangles > options.maxTriangles)) {
     // Bisect the bound (log scale) for the finest mesh within the budget.
     double lo = options.maxError > 0 ? std::max((options.maxError - margin) / scale, minThr) : minThr;
     double hi = std::max(range, minThr) * 1.01;
-    RunResult best = runOnce(raster, leaves, hi, threads, options.dataFlips);
+    RunResult best = runOnce(raster, leaves, hi, threads, options.dataFlips, options.keepSides);
     if (best.triangles <= options.maxTriangles) {
       for (int it = 0; it < 14 && hi / lo > 1.02; ++it) {
         const double mid = std::sqrt(lo * hi);
-        RunResult r = runOnce(raster, leaves, mid, threads, options.dataFlips);
+        RunResult r = runOnce(raster, leaves, mid, threads, options.dataFlips, options.keepSides);
         if (r.triangles <= options.maxTriangles) {
           hi = mid;
           best = std::move(r);

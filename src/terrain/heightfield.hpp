@@ -34,6 +34,11 @@ struct AdaptiveOptions {
   int blockSize = 0;              // cells per side of the independent blocks; 0 = automatic (256)
   int threads = 0;                // worker threads; 0 = std::thread::hardware_concurrency()
   bool dataFlips = true;          // data-dependent edge flips (fewer triangles, slower)
+  // Sides of the raster whose every valid point stays a vertex (no Douglas-Peucker there): bit 0
+  // = row 0, 1 = the last column, 2 = the last row, 3 = column 0. Tiled outputs keep the sides a
+  // tile shares with a neighbour when either holds NoData (tiles/tiler.cpp), so that both keep
+  // the same border vertices whatever their NoData blocks.
+  unsigned keepSides = 0;
 };
 
 struct AdaptiveStats {

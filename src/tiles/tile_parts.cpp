@@ -60,7 +60,7 @@ bool anyValid(const std::vector<float>& z) {
 }
 
 TerrainPiece meshWindow(const ElevationRaster& r, const Window& w, const GridGeometry& full, const LocalFrame& frame, double maxError,
-                        double skirtDepth) {
+                        double skirtDepth, unsigned keepSides) {
   TerrainPiece out;
   const GridPlacement pl = placementOf(r.grid, frame);
   AdaptiveStats stats;
@@ -69,6 +69,7 @@ TerrainPiece meshWindow(const ElevationRaster& r, const Window& w, const GridGeo
     ao.maxError = maxError;
     ao.threads = 1;
     ao.blockSize = 0;  // 256-cell blocks from the window's corner: windows start on multiples of 256 or share their rows/columns
+    ao.keepSides = keepSides;
     out.terrain = triangulateAdaptive(r, pl, ao, &stats);
     out.measured = stats.measuredMaxError;
   } else {

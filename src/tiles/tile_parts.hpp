@@ -44,9 +44,10 @@ struct TerrainPiece {
 };
 
 // Meshes the samples `r` of window `w` of grid `full` in `frame` (adaptive within maxError, or
-// the full grid when 0), with a skirt `skirtDepth` metres deep.
+// the full grid when 0), with a skirt `skirtDepth` metres deep. `keepSides` (AdaptiveOptions):
+// the window sides whose every valid sample stays a vertex.
 TerrainPiece meshWindow(const ElevationRaster& r, const Window& w, const GridGeometry& full, const LocalFrame& frame, double maxError,
-                        double skirtDepth);
+                        double skirtDepth, unsigned keepSides = 0);
 
 // Overlay meshes (buildings, roads...) cut into parts, one per tile key: each feature no wider
 // than `maxWhole` metres (east or north) goes whole to the tile holding its centroid; larger ones

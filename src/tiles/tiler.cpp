@@ -11,7 +11,9 @@
 // overlay (buildings, roads) into leaves, build every level from the leaves up (each tile: its
 // samples, its terrain and skirt, draped, placed in ENU, written with its record; the overlay
 // of a leaf as a second content), then write tileset.json (tileset_writer.hpp).
+#include <algorithm>
 #include <chrono>
+#include <map>
 #include <cmath>
 #include <memory>
 #include <mutex>
@@ -107,8 +109,34 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                        {"drape", {options.drape.maxSize, options.drape.format, options.drape.quality}},
                        {"texture", {options.gltf.textureFormat, options.gltf.jpegQuality, options.gltf.maxTextureSize}},
                        {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
-                       {"version", 3}};
+                       {"version", 4}};
   return hashBytes(settingsJson.dump());
+}
+
+// Per level, every tile and whether it may hold NoData: a leaf when one of its samples is NoData
+// (a first read of every leaf window, before any is meshed), a coarser tile when one of its
+// children may (its samples are some of theirs). A function of the global lattice only, known
+// to every tile before its level is built (Tiler::keptSides).
+std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler& dem, const Quadtree& q, int threads) {
+  std::vector<std::map<std::pair<int, int>, bool>> out(std::size_t(q.D) + 1);
+  const auto& leaves = q.tiles[std::size_t(q.D)];
+  std::vector<char> leafHas(leaves.size(), 0);
+  parallelFor<NoState>(leaves.size(), threads, [&](std::size_t k, NoState&) {
+    const Window w = q.window(q.D, leaves[k].x, leaves[k].y);
+    const std::vector<float> z = dem.sample(w.col0, w.row0, 1, w.nx, w.ny);
+    leafHas[k] = std::any_of(z.begin(), z.end(), [](float v) { return std::isnan(v); }) ? 1 : 0;
+  });
+  for (std::size_t k = 0; k < leaves.size(); ++k) out[std::size_t(q.D)][{leaves[k].x, leaves[k].y}] = leafHas[k] != 0;
+  for (int l = q.D - 1; l >= 0; --l)
+    for (const TileId& id : q.tiles[std::size_t(l)]) {
+      bool has = false;
+      for (int c = 0; c < 4; ++c) {
+        auto it = out[std::size_t(l + 1)].find({2 * id.x + (c & 1), 2 * id.y + (c >> 1)});
+        has = has || (it != out[std::size_t(l + 1)].end() && it->second);
+      }
+      out[std::size_t(l)][{id.x, id.y}] = has;
+    }
+  return out;
 }
 
 std::string stemOf(int l, int x, int y) { return "t/" + std::to_string(l) + "/" + std::to_string(x) + "/" + std::to_string(y); }
@@ -127,6 +155,7 @@ class Tiler {
 
   // Every level, leaves first, each on the worker threads; seconds per level (root first).
   std::vector<double> run() {
+    noData_ = noDataTiles(dem_, q_, options_.threads);
     std::vector<double> seconds(std::size_t(q_.D) + 1, 0.0);
     std::mutex progressMutex;
     TileProgress progress;
@@ -212,7 +241,7 @@ class Tiler {
     const int s = 1 << (q_.D - l);
     const double levelBound = l == q_.D ? options_.maxError : std::max(options_.maxError, 0.5 * q_.cellMetres) * s;
     const double skirt = options_.skirtDepth > 0 ? options_.skirtDepth : std::max(2.0 * levelBound, s * q_.cellMetres);
-    TerrainPiece piece = meshWindow(r, w, q_.full, frame_, l == q_.D ? options_.maxError : levelBound, skirt);
+    TerrainPiece piece = meshWindow(r, w, q_.full, frame_, l == q_.D ? options_.maxError : levelBound, skirt, keptSides(l, id));
     const std::vector<std::uint32_t> skirtFrom = std::move(piece.skirtFrom);
     if (piece.terrain.indices.empty()) return;
     rec.measured = piece.measured;
@@ -254,6 +283,21 @@ class Tiler {
     rec.content = true;
   }
 
+  // The sides of tile `id` kept whole (AdaptiveOptions::keepSides): those shared with a tile of
+  // its level when either of the two may hold NoData. Their border vertices are then every
+  // sample of the side on both, whatever NoData blocks each tile's mesher made.
+  [[nodiscard]] unsigned keptSides(int l, TileId id) const {
+    const auto& level = noData_[std::size_t(l)];
+    const auto has = [&](int x, int y) { auto it = level.find({x, y}); return it != level.end() && it->second; };
+    const auto exists = [&](int x, int y) { return level.count({x, y}) > 0; };
+    const bool self = has(id.x, id.y);
+    const int dx[4] = {0, 1, 0, -1}, dy[4] = {-1, 0, 1, 0};  // row 0 (north), last column, last row, column 0
+    unsigned sides = 0;
+    for (int k = 0; k < 4; ++k)
+      if (exists(id.x + dx[k], id.y + dy[k]) && (self || has(id.x + dx[k], id.y + dy[k]))) sides |= 1u << k;
+    return sides;
+  }
+
   // The overlay of a leaf (buildings, roads) as a second content, <stem>_b.glb.
   void writeOverlay(TileId id, const std::string& stem, const EnuFrame& enu, TileRecord& rec) const {
     auto it = overlay_.find(static_cast<long long>(id.y) * (1ll << 31) + id.x);
@@ -282,6 +326,7 @@ class Tiler {
   const std::string settings_;
   OverlayParts overlay_;
   std::vector<LevelRecords> records_;
+  std::vector<std::map<std::pair<int, int>, bool>> noData_;  // per level: tile -> may hold NoData
 };
 
 }  // namespace
