@@ -45,14 +45,13 @@ std::array<double, 3> applyTransform(const Json& m, const std::array<double, 3>&
   return e;
 }
 
-// The deepest level's terrain contents, in map coordinates of `crs`.
+// Every tile's terrain content, in map coordinates of `crs`.
 std::vector<Leaf> readLeaves(const fs::path& tilesetFile, const std::string& crs) {
   std::ifstream in(tilesetFile);
   const Json ts = Json::parse(in);
   const Json& m = ts["root"]["transform"];
   tg::Transformer back(tg::Crs::fromUser("EPSG:4978"), tg::Crs::fromUser(crs));
   std::vector<Leaf> out;
-  int deepest = 0;
   for (const auto& e : fs::recursive_directory_iterator(tilesetFile.parent_path())) {
     if (e.path().extension() != ".glb" || e.path().stem().string().find("_b") != std::string::npos) continue;
     const auto g = tg::test::readGltf(e.path());
@@ -60,7 +59,6 @@ std::vector<Leaf> readLeaves(const fs::path& tilesetFile, const std::string& crs
     t.level = g.json["asset"]["extras"]["tile"]["level"];
     t.x = g.json["asset"]["extras"]["tile"]["x"];
     t.y = g.json["asset"]["extras"]["tile"]["y"];
-    deepest = std::max(deepest, t.level);
     for (std::size_t mi = 0; mi < g.json["meshes"].size(); ++mi) {
       if (g.json["meshes"][mi]["name"] != "terrain") continue;
       const auto p = g.positions(static_cast<int>(mi), 0);
@@ -73,7 +71,6 @@ std::vector<Leaf> readLeaves(const fs::path& tilesetFile, const std::string& crs
     }
     out.push_back(std::move(t));
   }
-  std::erase_if(out, [&](const Leaf& t) { return t.level != deepest; });
   return out;
 }
 
@@ -122,10 +119,9 @@ double surfaceAt(const BorderLine& line, long pos) {
   return lo->second + t * (hi->second - lo->second);
 }
 
-Cracks measureCracks(const fs::path& tilesetFile, const std::string& crs) {
-  const auto leaves = readLeaves(tilesetFile, crs);
-  EXPECT_GT(leaves.size(), 4u);
-  if (leaves.size() <= 4) return {};
+// The cracks between neighbouring tiles of one level (`leaves`: that level's tiles).
+Cracks levelCracks(const std::vector<Leaf>& leaves) {
+  if (leaves.size() < 2) return {};
   // global column / row indices, offset so that leaf (x, y) spans [x N, (x + 1) N]
   const Axis ax = axisOf(leaves, 0), ay = axisOf(leaves, 1);
   long N = 0;
@@ -197,6 +193,15 @@ Cracks measureCracks(const fs::path& tilesetFile, const std::string& crs) {
   return out;
 }
 
+// Per level (the leaves last), the cracks between its neighbouring tiles.
+std::vector<Cracks> measureCracks(const fs::path& tilesetFile, const std::string& crs) {
+  std::map<int, std::vector<Leaf>> levels;
+  for (auto& t : readLeaves(tilesetFile, crs)) levels[t.level].push_back(std::move(t));
+  std::vector<Cracks> out;
+  for (const auto& [l, tiles] : levels) out.push_back(levelCracks(tiles));
+  return out;
+}
+
 // Builds a 3DTILES output of an adaptive terrain of `dem` (acquired in `crs` when given).
 fs::path buildTileset(const std::string& name, const fs::path& dem, const std::string& crs, double tileSize) {
   const fs::path dir = tg::test::scratchDir(name);
@@ -217,22 +222,31 @@ fs::path buildTileset(const std::string& name, const fs::path& dem, const std::s
   return dir / "tiles" / "tileset.json";
 }
 
+void expectNoCrack(const std::string& what, const std::vector<Cracks>& levels, std::size_t leafPairs) {
+  ASSERT_GE(levels.size(), 2u);
+  if (leafPairs) {
+    EXPECT_EQ(levels.back().pairs, leafPairs);
+  }
+  EXPECT_GT(levels.back().pairs, 20u);
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    const Cracks& c = levels[l];
+    EXPECT_EQ(c.mismatching, 0u) << what << " level " << l << ": max gap " << c.maxGap << " m at " << c.worst;
+    std::cout << what << " level " << l << ": " << c.mismatching << " of " << c.pairs << " pairs differ, max gap " << c.maxGap << " m\n";
+  }
+}
+
 TEST(TileCracks, NoDataNextToTileBordersLeavesNoCrack) {
   TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
-  const Cracks c = measureCracks(buildTileset("tile_cracks_devils", dem, "", 64.0), "EPSG:32613");
   // 227 x 228 cells of 2 m, 32-cell leaves: 8 x 8 leaves, 2 x 8 x 7 neighbouring pairs
-  EXPECT_EQ(c.pairs, 112u);
-  EXPECT_EQ(c.mismatching, 0u) << "max gap " << c.maxGap << " m at " << c.worst;
-  std::cout << "devils_tower: " << c.mismatching << " of " << c.pairs << " pairs differ, max gap " << c.maxGap << " m\n";
+  expectNoCrack("devils_tower", measureCracks(buildTileset("tile_cracks_devils", dem, "", 64.0), "EPSG:32613"), 112);
 }
 
 TEST(TileCracks, ReprojectedDegreeDemLeavesNoCrack) {
   TG_REQUIRE_SHARED(dem, "khlong_toei/dem_nasa_1arcsec.tif");
-  const Cracks c = measureCracks(buildTileset("tile_cracks_khlong", dem, "EPSG:32647", 500.0), "EPSG:32647");
-  EXPECT_GT(c.pairs, 40u);
-  EXPECT_EQ(c.mismatching, 0u) << "max gap " << c.maxGap << " m at " << c.worst;
-  std::cout << "khlong_toei (EPSG:4326 -> 32647): " << c.mismatching << " of " << c.pairs << " pairs differ, max gap " << c.maxGap
-            << " m\n";
+  for (const double size : {250.0, 500.0}) {
+    const std::string name = "khlong_toei (EPSG:4326 -> 32647), " + std::to_string(int(size)) + " m leaves";
+    expectNoCrack(name, measureCracks(buildTileset("tile_cracks_khlong_" + std::to_string(int(size)), dem, "EPSG:32647", size), "EPSG:32647"), 0);
+  }
 }
 
 }  // namespace
