@@ -249,4 +249,85 @@ TEST(TileCracks, ReprojectedDegreeDemLeavesNoCrack) {
   }
 }
 
+// The GLTF output's N x M split: the same comparison between neighbouring files (their shared
+// border: the extent edge in the index; positions along it in centimetres).
+Cracks splitCracks(const fs::path& index) {
+  std::ifstream in(index);
+  const Json ix = Json::parse(in);
+  const double ox = ix["origin"][0], oy = ix["origin"][1];
+  const int cols = ix["columns"], rows = ix["rows"];
+  std::map<std::pair<int, int>, Leaf> files;
+  std::map<std::pair<int, int>, std::array<double, 4>> extents;
+  for (const auto& t : ix["tiles"]) {
+    const auto g = tg::test::readGltf(index.parent_path() / t["file"].get<std::string>());
+    Leaf& f = files[{t["column"].get<int>(), t["row"].get<int>()}];
+    extents[{t["column"].get<int>(), t["row"].get<int>()}] = t["extent"].get<std::array<double, 4>>();
+    for (std::size_t mi = 0; mi < g.json["meshes"].size(); ++mi) {
+      if (g.json["meshes"][mi]["name"] != "terrain") continue;
+      const auto p = g.positions(static_cast<int>(mi), 0);
+      const auto base = static_cast<std::uint32_t>(f.map.size());
+      for (std::size_t v = 0; v < p.size() / 3; ++v) f.map.push_back({ox + p[3 * v], oy - p[3 * v + 2], p[3 * v + 1]});
+      for (double i : g.indices(static_cast<int>(mi), 0)) f.indices.push_back(base + static_cast<std::uint32_t>(i));
+    }
+  }
+  Cracks out;
+  for (int ty = 0; ty < rows; ++ty)
+    for (int tx = 0; tx < cols; ++tx)
+      for (int east = 0; east < 2; ++east) {
+        const std::pair<int, int> me{tx, ty}, other{tx + east, ty + 1 - east};
+        if (!files.count(other)) continue;
+        const double at = east ? extents[me][2] : extents[me][1];  // xmax, or ymin (south)
+        const auto border = [&](const Leaf& l) {
+          BorderLine line;
+          const auto pos = [&](std::uint32_t v) {
+            const double across = east ? l.map[v][0] : l.map[v][1], along = east ? l.map[v][1] : l.map[v][0];
+            return std::fabs(across - at) < 1e-2 ? std::lround(along * 100) : LONG_MIN;
+          };
+          for (std::size_t i = 0; i + 2 < l.indices.size(); i += 3)
+            for (int k = 0; k < 3; ++k) {
+              const std::uint32_t u = l.indices[i + std::size_t(k)], v = l.indices[i + std::size_t((k + 1) % 3)];
+              const long pu = pos(u), pv = pos(v);
+              if (pu == LONG_MIN || pv == LONG_MIN) continue;
+              line.at[pu] = l.map[u][2];
+              line.at[pv] = l.map[v][2];
+              line.edges.insert({std::min(pu, pv), std::max(pu, pv)});
+            }
+          return line;
+        };
+        const auto a = border(files[me]), b = border(files[other]);
+        ++out.pairs;
+        double gap = 0;
+        bool differ = false;
+        for (const auto& [one, two] : {std::pair{&a, &b}, std::pair{&b, &a}})
+          for (const auto& [pos, z] : one->at) {
+            const double h = surfaceAt(*two, pos);
+            if (std::isnan(h)) continue;
+            auto o = two->at.find(pos);
+            if (o == two->at.end() || std::fabs(o->second - z) > 1e-4) differ = true;
+            gap = std::max(gap, std::fabs(h - z));
+          }
+        if (differ) ++out.mismatching;
+        out.maxGap = std::max(out.maxGap, gap);
+      }
+  return out;
+}
+
+TEST(TileCracks, GlbSplitNextToNoDataLeavesNoCrack) {
+  TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
+  const fs::path dir = tg::test::scratchDir("tile_cracks_split");
+  const Json desc = {
+      {"Sources", {{{"id", "Dem"}, {"type", "localAccess"}, {"path", dem.string()}}}},
+      {"Populate", {{{"source", "Dem"}, {"id", "H"}}}},
+      {"Build", {{{"operation", "HeightMapToMesh"}, {"input", "H"}, {"id", "T"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}}}}},
+      {"Outputs", {{{"format", "GLTF"}, {"data", {"T"}}, {"file", "split/theater.glb"}, {"constraints", {{"tiles", {8, 8}}, {"max_error", 0.5}}}}}}};
+  std::ofstream(dir / "split.json") << desc.dump(2);
+  tg::App app;
+  tg::Diagnostics d;
+  app.build(dir / "split.json", dir, {}, d);
+  const Cracks c = splitCracks(dir / "split" / "theater_index.json");
+  EXPECT_EQ(c.pairs, 112u);
+  EXPECT_EQ(c.mismatching, 0u) << "max gap " << c.maxGap << " m";
+  std::cout << "devils_tower split 8 x 8: " << c.mismatching << " of " << c.pairs << " pairs differ, max gap " << c.maxGap << " m\n";
+}
+
 }  // namespace
