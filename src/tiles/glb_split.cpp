@@ -1,6 +1,8 @@
 // GLB splits: the area cut into cols x rows GLB files with an index (tiles/tiles.hpp writeGlbSplit;
 // the paper's Table 1 "Full zone split into 16 tiles").
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <mutex>
 #include <unordered_map>
 
@@ -16,17 +18,12 @@ using namespace tiling;
 
 namespace {
 
-// The terrain of window `w`, meshed in chunks of kChunk cells (each its own window, so memory
-// stays small whatever the file's area), merged on their shared border samples. `error` is
-// raised to the largest measured error of a chunk.
-Mesh meshInChunks(const HeightSampler& dem, const Window& w, const LocalFrame& frame, double maxError, double& error) {
-  const GridGeometry& full = dem.grid();
-  const int W = full.width;
-  constexpr int kChunk = 1024;
-  Mesh merged;
-  merged.name = "terrain";
-  merged.role = MeshRole::Terrain;
-  std::unordered_map<std::uint64_t, std::uint32_t> byCell;
+constexpr int kChunk = 1024;
+
+// The chunks of window `w`: windows of at most kChunk cells a side, from its corner. Files of a
+// row (column) of the split share their rows (columns), so chunks across a file border do too.
+std::vector<Window> chunksOf(const Window& w) {
+  std::vector<Window> out;
   for (int cy = 0; cy < w.ny - 1; cy += kChunk)
     for (int cx = 0; cx < w.nx - 1; cx += kChunk) {
       Window c;
@@ -34,23 +31,74 @@ Mesh meshInChunks(const HeightSampler& dem, const Window& w, const LocalFrame& f
       c.row0 = w.row0 + cy;
       c.nx = std::min(kChunk, w.nx - 1 - cx) + 1;
       c.ny = std::min(kChunk, w.ny - 1 - cy) + 1;
-      const ElevationRaster r = dem.sampleRaster(c.col0, c.row0, 1, c.nx, c.ny);
-      if (!anyValid(r.z)) continue;
-      TerrainPiece piece = meshWindow(r, c, full, frame, maxError, 1.0);
-      error = std::max(error, piece.measured);
-      const Mesh& m = piece.terrain;
-      std::vector<std::uint32_t> remap(m.vertexCount());
-      for (std::size_t v = 0; v < m.vertexCount(); ++v) {
-        const double col = (m.positions[3 * v] / frame.unit + frame.origin[0] - full.x0) / full.dx - 0.5;
-        const double row = (m.positions[3 * v + 1] / frame.unit + frame.origin[1] - full.y0) / full.dy - 0.5;
-        const std::uint64_t key = std::uint64_t(std::llround(row)) * std::uint64_t(W) + std::uint64_t(std::llround(col));
-        auto [it, added] = byCell.emplace(key, static_cast<std::uint32_t>(merged.vertexCount()));
-        if (added)
-          for (int d = 0; d < 3; ++d) merged.positions.push_back(m.positions[3 * v + std::size_t(d)]);
-        remap[v] = it->second;
-      }
-      for (auto i : m.indices) merged.indices.push_back(remap[i]);
+      out.push_back(c);
     }
+  return out;
+}
+
+// Which chunks of the split may hold NoData, read once before any is meshed, by their corners.
+// A chunk side shared with a chunk holding NoData (in the same file or the next) keeps every
+// sample on both (AdaptiveOptions::keepSides): the mesher's NoData blocks depend on the chunk.
+class NoDataChunks {
+ public:
+  NoDataChunks(const HeightSampler& dem, const std::vector<Window>& files, int threads) {
+    std::vector<Window> all;
+    for (const Window& f : files)
+      for (const Window& c : chunksOf(f)) all.push_back(c);
+    std::vector<char> has(all.size(), 0);
+    parallelFor<NoState>(all.size(), threads, [&](std::size_t k, NoState&) {
+      const std::vector<float> z = dem.sample(all[k].col0, all[k].row0, 1, all[k].nx, all[k].ny);
+      has[k] = std::any_of(z.begin(), z.end(), [](float v) { return std::isnan(v); }) ? 1 : 0;
+    });
+    for (std::size_t k = 0; k < all.size(); ++k) {
+      const Window& c = all[k];
+      topLeft_[{c.col0, c.row0}] = topRight_[{c.col0 + c.nx - 1, c.row0}] = bottomLeft_[{c.col0, c.row0 + c.ny - 1}] = has[k] != 0;
+    }
+  }
+  [[nodiscard]] unsigned keptSides(const Window& c) const {
+    const bool self = topLeft_.at({c.col0, c.row0});
+    const auto side = [&](const Corners& m, int col, int row) {
+      auto it = m.find({col, row});
+      return it != m.end() && (self || it->second);
+    };
+    return (side(bottomLeft_, c.col0, c.row0) ? 1u : 0u) | (side(topLeft_, c.col0 + c.nx - 1, c.row0) ? 2u : 0u) |
+           (side(topLeft_, c.col0, c.row0 + c.ny - 1) ? 4u : 0u) | (side(topRight_, c.col0, c.row0) ? 8u : 0u);
+  }
+
+ private:
+  using Corners = std::map<std::pair<int, int>, bool>;
+  Corners topLeft_, topRight_, bottomLeft_;
+};
+
+// The terrain of window `w`, meshed in chunks of kChunk cells (each its own window, so memory
+// stays small whatever the file's area), merged on their shared border samples. `error` is
+// raised to the largest measured error of a chunk.
+Mesh meshInChunks(const HeightSampler& dem, const Window& w, const LocalFrame& frame, double maxError, const NoDataChunks& noData,
+                  double& error) {
+  const GridGeometry& full = dem.grid();
+  const int W = full.width;
+  Mesh merged;
+  merged.name = "terrain";
+  merged.role = MeshRole::Terrain;
+  std::unordered_map<std::uint64_t, std::uint32_t> byCell;
+  for (const Window& c : chunksOf(w)) {
+    const ElevationRaster r = dem.sampleRaster(c.col0, c.row0, 1, c.nx, c.ny);
+    if (!anyValid(r.z)) continue;
+    TerrainPiece piece = meshWindow(r, c, full, frame, maxError, 1.0, noData.keptSides(c));
+    error = std::max(error, piece.measured);
+    const Mesh& m = piece.terrain;
+    std::vector<std::uint32_t> remap(m.vertexCount());
+    for (std::size_t v = 0; v < m.vertexCount(); ++v) {
+      const double col = (m.positions[3 * v] / frame.unit + frame.origin[0] - full.x0) / full.dx - 0.5;
+      const double row = (m.positions[3 * v + 1] / frame.unit + frame.origin[1] - full.y0) / full.dy - 0.5;
+      const std::uint64_t key = std::uint64_t(std::llround(row)) * std::uint64_t(W) + std::uint64_t(std::llround(col));
+      auto [it, added] = byCell.emplace(key, static_cast<std::uint32_t>(merged.vertexCount()));
+      if (added)
+        for (int d = 0; d < 3; ++d) merged.positions.push_back(m.positions[3 * v + std::size_t(d)]);
+      remap[v] = it->second;
+    }
+    for (auto i : m.indices) merged.indices.push_back(remap[i]);
+  }
   return merged;
 }
 
@@ -91,13 +139,19 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
   std::mutex progressMutex;
   TileProgress progress;
   progress.total = n;
-  parallelFor<NoState>(n, options.threads, [&](std::size_t k, NoState&) {
+  std::vector<Window> windows(n);
+  for (std::size_t k = 0; k < n; ++k) {
     const int tx = static_cast<int>(k % std::size_t(options.cols)), ty = static_cast<int>(k / std::size_t(options.cols));
-    Window w;
+    Window& w = windows[k];
     w.col0 = cut(tx, options.cols, W);
     w.row0 = cut(ty, options.rows, H);
     w.nx = cut(tx + 1, options.cols, W) - w.col0 + 1;
     w.ny = cut(ty + 1, options.rows, H) - w.row0 + 1;
+  }
+  const NoDataChunks noData(dem, windows, options.threads);
+  parallelFor<NoState>(n, options.threads, [&](std::size_t k, NoState&) {
+    const int tx = static_cast<int>(k % std::size_t(options.cols)), ty = static_cast<int>(k / std::size_t(options.cols));
+    const Window& w = windows[k];
     Entry& e = entries[k];
     e.file = dir / (stem + "_" + std::to_string(tx) + "_" + std::to_string(ty) + ext);
     const GridGeometry g = sampleGrid(full, w);
@@ -105,7 +159,7 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     Model tile;
     tile.frame = frame;
     tile.frame.extent = e.extent;
-    Mesh merged = meshInChunks(dem, w, frame, options.maxError, e.error);
+    Mesh merged = meshInChunks(dem, w, frame, options.maxError, noData, e.error);
     if (!merged.indices.empty()) {
       computeNormals(merged);
       tile.meshes.push_back(std::move(merged));
