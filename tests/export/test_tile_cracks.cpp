@@ -10,7 +10,9 @@
 // difference between a vertex of one side and the other side's surface. Where one side has no
 // surface (a NoData hole next to the border) nothing can crack. Cases: devils_tower (UTM, NoData cells on the raster
 // border, 64 m leaves) and khlong_toei (a degree DEM, half NoData, acquired in UTM 47N: the
-// acquisition warps it, so the tiler gets it reprojected).
+// acquisition warps it, so the tiler gets it reprojected; 3DTILES refuses geographic rasters),
+// every level of the tileset; and the GLTF output's 8 x 8 split of devils_tower, file by file.
+// TG_CRACK_DEBUG=1 lists the border positions of each differing pair.
 #include <gtest/gtest.h>
 
 #include <algorithm>
