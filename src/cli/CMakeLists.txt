@@ -9,4 +9,5 @@ tg_library(tg_app
 target_compile_definitions(tg_app PRIVATE TG_CESIUM_DIR="${PROJECT_SOURCE_DIR}/tools/node_modules/cesium/Build/Cesium")
 add_executable(theatergen main.cpp)
 target_link_libraries(theatergen PRIVATE tg_app CLI11::CLI11)
+target_compile_definitions(theatergen PRIVATE TG_VERSION="${PROJECT_VERSION}")
 tg_target(theatergen)

@@ -257,7 +257,14 @@ int main(int argc, char** argv) {
     cli.footer(helpFooter(app));
     addCheckAndBuild(cli, c);
     addOthers(cli, c);
-    CLI11_PARSE(cli, argc, argv);
+    cli.set_version_flag("--version", std::string("theatergen ") + TG_VERSION);
+    try {
+      cli.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+      // --help and --version exit 0; every usage error exits 2 (CLI11's own codes are 100+)
+      const int rc = cli.exit(e);
+      return rc == 0 ? 0 : 2;
+    }
     return run(app, c);
   } catch (const Error& e) {
     for (const auto& item : e.diagnostics().items()) std::cerr << item.format() << "\n";

@@ -92,3 +92,15 @@ TEST(Cli, PublishedSchemaAndDocsAreCurrent) {
   const std::string pub((std::istreambuf_iterator<char>(b)), std::istreambuf_iterator<char>());
   EXPECT_EQ(gen, pub) << "docs/operations.md is stale: run `theatergen docs -o docs`";
 }
+
+// Issue 11, item 19: --version, and exit status 2 for every usage error (not CLI11's 106 / 109).
+TEST(Cli, VersionAndUsageErrorsExitTwo) {
+  std::string out;
+  EXPECT_EQ(run({exe(), "--version"}, &out), 0) << out;
+  EXPECT_EQ(out.rfind("theatergen 0.", 0), 0u) << out;
+  EXPECT_EQ(run({exe()}, &out), 2) << "no subcommand: " << out;
+  EXPECT_EQ(run({exe(), "build", "--no-such-flag", "x.json"}, &out), 2) << out;
+  EXPECT_NE(out.find("--no-such-flag"), std::string::npos) << out;
+  EXPECT_EQ(run({exe(), "build", "x.json", "--threads", "abc"}, &out), 2) << out;
+  EXPECT_EQ(run({exe(), "frobnicate"}, &out), 2) << out;
+}
