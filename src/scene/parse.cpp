@@ -115,9 +115,38 @@ class VariableResolver {
         break;
       }
       const std::string name = s.substr(i + 2, close - i - 2);
+      referenced_.insert(name);
       out += value(name, pointer, id);
       i = close + 1;
+      if (out.size() > maxLength()) {
+        diags_.error(pointer, id,
+                     "variables expand this value to more than " + std::to_string(maxLength()) + " characters",
+                     "a variable repeating others grows exponentially; raise the limit with THEATERGEN_MAX_VARIABLE_CHARS if "
+                     "this is meant");
+        return out.substr(0, maxLength());
+      }
     }
+    return out;
+  }
+
+  // The longest value a variable may expand to (THEATERGEN_MAX_VARIABLE_CHARS, default 65,536).
+  static std::size_t maxLength() {
+    static const std::size_t n = [] {
+      if (const char* env = std::getenv("THEATERGEN_MAX_VARIABLE_CHARS")) {
+        char* end = nullptr;
+        const unsigned long long v = std::strtoull(env, &end, 10);
+        if (end != env && *end == '\0' && v > 0) return static_cast<std::size_t>(v);
+      }
+      return std::size_t{65536};
+    }();
+    return n;
+  }
+
+  // The command-line variables (--var) nothing refers to.
+  [[nodiscard]] std::vector<std::string> unusedOverrides() const {
+    std::vector<std::string> out;
+    for (const auto& [k, v] : overrides_)
+      if (!referenced_.count(k)) out.push_back(k);
     return out;
   }
 
@@ -192,6 +221,7 @@ class VariableResolver {
   Diagnostics& diags_;
   std::map<std::string, std::string> resolved_;
   std::set<std::string> inProgress_;
+  std::set<std::string> referenced_;  // names some ${...} refers to
 };
 
 void substituteAll(Json& v, const std::string& pointer, VariableResolver& vars) {
@@ -504,6 +534,9 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file, Dia
         if (k != "Variables") substituteAll(v, "/" + pointerSegment(k), vars);
     }
     vars.resolveAllDeclared();
+    for (const auto& name : vars.unusedOverrides())
+      local.warning({}, name, "variable '" + name + "' given on the command line (--var) is not used by the description",
+                    "check its spelling against the ${...} references of the description");
     scene.variables = vars.resolved();
     Parser(scene, local).document(j);
     scene.json = std::move(j);

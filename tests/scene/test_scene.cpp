@@ -454,3 +454,31 @@ TEST(Validate, TwoOutputsCannotNameOneFile) {
   EXPECT_EQ(d.items()[0].pointer, "/Outputs/1/file");
   EXPECT_NE(d.items()[0].message.find("also written by the output at /Outputs/0"), std::string::npos) << d.format();
 }
+
+// Issue 11, item 6: variables that repeat others (each ten copies of the previous: 10^12
+// characters asked for by a 1.6 KB description) stop at the documented limit with an error.
+TEST(Variables, ExpansionIsBoundedWithAClearError) {
+  std::string vars = R"("v0": "xxxxxxxxxx")";
+  for (int k = 1; k <= 12; ++k) {
+    vars += ", \"v" + std::to_string(k) + "\": \"";
+    for (int c = 0; c < 10; ++c) vars += "${v" + std::to_string(k - 1) + "}";
+    vars += "\"";
+  }
+  const std::string text = R"({"Variables": {)" + vars + R"(}, "Sources":[{"id":"S","type":"localAccess","path":"${v12}.tif"}],
+    "Populate":[{"source":"S","id":"H"}], "Outputs":[{"format":"GLTF","data":"H","file":"t.glb"}]})";
+  Diagnostics d;
+  const Scene s = parseScene(text, kDir / "inline.json", d);
+  ASSERT_TRUE(d.hasErrors());
+  EXPECT_NE(d.format().find("more than 65536 characters"), std::string::npos) << d.format().substr(0, 2000);
+  for (const auto& [name, value] : s.variables) EXPECT_LE(value.size(), 2u * 65536u) << name;
+}
+
+// Issue 11, item 19: a --var the description never refers to is a warning naming it.
+TEST(Variables, UnusedCommandLineVariableIsWarned) {
+  Diagnostics d;
+  parseScene(R"({"Variables": {"data": "x"}, "Sources":[{"id":"S","type":"localAccess","path":"${data}/dem.tif"}]})", kDir / "inline.json", d,
+             {{"data", "region"}, {"zoen", "31"}});
+  ASSERT_EQ(d.items().size(), 1u) << d.format();
+  EXPECT_EQ(d.items()[0].severity, Severity::Warning);
+  EXPECT_NE(d.items()[0].message.find("'zoen'"), std::string::npos) << d.format();
+}
