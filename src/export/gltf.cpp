@@ -331,11 +331,11 @@ class GltfBuilder {
                  {"materials", materials_},
                  {"accessors", accessors_}};
     const bool structural = !metadata_.tables.empty();
-    if (anyFeatureIds_) {
-      Json used = Json::array({"EXT_mesh_features"});
-      if (structural) used.push_back("EXT_structural_metadata");
-      gltf["extensionsUsed"] = std::move(used);
-    }
+    Json used = Json::array();
+    if (anyFeatureIds_) used.push_back("EXT_mesh_features");
+    if (anyFeatureIds_ && structural) used.push_back("EXT_structural_metadata");
+    if (anyUnlit_) used.push_back("KHR_materials_unlit");  // not required: the PBR fallback (metallic 0, roughness 1) is close
+    if (!used.empty()) gltf["extensionsUsed"] = std::move(used);
     if (structural) {
       gltf["extensions"]["EXT_structural_metadata"] = {
           {"schema", {{"id", "theatergen"}, {"classes", std::move(metadata_.classes)}}},
@@ -346,7 +346,9 @@ class GltfBuilder {
     if (!images_.empty()) {
       gltf["images"] = std::move(images_);
       gltf["textures"] = std::move(textures_);
-      gltf["samplers"] = Json::array({{{"magFilter", 9729}, {"minFilter", 9729}, {"wrapS", 33071}, {"wrapT", 33071}}});
+      // LINEAR magnification, LINEAR_MIPMAP_LINEAR minification: a terrain seen at a grazing
+      // angle or from afar samples the mipmaps the viewer builds (no shimmering, no aliasing).
+      gltf["samplers"] = Json::array({{{"magFilter", 9729}, {"minFilter", 9987}, {"wrapS", 33071}, {"wrapT", 33071}}});
     }
     // With 8-byte padding the padding is part of the buffer (so the BIN chunk is not "too big").
     const std::size_t bufferLength = structural ? layout_.paddedSize() : layout_.size;
@@ -457,8 +459,9 @@ class GltfBuilder {
   // The mesh's material: its texture (encoded here), the buildings' light grey, or the default.
   int materialOf(const Mesh& mesh, std::size_t mi) {
     if (mesh.texture && !mesh.uvs.empty()) {
+      Image img;
       try {
-        const Image img = downsampleToFit(*mesh.texture, options_.maxTextureSize);
+        img = downsampleToFit(*mesh.texture, options_.maxTextureSize);
         encoded_.push_back(jpeg_ ? encodeJpeg(img, options_.jpegQuality) : encodePng(img));
       } catch (const Error& e) {
         throw Error("cannot write glTF '" + path_.string() + "': texture of mesh '" + meshLabel(mesh, mi) + "': " + e.what());
@@ -471,6 +474,18 @@ class GltfBuilder {
       Json mat = plainMaterial();
       mat["name"] = meshLabel(mesh, mi) + "_material";
       mat["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", textures_.size() - 1}};
+      // JPEG drops the alpha: only a PNG texture can be transparent.
+      const AlphaUse alpha = jpeg_ ? AlphaUse::Opaque : alphaUse(img);
+      if (alpha == AlphaUse::Mask) {
+        mat["alphaMode"] = "MASK";
+        mat["alphaCutoff"] = 0.5;
+      } else if (alpha == AlphaUse::Blend) {
+        mat["alphaMode"] = "BLEND";
+      }
+      if (options_.unlitTerrain && mesh.role == MeshRole::Terrain) {
+        mat["extensions"]["KHR_materials_unlit"] = Json::object();
+        anyUnlit_ = true;
+      }
       materials_.push_back(std::move(mat));
       return static_cast<int>(materials_.size() - 1);
     }
@@ -547,7 +562,7 @@ class GltfBuilder {
   std::deque<std::vector<std::uint8_t>> encoded_;  // image bytes, alive (and in place) until streamed
   int plainIndex_ = -1, buildingsIndex_ = -1, linesMaterial_ = -1;
   MetadataWriter metadata_;
-  bool anyFeatureIds_ = false;
+  bool anyFeatureIds_ = false, anyUnlit_ = false;
   Extent bbox_;
 };
 

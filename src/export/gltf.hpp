@@ -11,7 +11,12 @@
 // "crs" is the user's definition. Meshes become one node each (named after Mesh.name, or
 // "mesh_<i>"), all in one scene; indices are uint16 below 65536 vertices, else uint32. A mesh
 // with a texture and uvs gets TEXCOORD_0 and a baseColorTexture (sampler: clamp-to-edge,
-// linear); every material is PBR metallic 0, roughness 1.
+// magFilter LINEAR, minFilter LINEAR_MIPMAP_LINEAR); every material is PBR metallic 0,
+// roughness 1. A PNG texture with transparency sets the material's alphaMode: "MASK" (alphaCutoff
+// 0.5) when its alpha is only 0 or 255 (e.g. NoData cut out), "BLEND" when some alpha lies between;
+// fully opaque textures (and every JPEG: it has no alpha) leave the default OPAQUE. With
+// GltfOptions::unlitTerrain the textured Terrain meshes' materials get KHR_materials_unlit (in
+// extensionsUsed, not required: viewers without it fall back to the PBR material).
 // Mesh::lines become a second primitive of mode LINES (1) on the same attributes; a mesh with
 // lines only (e.g. contours draped on a terrain) has just POSITION and that primitive. Lines use
 // one material named "lines" (light red).
@@ -48,6 +53,10 @@ struct GltfOptions {
   // Textures larger than this (pixels, either side) are downsampled by area averaging, keeping
   // the aspect ratio; 0 = never. Power-of-two sizes are not required (glTF 2.0 allows any size).
   int maxTextureSize = 8192;
+  // KHR_materials_unlit on the material of every textured Terrain mesh: an orthophoto draped on
+  // the ground already holds the sun's light and shadows, so viewers show its own colours instead
+  // of lighting it a second time. Buildings, roads, lines and untextured meshes stay lit.
+  bool unlitTerrain = false;
 };
 
 void writeGltf(const Model& model, const std::filesystem::path& path, const GltfOptions& options = {});

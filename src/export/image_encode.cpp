@@ -57,4 +57,16 @@ std::vector<std::uint8_t> encodeJpeg(const Image& image, int quality) {
   return out;
 }
 
+AlphaUse alphaUse(const Image& image) {
+  if (image.channels != 2 && image.channels != 4) return AlphaUse::Opaque;
+  const auto ch = static_cast<std::size_t>(image.channels);
+  bool transparent = false;
+  for (std::size_t i = ch - 1; i < image.pixels.size(); i += ch) {
+    const std::uint8_t a = image.pixels[i];
+    if (a != 0 && a != 255) return AlphaUse::Blend;
+    transparent = transparent || a == 0;
+  }
+  return transparent ? AlphaUse::Mask : AlphaUse::Opaque;
+}
+
 }  // namespace tg

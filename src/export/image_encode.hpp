@@ -15,4 +15,9 @@ std::vector<std::uint8_t> encodePng(const Image& image);
 // JPEG bytes (quality 1..100); 2- and 4-channel images lose their alpha. Throws tg::Error.
 std::vector<std::uint8_t> encodeJpeg(const Image& image, int quality);
 
+// How an image's alpha channel (the last of 2 or 4) is used: Opaque when there is none or every
+// alpha is 255, Mask when every alpha is 0 or 255, Blend when some alpha lies between.
+enum class AlphaUse { Opaque, Mask, Blend };
+AlphaUse alphaUse(const Image& image);
+
 }  // namespace tg

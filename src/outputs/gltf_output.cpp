@@ -42,6 +42,7 @@ OutputSignature gltfSignature() {
   };
   // Images listed in "data" are draped on the terrain of the models listed with them (paper 4.1 c).
   for (auto& o : textureOptionSpecs()) gltf.constraints.push_back(std::move(o));
+  gltf.constraints.push_back(unlitOption());
   // Feature sets listed in "data" (lines, polygon outlines: e.g. contours) are draped on the terrain as glTF LINES.
   gltf.constraints.push_back(option("line_lift", OptionType::Number, "height of feature lines draped on the terrain above it")
                                  .def(0.5).range(0.0, std::nullopt).unit("m"));
@@ -255,6 +256,7 @@ OutputReport writeSingleFile(const OutputContext& c) {
   GltfOptions go;
   go.binary = toLower(c.decl.file.extension().string()) != ".gltf";
   setTextureEncoding(go, merged, c.constraints, c.decl.constraints);
+  go.unlitTerrain = c.constraints.boolean("unlit");
   go.extras["theatergen"] = {{"description", c.description.string()}, {"data", c.lineage()}};
   const auto tw = std::chrono::steady_clock::now();
   writeGltf(merged, rep.file, go);

@@ -3,6 +3,13 @@
 
 namespace tg {
 
+OptionSpec unlitOption() {
+  return option("unlit", OptionType::Bool,
+                "show the textured terrain in the image's own colours (KHR_materials_unlit): an orthophoto already holds its "
+                "light and shadows; false = lit by the viewer (PBR) like the other meshes")
+      .def(true);
+}
+
 std::string OutputContext::what() const { return "output " + signature.format; }
 
 void OutputContext::fail(const std::string& where, const std::string& id, const std::string& message, const std::string& hint) const {

@@ -96,6 +96,10 @@ class OutputRegistry {
 // Every built-in format, one line each (register_all.cpp).
 void registerAllOutputs(OutputRegistry& registry);
 
+// The "unlit" constraint of the formats that drape images (GLTF, 3DTILES): KHR_materials_unlit
+// on the textured terrain (export/gltf.hpp GltfOptions::unlitTerrain). Default true.
+OptionSpec unlitOption();
+
 // One declaration per format file.
 OutputFormatDef gltfOutput();     // gltf_output.cpp: GLB / .gltf, optionally split into N x M files
 OutputFormatDef tilesetOutput();  // tileset_output.cpp: OGC 3D Tiles 1.1

@@ -85,6 +85,7 @@ void setCommon(const OutputContext& c, TiledInput& in) {
   common.gltf.maxTextureSize = common.drape.maxSize;
   common.gltf.jpegQuality = common.drape.quality;
   if (common.image) common.gltf.textureFormat = resolveTextureFormat(common.drape.format, *common.image);
+  common.gltf.unlitTerrain = c.constraints.boolean("unlit");
   common.progress = c.progress;
   Json lineage = Json::array();
   lineage.push_back(in.modelId);

@@ -31,6 +31,7 @@ OutputSignature tilesetSignature() {
     if (o.name == "texture_max_size") o.def(1024);
     s.constraints.push_back(std::move(o));
   }
+  s.constraints.push_back(unlitOption());
   return s;
 }
 

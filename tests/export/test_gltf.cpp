@@ -1,7 +1,9 @@
 // glTF writer: validator-clean output, axis convention, georeference extras, atomic failure.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -256,4 +258,120 @@ TEST(Gltf, LargeGridGlb) {
   const Glb g = readGlb(dir / "large.glb");
   EXPECT_EQ(g.json["accessors"][0]["count"], 1418 * 1418);
   EXPECT_EQ(g.bin.size(), 1418u * 1418u * 24u + 1417u * 1417u * 2u * 3u * 4u);
+}
+
+namespace {
+
+// model(w, h, true) with an RGBA texture whose alpha is `alpha(pixel index)`, the terrain's role.
+tg::Model rgbaModel(const std::function<std::uint8_t(std::size_t)>& alpha) {
+  tg::Model mdl = model(12, 9, true);
+  auto img = std::make_shared<tg::Image>(*mdl.meshes[0].texture);
+  img->channels = 4;
+  img->pixels.resize(img->grid.cells() * 4);
+  for (std::size_t i = 0; i < img->grid.cells(); ++i) {
+    img->pixels[4 * i] = static_cast<std::uint8_t>(i * 5);
+    img->pixels[4 * i + 1] = static_cast<std::uint8_t>(i * 3);
+    img->pixels[4 * i + 2] = 90;
+    img->pixels[4 * i + 3] = alpha(i);
+  }
+  mdl.meshes[0].texture = img;
+  mdl.meshes[0].role = tg::MeshRole::Terrain;
+  return mdl;
+}
+
+// The material of the first primitive of mesh `m`.
+const Json& materialOf(const Glb& g, std::size_t m) {
+  return g.json["materials"][g.json["meshes"][m]["primitives"][0]["material"].get<std::size_t>()];
+}
+
+}  // namespace
+
+// A texture with transparency is not drawn opaque: MASK when its alpha is only 0 or 255 (NoData
+// cut out), BLEND when some alpha lies between; an opaque RGBA, an RGB and a JPEG (which has no
+// alpha) leave the default OPAQUE. Samplers are mipmapped. All validator-clean.
+TEST(Gltf, TransparentTexturesSetAlphaModeAndSamplersAreMipmapped) {
+  const auto dir = tg::test::scratchDir("gltf_alpha");
+  struct Case {
+    std::string name;
+    tg::Model mdl;
+    std::string format;
+    std::string alphaMode;  // "" = absent (OPAQUE)
+  };
+  std::vector<Case> cases;
+  cases.push_back({"mask", rgbaModel([](std::size_t i) { return i % 851 < 440 ? 0 : 255; }), "png", "MASK"});  // 52 % cut out
+  cases.push_back({"blend", rgbaModel([](std::size_t i) { return i % 3 == 0 ? 128 : 255; }), "png", "BLEND"});
+  cases.push_back({"opaque_rgba", rgbaModel([](std::size_t) { return 255; }), "png", ""});
+  cases.push_back({"rgb", model(12, 9, true), "png", ""});
+  cases.push_back({"jpeg_drops_alpha", rgbaModel([](std::size_t i) { return i % 2 ? 0 : 255; }), "jpeg", ""});
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.name);
+    tg::GltfOptions opt;
+    opt.textureFormat = c.format;
+    const fs::path file = dir / (c.name + ".glb");
+    tg::writeGltf(c.mdl, file, opt);
+    expectValid(file);
+    const Glb g = readGlb(file);
+    const Json& mat = materialOf(g, 0);
+    ASSERT_TRUE(mat["pbrMetallicRoughness"].contains("baseColorTexture"));
+    if (c.alphaMode.empty()) {
+      EXPECT_EQ(mat.value("alphaMode", std::string("OPAQUE")), "OPAQUE") << mat.dump();
+    } else {
+      EXPECT_EQ(mat.value("alphaMode", std::string()), c.alphaMode) << mat.dump();
+    }
+    if (c.alphaMode == "MASK") {
+      EXPECT_DOUBLE_EQ(mat["alphaCutoff"].get<double>(), 0.5);
+    } else {
+      EXPECT_FALSE(mat.contains("alphaCutoff")) << mat.dump();
+    }
+    ASSERT_EQ(g.json["samplers"].size(), 1u);
+    EXPECT_EQ(g.json["samplers"][0]["magFilter"], 9729);  // LINEAR
+    EXPECT_EQ(g.json["samplers"][0]["minFilter"], 9987);  // LINEAR_MIPMAP_LINEAR
+  }
+  // Downsampling by area averaging turns a hard 0/255 edge into partial alpha: BLEND then.
+  tg::GltfOptions small;
+  small.maxTextureSize = 8;
+  tg::writeGltf(cases[0].mdl, dir / "mask_downsampled.glb", small);
+  expectValid(dir / "mask_downsampled.glb");
+  EXPECT_EQ(materialOf(readGlb(dir / "mask_downsampled.glb"), 0).value("alphaMode", std::string()), "BLEND");
+}
+
+// unlitTerrain: KHR_materials_unlit on the textured terrain's material alone (buildings and
+// untextured meshes stay lit), listed in extensionsUsed, not required; off: no trace of it.
+TEST(Gltf, UnlitTerrainMaterial) {
+  const auto dir = tg::test::scratchDir("gltf_unlit");
+  tg::Model mdl = rgbaModel([](std::size_t) { return 255; });
+  tg::Mesh bld = gridMesh(3, 3, 1.0, false);
+  bld.name = "buildings";
+  bld.role = tg::MeshRole::Buildings;
+  mdl.meshes.push_back(bld);
+  tg::Mesh bare = gridMesh(3, 3, 1.0, false);  // terrain outside the image: untextured
+  bare.name = "terrain_untextured";
+  bare.role = tg::MeshRole::Terrain;
+  mdl.meshes.push_back(bare);
+  for (const bool unlit : {true, false}) {
+    SCOPED_TRACE(unlit ? "unlit" : "lit");
+    tg::GltfOptions opt;
+    opt.unlitTerrain = unlit;
+    opt.binary = !unlit;  // both containers
+    const fs::path file = dir / (unlit ? "unlit.gltf" : "lit.glb");
+    tg::writeGltf(mdl, file, opt);
+    const auto r = tg::test::validateGltf(file);
+    EXPECT_EQ(r.errors, 0) << r.json.dump(1).substr(0, 4000);
+    EXPECT_EQ(r.warnings, 0) << r.json.dump(1).substr(0, 4000);
+    const auto g = tg::test::readGltf(file);
+    const Json& mats = g.json["materials"];
+    auto matOf = [&](std::size_t m) { return mats[g.json["meshes"][m]["primitives"][0]["material"].get<std::size_t>()]; };
+    const bool terrainUnlit = matOf(0).contains("extensions") && matOf(0)["extensions"].contains("KHR_materials_unlit");
+    EXPECT_EQ(terrainUnlit, unlit) << matOf(0).dump();
+    EXPECT_FALSE(matOf(1).contains("extensions")) << "buildings stay lit: " << matOf(1).dump();
+    EXPECT_FALSE(matOf(2).contains("extensions")) << "untextured terrain stays lit: " << matOf(2).dump();
+    const Json used = g.json.value("extensionsUsed", Json::array());
+    EXPECT_EQ(std::count(used.begin(), used.end(), "KHR_materials_unlit"), unlit ? 1 : 0) << used.dump();
+    EXPECT_FALSE(g.json.contains("extensionsRequired"));
+    if (unlit) {  // the validator read the extension (not "unsupported")
+      bool seen = false;
+      for (const auto& e : r.json["info"].value("extensionsUsed", Json::array())) seen = seen || e == "KHR_materials_unlit";
+      EXPECT_TRUE(seen) << r.json["info"].dump(1);
+    }
+  }
 }
