@@ -9,6 +9,7 @@
 // (files, index, union of extents, heights equal to the DEM); resuming an interrupted build.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -195,9 +196,10 @@ void validateAll(const std::vector<fs::path>& files) {
 TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
   const Region region = makeRegion("tiles_valid");
   const fs::path desc = writeDescription(
-      region.dir, R"({ "format": "3DTILES", "data": ["TB", "O"], "file": "tiles/tileset.json", "constraints": { "tile_size": 128, "texture_max_size": 256 } })");
+      region.dir, R"({ "format": "3DTILES", "data": ["TB", "O"], "file": "tiles/tileset.json", "constraints": { "tile_size": 128, "texture_max_size": 256 } },
+                     { "format": "3DTILES", "data": ["T", "O"], "file": "lit/tileset.json", "constraints": { "levels": 2, "texture_max_size": 64, "unlit": false } })");
   const auto rep = build(desc, region.dir / "out");
-  ASSERT_EQ(rep.outputs.size(), 1u);
+  ASSERT_EQ(rep.outputs.size(), 2u);
   const fs::path tileset = region.dir / "out/tiles/tileset.json";
   ASSERT_TRUE(fs::exists(tileset));
   const std::size_t contents = checkTileset(tileset);
@@ -214,14 +216,35 @@ TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
       ++buildings;
       const std::string text = g.json.dump();
       if (text.find("EXT_mesh_features") != std::string::npos && text.find("EXT_structural_metadata") != std::string::npos) ++withFeatures;
+      for (const auto& m : g.json["materials"]) EXPECT_FALSE(m.contains("extensions")) << "buildings stay lit: " << f;
     } else if (g.json.contains("textures") && !g.json["textures"].empty()) {
       ++textured;
+      // unlit by default: the orthophoto's own colours (KHR_materials_unlit), mipmapped sampler
+      std::size_t unlit = 0;
+      for (const auto& m : g.json["materials"])
+        if (m.contains("extensions") && m["extensions"].contains("KHR_materials_unlit")) {
+          ++unlit;
+          EXPECT_TRUE(m["pbrMetallicRoughness"].contains("baseColorTexture")) << "only the textured terrain is unlit: " << f;
+        }
+      EXPECT_EQ(unlit, 1u) << f;
+      const Json used = g.json.value("extensionsUsed", Json::array());
+      EXPECT_NE(std::find(used.begin(), used.end(), "KHR_materials_unlit"), used.end()) << f;
+      EXPECT_EQ(g.json["samplers"][0]["minFilter"], 9987) << f;
+      for (const auto& m : g.json["materials"]) EXPECT_FALSE(m.contains("alphaMode")) << "the synthetic orthophoto is RGB: opaque " << f;
     }
   }
   EXPECT_GT(buildings, 0u) << "the buildings go to leaf tiles";
   EXPECT_EQ(withFeatures, buildings) << "building tiles keep their metadata";
   EXPECT_EQ(textured, files.size() - buildings) << "every terrain tile carries its crop of the orthophoto";
   validateAll(files);
+  // "unlit": false: the terrain tiles are lit (PBR) as before, no trace of the extension.
+  const auto lit = glbFiles(region.dir / "out/lit");
+  EXPECT_EQ(lit.size(), 5u);  // 2 levels: the root and its 4 children
+  for (const auto& f : lit) {
+    const auto g = readGltf(f);
+    EXPECT_EQ(g.json.dump().find("KHR_materials_unlit"), std::string::npos) << f;
+    EXPECT_TRUE(g.json.contains("textures")) << f;
+  }
 }
 
 // Tiles read back into map coordinates (EPSG:3946), with their level and position.
