@@ -6,6 +6,7 @@
 //
 //   node tools/cesium-check.mjs TARGET [--screenshot out.png] [--timeout 90000] [--width 640]
 //        [--height 480] [--chromium /usr/bin/chromium] [--theatergen PATH] [--click X,Y]
+//        [--backdrop on|off]
 //
 // TARGET: the page URL (http://127.0.0.1:PORT/), or a folder / tileset.json / .glb, in which case
 // this script starts `theatergen view TARGET --port 0` itself (--theatergen, $THEATERGEN, else
@@ -13,11 +14,18 @@
 // --click "X,Y[;X,Y...]" clicks these pixels once loaded, in order, until one picks a feature, and
 // reports its properties (picked) and where (pickedAt). --click-world "X,Y,Z[;...]" does the same
 // at the pixels where these ECEF points (metres, EPSG:4978) are drawn, tried before --click.
+// --backdrop off: the page without base layer, sky box and atmosphere (its "?backdrop=off").
 //
 // Report: { ok, url, tilesets, models, tilesLoaded, settled, failures: [{url, message}],
-//           pageErrors: [...], consoleErrors: [...], nonBackgroundFraction, screenshot, picked,
-//           seconds, timedOut }
-// ok = settled && no failure && no page error && nonBackgroundFraction > 0.01.
+//           pageErrors: [...], consoleErrors: [...], nonBackgroundFraction, backdropFraction,
+//           baseLayer: {layers, ready, tilesLoaded, errors}, externalRequests: [...], screenshot,
+//           picked, seconds, timedOut }
+// nonBackgroundFraction is measured with the page's backdrop (base layer, sky box, atmosphere)
+// hidden, so it counts the theater's own pixels; backdropFraction is the same measure on the
+// page as shown (the saved screenshot). Requests to any other origin than the page's are
+// aborted and listed in externalRequests: the page must work offline.
+// ok = settled && no failure && no page error && no base layer error && no external request &&
+//      nonBackgroundFraction > 0.01.
 // Exit status: 0 ok, 1 not ok, 2 the check itself could not run (no browser, no page...).
 // WebGL is software (SwiftShader through ANGLE): no GPU needed.
 import { spawn } from "node:child_process";
@@ -28,7 +36,8 @@ import { fileURLToPath } from "node:url";
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
-const opt = { timeout: 90000, width: 640, height: 480, chromium: "/usr/bin/chromium", screenshot: "", theatergen: "", click: "", "click-world": "" };
+const opt = { timeout: 90000, width: 640, height: 480, chromium: "/usr/bin/chromium", screenshot: "", theatergen: "", click: "", "click-world": "",
+              backdrop: "on" };
 let target = "";
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
@@ -116,6 +125,7 @@ const t0 = Date.now();
 let server = null;
 let url = target;
 if (!/^https?:\/\//.test(target)) { server = await startView(target); url = server.url; }
+if (opt.backdrop === "off") url += (url.includes("?") ? "&" : "?") + "backdrop=off";
 
 let chromium;
 try {
@@ -127,7 +137,8 @@ try {
 if (!fs.existsSync(opt.chromium)) { if (server) server.child.kill("SIGTERM"); fail(`no Chromium at ${opt.chromium} (apt-get install chromium)`); }
 
 const report = { ok: false, url, tilesets: 0, models: 0, tilesLoaded: 0, settled: false, failures: [], pageErrors: [], consoleErrors: [],
-                 nonBackgroundFraction: 0, screenshot: opt.screenshot || null, picked: null, seconds: 0, timedOut: false };
+                 nonBackgroundFraction: 0, backdropFraction: 0, baseLayer: null, externalRequests: [],
+                 screenshot: opt.screenshot || null, picked: null, seconds: 0, timedOut: false };
 let browser;
 try {
   browser = await chromium.launch({
@@ -138,6 +149,13 @@ try {
   page.on("pageerror", (e) => report.pageErrors.push(String(e.message || e)));
   page.on("console", (m) => { if (m.type() === "error") report.consoleErrors.push(m.text()); });
   page.on("requestfailed", (r) => report.consoleErrors.push(`request failed: ${r.url()} ${r.failure() ? r.failure().errorText : ""}`));
+  const origin = new URL(url).origin;
+  await page.route("**/*", (route) => {
+    const u = route.request().url();
+    if (/^(data|blob):/.test(u) || new URL(u).origin === origin) return route.continue();
+    report.externalRequests.push(u);
+    return route.abort();
+  });
   await page.goto(url, { waitUntil: "load", timeout: opt.timeout });
   try {
     await page.waitForFunction(() => window.theatergenView && window.theatergenView.settled, null, { timeout: Math.max(1000, opt.timeout - (Date.now() - t0)), polling: 250 });
@@ -148,11 +166,17 @@ try {
   const state = await page.evaluate(() => window.theatergenView || null);
   if (!state) report.pageErrors.push("the page has no window.theatergenView (not a theatergen view page?)");
   else Object.assign(report, { tilesets: state.tilesets, models: state.models, tilesLoaded: state.tilesLoaded, settled: state.settled,
-                               failures: state.failures, pageTimes: state.times });
+                               failures: state.failures, pageTimes: state.times, baseLayer: state.baseLayer });
   if (state) report.pageErrors.push(...state.errors);
   const png = await page.screenshot({ type: "png" });
   if (opt.screenshot) fs.writeFileSync(opt.screenshot, png);
-  report.nonBackgroundFraction = Number(nonBackgroundFraction(decodePng(png)).toFixed(4));
+  report.backdropFraction = Number(nonBackgroundFraction(decodePng(png)).toFixed(4));
+  // The theater alone: the same view on the bare globe (dark grey) under a black sky.
+  const bare = opt.backdrop !== "off" &&
+               await page.evaluate(async () => { if (!window.theatergenBackdrop) return false; await window.theatergenBackdrop(false); return true; });
+  const barePng = bare ? await page.screenshot({ type: "png" }) : png;
+  if (bare) await page.evaluate(() => window.theatergenBackdrop(true));
+  report.nonBackgroundFraction = Number(nonBackgroundFraction(decodePng(barePng)).toFixed(4));
   const clicks = [];
   for (const w of (opt["click-world"] ? opt["click-world"].split(";") : [])) {
     const [X, Y, Z] = w.split(",").map(Number);
@@ -181,6 +205,7 @@ try {
   if (server) server.child.kill("SIGTERM");
 }
 report.seconds = (Date.now() - t0) / 1000;
-report.ok = report.settled && !report.timedOut && report.failures.length === 0 && report.pageErrors.length === 0 && report.nonBackgroundFraction > 0.01;
+report.ok = report.settled && !report.timedOut && report.failures.length === 0 && report.pageErrors.length === 0 &&
+            !(report.baseLayer && report.baseLayer.errors.length) && report.externalRequests.length === 0 && report.nonBackgroundFraction > 0.01;
 process.stdout.write(JSON.stringify(report) + "\n");
 process.exit(report.ok ? 0 : 1);

@@ -38,6 +38,9 @@ const tg = window.theatergenView = {
   failures: [],          // tileFailed events, model errors, tilesets/models that could not be created
   errors: [],            // uncaught page errors and rejected promises
   picked: null,          // properties of the last clicked feature
+  // The offline base layer (CesiumJS's own NaturalEarthII, served from /cesium/Assets): imagery
+  // layers on the globe, its tiles loaded and failed.
+  baseLayer: { layers: 0, ready: false, tilesLoaded: 0, errors: [] },
   scene: null,
   times: {}              // ms since page start: created, loaded, settled
 };
@@ -47,13 +50,19 @@ window.addEventListener("unhandledrejection", e => tg.errors.push("unhandled rej
 const statusEl = document.getElementById("status");
 function status(text) { statusEl.textContent = text; }
 
-// No Cesium ion, no network: no base imagery, ellipsoid terrain, no sky box / atmosphere.
+// No Cesium ion, no network: the base layer is the Natural Earth II imagery CesiumJS ships in its
+// Assets (added in main), ellipsoid terrain, CesiumJS's own sky box (Assets/Textures/SkyBox) and
+// sky atmosphere. "?backdrop=off" leaves all three out (a bare dark globe under a black sky:
+// about twice the frame rate in software WebGL).
+const backdrop = new URLSearchParams(location.search).get("backdrop") !== "off";
+tg.backdrop = backdrop;
 Cesium.Ion.defaultAccessToken = "";
 const viewer = new Cesium.Viewer("viewer", {
   baseLayer: false, baseLayerPicker: false, geocoder: false, homeButton: false, sceneModePicker: false,
   navigationHelpButton: false, animation: false, timeline: false, fullscreenButton: false, infoBox: false,
-  selectionIndicator: false, terrainProvider: new Cesium.EllipsoidTerrainProvider(), skyBox: false,
-  skyAtmosphere: false, contextOptions: { webgl: { preserveDrawingBuffer: true } }
+  selectionIndicator: false, terrainProvider: new Cesium.EllipsoidTerrainProvider(),
+  skyBox: backdrop ? undefined : false, skyAtmosphere: backdrop ? undefined : false,
+  contextOptions: { webgl: { preserveDrawingBuffer: true } }
 });
 const scene = viewer.scene;
 window.theatergenViewer = viewer;  // for scripts (kept out of theatergenView, which is plain data)
@@ -66,6 +75,37 @@ scene.fog.enabled = false;
 if (scene.sun) scene.sun.show = false;
 if (scene.moon) scene.moon.show = false;
 viewer.cesiumWidget.creditContainer.style.display = "none";
+
+// The base layer: a TMS pyramid (levels 0-2, EPSG:4326) under /cesium/Assets/Textures. Its tile
+// requests are counted (tg.baseLayer); a failure is recorded, not fatal.
+async function addBaseLayer() {
+  try {
+    const provider = await Cesium.TileMapServiceImageryProvider.fromUrl(Cesium.buildModuleUrl("Assets/Textures/NaturalEarthII"));
+    const request = provider.requestImage.bind(provider);
+    provider.requestImage = (x, y, level, req) => {
+      const p = request(x, y, level, req);
+      if (p) p.then(() => tg.baseLayer.tilesLoaded++, e => tg.baseLayer.errors.push("tile " + level + "/" + x + "/" + y + ": " + String(e && e.message || e)));
+      return p;
+    };
+    provider.errorEvent.addEventListener(e => tg.baseLayer.errors.push(String(e && e.message || e)));
+    viewer.imageryLayers.add(new Cesium.ImageryLayer(provider), 0);
+    tg.baseLayer.ready = true;
+  } catch (e) {
+    tg.baseLayer.errors.push("base layer: " + String(e && e.message || e));
+  }
+  tg.baseLayer.layers = viewer.imageryLayers.length;
+}
+
+// Hides (false) or shows (true) the backdrop: base layer, sky box and atmosphere; resolves a few
+// frames later. tools/cesium-check.mjs measures the theater's own pixels on the bare globe.
+window.theatergenBackdrop = show => new Promise(resolve => {
+  for (let i = 0; i < viewer.imageryLayers.length; i++) viewer.imageryLayers.get(i).show = show;
+  if (scene.skyBox) scene.skyBox.show = show;
+  if (scene.skyAtmosphere) scene.skyAtmosphere.show = show;
+  let frames = 0;
+  const f = () => { if (++frames >= 3) { scene.postRender.removeEventListener(f); resolve(); } };
+  scene.postRender.addEventListener(f);
+});
 
 function showProperties(props) {
   const info = document.getElementById("info");
@@ -90,6 +130,7 @@ new Cesium.ScreenSpaceEventHandler(scene.canvas).setInputAction(click => {
 }, Cesium.ScreenSpaceEventType.LEFT_CLICK);
 
 async function main() {
+  if (backdrop) await addBaseLayer();
   const desc = await (await fetch("/scene.json")).json();
   tg.scene = desc;
   tg.times.firstFrame = await new Promise(resolve => { const f = () => { scene.postRender.removeEventListener(f); resolve(performance.now()); }; scene.postRender.addEventListener(f); });
@@ -141,7 +182,10 @@ async function main() {
     let frames = 0;
     const check = () => {
       frames++;
-      const loading = tilesets.some(t => !t.tilesLoaded);
+      // The base layer: its first tiles, not the whole globe at full resolution (slow in
+      // software WebGL, and the globe shows coarser imagery until the finer loads).
+      const baseLoading = tg.baseLayer.ready && tg.baseLayer.tilesLoaded === 0 && tg.baseLayer.errors.length === 0;
+      const loading = tilesets.some(t => !t.tilesLoaded) || baseLoading;
       if (frames >= 3 && !loading) { scene.postRender.removeEventListener(check); resolve(); }
     };
     scene.postRender.addEventListener(check);

@@ -170,6 +170,18 @@ TEST(View, ChromiumShowsAGlbFromTheWriter) {
   ASSERT_TRUE(r.report["picked"].is_object()) << "no click hit a building: " << describe(r);
   EXPECT_TRUE(r.report["picked"].contains("height")) << describe(r);
   EXPECT_NE(r.report["picked"].value("name", std::string()).find("Building"), std::string::npos) << describe(r);
+  // The offline backdrop: CesiumJS's Natural Earth II as the one imagery layer, its tiles served
+  // by the view command itself (every other origin is aborted by the harness and listed).
+  const Json& base = r.report["baseLayer"];
+  ASSERT_TRUE(base.is_object()) << describe(r);
+  EXPECT_EQ(base["layers"], 1) << describe(r);
+  EXPECT_TRUE(base["ready"].get<bool>()) << describe(r);
+  EXPECT_GE(base["tilesLoaded"].get<int>(), 1) << describe(r);
+  EXPECT_TRUE(base["errors"].empty()) << describe(r);
+  EXPECT_TRUE(r.report["externalRequests"].empty()) << "the page needs the network: " << describe(r);
+  // Around the theater the globe shows the imagery (and the sky its stars), not the bare grey:
+  // the page as shown has far more non-background pixels than with its backdrop hidden.
+  EXPECT_GT(r.report["backdropFraction"].get<double>(), r.report["nonBackgroundFraction"].get<double>() + 0.2) << describe(r);
 }
 
 TEST(View, ChromiumLoadsAMinimal3DTilesTileset) {
@@ -183,6 +195,7 @@ TEST(View, ChromiumLoadsAMinimal3DTilesTileset) {
   // 1 m at the building nearest the origin, inside its 7 m roof): a click there still hits it.
   o.clickWorld = roofCentreEcef(glb, viewScene(glb)["models"][0]["enu"]);
   ASSERT_FALSE(o.clickWorld.empty());
+  o.backdrop = false;  // the base layer and sky are checked once, with the GLB; tiles here
   const auto r = tg::test::cesiumCheck(dir / "tiles", o);
   ASSERT_TRUE(r.ran) << r.output;
   EXPECT_EQ(r.report["tilesets"], 1) << describe(r);
@@ -210,6 +223,7 @@ TEST(View, ChromiumLoadsTheTilesetTheBuildWrites) {
   ASSERT_TRUE(fs::exists(dir / "out" / "tiles" / "tileset.json"));
   tg::test::CesiumCheckOptions o;
   o.screenshot = dir / "3dtiles.png";
+  o.backdrop = false;
   const auto r = tg::test::cesiumCheck(dir / "out" / "tiles", o);
   ASSERT_TRUE(r.ran) << r.output;
   EXPECT_EQ(r.report["tilesets"], 1) << describe(r);
@@ -218,7 +232,7 @@ TEST(View, ChromiumLoadsTheTilesetTheBuildWrites) {
   EXPECT_TRUE(r.report["pageErrors"].empty()) << describe(r);
   EXPECT_GT(r.report["nonBackgroundFraction"].get<double>(), 0.02) << "blank screenshot: " << describe(r);
   EXPECT_TRUE(r.report["ok"]) << describe(r);
-  EXPECT_EQ(r.exitCode, 0);
+  EXPECT_EQ(r.exitCode, 0);  EXPECT_EQ(r.report["baseLayer"]["layers"], 0) << "?backdrop=off adds no imagery: " << describe(r);
 }
 
 TEST(View, ChromiumReportsATileThatFailsToLoad) {
@@ -226,7 +240,9 @@ TEST(View, ChromiumReportsATileThatFailsToLoad) {
   const fs::path dir = tg::test::scratchDir("view_broken");
   const fs::path glb = buildSmallTheater(dir);
   writeTileset(dir / "tiles", glb, "missing.glb");
-  const auto r = tg::test::cesiumCheck(dir / "tiles");
+  tg::test::CesiumCheckOptions o;
+  o.backdrop = false;
+  const auto r = tg::test::cesiumCheck(dir / "tiles", o);
   ASSERT_TRUE(r.ran) << r.output;
   ASSERT_FALSE(r.report["failures"].empty()) << "a missing content must fail: " << describe(r);
   EXPECT_NE(r.report["failures"][0]["url"].get<std::string>().find("missing.glb"), std::string::npos) << describe(r);

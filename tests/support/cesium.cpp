@@ -104,6 +104,7 @@ CesiumCheck cesiumCheck(const fs::path& target, const CesiumCheckOptions& option
   if (!options.screenshot.empty()) argv.insert(argv.end(), {"--screenshot", options.screenshot.string()});
   if (!options.click.empty()) argv.insert(argv.end(), {"--click", options.click});
   if (!options.clickWorld.empty()) argv.insert(argv.end(), {"--click-world", options.clickWorld});
+  if (!options.backdrop) argv.insert(argv.end(), {"--backdrop", "off"});
   std::string out;
   r.exitCode = run(argv, &out);
   r.output = out;

@@ -9,7 +9,9 @@
 //
 // Report keys (tools/cesium-check.mjs): ok, url, tilesets, models, tilesLoaded, settled,
 // failures [{url, message}], pageErrors [...], consoleErrors [...], nonBackgroundFraction (0..1
-// of the screenshot's pixels that are neither the black sky nor the bare globe), screenshot,
+// of the screenshot's pixels that are neither the black sky nor the bare globe, measured with the
+// backdrop hidden), backdropFraction (the same on the page as shown), baseLayer {layers, ready,
+// tilesLoaded, errors}, externalRequests (aborted: the page must need no network), screenshot,
 // picked / pickedAt (with `click`), seconds, timedOut, pageTimes.
 #include <filesystem>
 #include <string>
@@ -40,6 +42,8 @@ struct CesiumCheckOptions {
   std::string click;                 // "X,Y[;X,Y...]": click these pixels after loading until one picks
                                      // a feature; report its properties (`picked`) and `pickedAt`
   std::string clickWorld;            // "X,Y,Z[;...]" ECEF metres: click where these are drawn (first)
+  bool backdrop = true;              // false: the page's "?backdrop=off" (no base layer, sky box, atmosphere;
+                                     // faster in software WebGL)
 };
 
 // `target`: an output folder (its tileset.json, else its GLB files), a tileset .json or a .glb.
