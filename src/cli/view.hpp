@@ -1,8 +1,10 @@
 #pragma once
 // `theatergen view`: serves an output folder on the loopback interface with a CesiumJS page
 // that shows its 3D Tiles tileset (tileset.json) or its GLB files on the globe; a click on a
-// building shows its attributes (EXT_structural_metadata). No Cesium ion, no network: no base
-// imagery, ellipsoid terrain. The HTTP server is cpp-httplib (Debian libcpp-httplib-dev).
+// building shows its attributes (EXT_structural_metadata). No Cesium ion, no network: the base
+// layer is CesiumJS's own Natural Earth II (Assets/Textures, served under /cesium), the sky its
+// own sky box and atmosphere (left out with "?backdrop=off"), the terrain the ellipsoid. The HTTP
+// server is cpp-httplib (Debian libcpp-httplib-dev).
 //
 // URLs:  /              the page (view_page.cpp)
 //        /scene.json    what to show, generated on each request (viewScene below)
