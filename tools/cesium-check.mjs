@@ -17,11 +17,13 @@
 // --backdrop off: the page without base layer, sky box and atmosphere (its "?backdrop=off").
 //
 // Report: { ok, url, tilesets, models, tilesLoaded, settled, failures: [{url, message}],
-//           pageErrors: [...], consoleErrors: [...], nonBackgroundFraction, backdropFraction,
+//           pageErrors: [...], consoleErrors: [...], nonBackgroundFraction, nonBackgroundMean,
+//           backdropFraction,
 //           baseLayer: {layers, ready, tilesLoaded, errors}, externalRequests: [...], screenshot,
 //           picked, seconds, timedOut }
 // nonBackgroundFraction is measured with the page's backdrop (base layer, sky box, atmosphere)
-// hidden, so it counts the theater's own pixels; backdropFraction is the same measure on the
+// hidden, so it counts the theater's own pixels (nonBackgroundMean: their mean [r, g, b]);
+// backdropFraction is the same measure on the
 // page as shown (the saved screenshot). Requests to any other origin than the page's are
 // aborted and listed in externalRequests: the page must work offline.
 // ok = settled && no failure && no page error && no base layer error && no external request &&
@@ -89,15 +91,18 @@ function decodePng(buf) {
 
 // Pixels differing from both backgrounds the page sets (black space, globe #202428) by more than a
 // small tolerance, over all pixels.
-function nonBackgroundFraction(png) {
+function nonBackgroundFraction(png) { return nonBackground(png).fraction; }
+// The same, with the mean colour [r, g, b] of those pixels (null when there is none).
+function nonBackground(png) {
   const bgs = [[0, 0, 0], [0x20, 0x24, 0x28]];
   let n = 0;
+  const sum = [0, 0, 0];
   const total = png.width * png.height;
   for (let i = 0; i < total; i++) {
     const r = png.pixels[i * png.bpp], g = png.pixels[i * png.bpp + 1], b = png.pixels[i * png.bpp + 2];
-    if (bgs.every(([R, G, B]) => Math.abs(r - R) + Math.abs(g - G) + Math.abs(b - B) > 24)) n++;
+    if (bgs.every(([R, G, B]) => Math.abs(r - R) + Math.abs(g - G) + Math.abs(b - B) > 24)) { n++; sum[0] += r; sum[1] += g; sum[2] += b; }
   }
-  return total ? n / total : 0;
+  return { fraction: total ? n / total : 0, mean: n ? sum.map(s => Number((s / n).toFixed(1))) : null };
 }
 
 // ---- the server, when given a path -------------------------------------------------------------
@@ -176,7 +181,9 @@ try {
                await page.evaluate(async () => { if (!window.theatergenBackdrop) return false; await window.theatergenBackdrop(false); return true; });
   const barePng = bare ? await page.screenshot({ type: "png" }) : png;
   if (bare) await page.evaluate(() => window.theatergenBackdrop(true));
-  report.nonBackgroundFraction = Number(nonBackgroundFraction(decodePng(barePng)).toFixed(4));
+  const theater = nonBackground(decodePng(barePng));
+  report.nonBackgroundFraction = Number(theater.fraction.toFixed(4));
+  report.nonBackgroundMean = theater.mean;
   const clicks = [];
   for (const w of (opt["click-world"] ? opt["click-world"].split(";") : [])) {
     const [X, Y, Z] = w.split(",").map(Number);

@@ -3,12 +3,14 @@
 // that must be reported as failing.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <map>
 
 #include "cli/app.hpp"
 #include "cli/view.hpp"
+#include "export/gltf.hpp"
 #include "geo/crs.hpp"
 #include "geo/globe_placement.hpp"
 #include "support/cesium.hpp"
@@ -248,4 +250,51 @@ TEST(View, ChromiumReportsATileThatFailsToLoad) {
   EXPECT_NE(r.report["failures"][0]["url"].get<std::string>().find("missing.glb"), std::string::npos) << describe(r);
   EXPECT_FALSE(r.report["ok"]);
   EXPECT_EQ(r.exitCode, 1);
+}
+
+// KHR_materials_unlit as CesiumJS draws it: a flat terrain draped with a one-colour texture shows
+// that colour, the viewer does not light it again. (Lit, its colour depends on the sun at the
+// page's clock, i.e. the time the test runs: not compared. Measured once on a Sentinel-2 drape,
+// lit: mean (72, 77, 78) for a texture of mean (153, 148, 133); unlit: (153, 148, 134).)
+TEST(View, ChromiumShowsUnlitTerrainInTheImageColours) {
+  TG_REQUIRE_CESIUM();
+  const fs::path dir = tg::test::scratchDir("view_unlit");
+  const std::array<int, 3> colour = {200, 120, 60};
+  Model mdl;
+  mdl.frame.crs = Crs::fromUser("EPSG:3946");
+  mdl.frame.origin = {1840000.0, 5170000.0, 200.0};
+  Mesh& m = mdl.meshes.emplace_back();
+  m.name = "terrain";
+  m.role = MeshRole::Terrain;
+  const int n = 11;  // 11 x 11 vertices, 400 m x 400 m, flat
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) {
+      m.positions.insert(m.positions.end(), {c * 40.0f - 200.0f, (n - 1 - r) * 40.0f - 200.0f, 0.0f});
+      m.uvs.insert(m.uvs.end(), {c / float(n - 1), r / float(n - 1)});
+    }
+  for (int r = 0; r + 1 < n; ++r)
+    for (int c = 0; c + 1 < n; ++c) {
+      const auto i = static_cast<std::uint32_t>(r * n + c), w = static_cast<std::uint32_t>(n);
+      m.indices.insert(m.indices.end(), {i, i + w, i + 1, i + 1, i + w, i + w + 1});
+    }
+  computeNormals(m);
+  auto img = std::make_shared<Image>();
+  img->grid.width = img->grid.height = 8;
+  img->channels = 3;
+  for (int p = 0; p < 64; ++p) img->pixels.insert(img->pixels.end(), {std::uint8_t(colour[0]), std::uint8_t(colour[1]), std::uint8_t(colour[2])});
+  m.texture = img;
+  GltfOptions go;
+  go.unlitTerrain = true;
+  writeGltf(mdl, dir / "flat.glb", go);
+  tg::test::CesiumCheckOptions o;
+  o.screenshot = dir / "flat.png";
+  o.backdrop = false;  // measured on the bare globe anyway
+  const auto r = tg::test::cesiumCheck(dir / "flat.glb", o);
+  ASSERT_TRUE(r.ran) << r.output;
+  EXPECT_TRUE(r.report["ok"]) << describe(r);
+  const Json mean = r.report["nonBackgroundMean"];
+  ASSERT_TRUE(mean.is_array()) << describe(r);
+  EXPECT_GT(r.report["nonBackgroundFraction"].get<double>(), 0.1) << describe(r);
+  for (std::size_t k = 0; k < 3; ++k)
+    EXPECT_NEAR(mean[k].get<double>(), colour[k], 4.0) << "unlit: the texture's own colour, got " << mean.dump() << "\n" << describe(r);
 }
