@@ -20,6 +20,7 @@
 #include <stb/stb_image.h>
 #pragma GCC diagnostic pop
 
+#include <array>
 #include <cmath>
 #include <fstream>
 #include <iostream>
@@ -27,6 +28,7 @@
 
 #include "cli/app.hpp"
 #include "cli/view.hpp"
+#include "export/gltf.hpp"
 #include "geo/crs.hpp"
 #include "geo/globe_placement.hpp"
 #include "support/cesium.hpp"
@@ -188,6 +190,18 @@ TEST(View, ChromiumShowsAGlbFromTheWriter) {
   ASSERT_TRUE(r.report["picked"].is_object()) << "no click hit a building: " << describe(r);
   EXPECT_TRUE(r.report["picked"].contains("height")) << describe(r);
   EXPECT_NE(r.report["picked"].value("name", std::string()).find("Building"), std::string::npos) << describe(r);
+  // The offline backdrop: CesiumJS's Natural Earth II as the one imagery layer, its tiles served
+  // by the view command itself (every other origin is aborted by the harness and listed).
+  const Json& base = r.report["baseLayer"];
+  ASSERT_TRUE(base.is_object()) << describe(r);
+  EXPECT_EQ(base["layers"], 1) << describe(r);
+  EXPECT_TRUE(base["ready"].get<bool>()) << describe(r);
+  EXPECT_GE(base["tilesLoaded"].get<int>(), 1) << describe(r);
+  EXPECT_TRUE(base["errors"].empty()) << describe(r);
+  EXPECT_TRUE(r.report["externalRequests"].empty()) << "the page needs the network: " << describe(r);
+  // Around the theater the globe shows the imagery (and the sky its stars), not the bare grey:
+  // the page as shown has far more non-background pixels than with its backdrop hidden.
+  EXPECT_GT(r.report["backdropFraction"].get<double>(), r.report["nonBackgroundFraction"].get<double>() + 0.2) << describe(r);
 }
 
 TEST(View, ChromiumLoadsAMinimal3DTilesTileset) {
@@ -201,6 +215,7 @@ TEST(View, ChromiumLoadsAMinimal3DTilesTileset) {
   // 1 m at the building nearest the origin, inside its 7 m roof): a click there still hits it.
   o.clickWorld = roofCentreEcef(glb, viewScene(glb)["models"][0]["enu"]);
   ASSERT_FALSE(o.clickWorld.empty());
+  o.backdrop = false;  // the base layer and sky are checked once, with the GLB; tiles here
   const auto r = tg::test::cesiumCheck(dir / "tiles", o);
   ASSERT_TRUE(r.ran) << r.output;
   EXPECT_EQ(r.report["tilesets"], 1) << describe(r);
@@ -228,6 +243,7 @@ TEST(View, ChromiumLoadsTheTilesetTheBuildWrites) {
   ASSERT_TRUE(fs::exists(dir / "out" / "tiles" / "tileset.json"));
   tg::test::CesiumCheckOptions o;
   o.screenshot = dir / "3dtiles.png";
+  o.backdrop = false;
   const auto r = tg::test::cesiumCheck(dir / "out" / "tiles", o);
   ASSERT_TRUE(r.ran) << r.output;
   EXPECT_EQ(r.report["tilesets"], 1) << describe(r);
@@ -236,7 +252,7 @@ TEST(View, ChromiumLoadsTheTilesetTheBuildWrites) {
   EXPECT_TRUE(r.report["pageErrors"].empty()) << describe(r);
   EXPECT_GT(r.report["nonBackgroundFraction"].get<double>(), 0.02) << "blank screenshot: " << describe(r);
   EXPECT_TRUE(r.report["ok"]) << describe(r);
-  EXPECT_EQ(r.exitCode, 0);
+  EXPECT_EQ(r.exitCode, 0);  EXPECT_EQ(r.report["baseLayer"]["layers"], 0) << "?backdrop=off adds no imagery: " << describe(r);
 }
 
 TEST(View, ChromiumReportsATileThatFailsToLoad) {
@@ -244,7 +260,9 @@ TEST(View, ChromiumReportsATileThatFailsToLoad) {
   const fs::path dir = tg::test::scratchDir("view_broken");
   const fs::path glb = buildSmallTheater(dir);
   writeTileset(dir / "tiles", glb, "missing.glb");
-  const auto r = tg::test::cesiumCheck(dir / "tiles");
+  tg::test::CesiumCheckOptions o;
+  o.backdrop = false;
+  const auto r = tg::test::cesiumCheck(dir / "tiles", o);
   ASSERT_TRUE(r.ran) << r.output;
   ASSERT_FALSE(r.report["failures"].empty()) << "a missing content must fail: " << describe(r);
   EXPECT_NE(r.report["failures"][0]["url"].get<std::string>().find("missing.glb"), std::string::npos) << describe(r);
@@ -392,4 +410,51 @@ TEST(View, BuildRefusesAnOutputThroughASymlinkOutOfTheOutputFolder) {
     EXPECT_EQ(e.diagnostics().items().at(0).pointer, "/Outputs/0/file");
   }
   EXPECT_TRUE(fs::is_empty(dir / "elsewhere"));
+}
+
+// KHR_materials_unlit as CesiumJS draws it: a flat terrain draped with a one-colour texture shows
+// that colour, the viewer does not light it again. (Lit, its colour depends on the sun at the
+// page's clock, i.e. the time the test runs: not compared. Measured once on a Sentinel-2 drape,
+// lit: mean (72, 77, 78) for a texture of mean (153, 148, 133); unlit: (153, 148, 134).)
+TEST(View, ChromiumShowsUnlitTerrainInTheImageColours) {
+  TG_REQUIRE_CESIUM();
+  const fs::path dir = tg::test::scratchDir("view_unlit");
+  const std::array<int, 3> colour = {200, 120, 60};
+  Model mdl;
+  mdl.frame.crs = Crs::fromUser("EPSG:3946");
+  mdl.frame.origin = {1840000.0, 5170000.0, 200.0};
+  Mesh& m = mdl.meshes.emplace_back();
+  m.name = "terrain";
+  m.role = MeshRole::Terrain;
+  const int n = 11;  // 11 x 11 vertices, 400 m x 400 m, flat
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) {
+      m.positions.insert(m.positions.end(), {c * 40.0f - 200.0f, (n - 1 - r) * 40.0f - 200.0f, 0.0f});
+      m.uvs.insert(m.uvs.end(), {c / float(n - 1), r / float(n - 1)});
+    }
+  for (int r = 0; r + 1 < n; ++r)
+    for (int c = 0; c + 1 < n; ++c) {
+      const auto i = static_cast<std::uint32_t>(r * n + c), w = static_cast<std::uint32_t>(n);
+      m.indices.insert(m.indices.end(), {i, i + w, i + 1, i + 1, i + w, i + w + 1});
+    }
+  computeNormals(m);
+  auto img = std::make_shared<Image>();
+  img->grid.width = img->grid.height = 8;
+  img->channels = 3;
+  for (int p = 0; p < 64; ++p) img->pixels.insert(img->pixels.end(), {std::uint8_t(colour[0]), std::uint8_t(colour[1]), std::uint8_t(colour[2])});
+  m.texture = img;
+  GltfOptions go;
+  go.unlitTerrain = true;
+  writeGltf(mdl, dir / "flat.glb", go);
+  tg::test::CesiumCheckOptions o;
+  o.screenshot = dir / "flat.png";
+  o.backdrop = false;  // measured on the bare globe anyway
+  const auto r = tg::test::cesiumCheck(dir / "flat.glb", o);
+  ASSERT_TRUE(r.ran) << r.output;
+  EXPECT_TRUE(r.report["ok"]) << describe(r);
+  const Json mean = r.report["nonBackgroundMean"];
+  ASSERT_TRUE(mean.is_array()) << describe(r);
+  EXPECT_GT(r.report["nonBackgroundFraction"].get<double>(), 0.1) << describe(r);
+  for (std::size_t k = 0; k < 3; ++k)
+    EXPECT_NEAR(mean[k].get<double>(), colour[k], 4.0) << "unlit: the texture's own colour, got " << mean.dump() << "\n" << describe(r);
 }

@@ -9,6 +9,7 @@
 // (files, index, union of extents, heights equal to the DEM); resuming an interrupted build.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -225,9 +226,10 @@ int buildingMeshOf(const tg::test::Gltf& g) {
 TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
   const Region region = makeRegion("tiles_valid");
   const fs::path desc = writeDescription(
-      region.dir, R"({ "format": "3DTILES", "data": ["TB", "O"], "file": "tiles/tileset.json", "constraints": { "tile_size": 128, "texture_max_size": 256 } })");
+      region.dir, R"({ "format": "3DTILES", "data": ["TB", "O"], "file": "tiles/tileset.json", "constraints": { "tile_size": 128, "texture_max_size": 256 } },
+                     { "format": "3DTILES", "data": ["T", "O"], "file": "lit/tileset.json", "constraints": { "levels": 2, "texture_max_size": 64, "unlit": false } })");
   const auto rep = build(desc, region.dir / "out");
-  ASSERT_EQ(rep.outputs.size(), 1u);
+  ASSERT_EQ(rep.outputs.size(), 2u);
   const fs::path tileset = region.dir / "out/tiles/tileset.json";
   ASSERT_TRUE(fs::exists(tileset));
   const std::size_t contents = checkTileset(tileset);
@@ -247,8 +249,24 @@ TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
       ++buildingTilesPerLevel[g.json["asset"]["extras"]["tile"]["level"].get<int>()];
       const std::string text = g.json.dump();
       if (text.find("EXT_mesh_features") != std::string::npos && text.find("EXT_structural_metadata") != std::string::npos) ++withFeatures;
+      const Json& bprim = g.json["meshes"][std::size_t(buildingMeshOf(g))]["primitives"][0];
+      EXPECT_FALSE(g.json["materials"][bprim["material"].get<std::size_t>()].contains("extensions")) << "buildings stay lit: " << f;
     }
-    if (g.json.contains("textures") && !g.json["textures"].empty()) ++textured;
+    if (g.json.contains("textures") && !g.json["textures"].empty()) {
+      ++textured;
+      // unlit by default: the orthophoto's own colours (KHR_materials_unlit), mipmapped sampler
+      std::size_t unlit = 0;
+      for (const auto& m : g.json["materials"])
+        if (m.contains("extensions") && m["extensions"].contains("KHR_materials_unlit")) {
+          ++unlit;
+          EXPECT_TRUE(m["pbrMetallicRoughness"].contains("baseColorTexture")) << "only the textured terrain is unlit: " << f;
+        }
+      EXPECT_EQ(unlit, 1u) << f;
+      const Json used = g.json.value("extensionsUsed", Json::array());
+      EXPECT_NE(std::find(used.begin(), used.end(), "KHR_materials_unlit"), used.end()) << f;
+      EXPECT_EQ(g.json["samplers"][0]["minFilter"], 9987) << f;
+      for (const auto& m : g.json["materials"]) EXPECT_FALSE(m.contains("alphaMode")) << "the synthetic orthophoto is RGB: opaque " << f;
+    }
     if (meshes.count("skirt") && meshes.count("terrain")) {
       ++skirts;
       const Json& sp = (*meshes["skirt"])["primitives"][0];
@@ -265,6 +283,14 @@ TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
   EXPECT_GT(skirts, 0u);
   EXPECT_EQ(skirtsTextured, skirts) << "skirts are textured with their terrain's material (no white seams)";
   validateAll(files);
+  // "unlit": false: the terrain tiles are lit (PBR) as before, no trace of the extension.
+  const auto lit = glbFiles(region.dir / "out/lit");
+  EXPECT_EQ(lit.size(), 5u);  // 2 levels: the root and its 4 children
+  for (const auto& f : lit) {
+    const auto g = readGltf(f);
+    EXPECT_EQ(g.json.dump().find("KHR_materials_unlit"), std::string::npos) << f;
+    EXPECT_TRUE(g.json.contains("textures")) << f;
+  }
 }
 
 // The terrain mesh of a tile GLB, for heights at any (east, north) of the tile frame.
