@@ -58,11 +58,15 @@ Json modelEntry(const fs::path& file, const std::string& url) {
   const Crs crs = Crs::fromUser(def);
   const auto o = extras["origin"];
   const std::array<double, 3> origin{o.at(0).get<double>(), o.at(1).get<double>(), o.size() > 2 ? o.at(2).get<double>() : 0.0};
-  const GlobePlacement p = placeOnGlobe(crs, origin, extras.value("unit_metres", 1.0));
+  Extent area;  // the model's extent chooses the PROJ operation, as for a tileset of the same area
+  if (extras.contains("bbox") && extras["bbox"].is_array() && extras["bbox"].size() == 4)
+    area = {extras["bbox"][0].get<double>(), extras["bbox"][1].get<double>(), extras["bbox"][2].get<double>(), extras["bbox"][3].get<double>()};
+  const GlobePlacement p = placeOnGlobe(crs, origin, extras.value("unit_metres", 1.0), area);
   return {{"url", url},
           {"name", file.filename().string()},
           {"crs", extras.value("crs", crs.name())},
           {"origin", {{"lon", p.longitude}, {"lat", p.latitude}, {"height", p.height}}},
+          {"operation", {{"name", p.operation.name}, {"accuracy", p.operation.accuracyText()}}},
           {"matrix", matrixJson(p.frameToEcef)},
           {"enu", matrixJson(p.enuToEcef)}};
 }

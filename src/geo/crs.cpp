@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <sstream>
 
 #include "core/diagnostics.hpp"
 
@@ -166,7 +167,116 @@ bool Crs::equivalentTo(const Crs& other) const {
 
 struct Transformer::Impl {
   PjPtr pj;
+  std::string json;  // PROJJSON of the operation before normalisation (clone())
 };
+
+namespace {
+
+OperationInfo infoOf(PJ* op) {
+  OperationInfo info;
+  if (const char* n = proj_get_name(op)) info.name = n;
+  info.accuracy = proj_coordoperation_get_accuracy(ctx(), op);
+  info.ballpark = proj_coordoperation_has_ballpark_transformation(ctx(), op) != 0;
+  return info;
+}
+
+// The candidates of proj_create_operations from `src` to `dst` within the lon/lat box `area`
+// (none when invalid), operations needing grids PROJ lacks left out: the most accurate one that
+// is not ballpark (PROJ's order among equals), else the first one. Null when there is none.
+PjPtr chooseOperation(PJ* src, PJ* dst, const Extent& area, PROJ_SPATIAL_CRITERION criterion) {
+  PJ_OPERATION_FACTORY_CONTEXT* f = proj_create_operation_factory_context(ctx(), nullptr);
+  if (!f) return nullptr;
+  if (area.valid()) proj_operation_factory_context_set_area_of_interest(ctx(), f, area.xmin, area.ymin, area.xmax, area.ymax);
+  proj_operation_factory_context_set_spatial_criterion(ctx(), f, criterion);
+  proj_operation_factory_context_set_grid_availability_use(ctx(), f, PROJ_GRID_AVAILABILITY_DISCARD_OPERATION_IF_MISSING_GRID);
+  PJ_OBJ_LIST* list = proj_create_operations(ctx(), src, dst, f);
+  proj_operation_factory_context_destroy(f);
+  if (!list) return nullptr;
+  PjPtr best, first;
+  double bestAccuracy = 0;
+  for (int i = 0, n = proj_list_get_count(list); i < n; ++i) {
+    PjPtr op(proj_list_get(ctx(), list, i));
+    if (!op || !proj_coordoperation_is_instantiable(ctx(), op.get())) continue;
+    const OperationInfo info = infoOf(op.get());
+    if (info.ballpark) {
+      if (!first) first = std::move(op);
+      continue;
+    }
+    const double a = info.accuracy < 0 ? std::numeric_limits<double>::infinity() : info.accuracy;
+    if (!best || a < bestAccuracy) {
+      best = std::move(op);
+      bestAccuracy = a;
+    }
+  }
+  proj_list_destroy(list);
+  return best ? std::move(best) : std::move(first);
+}
+
+}  // namespace
+
+std::string OperationInfo::accuracyText() const {
+  if (ballpark) return "ballpark";
+  if (accuracy < 0) return "unknown";
+  std::ostringstream s;
+  s << accuracy << " m";
+  return s.str();
+}
+
+Transformer Transformer::best(const Crs& from, const Crs& to, bool heightsFromVerticalCrs, const Extent& area) {
+  if (from.empty() || to.empty()) throw Error("cannot transform coordinates: a CRS is unknown", "declare \"crs\" on the source or the acquisition");
+  const bool vertical = heightsFromVerticalCrs && !from.impl()->compoundWkt.empty();
+  Extent lonLat;  // the area of interest in degrees
+  if (area.valid()) {
+    const Crs geo = Crs::fromUser("EPSG:4326");
+    lonLat = from.isGeographic() ? area : Transformer(from, geo).transformExtent(area);
+  }
+  PjPtr src(proj_create(ctx(), (vertical ? from.impl()->compoundWkt : from.wkt()).c_str()));
+  PjPtr dst(proj_create(ctx(), to.wkt().c_str()));
+  if (!src || !dst) throw Error("no transformation from " + from.name() + " to " + to.name() + ": " + lastError());
+  PjPtr op = chooseOperation(src.get(), dst.get(), lonLat, PROJ_SPATIAL_CRITERION_STRICT_CONTAINMENT);
+  if (!op || infoOf(op.get()).ballpark) {  // an area over the edge of every operation's: take those it touches
+    PjPtr wider = chooseOperation(src.get(), dst.get(), lonLat, PROJ_SPATIAL_CRITERION_PARTIAL_INTERSECTION);
+    if (wider && (!op || !infoOf(wider.get()).ballpark)) op = std::move(wider);
+  }
+  if (!op) throw Error("no transformation from " + from.name() + " to " + to.name() + " for the area " + area.str() + ": " + lastError());
+  Transformer t;
+  t.impl_ = std::make_unique<Impl>();
+  t.op_ = infoOf(op.get());
+  t.heightsApproximate_ = vertical && t.op_.ballpark;
+  if (const char* j = proj_as_projjson(ctx(), op.get(), nullptr)) t.impl_->json = j;
+  t.impl_->pj.reset(proj_normalize_for_visualization(ctx(), op.get()));
+  if (!t.impl_->pj) throw Error("cannot normalise transformation " + from.name() + " -> " + to.name() + ": " + lastError());
+  return t;
+}
+
+Transformer Transformer::clone() const {
+  Transformer t;
+  t.identity_ = identity_;
+  t.heightsApproximate_ = heightsApproximate_;
+  t.op_ = op_;
+  t.impl_ = std::make_unique<Impl>();
+  if (identity_) return t;
+  if (impl_->json.empty()) throw Error("this transformation cannot be copied (PROJ gave no PROJJSON for it)");
+  t.impl_->json = impl_->json;
+  PjPtr raw(proj_create(ctx(), impl_->json.c_str()));
+  if (raw) t.impl_->pj.reset(proj_normalize_for_visualization(ctx(), raw.get()));
+  if (!t.impl_->pj) throw Error("cannot recreate the transformation '" + op_.name + "': " + lastError());
+  return t;
+}
+
+bool Transformer::inverse(double* x, double* y, double* z, std::size_t n) const {
+  if (identity_ || n == 0) return true;
+  const std::size_t stride = sizeof(double);
+  proj_trans_generic(impl_->pj.get(), PJ_INV, x, stride, n, y, stride, n, z, z ? stride : 0, z ? n : 0, nullptr, 0, 0);
+  bool ok = true;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(x[i]) || !std::isfinite(y[i]) || x[i] == HUGE_VAL) {
+      x[i] = y[i] = std::numeric_limits<double>::quiet_NaN();
+      ok = false;
+    }
+  }
+  return ok;
+}
 
 Transformer::Transformer(const Crs& from, const Crs& to) : Transformer(from, to, false) {}
 
@@ -182,6 +292,7 @@ Transformer::Transformer(const Crs& from, const Crs& to, bool heightsFromVertica
   PjPtr raw(proj_create_crs_to_crs(ctx(), source.c_str(), to.wkt().c_str(), nullptr));
   if (raw && vertical) heightsApproximate_ = proj_coordoperation_has_ballpark_transformation(ctx(), raw.get()) != 0;
   if (!raw) throw Error("no transformation from " + from.name() + " to " + to.name() + ": " + lastError());
+  op_ = infoOf(raw.get());
   impl_->pj.reset(proj_normalize_for_visualization(ctx(), raw.get()));
   if (!impl_->pj) throw Error("cannot normalise transformation " + from.name() + " -> " + to.name() + ": " + lastError());
 }

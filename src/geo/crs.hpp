@@ -50,6 +50,17 @@ class Crs {
   std::shared_ptr<const Impl> impl_;
 };
 
+// The PROJ coordinate operation a Transformer applies.
+struct OperationInfo {
+  std::string name;       // PROJ's name, e.g. "Inverse of Krovak East North (Greenwich) + S-JTSK to WGS 84 (5)"
+  double accuracy = -1;   // metres, as PROJ's database gives it; < 0: unknown
+  bool ballpark = false;  // a ballpark transformation (datum shift ignored or heights passed through)
+  // "1 m", "unknown" or "ballpark"
+  [[nodiscard]] std::string accuracyText() const;
+  // Worse than `metres` (or ballpark, or unknown for an operation that is not a mere conversion).
+  [[nodiscard]] bool worseThan(double metres) const { return ballpark || accuracy < 0 || accuracy > metres; }
+};
+
 // A transformation between two CRSs, both in GIS order. Not thread-safe: use one per thread.
 class Transformer {
  public:
@@ -59,6 +70,12 @@ class Transformer {
   // the way to ECEF. When PROJ lacks the grid it needs, it passes heights through unchanged
   // (a "ballpark" operation): heightsApproximate() then says so.
   Transformer(const Crs& from, const Crs& to, bool heightsFromVerticalCrs);
+  // The one most accurate operation PROJ knows for `area` (in `from` units; an invalid extent:
+  // no area of interest): proj_create_operations with that area, missing grids discarded,
+  // ballpark operations taken only when nothing better exists. Unlike the constructors (PROJ's
+  // proj_create_crs_to_crs, which may switch operation from point to point), every point goes
+  // through the same operation, reported by operation(). Throws tg::Error.
+  static Transformer best(const Crs& from, const Crs& to, bool heightsFromVerticalCrs, const Extent& area);
   ~Transformer();
   Transformer(Transformer&&) noexcept;
   Transformer& operator=(Transformer&&) noexcept;
@@ -70,6 +87,12 @@ class Transformer {
   [[nodiscard]] std::array<double, 3> transform(double x, double y, double z = 0.0) const;
   // The extent covering `e` after transformation (edges densified with 21 points per side).
   [[nodiscard]] Extent transformExtent(const Extent& e) const;
+  // The inverse (to -> from) through the same operation; false if any point failed (NaN).
+  bool inverse(double* x, double* y, double* z, std::size_t n) const;
+  // The operation applied (name empty for the identity).
+  [[nodiscard]] const OperationInfo& operation() const { return op_; }
+  // The same operation with its own PROJ object (for another thread).
+  [[nodiscard]] Transformer clone() const;
   [[nodiscard]] bool isIdentity() const { return identity_; }
   // True when `from` has a vertical CRS that this transformation does not really apply (no grid).
   [[nodiscard]] bool heightsApproximate() const { return heightsApproximate_; }
@@ -79,6 +102,8 @@ class Transformer {
   std::unique_ptr<Impl> impl_;
   bool identity_ = false;
   bool heightsApproximate_ = false;
+  OperationInfo op_;
+  Transformer() = default;
 };
 
 // The UTM zone CRS (WGS 84 / UTM) containing the given longitude/latitude, e.g. "EPSG:32631".

@@ -6,16 +6,19 @@
 
 namespace tg {
 
-GlobePlacement placeOnGlobe(const Crs& crs, const std::array<double, 3>& origin, double unit) {
+GlobePlacement placeOnGlobe(const Crs& crs, const std::array<double, 3>& origin, double unit, const Extent& area) {
   if (crs.empty()) throw Error("cannot place a model with no CRS on the globe", "give its data a CRS (\"crs\" on the Source)");
-  const Crs ecefCrs = Crs::fromUser("EPSG:4978");
-  const Crs geoCrs = Crs::fromUser("EPSG:4979");
-  Transformer toEcef(crs, ecefCrs, true);
-  Transformer toGeo(crs, geoCrs, true);
+  const Extent aoi = area.valid() ? area : Extent{origin[0], origin[1], origin[0], origin[1]};
+  const Transformer toGeo = Transformer::best(crs, Crs::fromUser("EPSG:4979"), true, aoi);
+  const auto toEcefPoint = [&toGeo](double x, double y, double zz) {
+    const auto g = toGeo.transform(x, y, zz);
+    return geodeticToEcef(g[0], g[1], g[2]);
+  };
   const double z = origin[2];
   GlobePlacement p;
-  p.ecef = toEcef.transform(origin[0], origin[1], z);
+  p.operation = toGeo.operation();
   const auto g = toGeo.transform(origin[0], origin[1], z);
+  p.ecef = geodeticToEcef(g[0], g[1], g[2]);
   if (!std::isfinite(p.ecef[0]) || !std::isfinite(g[0]))
     throw Error("PROJ cannot convert the origin (" + std::to_string(origin[0]) + ", " + std::to_string(origin[1]) + ") of " + crs.name() +
                 " to WGS 84");
@@ -41,8 +44,8 @@ GlobePlacement placeOnGlobe(const Crs& crs, const std::array<double, 3>& origin,
   // Grid axes through PROJ: ECEF displacement per local metre along x and y.
   const double h = 50.0 / unit;  // 50 m in CRS units
   auto axis = [&](double dx, double dy) {
-    const auto a = toEcef.transform(origin[0] - dx, origin[1] - dy, z);
-    const auto b = toEcef.transform(origin[0] + dx, origin[1] + dy, z);
+    const auto a = toEcefPoint(origin[0] - dx, origin[1] - dy, z);
+    const auto b = toEcefPoint(origin[0] + dx, origin[1] + dy, z);
     std::array<double, 3> v{};
     for (std::size_t i = 0; i < 3; ++i) v[i] = (b[i] - a[i]) / 100.0;
     return v;

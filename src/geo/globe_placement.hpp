@@ -9,6 +9,7 @@
 #include <array>
 
 #include "geo/crs.hpp"
+#include "geo/ecef.hpp"
 
 namespace tg {
 
@@ -24,11 +25,15 @@ struct GlobePlacement {
   // grid x and y axes (central differences over +-50 m), the ellipsoid normal, and the origin.
   // This places a mesh of the local frame more exactly than enuToEcef near the origin.
   std::array<double, 16> frameToEcef{};
+  // The one PROJ operation (map CRS -> EPSG:4979, then the exact conversion to ECEF) behind all
+  // of the above: the same as a 3D Tiles output's over the same area (geo/ecef.hpp).
+  OperationInfo operation;
 };
 
 // `origin` in `crs` units (z as PROJ takes it, see above); `unit`: metres per horizontal CRS
-// unit (LocalFrame::unit). Throws
-// tg::Error when `crs` is empty or PROJ cannot convert the origin.
-GlobePlacement placeOnGlobe(const Crs& crs, const std::array<double, 3>& origin, double unit = 1.0);
+// unit (LocalFrame::unit); `area`: the model's extent in `crs` units, which chooses the operation
+// (Transformer::best; invalid: the origin alone). Throws tg::Error when `crs` is empty or PROJ
+// cannot convert the origin.
+GlobePlacement placeOnGlobe(const Crs& crs, const std::array<double, 3>& origin, double unit = 1.0, const Extent& area = {});
 
 }  // namespace tg

@@ -13,6 +13,7 @@
 
 #include "core/strings.hpp"
 #include "export/gltf.hpp"
+#include "geo/globe_placement.hpp"
 #include "outputs/output.hpp"
 #include "outputs/tiled_input.hpp"
 #include "terrain/drape.hpp"
@@ -30,6 +31,8 @@ OptionSpec gltfTilesOption() {
       .range(1.0, 1024.0);
 }
 
+std::string tilesTakeTwo(std::size_t n) { return "\"tiles\" takes [columns, rows], got " + std::to_string(n) + " numbers"; }
+
 OutputSignature gltfSignature() {
   OutputSignature gltf;
   gltf.format = "GLTF";
@@ -46,6 +49,10 @@ OutputSignature gltfSignature() {
   gltf.constraints.push_back(option("line_lift", OptionType::Number, "height of feature lines draped on the terrain above it")
                                  .def(0.5).range(0.0, std::nullopt).unit("m"));
   gltf.constraints.push_back(gltfTilesOption());
+  gltf.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
+    const auto t = a.integers("tiles");
+    if (t.size() > 2) d.error(pointer + "/tiles", id, tilesTakeTwo(t.size()), "give two numbers");
+  };
   return gltf;
 }
 
@@ -241,6 +248,25 @@ void setTextureEncoding(GltfOptions& go, const Model& model, const Args& constra
   if (!qualityGiven && quality > 0) go.jpegQuality = quality;
 }
 
+// The one georeference of the file (geo/globe_placement.hpp, as `theatergen view` computes it from
+// asset.extras): the origin's lon/lat and the PROJ operation, in asset.extras and the report; a
+// warning when the operation is worse than 1 m. A frame PROJ cannot place (no CRS, an engineering
+// CRS) has none.
+void placeOnGlobeInExtras(const OutputContext& c, const LocalFrame& f, GltfOptions& go, OutputReport& rep) {
+  if (f.crs.empty()) return;
+  GlobePlacement p;
+  try {
+    p = placeOnGlobe(f.crs, f.origin, f.unit, f.extent);
+  } catch (const Error&) {
+    return;
+  }
+  Json g = georeferenceJson(p.operation);
+  g["origin_lon_lat"] = {p.longitude, p.latitude};
+  go.extras["georeference"] = g;
+  rep.note += "Georeference: '" + p.operation.name + "', accuracy " + p.operation.accuracyText() + ". ";
+  if (const std::string w = georeferenceWarning(p.operation, f.crs); !w.empty()) c.diags.warning(c.decl.pointer, {}, w, kGeoreferenceHint);
+}
+
 // One file: the phases above, then the glTF writer with the lineage in asset.extras.
 OutputReport writeSingleFile(const OutputContext& c) {
   OutputReport rep;
@@ -256,6 +282,7 @@ OutputReport writeSingleFile(const OutputContext& c) {
   go.binary = toLower(c.decl.file.extension().string()) != ".gltf";
   setTextureEncoding(go, merged, c.constraints, c.decl.constraints);
   go.extras["theatergen"] = {{"description", c.description.string()}, {"data", c.lineage()}};
+  placeOnGlobeInExtras(c, merged.frame, go, rep);
   const auto tw = std::chrono::steady_clock::now();
   writeGltf(merged, rep.file, go);
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count();
@@ -275,7 +302,7 @@ OutputReport writeSplit(const OutputContext& c, const std::vector<long long>& t)
   rep.recordable = false;  // the tiles resume themselves (records beside them)
   const TiledInput in = prepareTiled(c, false);
   rep.note = in.note;
-  if (t.size() > 2) c.fail("/constraints/tiles", {}, "\"tiles\" takes [columns, rows], got " + std::to_string(t.size()) + " numbers", "give two numbers");
+  if (t.size() > 2) c.fail("/constraints/tiles", {}, tilesTakeTwo(t.size()), "give two numbers");
   GlbSplitOptions o;
   static_cast<TilingCommon&>(o) = in.common;
   o.cols = static_cast<int>(t[0]);

@@ -11,6 +11,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
+constexpr const char* kBothSizes = "output 3DTILES: give \"tile_size\" or \"levels\", not both";
+
 OutputSignature tilesetSignature() {
   OutputSignature s;
   s.format = "3DTILES";
@@ -31,6 +33,9 @@ OutputSignature tilesetSignature() {
     if (o.name == "texture_max_size") o.def(1024);
     s.constraints.push_back(std::move(o));
   }
+  s.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
+    if (a.number("tile_size") > 0 && a.integer("levels") > 0) d.error(pointer, id, kBothSizes, "drop one of them");
+  };
   return s;
 }
 
@@ -49,11 +54,13 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
   o.maxError = in.leafBound;
   o.skirtDepth = c.constraints.number("skirt_depth");
   o.resume = c.constraints.boolean("resume");
-  if (o.tileSize > 0 && o.levels > 0) c.fail("/constraints", {}, "output 3DTILES: give \"tile_size\" or \"levels\", not both", "drop one of them");
+  if (o.tileSize > 0 && o.levels > 0) c.fail("/constraints", {}, kBothSizes, "drop one of them");  // check reports it too
   const TilesetReport r = writeTileset(*in.dem, o, c.file.parent_path());
   if (!r.warning.empty())
     c.diags.warning(c.decl.pointer, in.modelId, r.warning,
                     "install the grid (PROJ's projsync, or a package with it) or give the heights above the ellipsoid");
+  if (const std::string w = georeferenceWarning(r.georef, in.dem->crs()); !w.empty())
+    c.diags.warning(c.decl.pointer, in.modelId, w, kGeoreferenceHint);
   // the tileset is tileset.json in its folder; keep the name the description asked for too
   if (c.file.filename() != "tileset.json") fs::copy_file(r.tileset, c.file, fs::copy_options::overwrite_existing);
   rep.triangles = r.triangles;
@@ -69,7 +76,7 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
   if (r.reused > 0) note << ", " << r.reused << " tiles reused from an interrupted build";
   note << "; seconds per level, root first:";
   for (double t : r.levelSeconds) note << " " << t;
-  note << ". ";
+  note << ". Georeference: '" << r.georef.name << "', accuracy " << r.georef.accuracyText() << ". ";
   if (in.common.image) note << "'" << in.imageId << "' draped per tile. ";
   rep.note += note.str();
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -31,6 +31,11 @@ struct OutputSignature {
   std::string description;
   std::vector<std::string> extensions;   // ".glb", ".gltf"
   std::vector<OptionSpec> constraints;
+  // What the format refuses beyond each constraint's own checks (constraints that exclude each
+  // other...), decidable from the description alone: `check` reports it as `build` would refuse
+  // it. Gets the validated constraints (defaults filled), the pointer of the block's
+  // "constraints" and the block's label; appends errors to `diags`. May be empty.
+  std::function<void(const Args& constraints, const std::string& pointer, const std::string& id, Diagnostics& diags)> checkConstraints;
 };
 
 // Metadata of a source, read without loading its data.

@@ -486,7 +486,14 @@ class Validator {
                        ", which format " + sig->format + " does not write",
                    "use one of: " + join(sig->extensions, ", "));
       }
-      if (sig) validateOptions(out.constraints, sig->constraints, keyPtr(p, T, "constraints"), "output " + sig->format, label, d_);
+      if (sig) {
+        const std::string cp = keyPtr(p, T, "constraints");
+        Diagnostics local;
+        const Json given = validateOptions(out.constraints, sig->constraints, cp, "output " + sig->format, label, local);
+        const bool valid = !local.hasErrors();
+        d_.append(local);
+        if (valid && sig->checkConstraints) sig->checkConstraints(Args(given), cp, label, d_);
+      }
     }
   }
 

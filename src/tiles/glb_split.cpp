@@ -1,5 +1,6 @@
 // GLB splits: the area cut into cols x rows GLB files with an index (tiles/tiles.hpp writeGlbSplit;
 // the paper's Table 1 "Full zone split into 16 tiles").
+#include <bit>
 #include <cmath>
 #include <mutex>
 #include <unordered_map>
@@ -20,8 +21,6 @@ namespace {
 // stays small whatever the file's area), merged on their shared border samples. `error` is
 // raised to the largest measured error of a chunk.
 Mesh meshInChunks(const HeightSampler& dem, const Window& w, const LocalFrame& frame, double maxError, double& error) {
-  const GridGeometry& full = dem.grid();
-  const int W = full.width;
   constexpr int kChunk = 1024;
   Mesh merged;
   merged.name = "terrain";
@@ -36,14 +35,14 @@ Mesh meshInChunks(const HeightSampler& dem, const Window& w, const LocalFrame& f
       c.ny = std::min(kChunk, w.ny - 1 - cy) + 1;
       const ElevationRaster r = dem.sampleRaster(c.col0, c.row0, 1, c.nx, c.ny);
       if (!anyValid(r.z)) continue;
-      TerrainPiece piece = meshWindow(r, c, full, frame, maxError, 1.0);
+      TerrainPiece piece = meshWindow(r, c, dem.grid(), frame, maxError, 1.0);
       error = std::max(error, piece.measured);
       const Mesh& m = piece.terrain;
       std::vector<std::uint32_t> remap(m.vertexCount());
       for (std::size_t v = 0; v < m.vertexCount(); ++v) {
-        const double col = (m.positions[3 * v] / frame.unit + frame.origin[0] - full.x0) / full.dx - 0.5;
-        const double row = (m.positions[3 * v + 1] / frame.unit + frame.origin[1] - full.y0) / full.dy - 0.5;
-        const std::uint64_t key = std::uint64_t(std::llround(row)) * std::uint64_t(W) + std::uint64_t(std::llround(col));
+        // shared border samples have bitwise-identical positions (meshWindow), also when projected
+        const std::uint64_t key = (std::uint64_t(std::bit_cast<std::uint32_t>(m.positions[3 * v])) << 32) |
+                                  std::bit_cast<std::uint32_t>(m.positions[3 * v + 1]);
         auto [it, added] = byCell.emplace(key, static_cast<std::uint32_t>(merged.vertexCount()));
         if (added)
           for (int d = 0; d < 3; ++d) merged.positions.push_back(m.positions[3 * v + std::size_t(d)]);
@@ -77,7 +76,7 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     return static_cast<long long>(ty) * options.cols + tx;
   };
   OverlayParts overlay;
-  const double tileMetres = std::fabs(full.dx) * frame.unit * std::min(double(W - 1) / options.cols, double(H - 1) / options.rows);
+  const double tileMetres = cellMetres(dem, frame) * std::min(double(W - 1) / options.cols, double(H - 1) / options.rows);
   if (options.overlay) overlay = distribute(*options.overlay, leafKey, tileMetres);
 
   const std::size_t n = std::size_t(options.cols) * std::size_t(options.rows);
@@ -101,7 +100,7 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     Entry& e = entries[k];
     e.file = dir / (stem + "_" + std::to_string(tx) + "_" + std::to_string(ty) + ext);
     const GridGeometry g = sampleGrid(full, w);
-    e.extent = Extent{g.cellX(0), g.cellY(w.ny - 1), g.cellX(w.nx - 1), g.cellY(0)};
+    e.extent = inFrame(dem.crs(), Extent{g.cellX(0), g.cellY(w.ny - 1), g.cellX(w.nx - 1), g.cellY(0)}, frame);
     Model tile;
     tile.frame = frame;
     tile.frame.extent = e.extent;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <unordered_map>
 
 #include "core/atomic_file.hpp"
@@ -15,18 +16,37 @@ namespace fs = std::filesystem;
 LocalFrame areaFrame(const HeightSampler& dem) {
   const Crs& crs = dem.crs();
   if (crs.empty()) throw Error("the elevation raster has no CRS, so its tiles cannot be placed", "declare \"crs\" on the source");
-  if (!crs.isProjected())
-    throw Error("tiled outputs need a projected CRS, the elevation raster is in " + crs.name(),
+  if (!crs.isProjected() && !crs.isGeographic())
+    throw Error("tiled outputs need a projected or geographic CRS, the elevation raster is in " + crs.name(),
                 "acquire it in a projected CRS (\"crs\": \"EPSG:...\" on the Populate block), e.g. its UTM zone");
   LocalFrame f;
-  f.crs = crs;
   const Extent e = dem.grid().extent();
+  if (crs.isGeographic()) {
+    // as the GLTF output does (terrain/terrain_mesh.cpp): the UTM zone of the centre, every sample projected to it
+    f.crs = utmCrsFor(e.cx(), e.cy());
+    f.extent = Transformer(crs, f.crs).transformExtent(e);
+    f.origin = {std::round(f.extent.cx()), std::round(f.extent.cy()), 0.0};
+    f.unit = 1.0;
+    f.vunit = dem.verticalUnit();
+    return f;
+  }
+  f.crs = crs;
   f.origin = {std::round(e.cx()), std::round(e.cy()), 0.0};
   f.unit = crs.linearUnitToMetre();
   if (!std::isfinite(f.unit) || f.unit <= 0) f.unit = 1.0;
   f.vunit = dem.verticalUnit();
   f.extent = e;
   return f;
+}
+
+double cellMetres(const HeightSampler& dem, const LocalFrame& frame) {
+  const GridGeometry& g = dem.grid();
+  if (!dem.crs().isGeographic()) return std::fabs(g.dx) * frame.unit;
+  return std::fabs(g.dy) * kMetresPerDegree;  // north-south: east-west cells are cos(latitude) narrower
+}
+
+Extent inFrame(const Crs& gridCrs, const Extent& e, const LocalFrame& frame) {
+  return gridCrs.isGeographic() ? Transformer(gridCrs, frame.crs).transformExtent(e) : e;
 }
 
 GridGeometry sampleGrid(const GridGeometry& g, const Window& w) {
@@ -42,8 +62,36 @@ GridGeometry sampleGrid(const GridGeometry& g, const Window& w) {
 
 namespace {
 
-GridPlacement placementOf(const GridGeometry& g, const LocalFrame& f) {
+// The projection of a geographic DEM's samples to the frame's UTM zone: one operation for the
+// area (Transformer::best over the whole grid), one per thread, so that a sample shared by two
+// tiles gets the same floats in both.
+const Transformer& sampleProjection(const Crs& gridCrs, const GridGeometry& full, const LocalFrame& f) {
+  thread_local std::string key;
+  thread_local std::unique_ptr<Transformer> t;
+  const Extent e = full.extent();
+  std::string k = gridCrs.wkt() + "|" + f.crs.wkt() + "|" + e.str();
+  if (!t || k != key) {
+    t = std::make_unique<Transformer>(Transformer::best(gridCrs, f.crs, false, e));
+    key = std::move(k);
+  }
+  return *t;
+}
+
+// `geographic`: the whole grid of a geographic DEM, whose samples are placed for meshing only
+// (meshWindow then projects them): degrees scaled to about metres, the same scale for every tile.
+GridPlacement placementOf(const GridGeometry& g, const LocalFrame& f, const GridGeometry* geographic) {
   GridPlacement p;
+  if (geographic) {
+    const double lat = geographic->extent().cy() * std::numbers::pi / 180.0;
+    const double kx = kMetresPerDegree * std::cos(lat), ky = kMetresPerDegree;
+    p.e0 = 0.5 * g.dx * kx;
+    p.de = g.dx * kx;
+    p.n0 = 0.5 * g.dy * ky;
+    p.dn = g.dy * ky;
+    p.zScale = f.vunit;
+    p.zOffset = -f.origin[2] * f.vunit;
+    return p;
+  }
   p.e0 = (g.x0 + 0.5 * g.dx - f.origin[0]) * f.unit;
   p.de = g.dx * f.unit;
   p.n0 = (g.y0 + 0.5 * g.dy - f.origin[1]) * f.unit;
@@ -62,7 +110,9 @@ bool anyValid(const std::vector<float>& z) {
 TerrainPiece meshWindow(const ElevationRaster& r, const Window& w, const GridGeometry& full, const LocalFrame& frame, double maxError,
                         double skirtDepth) {
   TerrainPiece out;
-  const GridPlacement pl = placementOf(r.grid, frame);
+  const bool geographic = r.crs.isGeographic();
+  const GridPlacement pl = placementOf(r.grid, frame, geographic ? &full : nullptr);
+  const Transformer* project = geographic ? &sampleProjection(r.crs, full, frame) : nullptr;
   AdaptiveStats stats;
   if (maxError > 0) {
     AdaptiveOptions ao;
@@ -85,8 +135,10 @@ TerrainPiece meshWindow(const ElevationRaster& r, const Window& w, const GridGeo
     gi[v] = i;
     gj[v] = j;
     const long long gc = w.col0 + static_cast<long long>(i) * w.stride, gr = w.row0 + static_cast<long long>(j) * w.stride;
-    m.positions[3 * v] = static_cast<float>((full.x0 + (static_cast<double>(gc) + 0.5) * full.dx - frame.origin[0]) * frame.unit);
-    m.positions[3 * v + 1] = static_cast<float>((full.y0 + (static_cast<double>(gr) + 0.5) * full.dy - frame.origin[1]) * frame.unit);
+    double x = full.x0 + (static_cast<double>(gc) + 0.5) * full.dx, y = full.y0 + (static_cast<double>(gr) + 0.5) * full.dy;
+    if (project) project->transform(&x, &y, nullptr, 1);
+    m.positions[3 * v] = static_cast<float>((x - frame.origin[0]) * frame.unit);
+    m.positions[3 * v + 1] = static_cast<float>((y - frame.origin[1]) * frame.unit);
     m.positions[3 * v + 2] = static_cast<float>((static_cast<double>(r.at(i, j)) - frame.origin[2]) * frame.vunit);
   }
   // boundary edges (used by one triangle) lying on a side of the window

@@ -19,9 +19,18 @@ namespace tg::tiling {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
-// The local frame of the whole area (origin at its centre, rounded to whole CRS units). Throws
-// tg::Error for a sampler without a projected CRS.
+// The local frame of the whole area (origin at its centre, rounded to whole CRS units). A
+// geographic DEM (degrees) is placed as the GLTF output places it: in the UTM zone of its centre
+// (utmCrsFor), every sample projected there (meshWindow). Throws tg::Error for a sampler with no
+// CRS or one neither projected nor geographic.
 LocalFrame areaFrame(const HeightSampler& dem);
+
+// Metres per degree along a meridian, about: sizes of geographic cells only, never positions.
+constexpr double kMetresPerDegree = 111320.0;
+// The side of a cell in metres (a geographic DEM: its north-south side).
+double cellMetres(const HeightSampler& dem, const LocalFrame& frame);
+// An extent of the DEM's grid (CRS `gridCrs`) in the frame's CRS (the UTM zone of a geographic DEM).
+Extent inFrame(const Crs& gridCrs, const Extent& e, const LocalFrame& frame);
 
 // A window of samples: cells (col0 + i * stride, row0 + j * stride), i < nx, j < ny.
 struct Window {

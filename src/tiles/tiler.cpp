@@ -73,7 +73,7 @@ Quadtree planQuadtree(const HeightSampler& dem, const LocalFrame& frame, const T
   q.H = q.full.height;
   const int W = q.W, H = q.H;
   if (W < 2 || H < 2) throw Error("the elevation raster has " + std::to_string(W) + " x " + std::to_string(H) + " cells; tiles need at least 2 x 2");
-  q.cellMetres = std::fabs(q.full.dx) * frame.unit;
+  q.cellMetres = cellMetres(dem, frame);
   const int span = std::max(W, H) - 1;  // sample intervals across the area
   int N = options.tileCells;
   if (N <= 0 && options.tileSize > 0) N = static_cast<int>(std::lround(options.tileSize / q.cellMetres));
@@ -107,7 +107,7 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                        {"drape", {options.drape.maxSize, options.drape.format, options.drape.quality}},
                        {"texture", {options.gltf.textureFormat, options.gltf.jpegQuality, options.gltf.maxTextureSize}},
                        {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
-                       {"version", 3}};
+                       {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 3}};
   return hashBytes(settingsJson.dump());
 }
 
@@ -219,7 +219,7 @@ class Tiler {
     rec.error = std::max(rec.measured + rec.latticeTruth, childError);
     Model tile;
     tile.frame = frame_;
-    tile.frame.extent = sampleGrid(q_.full, w).extent();
+    tile.frame.extent = inFrame(dem_.crs(), sampleGrid(q_.full, w).extent(), frame_);
     tile.meshes.push_back(std::move(piece.terrain));
     if (!piece.skirt.indices.empty()) tile.meshes.push_back(std::move(piece.skirt));
     if (options_.image) {
@@ -289,10 +289,14 @@ class Tiler {
 TilesetReport writeTileset(const HeightSampler& dem, const TilesetOptions& options, const fs::path& folder) {
   const LocalFrame frame = areaFrame(dem);
   const Quadtree q = planQuadtree(dem, frame, options);
-  const EnuFrame enuRoot(frame.crs, frame.origin[0], frame.origin[1], frame.origin[2]);
-  Tiler tiler(dem, options, folder, q, frame, enuRoot);
+  // one georeference: the PROJ operation chosen for the area places the origin, the root and every vertex
+  const EnuFrame enuRoot(frame.crs, frame.origin[0], frame.origin[1], frame.origin[2], frame.extent);
+  TilesetOptions placed = options;
+  placed.gltf.extras["georeference"] = georeferenceJson(enuRoot.operation());
+  Tiler tiler(dem, placed, folder, q, frame, enuRoot);
   fs::create_directories(folder);
   TilesetReport report;
+  report.georef = enuRoot.operation();
   report.levels = q.D + 1;
   report.tileCells = q.N;
   report.leafSizeMetres = q.N * q.cellMetres;

@@ -75,6 +75,7 @@ struct TilesetReport {
   std::vector<double> levelSeconds;  // wall time of each level, root (0) first
   std::filesystem::path tileset;
   std::string warning;         // non-empty: the placement is approximate (e.g. no geoid grid)
+  OperationInfo georef;        // the one PROJ operation placing the tileset (origin, transform, vertices)
 };
 
 // Writes `folder`/tileset.json and `folder`/t/<level>/<x>/<y>.glb (terrain + skirt),
@@ -106,5 +107,17 @@ struct GlbSplitReport {
 // triangle count and the common CRS and origin. All tiles share one local frame (asset.extras
 // origin, as writeGltf) and their border samples, so they join exactly.
 GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& options, const std::filesystem::path& path);
+
+// The georeference of an output for its extras (tileset.json, GLB asset.extras): the PROJ
+// operation's name, its accuracy in metres (null when unknown), "accuracy" as text ("1 m",
+// "unknown", "ballpark") and whether it is ballpark.
+Json georeferenceJson(const OperationInfo& op);
+// The warning for an operation worse than 1 m, ballpark or of unknown accuracy ("" when none),
+// starting with its code "Georeference.InaccurateOperation"; `crs` names the map CRS.
+std::string georeferenceWarning(const OperationInfo& op, const Crs& crs);
+// Its hint.
+inline constexpr const char* kGeoreferenceHint =
+    "install PROJ's transformation grids (projsync, or a package with them) for a better operation, or give the data in a CRS "
+    "closer to WGS 84";
 
 }  // namespace tg

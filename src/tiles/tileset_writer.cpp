@@ -85,6 +85,8 @@ void writeTilesetJson(const std::vector<LevelRecords>& records, const TilesetLay
   tileset["extras"].update({{"crs", frame.crs.epsgCode().value_or(frame.crs.definition())},
                             {"origin", {frame.origin[0], frame.origin[1], frame.origin[2]}},
                             {"origin_lon_lat", {enuRoot.longitude(), enuRoot.latitude()}},
+                            {"origin_ellipsoidal_height", enuRoot.height()},
+                            {"georeference", georeferenceJson(enuRoot.operation())},
                             {"levels", layout.levels},
                             {"tile_cells", layout.tileCells},
                             {"leaf_size_m", layout.leafSizeMetres},

@@ -1,3 +1,4 @@
 # tests for src/export
 tg_test(test_export SOURCES test_gltf.cpp DEPS tg_export)
 tg_test(test_tiles SOURCES test_tiles.cpp DEPS tg_app)
+tg_test(test_georef SOURCES test_georef.cpp DEPS tg_app)
