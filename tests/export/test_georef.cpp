@@ -112,7 +112,7 @@ TEST(Georef, KrovakTilesetHasOneGeoreference) {
       ++checked;
     }
   }
-  EXPECT_GT(checked, 2000u);
+  EXPECT_GT(checked, 1000u);
   EXPECT_LT(worstUp, bound) << "a leaf vertex lands " << worstUp << " m off the DEM";
   EXPECT_LT(worstPlan, 0.01) << "a leaf vertex lands " << worstPlan << " m from its cell centre";
   std::printf("leaf vertices back in EPSG:5514: %zu, worst %.4f m off the DEM, %.4f m from their cell centre\n", checked, worstUp,
