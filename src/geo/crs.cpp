@@ -167,7 +167,10 @@ bool Crs::equivalentTo(const Crs& other) const {
 
 struct Transformer::Impl {
   PjPtr pj;
-  std::string json;  // PROJJSON of the operation before normalisation (clone())
+  // how it was made, for clone() (PROJJSON does not round-trip every operation, e.g. geoid grids)
+  Crs from, to;
+  bool vertical = false, best = false;
+  Extent area;
 };
 
 namespace {
@@ -243,24 +246,24 @@ Transformer Transformer::best(const Crs& from, const Crs& to, bool heightsFromVe
   t.impl_ = std::make_unique<Impl>();
   t.op_ = infoOf(op.get());
   t.heightsApproximate_ = vertical && t.op_.ballpark;
-  if (const char* j = proj_as_projjson(ctx(), op.get(), nullptr)) t.impl_->json = j;
+  t.impl_->from = from;
+  t.impl_->to = to;
+  t.impl_->vertical = heightsFromVerticalCrs;
+  t.impl_->best = true;
+  t.impl_->area = area;
   t.impl_->pj.reset(proj_normalize_for_visualization(ctx(), op.get()));
   if (!t.impl_->pj) throw Error("cannot normalise transformation " + from.name() + " -> " + to.name() + ": " + lastError());
   return t;
 }
 
 Transformer Transformer::clone() const {
-  Transformer t;
-  t.identity_ = identity_;
-  t.heightsApproximate_ = heightsApproximate_;
-  t.op_ = op_;
-  t.impl_ = std::make_unique<Impl>();
-  if (identity_) return t;
-  if (impl_->json.empty()) throw Error("this transformation cannot be copied (PROJ gave no PROJJSON for it)");
-  t.impl_->json = impl_->json;
-  PjPtr raw(proj_create(ctx(), impl_->json.c_str()));
-  if (raw) t.impl_->pj.reset(proj_normalize_for_visualization(ctx(), raw.get()));
-  if (!t.impl_->pj) throw Error("cannot recreate the transformation '" + op_.name + "': " + lastError());
+  // the same inputs give the same operation (PROJ's choice is deterministic)
+  if (identity_ || !impl_->best) {
+    Transformer t(impl_->from, impl_->to, impl_->vertical);
+    return t;
+  }
+  Transformer t = best(impl_->from, impl_->to, impl_->vertical, impl_->area);
+  if (t.op_.name != op_.name) throw Error("PROJ chose another operation for the same transformation: '" + t.op_.name + "', not '" + op_.name + "'");
   return t;
 }
 
@@ -281,6 +284,9 @@ bool Transformer::inverse(double* x, double* y, double* z, std::size_t n) const 
 Transformer::Transformer(const Crs& from, const Crs& to) : Transformer(from, to, false) {}
 
 Transformer::Transformer(const Crs& from, const Crs& to, bool heightsFromVerticalCrs) : impl_(std::make_unique<Impl>()) {
+  impl_->from = from;
+  impl_->to = to;
+  impl_->vertical = heightsFromVerticalCrs;
   if (from.empty() || to.empty()) throw Error("cannot transform coordinates: a CRS is unknown",
                                              "declare \"crs\" on the source or the acquisition");
   const bool vertical = heightsFromVerticalCrs && !from.impl()->compoundWkt.empty();
