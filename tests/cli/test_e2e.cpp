@@ -185,6 +185,14 @@ TEST(EndToEnd, GeographicDemIsProjectedAndRoundTrips) {
   expectValid(dir / "k.gltf");
   const Gltf g = tg::test::readGltf(dir / "k.gltf");
   EXPECT_EQ(g.json["asset"]["extras"]["crs"], "EPSG:32647");
+  // one georeference, recorded: UTM -> WGS 84 is a conversion, and origin_lon_lat is the origin's
+  const auto& geo = g.json["asset"]["extras"]["georeference"];
+  EXPECT_NE(geo["operation"].get<std::string>().find("UTM zone 47N"), std::string::npos) << geo.dump();
+  EXPECT_EQ(geo["accuracy"], "0 m") << geo.dump();
+  const auto& o = g.json["asset"]["extras"]["origin"];
+  const auto ll0 = Transformer(Crs::fromUser("EPSG:32647"), Crs::fromUser("EPSG:4326")).transform(o[0].get<double>(), o[1].get<double>());
+  EXPECT_NEAR(geo["origin_lon_lat"][0].get<double>(), ll0[0], 1e-8);
+  EXPECT_NEAR(geo["origin_lon_lat"][1].get<double>(), ll0[1], 1e-8);
   const RefRaster ref = readReference(dem);
   const Transformer back(Crs::fromUser("EPSG:32647"), Crs::fromUser("EPSG:4326"));
   const auto verts = mapVertices(g);
