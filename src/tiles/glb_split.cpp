@@ -1,6 +1,7 @@
 // GLB splits: the area cut into cols x rows GLB files with an index (tiles/tiles.hpp writeGlbSplit;
 // the paper's Table 1 "Full zone split into 16 tiles").
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <map>
 #include <mutex>
@@ -76,7 +77,6 @@ class NoDataChunks {
 Mesh meshInChunks(const HeightSampler& dem, const Window& w, const LocalFrame& frame, double maxError, const NoDataChunks& noData,
                   double& error) {
   const GridGeometry& full = dem.grid();
-  const int W = full.width;
   Mesh merged;
   merged.name = "terrain";
   merged.role = MeshRole::Terrain;
@@ -89,9 +89,9 @@ Mesh meshInChunks(const HeightSampler& dem, const Window& w, const LocalFrame& f
     const Mesh& m = piece.terrain;
     std::vector<std::uint32_t> remap(m.vertexCount());
     for (std::size_t v = 0; v < m.vertexCount(); ++v) {
-      const double col = (m.positions[3 * v] / frame.unit + frame.origin[0] - full.x0) / full.dx - 0.5;
-      const double row = (m.positions[3 * v + 1] / frame.unit + frame.origin[1] - full.y0) / full.dy - 0.5;
-      const std::uint64_t key = std::uint64_t(std::llround(row)) * std::uint64_t(W) + std::uint64_t(std::llround(col));
+      // shared border samples have bitwise-identical positions (meshWindow), also when projected
+      const std::uint64_t key = (std::uint64_t(std::bit_cast<std::uint32_t>(m.positions[3 * v])) << 32) |
+                                std::bit_cast<std::uint32_t>(m.positions[3 * v + 1]);
       auto [it, added] = byCell.emplace(key, static_cast<std::uint32_t>(merged.vertexCount()));
       if (added)
         for (int d = 0; d < 3; ++d) merged.positions.push_back(m.positions[3 * v + std::size_t(d)]);
@@ -125,7 +125,7 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     return static_cast<long long>(ty) * options.cols + tx;
   };
   OverlayParts overlay;
-  const double tileMetres = std::fabs(full.dx) * frame.unit * std::min(double(W - 1) / options.cols, double(H - 1) / options.rows);
+  const double tileMetres = cellMetres(dem, frame) * std::min(double(W - 1) / options.cols, double(H - 1) / options.rows);
   if (options.overlay) overlay = distribute(*options.overlay, leafKey, tileMetres);
 
   const std::size_t n = std::size_t(options.cols) * std::size_t(options.rows);
@@ -155,7 +155,7 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     Entry& e = entries[k];
     e.file = dir / (stem + "_" + std::to_string(tx) + "_" + std::to_string(ty) + ext);
     const GridGeometry g = sampleGrid(full, w);
-    e.extent = Extent{g.cellX(0), g.cellY(w.ny - 1), g.cellX(w.nx - 1), g.cellY(0)};
+    e.extent = inFrame(dem.crs(), Extent{g.cellX(0), g.cellY(w.ny - 1), g.cellX(w.nx - 1), g.cellY(0)}, frame);
     Model tile;
     tile.frame = frame;
     tile.frame.extent = e.extent;

@@ -2,3 +2,4 @@
 tg_test(test_export SOURCES test_gltf.cpp DEPS tg_export)
 tg_test(test_tiles SOURCES test_tiles.cpp DEPS tg_app)
 tg_test(test_tile_cracks SOURCES test_tile_cracks.cpp DEPS tg_app)
+tg_test(test_georef SOURCES test_georef.cpp DEPS tg_app)
