@@ -84,7 +84,13 @@ bool isPattern(const std::filesystem::path& p) { return p.filename().string().fi
 void requireFile(const SourceDecl& s) {
   std::error_code ec;
   if (s.path.empty()) sourceFail(s, "no path given", "set \"path\" to a local file");
-  if (std::filesystem::exists(s.path, ec)) return;
+  if (const auto st = std::filesystem::status(s.path, ec); std::filesystem::exists(st)) {
+    // a FIFO or a device would block the reader (or never end): only files and folders are read
+    if (std::filesystem::is_fifo(st) || std::filesystem::is_socket(st) || std::filesystem::is_character_file(st) ||
+        std::filesystem::is_block_file(st))
+      sourceFail(s, "'" + s.path.string() + "' is a FIFO, socket or device, not a file", "point the source at a regular file or folder");
+    return;
+  }
   const auto dir = s.path.parent_path().empty() ? std::filesystem::path(".") : s.path.parent_path();
   std::string hint = "check the path (relative paths are resolved against the description's folder)";
   if (std::filesystem::is_directory(dir, ec)) {

@@ -547,9 +547,25 @@ Scene parseScene(const std::string& text, const std::filesystem::path& file, Dia
 }
 
 Scene loadScene(const std::filesystem::path& file, Diagnostics& diags, const VariableMap& overrides) {
-  std::ifstream in(file, std::ios::binary);
   std::error_code ec;
-  if (!in || std::filesystem::is_directory(file, ec)) {
+  const auto st = std::filesystem::status(file, ec);
+  // Opening a FIFO blocks until a writer comes, a device may never end: only regular files, of
+  // at most kMaxDescriptionBytes.
+  constexpr std::uintmax_t kMaxDescriptionBytes = 64u << 20;
+  if (std::filesystem::exists(st) && (!std::filesystem::is_regular_file(st) || std::filesystem::file_size(file, ec) > kMaxDescriptionBytes)) {
+    Diagnostic d;
+    d.file = file.string();
+    d.message = std::filesystem::is_regular_file(st) ? "the description file is larger than 64 MiB"
+                : std::filesystem::is_directory(st) ? "the description is a folder, not a file"
+                                                    : "the description is a FIFO, socket or device, not a regular file";
+    d.hint = "give the path of a JSON description (see docs/language.md)";
+    diags.add(d);
+    Scene s;
+    s.file = file;
+    return s;
+  }
+  std::ifstream in(file, std::ios::binary);
+  if (!in) {
     Diagnostic d;
     d.file = file.string();
     d.message = std::filesystem::exists(file, ec) ? "cannot read the description file" : "description file not found";

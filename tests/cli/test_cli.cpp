@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+
+#include <sys/stat.h>
 #include <iterator>
 
 #include "support/support.hpp"
@@ -103,4 +105,21 @@ TEST(Cli, VersionAndUsageErrorsExitTwo) {
   EXPECT_NE(out.find("--no-such-flag"), std::string::npos) << out;
   EXPECT_EQ(run({exe(), "build", "x.json", "--threads", "abc"}, &out), 2) << out;
   EXPECT_EQ(run({exe(), "frobnicate"}, &out), 2) << out;
+}
+
+// Issue 11, item 8: a FIFO as a source is refused by `check` with the source's pointer, not
+// read (GDAL would block on it). `timeout` ends the check if it hangs.
+TEST(Cli, FifoSourceIsRefusedWithoutBlocking) {
+  const fs::path dir = tg::test::scratchDir("cli_fifo");
+  const fs::path fifo = dir / "dem.tif";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const auto desc = write(dir, "fifo.json", R"({
+    "Sources": [ { "id": "S", "type": "localAccess", "path": "dem.tif", "format": "GTiff", "crs": "EPSG:3946" } ],
+    "Populate": [ { "source": "S", "id": "H" } ],
+    "Outputs": [ { "format": "GLTF", "data": ["H"], "file": "t.glb" } ]
+  })");
+  std::string out;
+  EXPECT_EQ(run({"timeout", "60", exe(), "check", desc.string()}, &out), 1) << out;
+  EXPECT_NE(out.find("is a FIFO, socket or device"), std::string::npos) << out;
+  EXPECT_NE(out.find("/Sources/0"), std::string::npos) << out;
 }

@@ -2,6 +2,13 @@
 // (tests/scene/invalid/*.json against their *.expected diagnostics) and the JSON Schema.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <thread>
+
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
@@ -481,4 +488,36 @@ TEST(Variables, UnusedCommandLineVariableIsWarned) {
   ASSERT_EQ(d.items().size(), 1u) << d.format();
   EXPECT_EQ(d.items()[0].severity, Severity::Warning);
   EXPECT_NE(d.items()[0].message.find("'zoen'"), std::string::npos) << d.format();
+}
+
+namespace {
+
+// Opens `fifo` for writing after a while and closes it, so a reader that blocked on it returns
+// (the test then fails on the message instead of hanging).
+struct FifoUnblocker {
+  explicit FifoUnblocker(fs::path fifo)
+      : t([f = std::move(fifo)] {
+          std::this_thread::sleep_for(std::chrono::seconds(3));
+          const int fd = ::open(f.c_str(), O_WRONLY | O_NONBLOCK);
+          if (fd >= 0) ::close(fd);
+        }) {}
+  ~FifoUnblocker() { t.join(); }
+  std::thread t;
+};
+
+}  // namespace
+
+// Issue 11, item 8: a FIFO as the description is an error, not a hang (a FIFO source:
+// Cli.FifoSourceIsRefusedWithoutBlocking).
+TEST(Validate, FifoDescriptionIsRefusedWithoutBlocking) {
+  const fs::path dir = test::scratchDir("fifo");
+  const fs::path desc = dir / "desc.json";
+  ASSERT_EQ(::mkfifo(desc.c_str(), 0600), 0);
+  {
+    FifoUnblocker unblock(desc);
+    Diagnostics d;
+    loadScene(desc, d);
+    ASSERT_TRUE(d.hasErrors());
+    EXPECT_NE(d.format().find("FIFO"), std::string::npos) << d.format();
+  }
 }
