@@ -809,3 +809,36 @@ TEST(Tiles, CompoundCrsHeightsGoThroughTheGeoid) {
   EXPECT_NEAR(std::hypot(d[0], d[1], d[2]), up, 0.01);
   for (int k = 0; k < 12; ++k) EXPECT_NEAR(ma[std::size_t(k)].get<double>(), mb[std::size_t(k)].get<double>(), 1e-6);
 }
+
+// The same on Delft (../shared/data/delft): a 0.5 m ground DEM made from AHN3 LiDAR, roofs from
+// the LiDAR, 0.1 m adaptive terrain in the GLB and 0.5 m leaves (the tiles' own terrain, not
+// the GLB's).
+TEST(Tiles, DelftBuildingsAreGroundedInEveryTile) {
+  TG_REQUIRE_SHARED(las, "delft/ahn3_cropped_1.las");
+  TG_REQUIRE_SHARED(geojson, "delft/buildings_bgt_pand.geojson");
+  const fs::path dir = tg::test::scratchDir("tiles_grounded_delft");
+  const fs::path file = dir / "delft.json";
+  std::ofstream(file) << R"({
+  "Sources": [
+    { "id": "Lidar", "type": "localAccess", "path": ")" << (las.parent_path() / "ahn3_cropped_*.las").string() << R"(", "format": "LAS", "crs": "EPSG:28992" },
+    { "id": "Bld", "type": "localAccess", "path": ")" << geojson.string() << R"(", "format": "GeoJSON", "crs": "EPSG:28992" }
+  ],
+  "Populate": [ { "source": "Lidar", "id": "P", "bbox": [84810, 447415, 85070, 447640], "crs": "EPSG:28992" },
+                { "source": "Bld", "id": "B", "bbox": [84810, 447415, 85070, 447640], "crs": "EPSG:28992" } ],
+  "Build": [
+    { "operation": "PointCloudToDEM", "input": "P", "id": "G", "args": { "resolution": 0.5, "classes": [2, 9], "method": "mean", "fill": 20 } },
+    { "operation": "HeightMapToMesh", "input": "G", "id": "T", "args": { "mode": "adaptive", "max_error": 0.1 } },
+    { "operation": "addBuildingsToMesh", "input": "T", "id": "TB",
+      "args": { "features": "B", "pointcloud": "P", "height_source": "pointcloud", "percentile": 90 } }
+  ],
+  "Outputs": [ { "format": "3DTILES", "data": ["TB"], "file": "tiles/tileset.json", "constraints": { "tile_size": 64 } } ]
+})";
+  build(file, dir / "out");
+  const Grounding g = groundingOf(dir / "out/tiles");
+  std::cout << "delft: " << g.buildings << " building copies in " << g.tiles << " tiles of " << g.levels.size() << " levels, "
+            << g.baseVertices << " base vertices, " << g.offTerrain << " off their tile's terrain, worst base " << g.worst
+            << " m above\n";
+  EXPECT_GT(g.buildings, 100u);
+  EXPECT_GE(g.levels.size(), 2u);
+  EXPECT_EQ(g.above, 0u) << "a building base floats above the terrain of a tile that draws it (by " << g.worst << " m)";
+}
