@@ -201,6 +201,8 @@ bool readCache(const std::filesystem::path& dir, const std::string& key, HttpRes
   const auto j = nlohmann::json::parse(meta, nullptr, false);
   if (!j.is_object() || !j.contains("bytes") || !j["bytes"].is_number_unsigned() || j["bytes"].get<std::uint64_t>() != body.size())
     return false;
+  // the body's hash, checked on every reuse: a corrupt entry of the right size is fetched again
+  if (!j.contains("sha256") || !j["sha256"].is_string() || j["sha256"].get<std::string>() != sha256Hex(body)) return false;
   out.status = 200;
   out.contentType = j.value("content_type", std::string());
   out.body = std::move(body);
@@ -213,6 +215,7 @@ void writeCache(const std::filesystem::path& dir, const std::string& key, const 
                          {"method", req.body.empty() ? "GET" : "POST"},
                          {"content_type", r.contentType},
                          {"bytes", static_cast<std::uint64_t>(r.body.size())},
+                         {"sha256", sha256Hex(r.body)},
                          {"fetched", std::chrono::duration_cast<std::chrono::seconds>(std::chrono::system_clock::now().time_since_epoch()).count()}};
   if (!req.body.empty()) meta["body"] = req.body.size() > 4000 ? req.body.substr(0, 4000) + "..." : req.body;
   {
@@ -253,7 +256,10 @@ std::string withParam(std::string url, const std::string& key, const std::string
 }
 
 std::string cacheKey(const HttpRequest& request) {
-  const std::string text = std::string(request.body.empty() ? "GET\n" : "POST\n") + request.url + "\n" + request.body;
+  return sha256Hex(std::string(request.body.empty() ? "GET\n" : "POST\n") + request.url + "\n" + request.body);
+}
+
+std::string sha256Hex(const std::string& text) {
   unsigned char digest[EVP_MAX_MD_SIZE];
   unsigned int n = 0;
   EVP_Digest(text.data(), text.size(), digest, &n, EVP_sha256(), nullptr);

@@ -7,7 +7,8 @@
 // than its Content-Length. Not retried: HTTP 4xx, and anything the caller's `validate` rejects
 // (an OGC exception report, a malformed payload). Nothing is cached unless `validate` accepted
 // it; a cache entry is written to a temporary file and renamed into place (core/atomic_file),
-// so an interrupted download never looks complete.
+// so an interrupted download never looks complete, and it records its body's SHA-256, checked on
+// every reuse (a corrupt entry is fetched again, or is an error offline).
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -54,6 +55,8 @@ HttpResponse fetch(const HttpRequest& request, const FetchPolicy& policy, const 
 
 // Hex SHA-256 of "GET\n" or "POST\n" + url + "\n" + body: the cache file name.
 std::string cacheKey(const HttpRequest& request);
+// Hex SHA-256 of `text` (a cache entry's .meta records its body's, checked on every reuse).
+std::string sha256Hex(const std::string& text);
 // Percent-encoding of a query value (RFC 3986 unreserved characters kept).
 std::string urlEncode(const std::string& value);
 // `url` with "key=value" appended (with '?' or '&'); the value is percent-encoded.

@@ -594,6 +594,22 @@ TEST(OwsCache, SecondAcquisitionSendsNoRequestAndOfflineReadsTheCache) {
   // A changed request (another resolution) is another cache entry.
   const AcquisitionDecl b = acquisition("Wms", "Ortho", {{"resolution", 4}}, kBox, "EPSG:3946");
   EXPECT_THROW(acquire(b, src, off), Error);
+  // A corrupt entry of the recorded size (a byte changed) is not used: offline it is an error,
+  // online it is fetched again (issue 11, item 12: heights down to 0 came from such an entry).
+  for (const auto& e : fs::directory_iterator(f.opts.cacheDir))
+    if (e.path().extension() == ".body") {
+      std::fstream io(e.path(), std::ios::in | std::ios::out | std::ios::binary);
+      io.seekp(std::streamoff(fs::file_size(e.path()) / 2));
+      io.put('\x5a');
+      io.seekp(std::streamoff(fs::file_size(e.path()) / 2 + 1));
+      io.put('\x00');
+    }
+  EXPECT_THROW(acquire(a, src, off), Error);
+  const auto refetched = as<Image>(acquire(a, src, f.opts));
+  EXPECT_GT(lineCount(g->requestLog), n1) << "the corrupt entries were fetched again";
+  ASSERT_TRUE(refetched);
+  EXPECT_EQ(refetched->pixels, first->pixels);
+  EXPECT_NO_THROW(acquire(a, src, off)) << "the cache was repaired";
   // A corrupt entry (body shorter than recorded) is not used.
   for (const auto& e : fs::directory_iterator(f.opts.cacheDir))
     if (e.path().extension() == ".body") fs::resize_file(e.path(), 10);
