@@ -1,7 +1,7 @@
 #pragma once
 // The tileset writer: tileset.json from the records of a finished quadtree of tiles (the tiler,
 // tiler.cpp, builds them). Internal to src/tiles; OGC 3D Tiles 1.1: asset.version "1.1",
-// geometricError, root.transform, boundingVolume.box, refine, content / contents, children.
+// geometricError, root.transform, boundingVolume.box, refine, content (one per tile), children.
 #include <filesystem>
 #include <map>
 #include <utility>
