@@ -28,6 +28,8 @@ void ensureCurl() {
 
 struct Attempt {
   HttpResponse response;
+  std::string url;       // the URL this attempt ended at (after same-host redirects)
+  std::string redirect;  // where a 3xx answer points (absolute), empty otherwise
   bool ok = false;
   bool transient = false;
   std::string problem;  // what went wrong
@@ -69,9 +71,11 @@ std::string snippet(const std::string& body) {
   return out;
 }
 
-Attempt attempt(const HttpRequest& req, const FetchPolicy& policy) {
+// One transfer, redirects not followed (attempt() follows those that stay on the same host).
+Attempt attemptOnce(const HttpRequest& req, const FetchPolicy& policy) {
   ensureCurl();
   Attempt a;
+  a.url = req.url;
   CURL* curl = curl_easy_init();
   if (!curl) {
     a.problem = "libcurl could not start a transfer";
@@ -83,8 +87,7 @@ Attempt attempt(const HttpRequest& req, const FetchPolicy& policy) {
   const long timeoutMs = static_cast<long>(std::lround(std::max(0.001, policy.timeoutSeconds) * 1000.0));
   curl_easy_setopt(curl, CURLOPT_URL, req.url.c_str());
   curl_easy_setopt(curl, CURLOPT_NOSIGNAL, 1L);
-  curl_easy_setopt(curl, CURLOPT_FOLLOWLOCATION, 1L);
-  curl_easy_setopt(curl, CURLOPT_MAXREDIRS, 5L);
+  curl_easy_setopt(curl, CURLOPT_FOLLOWLOCATION, 0L);
   curl_easy_setopt(curl, CURLOPT_PROTOCOLS_STR, "http,https");
   curl_easy_setopt(curl, CURLOPT_REDIR_PROTOCOLS_STR, "http,https");
   curl_easy_setopt(curl, CURLOPT_USERAGENT, "theatergen");
@@ -114,6 +117,9 @@ Attempt attempt(const HttpRequest& req, const FetchPolicy& policy) {
     a.response.contentType = ct;
     for (char& c : a.response.contentType) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
   }
+  char* location = nullptr;
+  if (status >= 300 && status < 400 && curl_easy_getinfo(curl, CURLINFO_REDIRECT_URL, &location) == CURLE_OK && location)
+    a.redirect = location;
   curl_slist_free_all(headers);
   curl_easy_cleanup(curl);
 
@@ -165,6 +171,7 @@ Attempt attempt(const HttpRequest& req, const FetchPolicy& policy) {
     a.hint = "the server failed; try again later or ask its administrator";
     return a;
   }
+  if (!a.redirect.empty()) return a;  // attempt() decides
   if (status >= 400 || status < 200 || status >= 300) {
     a.problem = "HTTP " + std::to_string(status) + " from the server: " + snippet(a.response.body);
     a.hint = status == 404 ? "check the url (path of the service)" : "check the url and the acquisition's args";
@@ -172,6 +179,57 @@ Attempt attempt(const HttpRequest& req, const FetchPolicy& policy) {
   }
   a.ok = true;
   return a;
+}
+
+// scheme://host:port of an absolute URL (lower-case), empty when it cannot be parsed.
+std::string originOf(const std::string& url) {
+  CURLU* u = curl_url();
+  if (!u) return {};
+  std::string out;
+  if (curl_url_set(u, CURLUPART_URL, url.c_str(), 0) == CURLUE_OK) {
+    char *scheme = nullptr, *host = nullptr, *port = nullptr;
+    if (curl_url_get(u, CURLUPART_SCHEME, &scheme, 0) == CURLUE_OK && curl_url_get(u, CURLUPART_HOST, &host, 0) == CURLUE_OK &&
+        curl_url_get(u, CURLUPART_PORT, &port, CURLU_DEFAULT_PORT) == CURLUE_OK)
+      out = std::string(scheme) + "://" + host + ":" + port;
+    curl_free(scheme);
+    curl_free(host);
+    curl_free(port);
+  }
+  curl_url_cleanup(u);
+  for (char& c : out) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return out;
+}
+
+// A transfer following at most 5 redirects on the server's own host (scheme, host and port);
+// a redirect to another host is refused unless the policy allows it.
+Attempt attempt(const HttpRequest& request, const FetchPolicy& policy) {
+  HttpRequest req = request;
+  for (int hop = 0;; ++hop) {
+    Attempt a = attemptOnce(req, policy);
+    if (a.redirect.empty()) return a;
+    if (hop == 5) {
+      a.problem = "more than 5 redirects (the last to " + a.redirect + ")";
+      a.hint = "point the source at the final address";
+      return a;
+    }
+    if (!policy.crossHostRedirects && originOf(a.redirect) != originOf(req.url)) {
+      a.problem = "the server redirects to another host (" + a.redirect + "), which is refused";
+      a.hint = "point the source's url at that host directly if it is trusted";
+      return a;
+    }
+    if (a.response.status != 307 && a.response.status != 308) req.body.clear();  // 301/302/303: GET, as browsers do
+    req.url = a.redirect;
+  }
+}
+
+// Why `url` cannot be sent as given ("" = fine): a fragment ('#', which is never sent and
+// silently drops what follows), a control character or a space.
+std::string urlProblem(const std::string& url) {
+  if (url.find('#') != std::string::npos)
+    return "the URL has a '#': a fragment is never sent to the server, so everything after it would be dropped";
+  for (char c : url)
+    if (static_cast<unsigned char>(c) <= 0x20 || c == 0x7f) return "the URL has a space or a control character";
+  return "";
 }
 
 [[noreturn]] void failFetch(const FetchContext& ctx, const HttpRequest& req, const std::string& message, const std::string& hint) {
@@ -273,6 +331,8 @@ std::string sha256Hex(const std::string& text) {
 }
 
 HttpResponse fetch(const HttpRequest& request, const FetchPolicy& policy, const FetchContext& context, const Validator& validate) {
+  if (const std::string why = urlProblem(request.url); !why.empty())
+    failFetch(context, request, why, "percent-encode it ('#' is %23, a space %20) in the source's url or args");
   const std::string key = cacheKey(request);
   if (!policy.cacheDir.empty()) {
     HttpResponse cached;
@@ -299,9 +359,11 @@ HttpResponse fetch(const HttpRequest& request, const FetchPolicy& policy, const 
     last = attempt(request, policy);
     if (last.ok || !last.transient) break;
   }
-  if (!last.ok)
-    failFetch(context, request,
-              last.problem + (attempts > 1 ? " (" + std::to_string(attempts) + " attempts)" : ""), last.hint);
+  if (!last.ok) {
+    HttpRequest final = request;  // errors name the URL the transfer ended at
+    if (!last.url.empty()) final.url = last.url;
+    failFetch(context, final, last.problem + (attempts > 1 ? " (" + std::to_string(attempts) + " attempts)" : ""), last.hint);
+  }
   if (validate) validate(last.response);
   if (!policy.cacheDir.empty()) {
     try {

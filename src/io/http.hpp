@@ -3,6 +3,8 @@
 // exponential backoff for transient failures, a Content-Length check, and a download cache
 // keyed by the request (SHA-256 of method + URL + body).
 //
+// Redirects are followed (at most 5) only on the same scheme, host and port; a URL with a '#'
+// fragment, a space or a control character is refused before anything is sent.
 // Transient (retried): connection refused/reset, DNS failure, timeout, HTTP 5xx, a body shorter
 // than its Content-Length. Not retried: HTTP 4xx, and anything the caller's `validate` rejects
 // (an OGC exception report, a malformed payload). Nothing is cached unless `validate` accepted
@@ -36,6 +38,7 @@ struct FetchPolicy {
   std::filesystem::path cacheDir;  // empty = no cache
   bool offline = false;         // never contact a server: cache or error
   std::uint64_t maxBytes = 2ull << 30;  // larger responses are refused (bytes)
+  bool crossHostRedirects = false;  // follow a redirect to another scheme, host or port (else refused)
 };
 
 // Who is asking, for messages: "acquisition 'Ortho' of source 'Wms' (http://...)".

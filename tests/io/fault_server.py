@@ -82,6 +82,14 @@ class Handler(BaseHTTPRequestHandler):
             self.send(200, "text/xml", b'<?xml version="1.0"?><ows:ExceptionReport xmlns:ows="http://www.opengis.net/ows/1.1" version="1.0.0">'
                       b'<ows:Exception exceptionCode="InvalidParameterValue" locator="typename"><ows:ExceptionText>Feature type nosuch not found</ows:ExceptionText></ows:Exception>'
                       b"</ows:ExceptionReport>")
+        elif kind in ("redirect", "offsite"):
+            # to /ok on this server, or to the same server named "localhost" (another host)
+            host = "" if kind == "redirect" else "http://localhost:%d" % self.server.server_address[1]
+            self.send_response(302)
+            self.send_header("Location", host + "/ok?" + u.query)
+            self.send_header("Content-Length", "0")
+            self.send_header("Connection", "close")
+            self.end_headers()
         elif kind == "malformed":
             self.send(200, "text/xml", b"<?xml version='1.0'?><ServiceExceptionReport><ServiceException>broken <<<")
         elif kind == "badimage":

@@ -520,6 +520,24 @@ TEST(OwsFaults, EachFaultIsANamedErrorAndNothingIsCached) {
   }
 }
 
+// Issue 11, item 13: a redirect on the same host is followed; one to another host is refused
+// and the error names where it pointed; a URL with a fragment is refused before any request.
+TEST(OwsFaults, RedirectsStayOnTheHostAndFragmentsAreRefused) {
+  REQUIRE_SERVERS();
+  Fresh f("redirect");
+  const Json args = {{"retry_delay", 0.01}, {"width", 8}, {"height", 8}};
+  const auto wms = [&](const std::string& url) { return remote("Wms", url, "WMS", {{"layers", "ortho"}}); };
+  const auto a = acquisition("W", "Ortho", args, kBox, "EPSG:3946");
+  EXPECT_TRUE(as<Image>(acquire(a, wms(g->faultUrl + "/redirect"), f.opts))) << "a same-host redirect is followed";
+  const std::size_t before = lineCount(g->faultLog);
+  const std::string msg = errorOf([&] { acquire(a, wms(g->faultUrl + "/offsite"), f.opts); });
+  EXPECT_NE(msg.find("redirects to another host (http://localhost:"), std::string::npos) << msg;
+  EXPECT_EQ(lineCount(g->faultLog) - before, 1u) << "the other host was not asked";
+  const std::string frag = errorOf([&] { acquire(a, wms(g->faultUrl + "/ok#x"), f.opts); });
+  EXPECT_NE(frag.find("fragment"), std::string::npos) << frag;
+  EXPECT_EQ(lineCount(g->faultLog) - before, 1u) << "nothing sent for a URL with a fragment";
+}
+
 TEST(OwsFaults, ServerDownIsRetriedThenNamed) {
   REQUIRE_SERVERS();
   Fresh f("down");
