@@ -267,10 +267,12 @@ Transformer Transformer::clone() const {
   return t;
 }
 
-bool Transformer::inverse(double* x, double* y, double* z, std::size_t n) const {
-  if (identity_ || n == 0) return true;
+namespace {
+
+// Transforms n points in place in `direction`; points PROJ cannot transform become NaN (false).
+bool transformPoints(PJ* pj, PJ_DIRECTION direction, double* x, double* y, double* z, std::size_t n) {
   const std::size_t stride = sizeof(double);
-  proj_trans_generic(impl_->pj.get(), PJ_INV, x, stride, n, y, stride, n, z, z ? stride : 0, z ? n : 0, nullptr, 0, 0);
+  proj_trans_generic(pj, direction, x, stride, n, y, stride, n, z, z ? stride : 0, z ? n : 0, nullptr, 0, 0);
   bool ok = true;
   for (std::size_t i = 0; i < n; ++i) {
     if (!std::isfinite(x[i]) || !std::isfinite(y[i]) || x[i] == HUGE_VAL) {
@@ -279,6 +281,12 @@ bool Transformer::inverse(double* x, double* y, double* z, std::size_t n) const 
     }
   }
   return ok;
+}
+
+}  // namespace
+
+bool Transformer::inverse(double* x, double* y, double* z, std::size_t n) const {
+  return identity_ || n == 0 || transformPoints(impl_->pj.get(), PJ_INV, x, y, z, n);
 }
 
 Transformer::Transformer(const Crs& from, const Crs& to) : Transformer(from, to, false) {}
@@ -308,17 +316,7 @@ Transformer::Transformer(Transformer&&) noexcept = default;
 Transformer& Transformer::operator=(Transformer&&) noexcept = default;
 
 bool Transformer::transform(double* x, double* y, double* z, std::size_t n) const {
-  if (identity_ || n == 0) return true;
-  const std::size_t stride = sizeof(double);
-  proj_trans_generic(impl_->pj.get(), PJ_FWD, x, stride, n, y, stride, n, z, z ? stride : 0, z ? n : 0, nullptr, 0, 0);
-  bool ok = true;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (!std::isfinite(x[i]) || !std::isfinite(y[i]) || x[i] == HUGE_VAL) {
-      x[i] = y[i] = std::numeric_limits<double>::quiet_NaN();
-      ok = false;
-    }
-  }
-  return ok;
+  return identity_ || n == 0 || transformPoints(impl_->pj.get(), PJ_FWD, x, y, z, n);
 }
 
 std::array<double, 3> Transformer::transform(double x, double y, double z) const {

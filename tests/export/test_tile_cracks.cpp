@@ -39,13 +39,7 @@ struct Leaf {
   std::vector<std::uint32_t> indices;      // terrain triangles
 };
 
-std::array<double, 3> applyTransform(const Json& m, const std::array<double, 3>& p) {
-  std::array<double, 3> e{};
-  for (int r = 0; r < 3; ++r)
-    e[std::size_t(r)] = m[std::size_t(r)].get<double>() * p[0] + m[std::size_t(4 + r)].get<double>() * p[1] +
-                        m[std::size_t(8 + r)].get<double>() * p[2] + m[std::size_t(12 + r)].get<double>();
-  return e;
-}
+using tg::test::applyTransform;
 
 // Every tile's terrain content, in map coordinates of `crs`.
 std::vector<Leaf> readLeaves(const fs::path& tilesetFile, const std::string& crs) {

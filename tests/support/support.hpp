@@ -59,6 +59,14 @@ Gltf readGltf(const std::filesystem::path& file);  // ADD_FAILURE on malformed f
 
 namespace tg::test {
 
+// `p` through a 3D Tiles `transform` (16 numbers, column-major), e.g. root frame -> ECEF.
+inline std::array<double, 3> applyTransform(const nlohmann::json& m, const std::array<double, 3>& p) {
+  std::array<double, 3> e{};
+  for (std::size_t r = 0; r < 3; ++r)
+    e[r] = m[r].get<double>() * p[0] + m[4 + r].get<double>() * p[1] + m[8 + r].get<double>() * p[2] + m[12 + r].get<double>();
+  return e;
+}
+
 // A triangle mesh read back from a glTF, in (east, north, up): glTF's y-up undone.
 struct EnuMesh {
   std::vector<std::array<double, 3>> v;
