@@ -5,12 +5,13 @@
 // one JSON report on stdout.
 //
 //   node tools/cesium-check.mjs TARGET [--screenshot out.png] [--timeout 90000] [--width 640]
-//        [--height 480] [--chromium /usr/bin/chromium] [--theatergen PATH] [--click X,Y]
+//        [--height 480] [--chromium /usr/bin/chromium] [--theatergen PATH] [--click X,Y] [--range F]
 //        [--backdrop on|off]
 //
 // TARGET: the page URL (http://127.0.0.1:PORT/), or a folder / tileset.json / .glb, in which case
 // this script starts `theatergen view TARGET --port 0` itself (--theatergen, $THEATERGEN, else
 // build/release/src/cli/theatergen of this source tree) and stops it at the end.
+// --range F moves the camera along its view to F times its distance (0.1 close, 4 far) once loaded.
 // --click "X,Y[;X,Y...]" clicks these pixels once loaded, in order, until one picks a feature, and
 // reports its properties (picked) and where (pickedAt). --click-world "X,Y,Z[;...]" does the same
 // at the pixels where these ECEF points (metres, EPSG:4978) are drawn, tried before --click.
@@ -39,7 +40,7 @@ import { fileURLToPath } from "node:url";
 const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
 const opt = { timeout: 90000, width: 640, height: 480, chromium: "/usr/bin/chromium", screenshot: "", theatergen: "", click: "", "click-world": "",
-              backdrop: "on" };
+              backdrop: "on", range: 1 };
 let target = "";
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
@@ -168,6 +169,21 @@ try {
     report.timedOut = true;
   }
   await page.waitForTimeout(500);  // a few more frames after the last tile
+  if (opt.range !== 1) {
+    // --range F: the camera moved along its view to F times its distance from the point it looks at
+    await page.evaluate(f => {
+      const v = window.theatergenViewer, c = v.camera, s = v.scene;
+      const centre = new Cesium.Cartesian2(s.canvas.clientWidth / 2, s.canvas.clientHeight / 2);
+      const target = s.pickPosition(centre) || s.globe.pick(c.getPickRay(centre), s);
+      if (target) c.moveForward((1 - f) * Cesium.Cartesian3.distance(c.positionWC, target));
+    }, opt.range);
+    await page.waitForFunction(() => {
+      const p = window.theatergenViewer.scene.primitives;
+      for (let i = 0; i < p.length; i++) if (p.get(i).tilesLoaded === false) return false;
+      return true;
+    }, null, { timeout: 60000, polling: 250 }).catch(() => { report.timedOut = true; });
+    await page.waitForTimeout(500);
+  }
   const state = await page.evaluate(() => window.theatergenView || null);
   if (!state) report.pageErrors.push("the page has no window.theatergenView (not a theatergen view page?)");
   else Object.assign(report, { tilesets: state.tilesets, models: state.models, tilesLoaded: state.tilesLoaded, settled: state.settled,
