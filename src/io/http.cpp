@@ -126,7 +126,7 @@ Attempt attemptOnce(const HttpRequest& req, const FetchPolicy& policy) {
   const std::string curlText = errbuf[0] ? std::string(errbuf) : std::string(curl_easy_strerror(rc));
   if (sink.overflow) {
     a.problem = "the response is larger than " + std::to_string(policy.maxBytes) + " bytes";
-    a.hint = "ask for a smaller bbox or a coarser resolution";
+    a.hint = "ask for a smaller bbox or a coarser resolution, or raise \"max_response\" (MiB) in the acquisition's args";
     return a;
   }
   if (rc != CURLE_OK) {
@@ -214,7 +214,7 @@ Attempt attempt(const HttpRequest& request, const FetchPolicy& policy) {
     }
     if (!policy.crossHostRedirects && originOf(a.redirect) != originOf(req.url)) {
       a.problem = "the server redirects to another host (" + a.redirect + "), which is refused";
-      a.hint = "point the source's url at that host directly if it is trusted";
+      a.hint = "point the source's url at that host directly, or set \"cross_host_redirects\": true in the acquisition's args, if it is trusted";
       return a;
     }
     if (a.response.status != 307 && a.response.status != 308) req.body.clear();  // 301/302/303: GET, as browsers do

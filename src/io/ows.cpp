@@ -6,6 +6,8 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <cmath>
+#include <cstdint>
 #include <cstdlib>
 
 #include "core/strings.hpp"
@@ -48,13 +50,16 @@ const Protocol* protocolFor(const std::string& name) {
   return p != table.end() ? &*p : nullptr;
 }
 
-// The fetch policy of one acquisition: its "timeout", "retries" and "retry_delay" args, and the
+// The fetch policy of one acquisition: its "timeout", "retries", "retry_delay", "max_response" and
+// "cross_host_redirects" args, and the
 // cache and offline mode of the build.
 FetchPolicy fetchPolicy(const ows::Remote& r, const RemoteOptions& remote) {
   FetchPolicy policy;
   policy.timeoutSeconds = r.args.number("timeout");
   policy.retries = static_cast<int>(r.args.integer("retries"));
   policy.retryDelaySeconds = r.args.number("retry_delay");
+  policy.maxBytes = static_cast<std::uint64_t>(std::llround(r.args.number("max_response") * 1048576.0));
+  policy.crossHostRedirects = r.args.boolean("cross_host_redirects");
   policy.offline = remote.offline;
   if (remote.useCache) policy.cacheDir = remote.cacheDir.empty() ? defaultCacheDir() : remote.cacheDir;
   if (remote.offline && !remote.useCache) ows::failR(r, "offline without a cache: nothing can be read", "drop --offline or give --cache");
@@ -74,6 +79,10 @@ std::vector<OptionSpec> remoteOptions(const std::string& protocol) {
       option("retries", OptionType::Integer, "extra attempts after a transient failure (connection refused, timeout, HTTP 5xx, truncated answer), with exponential backoff")
           .def(3).range(0, 20),
       option("retry_delay", OptionType::Number, "wait before the first retry; doubles at each retry").def(0.5).range(0, 600).unit("s"),
+      option("max_response", OptionType::Number, "largest answer accepted for one request; a larger one is refused while it arrives (nothing of it is kept)")
+          .def(2048).range(0.001, 1048576).unit("MiB"),
+      option("cross_host_redirects", OptionType::Bool, "follow a redirect to another scheme, host or port (by default such a redirect is refused, naming where it pointed)")
+          .def(false),
       option("params", OptionType::Object, "extra query parameters sent with every request (vendor parameters), e.g. {\"map\": \"/srv/region.map\"}"),
   };
   const Protocol* p = protocolFor(protocol);

@@ -109,6 +109,19 @@ class Handler(BaseHTTPRequestHandler):
             self.wfile.write(png(8, 8)[:100])
             self.wfile.flush()
             self.close_connection = True
+        elif kind == "endless":
+            # an answer that never ends (no Content-Length): only the client's size cap stops it
+            self.send_response(200)
+            self.send_header("Content-Type", "image/png")
+            self.send_header("Connection", "close")
+            self.end_headers()
+            chunk = b"\0" * 65536
+            try:
+                for _ in range(16384):  # 1 GiB at most, so a broken client cannot hang the tests
+                    self.wfile.write(chunk)
+            except OSError:
+                pass
+            self.close_connection = True
         elif kind == "flaky":
             k = int(parts[1])
             with lock:

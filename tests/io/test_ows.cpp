@@ -533,9 +533,29 @@ TEST(OwsFaults, RedirectsStayOnTheHostAndFragmentsAreRefused) {
   const std::string msg = errorOf([&] { acquire(a, wms(g->faultUrl + "/offsite"), f.opts); });
   EXPECT_NE(msg.find("redirects to another host (http://localhost:"), std::string::npos) << msg;
   EXPECT_EQ(lineCount(g->faultLog) - before, 1u) << "the other host was not asked";
+  EXPECT_NE(msg.find("cross_host_redirects"), std::string::npos) << "names the override: " << msg;
   const std::string frag = errorOf([&] { acquire(a, wms(g->faultUrl + "/ok#x"), f.opts); });
   EXPECT_NE(frag.find("fragment"), std::string::npos) << frag;
   EXPECT_EQ(lineCount(g->faultLog) - before, 1u) << "nothing sent for a URL with a fragment";
+  // The source's owner may allow it: "cross_host_redirects": true follows it to the other host.
+  Json allow = args;
+  allow["cross_host_redirects"] = true;
+  EXPECT_TRUE(as<Image>(acquire(acquisition("W", "Ortho", allow, kBox, "EPSG:3946"), wms(g->faultUrl + "/offsite"), f.opts)));
+  EXPECT_EQ(lineCount(g->faultLog) - before, 3u) << "the redirect and the other host's answer";
+}
+
+// Issue 11, item 5: an answer larger than "max_response" (MiB) is refused while it arrives,
+// before the process grows by more than the cap; nothing of it is cached.
+TEST(OwsFaults, AnswersLargerThanTheCapAreRefusedWhileTheyArrive) {
+  REQUIRE_SERVERS();
+  Fresh f("endless");
+  const std::size_t before = lineCount(g->faultLog);
+  const auto a = acquisition("W", "Ortho", {{"retry_delay", 0.01}, {"width", 8}, {"height", 8}, {"max_response", 1}}, kBox, "EPSG:3946");
+  const std::string msg = errorOf([&] { acquire(a, remote("Wms", g->faultUrl + "/endless", "WMS", {{"layers", "ortho"}}), f.opts); });
+  EXPECT_NE(msg.find("larger than 1048576 bytes"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("max_response"), std::string::npos) << "names the override: " << msg;
+  EXPECT_EQ(lineCount(g->faultLog) - before, 1u) << "a refused size is not retried";
+  EXPECT_TRUE(fs::is_empty(f.opts.cacheDir));
 }
 
 TEST(OwsFaults, ServerDownIsRetriedThenNamed) {
