@@ -1,10 +1,12 @@
 #include "cli/app.hpp"
 
 #include <sys/resource.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -69,6 +71,22 @@ Scene App::checkScene(const fs::path& file, const Variables& vars, Diagnostics& 
 
 namespace {
 
+// The cgroup v2 memory limit of this process, 0 when there is none ("max") or it cannot be read.
+std::uint64_t cgroupMemoryLimit() {
+  std::ifstream self("/proc/self/cgroup");
+  std::string line, group;
+  while (std::getline(self, line))
+    if (line.rfind("0::", 0) == 0) group = line.substr(3);
+  std::ifstream max("/sys/fs/cgroup" + group + "/memory.max");
+  std::string v;
+  if (!(max >> v) || v == "max") return 0;
+  try {
+    return std::stoull(v);
+  } catch (const std::exception&) {
+    return 0;
+  }
+}
+
 long peakRss() {
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
@@ -76,6 +94,13 @@ long peakRss() {
 }
 
 }  // namespace
+
+std::uint64_t App::defaultMaxMemory() {
+  const long pages = sysconf(_SC_PHYS_PAGES), page = sysconf(_SC_PAGE_SIZE);
+  std::uint64_t ram = pages > 0 && page > 0 ? static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(page) : 0;
+  if (const std::uint64_t cg = cgroupMemoryLimit(); cg > 0 && (ram == 0 || cg < ram)) ram = cg;
+  return ram / 4 * 3;
+}
 
 App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const Variables& vars, Diagnostics& diags) const {
   return build(file, outDir, vars, diags, BuildOptions{});
@@ -210,6 +235,8 @@ App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const 
   Evaluator eval(
       graph, ops_, [remote = options.remote](const AcquisitionDecl& a, const SourceDecl& s) { return acquire(a, s, remote); },
       [&scene, policy](const DataNode& n, const std::vector<DataValue>& in) { return runProcess(n, in, scene, policy); });
+  MemoryBudget budget(graph, ops_, estimateAcquisition, options.maxMemory);
+  if (options.maxMemory > 0) eval.setMemoryBudget(&budget);
   const fs::path base = outDir.empty() ? scene.baseDir : outDir;
 
   BuildReport report;

@@ -83,11 +83,16 @@ class App {
     bool incremental = false;
     std::filesystem::path cacheDir;  // empty: <output folder>/.theatergen-cache
     int threads = 0;  // tiled outputs: worker threads (0 = every core)
+    // The most the data values of one build may hold, bytes (graph/memory.hpp: each node is
+    // estimated before it is read or computed); 0 = no limit. The CLI's default: defaultMaxMemory().
+    std::uint64_t maxMemory = 0;
     // Tiled outputs: called after each tile (output file as written in the description).
     std::function<void(const std::string& output, const TileProgress&)> progress;
   };
   BuildReport build(const std::filesystem::path& file, const std::filesystem::path& outDir, const Variables& vars,
                     Diagnostics& diags, const BuildOptions& options) const;
+  // 3/4 of the machine's memory: physical RAM, or the cgroup's limit (memory.max) when lower.
+  static std::uint64_t defaultMaxMemory();
 
   // Text for `theatergen ops [NAME]` and docs/operations.md, generated from the declarations.
   [[nodiscard]] std::string operationsHelp(const std::string& name = {}) const;

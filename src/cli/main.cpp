@@ -1,9 +1,12 @@
 // theatergen command line: check, build, graph, ops, synth, schema, docs.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "cli/app.hpp"
 #include "cli/view.hpp"
@@ -81,7 +84,7 @@ struct Command {
   std::string file, outDir, graphFormat = "text", opName, schemaOut, docsOut = "docs";
   std::vector<std::string> vars;
   bool noProbe = false, allowExec = false, noBuildCache = false, noProgress = false;
-  std::string reportFile, cacheDir, buildCacheDir;
+  std::string reportFile, cacheDir, buildCacheDir, maxMemory;
   App::BuildOptions buildOptions;
   RegionOptions region;
   std::string synthDir;
@@ -89,6 +92,27 @@ struct Command {
   ViewOptions viewOptions;
   std::string viewPath, viewCesium;
 };
+
+// "8G", "512M", "64k", "1000000" (bytes), "0" (no limit): binary multiples; nullopt when not a size.
+std::optional<std::uint64_t> parseSize(const std::string& text) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  std::string unit = toLower(text.substr(used));
+  if (!unit.empty() && unit.back() == 'b') unit.pop_back();
+  if (!unit.empty() && unit.back() == 'i') unit.pop_back();
+  static const std::string units = "kmgt";
+  double scale = 1;
+  if (unit.size() == 1 && units.find(unit[0]) != std::string::npos) scale = std::pow(1024.0, static_cast<double>(units.find(unit[0]) + 1));
+  else if (!unit.empty()) return std::nullopt;
+  const double bytes = v * scale;
+  if (!(bytes >= 0) || bytes > 1.8e19) return std::nullopt;
+  return static_cast<std::uint64_t>(bytes);
+}
 
 void addCheckAndBuild(CLI::App& cli, Command& c) {
   c.check = cli.add_subcommand("check", "Validate a description: every problem, with its JSON pointer and id; exit 1 on errors");
@@ -111,6 +135,10 @@ void addCheckAndBuild(CLI::App& cli, Command& c) {
   build->add_flag("--no-cache", c.noBuildCache, "rebuild everything; neither read nor write the incremental-build cache");
   build->add_option("--threads", c.buildOptions.threads, "worker threads of tiled outputs (0 = every core)")->check(CLI::Range(0, 1024))->capture_default_str();
   build->add_flag("--no-progress", c.noProgress, "no progress output for tiled outputs");
+  build->add_option("--max-memory", c.maxMemory,
+                    "the most the data of one build may hold, e.g. 8G or 512M (0: no limit); each node is estimated before it is read "
+                    "(default: 3/4 of the machine's memory, or of its cgroup limit)")
+      ->check(CLI::Validator([](std::string& v) { return parseSize(v) ? std::string() : "not a size such as 8G, 512M or 0"; }, "SIZE"));
 }
 
 void addOthers(CLI::App& cli, Command& c) {
@@ -166,6 +194,7 @@ int runBuild(const App& app, Command& c) {
     c.buildOptions.remote.cacheDir = c.cacheDir;
     c.buildOptions.incremental = !c.noBuildCache;
     c.buildOptions.cacheDir = c.buildCacheDir;
+    c.buildOptions.maxMemory = c.maxMemory.empty() ? App::defaultMaxMemory() : *parseSize(c.maxMemory);
     if (!c.noProgress) c.buildOptions.progress = TileProgressPrinter();
     const auto report = app.build(c.file, c.outDir, parseVars(c.vars), d, c.buildOptions);
     printDiagnostics(d);

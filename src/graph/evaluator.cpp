@@ -58,6 +58,7 @@ DataValue Evaluator::get(const std::string& id) {
   DataValue value;
   std::string cacheKey;
   try {
+    if (budget_) budget_->check(id, [this](const std::string& x) { return cache_.count(x) > 0; });
     if (nodeCache_) {
       cacheKey = nodeCache_->key(id);
       std::string problem;

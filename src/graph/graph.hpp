@@ -17,6 +17,7 @@
 #include "core/diagnostics.hpp"
 #include "core/options.hpp"
 #include "data/value.hpp"
+#include "graph/memory.hpp"
 #include "scene/catalog.hpp"
 #include "scene/scene.hpp"
 
@@ -133,6 +134,11 @@ class Evaluator {
   // The cache must outlive the evaluator; null (the default) disables it.
   void setCache(NodeCache* cache) { nodeCache_ = cache; }
   [[nodiscard]] NodeCache* cache() const { return nodeCache_; }
+  // Memory limit (graph/memory.hpp): before a node is computed or read from the cache, and before
+  // its inputs are, the estimate of what the build would then hold is checked against the budget's
+  // limit; passing it is a tg::Error naming the node. Null (the default): no limit. The budget
+  // must outlive the evaluator.
+  void setMemoryBudget(MemoryBudget* budget) { budget_ = budget; }
   // Ids of the nodes whose value came from the cache (in the order they were read).
   [[nodiscard]] const std::vector<std::string>& reused() const { return reused_; }
 
@@ -146,6 +152,7 @@ class Evaluator {
   Diagnostics diags_;
   std::vector<Timing> timings_;
   NodeCache* nodeCache_ = nullptr;
+  MemoryBudget* budget_ = nullptr;
   std::vector<std::string> reused_;
 };
 

@@ -94,8 +94,9 @@ std::vector<OptionSpec> remoteOptions(const std::string& protocol) {
   return o;
 }
 
-DataValue acquireRemote(const Acquisition& acquisition, const RemoteOptions& remote) {
-  ensureGdal();
+namespace {
+// The acquisition as the protocol readers take it, before any request.
+ows::Remote remoteOf(const Acquisition& acquisition) {
   const AcquisitionDecl& decl = acquisition.decl;
   const SourceDecl& source = acquisition.source;
   ows::Remote r;
@@ -112,7 +113,6 @@ DataValue acquireRemote(const Acquisition& acquisition, const RemoteOptions& rem
 
   r.args = acquisitionArgs(acquisition, remoteOptions(r.protocol));
   r.version = r.args.has("version") ? r.args.string("version") : std::string();
-  r.policy = fetchPolicy(r, remote);
 
   const std::string crsText = !decl.crs.empty() ? decl.crs : source.crs;
   if (!crsText.empty()) {
@@ -122,7 +122,27 @@ DataValue acquireRemote(const Acquisition& acquisition, const RemoteOptions& rem
     r.target = *c;
   }
   r.bbox = acquisition.bbox;
-  return protocol->acquire(r);
+  return r;
+}
+}  // namespace
+
+DataValue acquireRemote(const Acquisition& acquisition, const RemoteOptions& remote) {
+  ensureGdal();
+  ows::Remote r = remoteOf(acquisition);
+  r.policy = fetchPolicy(r, remote);
+  return protocolFor(r.protocol)->acquire(r);
+}
+
+SizeEstimate estimateRemote(const Acquisition& acquisition) {
+  const ows::Remote r = remoteOf(acquisition);
+  SizeEstimate e;
+  if ((r.protocol != "WMS" && r.protocol != "WCS") || !r.bbox) return e;
+  const auto [w, h] = ows::pixelSize(r, *r.bbox);
+  e.kind = r.protocol == "WMS" ? DataKind::Image : DataKind::Elevation;
+  e.bytes = static_cast<std::uint64_t>(w) * static_cast<std::uint64_t>(h) * 4;
+  e.known = true;
+  e.basis = std::to_string(w) + " x " + std::to_string(h) + " pixels of 4 bytes";
+  return e;
 }
 
 }  // namespace io

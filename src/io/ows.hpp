@@ -17,6 +17,7 @@
 
 #include "core/options.hpp"
 #include "data/value.hpp"
+#include "core/size_estimate.hpp"
 #include "io/acquisition.hpp"
 #include "io/sources.hpp"
 #include "scene/scene.hpp"
@@ -28,6 +29,9 @@ std::string describeRemote(const SourceDecl& source);
 
 // Reads one geoserver acquisition (its bbox already checked, io/acquisition.hpp).
 DataValue acquireRemote(const Acquisition& acquisition, const RemoteOptions& remote);
+// Its size before any request: WMS and WCS from their pixel size (width/height/resolution) x 4
+// bytes; WFS and WPS answers are unknown until read.
+SizeEstimate estimateRemote(const Acquisition& acquisition);
 
 // The args a geoserver acquisition (or its source, as defaults) accepts for `protocol` (WMS, WFS,
 // WCS, WPS; any case). Unknown protocol: the common ones only.

@@ -463,6 +463,25 @@ ElevationRaster readElevation(OpenedSource& src, const ReadRequest& req) {
   return out;
 }
 
+std::uint64_t rasterCells(OpenedSource& src, const ReadRequest& req) {
+  GDALDataset& ds = *src.ds;
+  const int margin = static_cast<int>(req.args.has("margin") ? req.args.integer("margin") : 1);
+  double gt[6];
+  ds.GetGeoTransform(gt);
+  if (!req.reproject && northUp(gt)) {
+    Window w{0, 0, ds.GetRasterXSize(), ds.GetRasterYSize()};
+    if (req.bbox) {
+      if (!req.bbox->intersects(io::rasterExtent(ds))) return 0;
+      w = windowFor(gt, ds.GetRasterXSize(), ds.GetRasterYSize(), *req.bbox, margin);
+    }
+    return static_cast<std::uint64_t>(std::max(0, w.w)) * static_cast<std::uint64_t>(std::max(0, w.h));
+  }
+  ReadRequest same = req;
+  if (!req.reproject) same.target = src.crs;
+  const GridGeometry grid = targetGrid(src, same, margin);
+  return static_cast<std::uint64_t>(grid.width) * static_cast<std::uint64_t>(grid.height);
+}
+
 Image readImage(OpenedSource& src, const ReadRequest& req) {
   GDALDataset& ds = *src.ds;
   const std::vector<int> bands = req.args.has("bands") ? parseBands(req, ds.GetRasterCount()) : defaultImageBands(ds);

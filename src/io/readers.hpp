@@ -1,6 +1,7 @@
 #pragma once
 // Internal interface between sources.cpp (opening, probing, dispatch) and the raster and
 // vector readers. Includes GDAL: only for src/io.
+#include <cstdint>
 #include <optional>
 #include <string>
 
@@ -40,6 +41,8 @@ ElevationRaster readElevation(OpenedSource& src, const ReadRequest& req);
 // `whyNot`) when the acquisition reprojects, the raster is not north-up or has a mask band.
 std::shared_ptr<HeightSampler> elevationSampler(OpenedSource& src, const ReadRequest& req, std::string* whyNot);
 Image readImage(OpenedSource& src, const ReadRequest& req);
+// The cells readElevation / readImage would read for `req`, from the header alone (no pixel read).
+std::uint64_t rasterCells(OpenedSource& src, const ReadRequest& req);
 FeatureSet readFeatures(OpenedSource& src, const ReadRequest& req);
 
 // Throws a tg::Error for one acquisition (pointer, id, message, hint).

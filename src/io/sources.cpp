@@ -679,6 +679,55 @@ Args io::acquisitionArgs(const Acquisition& acquisition, const std::vector<Optio
   return out;
 }
 
+namespace {
+
+SizeEstimate estimateLas(const io::Acquisition& a) {
+  io::ReadRequest req = localRequest(a);
+  const std::int64_t thin = req.args.has("thin") ? std::max<std::int64_t>(1, req.args.integer("thin")) : 1;
+  double points = 0;
+  for (const auto& f : lasFiles(a.source)) {
+    const io::LasHeader h = io::readLasHeader(f);
+    double share = 1.0;
+    // a bbox in the file's own CRS: the share of the header extent it covers
+    if (req.bbox && a.decl.crs.empty() && h.extent.valid() && h.extent.width() > 0 && h.extent.height() > 0) {
+      const Extent in = req.bbox->intersects(h.extent) ? req.bbox->intersection(h.extent) : Extent{0, 0, 0, 0};
+      share = (in.width() * in.height()) / (h.extent.width() * h.extent.height());
+    }
+    points += static_cast<double>(h.pointCount) * share;
+  }
+  SizeEstimate e;
+  e.kind = DataKind::PointCloud;
+  e.known = true;
+  const auto n = static_cast<std::uint64_t>(points / static_cast<double>(thin));
+  e.bytes = n * 33;
+  e.basis = "about " + std::to_string(n) + " points of 33 bytes";
+  return e;
+}
+
+SizeEstimate estimateGdal(const io::Acquisition& a) {
+  io::ReadRequest req = localRequest(a);
+  io::OpenedSource src = openForRequest(a, req);
+  SizeEstimate e;
+  e.kind = src.kind;
+  if (src.kind != DataKind::Elevation && src.kind != DataKind::Image) return e;
+  const std::uint64_t cells = io::rasterCells(src, req);
+  e.bytes = cells * 4;
+  e.known = true;
+  e.basis = std::to_string(cells) + " cells of 4 bytes";
+  return e;
+}
+
+}  // namespace
+
+SizeEstimate estimateAcquisition(const AcquisitionDecl& decl, const SourceDecl& source) {
+  io::ensureGdal();
+  const SourceReader& reader = readerFor(source);
+  const io::Acquisition a = acquisitionOf(reader, decl, source);
+  if (isGeoserver(source)) return io::estimateRemote(a);
+  if (isLasSource(source)) return estimateLas(a);
+  return estimateGdal(a);
+}
+
 DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source) {
   return acquire(acquisition, source, RemoteOptions{});
 }

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "core/data_kind.hpp"
+#include "core/size_estimate.hpp"
 #include "data/height_sampler.hpp"
 #include "data/value.hpp"
 #include "scene/catalog.hpp"
@@ -69,6 +70,13 @@ std::filesystem::path defaultCacheDir();
 // acquire() with explicit remote options (the two-argument form uses RemoteOptions{}). Local
 // sources ignore them. Geoserver sources: see io/ows.hpp and docs/sources.md for their args.
 DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source, const RemoteOptions& remote);
+
+// The in-memory size of what acquire() would return, from headers alone (nothing is read):
+// rasters (local, WMS, WCS) their cells in the bbox window x 4 bytes (an elevation's float
+// height, an image's RGBA); LAS the header's point count times the bbox's share of the files'
+// extent (divided by "thin") x 33 bytes; vector features and WFS/WPS answers are not known
+// (known = false). Throws tg::Error as acquire() would for a source it cannot open.
+SizeEstimate estimateAcquisition(const AcquisitionDecl& acquisition, const SourceDecl& source);
 
 // Common-name -> GDAL driver mapping used by `format` ("GeoTIFF" -> "GTiff", "Shapefile" ->
 // "ESRI Shapefile", "XYZ", "GML", "GeoJSON", "GPKG", "OSM", "PNG", "JPEG"). Empty when unknown.
