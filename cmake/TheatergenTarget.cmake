@@ -11,11 +11,12 @@ function(tg_target target)
     -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
     -Woverloaded-virtual -Wformat=2 -Wimplicit-fallthrough
     # GCC 12 false positives on std::string at -O2+ (GCC PR 105651)
-    -Wno-restrict
+    $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
     $<$<BOOL:${TG_WERROR}>:-Werror>)
   if(TG_SANITIZE)
     # GCC 12 reports false maybe-uninitialized inside libstdc++ (<regex>, std::function) under -fsanitize.
-    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -Wno-maybe-uninitialized)
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+                           $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
     target_link_options(${target} PRIVATE -fsanitize=address,undefined)
   endif()
 endfunction()

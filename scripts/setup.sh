@@ -13,6 +13,7 @@ PACKAGES=(
   libcurl4-openssl-dev libssl-dev
   libxxhash-dev libcpp-httplib-dev chromium
   cgi-mapserver lighttpd python3-pywps
+  clang libclang-rt-14-dev
 )
 # Node.js and npm run the Khronos glTF-Validator. Debian's nodejs + npm are installed only when
 # no node/npm is on the PATH (a NodeSource nodejs already ships npm and conflicts with Debian's).

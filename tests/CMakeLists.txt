@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Shared helpers: paths to shared data and the glTF validator.
-add_library(tg_test_support STATIC support/support.cpp support/cesium.cpp)
+add_library(tg_test_support STATIC support/support.cpp support/cesium.cpp support/mutate.cpp)
 target_include_directories(tg_test_support PUBLIC ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tg_test_support PUBLIC tg_core GTest::gtest)
 target_compile_definitions(tg_test_support PUBLIC
@@ -20,6 +20,18 @@ function(tg_test name)
   tg_target(${name})
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
+
+# Optional libFuzzer targets fuzz_las, fuzz_ows (tests/io) and fuzz_scene (tests/scene): the
+# libraries they exercise get coverage instrumentation. scripts/fuzz.sh configures and runs them.
+option(TG_FUZZ "Build the libFuzzer targets (needs CC=clang CXX=clang++)" OFF)
+if(TG_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "TG_FUZZ=ON needs clang (configure with CC=clang CXX=clang++)")
+  endif()
+  foreach(lib tg_core tg_geo tg_scene tg_io)
+    target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
+  endforeach()
+endif()
 
 add_subdirectory(core)
 add_subdirectory(geo)

@@ -173,6 +173,15 @@ MemFile::MemFile(const std::string& bytes, const std::string& ext) {
 
 MemFile::~MemFile() { VSIUnlink(name_.c_str()); }
 
+void requireRasterSize(const Remote& r, const std::string& url, const HttpResponse& resp, GDALDataset& ds) {
+  const double cap = r.args.has("max_pixels") ? static_cast<double>(r.args.integer("max_pixels")) : 268435456.0;
+  const double cells = static_cast<double>(ds.GetRasterXSize()) * static_cast<double>(ds.GetRasterYSize());
+  if (cells > cap)
+    failUrl(r, url, "the server's raster (" + answerSize(resp) + ") is " + std::to_string(ds.GetRasterXSize()) + " x " +
+                        std::to_string(ds.GetRasterYSize()) + " cells, more than max_pixels = " + fmt(cap),
+            "ask for a smaller bbox or a coarser resolution; check the server");
+}
+
 ReadRequest answerRequest(const Remote& r, const std::string& url) {
   ReadRequest req;
   req.label = r.ctx.label + ": request " + url;

@@ -126,6 +126,27 @@ std::pair<int, int> pixelSize(const Remote& r, const Extent& b);
 std::vector<OptionSpec> rasterSizeOptions();
 
 // ---------------------------------------------------------------------------------------------
+// Answer decoders: one usable-status server answer to data, or a tg::Error naming the request
+// (an exception report, malformed XML, an unreadable or mis-sized payload). They are also the
+// entry points of the fuzz target for OWS answers (tests/io/fuzz_ows.cpp).
+
+// Refuses a raster answer of more cells than the acquisition's "max_pixels" (268,435,456 when it
+// has none): a small compressed or sparse file may declare a size no memory can hold.
+void requireRasterSize(const Remote& r, const std::string& url, const HttpResponse& resp, GDALDataset& ds);
+
+struct ImageTile {  // one GetMap answer
+  int w = 0, h = 0;
+  bool colour = false, alpha = false;
+  std::vector<std::uint8_t> rgba;  // w * h * 4
+};
+ImageTile decodeImage(const Remote& r, const std::string& url, const HttpResponse& resp, int w, int h);  // ows_wms.cpp
+// GML features; `xsdBytes` is the DescribeFeatureType answer (may be empty).
+FeatureSet decodeFeatures(const Remote& r, const std::string& url, const HttpResponse& resp, const std::string& xsdBytes);  // ows_wfs.cpp
+ElevationRaster decodeCoverage(const Remote& r, const std::string& url, const HttpResponse& resp);  // ows_wcs.cpp
+// A raw WPS output of `kind` (Features: GML or GeoJSON; Elevation: GeoTIFF; Image).
+DataValue decodeWps(const Remote& r, const std::string& url, const HttpResponse& resp, DataKind kind);  // ows_wps.cpp
+
+// ---------------------------------------------------------------------------------------------
 // The protocols, one file each: their args (after the common ones, io::remoteOptions) and reader.
 
 std::vector<OptionSpec> wmsOptions();

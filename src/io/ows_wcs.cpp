@@ -4,8 +4,6 @@
 
 namespace tg::io::ows {
 
-namespace {
-
 ElevationRaster decodeCoverage(const Remote& r, const std::string& url, const HttpResponse& resp) {
   rejectXml(r, url, resp, "a GeoTIFF coverage");
   MemFile mem(resp.body, ".tif");
@@ -15,6 +13,7 @@ ElevationRaster decodeCoverage(const Remote& r, const std::string& url, const Ht
   if (!src.ds || src.ds->GetRasterCount() < 1)
     failUrl(r, url, "the server's answer (" + answerSize(resp) + ") is not a readable raster: " + cap.message("unknown format"),
             "ask for a GeoTIFF (\"format\": \"image/tiff\" for WCS 2.0, \"GTiff\" for 1.0)");
+  requireRasterSize(r, url, resp, *src.ds);
   double gt[6];
   if (src.ds->GetGeoTransform(gt) != CE_None) failUrl(r, url, "the server's coverage has no georeferencing", "ask for a GeoTIFF");
   src.kind = DataKind::Elevation;
@@ -37,8 +36,6 @@ ElevationRaster decodeCoverage(const Remote& r, const std::string& url, const Ht
   req.args = Args(a);
   return readElevation(src, req);
 }
-
-}  // namespace
 
 DataValue acquireWcs(const Remote& r) {
   if (!r.bbox) failR(r, "a WCS acquisition needs a \"bbox\"", "give \"bbox\": [xmin, ymin, xmax, ymax] in the acquisition's CRS");

@@ -20,6 +20,8 @@ std::string geometryProperty(const std::string& xsd) {
   return el ? attr(el, "name") : std::string();
 }
 
+}  // namespace
+
 FeatureSet decodeFeatures(const Remote& r, const std::string& url, const HttpResponse& resp, const std::string& xsdBytes) {
   requireXml(r, url, resp, "GML features");
   MemFile gml(resp.body, ".gml");
@@ -54,6 +56,9 @@ FeatureSet decodeFeatures(const Remote& r, const std::string& url, const HttpRes
   req.target = r.target;
   return readFeatures(src, req);
 }
+
+namespace {
+
 
 void appendFeatures(FeatureSet& all, FeatureSet&& page) {
   if (all.fields.empty() && all.features.empty()) {

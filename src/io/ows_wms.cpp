@@ -6,15 +6,7 @@
 
 namespace tg::io::ows {
 
-namespace {
-
-struct Tile {
-  int w = 0, h = 0;
-  bool colour = false, alpha = false;
-  std::vector<std::uint8_t> rgba;
-};
-
-Tile decodeImage(const Remote& r, const std::string& url, const HttpResponse& resp, int w, int h) {
+ImageTile decodeImage(const Remote& r, const std::string& url, const HttpResponse& resp, int w, int h) {
   rejectXml(r, url, resp, "an image");
   MemFile mem(resp.body, "");
   GdalErrorCapture cap;
@@ -30,7 +22,7 @@ Tile decodeImage(const Remote& r, const std::string& url, const HttpResponse& re
   for (int b = 1; b <= n; ++b)
     if (ds->GetRasterBand(b)->GetRasterDataType() != GDT_Byte)
       failUrl(r, url, "the server's image has non-8-bit bands", "ask for image/png or image/jpeg");
-  Tile t;
+  ImageTile t;
   t.w = w;
   t.h = h;
   const std::size_t np = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
@@ -71,8 +63,6 @@ Tile decodeImage(const Remote& r, const std::string& url, const HttpResponse& re
   }
   return t;
 }
-
-}  // namespace
 
 DataValue acquireWms(const Remote& r) {
   if (!r.bbox) failR(r, "a WMS acquisition needs a \"bbox\"", "give \"bbox\": [xmin, ymin, xmax, ymax] in the acquisition's CRS");
@@ -116,7 +106,7 @@ DataValue acquireWms(const Remote& r) {
       url = withParam(url, "TRANSPARENT", r.args.boolean("transparent") ? "TRUE" : "FALSE");
       url = withParam(url, "EXCEPTIONS", v13 ? "XML" : "application/vnd.ogc.se_xml");
       url = addParams(url, r);
-      Tile t;
+      ImageTile t;
       get(r, url, [&](const HttpResponse& resp) { t = decodeImage(r, url, resp, tw, th); });
       colour = colour || t.colour;
       alpha = alpha || t.alpha;

@@ -52,6 +52,8 @@ DataKind wpsKind(const Remote& r, const std::string& mime) {
   return DataKind::Features;
 }
 
+}  // namespace
+
 DataValue decodeWps(const Remote& r, const std::string& url, const HttpResponse& resp, DataKind kind) {
   const std::string what = kind == DataKind::Features ? "features" : kind == DataKind::Elevation ? "a raster" : "an image";
   const bool xmlPayload = kind == DataKind::Features && (resp.contentType.find("gml") != std::string::npos);
@@ -65,6 +67,7 @@ DataValue decodeWps(const Remote& r, const std::string& url, const HttpResponse&
   if (!src.ds)
     failUrl(r, url, "the process output (" + answerSize(resp) + ") cannot be read as " + what + ": " + cap.message("unknown format"),
             "check \"output\", \"mime_type\" and \"kind\"");
+  if (kind != DataKind::Features) requireRasterSize(r, url, resp, *src.ds);
   src.kind = kind;
   src.id = r.src->id;
   src.path = url;
@@ -83,8 +86,6 @@ DataValue decodeWps(const Remote& r, const std::string& url, const HttpResponse&
   if (kind == DataKind::Image) return std::make_shared<const Image>(readImage(src, req));
   return std::make_shared<const ElevationRaster>(readElevation(src, req));
 }
-
-}  // namespace
 
 DataValue acquireWps(const Remote& r) {
   if (!r.args.has("process")) failR(r, "a WPS acquisition needs \"process\"", "give \"args\": {\"process\": \"buffer\", \"output\": \"...\"}");

@@ -10,18 +10,20 @@ tg_test(test_las
   SOURCES test_las.cpp test_las_fuzz.cpp fuzz_las.cpp
   DEPS tg_io)
 
-# Optional libFuzzer target (clang only), see fuzz_las.cpp for the commands.
-option(TG_FUZZ "Build the libFuzzer target fuzz_las (needs CC=clang CXX=clang++)" OFF)
+# OWS answer decoders (src/io/ows_w*.cpp): the fuzz regression of fuzz_ows.cpp (no server needed).
+tg_test(test_ows_fuzz
+  SOURCES test_ows_fuzz.cpp fuzz_ows.cpp
+  DEPS tg_io GDAL::GDAL)
+
+# Optional libFuzzer targets (clang only, -DTG_FUZZ=ON; tests/CMakeLists.txt, scripts/fuzz.sh).
 if(TG_FUZZ)
-  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-    message(FATAL_ERROR "TG_FUZZ=ON needs clang (configure with CC=clang CXX=clang++)")
-  endif()
-  target_compile_options(tg_io PRIVATE -fsanitize=fuzzer-no-link)
-  add_executable(fuzz_las fuzz_las.cpp)
-  target_link_libraries(fuzz_las PRIVATE tg_io)
-  tg_target(fuzz_las)
-  target_compile_options(fuzz_las PRIVATE -fsanitize=fuzzer)
-  target_link_options(fuzz_las PRIVATE -fsanitize=fuzzer)
+  foreach(target fuzz_las fuzz_ows)
+    add_executable(${target} ${target}.cpp)
+    target_link_libraries(${target} PRIVATE tg_io)
+    tg_target(${target})
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
+    target_link_options(${target} PRIVATE -fsanitize=fuzzer)
+  endforeach()
 endif()
 
 # Geoserver sources (src/io/ows, src/io/http) against real OGC servers on 127.0.0.1: MapServer
