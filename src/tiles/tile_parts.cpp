@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 #include <unordered_map>
 
@@ -234,7 +235,41 @@ bool isLevelledFeatureMesh(const Mesh& m) {
   return m.role == MeshRole::Buildings && !m.indices.empty() && !m.featureIds.empty() && m.featureIds.size() == m.vertexCount();
 }
 
+bool isLevelledRoadMesh(const Mesh& m) {
+  return m.role == MeshRole::Roads && !m.indices.empty() && !m.featureIds.empty() && m.featureIds.size() == m.vertexCount();
+}
+
 namespace {
+
+// The width of every road of a road mesh, metres: its "width_m" property (the roads operation's),
+// else 2 x area / perimeter of its triangles (x, y) (a strip of length L and width w: 2Lw / (2L +
+// 2w), about w; less when the strip is not one welded surface).
+std::vector<double> roadWidths(const Mesh& m) {
+  std::uint32_t nf = 0;
+  for (auto f : m.featureIds) nf = std::max(nf, f + 1);
+  std::vector<double> area(nf, 0.0), perimeter(nf, 0.0);
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> edges;  // undirected edge -> uses
+  const auto xy = [&m](std::uint32_t v, int k) { return double(m.positions[3 * std::size_t(v) + std::size_t(k)]); };
+  for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+    const std::uint32_t a = m.indices[t], b = m.indices[t + 1], c = m.indices[t + 2];
+    area[m.featureIds[a]] += 0.5 * std::fabs((xy(b, 0) - xy(a, 0)) * (xy(c, 1) - xy(a, 1)) - (xy(c, 0) - xy(a, 0)) * (xy(b, 1) - xy(a, 1)));
+    for (auto [p, q] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, a}}) ++edges[{std::min(p, q), std::max(p, q)}];
+  }
+  for (const auto& [e, uses] : edges)
+    if (uses == 1) perimeter[m.featureIds[e.first]] += std::hypot(xy(e.second, 0) - xy(e.first, 0), xy(e.second, 1) - xy(e.first, 1));
+  std::vector<double> w(nf, 0.0);
+  for (std::size_t f = 0; f < nf; ++f) w[f] = perimeter[f] > 0 ? 2.0 * area[f] / perimeter[f] : 0.0;
+  // the roads operation's own width (its "width_m" property) when the mesh carries it
+  if (m.table) {
+    std::size_t col = m.table->fields.size();
+    for (std::size_t c = 0; c < m.table->fields.size(); ++c)
+      if (m.table->fields[c].name == "width_m") col = c;
+    for (std::size_t f = 0; f < nf && f < m.table->rows.size() && col < m.table->fields.size(); ++f)
+      if (col < m.table->rows[f].size())
+        if (const auto* v = std::get_if<double>(&m.table->rows[f][col]); v && *v > 0) w[f] = *v;
+  }
+  return w;
+}
 
 // The box of every feature of a mesh (local metres of the mesh's model).
 struct FeatureBoxes {
@@ -270,6 +305,50 @@ struct FeatureBoxes {
 
 }  // namespace
 
+namespace {
+
+// The roads of a road mesh over the levels: each triangle to the tile holding its centroid at
+// every level from its road's own down; the tiles above that omit it.
+void distributeRoads(const Model& overlay, std::size_t mi, int D, const std::function<long long(int level, double x, double y)>& keyOf,
+                     const std::function<double(int level)>& sideOf, LevelledFeatures& out) {
+  const Mesh& m = overlay.meshes[mi];
+  const std::vector<double> width = roadWidths(m);
+  std::vector<int> level(width.size(), D);
+  for (std::size_t f = 0; f < width.size(); ++f) {
+    int l = 0;
+    while (l < D && sideOf(l) > kFeatureTileRatio * width[f]) ++l;
+    level[f] = l;
+  }
+  std::vector<std::map<long long, std::size_t>> where(std::size_t(D) + 1);  // key -> index in parts[level][key]
+  for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+    const std::size_t f = m.featureIds[m.indices[t]];
+    double cx = 0, cy = 0;
+    for (std::size_t k = 0; k < 3; ++k) {
+      cx += m.positions[3 * std::size_t(m.indices[t + k])] / 3.0;
+      cy += m.positions[3 * std::size_t(m.indices[t + k]) + 1] / 3.0;
+    }
+    const auto p = overlay.frame.toMap(cx, cy, 0);
+    for (int k = 0; k <= D; ++k) {
+      const long long key = keyOf(k, p[0], p[1]);
+      if (key < 0) continue;
+      if (k < level[f]) {
+        double& o = out.omitted[std::size_t(k)][key];
+        o = std::max(o, width[f]);
+        continue;
+      }
+      auto& list = out.parts[std::size_t(k)][key];
+      auto it = where[std::size_t(k)].find(key);
+      if (it == where[std::size_t(k)].end()) {
+        list.push_back(OverlayPart{mi, {}});
+        it = where[std::size_t(k)].emplace(key, list.size() - 1).first;
+      }
+      list[it->second].tris.push_back(static_cast<std::uint32_t>(t / 3));
+    }
+  }
+}
+
+}  // namespace
+
 LevelledFeatures distributeByLevel(const Model& overlay, int D, const std::function<long long(int level, double x, double y)>& keyOf,
                                    const std::function<double(int level)>& sideOf) {
   LevelledFeatures out;
@@ -277,6 +356,7 @@ LevelledFeatures distributeByLevel(const Model& overlay, int D, const std::funct
   out.omitted.resize(std::size_t(D) + 1);
   for (std::size_t mi = 0; mi < overlay.meshes.size(); ++mi) {
     const Mesh& m = overlay.meshes[mi];
+    if (isLevelledRoadMesh(m)) distributeRoads(overlay, mi, D, keyOf, sideOf, out);
     if (!isLevelledFeatureMesh(m)) continue;
     const FeatureBoxes boxes(m);
     // per feature: its level and its tile key at every level (< 0: off the area)
@@ -391,6 +471,21 @@ std::size_t groundFeatures(std::vector<Mesh>& meshes, const TerrainHeights& grou
     }
   }
   return lowered;
+}
+
+std::size_t liftRoads(std::vector<Mesh>& meshes, const TerrainHeights& ground, double clearance) {
+  std::size_t lifted = 0;
+  for (Mesh& m : meshes) {
+    if (!isLevelledRoadMesh(m)) continue;
+    for (std::size_t v = 0; v < m.vertexCount(); ++v) {
+      const double g = ground.at(m.positions[3 * v], m.positions[3 * v + 1]);
+      if (std::isfinite(g) && double(m.positions[3 * v + 2]) < g + clearance) {
+        m.positions[3 * v + 2] = static_cast<float>(g + clearance);
+        ++lifted;
+      }
+    }
+  }
+  return lifted;
 }
 
 std::vector<Mesh> extractOverlay(const Model& overlay, const std::vector<OverlayPart>& parts,

@@ -79,6 +79,11 @@ OverlayParts distribute(const Model& overlay, const std::function<long long(doub
 // features, each copied into its tile at every level from its own level down to the leaves).
 bool isLevelledFeatureMesh(const Mesh& m);
 
+// True for road meshes with feature ids (one id per road): levelled too, but triangle by triangle
+// (a road crosses many tiles), each road from the level its width calls for (kFeatureTileRatio x
+// width: its "width_m" property, else 2 x area / perimeter of its surface) down to the leaves.
+bool isLevelledRoadMesh(const Mesh& m);
+
 // A feature of a levelled mesh may be omitted from a tile only while it covers at most 2 pixels at
 // the default maximum screen-space error (16 px): a tile that omits a feature of size s (the
 // largest side of its box, metres) has a geometric error of at least kOmittedFeatureError * s.
@@ -97,6 +102,11 @@ struct LevelledFeatures {
 };
 LevelledFeatures distributeByLevel(const Model& overlay, int D, const std::function<long long(int level, double x, double y)>& keyOf,
                                    const std::function<double(int level)>& sideOf);
+
+// Raises the vertices of the levelled road meshes (isLevelledRoadMesh) of `meshes` that lie below
+// `ground` + `clearance` to that height: at coarse levels the terrain, meshed within a larger
+// bound, may rise above a road drawn over it. Returns the number of vertices raised.
+std::size_t liftRoads(std::vector<Mesh>& meshes, const class TerrainHeights& ground, double clearance);
 
 // Heights of a terrain mesh (x, y in its own frame) at any point inside it, by its triangles.
 class TerrainHeights {

@@ -8,8 +8,9 @@
 //
 // In named phases: plan the quadtree (leaf side, levels, the tiles of each level), key the
 // settings (resume records of an interrupted build are reused only with the same key), cut the
-// overlay (buildings over the levels, roads into leaves), build every level from the leaves up
-// (each tile: its samples, its terrain and skirt, draped, its buildings grounded on it, placed in
+// overlay (buildings and roads over the levels, other meshes into leaves), build every level from the leaves up
+// (each tile: its samples, its terrain and skirt, draped, its buildings grounded on it and its roads
+// laid on it, placed in
 // ENU, one GLB written with its record), then write tileset.json (tileset_writer.hpp).
 #include <algorithm>
 #include <chrono>
@@ -35,6 +36,7 @@ using namespace tiling;
 namespace {
 
 constexpr double kFoundation = 0.1;  // metres of wall below a tile's terrain, as addBuildingsToMesh does
+constexpr double kRoadClearance = 0.05;  // metres a road drawn at a coarse level stays above that level's terrain
 
 struct TileId {
   int x, y;
@@ -164,9 +166,9 @@ class Tiler {
     for (int l = 0; l <= q.D; ++l)
       for (const TileId& id : q.tiles[std::size_t(l)]) records_[std::size_t(l)][{id.x, id.y}] = TileRecord{};
     if (!options.overlay) return;
-    // buildings at every level from their own down; the other overlay meshes (roads) at the leaves
+    // buildings and roads at every level from their own down; the other overlay meshes at the leaves
     overlay_ = distribute(*options.overlay, [&q](double x, double y) { return q.leafKey(x, y); }, q.N * q.cellMetres,
-                          [](const Mesh& m) { return !isLevelledFeatureMesh(m); });
+                          [](const Mesh& m) { return !isLevelledFeatureMesh(m) && !isLevelledRoadMesh(m); });
     levelled_ = distributeByLevel(
         *options.overlay, q.D, [&q](int l, double x, double y) { return q.tileKey(l, x, y); }, [&q](int l) { return q.side(l); });
   }
@@ -222,7 +224,13 @@ class Tiler {
     if (!enuHeld) enuHeld = std::make_unique<EnuFrame>(enuRoot_.copy());
     std::vector<Mesh> meshes = terrain(l, id, w, r, *enuHeld, childError, rec);
     std::vector<Mesh> features = overlay(l, id, *enuHeld);
-    if (!meshes.empty() && !features.empty()) groundFeatures(features, TerrainHeights(meshes.front()), kFoundation);
+    if (!meshes.empty() && !features.empty()) {
+      const TerrainHeights ground(meshes.front());
+      groundFeatures(features, ground, kFoundation);
+      // the leaves' ground is lowered under the roads (the terrain recipe's keepBelow); above them
+      // the coarser terrain may rise over a road: the road is laid on it
+      if (l < q_.D) liftRoads(features, ground, kRoadClearance);
+    }
     for (Mesh& m : features) {
       rec.box.add(m);
       rec.overlayTriangles += m.triangleCount();
@@ -344,8 +352,8 @@ class Tiler {
     if (uvs) skirt.texture = ground.texture;
   }
 
-  // The overlay meshes a tile draws, in ENU: the buildings of its level and coarser ones, and at
-  // the leaves the other overlay meshes (roads).
+  // The overlay meshes a tile draws, in ENU: the buildings and roads of its level and coarser
+  // ones, and at the leaves the other overlay meshes.
   std::vector<Mesh> overlay(int l, TileId id, const EnuFrame& enu) const {
     std::vector<Mesh> out;
     if (!options_.overlay) return out;
@@ -369,8 +377,8 @@ class Tiler {
   const LocalFrame& frame_;
   const EnuFrame& enuRoot_;
   const std::string settings_;
-  OverlayParts overlay_;         // leaves: roads and other overlay meshes
-  LevelledFeatures levelled_;    // every level: buildings
+  OverlayParts overlay_;         // leaves: overlay meshes that are neither buildings nor roads
+  LevelledFeatures levelled_;    // every level: buildings and roads
   std::vector<LevelRecords> records_;
   std::vector<std::map<std::pair<int, int>, bool>> noData_;  // per level: tile -> may hold NoData
 };

@@ -6,9 +6,11 @@
 //    area with coarser adaptive meshes higher up (LoD by geometric error) and full detail at
 //    the leaves; buildings in the same GLB as the terrain of every tile from their own level
 //    (tile side <= 64 x their size) to the leaves, each copy grounded on its tile's terrain;
-//    roads (the other non-terrain meshes) in the leaves (a feature smaller than a leaf whole in
-//    the leaf holding its centroid, larger ones triangle by triangle); the orthophoto cropped
-//    per tile. One content per tile.
+//    roads likewise from the level of their width (tile side <= 64 x width) down, triangle by
+//    triangle, laid on each coarse tile's terrain (the leaves' ground is lowered under them);
+//    other non-terrain meshes in the leaves (a feature smaller than a leaf whole in the leaf
+//    holding its centroid, larger ones triangle by triangle); the orthophoto cropped per tile.
+//    One content per tile.
 //  - writeGlbSplit: the area cut into cols x rows GLB files with an index JSON.
 //
 // Both never hold the area: every tile reads its own window of the elevation raster through a

@@ -19,7 +19,7 @@ tg_test(test_ows_fuzz
 if(TG_FUZZ)
   foreach(target fuzz_las fuzz_ows)
     add_executable(${target} ${target}.cpp)
-    target_link_libraries(${target} PRIVATE tg_io)
+    target_link_libraries(${target} PRIVATE tg_io GDAL::GDAL)
     tg_target(${target})
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer)
     target_link_options(${target} PRIVATE -fsanitize=fuzzer)

@@ -466,6 +466,56 @@ TEST(RoadsE2E, TilesetCarriesTheRoadsOnTheirConformedGround) {
               tiledRoadTriangles, tilesWithRoads);
 }
 
+// Issue 10, item 1: roads are drawn at the coarse levels too (from the level whose tile side is at
+// most 64 x their width), laid on each coarse tile's own terrain; a tile that omits a road has a
+// geometric error of at least 8 x its width.
+TEST(RoadsE2E, RoadsAreDrawnAtCoarseLevelsOnTheirTilesTerrain) {
+  json d = description(coarseFile(), {{"mode", "adaptive"}, {"max_error", 0.5}}, {{"max_cross_slope", kMaxCross}}, json::object());
+  d["Outputs"].push_back({{"format", "3DTILES"}, {"data", {"TerrainConformed"}}, {"file", "tiles/tileset.json"},
+                          {"constraints", {{"tile_size", 64}, {"max_error", 0.5}}}});
+  const fs::path out = scenario().dir / "e2e_tiles_levels";
+  App app;
+  Diagnostics diags;
+  app.build(writeJson(out, d), out, {}, diags);
+  std::map<int, std::size_t> roadTriangles;  // depth -> road triangles drawn there
+  std::size_t coarseTiles = 0, checked = 0;
+  double worst = -1e300;
+  int deepest = 0;
+  for (const auto& tile : test::readTileContents(out / "tiles" / "tileset.json")) {
+    deepest = std::max(deepest, tile.depth);
+    if (!tile.meshes.count("terrain")) continue;
+    MeshData terrain, road;
+    for (const auto& [name, m] : tile.meshes) {
+      if (name == "skirt") continue;
+      MeshData& md = name == "terrain" ? terrain : road;
+      const auto base = static_cast<std::uint32_t>(md.v.size());
+      for (const auto& p : m.v) md.v.push_back({p[0], p[1], p[2]});
+      for (auto i : m.idx) md.idx.push_back(base + i);
+    }
+    if (road.idx.empty()) continue;
+    roadTriangles[tile.depth] += road.idx.size() / 3;
+    if (tile.leaf) continue;
+    ++coarseTiles;
+    const Surface ground(terrain);
+    for (const auto& p : road.v) {  // every road vertex on or above its coarse tile's terrain
+      const double g = ground.at(p.e, p.n);
+      if (std::isnan(g)) continue;
+      worst = std::max(worst, g - p.u);
+      ++checked;
+    }
+  }
+  std::printf("measured (tiles, levels): road triangles per depth:");
+  for (const auto& [depth, n] : roadTriangles) std::printf(" %d: %zu", depth, n);
+  std::printf("; %zu coarse tiles with roads, terrain above a road vertex by at most %.4f m over %zu vertices\n", coarseTiles, worst, checked);
+  EXPECT_GE(roadTriangles.size(), 2u) << "roads only at one level";
+  EXPECT_GT(coarseTiles, 0u);
+  EXPECT_GT(checked, 100u);
+  EXPECT_LE(worst, -0.04) << "a coarse tile's terrain rises over a road it draws";
+  // the tiles above the roads' first level say they omit them
+  const json ts = json::parse(std::ifstream(out / "tiles" / "tileset.json"));
+  EXPECT_GE(ts["root"]["geometricError"].get<double>(), 8 * 3.0) << "the root omits roads at least 3 m wide";
+}
+
 TEST(RoadsE2E, BuildingsInTheLineageAreAddedAgain) {
   json d = description(coarseFile(), {{"mode", "grid"}}, json::object(), {{"ditch_depth", 0}});
   d["Build"][1]["id"] = "TerrainOnly";

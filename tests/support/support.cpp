@@ -185,11 +185,11 @@ namespace tg::test {
 
 namespace {
 
-void collectLeaves(const nlohmann::json& tile, const fs::path& dir, std::vector<LeafContent>& out) {
-  if (tile.contains("children") && !tile.at("children").empty()) {
-    for (const auto& c : tile.at("children")) collectLeaves(c, dir, out);
-    return;
-  }
+void collectTiles(const nlohmann::json& tile, const fs::path& dir, int depth, bool leavesOnly, std::vector<LeafContent>& out) {
+  const bool leaf = !tile.contains("children") || tile.at("children").empty();
+  if (!leaf)
+    for (const auto& c : tile.at("children")) collectTiles(c, dir, depth + 1, leavesOnly, out);
+  if (!leaf && leavesOnly) return;
   std::vector<std::string> uris;
   if (tile.contains("content")) uris.push_back(tile.at("content").at("uri").get<std::string>());
   if (tile.contains("contents"))
@@ -197,6 +197,8 @@ void collectLeaves(const nlohmann::json& tile, const fs::path& dir, std::vector<
   for (const auto& uri : uris) {
     LeafContent lc;
     lc.file = dir / uri;
+    lc.depth = depth;
+    lc.leaf = leaf;
     lc.box = tile.at("boundingVolume").at("box");
     const Gltf g = readGltf(lc.file);
     for (const auto& node : g.json.value("nodes", nlohmann::json::array())) {
@@ -223,16 +225,18 @@ void collectLeaves(const nlohmann::json& tile, const fs::path& dir, std::vector<
 
 }  // namespace
 
-std::vector<LeafContent> readLeafContents(const fs::path& tileset) {
+std::vector<LeafContent> readTileContents(const fs::path& tileset, bool leavesOnly) {
   std::vector<LeafContent> out;
   std::ifstream in(tileset);
   try {
     const nlohmann::json ts = nlohmann::json::parse(in);
-    collectLeaves(ts.at("root"), tileset.parent_path(), out);
+    collectTiles(ts.at("root"), tileset.parent_path(), 0, leavesOnly, out);
   } catch (const std::exception& e) {
     ADD_FAILURE() << "cannot read tileset " << tileset << ": " << e.what();
   }
   return out;
 }
+
+std::vector<LeafContent> readLeafContents(const fs::path& tileset) { return readTileContents(tileset, true); }
 
 }  // namespace tg::test

@@ -79,9 +79,13 @@ struct EnuMesh {
 // Meshes of several primitives or nodes of one name are appended.
 struct LeafContent {
   std::filesystem::path file;
+  int depth = 0;      // the tile's depth in the tree (root 0)
+  bool leaf = true;   // a tile without children
   nlohmann::json box;
   std::map<std::string, EnuMesh> meshes;
 };
 std::vector<LeafContent> readLeafContents(const std::filesystem::path& tileset);
+// The same for every tile with content (leavesOnly false), parents after their children.
+std::vector<LeafContent> readTileContents(const std::filesystem::path& tileset, bool leavesOnly = false);
 
 }  // namespace tg::test
