@@ -2,10 +2,14 @@
 #include "plugin/loader.hpp"
 
 #include <dlfcn.h>
+#include <elf.h>
 
 #include <algorithm>
+#include <bit>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <optional>
 
 #include "plugin/theatergen_plugin.hpp"
 
@@ -41,6 +45,61 @@ class Collector : public PluginRegistrar {
   std::vector<OperationDef> defs;
 };
 
+std::nullopt_t fail(std::string& problem, const char* why) {
+  problem = why;
+  return std::nullopt;
+}
+
+// The plugin's API note, read from the section headers of its ELF file (no dlopen: nothing of it
+// runs). Empty with `problem` set when the file is not an ELF file of this byte order, or has no
+// valid note.
+template <class Ehdr, class Shdr>
+std::optional<TheatergenPluginApiNote> readNote(std::ifstream& in, std::string& problem) {
+  Ehdr eh{};
+  in.seekg(0);
+  if (!in.read(reinterpret_cast<char*>(&eh), sizeof eh)) return fail(problem, "it is too short for an ELF file");
+  if (eh.e_shoff == 0 || eh.e_shentsize != sizeof(Shdr)) return fail(problem, "its ELF file has no section headers");
+  const auto header = [&](std::size_t i, Shdr& sh) {
+    in.seekg(static_cast<std::streamoff>(eh.e_shoff + i * sizeof(Shdr)));
+    return static_cast<bool>(in.read(reinterpret_cast<char*>(&sh), sizeof sh));
+  };
+  Shdr first{};
+  if (!header(0, first)) return fail(problem, "its ELF section headers are cut short");
+  const std::size_t count = eh.e_shnum != 0 ? eh.e_shnum : static_cast<std::size_t>(first.sh_size);  // SHN_UNDEF: count in section 0
+  const std::size_t names = eh.e_shstrndx != SHN_XINDEX ? eh.e_shstrndx : static_cast<std::size_t>(first.sh_link);
+  if (count > 65536 * 16 || names >= count) return fail(problem, "its ELF section headers are damaged");
+  Shdr strtab{};
+  if (!header(names, strtab) || strtab.sh_size > (std::size_t(1) << 24)) return fail(problem, "its ELF section names are damaged");
+  std::string table(static_cast<std::size_t>(strtab.sh_size), '\0');
+  in.seekg(static_cast<std::streamoff>(strtab.sh_offset));
+  if (!in.read(table.data(), static_cast<std::streamsize>(table.size()))) return fail(problem, "its ELF section names are cut short");
+  for (std::size_t i = 1; i < count; ++i) {
+    Shdr sh{};
+    if (!header(i, sh)) return fail(problem, "its ELF section headers are cut short");
+    if (sh.sh_name >= table.size() || std::strcmp(table.c_str() + sh.sh_name, THEATERGEN_PLUGIN_SECTION) != 0) continue;
+    TheatergenPluginApiNote note{};
+    if (sh.sh_type != SHT_PROGBITS || sh.sh_size != sizeof note)
+      return fail(problem, "its " THEATERGEN_PLUGIN_SECTION " section is not a theatergen API note");
+    in.seekg(static_cast<std::streamoff>(sh.sh_offset));
+    if (!in.read(reinterpret_cast<char*>(&note), sizeof note) || std::strncmp(note.magic, THEATERGEN_PLUGIN_MAGIC, sizeof note.magic) != 0)
+      return fail(problem, "its " THEATERGEN_PLUGIN_SECTION " section is not a theatergen API note");
+    return note;
+  }
+  return fail(problem, "it has no " THEATERGEN_PLUGIN_SECTION " section (the API note THEATERGEN_PLUGIN puts there)");
+}
+
+std::optional<TheatergenPluginApiNote> readApiNote(const fs::path& file, std::string& problem) {
+  std::ifstream in(file, std::ios::binary);
+  unsigned char ident[EI_NIDENT] = {};
+  if (!in.read(reinterpret_cast<char*>(ident), EI_NIDENT) || std::memcmp(ident, ELFMAG, SELFMAG) != 0)
+    return fail(problem, "it is not an ELF shared library");
+  const unsigned char native = std::endian::native == std::endian::little ? ELFDATA2LSB : ELFDATA2MSB;
+  if (ident[EI_DATA] != native) return fail(problem, "it is an ELF file of the other byte order");
+  if (ident[EI_CLASS] == ELFCLASS64) return readNote<Elf64_Ehdr, Elf64_Shdr>(in, problem);
+  if (ident[EI_CLASS] == ELFCLASS32) return readNote<Elf32_Ehdr, Elf32_Shdr>(in, problem);
+  return fail(problem, "it is an ELF file of an unknown class");
+}
+
 std::vector<std::string> namesOf(const OperationSignature& s) {
   std::vector<std::string> n{s.name};
   n.insert(n.end(), s.aliases.begin(), s.aliases.end());
@@ -68,6 +127,27 @@ std::vector<LoadedPlugin> loadPlugins(const std::vector<fs::path>& dirs, const s
     std::sort(files.begin(), files.end());
     for (const auto& file : files) {
       if (std::any_of(loaded.begin(), loaded.end(), [&](const LoadedPlugin& p) { return fs::equivalent(p.file, file, ec); })) continue;
+      // The API note first, from the file: a plugin of another version is never loaded, so none of
+      // its code runs (not even its static constructors).
+      std::string problem;
+      const auto note = readApiNote(file, problem);
+      const std::string expected = "this theatergen has API version " + std::to_string(THEATERGEN_PLUGIN_API_VERSION);
+      if (!note) {
+        refuse(file, problem + "; " + expected + ". It was not loaded",
+               "build it with THEATERGEN_PLUGIN(name, version, register) of this theatergen's src/plugin/theatergen_plugin.hpp");
+        continue;
+      }
+      if (note->apiVersion != THEATERGEN_PLUGIN_API_VERSION) {
+        refuse(file, "it was built for plugin API version " + std::to_string(note->apiVersion) + ", " + expected + ". It was not loaded",
+               "rebuild the plugin against this theatergen's src/plugin/theatergen_plugin.hpp");
+        continue;
+      }
+      if (note->operationDefSize != sizeof(OperationDef)) {
+        refuse(file, "its OperationDef is " + std::to_string(note->operationDefSize) + " bytes, this theatergen's is " +
+                         std::to_string(sizeof(OperationDef)) + " (built with another compiler or standard library?). It was not loaded",
+               "rebuild it with the compiler and headers theatergen was built with");
+        continue;
+      }
       void* handle = ::dlopen(file.c_str(), RTLD_NOW | RTLD_LOCAL);
       if (!handle) {
         const char* why = ::dlerror();

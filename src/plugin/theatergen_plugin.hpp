@@ -10,8 +10,10 @@
 //   static void registerAll(tg::PluginRegistrar& r) { r.addOperation(myOperation()); }
 //   THEATERGEN_PLUGIN("example", "1.0", registerAll)
 //
-// theatergen reads `apiVersion` (and `operationDefSize`) BEFORE calling anything C++ in the
-// plugin and refuses a plugin built for another API version, naming the file and both versions.
+// theatergen reads the plugin's API version (and sizeof(OperationDef)) from the ELF section
+// THEATERGEN_PLUGIN_SECTION of its file, which THEATERGEN_PLUGIN fills, BEFORE dlopen: a plugin
+// built for another API version, or without that section, is refused (naming the file and both
+// versions) without being loaded, so none of its code runs, not even its static constructors.
 // Operations are declared exactly like built-in ones (src/ops/heightmap_to_mesh.cpp is the
 // model): an OperationSignature (name, aliases, description, reference, input kinds, output
 // kind, typed options) and a run function taking an OpContext. Their arguments are validated,
@@ -26,6 +28,7 @@
 // the boundary). The plugin must be built with the same compiler and standard library as
 // theatergen (same headers: the API version guards the rest). Plugins are never unloaded.
 #include <cstddef>
+#include <cstdint>
 
 #include "graph/graph.hpp"
 
@@ -56,13 +59,29 @@ struct TheatergenPluginInfo {
 };
 }
 
+// The API note: the content of the plugin file's ELF section THEATERGEN_PLUGIN_SECTION, read
+// from the file before it is loaded (src/plugin/loader.cpp). Native byte order.
+#define THEATERGEN_PLUGIN_SECTION ".theatergen_api"
+#define THEATERGEN_PLUGIN_MAGIC "theatergen-api"
+extern "C" {
+struct TheatergenPluginApiNote {
+  char magic[16];                  // THEATERGEN_PLUGIN_MAGIC, NUL-padded
+  std::uint32_t apiVersion;        // THEATERGEN_PLUGIN_API_VERSION the plugin was built with
+  std::uint32_t operationDefSize;  // sizeof(tg::OperationDef) in the plugin
+};
+}
+
 // The exported entry's name (dlsym).
 #define THEATERGEN_PLUGIN_ENTRY "theatergen_plugin"
 
-// Defines the entry: THEATERGEN_PLUGIN("name", "version", registerFunction)
-#define THEATERGEN_PLUGIN(NAME, VERSION, REGISTER)                                                        \
-  extern "C" __attribute__((visibility("default"))) const TheatergenPluginInfo* theatergen_plugin() {      \
-    static const TheatergenPluginInfo info{THEATERGEN_PLUGIN_API_VERSION, sizeof(tg::OperationDef), NAME, \
-                                           VERSION, REGISTER};                                            \
-    return &info;                                                                                         \
+// Defines the API note and the entry: THEATERGEN_PLUGIN("name", "version", register).
+#define THEATERGEN_PLUGIN(NAME, VERSION, REGISTER) THEATERGEN_PLUGIN_FOR_API(NAME, VERSION, REGISTER, THEATERGEN_PLUGIN_API_VERSION)
+
+// The same for a given API version (tests make plugins of another version with it).
+#define THEATERGEN_PLUGIN_FOR_API(NAME, VERSION, REGISTER, API)                                                     \
+  extern "C" __attribute__((visibility("default"), used, section(THEATERGEN_PLUGIN_SECTION)))                       \
+  const TheatergenPluginApiNote theatergen_plugin_api = {THEATERGEN_PLUGIN_MAGIC, (API), sizeof(tg::OperationDef)}; \
+  extern "C" __attribute__((visibility("default"))) const TheatergenPluginInfo* theatergen_plugin() {                \
+    static const TheatergenPluginInfo info{(API), sizeof(tg::OperationDef), NAME, VERSION, REGISTER};               \
+    return &info;                                                                                                   \
   }

@@ -10,9 +10,12 @@ tg_test(test_examples SOURCES test_examples.cpp DEPS tg_app)
 tg_test(test_process SOURCES test_process.cpp DEPS tg_app)
 add_dependencies(test_process theatergen)
 tg_test(test_plugins SOURCES test_plugins.cpp DEPS tg_graph)
-add_dependencies(test_plugins theatergen theatergen_example theatergen_wrong_version)
+target_link_libraries(test_plugins PRIVATE ${CMAKE_DL_LIBS})
+add_dependencies(test_plugins theatergen theatergen_example theatergen_wrong_version theatergen_no_note)
 tg_plugin_module(theatergen_wrong_version SOURCES plugin_wrong_version.cpp
                  OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests/plugins-wrong-version)
+tg_plugin_module(theatergen_no_note SOURCES plugin_no_note.cpp
+                 OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/tests/plugins-no-note)
 
 # Incremental builds (node cache, kept outputs).
 tg_test(test_incremental SOURCES test_incremental.cpp DEPS tg_app tg_synth)

@@ -1,8 +1,10 @@
 // Plugins (src/plugin/theatergen_plugin.hpp, docs/plugins.md): the example plugin's scaleHeights
 // is listed (help, ops, with its file), builds, and a plugin of another API version is refused.
+#include <dlfcn.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdlib>
 #include <fstream>
 
 #include "plugin/theatergen_plugin.hpp"
@@ -15,6 +17,7 @@ namespace {
 std::string exe() { return tg::test::theatergenExe().string(); }
 const fs::path kPlugins = fs::path(TG_BINARY_DIR) / "lib" / "theatergen" / "plugins";
 const fs::path kWrong = fs::path(TG_BINARY_DIR) / "tests" / "plugins-wrong-version";
+const fs::path kNoNote = fs::path(TG_BINARY_DIR) / "tests" / "plugins-no-note";
 const fs::path kExample = kPlugins / "theatergen_example.so";
 }  // namespace
 
@@ -73,17 +76,43 @@ TEST(Plugins, DescriptionUsingThePluginOperationBuilds) {
   }
 }
 
+// Issue 11, item 4: the API version is read from the file (its ELF section) before dlopen, so a
+// refused plugin's static constructor never runs: the marker file it would write stays absent.
+// The same module opened directly writes it (the marker is a real witness).
 TEST(Plugins, WrongApiVersionIsRefusedNamingFileAndVersions) {
   const fs::path bad = kWrong / "theatergen_wrong_version.so";
+  const fs::path noNote = kNoNote / "theatergen_no_note.so";
   ASSERT_TRUE(fs::exists(bad));
+  ASSERT_TRUE(fs::exists(noNote));
+  const fs::path dir = tg::test::scratchDir("plugins_wrong");
+  const fs::path marker = dir / "loaded.txt";
   std::string out;
-  EXPECT_EQ(run({exe(), "--plugins", kWrong.string(), "--plugins", kPlugins.string(), "ops"}, &out), 0) << out;
+  EXPECT_EQ(run({"/usr/bin/env", "TG_PLUGIN_MARKER=" + marker.string(), exe(), "--plugins", kWrong.string(), "--plugins",
+                 kNoNote.string(), "--plugins", kPlugins.string(), "ops"},
+                &out),
+            0)
+      << out;
+  EXPECT_FALSE(fs::exists(marker)) << "a refused plugin ran its constructor: " << tg::test::readFile(marker);
+  EXPECT_NE(out.find(noNote.string() + ": warning: plugin refused: it has no .theatergen_api section"), std::string::npos) << out;
+  EXPECT_NE(out.find("this theatergen has API version " + std::to_string(THEATERGEN_PLUGIN_API_VERSION) + ". It was not loaded"),
+            std::string::npos)
+      << out;
   EXPECT_NE(out.find(bad.string() + ": warning: plugin refused: it was built for plugin API version " +
                      std::to_string(THEATERGEN_PLUGIN_API_VERSION + 998) + ", this theatergen has API version " +
                      std::to_string(THEATERGEN_PLUGIN_API_VERSION)),
             std::string::npos)
       << out;
   EXPECT_NE(out.find("scaleHeights"), std::string::npos) << "the good plugin still loads: " << out;
+  // A file that is not ELF at all is refused the same way.
+  std::ofstream(dir / "text.so") << "not a library";
+  EXPECT_EQ(run({exe(), "--plugins", dir.string(), "ops"}, &out), 0) << out;
+  EXPECT_NE(out.find((dir / "text.so").string() + ": warning: plugin refused: it is not an ELF shared library"), std::string::npos) << out;
+  // The witness: loading the module does run its constructor.
+  ::setenv("TG_PLUGIN_MARKER", marker.string().c_str(), 1);
+  void* h = ::dlopen(bad.c_str(), RTLD_NOW | RTLD_LOCAL);
+  ::unsetenv("TG_PLUGIN_MARKER");
+  ASSERT_NE(h, nullptr) << ::dlerror();
+  EXPECT_TRUE(fs::exists(marker)) << "the constructor of the wrong-version module writes the marker when it is loaded";
   EXPECT_EQ(run({exe(), "--plugins", "/nonexistent/plugins", "ops"}, &out), 0) << out;
   EXPECT_NE(out.find("/nonexistent/plugins: warning: plugin folder not found"), std::string::npos) << out;
 }
