@@ -5,12 +5,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
 
 #include "cli/process.hpp"
 #include "core/hash.hpp"
+#include "core/parallel.hpp"
 #include "core/strings.hpp"
 #include "graph/node_cache.hpp"
 #include "io/sources.hpp"
@@ -161,6 +163,30 @@ void requireInside(const fs::path& base, const fs::path& file, const std::string
                            "remove the link, or choose another output folder"});
 }
 
+// parallelFor's warnings (threads that could not be started) collected as build warnings while
+// this object lives.
+class ParallelWarnings {
+ public:
+  ParallelWarnings() {
+    parallelWarningSink() = [this](const std::string& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (std::find(messages_.begin(), messages_.end(), m) == messages_.end()) messages_.push_back(m);
+    };
+  }
+  ~ParallelWarnings() { parallelWarningSink() = nullptr; }
+  ParallelWarnings(const ParallelWarnings&) = delete;
+  ParallelWarnings& operator=(const ParallelWarnings&) = delete;
+  void moveTo(Diagnostics& diags) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& m : messages_) diags.warning({}, {}, m, "lower --threads, or raise the address-space or thread limit (ulimit -v, -u)");
+    messages_.clear();
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<std::string> messages_;
+};
+
 }  // namespace
 
 // One E block: its constraints validated, its file resolved, kept when the cache says it is up
@@ -186,16 +212,55 @@ App::OutputReport App::writeOutput(const OutputJob& job, const OutputDecl& out) 
     ctx.progress = [&progress = job.options.progress, label = out.file.string()](const TileProgress& p) { progress(label, p); };
   ctx.openElevation = [&scene = job.scene, &graph = job.graph](const std::string& id) { return openWindows(scene, graph, id); };
   rep = format->write(ctx);
-  if (job.cache && rep.recordable) {
-    try {
-      job.cache->recordOutput(rep.file, key, {{"triangles", rep.triangles}, {"vertices", rep.vertices}, {"bytes", rep.bytes},
-                                              {"max_error_m", rep.maxError}, {"note", rep.note}});
-    } catch (const std::exception& e) {
-      job.diags.warning(out.pointer, {}, std::string("could not record ") + rep.file.string() + " in the build cache: " + e.what());
-    }
-  }
+  rep.cacheKey = key;
   return rep;
 }
+
+namespace {
+
+// Records the published outputs in the build cache (after publish: the records hash the files).
+void recordOutputs(NodeCache& cache, const Scene& scene, const std::vector<App::OutputReport>& reps, Diagnostics& diags) {
+  for (std::size_t i = 0; i < reps.size(); ++i) {
+    const auto& rep = reps[i];
+    if (rep.reused || !rep.recordable || rep.cacheKey.empty()) continue;
+    try {
+      cache.recordOutput(rep.file, rep.cacheKey, {{"triangles", rep.triangles}, {"vertices", rep.vertices}, {"bytes", rep.bytes},
+                                                  {"max_error_m", rep.maxError}, {"note", rep.note}});
+    } catch (const std::exception& e) {
+      diags.warning(scene.outputs[i].pointer, {}, std::string("could not record ") + rep.file.string() + " in the build cache: " + e.what());
+    }
+  }
+}
+
+// What a failed build left, said truthfully (docs/safety.md "all or nothing"): the tiles a
+// tiled output wrote in place are counted under the output that wrote them (its folder).
+Diagnostic whatWasKept(const PublishBatch& batch, const Scene& scene, const Catalog& catalog, const fs::path& base) {
+  std::string m = "no output was replaced: every output file that existed before this build is as it was";
+  std::vector<std::string> tiled;
+  auto placed = batch.placed();
+  for (const auto& out : scene.outputs) {
+    const OutputSignature* sig = catalog.findOutput(out.format);
+    if (!sig || sig->format != "3DTILES") continue;  // the one format whose files resume in place
+    const fs::path root = fs::absolute(base / out.file).lexically_normal().parent_path();
+    std::size_t n = 0;
+    for (auto it = placed.begin(); it != placed.end();) {
+      const auto [r, w] = std::mismatch(root.begin(), root.end(), it->first.begin(), it->first.end());
+      if (r == root.end()) {
+        n += it->second;
+        it = placed.erase(it);
+      } else {
+        ++it;
+      }
+    }
+    if (n > 0) tiled.push_back(std::to_string(n) + " tile file(s) of " + out.file.string());
+  }
+  if (!tiled.empty())
+    m += ", except the tiles written in place (kept to resume the next build; each tileset.json is the old one, still naming the "
+         "tiles of its last complete build, some of which may now hold this build's tiles of the same name): " + join(tiled, ", ");
+  return Diagnostic{Severity::Note, {}, {}, {}, m, {}};
+}
+
+}  // namespace
 
 App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const Variables& vars, Diagnostics& diags,
                             const BuildOptions& options) const {
@@ -224,14 +289,23 @@ App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const 
     eval.setCache(&*cache);
   }
   const OutputJob job{scene, graph, eval, diags, options, cache ? &*cache : nullptr, code, file, base};
-  try {
-    for (const auto& out : scene.outputs) report.outputs.push_back(writeOutput(job, out));
-  } catch (Error& e) {
-    Diagnostics d = e.diagnostics();
-    d.setFile(file.string());
-    diags.append(eval.diagnostics());
-    throw Error(d);
+  ParallelWarnings threadWarnings;
+  {
+    PublishBatch batch;  // every output is staged, then published together (or none is)
+    try {
+      for (const auto& out : scene.outputs) report.outputs.push_back(writeOutput(job, out));
+      batch.publish();
+    } catch (Error& e) {
+      Diagnostics d = e.diagnostics();
+      d.add(whatWasKept(batch, scene, catalog_, base));
+      d.setFile(file.string());
+      threadWarnings.moveTo(diags);
+      diags.append(eval.diagnostics());
+      throw Error(d);
+    }
   }
+  threadWarnings.moveTo(diags);
+  if (cache) recordOutputs(*cache, scene, report.outputs, diags);
   diags.append(eval.diagnostics());
   report.timings = eval.timings();
   report.nodes = nodeReports(scene, graph, eval, cache ? &*cache : nullptr, report.timings);

@@ -643,7 +643,7 @@ void writeGltf(const Model& model, const std::filesystem::path& path, const Gltf
   GltfBuilder builder(path, options, jpeg);
   for (std::size_t mi = 0; mi < model.meshes.size(); ++mi) builder.addMesh(model.meshes[mi], mi, model.frame);
   const Json gltf = builder.document(assetExtras(model.frame, builder.bbox(), options));
-  AtomicFile file(path);
+  AtomicFile file(path, options.publish);
   if (options.binary)
     writeGlb(file.stream(), gltf, builder.layout(), path);
   else

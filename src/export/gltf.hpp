@@ -38,6 +38,7 @@
 #include <filesystem>
 #include <string>
 
+#include "core/atomic_file.hpp"
 #include "core/options.hpp"
 #include "data/mesh.hpp"
 
@@ -57,6 +58,9 @@ struct GltfOptions {
   // the ground already holds the sun's light and shadows, so viewers show its own colours instead
   // of lighting it a second time. Buildings, roads, lines and untextured meshes stay lit.
   bool unlitTerrain = false;
+  // When the file takes its name (core/atomic_file.hpp): outputs of a build use WithBuild (a
+  // single GLB, the GLBs of a split) or InPlace (tiles).
+  Publish publish = Publish::Now;
 };
 
 void writeGltf(const Model& model, const std::filesystem::path& path, const GltfOptions& options = {});

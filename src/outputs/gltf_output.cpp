@@ -283,8 +283,9 @@ OutputReport writeSingleFile(const OutputContext& c) {
   go.binary = toLower(c.decl.file.extension().string()) != ".gltf";
   setTextureEncoding(go, merged, c.constraints, c.decl.constraints);
   go.unlitTerrain = c.constraints.boolean("unlit");
-  go.extras["theatergen"] = {{"description", c.description.string()}, {"data", c.lineage()}};
+  go.extras["theatergen"] = {{"description", c.portablePath(c.description)}, {"data", c.lineage()}};
   placeOnGlobeInExtras(c, merged.frame, go, rep);
+  go.publish = Publish::WithBuild;
   const auto tw = std::chrono::steady_clock::now();
   writeGltf(merged, rep.file, go);
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count();
@@ -292,7 +293,7 @@ OutputReport writeSingleFile(const OutputContext& c) {
   for (const auto& mesh : merged.meshes) rep.vertices += mesh.vertexCount();
   for (const auto& m : l.models) rep.maxError = std::max(rep.maxError, m->terrain.maxError);
   std::error_code ec;
-  rep.bytes = fs::file_size(rep.file, ec);
+  rep.bytes = fs::file_size(stagedPath(rep.file), ec);
   return rep;
 }
 
@@ -311,6 +312,7 @@ OutputReport writeSplit(const OutputContext& c, const std::vector<long long>& t)
   o.rows = static_cast<int>(t.size() > 1 ? t[1] : t[0]);
   o.maxError = in.leafBound;
   o.gltf.binary = toLower(c.file.extension().string()) != ".gltf";
+  o.gltf.publish = Publish::WithBuild;  // no resume: every file of the split with the build
   const GlbSplitReport r = writeGlbSplit(*in.dem, o, c.file);
   rep.file = r.index;
   rep.triangles = r.triangles;

@@ -40,6 +40,7 @@ struct OutputReport {
   // Incremental build: the file may be kept whole next time when nothing it is made of changed.
   // False for outputs that resume their own work piece by piece instead (tiled outputs: tiles).
   bool recordable = true;
+  std::string cacheKey;  // the output's build-cache key (set by the application; empty without the cache)
 };
 
 // An elevation data read window by window (io/sources.hpp openElevationSampler), or why not.
@@ -54,7 +55,7 @@ struct OutputContext {
   const OutputDecl& decl;                   // the E block (pointer, data ids, file as written, constraints as given)
   const Args& constraints;                  // validated against the format's declaration, defaults filled
   std::filesystem::path file;               // the output file, resolved against the output folder
-  std::filesystem::path description;        // absolute path of the description (asset.extras)
+  std::filesystem::path description;        // absolute path of the description (asset.extras write portablePath of it)
   const DataGraph& graph;                   // lineage of the listed data
   Evaluator& eval;                          // evaluates listed data (and plannedTerrain without evaluating)
   Diagnostics& diags;                       // warnings; errors are thrown as tg::Error
@@ -70,8 +71,12 @@ struct OutputContext {
   [[nodiscard]] std::string what() const;
   // Fails with the E block's pointer + `where` (e.g. "/data/1"), a data id, a message and a hint.
   [[noreturn]] void fail(const std::string& where, const std::string& id, const std::string& message, const std::string& hint) const;
-  // {id: {lineage: [id, ancestors nearest first...], source_files: [...]}} for every listed data id.
+  // {id: {lineage: [id, ancestors nearest first...], source_files: [...]}} for every listed data id
+  // (source files as portablePath: no absolute path of this machine goes into a file).
   [[nodiscard]] Json lineage() const;
+  // `p` as written into outputs: relative to the output file's folder when it lies inside it,
+  // else its file name alone; URLs and relative paths as they are.
+  [[nodiscard]] std::string portablePath(const std::filesystem::path& p) const;
 };
 
 using OutputWriteFn = std::function<OutputReport(const OutputContext&)>;

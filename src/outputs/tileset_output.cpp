@@ -3,6 +3,7 @@
 #include <chrono>
 #include <sstream>
 
+#include "core/atomic_file.hpp"
 #include "outputs/output.hpp"
 #include "outputs/tiled_input.hpp"
 
@@ -63,7 +64,17 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
   if (const std::string w = georeferenceWarning(r.georef, in.dem->crs()); !w.empty())
     c.diags.warning(c.decl.pointer, in.modelId, w, kGeoreferenceHint);
   // the tileset is tileset.json in its folder; keep the name the description asked for too
-  if (c.file.filename() != "tileset.json") fs::copy_file(r.tileset, c.file, fs::copy_options::overwrite_existing);
+  if (c.file.filename() != "tileset.json") {
+    const fs::path temp = tempPathFor(c.file);
+    std::error_code ec;
+    fs::copy_file(stagedPath(r.tileset), temp, fs::copy_options::overwrite_existing, ec);
+    if (ec) {
+      const std::string why = ec.message();
+      fs::remove(temp, ec);
+      c.fail("/file", {}, "cannot copy " + r.tileset.string() + " to " + c.file.string() + ": " + why, {});
+    }
+    commitTempFile(temp, c.file, Publish::WithBuild);
+  }
   rep.triangles = r.triangles;
   rep.vertices = r.vertices;
   rep.bytes = r.bytes;

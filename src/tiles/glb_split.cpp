@@ -215,12 +215,12 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     rep.files.push_back(e.file);
     rep.triangles += e.triangles;
     rep.vertices += e.vertices;
-    rep.bytes += fileSize(e.file);
+    rep.bytes += fileSize(stagedPath(e.file));
     rep.maxError = std::max(rep.maxError, e.error);
   }
   index["extent"] = {all.xmin, all.ymin, all.xmax, all.ymax};
   rep.index = dir / (stem + "_index.json");
-  writeJsonAtomic(rep.index, index, 1);
+  writeJsonAtomic(rep.index, index, 1, Publish::WithBuild);
   return rep;
 }
 

@@ -443,8 +443,8 @@ std::vector<Mesh> extractOverlay(const Model& overlay, const std::vector<Overlay
   return out;
 }
 
-void writeJsonAtomic(const fs::path& path, const Json& j, int indent) {
-  AtomicFile f(path);
+void writeJsonAtomic(const fs::path& path, const Json& j, int indent, Publish publish) {
+  AtomicFile f(path, publish);
   f.stream() << j.dump(indent) << "\n";
   f.commit();
 }

@@ -10,6 +10,7 @@
 #include <map>
 #include <vector>
 
+#include "core/atomic_file.hpp"
 #include "core/options.hpp"
 #include "data/height_sampler.hpp"
 #include "data/mesh.hpp"
@@ -130,6 +131,6 @@ void toEnu(std::vector<Mesh>& meshes, const LocalFrame& frame, const EnuFrame& e
 std::uintmax_t fileSize(const std::filesystem::path& p);
 
 // Writes `j` to `path` atomically (core/atomic_file.hpp), indented by `indent` (-1 = compact).
-void writeJsonAtomic(const std::filesystem::path& path, const Json& j, int indent);
+void writeJsonAtomic(const std::filesystem::path& path, const Json& j, int indent, Publish publish = Publish::Now);
 
 }  // namespace tg::tiling

@@ -235,12 +235,13 @@ class Tiler {
       GltfOptions go = options_.gltf;
       go.extras["frame"] = "ENU of the tileset root (tileset.json root.transform); glTF y-up";
       go.extras["tile"] = {{"level", l}, {"x", id.x}, {"y", id.y}};
+      go.publish = Publish::InPlace;  // tiles resume piece by piece: replaced as they are made
       writeGltf(out, folder_ / (stem + ".glb"), go);
       rec.uris.push_back(stem + ".glb");
       rec.content = true;
     }
     for (const auto& u : rec.uris) rec.bytes += fileSize(folder_ / u);
-    writeJsonAtomic(recordFile, recordJson(rec, settings_), -1);
+    writeJsonAtomic(recordFile, recordJson(rec, settings_), -1, Publish::InPlace);
     return rec;
   }
 

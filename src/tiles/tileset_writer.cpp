@@ -92,7 +92,7 @@ void writeTilesetJson(const std::vector<LevelRecords>& records, const TilesetLay
                             {"leaf_size_m", layout.leafSizeMetres},
                             {"leaf_max_error_m", layout.leafBound}});
   report.tileset = folder / "tileset.json";
-  writeJsonAtomic(report.tileset, tileset, 1);
+  writeJsonAtomic(report.tileset, tileset, 1, Publish::WithBuild);  // the entry point: with the build's other outputs
 }
 
 }  // namespace tg::tiling
