@@ -2,6 +2,7 @@
 // JSON (section 4.1, Listing 1). See docs/language.md for the reference.
 #include "scene/parse.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -42,15 +43,38 @@ std::string framesPointer(const std::vector<Frame>& frames) {
   return p;
 }
 
+// The deepest nesting of objects and arrays a description may have (THEATERGEN_MAX_NESTING,
+// default 256): checked while parsing, before anything recursive (variable substitution,
+// validation) walks the document; about 30,000 levels used to overflow the stack.
+std::size_t maxNesting() {
+  static const std::size_t n = [] {
+    if (const char* env = std::getenv("THEATERGEN_MAX_NESTING")) {
+      char* end = nullptr;
+      const unsigned long long v = std::strtoull(env, &end, 10);
+      if (end != env && *end == '\0' && v > 0) return static_cast<std::size_t>(std::min<unsigned long long>(v, 100000));
+    }
+    return std::size_t{256};
+  }();
+  return n;
+}
+
+struct TooDeep {
+  std::string pointer;
+};
+
 std::optional<Json> parseJson(const std::string& text, Diagnostics& diags) {
   std::vector<Frame> frames;
   auto advance = [&frames] {
     if (!frames.empty() && frames.back().array) ++frames.back().index;
   };
+  auto open = [&frames](bool array) {
+    if (frames.size() >= maxNesting()) throw TooDeep{framesPointer(frames)};  // the parser stops here: nothing deeper is built
+    frames.push_back({array, 0, {}, {}});
+  };
   Json::parser_callback_t cb = [&](int /*depth*/, Json::parse_event_t ev, Json& parsed) {
     switch (ev) {
-      case Json::parse_event_t::object_start: frames.push_back({}); break;
-      case Json::parse_event_t::array_start: frames.push_back({true, 0, {}, {}}); break;
+      case Json::parse_event_t::object_start: open(false); break;
+      case Json::parse_event_t::array_start: open(true); break;
       case Json::parse_event_t::object_end:
       case Json::parse_event_t::array_end:
         if (!frames.empty()) frames.pop_back();
@@ -71,6 +95,11 @@ std::optional<Json> parseJson(const std::string& text, Diagnostics& diags) {
   };
   try {
     return Json::parse(text, cb, /*allow_exceptions=*/true, /*ignore_comments=*/true);
+  } catch (const TooDeep& e) {
+    diags.error(e.pointer.empty() ? "/" : e.pointer, {},
+                "objects and arrays nest deeper than " + std::to_string(maxNesting()) + " levels here",
+                "flatten the description (a deeper nesting is never needed), or raise the limit with THEATERGEN_MAX_NESTING");
+    return std::nullopt;
   } catch (const Json::parse_error& e) {
     // Line and column of the byte where parsing stopped (e.byte is 1-based).
     std::size_t line = 1, col = 1;
