@@ -40,6 +40,16 @@ std::vector<fs::path> pluginArgs(int argc, char** argv) {
   return dirs;
 }
 
+// -q / --quiet anywhere on the command line: only errors are printed (needed before parsing, for
+// the warnings of plugins loaded before the CLI is built).
+bool gQuiet = false;
+
+bool quietArg(int argc, char** argv) {
+  for (int i = 1; i < argc; ++i)
+    if (std::string a = argv[i]; a == "-q" || a == "--quiet") return true;
+  return false;
+}
+
 fs::path exeDir(const char* argv0) {
   std::error_code ec;
   fs::path self = fs::read_symlink("/proc/self/exe", ec);
@@ -47,8 +57,10 @@ fs::path exeDir(const char* argv0) {
   return self.parent_path();
 }
 
+// Every diagnostic; with -q, errors only.
 void printDiagnostics(const Diagnostics& d) {
-  for (const auto& item : d.items()) std::cerr << item.format() << "\n";
+  for (const auto& item : d.items())
+    if (!gQuiet || item.severity == Severity::Error) std::cerr << item.format() << "\n";
 }
 
 void writeText(const fs::path& path, const std::string& text) {
@@ -156,7 +168,7 @@ int runCheck(const App& app, const Command& c) {
     std::cerr << c.file << ": " << d.errorCount() << " error(s)\n";
     return 1;
   }
-  std::cout << c.file << ": ok\n";
+  if (!gQuiet) std::cout << c.file << ": ok\n";
   return 0;
 }
 
@@ -166,16 +178,16 @@ int runBuild(const App& app, Command& c) {
     c.buildOptions.remote.cacheDir = c.cacheDir;
     c.buildOptions.incremental = !c.noBuildCache;
     c.buildOptions.cacheDir = c.buildCacheDir;
-    if (!c.noProgress) c.buildOptions.progress = TileProgressPrinter();
+    if (!c.noProgress && !gQuiet) c.buildOptions.progress = TileProgressPrinter();
     const auto report = app.build(c.file, c.outDir, parseVars(c.vars), d, c.buildOptions);
     printDiagnostics(d);
-    std::cout << "built " << c.file << "\n" << report.toText();
+    if (!gQuiet) std::cout << "built " << c.file << "\n" << report.toText();
     if (!c.reportFile.empty()) writeText(c.reportFile, report.toJson().dump(2) + "\n");
     return 0;
   } catch (const Error& e) {
     printDiagnostics(d);
     printDiagnostics(e.diagnostics());
-    std::cerr << "build failed: " << e.diagnostics().errorCount() << " error(s); no output was left incomplete\n";
+    std::cerr << "build failed: " << e.diagnostics().errorCount() << " error(s)\n";
     return 1;
   }
 }
@@ -196,6 +208,7 @@ int runSynth(Command& c) {
   RegionOptions& region = c.region;
   region.height = c.heightM > 0 ? c.heightM : region.width;
   const RegionFiles files = generateRegion(region, c.synthDir);
+  if (gQuiet) return 0;
   std::cout << "synthetic region (" << region.width << " m x " << region.height << " m, " << region.resolution << " m, " << region.crs
             << ") written to " << fs::absolute(c.synthDir).string() << "\n";
   for (const auto& p : {files.dem, files.ortho, files.buildings, files.roads, files.las})
@@ -232,7 +245,7 @@ int run(App& app, Command& c) {
   }
   if (*c.docs) {
     writeText(fs::path(c.docsOut) / "operations.md", app.operationsMarkdown());
-    std::cout << "wrote " << (fs::path(c.docsOut) / "operations.md").string() << "\n";
+    if (!gQuiet) std::cout << "wrote " << (fs::path(c.docsOut) / "operations.md").string() << "\n";
   }
   return 0;
 }
@@ -245,8 +258,9 @@ int main(int argc, char** argv) {
     {
       const auto given = pluginArgs(argc, argv);
       Diagnostics pd;
+      gQuiet = quietArg(argc, argv);
       app.loadPlugins(pluginDirs(given, exeDir(argv[0])), given, pd);
-      for (const auto& item : pd.items()) std::cerr << item.format() << "\n";
+      printDiagnostics(pd);
     }
     CLI::App cli{"theatergen: simulation-ready 3D operational theaters from one JSON description"};
     cli.require_subcommand(1);
@@ -254,6 +268,8 @@ int main(int argc, char** argv) {
     Command c;
     cli.add_option("--plugins", c.pluginDirsGiven,
                    "folder of plugins to load (repeatable; also $THEATERGEN_PLUGIN_PATH, default <exe dir>/../lib/theatergen/plugins)");
+    bool quiet = false;  // read before parsing (quietArg); declared so CLI11 accepts it anywhere
+    cli.add_flag("-q,--quiet", quiet, "print errors only: no warnings, notes, progress, build report or \"ok\"");
     cli.footer(helpFooter(app));
     addCheckAndBuild(cli, c);
     addOthers(cli, c);
@@ -267,7 +283,7 @@ int main(int argc, char** argv) {
     }
     return run(app, c);
   } catch (const Error& e) {
-    for (const auto& item : e.diagnostics().items()) std::cerr << item.format() << "\n";
+    printDiagnostics(e.diagnostics());
     return 1;
   } catch (const std::exception& e) {
     std::cerr << "theatergen: internal error: " << e.what() << "\n";

@@ -16,13 +16,21 @@ void OutputContext::fail(const std::string& where, const std::string& id, const 
   throw Error(Diagnostic{Severity::Error, {}, decl.pointer + where, id, message, hint});
 }
 
+std::string OutputContext::portablePath(const std::filesystem::path& p) const {
+  if (!p.is_absolute()) return p.string();  // a URL, or already relative
+  const std::filesystem::path folder = std::filesystem::absolute(file).lexically_normal().parent_path();
+  const std::filesystem::path rel = p.lexically_normal().lexically_relative(folder);
+  if (!rel.empty() && *rel.begin() != "..") return rel.generic_string();
+  return p.filename().string();
+}
+
 Json OutputContext::lineage() const {
   Json out = Json::object();
   for (const auto& id : decl.data) {
     const DataNode* n = graph.find(id);
     if (!n) continue;
     Json files = Json::array();
-    for (const auto& f : n->sourceFiles) files.push_back(f.string());
+    for (const auto& f : n->sourceFiles) files.push_back(portablePath(f));
     Json chain = Json::array();
     chain.push_back(id);
     for (const auto& a : graph.ancestors(id)) chain.push_back(a);

@@ -123,3 +123,113 @@ TEST(Cli, FifoSourceIsRefusedWithoutBlocking) {
   EXPECT_NE(out.find("is a FIFO, socket or device"), std::string::npos) << out;
   EXPECT_NE(out.find("/Sources/0"), std::string::npos) << out;
 }
+
+// Issue 11, item 11: the outputs of one build are published together. The third output fails
+// (its target is a folder) after the first two were written: the old GLB and the old
+// tileset.json are still there, no temporary file is left, and the message says what was kept
+// (the tiles written in place, for resume) instead of "no output was left incomplete".
+TEST(Cli, OutputsArePublishedAllOrNothing) {
+  const fs::path dir = tg::test::scratchDir("cli_publish");
+  std::string out;
+  ASSERT_EQ(run({exe(), "synth", (dir / "region").string(), "--size", "200", "--resolution", "2", "--las-density", "0"}, &out), 0) << out;
+  const auto desc = write(dir, "two.json", R"({
+    "Sources": [ { "id": "S", "type": "localAccess", "path": "region/dem.tif", "format": "GTiff", "crs": "EPSG:3946" } ],
+    "Populate": [ { "source": "S", "id": "H", "bbox": [1840000, 5170000, 1840200, 5170200] } ],
+    "Build": [ { "operation": "HeightMapToMesh", "input": "H", "id": "T" } ],
+    "Outputs": [ { "format": "GLTF", "data": ["T"], "file": "out/a.glb" },
+                 { "format": "3DTILES", "data": ["T"], "file": "out/t/tileset.json", "constraints": { "tile_size": 64 } },
+                 { "format": "GLTF", "data": ["T"], "file": "out/b.glb" } ] })");
+  fs::create_directories(dir / "out" / "t");
+  std::ofstream(dir / "out" / "a.glb") << "old a";
+  std::ofstream(dir / "out" / "t" / "tileset.json") << "old tileset";
+  fs::create_directories(dir / "out" / "b.glb");  // the third output cannot be written
+  EXPECT_EQ(run({exe(), "build", "--no-cache", desc.string()}, &out), 1) << out;
+  EXPECT_NE(out.find("b.glb"), std::string::npos) << out;
+  EXPECT_NE(out.find("it is a folder"), std::string::npos) << out;
+  EXPECT_NE(out.find("no output was replaced"), std::string::npos) << out;
+  EXPECT_NE(out.find("except the tiles written in place"), std::string::npos) << out;
+  EXPECT_NE(out.find("tile file(s) of out/t/tileset.json"), std::string::npos) << out;
+  EXPECT_EQ(out.find("no output was left incomplete"), std::string::npos) << out;
+  EXPECT_EQ(tg::test::readFile(dir / "out" / "a.glb"), "old a");
+  EXPECT_EQ(tg::test::readFile(dir / "out" / "t" / "tileset.json"), "old tileset");
+  for (const auto& e : fs::recursive_directory_iterator(dir / "out"))
+    EXPECT_EQ(e.path().filename().string().find(".partial-"), std::string::npos) << "left behind: " << e.path();
+
+  // A failure of the only output says nothing of tiles.
+  const auto one = write(dir, "one.json", R"({
+    "Sources": [ { "id": "S", "type": "localAccess", "path": "region/dem.tif", "format": "GTiff", "crs": "EPSG:3946" } ],
+    "Populate": [ { "source": "S", "id": "H", "bbox": [1840000, 5170000, 1840200, 5170200] } ],
+    "Build": [ { "operation": "HeightMapToMesh", "input": "H", "id": "T" } ],
+    "Outputs": [ { "format": "GLTF", "data": ["T"], "file": "out/a.glb" }, { "format": "GLTF", "data": ["T"], "file": "out/b.glb" } ] })");
+  EXPECT_EQ(run({exe(), "build", "--no-cache", one.string()}, &out), 1) << out;
+  EXPECT_NE(out.find("no output was replaced"), std::string::npos) << out;
+  EXPECT_EQ(out.find("tile file"), std::string::npos) << out;
+  EXPECT_EQ(tg::test::readFile(dir / "out" / "a.glb"), "old a");
+
+  // Once the third can be written, all three are replaced.
+  fs::remove(dir / "out" / "b.glb");
+  ASSERT_EQ(run({exe(), "build", desc.string()}, &out), 0) << out;
+  EXPECT_EQ(tg::test::readFile(dir / "out" / "a.glb").substr(0, 4), "glTF");
+  EXPECT_EQ(tg::test::readFile(dir / "out" / "b.glb").substr(0, 4), "glTF");
+  EXPECT_EQ(tg::test::readFile(dir / "out" / "t" / "tileset.json").substr(0, 1), "{");
+  for (const auto& e : fs::recursive_directory_iterator(dir / "out"))
+    EXPECT_EQ(e.path().filename().string().find(".partial-"), std::string::npos) << "left behind: " << e.path();
+}
+
+// Issue 11, item 9: nesting is limited (THEATERGEN_MAX_NESTING, default 256) while the JSON is
+// parsed, before anything recursive walks it: 30,000 levels of arrays, or of `then` blocks, are
+// an error at the JSON pointer where the limit is passed (they used to overflow the stack).
+TEST(Cli, DeepNestingIsAnErrorAtItsPointerNotACrash) {
+  const fs::path dir = tg::test::scratchDir("cli_nesting");
+  std::string arrays = R"({ "Sources": )", thens = R"({ "Sources": [], "Build": [ )";
+  for (int i = 0; i < 30000; ++i) arrays += "[";
+  for (int i = 0; i < 30000; ++i) arrays += "]";
+  arrays += " }";
+  for (int i = 0; i < 15000; ++i) thens += R"({ "operation": "HeightMapToMesh", "input": "H", "id": "T)" + std::to_string(i) + R"(", "then": [ )";
+  for (int i = 0; i < 15000; ++i) thens += "] }";
+  thens += " ] }";
+  std::string out;
+  EXPECT_EQ(run({exe(), "check", write(dir, "arrays.json", arrays).string()}, &out), 1) << out.substr(0, 2000);
+  EXPECT_NE(out.find("nest deeper than 256 levels"), std::string::npos) << out.substr(0, 2000);
+  std::string pointer = "/Sources";
+  for (int i = 0; i < 255; ++i) pointer += "/0";
+  EXPECT_NE(out.find("arrays.json:" + pointer + ": error"), std::string::npos) << out.substr(0, 2000);
+
+  EXPECT_EQ(run({exe(), "build", write(dir, "thens.json", thens).string()}, &out), 1) << out.substr(0, 2000);
+  EXPECT_NE(out.find("nest deeper than 256 levels"), std::string::npos) << out.substr(0, 2000);
+  EXPECT_NE(out.find("thens.json:/Build/0/then/0/then/0/then/"), std::string::npos) << out.substr(0, 2000);
+  EXPECT_NE(out.find("THEATERGEN_MAX_NESTING"), std::string::npos) << out.substr(0, 2000);
+  EXPECT_TRUE(fs::exists(dir / "thens.json"));
+
+  // The limit can be lowered (or raised): 10 levels pass at the default, not under 8.
+  std::string shallow = R"({ "Variables": { "a": "1" }, "Sources": [], "x": [[[[[[[[[1]]]]]]]]] })";
+  write(dir, "shallow.json", shallow);
+  run({exe(), "check", (dir / "shallow.json").string()}, &out);  // other errors, not this one
+  EXPECT_EQ(out.find("nest deeper"), std::string::npos) << out;
+  EXPECT_EQ(run({"/usr/bin/env", "THEATERGEN_MAX_NESTING=8", exe(), "check", (dir / "shallow.json").string()}, &out), 1) << out;
+  EXPECT_NE(out.find("shallow.json:/x/0/0/0/0/0/0/0: error: objects and arrays nest deeper than 8 levels here"), std::string::npos) << out;
+}
+
+// Issue 11, item 19: -q prints errors only (no warnings, notes, report, "ok").
+TEST(Cli, QuietPrintsOnlyErrors) {
+  const fs::path dir = tg::test::scratchDir("cli_quiet");
+  std::string out;
+  ASSERT_EQ(run({exe(), "-q", "synth", (dir / "region").string(), "--size", "100", "--resolution", "2", "--las-density", "0"}, &out), 0) << out;
+  EXPECT_EQ(out, "");
+  const auto desc = write(dir, "q.json", R"({
+    "Sources": [ { "id": "S", "type": "localAccess", "path": "region/dem.tif", "format": "GTiff", "crs": "EPSG:3946" } ],
+    "Populate": [ { "source": "S", "id": "H", "bbox": [1840000, 5170000, 1840100, 5170100] } ],
+    "Build": [ { "operation": "HeightMapToMesh", "input": "H", "id": "T" } ],
+    "Outputs": [ { "format": "GLTF", "data": ["T"], "file": "out/q.glb" } ] })");
+  EXPECT_EQ(run({exe(), "check", desc.string(), "--var", "unused=1"}, &out), 0) << out;
+  EXPECT_NE(out.find("warning"), std::string::npos) << "the unused --var is warned without -q: " << out;
+  EXPECT_EQ(run({exe(), "check", "-q", desc.string(), "--var", "unused=1"}, &out), 0) << out;
+  EXPECT_EQ(out, "");
+  EXPECT_EQ(run({exe(), "--quiet", "build", desc.string(), "--var", "unused=1"}, &out), 0) << out;
+  EXPECT_EQ(out, "");
+  EXPECT_TRUE(fs::exists(dir / "out" / "q.glb"));
+  std::ofstream(dir / "bad.json") << R"({ "Sources": [ { "id": "S", "type": "nope" } ] })";
+  EXPECT_EQ(run({exe(), "check", "-q", (dir / "bad.json").string()}, &out), 1) << out;
+  EXPECT_NE(out.find("error"), std::string::npos) << out;
+  EXPECT_EQ(out.find("warning"), std::string::npos) << out;
+}
