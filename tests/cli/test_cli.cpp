@@ -233,3 +233,26 @@ TEST(Cli, QuietPrintsOnlyErrors) {
   EXPECT_NE(out.find("error"), std::string::npos) << out;
   EXPECT_EQ(out.find("warning"), std::string::npos) << out;
 }
+
+// Issue 11, item 19: no absolute path of the machine goes into a GLB: the description and the
+// source files are named relative to the output's folder when inside it, else by file name.
+TEST(Cli, GlbExtrasHoldNoAbsolutePaths) {
+  const fs::path dir = tg::test::scratchDir("cli_extras");
+  std::string out;
+  ASSERT_EQ(run({exe(), "synth", (dir / "region").string(), "--size", "100", "--resolution", "2", "--las-density", "0"}, &out), 0) << out;
+  const auto desc = write(dir, "e.json", R"({
+    "Sources": [ { "id": "S", "type": "localAccess", "path": "region/dem.tif", "format": "GTiff", "crs": "EPSG:3946" } ],
+    "Populate": [ { "source": "S", "id": "H", "bbox": [1840000, 5170000, 1840100, 5170100] } ],
+    "Build": [ { "operation": "HeightMapToMesh", "input": "H", "id": "T" } ],
+    "Outputs": [ { "format": "GLTF", "data": ["T"], "file": "out/e.glb" }, { "format": "GLTF", "data": ["T"], "file": "beside.glb" } ] })");
+  ASSERT_EQ(run({exe(), "build", desc.string()}, &out), 0) << out;
+  const auto outside = tg::test::readGltf(dir / "out" / "e.glb"), inside = tg::test::readGltf(dir / "beside.glb");
+  const auto& a = outside.json["asset"]["extras"]["theatergen"];
+  EXPECT_EQ(a["description"], "e.json") << a.dump();
+  EXPECT_EQ(a["data"]["T"]["source_files"], nlohmann::json::array({"dem.tif"})) << a.dump();
+  const auto& b = inside.json["asset"]["extras"]["theatergen"];
+  EXPECT_EQ(b["description"], "e.json") << b.dump();
+  EXPECT_EQ(b["data"]["T"]["source_files"], nlohmann::json::array({"region/dem.tif"})) << b.dump();
+  for (const auto* g : {&outside, &inside})
+    EXPECT_EQ(g->json.dump().find(dir.string()), std::string::npos) << "an absolute path in " << g->json["asset"].dump();
+}
