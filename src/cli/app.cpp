@@ -301,6 +301,7 @@ App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const 
       d.setFile(file.string());
       threadWarnings.moveTo(diags);
       diags.append(eval.diagnostics());
+      diags.setFile(file.string());
       throw Error(d);
     }
   }
