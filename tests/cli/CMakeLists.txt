@@ -22,5 +22,5 @@ tg_test(test_incremental SOURCES test_incremental.cpp DEPS tg_app tg_synth)
 add_dependencies(test_incremental theatergen)
 
 # theatergen view and the CesiumJS headless-Chromium harness (skipped without chromium / tools/node_modules).
-tg_test(test_view SOURCES test_view.cpp DEPS tg_app tg_synth)
+tg_test(test_view SOURCES test_view.cpp test_view_skirts.cpp DEPS tg_app tg_synth)
 add_dependencies(test_view theatergen)

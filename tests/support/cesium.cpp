@@ -105,6 +105,7 @@ CesiumCheck cesiumCheck(const fs::path& target, const CesiumCheckOptions& option
   if (!options.click.empty()) argv.insert(argv.end(), {"--click", options.click});
   if (!options.clickWorld.empty()) argv.insert(argv.end(), {"--click-world", options.clickWorld});
   if (!options.backdrop) argv.insert(argv.end(), {"--backdrop", "off"});
+  if (options.range > 0) argv.insert(argv.end(), {"--range", std::to_string(options.range)});
   std::string out;
   r.exitCode = run(argv, &out);
   r.output = out;

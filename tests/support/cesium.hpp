@@ -44,6 +44,8 @@ struct CesiumCheckOptions {
   std::string clickWorld;            // "X,Y,Z[;...]" ECEF metres: click where these are drawn (first)
   bool backdrop = true;              // false: the page's "?backdrop=off" (no base layer, sky box, atmosphere;
                                      // faster in software WebGL)
+  double range = 0;                  // > 0: once loaded, the camera moved to `range` times its distance
+                                     // along its view (0.1 close, 4 far), then settled again
 };
 
 // `target`: an output folder (its tileset.json, else its GLB files), a tileset .json or a .glb.

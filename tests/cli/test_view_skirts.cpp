@@ -1,0 +1,164 @@
+// Issue 10, item 3 ("No seams"), as CesiumJS draws it: in a close oblique view of a draped
+// tileset, the skirts that show (where tiles of different levels meet) look like the ground
+// beside them. The skirts that show are found by drawing the same tileset with the skirts given a
+// flag colour (an unlit magenta material, the GLBs rewritten in a copy); at those pixels the
+// normal tileset must look like its neighbourhood, as the ground does, and unlike a copy whose
+// skirts are plain white (the seam the issue reported), which shows the measure can fail.
+#include <gtest/gtest.h>
+
+#include <stb/stb_image.h>
+
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+
+#include "cli/app.hpp"
+#include "support/cesium.hpp"
+#include "support/support.hpp"
+#include "synth/region.hpp"
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+namespace {
+
+std::vector<unsigned char> pixels(const fs::path& png, int& w, int& h) {
+  int n = 0;
+  unsigned char* p = stbi_load(png.string().c_str(), &w, &h, &n, 3);
+  if (!p) return {};
+  std::vector<unsigned char> out(p, p + std::size_t(w) * std::size_t(h) * 3);
+  stbi_image_free(p);
+  return out;
+}
+
+// Rewrites a GLB so that its "skirt" meshes use one untextured material of `rgb` (unlit when
+// `unlit`). Returns the number of primitives changed.
+int recolourSkirts(const fs::path& file, const std::array<double, 3>& rgb, bool unlit) {
+  const std::string bytes = tg::test::readFile(file);
+  if (bytes.size() < 20) return 0;
+  std::uint32_t jsonLen = 0;
+  std::memcpy(&jsonLen, bytes.data() + 12, 4);
+  Json j = Json::parse(bytes.substr(20, jsonLen));
+  const std::string rest = bytes.substr(20 + jsonLen);  // the BIN chunk, header included
+  Json mat = {{"name", "flag"}, {"pbrMetallicRoughness", {{"baseColorFactor", {rgb[0], rgb[1], rgb[2], 1.0}}, {"metallicFactor", 0.0}}}};
+  if (unlit) {
+    mat["extensions"] = {{"KHR_materials_unlit", Json::object()}};
+    if (!j.contains("extensionsUsed")) j["extensionsUsed"] = Json::array();
+    if (std::find(j["extensionsUsed"].begin(), j["extensionsUsed"].end(), "KHR_materials_unlit") == j["extensionsUsed"].end())
+      j["extensionsUsed"].push_back("KHR_materials_unlit");
+  }
+  if (!j.contains("materials")) j["materials"] = Json::array();
+  j["materials"].push_back(mat);
+  const int flag = int(j["materials"].size()) - 1;
+  int changed = 0;
+  for (auto& m : j["meshes"])
+    if (m.value("name", "") == "skirt")
+      for (auto& p : m["primitives"]) {
+        p["material"] = flag;
+        ++changed;
+      }
+  std::string text = j.dump();
+  while (text.size() % 4) text += ' ';
+  std::string out(12, '\0');
+  const std::uint32_t magic = 0x46546C67, version = 2, total = std::uint32_t(12 + 8 + text.size() + rest.size());
+  std::memcpy(out.data(), &magic, 4);
+  std::memcpy(out.data() + 4, &version, 4);
+  std::memcpy(out.data() + 8, &total, 4);
+  const std::uint32_t len = std::uint32_t(text.size()), type = 0x4E4F534A;
+  out.append(reinterpret_cast<const char*>(&len), 4).append(reinterpret_cast<const char*>(&type), 4).append(text).append(rest);
+  std::ofstream(file, std::ios::binary | std::ios::trunc) << out;
+  return changed;
+}
+
+int recolourFolder(const fs::path& dir, const std::array<double, 3>& rgb, bool unlit) {
+  int n = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir))
+    if (e.path().extension() == ".glb") n += recolourSkirts(e.path(), rgb, unlit);
+  return n;
+}
+
+bool isFlag(const unsigned char* p) { return p[0] > 200 && p[1] < 70 && p[2] > 200; }
+
+// Mean colour distance (sum over channels) between `img` at the pixels of `mask` and the mean of
+// `img` over the unmasked pixels within 4 pixels of each.
+double seamContrast(const std::vector<unsigned char>& img, const std::vector<bool>& mask, int w, int h) {
+  double sum = 0;
+  std::size_t n = 0;
+  for (int y = 4; y < h - 4; ++y)
+    for (int x = 4; x < w - 4; ++x) {
+      const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+      if (!mask[i]) continue;
+      double m[3] = {0, 0, 0};
+      int k = 0;
+      for (int dy = -4; dy <= 4; ++dy)
+        for (int dx = -4; dx <= 4; ++dx) {
+          const std::size_t q = std::size_t(y + dy) * std::size_t(w) + std::size_t(x + dx);
+          if (mask[q]) continue;
+          for (int c = 0; c < 3; ++c) m[c] += img[3 * q + std::size_t(c)];
+          ++k;
+        }
+      if (k == 0) continue;
+      double d = 0;
+      for (int c = 0; c < 3; ++c) d += std::abs(double(img[3 * i + std::size_t(c)]) - m[c] / k);
+      sum += d;
+      ++n;
+    }
+  return n ? sum / double(n) : 0.0;
+}
+
+}  // namespace
+
+TEST(View, ChromiumShowsSkirtsLikeTheGroundBesideThem) {
+  TG_REQUIRE_CESIUM();
+  const fs::path dir = tg::test::scratchDir("view_skirts");
+  tg::RegionOptions o;
+  o.width = 512;
+  o.height = 512;
+  o.resolution = 1;
+  o.orthoResolution = 1;
+  o.lasDensity = 0;
+  o.seed = 5;
+  tg::generateRegion(o, dir / "region");
+  const Json j = {
+      {"Sources",
+       {{{"id", "Dem"}, {"type", "localAccess"}, {"path", (dir / "region" / "dem.tif").string()}},
+        {{"id", "Photo"}, {"type", "localAccess"}, {"path", (dir / "region" / "ortho.tif").string()}}}},
+      {"Populate", {{{"source", "Dem"}, {"id", "Heights"}}, {{"source", "Photo"}, {"id", "Ortho"}}}},
+      {"Build", {{{"operation", "HeightMapToMesh"}, {"input", "Heights"}, {"id", "Terrain"}, {"args", {{"mode", "adaptive"}}}}}},
+      {"Outputs", {{{"format", "3DTILES"}, {"data", {"Terrain", "Ortho"}}, {"file", "normal/tileset.json"}, {"constraints", {{"tile_size", 64}}}}}}};
+  std::ofstream(dir / "skirts.json") << j.dump(2);
+  tg::App app;
+  tg::Diagnostics d;
+  app.build(dir / "skirts.json", dir / "out", {}, d);
+  ASSERT_TRUE(fs::exists(dir / "out/normal/tileset.json")) << d.format();
+  for (const char* copy : {"flag", "white"}) {
+    fs::remove_all(dir / "out" / copy);
+    fs::copy(dir / "out/normal", dir / "out" / copy, fs::copy_options::recursive);
+  }
+  ASSERT_GT(recolourFolder(dir / "out/flag", {1.0, 0.0, 1.0}, true), 4);
+  ASSERT_GT(recolourFolder(dir / "out/white", {1.0, 1.0, 1.0}, false), 4);
+
+  std::map<std::string, std::vector<unsigned char>> shot;
+  int w = 0, h = 0;
+  for (const char* name : {"normal", "flag", "white"}) {
+    tg::test::CesiumCheckOptions opt;
+    opt.screenshot = dir / (std::string(name) + ".png");
+    opt.backdrop = false;
+    opt.range = 0.3;  // close and oblique: several levels in view
+    const auto r = tg::test::cesiumCheck(dir / "out" / name, opt);
+    ASSERT_TRUE(r.ran) << r.output;
+    ASSERT_TRUE(r.report["ok"]) << r.output;
+    shot[name] = pixels(opt.screenshot, w, h);
+    ASSERT_FALSE(shot[name].empty());
+  }
+  std::vector<bool> skirt(std::size_t(w) * std::size_t(h), false);
+  std::size_t shown = 0;
+  for (std::size_t i = 0; i < skirt.size(); ++i) shown += (skirt[i] = isFlag(&shot["flag"][3 * i])) ? 1 : 0;
+  const double normal = seamContrast(shot["normal"], skirt, w, h), white = seamContrast(shot["white"], skirt, w, h);
+  std::cout << "close oblique view: " << shown << " skirt pixels shown (" << 100.0 * double(shown) / double(skirt.size())
+            << " %); contrast with the ground beside them: " << normal << " (textured skirts), " << white << " (white skirts)\n";
+  ASSERT_GT(shown, 20u) << "no skirt shows in this view: the measure has nothing to measure";
+  EXPECT_GT(white, 2.0 * normal) << "the measure does not tell white skirts from textured ones";
+  EXPECT_LT(normal, 40.0) << "skirts stand out from the ground beside them";
+}
