@@ -105,13 +105,13 @@ App::OutputReport keptOutput(App::OutputReport rep, const Json& kept) {
 }
 
 // Elevation data `id` window by window, when it is an acquisition whose source can be read so.
-ElevationWindows openWindows(const Scene& scene, const DataGraph& graph, const std::string& id) {
+ElevationWindows openWindows(const Scene& scene, const DataGraph& graph, const std::string& id, Diagnostics& diags) {
   ElevationWindows w;
   w.whyNot = "it is computed, not acquired";
   const DataNode* n = graph.find(id);
   if (!n || n->origin != DataNode::Origin::Acquisition || !n->acquisition) return w;
   auto src = std::find_if(scene.sources.begin(), scene.sources.end(), [&](const SourceDecl& s) { return s.id == n->acquisition->source; });
-  if (src != scene.sources.end()) w.sampler = openElevationSampler(*n->acquisition, *src, &w.whyNot);
+  if (src != scene.sources.end()) w.sampler = openElevationSampler(*n->acquisition, *src, &w.whyNot, &diags);
   return w;
 }
 
@@ -184,7 +184,9 @@ App::OutputReport App::writeOutput(const OutputJob& job, const OutputDecl& out) 
                     job.options.threads, nullptr, key, nullptr};
   if (job.options.progress)
     ctx.progress = [&progress = job.options.progress, label = out.file.string()](const TileProgress& p) { progress(label, p); };
-  ctx.openElevation = [&scene = job.scene, &graph = job.graph](const std::string& id) { return openWindows(scene, graph, id); };
+  ctx.openElevation = [&scene = job.scene, &graph = job.graph, &diags = job.diags](const std::string& id) {
+    return openWindows(scene, graph, id, diags);
+  };
   rep = format->write(ctx);
   if (job.cache && rep.recordable) {
     try {
@@ -208,7 +210,7 @@ App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const 
   const DataGraph graph = DataGraph::fromScene(scene, catalog_);
   const ExecPolicy policy = loadExecPolicy(allowExec_);
   Evaluator eval(
-      graph, ops_, [remote = options.remote](const AcquisitionDecl& a, const SourceDecl& s) { return acquire(a, s, remote); },
+      graph, ops_, [remote = options.remote, &diags](const AcquisitionDecl& a, const SourceDecl& s) { return acquire(a, s, remote, diags); },
       [&scene, policy](const DataNode& n, const std::vector<DataValue>& in) { return runProcess(n, in, scene, policy); });
   const fs::path base = outDir.empty() ? scene.baseDir : outDir;
 

@@ -16,6 +16,7 @@ struct Acquisition {
   const SourceDecl& source;
   std::string label;           // "acquisition 'a' of source 's' (path)", geoserver "(WMS url)"
   std::optional<Extent> bbox;  // the Populate bbox, checked once: finite, xmin < xmax, ymin < ymax
+  Diagnostics* diags = nullptr;  // the readers' warnings (dropped rows, NoData sentinels...); none: dropped
 };
 
 // Throws a tg::Error for one acquisition: `pointer` and `id`, "<label>: <message>", `hint`.

@@ -218,6 +218,9 @@ LasHeader readLasHeader(LasBytes& bytes, const std::string& name) {
     throw Error(where + ": the header declares " + std::to_string(h.pointCount) + " points of " +
                     std::to_string(h.recordLength) + " bytes but the file holds only " + std::to_string(available),
                 "the file is truncated; download or copy it again");
+  const bool evlrsAfter = h.evlrOffset > h.pointOffset && h.evlrOffset <= fileSize;
+  const std::uint64_t held = ((evlrsAfter ? h.evlrOffset : fileSize) - h.pointOffset) / h.recordLength;
+  if (held > h.pointCount) h.unreadRecords = held - h.pointCount;
   return h;
 }
 

@@ -60,6 +60,9 @@ struct LasHeader {
   std::uint16_t recordLength = 0;   // bytes per point record (>= lasMinRecordLength: extra bytes follow)
   std::uint64_t pointCount = 0;     // 1.4 64-bit count when set, else the legacy 32-bit one
   std::uint64_t legacyPointCount = 0;
+  // Whole records between the declared points and the end of the point data (the EVLRs or the
+  // file's end) that the header does not count: never read, reported (Las.UnreadRecords).
+  std::uint64_t unreadRecords = 0;
   std::uint32_t vlrCount = 0;
   std::uint64_t evlrOffset = 0;     // LAS 1.4 (0 = none)
   std::uint32_t evlrCount = 0;

@@ -16,6 +16,7 @@
 #include <sstream>
 
 #include "core/strings.hpp"
+#include "io/nodata_sentinels.hpp"
 #include "io/readers.hpp"
 
 namespace tg::io {
@@ -250,23 +251,45 @@ std::optional<double> nodataOf(GDALRasterBand& band, const ReadRequest& req) {
   return std::nullopt;
 }
 
-// Heights of `w` of `band` into `out`: NoData and masked cells -> NaN, scale/offset applied.
-void fillHeights(GDALRasterBand& band, const Window& w, const ReadRequest& req, std::optional<double> nodata,
-                 double scale, double offset, std::vector<float>& out) {
+// What a cell of `band` is for this acquisition: its NoData ("nodata", else the band's, as the
+// band's type holds it) and the sentinels (io/nodata_sentinels.hpp) unless "sentinels": "heights".
+CellRule cellRule(GDALRasterBand& band, const ReadRequest& req) {
+  std::optional<double> nd = nodataOf(band, req);
+  if (nd) nd = nodataInBandType(*nd, band.GetRasterDataType());
+  return CellRule(nd, req.args.has("sentinels") && req.args.string("sentinels") == "heights");
+}
+
+// The counted sentinels of an acquisition as one warning naming the values and their cells.
+void warnSentinels(const ReadRequest& req, GDALRasterBand& band, const SentinelCounts& counts) {
+  if (counts.empty()) return;
+  const std::optional<double> nd = nodataOf(band, req);
+  const std::string declared = !nd ? std::string("the band declares no NoData") : "its NoData is " + num(*nd);
+  warn(req, "NoData.Sentinel: " + counts.describe() + " (" + declared + "): common NoData values are never heights, these cells are NoData",
+       "give the file's NoData in \"nodata\"; \"sentinels\": \"heights\" keeps -9999, -32768 and ±3.4e38 as heights");
+}
+
+// The source cells a warp onto `grid` reads (the grid's extent taken back to the source CRS, plus
+// 4 cells for the resampling kernel), as a Float64 MEM dataset whose NoData and sentinel cells
+// are NaN (its NoData); nullptr, reading nothing more, when those cells hold no sentinel.
+DatasetPtr cleanedWindow(OpenedSource& src, GDALRasterBand& band, const ReadRequest& req, const GridGeometry& grid,
+                         const CellRule& rule, SentinelCounts& counts);
+
+// Heights of `w` of `band` into `out`: NoData, sentinel and masked cells -> NaN, scale/offset
+// applied. Returns the sentinel cells met (masked cells are not counted).
+SentinelCounts fillHeights(GDALRasterBand& band, const Window& w, const ReadRequest& req, const CellRule& rule, double scale,
+                           double offset, std::vector<float>& out) {
   out.assign(static_cast<std::size_t>(w.w) * static_cast<std::size_t>(w.h), std::numeric_limits<float>::quiet_NaN());
   const std::vector<std::uint8_t> mask = readMask(band, w, req);
-  const bool hasNd = nodata.has_value();
-  const double nd = hasNd ? nodataInBandType(*nodata, band.GetRasterDataType()) : 0.0;
-  const bool ndIsNan = hasNd && std::isnan(nd);
+  SentinelCounts counts;
   readRows(band, w, req, [&](int row, const double* v) {
     const std::size_t base = static_cast<std::size_t>(row) * static_cast<std::size_t>(w.w);
     for (int c = 0; c < w.w; ++c) {
-      const double x = v[c];
-      if (std::isnan(x) || (hasNd && !ndIsNan && x == nd)) continue;
       if (!mask.empty() && mask[base + static_cast<std::size_t>(c)] == 0) continue;
-      out[base + static_cast<std::size_t>(c)] = static_cast<float>(x * scale + offset);
+      const double x = v[c];
+      if (rule.height(x, counts)) out[base + static_cast<std::size_t>(c)] = static_cast<float>(x * scale + offset);
     }
   });
+  return counts;
 }
 
 std::vector<int> parseBands(const ReadRequest& req, int count) {
@@ -417,6 +440,50 @@ Image buildImage(GDALDataset& ds, const Window& w, const std::vector<int>& bands
   return img;
 }
 
+DatasetPtr cleanedWindow(OpenedSource& src, GDALRasterBand& band, const ReadRequest& req, const GridGeometry& grid,
+                         const CellRule& rule, SentinelCounts& counts) {
+  GDALDataset& ds = *src.ds;
+  double gt[6], inv[6];
+  ds.GetGeoTransform(gt);
+  if (!GDALInvGeoTransform(gt, inv)) return nullptr;
+  Extent e{grid.x0, grid.y0 + grid.height * grid.dy, grid.x0 + grid.width * grid.dx, grid.y0};
+  if (!src.crs.empty() && !req.target.empty() && !src.crs.equivalentTo(req.target)) e = Transformer(req.target, src.crs).transformExtent(e);
+  if (!e.valid()) return nullptr;
+  double c0 = 1e18, c1 = -1e18, r0 = 1e18, r1 = -1e18;
+  for (const auto& [x, y] : {std::pair{e.xmin, e.ymin}, {e.xmin, e.ymax}, {e.xmax, e.ymin}, {e.xmax, e.ymax}}) {
+    const double c = inv[0] + x * inv[1] + y * inv[2], r = inv[3] + x * inv[4] + y * inv[5];
+    c0 = std::min(c0, c), c1 = std::max(c1, c), r0 = std::min(r0, r), r1 = std::max(r1, r);
+  }
+  constexpr int kernel = 4;
+  const int W = ds.GetRasterXSize(), H = ds.GetRasterYSize();
+  const int ic0 = std::clamp(static_cast<int>(std::floor(std::max(c0, -1e9))) - kernel, 0, W);
+  const int ic1 = std::clamp(static_cast<int>(std::ceil(std::min(c1, 1e9))) + kernel, 0, W);
+  const int ir0 = std::clamp(static_cast<int>(std::floor(std::max(r0, -1e9))) - kernel, 0, H);
+  const int ir1 = std::clamp(static_cast<int>(std::ceil(std::min(r1, 1e9))) + kernel, 0, H);
+  const Window w{ic0, ir0, ic1 - ic0, ir1 - ir0};
+  if (w.w <= 0 || w.h <= 0) return nullptr;
+  std::vector<double> cells(static_cast<std::size_t>(w.w) * static_cast<std::size_t>(w.h), std::nan(""));
+  const std::vector<std::uint8_t> mask = readMask(band, w, req);
+  readRows(band, w, req, [&](int row, const double* v) {
+    const std::size_t base = static_cast<std::size_t>(row) * static_cast<std::size_t>(w.w);
+    for (int c = 0; c < w.w; ++c)
+      if ((mask.empty() || mask[base + static_cast<std::size_t>(c)] != 0) && rule.height(v[c], counts)) cells[base + static_cast<std::size_t>(c)] = v[c];
+  });
+  if (counts.empty()) return nullptr;
+  GdalErrorCapture cap;
+  GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
+  DatasetPtr out(mem ? mem->Create("", w.w, w.h, 1, GDT_Float64, nullptr) : nullptr);
+  if (!out) fail(req, "cannot make a copy of the source cells without their NoData sentinels: " + cap.message());
+  double wgt[6] = {gt[0] + w.col * gt[1] + w.row * gt[2], gt[1], gt[2], gt[3] + w.col * gt[4] + w.row * gt[5], gt[4], gt[5]};
+  out->SetGeoTransform(wgt);
+  if (const OGRSpatialReference* srs = ds.GetSpatialRef()) out->SetSpatialRef(srs);
+  GDALRasterBand* b = out->GetRasterBand(1);
+  b->SetNoDataValue(std::nan(""));
+  if (b->RasterIO(GF_Write, 0, 0, w.w, w.h, cells.data(), w.w, w.h, GDT_Float64, 0, 0, nullptr) != CE_None)
+    fail(req, "cannot make a copy of the source cells without their NoData sentinels: " + cap.message());
+  return out;
+}
+
 }  // namespace
 
 ElevationRaster readElevation(OpenedSource& src, const ReadRequest& req) {
@@ -431,7 +498,7 @@ ElevationRaster readElevation(OpenedSource& src, const ReadRequest& req) {
   double scale = band.GetScale(&hasScale), offset = band.GetOffset(&hasOffset);
   if (!hasScale || scale == 0.0) scale = 1.0;
   if (!hasOffset) offset = 0.0;
-  const std::optional<double> nodata = nodataOf(band, req);
+  const CellRule rule = cellRule(band, req);
 
   ElevationRaster out;
   out.crs = req.target;
@@ -448,7 +515,7 @@ ElevationRaster readElevation(OpenedSource& src, const ReadRequest& req) {
       if (w.w <= 0 || w.h <= 0) noOverlap(req, src, e);
     }
     out.grid = gridOf(gt, w);
-    fillHeights(band, w, req, nodata, scale, offset, out.z);
+    warnSentinels(req, band, fillHeights(band, w, req, rule, scale, offset, out.z));
     return out;
   }
   if (src.crs.empty() && req.target.empty())
@@ -456,10 +523,15 @@ ElevationRaster readElevation(OpenedSource& src, const ReadRequest& req) {
   ReadRequest same = req;
   if (!req.reproject) same.target = src.crs;
   const GridGeometry grid = targetGrid(src, same, margin);
-  DatasetPtr view = bandSubset(src, req, {bandNo}, req.args.optNumber("nodata"), false);
+  // Sentinels must not be blended into heights: the source cells the warp reads are copied with
+  // them (and the NoData) as NaN when there are any.
+  SentinelCounts counts;
+  DatasetPtr view = cleanedWindow(src, band, same, grid, rule, counts);
+  if (!view) view = bandSubset(src, req, {bandNo}, req.args.optNumber("nodata"), false);
+  warnSentinels(req, band, counts);
   DatasetPtr warped = warp(*view, src, same, grid, resamplingFor(req, "bilinear"), true);
   out.grid = grid;
-  fillHeights(*warped->GetRasterBand(1), Window{0, 0, grid.width, grid.height}, req, std::nullopt, scale, offset, out.z);
+  fillHeights(*warped->GetRasterBand(1), Window{0, 0, grid.width, grid.height}, req, CellRule(std::nan(""), true), scale, offset, out.z);
   return out;
 }
 
@@ -511,8 +583,8 @@ namespace {
 class GdalHeightSampler final : public HeightSampler {
  public:
   GdalHeightSampler(std::string path, std::string driver, int band, const Window& w, const double gt[6], Crs crs,
-                    double verticalUnit, std::optional<double> nodata, double scale, double offset, std::string label)
-      : path_(std::move(path)), driver_(std::move(driver)), band_(band), w_(w), nodata_(nodata), scale_(scale), offset_(offset),
+                    double verticalUnit, CellRule rule, double scale, double offset, std::string label)
+      : path_(std::move(path)), driver_(std::move(driver)), band_(band), w_(w), rule_(rule), scale_(scale), offset_(offset),
         label_(std::move(label)) {
     grid_ = gridOf(gt, w);
     crs_ = std::move(crs);
@@ -530,9 +602,7 @@ class GdalHeightSampler final : public HeightSampler {
     std::vector<double> row(static_cast<std::size_t>(span));
     std::lock_guard<std::mutex> lock(mutex_);
     GDALRasterBand* band = dataset().GetRasterBand(band_);
-    const bool hasNd = nodata_.has_value();
-    const double nd = hasNd ? nodataInBandType(*nodata_, band->GetRasterDataType()) : 0.0;
-    const bool ndIsNan = hasNd && std::isnan(nd);
+    SentinelCounts seen;  // counted once, when the sampler was opened
     GdalErrorCapture cap;
     for (int j = 0; j < ny; ++j) {
       const long long r = row0 + static_cast<long long>(j) * s;
@@ -543,8 +613,7 @@ class GdalHeightSampler final : public HeightSampler {
       float* dst = out.data() + static_cast<std::size_t>(j) * static_cast<std::size_t>(nx);
       for (long long i = ia; i <= ib; ++i) {
         const double x = row[static_cast<std::size_t>((i - ia) * s)];
-        if (std::isnan(x) || (hasNd && !ndIsNan && x == nd)) continue;
-        dst[i] = static_cast<float>(x * scale_ + offset_);
+        if (rule_.height(x, seen)) dst[i] = static_cast<float>(x * scale_ + offset_);
       }
     }
     return out;
@@ -563,7 +632,7 @@ class GdalHeightSampler final : public HeightSampler {
   std::string path_, driver_;
   int band_;
   Window w_;
-  std::optional<double> nodata_;
+  CellRule rule_;
   double scale_, offset_;
   std::string label_;
   mutable std::mutex mutex_;
@@ -608,8 +677,17 @@ std::shared_ptr<HeightSampler> elevationSampler(OpenedSource& src, const ReadReq
   // to hold one row of blocks. Unless the user set GDAL_CACHEMAX, it is capped at 128 MiB (the
   // default is 5 % of the RAM) so that memory does not grow with the area.
   if (!CPLGetConfigOption("GDAL_CACHEMAX", nullptr) && GDALGetCacheMax64() > (GIntBig(128) << 20)) GDALSetCacheMax64(GIntBig(128) << 20);
-  return std::make_shared<GdalHeightSampler>(src.path, src.driver, bandNo, w, gt, req.target, vunit, nodataOf(band, req), scale, offset,
-                                             req.label);
+  // The sentinels are counted here, in one pass over the window (one strip of rows at a time), so
+  // that the warning names them as acquire() would; the sampler then reads them as NoData.
+  const CellRule rule = cellRule(band, req);
+  if (req.diags) {
+    SentinelCounts counts;
+    readRows(band, w, req, [&](int, const double* v) {
+      for (int c = 0; c < w.w; ++c) rule.height(v[c], counts);
+    });
+    warnSentinels(req, band, counts);
+  }
+  return std::make_shared<GdalHeightSampler>(src.path, src.driver, bandNo, w, gt, req.target, vunit, rule, scale, offset, req.label);
 }
 
 }  // namespace tg::io

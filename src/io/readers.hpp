@@ -13,12 +13,15 @@
 
 namespace tg::io {
 
-// An opened source with its effective CRS (the declared `crs` wins over the file's).
+// An opened source with its effective CRS (io/source_crs.hpp: the file's own, else the declared
+// `crs`; `override_crs` wins over both).
 struct OpenedSource {
   DatasetPtr ds;
   DataKind kind = DataKind::Any;
   Crs crs;             // may be empty (file without CRS and none declared)
-  bool crsDeclared = false;  // `crs` comes from the source declaration
+  bool crsDeclared = false;  // `crs` comes from the source declaration (the file has none, or override_crs)
+  bool crsOverridden = false;  // from "override_crs": every layer is read in it
+  std::string crsConflict, crsHint;  // the Crs.Conflict warning when "crs" differs from the file's
   std::string driver;  // GDAL driver short name
   std::string id;      // source id
   std::string path;
@@ -33,6 +36,7 @@ struct ReadRequest {
   Crs target;                   // CRS of the result (the source's when not reprojecting)
   bool reproject = false;       // target differs from the source CRS
   Args args;                    // validated acquisitionOptions()
+  Diagnostics* diags = nullptr; // where the readers' warnings go (none: dropped)
 };
 
 ElevationRaster readElevation(OpenedSource& src, const ReadRequest& req);
@@ -44,5 +48,7 @@ FeatureSet readFeatures(OpenedSource& src, const ReadRequest& req);
 
 // Throws a tg::Error for one acquisition (pointer, id, message, hint).
 [[noreturn]] void fail(const ReadRequest& req, const std::string& message, const std::string& hint = {});
+// A warning of one acquisition (pointer, id, "<label>: <message>", hint) into req.diags, if any.
+void warn(const ReadRequest& req, const std::string& message, const std::string& hint = {});
 
 }  // namespace tg::io

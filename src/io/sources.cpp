@@ -19,6 +19,7 @@
 #include "io/las_reader.hpp"
 #include "io/ows.hpp"
 #include "io/readers.hpp"
+#include "io/source_crs.hpp"
 
 namespace tg {
 
@@ -141,13 +142,16 @@ std::string resolveFormat(const SourceDecl& s) {
   return d;
 }
 
-Crs declaredCrs(const SourceDecl& s) {
-  if (s.crs.empty()) return {};
-  std::string why;
-  auto c = Crs::tryFromUser(s.crs, &why);
-  if (!c) sourceFail(s, "unknown crs '" + s.crs.substr(0, 200) + "': " + why,
-                     "use an authority code such as \"EPSG:27700\", a WKT string or a PROJ string");
-  return *c;
+// The file's own CRS from a GDAL SRS: empty when it has none; one PROJ cannot read is an error
+// only when the declaration gives no CRS to use instead.
+Crs fileCrs(const SourceDecl& s, const OGRSpatialReference* srs, const char* what) {
+  try {
+    return io::crsFromSrs(srs);
+  } catch (const Error& e) {
+    if (s.crs.empty() && s.overrideCrs.empty())
+      sourceFail(s, std::string(what) + " cannot be read: " + e.what(), "declare \"crs\" on the source");
+    return {};
+  }
 }
 
 DataKind guessRasterKind(GDALDataset& ds, const std::string& driver) {
@@ -208,32 +212,23 @@ io::OpenedSource openSource(const SourceDecl& s, DataKind wanted) {
     sourceFail(s, "contains neither raster bands nor vector layers", "check the file");
   }
 
-  out.crs = declaredCrs(s);
-  out.crsDeclared = !out.crs.empty();
+  Crs own;
   if (out.kind == DataKind::Features) {
-    if (out.crs.empty()) {
-      for (int i = 0; i < out.ds->GetLayerCount() && out.crs.empty(); ++i) {
-        try {
-          out.crs = io::crsFromSrs(out.ds->GetLayer(i)->GetSpatialRef());
-        } catch (const Error& e) {
-          sourceFail(s, std::string("its layer CRS cannot be read: ") + e.what(), "declare \"crs\" on the source");
-        }
-      }
-    }
+    for (int i = 0; i < out.ds->GetLayerCount() && own.empty(); ++i) own = fileCrs(s, out.ds->GetLayer(i)->GetSpatialRef(), "its layer CRS");
   } else {
     double gt[6];
     if (out.ds->GetGeoTransform(gt) != CE_None)
       sourceFail(s, "has no georeferencing (no geotransform or world file)",
                  out.ds->GetGCPCount() > 0 ? "it has only GCPs: warp it first (gdalwarp) to a georeferenced GeoTIFF"
                                            : "use a GeoTIFF, or put a world file (.tfw/.pgw/.jgw/.wld) next to the image");
-    if (out.crs.empty()) {
-      try {
-        out.crs = io::crsFromSrs(out.ds->GetSpatialRef());
-      } catch (const Error& e) {
-        sourceFail(s, std::string("its CRS cannot be read: ") + e.what(), "declare \"crs\" on the source");
-      }
-    }
+    own = fileCrs(s, out.ds->GetSpatialRef(), "its CRS");
   }
+  io::SourceCrs crs = io::resolveSourceCrs(s, own);
+  out.crs = std::move(crs.crs);
+  out.crsDeclared = crs.declared;
+  out.crsOverridden = crs.overridden;
+  out.crsConflict = crs.conflict;
+  out.crsHint = crs.hint;
   return out;
 }
 
@@ -304,6 +299,7 @@ io::ReadRequest localRequest(const io::Acquisition& a) {
   req.label = a.label;
   req.bbox = a.bbox;
   req.args = io::acquisitionArgs(a, acquisitionOptions());
+  req.diags = a.diags;
   return req;
 }
 
@@ -338,10 +334,18 @@ SourceInfo probeLas(const SourceDecl& source) {
       sourceFail(source, e.what(), "give a LAS 1.0-1.4 file");
     }
     if (h.compressed) refuseCompressed(source, file);
-    if (source.crs.empty() && !info.crs.empty() && h.crs != info.crs)
+    // what build would refuse, from the header alone: no CRS to place the points with
+    std::string why;
+    const io::SourceCrs crs = io::resolveSourceCrs(source, io::lasCrs(h, {}, &why).value_or(Crs()));
+    if (crs.crs.empty())
+      sourceFail(source, "the LAS file '" + file.filename().string() + "' has " + why + ", so its coordinates cannot be placed",
+                 "declare \"crs\" on the source, e.g. \"crs\": \"EPSG:2154\" (see the data's documentation)");
+    if (!crs.overridden && !info.crs.empty() && !crs.declared && h.crs != info.crs)
       sourceFail(source, "the tiles matching '" + source.path.string() + "' declare different CRSs ('" + file.string() + "' differs)",
-                 "declare \"crs\" on the source if they are in fact the same, else give each its own source");
-    if (info.crs.empty()) info.crs = source.crs.empty() ? h.crs : source.crs;
+                 "declare \"override_crs\" on the source if they are in fact the same, else give each its own source");
+    if (!crs.conflict.empty() && info.warnings.empty())
+      info.warnings.push_back(Diagnostic{Severity::Warning, source.path.string(), source.pointer + "/crs", source.id, crs.conflict, crs.hint});
+    if (info.crs.empty()) info.crs = crs.declared ? crs.text : h.crs;
     info.extent.expand(h.extent);
   }
   return info;
@@ -385,9 +389,19 @@ PointCloud acquireLasFile(const io::Acquisition& a, io::ReadRequest& req, const 
     rethrowFor(req, source, e);
   }
   if (h.compressed) refuseCompressed(source, file);
-  const Crs declared = declaredCrs(source);
   std::string why;
-  const std::optional<Crs> crs = io::lasCrs(h, declared, &why);
+  io::SourceCrs resolved;
+  try {
+    resolved = io::resolveSourceCrs(source, io::lasCrs(h, {}, &why).value_or(Crs()));
+  } catch (const Error& e) {
+    rethrowFor(req, source, e);
+  }
+  const std::optional<Crs> crs = resolved.crs.empty() ? std::nullopt : std::optional<Crs>(resolved.crs);
+  if (h.unreadRecords > 0)
+    io::warn(req, "Las.UnreadRecords: the header of '" + file.filename().string() + "' declares " + std::to_string(h.pointCount) +
+                      " points but its point data holds " + std::to_string(h.pointCount + h.unreadRecords) + " records: the " +
+                      std::to_string(h.unreadRecords) + " after them are not read",
+             "rewrite the file with a correct header (e.g. `pdal translate in.las out.las`) to read every point");
   if (!crs)
     io::fail(req, "the LAS file has " + why + ", so its coordinates cannot be placed",
              "declare \"crs\" on the source, e.g. \"crs\": \"EPSG:2154\" (see the data's documentation)");
@@ -433,7 +447,7 @@ PointCloud acquireLasFile(const io::Acquisition& a, io::ReadRequest& req, const 
   }
   addStats(stats, st);
   pc.crs = req.target;
-  pc.verticalUnit = io::lasVerticalUnit(h, *crs, !declared.empty());
+  pc.verticalUnit = io::lasVerticalUnit(h, *crs, resolved.declared);
   return pc;
 }
 
@@ -483,7 +497,9 @@ SourceInfo probeGdal(const SourceDecl& source) {
   SourceInfo info;
   info.kind = src.kind;
   info.driver = src.driver;
-  if (!source.crs.empty()) info.crs = source.crs;
+  if (!src.crsConflict.empty())
+    info.warnings.push_back(Diagnostic{Severity::Warning, source.path.string(), source.pointer + "/crs", source.id, src.crsConflict, src.crsHint});
+  if (src.crsDeclared) info.crs = !source.overrideCrs.empty() ? source.overrideCrs : source.crs;
   else if (src.kind == DataKind::Features) {
     for (int i = 0; i < src.ds->GetLayerCount() && info.crs.empty(); ++i) info.crs = io::srsText(src.ds->GetLayer(i)->GetSpatialRef());
   } else {
@@ -620,6 +636,10 @@ std::vector<OptionSpec> acquisitionOptions() {
              "comma-separated raster bands making the image channels, e.g. \"4,3,2\" (1 to 4 bands); "
              "default: 1 (grey), 1-2 (grey+alpha), 1-3 (RGB) or 1-4 (RGBA when band 4 is alpha)"),
       option("nodata", OptionType::Number, "NoData value overriding the file's (cells holding it become NaN / transparent)"),
+      enumOption("sentinels", {"nodata", "heights"},
+                 "elevation cells holding -9999, -32768, ±3.4e38 (|v| >= 1e38), NaN or ±Inf: \"nodata\" (default) reads them as NoData, "
+                 "with a warning counting them; \"heights\" keeps the finite ones as heights (NaN and ±Inf are always NoData)")
+          .def("nodata"),
       enumOption("resampling", {"nearest", "bilinear", "cubic", "cubicspline", "lanczos", "average", "mode"},
                  "resampling when reprojecting; default: bilinear for elevation, cubic for images "
                  "(no resampling at all when the CRS is the source's)"),
@@ -658,6 +678,10 @@ void io::fail(const ReadRequest& req, const std::string& message, const std::str
   failAcquisition(req.pointer, req.id, req.label, message, hint);
 }
 
+void io::warn(const ReadRequest& req, const std::string& message, const std::string& hint) {
+  if (req.diags) req.diags->warning(req.pointer, req.id, req.label + ": " + message, hint);
+}
+
 Args io::acquisitionArgs(const Acquisition& acquisition, const std::vector<OptionSpec>& specs) {
   const AcquisitionDecl& a = acquisition.decl;
   auto known = [&specs](const std::string& key) {
@@ -684,17 +708,27 @@ DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source) 
 }
 
 DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source, const RemoteOptions& remote) {
-  const SourceReader& reader = readerFor(source);
-  return reader.acquire(acquisitionOf(reader, acquisition, source), remote);
+  Diagnostics dropped;
+  return acquire(acquisition, source, remote, dropped);
 }
 
-std::shared_ptr<HeightSampler> openElevationSampler(const AcquisitionDecl& acquisition, const SourceDecl& source, std::string* whyNot) {
+DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source, const RemoteOptions& remote, Diagnostics& warnings) {
+  const SourceReader& reader = readerFor(source);
+  io::Acquisition a = acquisitionOf(reader, acquisition, source);
+  a.diags = &warnings;
+  return reader.acquire(a, remote);
+}
+
+std::shared_ptr<HeightSampler> openElevationSampler(const AcquisitionDecl& acquisition, const SourceDecl& source, std::string* whyNot,
+                                                    Diagnostics* warnings) {
   const SourceReader& reader = readerFor(source);
   if (!reader.sampler) {
     if (whyNot) *whyNot = reader.noSampler;
     return nullptr;
   }
-  return reader.sampler(acquisitionOf(reader, acquisition, source), whyNot);
+  io::Acquisition a = acquisitionOf(reader, acquisition, source);
+  a.diags = warnings;
+  return reader.sampler(a, whyNot);
 }
 
 }  // namespace tg

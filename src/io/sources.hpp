@@ -27,7 +27,9 @@ SourceInfo probeSource(const SourceDecl& source);
 // asked (tiled outputs): the same cells, geotransform, NoData and scale as acquire(). nullptr
 // (reason in `whyNot`) for geoserver and LAS sources, reprojecting acquisitions, rotated rasters
 // and rasters with mask bands: callers then acquire() the raster and use a MemoryHeightSampler.
-std::shared_ptr<HeightSampler> openElevationSampler(const AcquisitionDecl& acquisition, const SourceDecl& source, std::string* whyNot);
+// Warnings of opening it (the NoData sentinels of the window, counted in one pass) go to `warnings`.
+std::shared_ptr<HeightSampler> openElevationSampler(const AcquisitionDecl& acquisition, const SourceDecl& source, std::string* whyNot,
+                                                    Diagnostics* warnings = nullptr);
 
 // Reads one acquisition: only the window covering the bbox (plus one cell of margin), and
 // reprojected when the acquisition's `crs` differs from the source's. Throws tg::Error.
@@ -38,8 +40,9 @@ std::shared_ptr<HeightSampler> openElevationSampler(const AcquisitionDecl& acqui
 // (bilinear for elevation, cubic for images, "resampling" overrides) onto square cells of the
 // same area as one source cell at the bbox centre ("resolution" overrides), aligned to
 // multiples of the cell size, covering bbox ∩ source extent. No bbox: the whole source.
-// Elevation: band 1 (or "band"); NoData (or "nodata") and masked cells -> NaN; band
-// scale/offset applied; verticalUnit from the band unit type ("ft", "US survey foot"...).
+// Elevation: band 1 (or "band"); NoData (or "nodata") and masked cells -> NaN; the common NoData
+// sentinels (-9999, -32768, |v| >= 1e38, NaN, ±Inf; io/nodata_sentinels.hpp) -> NaN with a
+// warning counting them, unless "sentinels": "heights"; band scale/offset applied; verticalUnit from the band unit type ("ft", "US survey foot"...).
 // Images: 8-bit, 1-4 channels (16-bit and float bands stretched min..max to 0..255, palettes
 // expanded); NoData on every colour band (and area outside a warped source) -> alpha 0.
 // Vectors: all layers (then a string field "_layer" names each feature's layer) or "layer";
@@ -69,6 +72,9 @@ std::filesystem::path defaultCacheDir();
 // acquire() with explicit remote options (the two-argument form uses RemoteOptions{}). Local
 // sources ignore them. Geoserver sources: see io/ows.hpp and docs/sources.md for their args.
 DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source, const RemoteOptions& remote);
+// The same, the readers' warnings (NoData sentinels, features without geometry, LAS records past
+// the header's count...) appended to `warnings` with the acquisition's pointer and id.
+DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source, const RemoteOptions& remote, Diagnostics& warnings);
 
 // Common-name -> GDAL driver mapping used by `format` ("GeoTIFF" -> "GTiff", "Shapefile" ->
 // "ESRI Shapefile", "XYZ", "GML", "GeoJSON", "GPKG", "OSM", "PNG", "JPEG"). Empty when unknown.

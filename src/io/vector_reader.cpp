@@ -166,13 +166,15 @@ std::vector<LayerState> unionFields(const std::vector<OGRLayer*>& layers, Featur
 Crs layerCrs(LayerState& st, const OpenedSource& src, const ReadRequest& req, const Crs& target) {
   const OGRSpatialReference* srs = st.layer->GetSpatialRef();
   Crs crs = src.crs;
-  if (!src.crsDeclared && srs) {
+  if (!src.crsOverridden && srs) {  // the layer's own CRS wins over a default "crs" (io/source_crs.hpp)
+    Crs own;
     try {
-      crs = crsFromSrs(srs);
+      own = crsFromSrs(srs);
     } catch (const Error& e) {
-      fail(req, "layer '" + st.name + "' has a CRS PROJ cannot read: " + e.what(), "declare \"crs\" on the source");
+      if (src.crs.empty()) fail(req, "layer '" + st.name + "' has a CRS PROJ cannot read: " + e.what(), "declare \"crs\" on the source");
     }
-    st.conv.swap = dataIsNorthFirst(*srs);
+    if (!own.empty() && !(src.crsDeclared && own.equivalentTo(src.crs))) crs = own;
+    if (!own.empty()) st.conv.swap = dataIsNorthFirst(*srs);
   }
   if (!target.empty() && crs.empty())
     fail(req, "layer '" + st.name + "' has no CRS, so it cannot be read in " + target.name(), "declare \"crs\" on the source");
@@ -296,7 +298,14 @@ class FeatureSink {
     Feature feat;
     feat.fid = f.GetFID() == OGRNullFID ? static_cast<std::int64_t>(out_.features.size()) : f.GetFID();
     for (int gi = 0; gi < f.GetGeomFieldCount(); ++gi) st.conv.add(f.GetGeomFieldRef(gi), feat.geometry);
-    if (st.toTarget && !feat.geometry.empty() && !reproject(*st.toTarget, feat.geometry, xs_, ys_)) return;  // outside the target CRS
+    if (feat.geometry.empty()) {  // no (or an empty, or an unparsable CSV) geometry: dropped, counted
+      if (noGeometry_++ < 5) noGeometryFids_.push_back(feat.fid);
+      return;
+    }
+    if (st.toTarget && !reproject(*st.toTarget, feat.geometry, xs_, ys_)) {  // outside the target CRS
+      ++untransformable_;
+      return;
+    }
     Extent env;
     forEachPoint(feat.geometry, [&](Point3& p) { env.expand(p.x, p.y); });
     // OGR filtered in the layer's CRS with the bbox's transformed envelope: keep only what still
@@ -309,11 +318,30 @@ class FeatureSink {
     out_.features.push_back(std::move(feat));
   }
 
+  // The dropped features as warnings (Features.NoGeometry, Features.NotTransformable).
+  void warnDropped() const {
+    const std::size_t seen = out_.features.size() + noGeometry_ + untransformable_;
+    if (noGeometry_ > 0) {
+      std::string fids;
+      for (std::int64_t f : noGeometryFids_) fids += (fids.empty() ? "" : ", ") + std::to_string(f);
+      warn(req_, "Features.NoGeometry: " + std::to_string(noGeometry_) + " of " + std::to_string(seen) +
+                     " features have no geometry (or one that cannot be read) and were dropped (feature ids " + fids +
+                     (noGeometry_ > noGeometryFids_.size() ? ", ..." : "") + ")",
+           "check the file: a CSV needs a WKT column or X/Y columns GDAL recognises on every row");
+    }
+    if (untransformable_ > 0)
+      warn(req_, "Features.NotTransformable: " + std::to_string(untransformable_) + " of " + std::to_string(seen) +
+                     " features cannot be transformed to " + req_.target.name() + " and were dropped",
+           "check the source's CRS, or read it in a CRS that covers it");
+  }
+
  private:
   FeatureSet& out_;
   const ReadRequest& req_;
   int layerField_;
   std::vector<double> xs_, ys_;
+  std::size_t noGeometry_ = 0, untransformable_ = 0;
+  std::vector<std::int64_t> noGeometryFids_;  // the first 5
 };
 
 // Feeds the features of the layers not skipped to `sink`, in the order the driver gives them.
@@ -363,6 +391,7 @@ FeatureSet readFeatures(OpenedSource& src, const ReadRequest& req) {
   readLayers(ds, states, sink);
   if (!cap.errors().empty() && out.features.empty())
     fail(req, "reading features failed: " + cap.errors(), "check the file is complete and valid");
+  sink.warnDropped();
   return out;
 }
 

@@ -159,6 +159,8 @@ class BuildingsRun {
   std::optional<Transformer> toFrame_, frameToSurface_, surfaceToFrame_;
   PointIndex roofPoints_;
   WarningSink warn_;
+  std::size_t pastTerrain_ = 0, pastVertices_ = 0;  // built footprints with vertices over no terrain
+  std::vector<std::string> pastLabels_;              // the first 3
   std::shared_ptr<PropertyTable> table_;
   Mesh mesh_;
 };
@@ -445,6 +447,14 @@ void BuildingsRun::addBuilding(const TerrainSampler& sampler, const Prepared& it
     warn_.add("outside the terrain (skipped)", item.label + " is outside the terrain: skipped", "acquire the elevation over the buildings' bbox");
     return;
   }
+  std::size_t off = 0;  // vertices over no terrain: the block stands partly over the void
+  for (const auto& p : item.polygons)
+    for (const auto& ring : p.rings)
+      for (const auto& v : ring) off += std::isnan(sampler.heightAt(v[0], v[1])) ? 1 : 0;
+  if (off > 0) {
+    if (++pastTerrain_ <= 3) pastLabels_.push_back(item.label);
+    pastVertices_ += off;
+  }
   const HeightChoice h = chooseHeight(item, box, g);
   const auto row = static_cast<std::uint32_t>(table_->rows.size());
   const double base = g.min - kFoundation, roof = g.max + *h.height;
@@ -454,6 +464,13 @@ void BuildingsRun::addBuilding(const TerrainSampler& sampler, const Prepared& it
 
 std::shared_ptr<Model> BuildingsRun::finish() {
   warn_.flush();
+  if (pastTerrain_ > 0)
+    diags_.warning(pointer_, id_,
+                   "Buildings.PastTheTerrain: " + std::to_string(pastTerrain_) + " of " + std::to_string(footprints_.features.size()) +
+                       " footprints reach past the terrain (" + std::to_string(pastVertices_) +
+                       " of their vertices over no terrain): extruded from the ground under their part over it (" + join(pastLabels_, ", ") +
+                       (pastTerrain_ > pastLabels_.size() ? ", ..." : "") + ")",
+                   "acquire the elevation over the buildings' bbox, with a margin");
   auto model = std::make_shared<Model>(terrain_);
   if (table_->rows.empty()) {
     diags_.warning(pointer_, id_, "no building could be made from the " + std::to_string(footprints_.features.size()) + " features",

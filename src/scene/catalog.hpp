@@ -41,9 +41,10 @@ struct OutputSignature {
 // Metadata of a source, read without loading its data.
 struct SourceInfo {
   DataKind kind = DataKind::Any;
-  std::string crs;     // WKT or authority code of the file's CRS (empty if none)
+  std::string crs;     // WKT or authority code of the source's effective CRS (io/source_crs.hpp; empty if none)
   Extent extent;       // in that CRS
   std::string driver;  // GDAL driver that opened it
+  std::vector<Diagnostic> warnings;  // what check reports about the source (e.g. Crs.Conflict), with pointers
 };
 
 struct Catalog {

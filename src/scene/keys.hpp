@@ -23,7 +23,9 @@ inline const std::vector<Key>& sourceKeys() {
       {"type", {}, "localAccess (file) or geoserver (OGC web service)"},
       {"path", {"address"}, "local file, relative to the description's folder"},
       {"format", {}, "file format (GDAL driver or common name: GTiff, XYZ, Shapefile, GML, GPKG, PNG...)"},
-      {"crs", {}, "CRS of the data (EPSG:3946, WKT, PROJ string); empty = the file's own"},
+      {"crs", {}, "CRS of the data when the file has none (EPSG:3946, WKT, PROJ string); a file's own CRS wins over it, "
+                  "with a warning when they differ; geoserver: the CRS to ask for"},
+      {"override_crs", {}, "local files: CRS forced over the file's own (a file whose CRS is wrong), without a warning"},
       {"url", {}, "geoserver: service URL"},
       {"protocol", {}, "geoserver: WMS, WFS, WCS or WPS"},
       {"args", {}, "free-form extra arguments"},

@@ -389,6 +389,7 @@ class Parser {
     const std::string path = str(k, "path", ptr, id);
     s.format = str(k, "format", ptr, id);
     s.crs = str(k, "crs", ptr, id);
+    s.overrideCrs = str(k, "override_crs", ptr, id);
     s.url = str(k, "url", ptr, id);
     s.protocol = str(k, "protocol", ptr, id);
     s.args = object(k, "args", ptr, id);

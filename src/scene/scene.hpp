@@ -23,11 +23,12 @@ struct SourceDecl {
   enum class Type { Local, Geoserver } type = Type::Local;
   std::filesystem::path path;  // Local: resolved against the description's folder
   std::string format;          // GDAL driver short name or a common name ("GTiff", "XYZ", "Shapefile")
-  std::string crs;             // as written; empty = take the file's own
+  std::string crs;             // as written: the default when the file has no CRS (io/source_crs.hpp)
   std::string url;             // Geoserver
   std::string protocol;        // Geoserver: WMS, WFS, WCS, WPS
   Json args = Json::object();
   std::string pointer;         // "/Sources/0"
+  std::string overrideCrs;     // "override_crs" as written: forced over the file's own; empty = none
 };
 
 struct AcquisitionDecl {

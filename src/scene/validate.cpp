@@ -37,6 +37,8 @@ class Prober {
     if (catalog_.probe && s.type == SourceDecl::Type::Local && !s.path.empty()) {
       try {
         out = catalog_.probe(s);
+        if (diags)
+          for (const Diagnostic& w : out->warnings) diags->add(w);
       } catch (const Error& e) {
         if (diags)
           for (Diagnostic d : e.diagnostics().items()) {
@@ -167,6 +169,12 @@ class Validator {
         seen[src.id] = p;
       }
       crsOk(src.crs, keyPtr(p, T, "crs"), src.id);
+      crsOk(src.overrideCrs, keyPtr(p, T, "override_crs"), src.id);
+      if (!src.crs.empty() && !src.overrideCrs.empty())
+        d_.error(keyPtr(p, T, "override_crs"), src.id, "source '" + src.id + "' gives both \"crs\" and \"override_crs\"",
+                 "keep \"override_crs\" to force a CRS over the file's, or \"crs\" for a file without one");
+      if (src.type == SourceDecl::Type::Geoserver && !src.overrideCrs.empty())
+        d_.error(keyPtr(p, T, "override_crs"), src.id, "\"override_crs\" is for local files", "give a geoserver source the CRS to ask for in \"crs\"");
       if (src.type == SourceDecl::Type::Local) {
         if (src.path.empty())
           d_.error(p, src.id, "local source has no 'path'", "give the data file in \"path\" (relative to the description)");
@@ -283,6 +291,12 @@ class Validator {
         // Geoserver acquisitions pass their args to the server (validated when requested).
         if (src.type == SourceDecl::Type::Local)
           validateOptions(a.args, c_.acquisitionArgs, keyPtr(p, T, "args"), "acquisition", a.id, d_);
+        // what build refuses from the header alone: reading a source without a CRS in another one
+        const auto& inf = probe_.info(*si, nullptr, {});
+        if (!a.crs.empty() && inf && inf->crs.empty() && inf->kind != DataKind::PointCloud)
+          d_.error(keyPtr(p, T, "crs"), a.id,
+                   "source '" + src.id + "' has no CRS (its file gives none and the source declares none), so it cannot be read in " + a.crs,
+                   "declare \"crs\" on source '" + src.id + "' (at " + src.pointer + "), or drop the acquisition's \"crs\"");
       }
       if (a.bbox) bbox(a, si, keyPtr(p, T, "bbox"));
     }
@@ -304,7 +318,7 @@ class Validator {
     const SourceDecl& src = s_.sources[*si];
     const auto& inf = probe_.info(*si, nullptr, {});
     if (!inf || !inf->extent.valid()) return;
-    const std::string extentCrs = !src.crs.empty() ? src.crs : inf->crs;
+    const std::string extentCrs = inf->crs;  // the effective CRS (the file's, or the declared one it uses)
     const std::string bboxCrs = !a.crs.empty() ? a.crs : extentCrs;
     Extent box{b[0], b[1], b[2], b[3]};
     std::string transformedNote;

@@ -9,9 +9,9 @@ namespace {
 // The paper's section 4.1 example, steps a, b and d, as a Scene (no parsing involved).
 Scene paperScene() {
   Scene s;
-  s.sources = {{"SourceHeightmap", SourceDecl::Type::Local, "/data/lyon.xyz", "XYZ", "EPSG:3946", {}, {}, Json::object(), "/Sources/0"},
-               {"SourceBuildings", SourceDecl::Type::Local, "/data/bati.shp", "Shapefile", "EPSG:3946", {}, {}, Json::object(), "/Sources/1"},
-               {"Unused", SourceDecl::Type::Local, "/data/unused.tif", "GTiff", "", {}, {}, Json::object(), "/Sources/2"}};
+  s.sources = {{"SourceHeightmap", SourceDecl::Type::Local, "/data/lyon.xyz", "XYZ", "EPSG:3946", {}, {}, Json::object(), "/Sources/0", {}},
+               {"SourceBuildings", SourceDecl::Type::Local, "/data/bati.shp", "Shapefile", "EPSG:3946", {}, {}, Json::object(), "/Sources/1", {}},
+               {"Unused", SourceDecl::Type::Local, "/data/unused.tif", "GTiff", "", {}, {}, Json::object(), "/Sources/2", {}}};
   s.acquisitions = {{"SourceHeightmap", "LoadedHeightMap", std::array<double, 4>{0, 0, 10, 10}, "EPSG:3946", Json::object(), "/Populate/0"},
                     {"SourceBuildings", "LoadedBuildings", std::nullopt, "", Json::object(), "/Populate/1"},
                     {"Unused", "NeverRead", std::nullopt, "", Json::object(), "/Populate/2"}};
