@@ -70,6 +70,7 @@ DataValue decodeWps(const Remote& r, const std::string& url, const HttpResponse&
   src.path = url;
   src.crs = r.target;
   src.crsDeclared = !r.target.empty();
+  src.crsOverridden = src.crsDeclared;  // the answer is in the CRS asked for, whatever its layers say
   ReadRequest req = answerRequest(r, url);
   if (src.crs.empty()) {
     try {

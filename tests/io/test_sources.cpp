@@ -102,8 +102,10 @@ TEST(Probe, LasHeaders) {
   EXPECT_NEAR(a.extent.ymax, 849497.90, 0.01);
   EXPECT_FALSE(a.crs.empty());
   EXPECT_EQ(probeSource(localSource("l", liberty)).crs, "EPSG:32618");
-  EXPECT_EQ(probeSource(localSource("w", warsaw)).crs, "");  // empty WKT record: no CRS
-  EXPECT_EQ(probeSource(localSource("s", stbarth)).crs, "");
+  // No usable CRS record and no "crs": refused when probed, as build refuses it (issue 11, item 18).
+  EXPECT_NE(errorOf([&] { probeSource(localSource("w", warsaw)); }).find("an OGC WKT record of only 2 bytes, so its coordinates cannot be placed"),
+            std::string::npos);
+  EXPECT_NE(errorOf([&] { probeSource(localSource("s", stbarth)); }).find("cannot be placed"), std::string::npos);
   EXPECT_EQ(probeSource(localSource("s", stbarth, "EPSG:5490")).crs, "EPSG:5490");
   const SourceInfo i = probeSource(localSource("ign", ign));
   EXPECT_NE(i.crs.find("Lambert-93"), std::string::npos) << i.crs.substr(0, 200);
