@@ -124,6 +124,20 @@ TEST(HonestData, NoDataSentinelsAreNeverHeights) {
   EXPECT_GE(lo, 100.0 - 1e-3) << out;
   EXPECT_LE(hi, 114.0 + 1e-3);
 
+  // Tiled (the raster read window by window): counted once when the window is opened, never heights.
+  json tiled = terrainDescription(tif);
+  tiled["Outputs"] = json::array({{{"format", "3DTILES"}, {"data", {"T"}}, {"file", "tiles/tileset.json"}, {"constraints", {{"tile_size", 4}}}}});
+  ASSERT_EQ(run({exe(), "build", writeDescription(dir, tiled).string(), "-o", (dir / "tiled").string()}, &out), 0) << out;
+  EXPECT_EQ(count(out, "NoData.Sentinel: 1 cell holds -Inf"), 1u) << out;
+  EXPECT_NE(out.find("read window by window"), std::string::npos) << out;
+  const auto leaves = tg::test::readLeafContents(dir / "tiled" / "tiles" / "tileset.json");
+  ASSERT_FALSE(leaves.empty());
+  double tlo = std::numeric_limits<double>::infinity(), thi = -tlo;
+  for (const auto& leaf : leaves)
+    for (const auto& [name, mesh] : leaf.meshes)
+      for (const auto& v : mesh.v) tlo = std::min(tlo, v[2]), thi = std::max(thi, v[2]);  // ENU: the spread
+  EXPECT_LT(thi - tlo, 20.0) << "a sentinel became a height: " << tlo << " .. " << thi;
+
   // Reprojected (warped): the sentinels are taken out before resampling, not blended in.
   Diagnostics diags;
   const SourceDecl s = [&] {
