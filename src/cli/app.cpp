@@ -105,13 +105,21 @@ App::OutputReport keptOutput(App::OutputReport rep, const Json& kept) {
 }
 
 // Elevation data `id` window by window, when it is an acquisition whose source can be read so.
+// Its warnings go to `diags` unless the same one is there already (the acquisition was also
+// read whole, or another tiled output opened it).
 ElevationWindows openWindows(const Scene& scene, const DataGraph& graph, const std::string& id, Diagnostics& diags) {
   ElevationWindows w;
   w.whyNot = "it is computed, not acquired";
   const DataNode* n = graph.find(id);
   if (!n || n->origin != DataNode::Origin::Acquisition || !n->acquisition) return w;
   auto src = std::find_if(scene.sources.begin(), scene.sources.end(), [&](const SourceDecl& s) { return s.id == n->acquisition->source; });
-  if (src != scene.sources.end()) w.sampler = openElevationSampler(*n->acquisition, *src, &w.whyNot, &diags);
+  if (src == scene.sources.end()) return w;
+  Diagnostics opened;
+  w.sampler = openElevationSampler(*n->acquisition, *src, &w.whyNot, &opened);
+  for (const Diagnostic& d : opened.items())
+    if (std::none_of(diags.items().begin(), diags.items().end(),
+                     [&d](const Diagnostic& e) { return e.pointer == d.pointer && e.message == d.message; }))
+      diags.add(d);
   return w;
 }
 

@@ -113,6 +113,7 @@ DataValue acquireRemote(const Acquisition& acquisition, const RemoteOptions& rem
     r.target = *c;
   }
   r.bbox = acquisition.bbox;
+  r.diags = acquisition.diags;
   return protocol->acquire(r);
 }
 

@@ -178,6 +178,7 @@ ReadRequest answerRequest(const Remote& r, const std::string& url) {
   req.label = r.ctx.label + ": request " + url;
   req.id = r.acq->id;
   req.pointer = r.acq->pointer;
+  req.diags = r.diags;
   return req;
 }
 

@@ -33,6 +33,7 @@ struct Remote {
   Crs target;               // empty when neither the acquisition nor the source gives a CRS
   std::optional<Extent> bbox;  // in `target`
   std::string version;
+  Diagnostics* diags = nullptr;  // warnings of reading the answers (NoData sentinels, features without geometry)
 };
 
 // Throws a tg::Error for the acquisition (its pointer and id, "<label>: <message>").

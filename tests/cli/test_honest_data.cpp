@@ -126,7 +126,8 @@ TEST(HonestData, NoDataSentinelsAreNeverHeights) {
 
   // Tiled (the raster read window by window): counted once when the window is opened, never heights.
   json tiled = terrainDescription(tif);
-  tiled["Outputs"] = json::array({{{"format", "3DTILES"}, {"data", {"T"}}, {"file", "tiles/tileset.json"}, {"constraints", {{"tile_size", 4}}}}});
+  // (with a GLB of the same data too, which reads it whole: still one warning)
+  tiled["Outputs"].push_back({{"format", "3DTILES"}, {"data", {"T"}}, {"file", "tiles/tileset.json"}, {"constraints", {{"tile_size", 4}}}});
   ASSERT_EQ(run({exe(), "build", writeDescription(dir, tiled).string(), "-o", (dir / "tiled").string()}, &out), 0) << out;
   EXPECT_EQ(count(out, "NoData.Sentinel: 1 cell holds -Inf"), 1u) << out;
   EXPECT_NE(out.find("read window by window"), std::string::npos) << out;
