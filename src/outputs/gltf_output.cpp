@@ -54,6 +54,7 @@ OutputSignature gltfSignature() {
     const auto t = a.integers("tiles");
     if (t.size() > 2) d.error(pointer + "/tiles", id, tilesTakeTwo(t.size()), "give two numbers");
   };
+  gltf.tilesTerrain = [](const Args& a) { return !a.integers("tiles").empty(); };
   return gltf;
 }
 

@@ -37,6 +37,7 @@ OutputSignature tilesetSignature() {
   s.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
     if (a.number("tile_size") > 0 && a.integer("levels") > 0) d.error(pointer, id, kBothSizes, "drop one of them");
   };
+  s.tilesTerrain = [](const Args&) { return true; };
   return s;
 }
 

@@ -36,6 +36,10 @@ struct OutputSignature {
   // it. Gets the validated constraints (defaults filled), the pointer of the block's
   // "constraints" and the block's label; appends errors to `diags`. May be empty.
   std::function<void(const Args& constraints, const std::string& pointer, const std::string& id, Diagnostics& diags)> checkConstraints;
+  // Whether the output, with these (validated) constraints, places the tiles of its terrain on
+  // the globe (3DTILES, GLTF "tiles"), which build refuses for an elevation without CRS: `check`
+  // then refuses an elevation acquisition without one in the lineage of its data. May be empty.
+  std::function<bool(const Args& constraints)> tilesTerrain;
 };
 
 // Metadata of a source, read without loading its data.

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "core/strings.hpp"
@@ -485,6 +486,35 @@ class Validator {
     return out;
   }
 
+  // The acquisitions the data `id` is made of through positional inputs (the terrain's lineage;
+  // data given in args, e.g. building footprints, are not followed).
+  void lineage(const std::string& id, std::set<std::string>& seen, std::vector<const AcquisitionDecl*>& out) const {
+    if (!seen.insert(id).second) return;
+    for (const AcquisitionDecl& a : s_.acquisitions)
+      if (a.id == id) out.push_back(&a);
+    for (const OperationDecl& o : s_.operations)
+      if (o.id == id && !o.external())
+        for (const std::string& in : o.inputs) lineage(in, seen, out);
+  }
+
+  // What build refuses for a tiled output, from the headers: an elevation without CRS under it.
+  void requirePlacedTerrain(const OutputDecl& out, const OutputSignature& sig, const std::string& label) {
+    std::set<std::string> seen;
+    std::vector<const AcquisitionDecl*> acquired;
+    for (const std::string& id : out.data) lineage(id, seen, acquired);
+    for (const AcquisitionDecl* a : acquired) {
+      const auto si = probe_.sourceIndex(a->source);
+      if (!si || !a->crs.empty()) continue;  // an acquisition "crs" on a source without one is reported there
+      const auto& inf = probe_.info(*si, nullptr, {});
+      if (!inf || inf->kind != DataKind::Elevation || !inf->crs.empty()) continue;
+      const SourceDecl& src = s_.sources[*si];
+      d_.error(out.pointer, label,
+               "output " + sig.format + " places its terrain's tiles on the globe, but elevation '" + a->id + "' (at " + a->pointer +
+                   ") comes from source '" + src.id + "', which has no CRS (its file gives none and the source declares none)",
+               "declare \"crs\" on source '" + src.id + "' (at " + src.pointer + ")");
+    }
+  }
+
   void outputs() {
     const auto& T = scene_keys::outputKeys();
     std::map<std::string, std::string> files;  // normalised file -> pointer of the output writing it
@@ -543,6 +573,7 @@ class Validator {
         const bool valid = !local.hasErrors();
         d_.append(local);
         if (valid && sig->checkConstraints) sig->checkConstraints(Args(given), cp, label, d_);
+        if (valid && sig->tilesTerrain && sig->tilesTerrain(Args(given))) requirePlacedTerrain(out, *sig, label);
       }
     }
   }

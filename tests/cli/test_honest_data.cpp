@@ -310,4 +310,20 @@ TEST(HonestData, CheckRefusesWhatBuildWouldFromHeaders) {
   EXPECT_NE(out.find("/Populate/0/crs"), std::string::npos) << out;
   EXPECT_NE(out.find("source 'S' has no CRS"), std::string::npos) << out;
   EXPECT_EQ(run({exe(), "build", tifDesc.string(), "-o", (dir / "out2").string()}, &out), 1) << out;
+
+  // The same raster tiled for the globe (3DTILES, or GLTF "tiles"): refused at the output.
+  json tiled = terrainDescription({{"id", "S"}, {"type", "localAccess"}, {"path", "dem.tif"}});
+  tiled["Outputs"] = json::array({{{"format", "3DTILES"}, {"data", {"T"}}, {"file", "tiles/tileset.json"}},
+                                  {{"format", "GLTF"}, {"data", {"T"}}, {"file", "s.glb"}, {"constraints", {{"tiles", 2}}}},
+                                  {{"format", "GLTF"}, {"data", {"T"}}, {"file", "whole.glb"}}});
+  const fs::path tiledDesc = writeDescription(dir, tiled);
+  EXPECT_EQ(run({exe(), "check", tiledDesc.string()}, &out), 1) << out;
+  EXPECT_NE(out.find("/Outputs/0: error [tiles/tileset.json]: output 3DTILES places its terrain's tiles on the globe, but elevation 'H'"),
+            std::string::npos)
+      << out;
+  EXPECT_NE(out.find("/Outputs/1: error [s.glb]: output GLTF"), std::string::npos) << out;
+  EXPECT_EQ(out.find("/Outputs/2"), std::string::npos) << out;  // a single GLB takes coordinates as metres
+  EXPECT_NE(out.find("2 error(s)"), std::string::npos) << out;
+  tiled["Sources"][0]["crs"] = "EPSG:3946";
+  EXPECT_EQ(run({exe(), "check", writeDescription(dir, tiled).string()}, &out), 0) << out;
 }
