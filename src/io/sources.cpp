@@ -494,6 +494,12 @@ SourceInfo probeGdal(const SourceDecl& source) {
   if (!isPattern(source.path)) requireFile(source);
   resolveFormat(source);  // a mistyped format is named as such, even when the path is a pattern
   io::OpenedSource src = openSource(source, kindFromArg(source.args, source));
+  // what build refuses from the header alone: a rotated raster is warped, which needs a CRS
+  double gt[6];
+  if (src.kind != DataKind::Features && src.crs.empty() && src.ds->GetGeoTransform(gt) == CE_None &&
+      !(gt[2] == 0.0 && gt[4] == 0.0 && gt[1] > 0.0 && gt[5] < 0.0))
+    sourceFail(source, "is not north-up (its geotransform rotates or flips it) and has no CRS to warp it in",
+               "declare \"crs\" on the source");
   SourceInfo info;
   info.kind = src.kind;
   info.driver = src.driver;

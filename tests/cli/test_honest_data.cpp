@@ -326,4 +326,18 @@ TEST(HonestData, CheckRefusesWhatBuildWouldFromHeaders) {
   EXPECT_NE(out.find("2 error(s)"), std::string::npos) << out;
   tiled["Sources"][0]["crs"] = "EPSG:3946";
   EXPECT_EQ(run({exe(), "check", writeDescription(dir, tiled).string()}, &out), 0) << out;
+
+  // A rotated raster without CRS (warped when read, which needs one): refused at the source.
+  {
+    GDALDataset* ds = GDALDataset::Open((dir / "dem.tif").c_str(), GDAL_OF_RASTER | GDAL_OF_UPDATE);
+    ASSERT_NE(ds, nullptr);
+    double gt[6] = {1000, 0.9, 0.1, 2008, 0.1, -0.9};
+    ds->SetGeoTransform(gt);
+    GDALClose(ds);
+  }
+  const fs::path rotated = writeDescription(dir, terrainDescription({{"id", "S"}, {"type", "localAccess"}, {"path", "dem.tif"}}));
+  EXPECT_EQ(run({exe(), "check", rotated.string()}, &out), 1) << out;
+  EXPECT_NE(out.find("/Sources/0: error [S]"), std::string::npos) << out;
+  EXPECT_NE(out.find("is not north-up (its geotransform rotates or flips it) and has no CRS to warp it in"), std::string::npos) << out;
+  EXPECT_EQ(run({exe(), "build", rotated.string(), "-o", (dir / "out3").string()}, &out), 1) << out;
 }
