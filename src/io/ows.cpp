@@ -122,6 +122,7 @@ ows::Remote remoteOf(const Acquisition& acquisition) {
     r.target = *c;
   }
   r.bbox = acquisition.bbox;
+  r.diags = acquisition.diags;
   return r;
 }
 }  // namespace

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "core/strings.hpp"
@@ -37,6 +38,8 @@ class Prober {
     if (catalog_.probe && s.type == SourceDecl::Type::Local && !s.path.empty()) {
       try {
         out = catalog_.probe(s);
+        if (diags)
+          for (const Diagnostic& w : out->warnings) diags->add(w);
       } catch (const Error& e) {
         if (diags)
           for (Diagnostic d : e.diagnostics().items()) {
@@ -167,6 +170,12 @@ class Validator {
         seen[src.id] = p;
       }
       crsOk(src.crs, keyPtr(p, T, "crs"), src.id);
+      crsOk(src.overrideCrs, keyPtr(p, T, "override_crs"), src.id);
+      if (!src.crs.empty() && !src.overrideCrs.empty())
+        d_.error(keyPtr(p, T, "override_crs"), src.id, "source '" + src.id + "' gives both \"crs\" and \"override_crs\"",
+                 "keep \"override_crs\" to force a CRS over the file's, or \"crs\" for a file without one");
+      if (src.type == SourceDecl::Type::Geoserver && !src.overrideCrs.empty())
+        d_.error(keyPtr(p, T, "override_crs"), src.id, "\"override_crs\" is for local files", "give a geoserver source the CRS to ask for in \"crs\"");
       if (src.type == SourceDecl::Type::Local) {
         if (src.path.empty())
           d_.error(p, src.id, "local source has no 'path'", "give the data file in \"path\" (relative to the description)");
@@ -283,6 +292,12 @@ class Validator {
         // Geoserver acquisitions pass their args to the server (validated when requested).
         if (src.type == SourceDecl::Type::Local)
           validateOptions(a.args, c_.acquisitionArgs, keyPtr(p, T, "args"), "acquisition", a.id, d_);
+        // what build refuses from the header alone: reading a source without a CRS in another one
+        const auto& inf = probe_.info(*si, nullptr, {});
+        if (!a.crs.empty() && inf && inf->crs.empty() && inf->kind != DataKind::PointCloud)
+          d_.error(keyPtr(p, T, "crs"), a.id,
+                   "source '" + src.id + "' has no CRS (its file gives none and the source declares none), so it cannot be read in " + a.crs,
+                   "declare \"crs\" on source '" + src.id + "' (at " + src.pointer + "), or drop the acquisition's \"crs\"");
       }
       if (a.bbox) bbox(a, si, keyPtr(p, T, "bbox"));
     }
@@ -304,7 +319,7 @@ class Validator {
     const SourceDecl& src = s_.sources[*si];
     const auto& inf = probe_.info(*si, nullptr, {});
     if (!inf || !inf->extent.valid()) return;
-    const std::string extentCrs = !src.crs.empty() ? src.crs : inf->crs;
+    const std::string extentCrs = inf->crs;  // the effective CRS (the file's, or the declared one it uses)
     const std::string bboxCrs = !a.crs.empty() ? a.crs : extentCrs;
     Extent box{b[0], b[1], b[2], b[3]};
     std::string transformedNote;
@@ -471,6 +486,35 @@ class Validator {
     return out;
   }
 
+  // The acquisitions the data `id` is made of through positional inputs (the terrain's lineage;
+  // data given in args, e.g. building footprints, are not followed).
+  void lineage(const std::string& id, std::set<std::string>& seen, std::vector<const AcquisitionDecl*>& out) const {
+    if (!seen.insert(id).second) return;
+    for (const AcquisitionDecl& a : s_.acquisitions)
+      if (a.id == id) out.push_back(&a);
+    for (const OperationDecl& o : s_.operations)
+      if (o.id == id && !o.external())
+        for (const std::string& in : o.inputs) lineage(in, seen, out);
+  }
+
+  // What build refuses for a tiled output, from the headers: an elevation without CRS under it.
+  void requirePlacedTerrain(const OutputDecl& out, const OutputSignature& sig, const std::string& label) {
+    std::set<std::string> seen;
+    std::vector<const AcquisitionDecl*> acquired;
+    for (const std::string& id : out.data) lineage(id, seen, acquired);
+    for (const AcquisitionDecl* a : acquired) {
+      const auto si = probe_.sourceIndex(a->source);
+      if (!si || !a->crs.empty()) continue;  // an acquisition "crs" on a source without one is reported there
+      const auto& inf = probe_.info(*si, nullptr, {});
+      if (!inf || inf->kind != DataKind::Elevation || !inf->crs.empty()) continue;
+      const SourceDecl& src = s_.sources[*si];
+      d_.error(out.pointer, label,
+               "output " + sig.format + " places its terrain's tiles on the globe, but elevation '" + a->id + "' (at " + a->pointer +
+                   ") comes from source '" + src.id + "', which has no CRS (its file gives none and the source declares none)",
+               "declare \"crs\" on source '" + src.id + "' (at " + src.pointer + ")");
+    }
+  }
+
   void outputs() {
     const auto& T = scene_keys::outputKeys();
     std::map<std::string, std::string> files;  // normalised file -> pointer of the output writing it
@@ -529,6 +573,7 @@ class Validator {
         const bool valid = !local.hasErrors();
         d_.append(local);
         if (valid && sig->checkConstraints) sig->checkConstraints(Args(given), cp, label, d_);
+        if (valid && sig->tilesTerrain && sig->tilesTerrain(Args(given))) requirePlacedTerrain(out, *sig, label);
       }
     }
   }
