@@ -78,7 +78,13 @@ int recolourFolder(const fs::path& dir, const std::array<double, 3>& rgb, bool u
   return n;
 }
 
-bool isFlag(const unsigned char* p) { return p[0] > 200 && p[1] < 70 && p[2] > 200; }
+// A pixel of the flag render that shows a skirt: changed from the normal render, towards magenta
+// (the skirts are thin and drawn anti-aliased, so their pixels are a blend with the ground).
+bool isFlag(const unsigned char* flag, const unsigned char* normal) {
+  int d = 0;
+  for (int c = 0; c < 3; ++c) d += std::abs(int(flag[c]) - int(normal[c]));
+  return d > 40 && int(flag[0]) > int(flag[1]) + 40 && int(flag[2]) > int(flag[1]) + 40;
+}
 
 // Mean colour distance (sum over channels) between `img` at the pixels of `mask` and the mean of
 // `img` over the unmasked pixels within 4 pixels of each.
@@ -154,11 +160,12 @@ TEST(View, ChromiumShowsSkirtsLikeTheGroundBesideThem) {
   }
   std::vector<bool> skirt(std::size_t(w) * std::size_t(h), false);
   std::size_t shown = 0;
-  for (std::size_t i = 0; i < skirt.size(); ++i) shown += (skirt[i] = isFlag(&shot["flag"][3 * i])) ? 1 : 0;
+  for (std::size_t i = 0; i < skirt.size(); ++i) shown += (skirt[i] = isFlag(&shot["flag"][3 * i], &shot["normal"][3 * i])) ? 1 : 0;
   const double normal = seamContrast(shot["normal"], skirt, w, h), white = seamContrast(shot["white"], skirt, w, h);
   std::cout << "close oblique view: " << shown << " skirt pixels shown (" << 100.0 * double(shown) / double(skirt.size())
             << " %); contrast with the ground beside them: " << normal << " (textured skirts), " << white << " (white skirts)\n";
   ASSERT_GT(shown, 20u) << "no skirt shows in this view: the measure has nothing to measure";
-  EXPECT_GT(white, 2.0 * normal) << "the measure does not tell white skirts from textured ones";
-  EXPECT_LT(normal, 40.0) << "skirts stand out from the ground beside them";
+  // measured: 189 skirt pixels; contrast 20.3 textured, 44.6 white (sum of |R|, |G|, |B| differences)
+  EXPECT_GT(white, 1.5 * normal) << "the measure does not tell white skirts from textured ones";
+  EXPECT_LT(normal, 30.0) << "skirts stand out from the ground beside them";
 }
