@@ -321,6 +321,10 @@ OutputReport writeSplit(const OutputContext& c, const std::vector<long long>& t)
   rep.bytes = r.bytes;
   rep.maxError = r.maxError;
   rep.note += std::to_string(o.cols) + " x " + std::to_string(o.rows) + " files, index " + r.index.filename().string() + ". ";
+  if (r.placed) {
+    rep.note += "Georeference: '" + r.georef.name + "', accuracy " + r.georef.accuracyText() + ". ";
+    if (const std::string w = georeferenceWarning(r.georef, in.dem->crs()); !w.empty()) c.diags.warning(c.decl.pointer, {}, w, kGeoreferenceHint);
+  }
   if (in.common.image) rep.note += "'" + in.imageId + "' draped per tile. ";
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return rep;

@@ -9,6 +9,7 @@
 
 #include "core/diagnostics.hpp"
 #include "core/parallel.hpp"
+#include "geo/globe_placement.hpp"
 #include "terrain/drape.hpp"
 #include "tiles/tile_parts.hpp"
 #include "tiles/tiles.hpp"
@@ -148,6 +149,19 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     w.nx = cut(tx + 1, options.cols, W) - w.col0 + 1;
     w.ny = cut(ty + 1, options.rows, H) - w.row0 + 1;
   }
+  // One georeference for every file: the most accurate operation for the whole area.
+  GlbSplitReport rep;
+  Json georef;
+  try {
+    const Extent area = inFrame(dem.crs(), full.extent(), frame);
+    const GlobePlacement p = placeOnGlobe(frame.crs, frame.origin, frame.unit, area);
+    georef = georeferenceJson(p.operation);
+    georef["origin_lon_lat"] = {p.longitude, p.latitude};
+    rep.georef = p.operation;
+    rep.placed = true;
+  } catch (const Error&) {
+    // a CRS PROJ cannot place on the globe: the files keep their CRS and origin only
+  }
   const NoDataChunks noData(dem, windows, options.threads);
   parallelFor<NoState>(n, options.threads, [&](std::size_t k, NoState&) {
     const int tx = static_cast<int>(k % std::size_t(options.cols)), ty = static_cast<int>(k / std::size_t(options.cols));
@@ -189,12 +203,12 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     for (const Mesh& m : tile.meshes) e.vertices += m.vertexCount();
     GltfOptions go = options.gltf;
     go.extras["tile"] = {{"column", tx}, {"row", ty}, {"columns", options.cols}, {"rows", options.rows}};
+    if (!georef.is_null()) go.extras["georeference"] = georef;
     writeGltf(tile, e.file, go);
     std::lock_guard<std::mutex> lock(progressMutex);
     ++progress.done;
     if (options.progress) options.progress(progress);
   });
-  GlbSplitReport rep;
   Json index;
   index["crs"] = frame.crs.epsgCode().value_or(frame.crs.definition());
   index["crs_wkt"] = frame.crs.wktWithHeights();
@@ -202,6 +216,7 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
   index["columns"] = options.cols;
   index["rows"] = options.rows;
   index["axes"] = "x=east, y=up, z=-north (metres from origin)";
+  if (!georef.is_null()) index["georeference"] = georef;
   Extent all;
   for (std::size_t k = 0; k < n; ++k) {
     const Entry& e = entries[k];

@@ -104,12 +104,19 @@ struct GlbSplitReport {
   std::size_t triangles = 0, vertices = 0;
   std::uintmax_t bytes = 0;
   double maxError = 0;
+  // The one PROJ operation that places the split's shared origin on the globe (chosen for the
+  // whole area, written into every file's asset.extras.georeference and the index); empty name
+  // when the CRS cannot be placed.
+  OperationInfo georef;
+  bool placed = false;
 };
 
 // Writes `path` with "_<col>_<row>" before its extension for each tile (col 0 = west, row 0 =
 // north) and "<stem>_index.json" listing every file with its column, row, extent (CRS units),
-// triangle count and the common CRS and origin. All tiles share one local frame (asset.extras
-// origin, as writeGltf) and their border samples, so they join exactly.
+// triangle count and the common CRS, origin and georeference (one PROJ operation for the whole
+// area, also in every file's asset.extras.georeference with the origin's lon/lat). All tiles
+// share one local frame (asset.extras origin, as writeGltf) and their border samples, so they
+// join exactly.
 GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& options, const std::filesystem::path& path);
 
 // The georeference of an output for its extras (tileset.json, GLB asset.extras): the PROJ

@@ -645,6 +645,11 @@ TEST(Tiles, GlbSplitIntoNxMTilesWithIndex) {
     all.expand(e);
     const auto g = readGltf(f);
     const auto& origin = g.json["asset"]["extras"]["origin"];
+    // one georeference for the whole split (issue 10, item 6): the index's, in every file
+    ASSERT_TRUE(j.contains("georeference")) << "the index names the PROJ operation";
+    EXPECT_EQ(g.json["asset"]["extras"]["georeference"], j["georeference"]) << f;
+    EXPECT_FALSE(j["georeference"]["operation"].get<std::string>().empty());
+    EXPECT_EQ(j["georeference"]["origin_lon_lat"].size(), 2u);
     for (std::size_t mi = 0; mi < g.json["meshes"].size(); ++mi) {
       if (g.json["meshes"][mi]["name"] != "terrain") {
         ++buildings;
