@@ -1,7 +1,7 @@
 find_package(CURL REQUIRED)
 find_package(OpenSSL REQUIRED)
 tg_library(tg_io
-  SOURCES sources.cpp writers.cpp gdal_util.cpp las_header.cpp las_reader.cpp raster_reader.cpp vector_reader.cpp
+  SOURCES sources.cpp writers.cpp gdal_util.cpp las_header.cpp las_reader.cpp laz_decoder.cpp laz_items.cpp arith_decoder.cpp raster_reader.cpp vector_reader.cpp
           http.cpp ows.cpp ows_common.cpp ows_wms.cpp ows_wfs.cpp ows_wcs.cpp ows_wps.cpp ows_where.cpp
   PUBLIC_DEPS tg_data tg_scene
   PRIVATE_DEPS GDAL::GDAL CURL::libcurl OpenSSL::Crypto)

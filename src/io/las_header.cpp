@@ -94,6 +94,7 @@ void readRecord(LasHeader& h, const std::string& user, std::uint16_t record, con
     else if (record == 34735) readGeoKeys(body, h);
   } else if (user == "laszip encoded" && record == 22204) {
     h.compressed = true;
+    h.laszip = body;
   } else if (user == "LASF_Spec" && record == 4) {
     h.extraBytesDescribed = 0;
     for (std::size_t off = 0; off + 192 <= body.size(); off += 192) {  // one 192-byte descriptor per field
@@ -205,7 +206,6 @@ LasHeader readLasHeader(LasBytes& bytes, const std::string& name) {
   // A WKT of a few bytes (e.g. "''") is garbage: fall back to the GeoTIFF keys.
   h.crs = h.wkt.size() > 16 ? h.wkt : h.geotiffEpsg;
 
-  if (h.compressed) return h;  // the point reader refuses LAZ with its own message
   if (lasMinRecordLength(h.pointFormat) == 0)
     throw Error(where + ": unknown point data record format " + std::to_string(h.pointFormat),
                 "LAS 1.0-1.4 defines formats 0 to 10");
@@ -213,6 +213,7 @@ LasHeader readLasHeader(LasBytes& bytes, const std::string& name) {
     throw Error(where + ": point record length " + std::to_string(h.recordLength) + " is shorter than point format " +
                     std::to_string(h.pointFormat) + "'s " + std::to_string(lasMinRecordLength(h.pointFormat)) + " bytes",
                 "the file is damaged; rewrite it with `pdal translate` or `las2las`");
+  if (h.compressed) return h;  // the LAZ reader checks the count against its chunk table
   const std::uint64_t available = (fileSize - h.pointOffset) / h.recordLength;
   if (h.pointCount > available)
     throw Error(where + ": the header declares " + std::to_string(h.pointCount) + " points of " +

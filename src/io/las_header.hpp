@@ -76,6 +76,7 @@ struct LasHeader {
   double geotiffVerticalUnit = 0;   // metres per z unit from VerticalUnitsGeoKey 4099 (0 = none/unknown)
   double geotiffLinearUnit = 0;     // metres per x/y unit from ProjLinearUnitsGeoKey 3076 (0 = none/unknown)
   std::uint64_t extraBytesDescribed = 0;  // extra bytes named by the Extra Bytes VLR (LASF_Spec 4)
+  std::vector<unsigned char> laszip;      // body of the LASzip VLR ("laszip encoded", 22204), LAZ only
   // The CRS text to try first: the WKT when it looks like one (more than 16 bytes), else the
   // GeoTIFF EPSG code; empty when the file has none.
   std::string crs;
@@ -84,7 +85,8 @@ struct LasHeader {
 // Reads the header and (E)VLRs from `bytes`. Throws tg::Error naming `name` when it is not a
 // LAS 1.0-1.4 file or a field is impossible (header size, point offset, record length shorter
 // than its format, point data beyond the end of the file, unknown point format). Compressed
-// (LAZ) input is not an error here: `compressed` is set and the point reader refuses it.
+// (LAZ) input is checked the same way except for the point count against the file size (the
+// point reader checks it against the chunk table); `compressed` is set.
 LasHeader readLasHeader(LasBytes& bytes, const std::string& name);
 LasHeader readLasHeader(const std::filesystem::path& path);
 

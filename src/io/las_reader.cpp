@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <memory>
 #include <vector>
 
 #include "core/diagnostics.hpp"
 #include "io/gdal_util.hpp"
+#include "io/laz_decoder.hpp"
 
 namespace tg::io {
 
@@ -22,6 +24,21 @@ T at(const unsigned char* p, std::size_t off) {
 }
 
 bool hasGps(int f) { return f == 1 || f >= 3; }
+
+// Reserves the cloud for `n` points (unfiltered reads; a hint only, never beyond what the file's
+// bytes could back).
+void reserveCloud(PointCloud& pc, std::size_t n, bool rgb) {
+  pc.x.reserve(n);
+  pc.y.reserve(n);
+  pc.z.reserve(n);
+  pc.classification.reserve(n);
+  pc.intensity.reserve(n);
+  if (rgb) {
+    pc.r.reserve(n);
+    pc.g.reserve(n);
+    pc.b.reserve(n);
+  }
+}
 
 }  // namespace
 
@@ -87,14 +104,8 @@ LasPoint decodeLasRecord(const unsigned char* r, const LasHeader& h) {
   return p;
 }
 
-std::string lasCompressedMessage(const std::string& name) {
-  return "'" + name + "' is LAZ (compressed LAS), which theatergen does not decompress; convert it to LAS first: "
-         "`laszip -i in.laz -o out.las` (LAStools) or `pdal translate in.laz out.las` (PDAL)";
-}
-
 PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptions& o, const std::string& name,
                          LasReadStats* stats) {
-  if (h.compressed) throw Error(lasCompressedMessage(name), "then point the source at the .las file");
   const std::uint16_t minLength = lasMinRecordLength(h.pointFormat);
   if (minLength == 0 || h.recordLength < minLength)
     throw Error("'" + name + "': point format " + std::to_string(h.pointFormat) + " with " +
@@ -105,31 +116,23 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
       throw Error("'" + name + "': scale factor " + std::to_string(h.scale[k]) + " / offset " + std::to_string(h.offset[k]) +
                       " of axis " + "xyz"[k] + " is impossible",
                   "the file is damaged; rewrite it with `pdal translate` or `las2las`");
+  // LAZ: decoded chunk by chunk into the same records (the chunk table bounds the count).
+  std::unique_ptr<LazPointReader> laz;
+  if (h.compressed) laz = std::make_unique<LazPointReader>(bytes, h, name);
   // Never trust the count beyond what the bytes can hold (readLasHeader checked it too).
   const std::uint64_t fileSize = bytes.size();
   const std::uint64_t available = h.pointOffset <= fileSize ? (fileSize - h.pointOffset) / h.recordLength : 0;
-  const std::uint64_t count = std::min(h.pointCount, available);
+  const std::uint64_t count = laz ? h.pointCount : std::min(h.pointCount, available);
   const std::uint64_t thin = std::max<std::uint64_t>(1, o.thin);
   const bool rgb = lasFormatHasRgb(h.pointFormat);
 
   PointCloud pc;
   const bool unfiltered = !o.bbox && !o.prefilter &&
                           std::all_of(o.keepClass.begin(), o.keepClass.end(), [](bool b) { return b; });
-  if (unfiltered) {
-    const auto n = static_cast<std::size_t>(count / thin + 1);
-    pc.x.reserve(n);
-    pc.y.reserve(n);
-    pc.z.reserve(n);
-    pc.classification.reserve(n);
-    pc.intensity.reserve(n);
-    if (rgb) {
-      pc.r.reserve(n);
-      pc.g.reserve(n);
-      pc.b.reserve(n);
-    }
-  }
+  if (unfiltered) reserveCloud(pc, static_cast<std::size_t>(std::min(count / thin + 1, fileSize)), rgb);
   const std::size_t chunk = static_cast<std::size_t>(std::clamp<std::uint64_t>(
-      std::min<std::uint64_t>(o.chunkPoints, (4u << 20) / h.recordLength), 1, std::max<std::uint64_t>(count, 1)));
+      std::min<std::uint64_t>({o.chunkPoints, (4u << 20) / h.recordLength, laz ? fileSize / h.recordLength : count}), 1,
+      std::max<std::uint64_t>(count, 1)));  // LAZ: a batch never exceeds the file's bytes
   std::vector<unsigned char> buf;
   std::vector<LasPoint> pts;
   std::vector<double> tx, ty;
@@ -139,7 +142,7 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
   for (std::uint64_t first = 0; first < count; first += chunk) {
     const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(chunk, count - first));
     buf.resize(n * h.recordLength);
-    if (!bytes.read(h.pointOffset + first * h.recordLength, buf.data(), buf.size()))
+    if (laz ? laz->read(buf.data(), n) != n : !bytes.read(h.pointOffset + first * h.recordLength, buf.data(), buf.size()))
       throw Error("'" + name + "': cannot read points " + std::to_string(first) + " to " + std::to_string(first + n),
                   "the file is truncated or unreadable");
     pts.clear();

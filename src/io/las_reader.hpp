@@ -13,8 +13,9 @@
 //    8 bits in formats 6-10 (codes above 31, e.g. 208, are kept as they are). Withheld points
 //    are kept (as PDAL does); filter them with the class list if needed.
 //  - RGB is copied as stored (16-bit fields; some writers put 8-bit values in them).
-//  - LAZ (compression bit 7/6 of the format byte, or a LASzip VLR) is refused with a tg::Error
-//    saying how to decompress it.
+//  - LAZ (compression bit 7/6 of the format byte, or a LASzip VLR) is decoded chunk by chunk
+//    (io/laz_decoder.hpp) into the same records: point-wise LASzip, point formats 0-3 with extra
+//    bytes. Layered LAZ (formats 6-10) is refused with a tg::Error saying how to decompress it.
 #include <array>
 #include <cstdint>
 #include <limits>
@@ -76,7 +77,8 @@ struct LasReadStats {
 
 // Reads the points of `h` (from readLasHeader on the same bytes) into a cloud whose crs is left
 // empty (the caller sets it) and whose verticalUnit is 1. `name` is used in errors. Throws
-// tg::Error for LAZ, an impossible scale (0 or not finite) or a read failure.
+// tg::Error for an unsupported or damaged LAZ (naming the chunk), an impossible scale (0 or not
+// finite) or a read failure.
 PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptions& options, const std::string& name,
                          LasReadStats* stats = nullptr);
 
@@ -88,8 +90,5 @@ std::optional<Crs> lasCrs(const LasHeader& h, const Crs& declared, std::string* 
 // axis unit of a compound CRS, else the horizontal unit of a projected CRS (the LAS convention:
 // z in the same unit as x/y, e.g. feet for Autzen), else 1 (geographic or unknown CRS: metres).
 double lasVerticalUnit(const LasHeader& h, const Crs& crs, bool crsDeclared);
-
-// The LAZ refusal message (also used by probeSource).
-std::string lasCompressedMessage(const std::string& name);
 
 }  // namespace tg::io

@@ -17,6 +17,7 @@
 #include "io/gdal_util.hpp"
 #include "io/las_header.hpp"
 #include "io/las_reader.hpp"
+#include "io/laz_decoder.hpp"
 #include "io/ows.hpp"
 #include "io/readers.hpp"
 
@@ -69,16 +70,9 @@ bool isLasPath(const std::filesystem::path& p) {
   return ext == ".las" || ext == ".laz";
 }
 
-bool isLazPath(const std::filesystem::path& p) { return toLower(p.extension().string()) == ".laz"; }
-
 // A LAS source's file name may be a glob pattern (`*`, `?`, `[...]`) naming the tiles of one
 // survey, e.g. "ahn3_cropped_*.las": the matches, sorted, are read as one cloud.
 bool isPattern(const std::filesystem::path& p) { return p.filename().string().find_first_of("*?[") != std::string::npos; }
-
-// LAZ (by name or by the header's compression bits) is refused with how to decompress it.
-[[noreturn]] void refuseCompressed(const SourceDecl& s, const std::filesystem::path& file) {
-  sourceFail(s, io::lasCompressedMessage(file.string()), "then point the source at the .las file");
-}
 
 // Checks the file exists; suggests a close file name in the same folder otherwise.
 void requireFile(const SourceDecl& s) {
@@ -330,14 +324,14 @@ SourceInfo probeLas(const SourceDecl& source) {
   info.kind = DataKind::PointCloud;
   info.driver = "LAS";
   for (const auto& file : lasFiles(source)) {
-    if (isLazPath(file)) refuseCompressed(source, file);
     io::LasHeader h;
     try {
-      h = io::readLasHeader(file);
+      io::LasFileBytes bytes(file);
+      h = io::readLasHeader(bytes, file.string());
+      if (h.compressed) io::LazPointReader check(bytes, h, file.string());  // supported, chunk table sound
     } catch (const Error& e) {
       sourceFail(source, e.what(), "give a LAS 1.0-1.4 file");
     }
-    if (h.compressed) refuseCompressed(source, file);
     if (source.crs.empty() && !info.crs.empty() && h.crs != info.crs)
       sourceFail(source, "the tiles matching '" + source.path.string() + "' declare different CRSs ('" + file.string() + "' differs)",
                  "declare \"crs\" on the source if they are in fact the same, else give each its own source");
@@ -375,7 +369,6 @@ PointCloud acquireLasFile(const io::Acquisition& a, io::ReadRequest& req, const 
                           io::LasReadStats& stats, Extent& fileExtent) {
   const SourceDecl& source = a.source;
   const std::string name = file.string();
-  if (isLazPath(file)) refuseCompressed(source, file);
   std::optional<io::LasFileBytes> bytes;
   io::LasHeader h;
   try {
@@ -384,7 +377,6 @@ PointCloud acquireLasFile(const io::Acquisition& a, io::ReadRequest& req, const 
   } catch (const Error& e) {
     rethrowFor(req, source, e);
   }
-  if (h.compressed) refuseCompressed(source, file);
   const Crs declared = declaredCrs(source);
   std::string why;
   const std::optional<Crs> crs = io::lasCrs(h, declared, &why);

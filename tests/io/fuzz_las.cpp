@@ -1,4 +1,5 @@
-// libFuzzer entry point for the LAS header and point reader (io/las_header.hpp, io/las_reader.hpp).
+// libFuzzer entry point for the LAS header and point reader (io/las_header.hpp, io/las_reader.hpp),
+// LAZ included (io/laz_decoder.hpp).
 //
 // The same function is called by the ctest regression test_las (LasFuzz.*, built with the normal
 // compiler on thousands of deterministic mutations of real headers), and by the optional libFuzzer
@@ -31,7 +32,7 @@ void readAll(tg::io::LasBytes& bytes, const tg::io::LasHeader& h, const tg::io::
   const tg::PointCloud pc = tg::io::readLasPoints(bytes, h, o, "fuzz.las", &st);
   const std::size_t n = pc.size();
   check(n <= h.pointCount && st.records <= h.pointCount);
-  check(h.pointCount <= bytes.size() / h.recordLength);
+  check(h.compressed || h.pointCount <= bytes.size() / h.recordLength);  // LAZ: bounded by its chunk table
   check(pc.y.size() == n && pc.z.size() == n && pc.classification.size() == n && pc.intensity.size() == n);
   check(pc.r.empty() || (pc.r.size() == n && pc.g.size() == n && pc.b.size() == n));
   check(st.otherClass + st.outside + st.thinned + st.failedTransform + n == st.records);
@@ -43,7 +44,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   tg::io::LasMemoryBytes bytes(data, size);
   try {
     const tg::io::LasHeader h = tg::io::readLasHeader(bytes, "fuzz.las");
-    if (h.compressed) return 0;
     tg::io::LasReadOptions all;
     all.chunkPoints = 61;  // several chunks even for small inputs
     readAll(bytes, h, all);

@@ -1,0 +1,109 @@
+#pragma once
+// Adaptive arithmetic decoder and integer decompressor of LAZ (LASzip), after the LASzip
+// specification (M. Isenburg, "LASzip: lossless compression of LiDAR data", PE&RS 79(2), 2013,
+// and LASzip/design/specification.rst), whose entropy coder is A. Said's range coder ("FastAC",
+// "Introduction to arithmetic coding - theory and practice", HP Labs HPL-2004-76):
+//  - 32-bit interval `length` and code `value`, renormalised byte-wise when length < 2^24;
+//  - bit models with 13-bit probabilities, symbol models (2 to 2048 symbols) with 15-bit
+//    cumulative distributions, both adapting at growing update cycles;
+//  - the integer decompressor codes a correction to a prediction: the number k of significant
+//    bits of the correction (a symbol model per context), then its low bits (a model per k for
+//    k <= 8, higher bits raw).
+// Input comes from a byte window refilled on demand; reads past the end of the window yield
+// zeros and are counted, so a damaged stream ends as an error (overrun()) rather than a hang.
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+namespace tg::io::laz {
+
+// Symbol model: `symbols` in [2, 2048].
+class SymbolModel {
+ public:
+  explicit SymbolModel(std::uint32_t symbols = 2);
+  void reset();
+
+ private:
+  friend class ArithDecoder;
+  void update();
+  std::uint32_t symbols_, lastSymbol_, tableSize_ = 0, tableShift_ = 0;
+  std::uint32_t totalCount_ = 0, updateCycle_ = 0, untilUpdate_ = 0;
+  std::vector<std::uint32_t> distribution_, count_, table_;
+};
+
+class BitModel {
+ public:
+  BitModel() { reset(); }
+  void reset() {
+    bit0Count_ = 1;
+    bitCount_ = 2;
+    bit0Prob_ = 1u << 12;
+    updateCycle_ = untilUpdate_ = 4;
+  }
+
+ private:
+  friend class ArithDecoder;
+  void update();
+  std::uint32_t bit0Count_, bitCount_, bit0Prob_, updateCycle_, untilUpdate_;
+};
+
+class ArithDecoder {
+ public:
+  // `refill` fills the window with the next bytes and returns how many (0 at the end of the
+  // input). It is called only when the window is exhausted.
+  using Refill = std::function<std::size_t(const unsigned char*& data)>;
+  explicit ArithDecoder(Refill refill) : refill_(std::move(refill)) {}
+
+  void init();  // reads the first 4 bytes of a stream
+  std::uint32_t decodeBit(BitModel& m);
+  std::uint32_t decodeSymbol(SymbolModel& m);
+  std::uint32_t readBits(std::uint32_t bits);  // bits in [1, 32]
+  std::uint32_t readInt() {
+    const std::uint32_t lo = readShort();
+    return (readShort() << 16) | lo;
+  }
+  // Bytes asked for beyond the end of the input (each yielded 0).
+  [[nodiscard]] std::uint64_t overrun() const { return overrun_; }
+  void resetInput() { cur_ = end_ = nullptr; overrun_ = 0; }
+
+ private:
+  std::uint32_t readShort();
+  unsigned char byte() {
+    if (cur_ == end_ && !more()) return 0;
+    return *cur_++;
+  }
+  bool more();
+  void renorm() {
+    do {
+      value_ = (value_ << 8) | byte();
+    } while ((length_ <<= 8) < (1u << 24));
+  }
+  Refill refill_;
+  const unsigned char* cur_ = nullptr;
+  const unsigned char* end_ = nullptr;
+  std::uint64_t overrun_ = 0;
+  std::uint32_t value_ = 0, length_ = 0;
+};
+
+// Integer decompressor: values of `bits` bits (1-32) predicted per context (contexts >= 1).
+class IntegerDecompressor {
+ public:
+  IntegerDecompressor(ArithDecoder& dec, std::uint32_t bits, std::uint32_t contexts, std::uint32_t bitsHigh = 8);
+  void reset();
+  // The decoded value: prediction + correction, wrapped into the `bits`-bit range.
+  std::int32_t decompress(std::int32_t prediction, std::uint32_t context = 0);
+  // The bit count k of the last correction (0-32), a context for other fields.
+  [[nodiscard]] std::uint32_t k() const { return k_; }
+
+ private:
+  std::int32_t readCorrector(SymbolModel& bitsModel);
+  ArithDecoder* dec_;
+  std::uint32_t bitsHigh_, corrBits_, corrRange_;
+  std::int32_t corrMin_;
+  std::uint32_t k_ = 0;
+  std::vector<SymbolModel> mBits_;
+  BitModel corrector0_;
+  std::vector<SymbolModel> corrector_;  // index k - 1 for k in [1, corrBits]
+};
+
+}  // namespace tg::io::laz

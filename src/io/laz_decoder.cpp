@@ -1,0 +1,215 @@
+// LAZ point reader, after the LASzip specification (Isenburg 2013; LASzip/design/
+// specification.rst: "LAZ File Layout", "Chunk Table", the LASzip VLR): see laz_decoder.hpp.
+#include "io/laz_decoder.hpp"
+
+#include <algorithm>
+#include <cstring>
+
+#include "core/diagnostics.hpp"
+
+namespace tg::io {
+
+namespace {
+
+constexpr std::uint32_t kVariableChunks = 0xffffffffu;
+constexpr std::size_t kWindow = 1u << 16;
+// A valid stream's decoder reads exactly the bytes the encoder wrote (it pads its end for
+// that); a few bytes of slack, then the stream is damaged.
+constexpr std::uint64_t kSlack = 4;
+
+template <typename T>
+T get(const std::vector<unsigned char>& b, std::size_t off) {
+  T v{};
+  if (off + sizeof(T) <= b.size()) std::memcpy(&v, b.data() + off, sizeof(T));
+  return v;
+}
+
+std::string itemName(std::uint16_t type) {
+  static const char* const names[] = {"BYTE",      "SHORT",     "INT",   "LONG",   "FLOAT",       "DOUBLE", "POINT10", "GPSTIME11",
+                                      "RGB12",     "WAVEPACKET13", "POINT14", "RGB14", "RGBNIR14", "WAVEPACKET14", "BYTE14"};
+  return type < std::size(names) ? names[type] : "item type " + std::to_string(type);
+}
+
+}  // namespace
+
+LazVlr parseLazVlr(const std::vector<unsigned char>& body, const std::string& name) {
+  // u16 compressor, u16 coder, u8 major, u8 minor, u16 revision, u32 options, u32 chunk size,
+  // i64 special EVLR count, i64 special EVLR offset, u16 item count, then 6 bytes per item.
+  if (body.size() < 34)
+    throw Error("'" + name + "': the LASzip VLR has " + std::to_string(body.size()) + " bytes, fewer than its 34-byte header",
+                "the file is damaged; decompress it again from the original");
+  LazVlr v;
+  v.compressor = get<std::uint16_t>(body, 0);
+  v.coder = get<std::uint16_t>(body, 2);
+  v.versionMajor = body[4];
+  v.versionMinor = body[5];
+  v.versionRevision = get<std::uint16_t>(body, 6);
+  v.chunkSize = get<std::uint32_t>(body, 12);
+  const auto n = get<std::uint16_t>(body, 32);
+  if (34 + 6 * static_cast<std::size_t>(n) > body.size())
+    throw Error("'" + name + "': the LASzip VLR lists " + std::to_string(n) + " items but holds only " +
+                    std::to_string((body.size() - 34) / 6),
+                "the file is damaged; decompress it again from the original");
+  for (std::size_t i = 0; i < n; ++i)
+    v.items.push_back({get<std::uint16_t>(body, 34 + 6 * i), get<std::uint16_t>(body, 36 + 6 * i),
+                       get<std::uint16_t>(body, 38 + 6 * i)});
+  return v;
+}
+
+LazPointReader::LazPointReader(LasBytes& bytes, const LasHeader& h, std::string name)
+    : bytes_(bytes), h_(h), name_(std::move(name)), dec_([this](const unsigned char*& data) -> std::size_t {
+        if (pos_ >= end_) return 0;
+        const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(kWindow, end_ - pos_));
+        window_.resize(n);
+        if (!bytes_.read(pos_, window_.data(), n)) return 0;
+        pos_ += n;
+        data = window_.data();
+        return n;
+      }) {
+  const std::string where = "'" + name_ + "'";
+  if (h.pointFormat >= 6 || (!h.laszip.empty() && get<std::uint16_t>(h.laszip, 0) == 3))
+    throw Error(where + " is LAZ with layered compression (LAS 1.4 point format " + std::to_string(h.pointFormat) +
+                    "), which theatergen does not read yet (point formats 0-3 are read)",
+                "convert it to LAS first: `laszip -i in.laz -o out.las` or `pdal translate in.laz out.las`");
+  if (h.laszip.empty())
+    throw Error(where + " is marked compressed but has no LASzip VLR (\"laszip encoded\", record 22204)",
+                "the file is damaged; decompress it again from the original");
+  vlr_ = parseLazVlr(h.laszip, name_);
+  const std::string hint = "convert it to LAS first: `laszip -i in.laz -o out.las` or `pdal translate in.laz out.las`";
+  if (vlr_.coder != 0) throw Error(where + ": LASzip coder " + std::to_string(vlr_.coder) + " is unknown (0 = arithmetic)", hint);
+  if (vlr_.compressor != 2)
+    throw Error(where + ": LASzip compressor " + std::to_string(vlr_.compressor) +
+                    (vlr_.compressor == 1 ? " (point-wise, unchunked: LASzip 1.x)" : "") +
+                    " is not read (theatergen reads the point-wise chunked compressor 2)",
+                hint);
+  std::uint32_t total = 0;
+  for (const LazItem& it : vlr_.items) {
+    if (it.version != 2 || !laz::makeItemDecoder(dec_, it.type, it.size))
+      throw Error(where + ": LASzip item " + itemName(it.type) + " version " + std::to_string(it.version) + " (" +
+                      std::to_string(it.size) + " bytes) is not read yet (theatergen reads POINT10, GPSTIME11, RGB12 and "
+                      "BYTE version 2: point formats 0-3 of LASzip 2.0 and later)",
+                  hint);
+    total += it.size;
+  }
+  if (vlr_.items.empty() || vlr_.items.front().type != 6 || total != h.recordLength)
+    throw Error(where + ": the LASzip items (" + std::to_string(vlr_.items.size()) + ", " + std::to_string(total) +
+                    " bytes) do not make up point format " + std::to_string(h.pointFormat) + "'s " +
+                    std::to_string(h.recordLength) + "-byte records",
+                "the file is damaged; decompress it again from the original");
+  if (vlr_.chunkSize == 0) throw Error(where + ": the LASzip chunk size is 0", "the file is damaged");
+  first_.resize(h.recordLength);
+  if (h.pointCount > 0) readChunkTable(static_cast<std::uint64_t>(h.pointOffset) + 8);
+  chunk_ = 0;
+}
+
+LazPointReader::~LazPointReader() = default;
+
+void LazPointReader::damaged(const std::string& what) const {
+  throw Error("'" + name_ + "': " + what, "the LAZ file is damaged or truncated; download or copy it again");
+}
+
+void LazPointReader::readChunkTable(std::uint64_t dataStart) {
+  const std::uint64_t size = bytes_.size();
+  std::int64_t tableOffset = -1;
+  if (dataStart > size || !bytes_.read(dataStart - 8, &tableOffset, 8))
+    damaged("the point data ends before the chunk table offset (file of " + std::to_string(size) + " bytes)");
+  if (tableOffset == -1 && (size < 8 || !bytes_.read(size - 8, &tableOffset, 8)))  // written at the end
+    damaged("no chunk table offset");
+  if (tableOffset < 0 || static_cast<std::uint64_t>(tableOffset) < dataStart ||
+      static_cast<std::uint64_t>(tableOffset) > size - std::min<std::uint64_t>(size, 8))
+    damaged("the chunk table offset " + std::to_string(tableOffset) + " is outside the point data (" +
+            std::to_string(dataStart) + " to " + std::to_string(size) + ")");
+  const auto table = static_cast<std::uint64_t>(tableOffset);
+  std::uint32_t head[2] = {0, 0};
+  if (!bytes_.read(table, head, 8)) damaged("the chunk table is truncated");
+  const std::uint64_t maxChunks = (table - dataStart) / h_.recordLength;  // each holds a raw first point
+  if (head[0] != 0 || head[1] > maxChunks)
+    damaged("the chunk table (version " + std::to_string(head[0]) + ", " + std::to_string(head[1]) +
+            " chunks) is impossible: at most " + std::to_string(maxChunks) + " chunks fit in the point data");
+  const bool variable = vlr_.chunkSize == kVariableChunks;
+  pos_ = table + 8;
+  end_ = size;
+  dec_.resetInput();
+  dec_.init();
+  laz::IntegerDecompressor ic(dec_, 32, 2);
+  std::uint32_t prevPoints = 0, prevBytes = 0;
+  std::uint64_t start = dataStart, points = 0;
+  for (std::uint32_t i = 0; i < head[1] && points < h_.pointCount; ++i) {
+    Chunk c;
+    if (variable) {
+      prevPoints = static_cast<std::uint32_t>(ic.decompress(static_cast<std::int32_t>(prevPoints), 0));
+      c.points = prevPoints;
+    } else {
+      c.points = std::min<std::uint64_t>(vlr_.chunkSize, h_.pointCount - points);
+    }
+    prevBytes = static_cast<std::uint32_t>(ic.decompress(static_cast<std::int32_t>(prevBytes), 1));
+    c.start = start;
+    c.bytes = prevBytes;
+    if (dec_.overrun() > kSlack) damaged("the chunk table is truncated (chunk " + std::to_string(i) + ")");
+    if (c.bytes > table - start || (c.points > 0 && c.bytes < h_.recordLength))
+      damaged("chunk " + std::to_string(i) + " of the chunk table (" + std::to_string(c.bytes) + " bytes at " +
+              std::to_string(start) + ") does not fit in the point data, which ends at " + std::to_string(table));
+    c.points = std::min<std::uint64_t>(c.points, h_.pointCount - points);
+    points += c.points;
+    start += c.bytes;
+    chunks_.push_back(c);
+  }
+  if (points < h_.pointCount)
+    damaged("the chunk table's " + std::to_string(head[1]) + " chunks hold " + std::to_string(points) +
+            " points, the header declares " + std::to_string(h_.pointCount));
+}
+
+void LazPointReader::startChunk() {
+  const Chunk& c = chunks_[chunk_];
+  const std::string which = "chunk " + std::to_string(chunk_) + " of " + std::to_string(chunks_.size());
+  if (!bytes_.read(c.start, first_.data(), first_.size()))
+    damaged(which + " is truncated (its first point at byte " + std::to_string(c.start) + " is missing)");
+  items_.clear();
+  std::size_t off = 0;
+  for (const LazItem& it : vlr_.items) {
+    items_.push_back(laz::makeItemDecoder(dec_, it.type, it.size));
+    items_.back()->init(first_.data() + off);
+    off += it.size;
+  }
+  pos_ = c.start + first_.size();
+  end_ = c.start + c.bytes;
+  dec_.resetInput();
+  if (c.points > 1) dec_.init();
+  leftInChunk_ = c.points;
+  firstPending_ = true;
+}
+
+std::size_t LazPointReader::read(unsigned char* dst, std::size_t n) {
+  std::size_t done = 0;
+  const std::size_t rl = h_.recordLength;
+  while (done < n) {
+    while (leftInChunk_ == 0 && chunk_ < chunks_.size()) {
+      if (chunks_[chunk_].points == 0) {
+        ++chunk_;
+        continue;
+      }
+      startChunk();
+    }
+    if (leftInChunk_ == 0) break;
+    unsigned char* rec = dst + done * rl;
+    if (firstPending_) {
+      std::memcpy(rec, first_.data(), rl);
+      firstPending_ = false;
+    } else {
+      std::size_t off = 0;
+      for (std::size_t i = 0; i < items_.size(); ++i) {
+        items_[i]->read(rec + off);
+        off += vlr_.items[i].size;
+      }
+      if (dec_.overrun() > kSlack)
+        damaged("chunk " + std::to_string(chunk_) + " of " + std::to_string(chunks_.size()) + " is damaged: its point " +
+                std::to_string(chunks_[chunk_].points - leftInChunk_) + " needs more than the chunk's " +
+                std::to_string(chunks_[chunk_].bytes) + " bytes");
+    }
+    ++done;
+    if (--leftInChunk_ == 0) ++chunk_;
+  }
+  return done;
+}
+
+}  // namespace tg::io

@@ -1,0 +1,84 @@
+#pragma once
+// LAZ (LASzip-compressed LAS) point reader, after the LASzip specification (M. Isenburg,
+// "LASzip: lossless compression of LiDAR data", PE&RS 79(2), 2013; LASzip/design/
+// specification.rst, "LAZ File Layout"), written by hand because no LAZ library is packaged for
+// Debian 12:
+//  - the LASzip VLR (user id "laszip encoded", record 22204): compressor, coder, version,
+//    chunk size and the list of items (type, size, version) that make up a point record;
+//  - the point data: an 8-byte offset to the chunk table (-1: the offset is in the file's last 8
+//    bytes), then the chunks, each its first point raw and the rest arithmetic-coded;
+//  - the chunk table: version (0), chunk count, then the byte size (and for variable chunk sizes
+//    the point count) of every chunk, integer-compressed against the previous chunk's.
+// Supported: the point-wise chunked compressor (2) with version-2 items POINT10, GPSTIME11,
+// RGB12 and BYTE, i.e. point formats 0-3 with extra bytes, fixed or variable chunk sizes.
+// Refused with a tg::Error: layered compression (compressor 3, point formats 6-10), the
+// unchunked compressor (1), version-1 items, wave packets (formats 4, 5).
+// Every offset and count is checked against the file size; a damaged chunk gives a tg::Error
+// naming the file and the chunk.
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "io/arith_decoder.hpp"
+#include "io/las_header.hpp"
+#include "io/laz_items.hpp"
+
+namespace tg::io {
+
+struct LazItem {
+  std::uint16_t type = 0, size = 0, version = 0;  // LASzip item type (0 BYTE, 6 POINT10, ...), bytes
+};
+
+struct LazVlr {
+  std::uint16_t compressor = 0;  // 1 point-wise, 2 point-wise chunked, 3 layered chunked
+  std::uint16_t coder = 0;       // 0 arithmetic
+  int versionMajor = 0, versionMinor = 0, versionRevision = 0;
+  std::uint32_t chunkSize = 0;   // points per chunk; 0xffffffff: variable (sizes in the chunk table)
+  std::vector<LazItem> items;
+};
+
+// Parses the LASzip VLR body; throws tg::Error naming `name` when it is too short for its items.
+LazVlr parseLazVlr(const std::vector<unsigned char>& body, const std::string& name);
+
+// Streams the point records of a LAZ file in the LAS record layout (h.recordLength bytes each),
+// chunk by chunk: memory is one decoder state and a 64 KiB input window.
+class LazPointReader {
+ public:
+  // Reads the LASzip VLR (h.laszip) and the chunk table; throws tg::Error naming `name` for an
+  // unsupported compression (layered formats 6-10, ...), a missing or damaged chunk table.
+  LazPointReader(LasBytes& bytes, const LasHeader& h, std::string name);
+  ~LazPointReader();
+  LazPointReader(const LazPointReader&) = delete;
+  LazPointReader& operator=(const LazPointReader&) = delete;
+
+  // Decodes up to `n` records into `dst` (n * h.recordLength bytes); returns how many were
+  // decoded (fewer only at the end of the points). Throws tg::Error naming the file and the
+  // chunk when a chunk is truncated or its stream runs past the chunk's bytes.
+  std::size_t read(unsigned char* dst, std::size_t n);
+  [[nodiscard]] std::size_t chunkCount() const { return chunks_.size(); }
+
+ private:
+  struct Chunk {
+    std::uint64_t start = 0, bytes = 0, points = 0;
+  };
+  void readChunkTable(std::uint64_t dataStart);
+  void startChunk();
+  [[noreturn]] void damaged(const std::string& what) const;
+
+  LasBytes& bytes_;
+  const LasHeader& h_;
+  std::string name_;
+  LazVlr vlr_;
+  std::vector<Chunk> chunks_;
+  std::size_t chunk_ = 0;         // the chunk being decoded (chunks_.size() at the end)
+  std::uint64_t leftInChunk_ = 0; // points still to decode in it
+  std::uint64_t pos_ = 0, end_ = 0;  // input position and end of the current chunk's bytes
+  std::vector<unsigned char> window_;
+  laz::ArithDecoder dec_;
+  std::vector<std::unique_ptr<laz::ItemDecoder>> items_;
+  std::vector<unsigned char> first_;  // the raw first record of the chunk (pending output)
+  bool firstPending_ = false;
+};
+
+}  // namespace tg::io

@@ -1,0 +1,200 @@
+// LAZ reader (src/io/laz_decoder.*, arith_decoder.*, laz_items.*): every LAZ of
+// ../shared/data/laz_samples with a LAS twin decodes to exactly the twin's point records (every
+// byte of every record, extra bytes included) and to the same cloud through readLasPoints;
+// damaged inputs (truncations, a broken chunk table, corrupted bytes, deterministic mutants) give
+// a tg::Error naming the file (and the chunk), never a crash or a hang.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstring>
+
+#include "core/diagnostics.hpp"
+#include "io/las_reader.hpp"
+#include "io/laz_decoder.hpp"
+#include "io_test_helpers.hpp"
+#include "support/mutate.hpp"
+#include "support/support.hpp"
+
+namespace tg::test {
+namespace {
+
+struct Twin {
+  const char* laz;
+  const char* las;
+};
+
+const std::vector<Twin>& twins() {
+  static const std::vector<Twin> t = {
+      {"autzen_trim.laz", "autzen_trim.las"},           {"1815.laz", "1815.las"},
+      {"extrabytes.laz", "extrabytes.las"},             {"point-color-time.las.laz", "point-color-time.las"},
+      {"point-color.las.laz", "point-color.las"},       {"point-time.las.laz", "point-time.las"},
+      {"point10.las.laz", "point10.las"},               {"no-points-1.3.laz", "no-points-1.3.las"},
+  };
+  return t;
+}
+
+// Every record of a LAZ held in memory, decoded in batches of `batch` points.
+std::string decodeAll(const std::string& bytes, const std::string& name, std::size_t batch = 1000) {
+  io::LasMemoryBytes m(bytes.data(), bytes.size());
+  const io::LasHeader h = io::readLasHeader(m, name);
+  io::LazPointReader r(m, h, name);
+  std::string out(static_cast<std::size_t>(h.pointCount) * h.recordLength, '\0');
+  std::size_t done = 0;
+  while (done < h.pointCount) {
+    const std::size_t n = r.read(reinterpret_cast<unsigned char*>(out.data()) + done * h.recordLength,
+                                 std::min<std::size_t>(batch, static_cast<std::size_t>(h.pointCount) - done));
+    if (n == 0) break;
+    done += n;
+  }
+  out.resize(done * h.recordLength);
+  return out;
+}
+
+TEST(LazReader, TwinsDecodeToTheSameRecords) {
+  TG_REQUIRE_SHARED(dir, "laz_samples");
+  int checked = 0;
+  for (const Twin& t : twins()) {
+    SCOPED_TRACE(t.laz);
+    if (!std::filesystem::exists(dir / t.laz) || !std::filesystem::exists(dir / t.las)) {
+      ADD_FAILURE() << "missing pair in " << dir;
+      continue;
+    }
+    const std::string laz = readFile(dir / t.laz), las = readFile(dir / t.las);
+    io::LasMemoryBytes lm(las.data(), las.size()), zm(laz.data(), laz.size());
+    const io::LasHeader hl = io::readLasHeader(lm, t.las), hz = io::readLasHeader(zm, t.laz);
+    EXPECT_FALSE(hl.compressed);
+    EXPECT_TRUE(hz.compressed);
+    ASSERT_EQ(hz.pointFormat, hl.pointFormat);
+    ASSERT_EQ(hz.recordLength, hl.recordLength);
+    ASSERT_EQ(hz.pointCount, hl.pointCount);
+    const std::string expected = las.substr(hl.pointOffset, static_cast<std::size_t>(hl.pointCount) * hl.recordLength);
+    for (std::size_t batch : {std::size_t{1}, std::size_t{777}, std::size_t{1} << 20}) {
+      const std::string got = decodeAll(laz, t.laz, batch);
+      ASSERT_EQ(got.size(), expected.size()) << "batch " << batch;
+      std::size_t firstDiff = 0;
+      while (firstDiff < got.size() && got[firstDiff] == expected[firstDiff]) ++firstDiff;
+      EXPECT_EQ(firstDiff, got.size()) << "first different byte in record " << firstDiff / hl.recordLength << ", offset "
+                                       << firstDiff % hl.recordLength << " (batch " << batch << ")";
+    }
+    // The same cloud through the LAS reader, with filters (bbox, classes, thinning).
+    io::LasReadOptions o;
+    o.chunkPoints = 333;
+    const PointCloud a = io::readLasPoints(lm, hl, o, t.las), b = io::readLasPoints(zm, hz, o, t.laz);
+    EXPECT_EQ(a.x, b.x);
+    EXPECT_EQ(a.y, b.y);
+    EXPECT_EQ(a.z, b.z);
+    EXPECT_EQ(a.classification, b.classification);
+    EXPECT_EQ(a.intensity, b.intensity);
+    EXPECT_EQ(a.r, b.r);
+    if (!a.x.empty()) {
+      o.thin = 3;
+      o.keepClass.fill(false);
+      o.keepClass[1] = o.keepClass[2] = true;
+      Extent box = hl.extent;
+      box.xmax = box.xmin + 0.6 * (box.xmax - box.xmin);
+      o.bbox = box;
+      io::LasReadStats sa, sb;
+      const PointCloud fa = io::readLasPoints(lm, hl, o, t.las, &sa), fb = io::readLasPoints(zm, hz, o, t.laz, &sb);
+      EXPECT_EQ(fa.x, fb.x);
+      EXPECT_EQ(fa.z, fb.z);
+      EXPECT_EQ(sa.records, sb.records);
+      EXPECT_EQ(sa.outside, sb.outside);
+      EXPECT_EQ(sa.thinned, sb.thinned);
+    }
+    ++checked;
+  }
+  EXPECT_EQ(checked, static_cast<int>(twins().size()));
+  // The LAS 1.4 file without twin: decodes all its declared points.
+  const std::string p14 = readFile(dir / "point-time-1.4.las.laz");
+  io::LasMemoryBytes m14(p14.data(), p14.size());
+  const io::LasHeader h14 = io::readLasHeader(m14, "p14");
+  EXPECT_EQ(h14.pointCount, 1065u);
+  EXPECT_EQ(decodeAll(p14, "p14").size(), 1065u * h14.recordLength);
+}
+
+std::string errorOfRead(const std::string& bytes, const std::string& name) {
+  try {
+    io::LasMemoryBytes m(bytes.data(), bytes.size());
+    const io::LasHeader h = io::readLasHeader(m, name);
+    (void)io::readLasPoints(m, h, io::LasReadOptions{}, name);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return {};
+}
+
+TEST(LazReader, DamagedFilesNameTheFileAndTheChunk) {
+  TG_REQUIRE_SHARED(autzen, "laz_samples/autzen_trim.laz");
+  const std::string laz = readFile(autzen);
+  io::LasMemoryBytes m(laz.data(), laz.size());
+  const io::LasHeader h = io::readLasHeader(m, "a");
+  std::int64_t table = 0;
+  std::memcpy(&table, laz.data() + h.pointOffset, 8);
+  ASSERT_GT(table, 0);
+  // Truncated in the middle of the points: the chunk table is gone.
+  const std::string cut = errorOfRead(laz.substr(0, laz.size() * 2 / 3), "cut.laz");
+  EXPECT_NE(cut.find("'cut.laz'"), std::string::npos) << cut;
+  EXPECT_NE(cut.find("chunk table"), std::string::npos) << cut;
+  // The chunk table pointing outside the points, or into them.
+  std::string wrong = laz;
+  const std::int64_t inside = table / 2;
+  std::memcpy(wrong.data() + h.pointOffset, &inside, 8);
+  const std::string w = errorOfRead(wrong, "wrong.laz");
+  EXPECT_NE(w.find("'wrong.laz'"), std::string::npos) << w;
+  EXPECT_NE(w.find("chunk"), std::string::npos) << w;
+  // A chunk table whose sizes are corrupted.
+  std::string sizes = laz;
+  for (std::size_t i = static_cast<std::size_t>(table) + 8; i < sizes.size(); ++i) sizes[i] = static_cast<char>(sizes[i] ^ 0x5a);
+  const std::string s = errorOfRead(sizes, "sizes.laz");
+  EXPECT_NE(s.find("'sizes.laz'"), std::string::npos) << s;
+  EXPECT_NE(s.find("chunk"), std::string::npos) << s;
+  // Chunk 1 truncated: its bytes zeroed from its middle on (the stream runs past its end or
+  // decodes garbage, never more than the chunk's points).
+  std::string zeroed = laz;
+  const std::size_t from = static_cast<std::size_t>(table) - 1000;
+  std::memset(zeroed.data() + from, 0, 1000);
+  const std::string z = errorOfRead(zeroed, "zeroed.laz");
+  if (!z.empty()) {
+    EXPECT_NE(z.find("'zeroed.laz'"), std::string::npos) << z;
+    EXPECT_NE(z.find("chunk 2 of 3"), std::string::npos) << z;
+  }
+  // The header's point count beyond what the chunk table holds.
+  std::string more = laz;
+  const std::uint32_t count = 160000;
+  std::memcpy(more.data() + 107, &count, 4);
+  const std::string mo = errorOfRead(more, "more.laz");
+  EXPECT_NE(mo.find("hold 150000 points, the header declares 160000"), std::string::npos) << mo;
+}
+
+TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
+  TG_REQUIRE_SHARED(dir, "laz_samples");
+  std::vector<std::string> seeds;
+  for (const char* f : {"point10.las.laz", "point-color-time.las.laz", "extrabytes.laz", "point-time-1.4.las.laz",
+                        "no-points-1.3.laz"})
+    seeds.push_back(readFile(dir / f));
+  const auto t0 = std::chrono::steady_clock::now();
+  std::size_t runs = 0, rejected = 0;
+  for (const std::string& in : mutants(seeds, 1500, 17)) {
+    ++runs;
+    const std::string err = errorOfRead(in, "m.laz");
+    if (!err.empty()) {
+      ++rejected;
+      EXPECT_NE(err.find("'m.laz'"), std::string::npos) << err;
+    }
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "[ mutants ] " << runs << " inputs, " << rejected << " rejected, " << s << " s\n";
+  EXPECT_GT(rejected, runs / 10);
+  EXPECT_LT(s, 120.0);
+}
+
+TEST(LazReader, LayeredCompressionIsRefusedClearly) {
+  TG_REQUIRE_SHARED(ign, "ign_lidarhd/lidarhd_870000_6618000_subset.laz");
+  const std::string err = errorOfRead(readFile(ign), "ign.laz");
+  EXPECT_NE(err.find("layered"), std::string::npos) << err;
+  EXPECT_NE(err.find("not read yet"), std::string::npos) << err;
+  EXPECT_NE(err.find("pdal translate"), std::string::npos) << err;
+}
+
+}  // namespace
+}  // namespace tg::test
