@@ -315,12 +315,16 @@ TEST(LasReader, DamagedFilesAreClearErrors) {
   std::string v2 = file;
   v2[24] = 2;
   EXPECT_NE(headerError(v2).find("LAS 2.2"), std::string::npos);
-  std::string laz = file;
-  laz[104] = static_cast<char>(0x80 | 3);
+  std::string laz = file;  // marked compressed, but no LASzip VLR
+  laz[104] = static_cast<char>(0x80 | 0);
   const std::string lazErr = headerError(laz);
-  EXPECT_NE(lazErr.find("LAZ"), std::string::npos) << lazErr;
-  EXPECT_NE(lazErr.find("laszip -i in.laz -o out.las"), std::string::npos) << lazErr;
-  EXPECT_NE(lazErr.find("pdal translate"), std::string::npos) << lazErr;
+  EXPECT_NE(lazErr.find("no LASzip VLR"), std::string::npos) << lazErr;
+  laz[104] = static_cast<char>(0x80 | 6);  // layered formats 6-10: not read yet
+  LasBuilder::put<std::uint16_t>(laz, 105, 30);
+  const std::string layered = headerError(laz);
+  EXPECT_NE(layered.find("layered compression"), std::string::npos) << layered;
+  EXPECT_NE(layered.find("laszip -i in.laz -o out.las"), std::string::npos) << layered;
+  EXPECT_NE(layered.find("pdal translate"), std::string::npos) << layered;
 }
 
 // --- acquisitions -------------------------------------------------------------------------
@@ -423,16 +427,34 @@ TEST(LasAcquire, LazAndProbeErrors) {
   TG_REQUIRE_SHARED(warsaw, "las_warsaw/warsaw_small.las");
   const auto dir = scratchDir("las_laz");
   std::string bytes = readFile(warsaw);
-  bytes[104] = static_cast<char>(bytes[104] | 0x80);  // LAS 1.4 compression bit
+  bytes[104] = static_cast<char>(bytes[104] | 0x80);  // LAS 1.4 compression bit, but no LASzip VLR
   { std::ofstream(dir / "packed.las", std::ios::binary) << bytes; }
-  fs::copy_file(warsaw, dir / "w.laz");
-  for (const char* f : {"packed.las", "w.laz"}) {
-    const auto src = localSource("z", dir / f, "EPSG:2180");
-    for (const std::string& err : {errorOf([&] { probeSource(src); }), errorOf([&] { acquireCloud(src); })}) {
-      EXPECT_NE(err.find("LAZ"), std::string::npos) << err;
-      EXPECT_NE(err.find("laszip"), std::string::npos) << err;
-      EXPECT_NE(err.find("pdal translate"), std::string::npos) << err;
-    }
+  fs::copy_file(warsaw, dir / "w.laz");  // an uncompressed LAS named .laz: read by its header
+  const auto packed = localSource("z", dir / "packed.las", "EPSG:2180");
+  for (const std::string& err : {errorOf([&] { probeSource(packed); }), errorOf([&] { acquireCloud(packed); })}) {
+    EXPECT_NE(err.find("packed.las"), std::string::npos) << err;
+    EXPECT_NE(err.find("no LASzip VLR"), std::string::npos) << err;
+  }
+  EXPECT_EQ(acquireCloud(localSource("w", dir / "w.laz", "EPSG:2180")).size(), 3000u);
+}
+
+// A LAZ is accepted wherever a LAS is: probe and acquisition (bbox, classes, thinning) give the
+// same as its LAS twin; layered LAZ (formats 6-10) is refused at probe time already.
+TEST(LasAcquire, LazReadsLikeItsTwin) {
+  TG_REQUIRE_SHARED(dir, "laz_samples");
+  const auto laz = localSource("z", dir / "autzen_trim.laz", "EPSG:2994");
+  const auto las = localSource("s", dir / "autzen_trim.las", "EPSG:2994");
+  EXPECT_EQ(probeSource(laz).extent.xmin, probeSource(las).extent.xmin);
+  const Json args = {{"classes", Json::array({2})}, {"thin", 2}};
+  const std::array<double, 4> box = {636200, 849000, 636800, 849400};
+  const PointCloud a = acquireCloud(laz, args, box), b = acquireCloud(las, args, box);
+  EXPECT_GT(a.size(), 1000u);
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.z, b.z);
+  EXPECT_EQ(a.r, b.r);
+  if (auto ign = sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.laz")) {
+    const std::string err = errorOf([&] { probeSource(localSource("i", *ign, "EPSG:2154")); });
+    EXPECT_NE(err.find("layered compression"), std::string::npos) << err;
   }
 }
 

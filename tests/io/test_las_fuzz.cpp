@@ -1,6 +1,7 @@
 // Fuzz regression (runs in ctest with the normal compiler): the libFuzzer entry point of
 // fuzz_las.cpp fed thousands of deterministic mutations of real LAS headers (every shared LAS
-// file cut to a few hundred points, plus hand-built LAS 1.4 files of formats 6-10 with EVLRs):
+// file cut to a few hundred points, small LAZ files, plus hand-built LAS 1.4 files of formats 6-10
+// with EVLRs):
 // bit flips, truncations, huge counts and offsets, zero/short/huge record lengths, broken VLR
 // lengths. It must never crash (the test would die), and no single allocation may exceed what
 // the input size can back (tracked by a replaced operator new while the loop runs).
@@ -106,6 +107,10 @@ TEST(LasFuzz, MutatedHeadersNeverCrashOrOverAllocate) {
                         "las_quebec/topography_mtm7.las", "las_liberty/statue_of_liberty_utm18n.las",
                         "las_geographic/epsg_4326.las"})
     if (auto p = sharedData(f)) seeds.push_back(cutLas(*p, 150));
+  // LAZ (point formats 0-3, extra bytes, LAS 1.4 header), whole: the chunk table is at the end.
+  for (const char* f : {"laz_samples/point10.las.laz", "laz_samples/point-color-time.las.laz", "laz_samples/extrabytes.laz",
+                        "laz_samples/point-time-1.4.las.laz"})
+    if (auto p = sharedData(f)) seeds.push_back(readFile(*p));
   for (int format = 0; format <= 10; ++format) {
     if (format < 6) {
       LasBuilder b;
