@@ -23,3 +23,9 @@ tg_target(bench_incremental)
 add_executable(bench_tiles bench_tiles.cpp)
 target_link_libraries(bench_tiles PRIVATE tg_app tg_synth)
 tg_target(bench_tiles)
+
+# LAZ decoding speed (io/laz_decoder.hpp) on laz_samples/autzen_trim.laz: points per second per
+# core, CPU seconds beside wall time (docs/sources.md).
+add_executable(bench_laz bench_laz.cpp)
+target_link_libraries(bench_laz PRIVATE tg_io)
+tg_target(bench_laz)
