@@ -11,11 +11,16 @@
 //    k <= 8, higher bits raw).
 // Input comes from a byte window refilled on demand; reads past the end of the window yield
 // zeros and are counted, so a damaged stream ends as an error (overrun()) rather than a hang.
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <vector>
 
 namespace tg::io::laz {
+
+inline constexpr std::uint32_t kLazMinLength = 1u << 24;  // renormalise below this interval length
+inline constexpr std::uint32_t kLazBitShift = 13;         // bit model probability precision
+inline constexpr std::uint32_t kLazSymShift = 15;         // symbol model distribution precision
 
 // Symbol model: `symbols` in [2, 2048].
 class SymbolModel {
@@ -69,14 +74,14 @@ class ArithDecoder {
  private:
   std::uint32_t readShort();
   unsigned char byte() {
-    if (cur_ == end_ && !more()) return 0;
+    if (cur_ == end_ && !more()) [[unlikely]] return 0;
     return *cur_++;
   }
   bool more();
   void renorm() {
     do {
       value_ = (value_ << 8) | byte();
-    } while ((length_ <<= 8) < (1u << 24));
+    } while ((length_ <<= 8) < kLazMinLength);
   }
   Refill refill_;
   const unsigned char* cur_ = nullptr;
@@ -101,9 +106,112 @@ class IntegerDecompressor {
   std::uint32_t bitsHigh_, corrBits_, corrRange_;
   std::int32_t corrMin_;
   std::uint32_t k_ = 0;
+  std::uint32_t contexts_ = 1;
   std::vector<SymbolModel> mBits_;
   BitModel corrector0_;
   std::vector<SymbolModel> corrector_;  // index k - 1 for k in [1, corrBits]
 };
+
+// The hot paths, inline.
+
+inline std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
+  const std::uint32_t x = m.bit0Prob_ * (length_ >> kLazBitShift);
+  const std::uint32_t sym = value_ >= x ? 1u : 0u;
+  if (sym == 0) {
+    length_ = x;
+    ++m.bit0Count_;
+  } else {
+    value_ -= x;
+    length_ -= x;
+  }
+  if (length_ < kLazMinLength) renorm();
+  if (--m.untilUpdate_ == 0) m.update();
+  return sym;
+}
+
+inline std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
+  std::uint32_t sym = 0, x = 0, y = length_;
+  if (m.tableSize_ != 0) {
+    length_ >>= kLazSymShift;
+    const std::uint32_t dv = value_ / length_;
+    const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
+    sym = m.table_[t];
+    std::uint32_t n = m.table_[t + 1] + 1;
+    while (n > sym + 1) {  // bisection within the table's bracket
+      const std::uint32_t k = (sym + n) >> 1;
+      if (m.distribution_[k] > dv) n = k;
+      else sym = k;
+    }
+    x = m.distribution_[sym] * length_;
+    if (sym != m.lastSymbol_) y = m.distribution_[sym + 1] * length_;
+  } else {
+    length_ >>= kLazSymShift;
+    std::uint32_t n = m.symbols_, k = n >> 1;
+    do {
+      const std::uint32_t z = length_ * m.distribution_[k];
+      if (z > value_) {
+        n = k;
+        y = z;
+      } else {
+        sym = k;
+        x = z;
+      }
+    } while ((k = (sym + n) >> 1) != sym);
+  }
+  value_ -= x;
+  length_ = y - x;
+  if (length_ < kLazMinLength) renorm();
+  ++m.count_[sym];
+  if (--m.untilUpdate_ == 0) m.update();
+  return sym;
+}
+
+inline std::uint32_t ArithDecoder::readShort() {
+  const std::uint32_t sym = value_ / (length_ >>= 16);
+  value_ -= length_ * sym;
+  if (length_ < kLazMinLength) renorm();
+  return sym & 0xffffu;
+}
+
+inline std::uint32_t ArithDecoder::readBits(std::uint32_t bits) {
+  if (bits > 19) {
+    const std::uint32_t lower = readShort();
+    return (readBits(bits - 16) << 16) | lower;
+  }
+  const std::uint32_t sym = value_ / (length_ >>= bits);
+  value_ -= length_ * sym;
+  if (length_ < kLazMinLength) renorm();
+  return sym & ((1u << bits) - 1);
+}
+
+inline std::int32_t IntegerDecompressor::readCorrector(SymbolModel& bitsModel) {
+  k_ = dec_->decodeSymbol(bitsModel);
+  if (k_ == 0) return static_cast<std::int32_t>(dec_->decodeBit(corrector0_));
+  if (k_ >= 32) return corrMin_;
+  std::uint32_t c = 0;
+  if (k_ <= bitsHigh_) {
+    c = dec_->decodeSymbol(corrector_[k_ - 1]);
+  } else {
+    const std::uint32_t k1 = k_ - bitsHigh_;
+    c = dec_->decodeSymbol(corrector_[k_ - 1]);
+    c = (c << k1) | dec_->readBits(k1);
+  }
+  // c in [0, 2^k): the upper half is positive (2^(k-1) .. 2^k - 1 -> +2^(k-1) + 1 ..), the lower
+  // half negative (0 .. 2^(k-1) - 1 -> -(2^k - 1) ..).
+  if (c >= (1u << (k_ - 1))) return static_cast<std::int32_t>(c + 1);
+  return static_cast<std::int32_t>(c - ((1u << k_) - 1));
+}
+
+inline std::int32_t IntegerDecompressor::decompress(std::int32_t prediction, std::uint32_t context) {
+  SymbolModel& m = mBits_[context < contexts_ ? context : contexts_ - 1];
+  const std::int32_t corr = readCorrector(m);
+  // wrapping arithmetic in the corrector's range (modulo 2^32 for 32 bits)
+  std::int64_t real = static_cast<std::int64_t>(prediction) + corr;
+  if (corrRange_ != 0) {
+    if (real < 0) real += corrRange_;
+    else if (real >= static_cast<std::int64_t>(corrRange_)) real -= corrRange_;
+  }
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(real)));
+}
 
 }  // namespace tg::io::laz
