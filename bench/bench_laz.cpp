@@ -2,7 +2,10 @@
 // core: decoded point records per second, and the full LAS reader path (records to a cloud) per
 // second, CPU seconds beside wall time.
 //
-//   bench_laz [--repeat N] [file.laz ...]
+//   bench_laz [--repeat N] [--lazperf node_modules/laz-perf] [file.laz ...]
+//
+// --lazperf runs the npm laz-perf WebAssembly decoder (node bench/lazperf.js) on the same files
+// in the same run, for comparison (install it anywhere with `npm install laz-perf`).
 //
 // Without a file, the shared sample laz_samples/autzen_trim.laz (point format 3, 110,000 points)
 // is used (../shared/data, or TG_SHARED_DATA).
@@ -65,9 +68,11 @@ void print(const char* what, const std::string& file, const Timing& t) {
 
 int main(int argc, char** argv) {
   int repeat = 5;
+  std::string lazperf;
   std::vector<std::filesystem::path> files;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
+    else if (std::strcmp(argv[i], "--lazperf") == 0 && i + 1 < argc) lazperf = argv[++i];
     else files.emplace_back(argv[i]);
   }
   if (files.empty()) {
@@ -97,6 +102,13 @@ int main(int argc, char** argv) {
       print("cloud", name, measure(repeat, [&] {
               return static_cast<std::uint64_t>(tg::io::readLasPoints(bytes, h, {}, file.string()).size());
             }));
+      if (!lazperf.empty()) {
+        std::fflush(stdout);
+        const auto script = std::filesystem::path(TG_BENCH_DIR) / "lazperf.js";
+        const std::string cmd = "node '" + script.string() + "' '" + lazperf + "' " + std::to_string(repeat) + " '" +
+                                file.string() + "'";
+        if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "bench_laz: laz-perf run failed (%s)\n", cmd.c_str());
+      }
     }
   } catch (const tg::Error& e) {
     std::fprintf(stderr, "bench_laz: %s\n", e.what());
