@@ -1,12 +1,14 @@
 // The real-data example descriptions in examples/real/ (issue 3): taunton (DTM + OSM buildings,
 // flattened), delft (two AHN3 LAS tiles -> DEM, BGT footprints with LiDAR roof heights), autzen
 // (LiDAR -> DEM in US feet + orthophoto drape). Each is built as shipped, with only the `data`
-// variable pointed at the shared folder, and its output checked against the data.
+// variable pointed at the shared folder, and its output checked against the data; autzen also
+// from its LAZ twin (byte-identical GLB but for the lineage's file name).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 
 #include "cli/app.hpp"
@@ -116,6 +118,37 @@ TEST(RealExamples, AutzenFeetLidarTerrainWithOrthophoto) {
     x1 = std::max(x1, pos[i]);
   }
   EXPECT_NEAR(x1 - x0, 1177.0 * 0.3048, 3.0);
+}
+
+// The same example with the LAS replaced by its LAZ twin (laz_samples/autzen_trim.laz, issue 17):
+// the GLB's binary chunk (geometry, texture) is byte-identical, its JSON differs only in the
+// lineage's source file name.
+TEST(RealExamples, AutzenFromLazIsByteIdentical) {
+  TG_REQUIRE_SHARED(data, "autzen");
+  TG_REQUIRE_SHARED(laz, "laz_samples/autzen_trim.laz");
+  const fs::path dir = tg::test::scratchDir("examples_autzen_laz");
+  const std::string shipped = tg::test::readFile(tg::test::sourceDir() / "examples" / "real" / "autzen.json");
+  std::string desc = shipped;
+  const std::string las = "${data}/autzen_trim.las";
+  ASSERT_NE(desc.find(las), std::string::npos);
+  desc.replace(desc.find(las), las.size(), laz.string());
+  const auto build = [&](const std::string& name, const std::string& text) {
+    fs::create_directories(dir / name);
+    { std::ofstream(dir / name / "autzen.json") << text; }
+    App app;
+    Diagnostics d;
+    app.build(dir / name / "autzen.json", dir / name / "out", {{"data", data.string()}}, d);
+    EXPECT_FALSE(d.hasErrors());
+    return tg::test::readFile(dir / name / "out" / "autzen.glb");
+  };
+  const std::string fromLas = build("las", shipped);
+  std::string fromLaz = build("laz", desc);
+  ASSERT_FALSE(fromLaz.empty());
+  ASSERT_EQ(fromLaz.size(), fromLas.size());
+  const std::size_t name = fromLaz.find("autzen_trim.laz");
+  ASSERT_NE(name, std::string::npos);
+  fromLaz[name + 14] = 's';
+  EXPECT_TRUE(fromLaz == fromLas);
 }
 
 }  // namespace
