@@ -7,7 +7,7 @@
 #   scripts/fuzz.sh [SECONDS_PER_TARGET]   (default 60; env FUZZ_SECONDS)
 #
 # The corpus starts from tests/fuzz/<target>/ (kept in git), the descriptions of tests/scene and
-# examples/, LAS files of ../shared/data (their first 16 KiB) when present, and the OWS answers the
+# examples/, LAS files of ../shared/data (their first 16 KiB) and its small LAZ samples when present, and the OWS answers the
 # ctest regression makes with GDAL (test_ows_fuzz, TG_FUZZ_SEED_DIR); what libFuzzer finds on top
 # stays in build/fuzz/corpus/ for the next run.
 set -euo pipefail
@@ -28,6 +28,10 @@ data="${TG_SHARED_DATA:-../shared/data}"
 if [ -d "$data" ]; then
   find "$data" -maxdepth 2 -name '*.las' -size -2000M | sort | head -12 | while read -r f; do
     head -c 16384 "$f" > "$corpus/las/$(basename "$f" .las)"
+  done
+  # LAZ whole (the chunk table is at the end): the small point-wise samples
+  find "$data/laz_samples" -maxdepth 1 -name '*.laz' -size -64k 2>/dev/null | sort | while read -r f; do
+    cp -f "$f" "$corpus/las/$(basename "$f")"
   done
 fi
 TG_FUZZ_SEED_DIR="$PWD/$corpus/ows" "$build/tests/io/test_ows_fuzz" --gtest_brief=1 >/dev/null
