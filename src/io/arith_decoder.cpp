@@ -1,0 +1,118 @@
+// LAZ arithmetic decoder and integer decompressor, after the LASzip specification (Isenburg 2013,
+// LASzip/design/specification.rst) and A. Said, "Introduction to arithmetic coding - theory and
+// practice" (HPL-2004-76), whose FastAC range coder LASzip uses: see arith_decoder.hpp.
+#include "io/arith_decoder.hpp"
+
+#include <algorithm>
+
+namespace tg::io::laz {
+
+namespace {
+constexpr std::uint32_t kBitShift = kLazBitShift;
+constexpr std::uint32_t kBitMaxCount = 1u << kBitShift;
+constexpr std::uint32_t kSymShift = kLazSymShift;
+constexpr std::uint32_t kSymMaxCount = 1u << kSymShift;
+}  // namespace
+
+SymbolModel::SymbolModel(std::uint32_t symbols) : symbols_(std::clamp<std::uint32_t>(symbols, 2, 2048)) {
+  lastSymbol_ = symbols_ - 1;
+  if (symbols_ > 16) {  // a lookup table speeds the search of large alphabets
+    std::uint32_t tableBits = 3;
+    while (symbols_ > (1u << (tableBits + 2))) ++tableBits;
+    tableSize_ = 1u << tableBits;
+    tableShift_ = kSymShift - tableBits;
+    table_.assign(tableSize_ + 2, 0);
+  }
+  distribution_.assign(symbols_, 0);
+  count_.assign(symbols_, 0);
+  reset();
+}
+
+void SymbolModel::reset() {
+  std::fill(count_.begin(), count_.end(), 1u);
+  totalCount_ = 0;
+  updateCycle_ = symbols_;
+  update();
+  untilUpdate_ = updateCycle_ = (symbols_ + 6) >> 1;
+}
+
+void SymbolModel::update() {
+  if ((totalCount_ += updateCycle_) > kSymMaxCount) {
+    totalCount_ = 0;
+    for (std::uint32_t n = 0; n < symbols_; ++n) totalCount_ += (count_[n] = (count_[n] + 1) >> 1);
+  }
+  const std::uint32_t scale = 0x80000000u / totalCount_;
+  std::uint32_t sum = 0, s = 0;
+  for (std::uint32_t k = 0; k < symbols_; ++k) {
+    distribution_[k] = (scale * sum) >> (31 - kSymShift);
+    sum += count_[k];
+    if (tableSize_ != 0) {
+      const std::uint32_t w = distribution_[k] >> tableShift_;
+      while (s < w) table_[++s] = k - 1;
+    }
+  }
+  if (tableSize_ != 0) {
+    table_[0] = 0;
+    while (s <= tableSize_) table_[++s] = symbols_ - 1;
+  }
+  updateCycle_ = (5 * updateCycle_) >> 2;
+  updateCycle_ = std::min(updateCycle_, (symbols_ + 6) << 3);
+  untilUpdate_ = updateCycle_;
+}
+
+void BitModel::update() {
+  if ((bitCount_ += updateCycle_) > kBitMaxCount) {
+    bitCount_ = (bitCount_ + 1) >> 1;
+    bit0Count_ = (bit0Count_ + 1) >> 1;
+    if (bit0Count_ == bitCount_) ++bitCount_;
+  }
+  const std::uint32_t scale = 0x80000000u / bitCount_;
+  bit0Prob_ = (bit0Count_ * scale) >> (31 - kBitShift);
+  updateCycle_ = std::min<std::uint32_t>((5 * updateCycle_) >> 2, 64);
+  untilUpdate_ = updateCycle_;
+}
+
+bool ArithDecoder::more() {
+  const unsigned char* data = nullptr;
+  const std::size_t n = refill_ ? refill_(data) : 0;
+  if (n == 0 || data == nullptr) {
+    ++overrun_;
+    return false;
+  }
+  cur_ = data;
+  end_ = data + n;
+  return true;
+}
+
+void ArithDecoder::init() {
+  length_ = 0xffffffffu;
+  value_ = 0;
+  for (int i = 0; i < 4; ++i) value_ = (value_ << 8) | byte();
+}
+
+IntegerDecompressor::IntegerDecompressor(ArithDecoder& dec, std::uint32_t bits, std::uint32_t contexts,
+                                         std::uint32_t bitsHigh)
+    : dec_(&dec), bitsHigh_(bitsHigh) {
+  if (bits >= 1 && bits < 32) {
+    corrBits_ = bits;
+    corrRange_ = 1u << bits;
+    corrMin_ = -static_cast<std::int32_t>(corrRange_ / 2);
+  } else {
+    corrBits_ = 32;
+    corrRange_ = 0;
+    corrMin_ = INT32_MIN;
+  }
+  contexts_ = std::max<std::uint32_t>(contexts, 1);
+  mBits_.assign(contexts_, SymbolModel(corrBits_ + 1));
+  for (std::uint32_t i = 1; i <= corrBits_; ++i)
+    corrector_.emplace_back(i <= bitsHigh_ ? 1u << i : 1u << bitsHigh_);
+}
+
+void IntegerDecompressor::reset() {
+  for (auto& m : mBits_) m.reset();
+  corrector0_.reset();
+  for (auto& m : corrector_) m.reset();
+  k_ = 0;
+}
+
+}  // namespace tg::io::laz
