@@ -307,6 +307,33 @@ struct FeatureBoxes {
 
 namespace {
 
+// The shallowest level (0..D) whose tile side is at most kFeatureTileRatio times `size` metres.
+int featureLevel(double size, int D, const std::function<double(int level)>& sideOf) {
+  int l = 0;
+  while (l < D && sideOf(l) > kFeatureTileRatio * size) ++l;
+  return l;
+}
+
+// Triangles of one overlay mesh added to the parts of the levels' tiles, one part per tile.
+class LevelParts {
+ public:
+  LevelParts(LevelledFeatures& out, std::size_t mesh, int D) : out_(out), mesh_(mesh), where_(std::size_t(D) + 1) {}
+  void add(int level, long long key, std::size_t triangle) {
+    auto& list = out_.parts[std::size_t(level)][key];
+    auto it = where_[std::size_t(level)].find(key);
+    if (it == where_[std::size_t(level)].end()) {
+      list.push_back(OverlayPart{mesh_, {}});
+      it = where_[std::size_t(level)].emplace(key, list.size() - 1).first;
+    }
+    list[it->second].tris.push_back(static_cast<std::uint32_t>(triangle));
+  }
+
+ private:
+  LevelledFeatures& out_;
+  std::size_t mesh_;
+  std::vector<std::map<long long, std::size_t>> where_;  // per level: tile key -> index in parts[level][key]
+};
+
 // The roads of a road mesh over the levels: each triangle to the tile holding its centroid at
 // every level from its road's own down; the tiles above that omit it.
 void distributeRoads(const Model& overlay, std::size_t mi, int D, const std::function<long long(int level, double x, double y)>& keyOf,
@@ -314,12 +341,8 @@ void distributeRoads(const Model& overlay, std::size_t mi, int D, const std::fun
   const Mesh& m = overlay.meshes[mi];
   const std::vector<double> width = roadWidths(m);
   std::vector<int> level(width.size(), D);
-  for (std::size_t f = 0; f < width.size(); ++f) {
-    int l = 0;
-    while (l < D && sideOf(l) > kFeatureTileRatio * width[f]) ++l;
-    level[f] = l;
-  }
-  std::vector<std::map<long long, std::size_t>> where(std::size_t(D) + 1);  // key -> index in parts[level][key]
+  for (std::size_t f = 0; f < width.size(); ++f) level[f] = featureLevel(width[f], D, sideOf);
+  LevelParts parts(out, mi, D);
   for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
     const std::size_t f = m.featureIds[m.indices[t]];
     double cx = 0, cy = 0;
@@ -336,13 +359,7 @@ void distributeRoads(const Model& overlay, std::size_t mi, int D, const std::fun
         o = std::max(o, width[f]);
         continue;
       }
-      auto& list = out.parts[std::size_t(k)][key];
-      auto it = where[std::size_t(k)].find(key);
-      if (it == where[std::size_t(k)].end()) {
-        list.push_back(OverlayPart{mi, {}});
-        it = where[std::size_t(k)].emplace(key, list.size() - 1).first;
-      }
-      list[it->second].tris.push_back(static_cast<std::uint32_t>(t / 3));
+      parts.add(k, key, t / 3);
     }
   }
 }
@@ -365,8 +382,7 @@ LevelledFeatures distributeByLevel(const Model& overlay, int D, const std::funct
     for (std::size_t f = 0; f < boxes.size(); ++f) {
       if (boxes.n[f] <= 0) continue;
       const double size = boxes.sizeOf(f);
-      int l = 0;
-      while (l < D && sideOf(l) > kFeatureTileRatio * size) ++l;
+      const int l = featureLevel(size, D, sideOf);
       level[f] = l;
       const auto p = overlay.frame.toMap(boxes.cx[f] / boxes.n[f], boxes.cy[f] / boxes.n[f], 0);
       for (int k = 0; k <= D; ++k) {
@@ -379,19 +395,13 @@ LevelledFeatures distributeByLevel(const Model& overlay, int D, const std::funct
       }
     }
     // every triangle to its feature's tile at each level from the feature's own down
-    std::vector<std::map<long long, std::size_t>> where(std::size_t(D) + 1);  // key -> index in parts[level][key]
+    LevelParts parts(out, mi, D);
     for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
       const std::size_t f = m.featureIds[m.indices[t]];
       for (int k = level[f]; k <= D; ++k) {
         const long long key = keys[f * (std::size_t(D) + 1) + std::size_t(k)];
         if (key < 0) continue;
-        auto& list = out.parts[std::size_t(k)][key];
-        auto it = where[std::size_t(k)].find(key);
-        if (it == where[std::size_t(k)].end()) {
-          list.push_back(OverlayPart{mi, {}});
-          it = where[std::size_t(k)].emplace(key, list.size() - 1).first;
-        }
-        list[it->second].tris.push_back(static_cast<std::uint32_t>(t / 3));
+        parts.add(k, key, t / 3);
       }
     }
   }

@@ -3,22 +3,6 @@
 // that must be reported as failing.
 #include <gtest/gtest.h>
 
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wconversion"
-#pragma GCC diagnostic ignored "-Wsign-conversion"
-#pragma GCC diagnostic ignored "-Wdouble-promotion"
-#pragma GCC diagnostic ignored "-Wcast-qual"
-#pragma GCC diagnostic ignored "-Wold-style-cast"
-#pragma GCC diagnostic ignored "-Wuseless-cast"
-#pragma GCC diagnostic ignored "-Wshadow"
-#pragma GCC diagnostic ignored "-Wunused-function"
-#pragma GCC diagnostic ignored "-Wcast-align"
-#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
-#pragma GCC diagnostic ignored "-Wnull-dereference"
-#define STB_IMAGE_IMPLEMENTATION
-#define STBI_ONLY_PNG
-#include <stb/stb_image.h>
-#pragma GCC diagnostic pop
 
 #include <array>
 #include <cmath>
@@ -270,19 +254,7 @@ TEST(View, ChromiumReportsATileThatFailsToLoad) {
   EXPECT_EQ(r.exitCode, 1);
 }
 
-namespace {
-
-// The pixels of a PNG screenshot (RGB), empty when it cannot be read.
-std::vector<unsigned char> pixelsOf(const fs::path& png, int& w, int& h) {
-  int n = 0;
-  unsigned char* p = stbi_load(png.string().c_str(), &w, &h, &n, 3);
-  if (!p) return {};
-  std::vector<unsigned char> out(p, p + std::size_t(w) * std::size_t(h) * 3);
-  stbi_image_free(p);
-  return out;
-}
-
-}  // namespace
+using tg::test::pixelsOf;
 
 // Issue 10: at the view that frames the whole town (the page's default camera), where coarse
 // terrain tiles are drawn, the buildings are drawn too: the screenshot differs from the same view

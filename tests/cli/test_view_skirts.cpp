@@ -6,8 +6,6 @@
 // skirts would (the seam the issue reported), which shows the measure can fail.
 #include <gtest/gtest.h>
 
-#include <stb/stb_image.h>
-
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -22,15 +20,6 @@ namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
 namespace {
-
-std::vector<unsigned char> pixels(const fs::path& png, int& w, int& h) {
-  int n = 0;
-  unsigned char* p = stbi_load(png.string().c_str(), &w, &h, &n, 3);
-  if (!p) return {};
-  std::vector<unsigned char> out(p, p + std::size_t(w) * std::size_t(h) * 3);
-  stbi_image_free(p);
-  return out;
-}
 
 // Rewrites a GLB so that its "skirt" meshes use one untextured material of `rgb` (unlit when
 // `unlit`). Returns the number of primitives changed.
@@ -158,7 +147,7 @@ TEST(View, ChromiumShowsSkirtsLikeTheGroundBesideThem) {
       const auto r = tg::test::cesiumCheck(dir / "out" / name, opt);
       ASSERT_TRUE(r.ran) << r.output;
       ASSERT_TRUE(r.report["ok"]) << r.output;
-      shot[name] = pixels(opt.screenshot, w, h);
+      shot[name] = tg::test::pixelsOf(opt.screenshot, w, h);
       ASSERT_FALSE(shot[name].empty());
     }
     skirt.assign(std::size_t(w) * std::size_t(h), false);

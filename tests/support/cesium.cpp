@@ -12,6 +12,23 @@
 
 #include "support/support.hpp"
 
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wconversion"
+#pragma GCC diagnostic ignored "-Wsign-conversion"
+#pragma GCC diagnostic ignored "-Wdouble-promotion"
+#pragma GCC diagnostic ignored "-Wcast-qual"
+#pragma GCC diagnostic ignored "-Wold-style-cast"
+#pragma GCC diagnostic ignored "-Wuseless-cast"
+#pragma GCC diagnostic ignored "-Wshadow"
+#pragma GCC diagnostic ignored "-Wunused-function"
+#pragma GCC diagnostic ignored "-Wcast-align"
+#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#define STB_IMAGE_IMPLEMENTATION
+#define STBI_ONLY_PNG
+#include <stb/stb_image.h>
+#pragma GCC diagnostic pop
+
 namespace fs = std::filesystem;
 
 namespace tg::test {
@@ -131,6 +148,15 @@ CesiumCheck cesiumCheck(const fs::path& target, const CesiumCheckOptions& option
   for (ssize_t n; (n = read(server.fd, buf, sizeof buf)) > 0;) server.log.append(buf, static_cast<std::size_t>(n));
   r.output += "\n--- theatergen view:\n" + server.log;
   return r;
+}
+
+std::vector<unsigned char> pixelsOf(const fs::path& png, int& w, int& h) {
+  int n = 0;
+  unsigned char* p = stbi_load(png.string().c_str(), &w, &h, &n, 3);
+  if (!p) return {};
+  std::vector<unsigned char> out(p, p + std::size_t(w) * std::size_t(h) * 3);
+  stbi_image_free(p);
+  return out;
 }
 
 }  // namespace tg::test

@@ -15,6 +15,7 @@
 // picked / pickedAt (with `click`), seconds, timedOut, pageTimes.
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -50,5 +51,8 @@ struct CesiumCheckOptions {
 
 // `target`: an output folder (its tileset.json, else its GLB files), a tileset .json or a .glb.
 CesiumCheck cesiumCheck(const std::filesystem::path& target, const CesiumCheckOptions& options = {});
+
+// The pixels of a PNG screenshot as RGB bytes, row-major (w x h x 3); empty when unreadable.
+std::vector<unsigned char> pixelsOf(const std::filesystem::path& png, int& w, int& h);
 
 }  // namespace tg::test
