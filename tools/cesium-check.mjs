@@ -57,6 +57,32 @@ function fail(message) {
   process.exit(2);
 }
 
+// Waits until the view is still: every tileset reports tilesLoaded in 8 rendered frames in a row,
+// and for at least 1.5 s (CesiumJS defers the tiles at the edges of the view for a while after the
+// camera moved, foveatedTimeDelay, and loads them asynchronously: a view that looks loaded for one
+// frame may still refine). Marks the report timed out after 60 s.
+async function waitStable(page, report) {
+  const still = await page.evaluate(() => new Promise(resolve => {
+    const v = window.theatergenViewer;
+    if (!v) return resolve(true);
+    const s = v.scene, t0 = performance.now();
+    let run = 0, since = performance.now();
+    const check = () => {
+      let loaded = true;
+      for (let i = 0; i < s.primitives.length; i++) if (s.primitives.get(i).tilesLoaded === false) loaded = false;
+      if (!loaded) { run = 0; since = performance.now(); }
+      else run++;
+      const now = performance.now();
+      if ((run >= 8 && now - since >= 1500) || now - t0 > 60000) {
+        s.postRender.removeEventListener(check);
+        resolve(now - t0 <= 60000);
+      }
+    };
+    s.postRender.addEventListener(check);
+  }));
+  if (!still) report.timedOut = true;
+}
+
 // ---- a minimal PNG decoder (8-bit RGB/RGBA, non-interlaced: what Chromium writes) -------------
 function decodePng(buf) {
   let pos = 8, width = 0, height = 0, colorType = 0, bitDepth = 0;
@@ -168,7 +194,7 @@ try {
   } catch {
     report.timedOut = true;
   }
-  await page.waitForTimeout(500);  // a few more frames after the last tile
+  await waitStable(page, report);
   if (opt.range !== 1) {
     // --range F: the camera moved along its view to F times its distance from the point it looks at
     await page.evaluate(f => {
@@ -177,12 +203,7 @@ try {
       const target = s.pickPosition(centre) || s.globe.pick(c.getPickRay(centre), s);
       if (target) c.moveForward((1 - f) * Cesium.Cartesian3.distance(c.positionWC, target));
     }, opt.range);
-    await page.waitForFunction(() => {
-      const p = window.theatergenViewer.scene.primitives;
-      for (let i = 0; i < p.length; i++) if (p.get(i).tilesLoaded === false) return false;
-      return true;
-    }, null, { timeout: 60000, polling: 250 }).catch(() => { report.timedOut = true; });
-    await page.waitForTimeout(500);
+    await waitStable(page, report);
   }
   const state = await page.evaluate(() => window.theatergenView || null);
   if (!state) report.pageErrors.push("the page has no window.theatergenView (not a theatergen view page?)");

@@ -75,6 +75,13 @@ bool isFlag(const unsigned char* flag, const unsigned char* normal) {
   return d > 40 && int(flag[0]) > int(flag[1]) + 40 && int(flag[2]) > int(flag[1]) + 40;
 }
 
+// A pixel of the flag render that moved towards magenta from the normal render, even a little
+// (the faint anti-aliased fringe of a skirt): not a sign that the two renders show other tiles.
+bool towardsFlag(const unsigned char* flag, const unsigned char* normal) {
+  const int dr = int(flag[0]) - int(normal[0]), dg = int(flag[1]) - int(normal[1]), db = int(flag[2]) - int(normal[2]);
+  return dg < -15 && (dr + db) / 2 - dg > 30;
+}
+
 // Mean colour distance (sum over channels) between `img` at the pixels of `mask` and the mean of
 // `img` over the unmasked pixels within 4 pixels of each.
 double seamContrast(const std::vector<unsigned char>& img, const std::vector<bool>& mask, int w, int h) {
@@ -153,14 +160,29 @@ TEST(View, ChromiumShowsSkirtsLikeTheGroundBesideThem) {
     skirt.assign(std::size_t(w) * std::size_t(h), false);
     shown = mismatched = 0;
     for (std::size_t i = 0; i < skirt.size(); ++i) {
-      const unsigned char *f = &shot["flag"][3 * i], *n = &shot["normal"][3 * i];
-      skirt[i] = isFlag(f, n);
+      skirt[i] = isFlag(&shot["flag"][3 * i], &shot["normal"][3 * i]);
       shown += skirt[i] ? 1 : 0;
-      int delta = 0;
-      for (int c = 0; c < 3; ++c) delta += std::abs(int(f[c]) - int(n[c]));
-      mismatched += !skirt[i] && delta > 60 ? 1 : 0;
     }
+    // Other pixels that differ, neither next to a skirt nor faintly magenta (a skirt's
+    // anti-aliased fringe blends too little of it to count as a flag pixel); where they are says
+    // what differed.
+    int x0 = w, y0 = h, x1 = -1, y1 = -1;
+    for (int y = 1; y < h - 1; ++y)
+      for (int x = 1; x < w - 1; ++x) {
+        const std::size_t i = std::size_t(y) * std::size_t(w) + std::size_t(x);
+        bool nearSkirt = false;
+        for (int dy = -1; dy <= 1 && !nearSkirt; ++dy)
+          for (int dx = -1; dx <= 1 && !nearSkirt; ++dx) nearSkirt = skirt[i + std::size_t(dy * w + dx)];
+        if (nearSkirt || towardsFlag(&shot["flag"][3 * i], &shot["normal"][3 * i])) continue;
+        int delta = 0;
+        for (int c = 0; c < 3; ++c) delta += std::abs(int(shot["flag"][3 * i + std::size_t(c)]) - int(shot["normal"][3 * i + std::size_t(c)]));
+        if (delta <= 60) continue;
+        ++mismatched;
+        x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+      }
     if (double(mismatched) < 0.002 * double(skirt.size())) break;
+    std::cout << "attempt " << attempt + 1 << ": " << mismatched << " pixels differ outside the skirts, within x " << x0 << "-"
+              << x1 << ", y " << y0 << "-" << y1 << "; drawn again\n";
   }
   ASSERT_LT(double(mismatched), 0.002 * double(skirt.size())) << "the two renders show different tiles in 3 attempts";
   // The same pixels if the skirts were plain white (the seam the issue reported): the measure's
@@ -174,7 +196,7 @@ TEST(View, ChromiumShowsSkirtsLikeTheGroundBesideThem) {
             << " (textured skirts), " << whiteContrast << " (were they white)\n";
   ASSERT_GT(shown, 20u) << "no skirt shows in this view: the measure has nothing to measure";
   EXPECT_GT(whiteContrast, 3.0 * normal) << "the measure does not tell white skirts from textured ones";
-  // measured over runs: 20 to 37 textured (thin skirt pixels are blends with the ground, and some
-  // show darker than it at the town's edge), 345 were they white
+  // measured (the same in every run once the view is still): 44 textured (thin skirt pixels are
+  // blends with the ground, and some show darker than it at the town's edge), 393 were they white
   EXPECT_LT(normal, 80.0) << "skirts stand out from the ground beside them";
 }
