@@ -77,7 +77,7 @@ void setCommon(const OutputContext& c, TiledInput& in) {
   if (in.model && std::any_of(in.model->meshes.begin(), in.model->meshes.end(),
                               [](const Mesh& m) { return m.role != MeshRole::Terrain && !m.indices.empty(); }))
     overlay = in.model.get();
-  if (overlay && (overlay->frame.crs.empty() || !overlay->frame.crs.equivalentTo(in.dem->crs()))) overlay = nullptr;
+  // (in another CRS than the tiles', e.g. a degree DEM's UTM zone: the tiler reprojects them)
   common.overlay = overlay;
   common.drape.maxSize = static_cast<int>(c.constraints.integer("texture_max_size"));
   common.drape.format = c.constraints.string("texture_format");

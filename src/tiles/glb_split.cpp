@@ -127,7 +127,8 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
   };
   OverlayParts overlay;
   const double tileMetres = cellMetres(dem, frame) * std::min(double(W - 1) / options.cols, double(H - 1) / options.rows);
-  if (options.overlay) overlay = distribute(*options.overlay, leafKey, tileMetres);
+  const std::shared_ptr<const Model> placed = overlayInFrame(options.overlay, frame);
+  if (placed) overlay = distribute(*placed, keyInGrid(dem, frame, leafKey), tileMetres);
 
   const std::size_t n = std::size_t(options.cols) * std::size_t(options.rows);
   struct Entry {
@@ -185,10 +186,10 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
         // off the image: untextured
       }
     }
-    if (options.overlay) {
+    if (placed) {
       auto it = overlay.find(static_cast<long long>(k));
       if (it != overlay.end())
-        for (Mesh& m : extractOverlay(*options.overlay, it->second, [&](double* q) {
+        for (Mesh& m : extractOverlay(*placed, it->second, [&](double* q) {
                const auto p = frame.toLocal(q[0], q[1], q[2]);
                q[0] = p[0];
                q[1] = p[1];

@@ -104,6 +104,50 @@ GridPlacement placementOf(const GridGeometry& g, const LocalFrame& f, const Grid
 
 }  // namespace
 
+std::function<long long(double x, double y)> keyInGrid(const HeightSampler& dem, const LocalFrame& frame,
+                                                       std::function<long long(double x, double y)> key) {
+  if (!dem.crs().isGeographic()) return key;
+  auto toGrid = std::make_shared<Transformer>(frame.crs, dem.crs());
+  return [toGrid, key = std::move(key)](double x, double y) {
+    double gx = x, gy = y;
+    if (!toGrid->transform(&gx, &gy, nullptr, 1)) return -1ll;
+    return key(gx, gy);
+  };
+}
+
+std::shared_ptr<const Model> overlayInFrame(const Model* overlay, const LocalFrame& frame) {
+  if (!overlay) return nullptr;
+  const LocalFrame& from = overlay->frame;
+  if (from.crs.empty())
+    throw Error("the buildings and roads of the model have no CRS, so they cannot be placed in the tiles",
+                "declare \"crs\" on the sources they come from");
+  const bool same = from.crs.equivalentTo(frame.crs);
+  if (same && from.origin == frame.origin && from.unit == frame.unit && from.vunit == frame.vunit)
+    return std::shared_ptr<const Model>(overlay, [](const Model*) {});  // not owned
+  auto out = std::make_shared<Model>(*overlay);
+  std::unique_ptr<Transformer> t;
+  if (!same) t = std::make_unique<Transformer>(from.crs, frame.crs);
+  std::size_t failed = 0;
+  for (Mesh& m : out->meshes) {
+    if (m.role == MeshRole::Terrain) continue;
+    for (std::size_t v = 0; v < m.vertexCount(); ++v) {
+      auto p = from.toMap(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
+      if (t && !t->transform(&p[0], &p[1], nullptr, 1)) {
+        ++failed;
+        continue;
+      }
+      const auto q = frame.toLocal(p[0], p[1], p[2]);
+      for (int c = 0; c < 3; ++c) m.positions[3 * v + std::size_t(c)] = static_cast<float>(q[std::size_t(c)]);
+    }
+  }
+  if (failed)
+    throw Error(std::to_string(failed) + " vertices of the buildings and roads cannot be taken from " + from.crs.name() + " to the tiles' " +
+                    frame.crs.name(),
+                "acquire the features and the DEM in one CRS");
+  out->frame = frame;
+  return out;
+}
+
 bool anyValid(const std::vector<float>& z) {
   return std::any_of(z.begin(), z.end(), [](float v) { return !std::isnan(v); });
 }
@@ -460,7 +504,7 @@ double TerrainHeights::at(double x, double y) const {
   return nan;
 }
 
-std::size_t groundFeatures(std::vector<Mesh>& meshes, const TerrainHeights& ground, double foundation) {
+std::size_t groundFeatures(std::vector<Mesh>& meshes, const GroundAt& ground, double foundation) {
   std::size_t lowered = 0;
   for (Mesh& m : meshes) {
     if (!isLevelledFeatureMesh(m)) continue;
@@ -470,7 +514,7 @@ std::size_t groundFeatures(std::vector<Mesh>& meshes, const TerrainHeights& grou
       const std::size_t f = m.featureIds[v];
       const double z = m.positions[3 * v + 2];
       if (z > boxes.lo[3 * f + 2] + 1e-3) continue;  // not on the base
-      const double g = ground.at(m.positions[3 * v], m.positions[3 * v + 1]);
+      const double g = ground(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
       if (std::isfinite(g)) drop[f] = std::max(drop[f], z - (g - foundation));
     }
     for (std::size_t f = 0; f < boxes.size(); ++f) lowered += drop[f] > 0 ? 1 : 0;
@@ -483,12 +527,12 @@ std::size_t groundFeatures(std::vector<Mesh>& meshes, const TerrainHeights& grou
   return lowered;
 }
 
-std::size_t liftRoads(std::vector<Mesh>& meshes, const TerrainHeights& ground, double clearance) {
+std::size_t liftRoads(std::vector<Mesh>& meshes, const GroundAt& ground, double clearance) {
   std::size_t lifted = 0;
   for (Mesh& m : meshes) {
     if (!isLevelledRoadMesh(m)) continue;
     for (std::size_t v = 0; v < m.vertexCount(); ++v) {
-      const double g = ground.at(m.positions[3 * v], m.positions[3 * v + 1]);
+      const double g = ground(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
       if (std::isfinite(g) && double(m.positions[3 * v + 2]) < g + clearance) {
         m.positions[3 * v + 2] = static_cast<float>(g + clearance);
         ++lifted;

@@ -8,6 +8,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <memory>
 #include <vector>
 
 #include "core/atomic_file.hpp"
@@ -25,6 +26,17 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 // (utmCrsFor), every sample projected there (meshWindow). Throws tg::Error for a sampler with no
 // CRS or one neither projected nor geographic.
 LocalFrame areaFrame(const HeightSampler& dem);
+
+// Finds the tile of a map point of the frame's CRS: `key` called with the point in the DEM's
+// grid CRS (the same point unless the DEM is geographic, whose frame is its UTM zone).
+std::function<long long(double x, double y)> keyInGrid(const HeightSampler& dem, const LocalFrame& frame,
+                                                       std::function<long long(double x, double y)> key);
+
+// `overlay` with its vertices in `frame` (the tiles' frame): itself when its CRS is the frame's,
+// else a copy reprojected vertex by vertex (a degree DEM's buildings and roads meshed in another
+// UTM zone, or any CRS PROJ relates). Null when `overlay` is null. Throws tg::Error when its CRS
+// is empty or PROJ cannot take its vertices to the frame.
+std::shared_ptr<const Model> overlayInFrame(const Model* overlay, const LocalFrame& frame);
 
 // Metres per degree along a meridian, about: sizes of geographic cells only, never positions.
 constexpr double kMetresPerDegree = 111320.0;
@@ -104,10 +116,15 @@ struct LevelledFeatures {
 LevelledFeatures distributeByLevel(const Model& overlay, int D, const std::function<long long(int level, double x, double y)>& keyOf,
                                    const std::function<double(int level)>& sideOf);
 
+// The height of the terrain a tile draws at (x, y) of its frame (its own terrain, or a same-level
+// neighbour's where a feature reaches over the border), for a vertex at height z there (which
+// helps find the neighbour); NaN where no tile draws terrain.
+using GroundAt = std::function<double(double x, double y, double z)>;
+
 // Raises the vertices of the levelled road meshes (isLevelledRoadMesh) of `meshes` that lie below
 // `ground` + `clearance` to that height: at coarse levels the terrain, meshed within a larger
 // bound, may rise above a road drawn over it. Returns the number of vertices raised.
-std::size_t liftRoads(std::vector<Mesh>& meshes, const class TerrainHeights& ground, double clearance);
+std::size_t liftRoads(std::vector<Mesh>& meshes, const GroundAt& ground, double clearance);
 
 // Heights of a terrain mesh (x, y in its own frame) at any point inside it, by its triangles.
 class TerrainHeights {
@@ -125,9 +142,9 @@ class TerrainHeights {
 
 // Lowers the base of every feature of the levelled meshes `meshes` (vertices at the feature's
 // lowest height, in the frame of `ground`) to at least `foundation` metres below the terrain
-// `ground` under each of them, so no base floats above this tile's terrain. Returns the number
-// of features lowered.
-std::size_t groundFeatures(std::vector<Mesh>& meshes, const TerrainHeights& ground, double foundation);
+// `ground` under each of them, so no base floats above the terrain drawn there. Returns the
+// number of features lowered.
+std::size_t groundFeatures(std::vector<Mesh>& meshes, const GroundAt& ground, double foundation);
 
 // The overlay triangles of `parts` as meshes, vertices as map coordinates -> `place` (in place
 // on a double triplet), feature ids renumbered 0.. with the matching rows of the table.

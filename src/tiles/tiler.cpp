@@ -167,10 +167,13 @@ class Tiler {
       for (const TileId& id : q.tiles[std::size_t(l)]) records_[std::size_t(l)][{id.x, id.y}] = TileRecord{};
     if (!options.overlay) return;
     // buildings and roads at every level from their own down; the other overlay meshes at the leaves
-    overlay_ = distribute(*options.overlay, [&q](double x, double y) { return q.leafKey(x, y); }, q.N * q.cellMetres,
-                          [](const Mesh& m) { return !isLevelledFeatureMesh(m) && !isLevelledRoadMesh(m); });
+    // (the overlay is in the frame: overlayInFrame; a geographic DEM's tiles are found in degrees)
+    overlay_ = distribute(*options.overlay, keyInGrid(dem, frame, [&q](double x, double y) { return q.leafKey(x, y); }),
+                          q.N * q.cellMetres, [](const Mesh& m) { return !isLevelledFeatureMesh(m) && !isLevelledRoadMesh(m); });
+    std::vector<std::function<long long(double, double)>> keys;
+    for (int l = 0; l <= q.D; ++l) keys.push_back(keyInGrid(dem, frame, [&q, l](double x, double y) { return q.tileKey(l, x, y); }));
     levelled_ = distributeByLevel(
-        *options.overlay, q.D, [&q](int l, double x, double y) { return q.tileKey(l, x, y); }, [&q](int l) { return q.side(l); });
+        *options.overlay, q.D, [&keys](int l, double x, double y) { return keys[std::size_t(l)](x, y); }, [&q](int l) { return q.side(l); });
   }
 
   // Every level, leaves first, each on the worker threads; seconds per level (root first).
@@ -225,7 +228,12 @@ class Tiler {
     std::vector<Mesh> meshes = terrain(l, id, w, r, *enuHeld, childError, rec);
     std::vector<Mesh> features = overlay(l, id, *enuHeld);
     if (!meshes.empty() && !features.empty()) {
-      const TerrainHeights ground(meshes.front());
+      const TerrainHeights own(meshes.front());
+      Neighbours near(*this, l, id, *enuHeld);
+      const GroundAt ground = [&](double x, double y, double z) {
+        const double g = own.at(x, y);
+        return std::isnan(g) ? near.at(x, y, z) : g;
+      };
       groundFeatures(features, ground, kFoundation);
       // the leaves' ground is lowered under the roads (the terrain recipe's keepBelow); above them
       // the coarser terrain may rise over a road: the road is laid on it
@@ -285,6 +293,63 @@ class Tiler {
     return it == o.end() ? 0 : kOmittedFeatureError * it->second;
   }
 
+  // The terrain the same-level neighbours of a tile draw, for its features that reach over its
+  // border: each neighbour's terrain meshed again (the mesher is deterministic: the same mesh as
+  // that tile's) when a point first falls on it.
+  class Neighbours {
+   public:
+    Neighbours(const Tiler& t, int l, TileId id, const EnuFrame& enu) : t_(t), l_(l), self_(keyOf(id)), enu_(enu) {}
+    double at(double x, double y, double z) {
+      constexpr double nan = std::numeric_limits<double>::quiet_NaN();
+      if (!key_) key_ = keyInGrid(t_.dem_, t_.frame_, [this](double mx, double my) { return t_.q_.tileKey(l_, mx, my); });
+      const auto p = enu_.toMap(x, y, z);
+      const long long k = key_(p[0], p[1]);
+      if (k < 0 || k == self_) return nan;
+      auto it = meshes_.find(k);
+      if (it == meshes_.end()) {
+        const TileId n{int(k & ((1ll << 31) - 1)), int(k >> 31)};
+        std::unique_ptr<Ground> g;
+        if (t_.records_[std::size_t(l_)].count({n.x, n.y})) {
+          g = std::make_unique<Ground>();
+          g->mesh = t_.bareTerrain(l_, n, enu_);
+          g->heights = std::make_unique<TerrainHeights>(g->mesh);
+        }
+        it = meshes_.emplace(k, std::move(g)).first;
+      }
+      return it->second ? it->second->heights->at(x, y) : nan;
+    }
+
+   private:
+    struct Ground {
+      Mesh mesh;
+      std::unique_ptr<TerrainHeights> heights;
+    };
+    const Tiler& t_;
+    int l_;
+    long long self_;
+    const EnuFrame& enu_;
+    std::function<long long(double, double)> key_;
+    std::map<long long, std::unique_ptr<Ground>> meshes_;
+  };
+
+  // The bound a level's terrain is meshed within, metres (0 at the leaves: the full grid).
+  [[nodiscard]] double levelBound(int l) const {
+    const int s = 1 << (q_.D - l);
+    return l == q_.D ? options_.maxError : std::max(options_.maxError, 0.5 * q_.cellMetres) * s;
+  }
+
+  // The terrain mesh a tile draws, in ENU, without its skirt and texture (empty when the tile has
+  // no valid sample).
+  Mesh bareTerrain(int l, TileId id, const EnuFrame& enu) const {
+    const Window w = q_.window(l, id.x, id.y);
+    const ElevationRaster r = samples(l, id, w);
+    if (!anyValid(r.z)) return {};
+    std::vector<Mesh> m;
+    m.push_back(std::move(meshWindow(r, w, q_.full, frame_, levelBound(l), 0, keptSides(l, id)).terrain));
+    toEnu(m, frame_, enu);
+    return std::move(m.front());
+  }
+
   // The terrain of a tile, in ENU: meshed within the level's bound with a skirt, draped (the skirt
   // with its border's texture coordinates and normals, so it looks like the ground beside it); the
   // terrain mesh first. Empty when the window has no valid sample.
@@ -292,9 +357,9 @@ class Tiler {
                             TileRecord& rec) const {
     if (!anyValid(r.z)) return {};
     const int s = 1 << (q_.D - l);
-    const double levelBound = l == q_.D ? options_.maxError : std::max(options_.maxError, 0.5 * q_.cellMetres) * s;
-    const double skirt = options_.skirtDepth > 0 ? options_.skirtDepth : std::max(2.0 * levelBound, s * q_.cellMetres);
-    TerrainPiece piece = meshWindow(r, w, q_.full, frame_, l == q_.D ? options_.maxError : levelBound, skirt, keptSides(l, id));
+    const double bound = levelBound(l);
+    const double skirt = options_.skirtDepth > 0 ? options_.skirtDepth : std::max(2.0 * bound, s * q_.cellMetres);
+    TerrainPiece piece = meshWindow(r, w, q_.full, frame_, bound, skirt, keptSides(l, id));
     const std::vector<std::uint32_t> skirtFrom = std::move(piece.skirtFrom);
     if (piece.terrain.indices.empty()) return {};
     rec.measured = piece.measured;
@@ -392,6 +457,8 @@ TilesetReport writeTileset(const HeightSampler& dem, const TilesetOptions& optio
   // one georeference: the PROJ operation chosen for the area places the origin, the root and every vertex
   const EnuFrame enuRoot(frame.crs, frame.origin[0], frame.origin[1], frame.origin[2], frame.extent);
   TilesetOptions placed = options;
+  const std::shared_ptr<const Model> overlay = overlayInFrame(options.overlay, frame);
+  placed.overlay = overlay.get();
   placed.gltf.extras["georeference"] = georeferenceJson(enuRoot.operation());
   Tiler tiler(dem, placed, folder, q, frame, enuRoot);
   fs::create_directories(folder);

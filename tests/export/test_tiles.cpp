@@ -312,34 +312,52 @@ struct TileGround {
 };
 
 struct Grounding {
-  std::size_t tiles = 0, buildings = 0, baseVertices = 0, above = 0, offTerrain = 0;
+  std::size_t tiles = 0, buildings = 0, baseVertices = 0, above = 0, offTerrain = 0, onNeighbour = 0;
   std::set<int> levels;
-  double worst = -1e9;  // largest base height above the tile's terrain, metres
+  double worst = -1e9;  // largest base height above the terrain drawn under it, metres
 };
 
-// Every building of every tile GLB against that tile's own terrain, at each base vertex (the
-// vertices at the building's lowest height).
+// Every building of every tile GLB against the terrain drawn under each base vertex (the
+// vertices at the building's lowest height): its tile's own terrain, or where the building
+// reaches over the tile's border, the terrain of the tile of the same level drawn there.
+// offTerrain: base vertices over no tile's terrain of their level.
 Grounding groundingOf(const fs::path& dir) {
   Grounding out;
-  for (const auto& f : glbFiles(dir)) {
-    const auto g = readGltf(f);
-    int terrainMesh = -1;
-    for (std::size_t m = 0; m < g.json["meshes"].size(); ++m) {
-      if (g.json["meshes"][m]["name"] == "terrain") terrainMesh = int(m);
-    }
-    const int buildingMesh = buildingMeshOf(g);
-    if (buildingMesh < 0) continue;
-    EXPECT_GE(terrainMesh, 0) << f << ": buildings without terrain";
-    if (terrainMesh < 0) continue;
-    ++out.tiles;
-    out.levels.insert(g.json["asset"]["extras"]["tile"]["level"].get<int>());
+  struct Tile {
+    tg::test::Gltf g;
+    int level = 0, terrainMesh = -1, buildingMesh = -1;
     TileGround ground;
-    const auto tp = g.positions(terrainMesh, 0);
-    for (std::size_t v = 0; v < tp.size() / 3; ++v) ground.v.push_back(zUp(tp, v));
-    for (double i : g.indices(terrainMesh, 0)) ground.idx.push_back(static_cast<std::uint32_t>(i));
-    const Json& prim = g.json["meshes"][std::size_t(buildingMesh)]["primitives"][0];
-    const auto bp = g.positions(buildingMesh, 0);
-    const auto fid = g.accessor(prim["attributes"]["_FEATURE_ID_0"].get<int>());
+    double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;  // the terrain's horizontal box
+  };
+  std::vector<Tile> tiles;
+  for (const auto& f : glbFiles(dir)) {
+    Tile t;
+    t.g = readGltf(f);
+    t.level = t.g.json["asset"]["extras"]["tile"]["level"].get<int>();
+    for (std::size_t m = 0; m < t.g.json["meshes"].size(); ++m)
+      if (t.g.json["meshes"][m]["name"] == "terrain") t.terrainMesh = int(m);
+    t.buildingMesh = buildingMeshOf(t.g);
+    if (t.buildingMesh >= 0) {
+      EXPECT_GE(t.terrainMesh, 0) << f << ": buildings without terrain";
+    }
+    if (t.terrainMesh >= 0) {
+      const auto tp = t.g.positions(t.terrainMesh, 0);
+      for (std::size_t v = 0; v < tp.size() / 3; ++v) {
+        t.ground.v.push_back(zUp(tp, v));
+        t.x0 = std::min(t.x0, t.ground.v.back()[0]), t.x1 = std::max(t.x1, t.ground.v.back()[0]);
+        t.y0 = std::min(t.y0, t.ground.v.back()[1]), t.y1 = std::max(t.y1, t.ground.v.back()[1]);
+      }
+      for (double i : t.g.indices(t.terrainMesh, 0)) t.ground.idx.push_back(static_cast<std::uint32_t>(i));
+    }
+    tiles.push_back(std::move(t));
+  }
+  for (const Tile& t : tiles) {
+    if (t.buildingMesh < 0 || t.terrainMesh < 0) continue;
+    ++out.tiles;
+    out.levels.insert(t.level);
+    const Json& prim = t.g.json["meshes"][std::size_t(t.buildingMesh)]["primitives"][0];
+    const auto bp = t.g.positions(t.buildingMesh, 0);
+    const auto fid = t.g.accessor(prim["attributes"]["_FEATURE_ID_0"].get<int>());
     std::map<int, double> lowest;
     for (std::size_t v = 0; v < fid.size(); ++v) {
       auto [it, fresh] = lowest.emplace(int(fid[v]), zUp(bp, v)[2]);
@@ -350,7 +368,13 @@ Grounding groundingOf(const fs::path& dir) {
       const auto p = zUp(bp, v);
       if (p[2] > lowest[int(fid[v])] + 1e-3) continue;
       ++out.baseVertices;
-      const double z = ground.at(p[0], p[1]);
+      double z = t.ground.at(p[0], p[1]);
+      for (std::size_t k = 0; std::isnan(z) && k < tiles.size(); ++k)
+        if (tiles[k].level == t.level && &tiles[k] != &t && tiles[k].terrainMesh >= 0 && p[0] >= tiles[k].x0 && p[0] <= tiles[k].x1 &&
+            p[1] >= tiles[k].y0 && p[1] <= tiles[k].y1) {
+          z = tiles[k].ground.at(p[0], p[1]);
+          out.onNeighbour += std::isnan(z) ? 0 : 1;
+        }
       if (std::isnan(z)) {
         ++out.offTerrain;
         continue;
@@ -369,11 +393,49 @@ TEST(Tiles, BuildingsAreDrawnAtCoarseLevelsAndGroundedInEveryTile) {
   build(desc, region.dir / "out");
   const Grounding g = groundingOf(region.dir / "out/tiles");
   std::cout << "synthetic town: " << g.buildings << " building copies in " << g.tiles << " tiles of " << g.levels.size()
-            << " levels, " << g.baseVertices << " base vertices, " << g.offTerrain << " off their tile's terrain, worst base "
-            << g.worst << " m above\n";
+            << " levels, " << g.baseVertices << " base vertices, " << g.onNeighbour << " over a neighbour's terrain, " << g.offTerrain
+            << " over no terrain, worst base " << g.worst << " m above\n";
   EXPECT_GE(g.levels.size(), 3u) << "buildings are drawn at several levels of detail";
   EXPECT_GT(g.baseVertices, 0u);
   EXPECT_EQ(g.above, 0u) << "a building base floats above the terrain of a tile that draws it (by " << g.worst << " m)";
+}
+
+// Issue 10, item 7: a degree DEM is tiled in its UTM zone, and the buildings over it (meshed
+// into the model's frame) are drawn and grounded at every level, as over a projected DEM.
+TEST(Tiles, BuildingsOverADegreeDemAreTiledAndGrounded) {
+  const Region region = makeRegion("tiles_grounded_degrees");
+  const fs::path file = region.dir / "degrees.json";
+  std::ofstream(file) << R"({
+  "Sources": [
+    { "id": "Dem", "type": "localAccess", "path": "region/dem.tif" },
+    { "id": "Bld", "type": "localAccess", "path": "region/buildings.gpkg" }
+  ],
+  "Populate": [ { "source": "Dem", "id": "H", "crs": "EPSG:4326" }, { "source": "Bld", "id": "B", "crs": "EPSG:4326" } ],
+  "Build": [
+    { "operation": "HeightMapToMesh", "input": "H", "id": "T", "args": { "mode": "adaptive", "max_error": 0.5 } },
+    { "operation": "addBuildingsToMesh", "input": "T", "id": "TB", "args": { "features": "B" } }
+  ],
+  "Outputs": [ { "format": "3DTILES", "data": ["TB"], "file": "tiles/tileset.json", "constraints": { "tile_size": 128 } },
+               { "format": "GLTF", "data": ["TB"], "file": "whole.glb" } ]
+})";
+  build(file, region.dir / "out");
+  ASSERT_TRUE(fs::exists(region.dir / "out/tiles/tileset.json"));
+  const auto whole = readGltf(region.dir / "out/whole.glb");
+  const int bm = buildingMeshOf(whole);
+  ASSERT_GE(bm, 0) << "the single GLB has the buildings";
+  const auto fid = whole.accessor(whole.json["meshes"][std::size_t(bm)]["primitives"][0]["attributes"]["_FEATURE_ID_0"].get<int>());
+  const std::set<double> ids(fid.begin(), fid.end());
+  const Grounding g = groundingOf(region.dir / "out/tiles");
+  std::cout << "degree DEM: " << ids.size() << " buildings in the GLB; " << g.buildings << " building copies in " << g.tiles << " tiles of "
+            << g.levels.size() << " levels, " << g.baseVertices << " base vertices, " << g.onNeighbour << " over a neighbour's terrain, "
+            << g.offTerrain << " over no terrain, worst base " << g.worst << " m above\n";
+  EXPECT_GE(g.buildings, ids.size()) << "every building of the model is in the tiles";
+  EXPECT_GE(g.levels.size(), 3u) << "buildings are drawn at several levels of detail";
+  EXPECT_EQ(g.offTerrain, 0u);
+  EXPECT_EQ(g.above, 0u) << "a building base floats above the terrain of a tile that draws it (by " << g.worst << " m)";
+  std::ifstream in(region.dir / "out/tiles/tileset.json");
+  const Json ts = Json::parse(in);
+  EXPECT_NE(ts.dump().find("UTM"), std::string::npos) << "the tileset names the UTM zone the degrees were projected to";
 }
 
 TEST(Tiles, RealBuildingsAreGroundedInEveryTile) {
@@ -397,8 +459,8 @@ TEST(Tiles, RealBuildingsAreGroundedInEveryTile) {
   build(file, dir / "out");
   const Grounding g = groundingOf(dir / "out/tiles");
   std::cout << "taunton: " << g.buildings << " building copies in " << g.tiles << " tiles of " << g.levels.size() << " levels, "
-            << g.baseVertices << " base vertices, " << g.offTerrain << " off their tile's terrain, worst base " << g.worst
-            << " m above\n";
+            << g.baseVertices << " base vertices, " << g.onNeighbour << " over a neighbour's terrain, " << g.offTerrain
+            << " over no terrain, worst base " << g.worst << " m above\n";
   EXPECT_GT(g.buildings, 100u);
   EXPECT_GE(g.levels.size(), 2u);
   EXPECT_EQ(g.above, 0u) << "a building base floats above the terrain of a tile that draws it (by " << g.worst << " m)";
@@ -835,8 +897,8 @@ TEST(Tiles, DelftBuildingsAreGroundedInEveryTile) {
   build(file, dir / "out");
   const Grounding g = groundingOf(dir / "out/tiles");
   std::cout << "delft: " << g.buildings << " building copies in " << g.tiles << " tiles of " << g.levels.size() << " levels, "
-            << g.baseVertices << " base vertices, " << g.offTerrain << " off their tile's terrain, worst base " << g.worst
-            << " m above\n";
+            << g.baseVertices << " base vertices, " << g.onNeighbour << " over a neighbour's terrain, " << g.offTerrain
+            << " over no terrain, worst base " << g.worst << " m above\n";
   EXPECT_GT(g.buildings, 100u);
   EXPECT_GE(g.levels.size(), 2u);
   EXPECT_EQ(g.above, 0u) << "a building base floats above the terrain of a tile that draws it (by " << g.worst << " m)";
