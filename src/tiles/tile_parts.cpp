@@ -205,7 +205,6 @@ TerrainPiece meshWindow(const ElevationRaster& r, const Window& w, const GridGeo
     auto it = map.find(v);
     if (it != map.end()) return it->second;
     const auto id = static_cast<std::uint32_t>(s.vertexCount());
-    out.skirtFrom.push_back(v);
     s.positions.push_back(m.positions[3 * v]);
     s.positions.push_back(m.positions[3 * v + 1]);
     s.positions.push_back(low ? static_cast<float>(double(m.positions[3 * v + 2]) - skirtDepth) : m.positions[3 * v + 2]);

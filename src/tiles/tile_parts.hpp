@@ -61,7 +61,6 @@ bool anyValid(const std::vector<float>& z);
 // and its skirt (boundary edges on the window's sides, hung `depth` metres down).
 struct TerrainPiece {
   Mesh terrain, skirt;
-  std::vector<std::uint32_t> skirtFrom;  // per skirt vertex: the terrain vertex it hangs from
   double measured = 0;  // metres
 };
 

@@ -15,9 +15,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <unordered_map>
 
 #include "core/diagnostics.hpp"
 #include "core/hash.hpp"
@@ -360,7 +362,6 @@ class Tiler {
     const double bound = levelBound(l);
     const double skirt = options_.skirtDepth > 0 ? options_.skirtDepth : std::max(2.0 * bound, s * q_.cellMetres);
     TerrainPiece piece = meshWindow(r, w, q_.full, frame_, bound, skirt, keptSides(l, id));
-    const std::vector<std::uint32_t> skirtFrom = std::move(piece.skirtFrom);
     if (piece.terrain.indices.empty()) return {};
     rec.measured = piece.measured;
     rec.error = std::max({rec.measured + rec.latticeTruth, childError, rec.error});
@@ -378,11 +379,12 @@ class Tiler {
       }
     }
     std::vector<Mesh> meshes = std::move(tile.meshes);
+    const std::vector<std::uint32_t> from = hungFrom(meshes);
     toEnu(meshes, frame_, enu);
     const Mesh& ground = meshes.front();
     for (Mesh& m : meshes) {
       if (m.role == MeshRole::Terrain) computeNormals(m);
-      if (m.name == "skirt" && skirtFrom.size() == m.vertexCount()) shadeAsBorder(m, ground, skirtFrom);
+      if (m.name == "skirt" && from.size() == m.vertexCount()) shadeAsBorder(m, ground, from);
       rec.box.add(m);
       rec.triangles += m.triangleCount();
       rec.vertices += m.vertexCount();
@@ -407,15 +409,48 @@ class Tiler {
 
   // The skirt takes the normals, texture coordinates and texture of the border vertices it hangs
   // from: no lit or white seam where tiles meet.
+  // `from[v]`: the vertex of `ground` skirt vertex v hangs from (kNoVertex: none, e.g. off the
+  // image; it takes the values of the skirt vertex before it, made along the same border).
   static void shadeAsBorder(Mesh& skirt, const Mesh& ground, const std::vector<std::uint32_t>& from) {
     const bool normals = ground.normals.size() == ground.positions.size(), uvs = ground.uvs.size() == 2 * ground.vertexCount();
     if (normals) skirt.normals.resize(skirt.positions.size());
     if (uvs) skirt.uvs.resize(2 * skirt.vertexCount());
+    std::uint32_t last = kNoVertex;
     for (std::size_t v = 0; v < from.size(); ++v) {
-      for (std::size_t c = 0; normals && c < 3; ++c) skirt.normals[3 * v + c] = ground.normals[3 * std::size_t(from[v]) + c];
-      for (std::size_t c = 0; uvs && c < 2; ++c) skirt.uvs[2 * v + c] = ground.uvs[2 * std::size_t(from[v]) + c];
+      const std::uint32_t g = from[v] != kNoVertex ? from[v] : last;
+      last = g;
+      if (g == kNoVertex) continue;
+      for (std::size_t c = 0; normals && c < 3; ++c) skirt.normals[3 * v + c] = ground.normals[3 * std::size_t(g) + c];
+      for (std::size_t c = 0; uvs && c < 2; ++c) skirt.uvs[2 * v + c] = ground.uvs[2 * std::size_t(g) + c];
     }
     if (uvs) skirt.texture = ground.texture;
+  }
+
+  static constexpr std::uint32_t kNoVertex = 0xffffffffu;
+
+  // Per vertex of the "skirt" mesh of `meshes` (in the frame, before ENU: a skirt vertex has the
+  // horizontal position of the border vertex it hangs from, bit for bit), that vertex in the
+  // first mesh, the terrain as draped (draping renumbers the terrain's vertices). Empty without
+  // a skirt.
+  static std::vector<std::uint32_t> hungFrom(const std::vector<Mesh>& meshes) {
+    const auto skirt = std::find_if(meshes.begin(), meshes.end(), [](const Mesh& m) { return m.name == "skirt"; });
+    if (meshes.empty() || skirt == meshes.end()) return {};
+    const auto key = [](const float* p) {
+      std::uint32_t x = 0, y = 0;
+      std::memcpy(&x, p, 4);
+      std::memcpy(&y, p + 1, 4);
+      return (std::uint64_t(x) << 32) | y;
+    };
+    const Mesh& ground = meshes.front();
+    std::unordered_map<std::uint64_t, std::uint32_t> at;
+    at.reserve(ground.vertexCount());
+    for (std::size_t v = 0; v < ground.vertexCount(); ++v) at.emplace(key(&ground.positions[3 * v]), std::uint32_t(v));
+    std::vector<std::uint32_t> from(skirt->vertexCount(), kNoVertex);
+    for (std::size_t v = 0; v < from.size(); ++v) {
+      auto it = at.find(key(&skirt->positions[3 * v]));
+      if (it != at.end()) from[v] = it->second;
+    }
+    return from;
   }
 
   // The overlay meshes a tile draws, in ENU: the buildings and roads of its level and coarser

@@ -196,7 +196,8 @@ TEST(View, ChromiumShowsSkirtsLikeTheGroundBesideThem) {
             << " (textured skirts), " << whiteContrast << " (were they white)\n";
   ASSERT_GT(shown, 20u) << "no skirt shows in this view: the measure has nothing to measure";
   EXPECT_GT(whiteContrast, 3.0 * normal) << "the measure does not tell white skirts from textured ones";
-  // measured (the same in every run once the view is still): 44 textured (thin skirt pixels are
-  // blends with the ground, and some show darker than it at the town's edge), 393 were they white
-  EXPECT_LT(normal, 80.0) << "skirts stand out from the ground beside them";
+  // measured (the same in every run once the view is still): 14 textured (thin skirt pixels are
+  // blends with the ground), 393 were they white, and 44 when the skirts took the texture
+  // coordinates of other vertices of their tile (the dark dashes along tile borders of issue 10)
+  EXPECT_LT(normal, 25.0) << "skirts stand out from the ground beside them";
 }

@@ -239,7 +239,7 @@ TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
   std::ifstream in(tileset);
   const Json ts = Json::parse(in);
   EXPECT_EQ(ts["extras"]["levels"], 4);
-  std::size_t textured = 0, withFeatures = 0, skirtsTextured = 0, skirts = 0;
+  std::size_t textured = 0, withFeatures = 0, skirtsTextured = 0, skirts = 0, skirtTops = 0, skirtTopsOff = 0;
   std::map<int, std::size_t> buildingTilesPerLevel;
   for (const auto& f : files) {
     const auto g = readGltf(f);
@@ -272,6 +272,25 @@ TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
       const Json& sp = (*meshes["skirt"])["primitives"][0];
       const Json& tp = (*meshes["terrain"])["primitives"][0];
       if (sp["attributes"].contains("TEXCOORD_0") && sp.value("material", -1) == tp.value("material", -2)) ++skirtsTextured;
+      // each skirt vertex at the top of the wall has the texture coordinates of the terrain vertex
+      // it hangs from (the same position), so the wall shows the ground's colour there
+      if (sp["attributes"].contains("TEXCOORD_0") && tp["attributes"].contains("TEXCOORD_0")) {
+        int si = -1, ti = -1;
+        for (std::size_t m = 0; m < g.json["meshes"].size(); ++m) {
+          if (g.json["meshes"][m]["name"] == "skirt") si = int(m);
+          if (g.json["meshes"][m]["name"] == "terrain") ti = int(m);
+        }
+        const auto tpos = g.positions(ti, 0), spos = g.positions(si, 0);
+        const auto tuv = g.accessor(tp["attributes"]["TEXCOORD_0"].get<int>()), suv = g.accessor(sp["attributes"]["TEXCOORD_0"].get<int>());
+        std::map<std::array<double, 3>, std::array<double, 2>> uvAt;
+        for (std::size_t v = 0; v < tpos.size() / 3; ++v) uvAt[{tpos[3 * v], tpos[3 * v + 1], tpos[3 * v + 2]}] = {tuv[2 * v], tuv[2 * v + 1]};
+        for (std::size_t v = 0; v < spos.size() / 3; ++v) {
+          auto it = uvAt.find({spos[3 * v], spos[3 * v + 1], spos[3 * v + 2]});
+          if (it == uvAt.end()) continue;
+          ++skirtTops;
+          if (std::fabs(it->second[0] - suv[2 * v]) + std::fabs(it->second[1] - suv[2 * v + 1]) > 1e-6) ++skirtTopsOff;
+        }
+      }
     }
   }
   std::size_t buildingTiles = 0;
@@ -282,6 +301,8 @@ TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
   EXPECT_EQ(textured, files.size()) << "every tile carries its crop of the orthophoto";
   EXPECT_GT(skirts, 0u);
   EXPECT_EQ(skirtsTextured, skirts) << "skirts are textured with their terrain's material (no white seams)";
+  EXPECT_GT(skirtTops, 100u);
+  EXPECT_EQ(skirtTopsOff, 0u) << "skirt vertices take their border vertex's texture coordinates (no dashes of other colours)";
   validateAll(files);
   // "unlit": false: the terrain tiles are lit (PBR) as before, no trace of the extension.
   const auto lit = glbFiles(region.dir / "out/lit");
