@@ -503,6 +503,54 @@ double TerrainHeights::at(double x, double y) const {
   return nan;
 }
 
+double TerrainHeights::maxAbove(const float* a, const float* b, const float* c) const {
+  double worst = -std::numeric_limits<double>::infinity();
+  if (buckets_.empty()) return worst;
+  const double det = (double(b[1]) - c[1]) * (double(a[0]) - c[0]) + (double(c[0]) - b[0]) * (double(a[1]) - c[1]);
+  if (std::fabs(det) < 1e-12) return worst;  // vertical: no plane over the ground
+  // the road plane at (x, y), and whether (x, y) lies in the triangle
+  const auto plane = [&](double x, double y, bool& inside) {
+    const double wa = ((double(b[1]) - c[1]) * (x - c[0]) + (double(c[0]) - b[0]) * (y - c[1])) / det;
+    const double wb = ((double(c[1]) - a[1]) * (x - c[0]) + (double(a[0]) - c[0]) * (y - c[1])) / det;
+    const double wc = 1 - wa - wb;
+    inside = wa >= -1e-9 && wb >= -1e-9 && wc >= -1e-9;
+    return wa * a[2] + wb * b[2] + wc * c[2];
+  };
+  const double x0 = std::min({a[0], b[0], c[0]}), x1 = std::max({a[0], b[0], c[0]});
+  const double y0 = std::min({a[1], b[1], c[1]}), y1 = std::max({a[1], b[1], c[1]});
+  const int i0 = std::max(0, static_cast<int>(std::floor((x0 - x0_) / cell_))), i1 = std::min(nx_ - 1, static_cast<int>(std::floor((x1 - x0_) / cell_)));
+  const int j0 = std::max(0, static_cast<int>(std::floor((y0 - y0_) / cell_))), j1 = std::min(ny_ - 1, static_cast<int>(std::floor((y1 - y0_) / cell_)));
+  const float* road[3] = {a, b, c};
+  std::vector<std::uint32_t> seen;
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i)
+      for (const std::uint32_t t : buckets_[std::size_t(j) * std::size_t(nx_) + std::size_t(i)]) {
+        if (std::find(seen.begin(), seen.end(), t) != seen.end()) continue;
+        seen.push_back(t);
+        const float* p[3];
+        for (int k = 0; k < 3; ++k) p[k] = &m_.positions[3 * std::size_t(m_.indices[3 * std::size_t(t) + std::size_t(k)])];
+        for (int k = 0; k < 3; ++k) {
+          bool inside = false;
+          const double z = plane(p[k][0], p[k][1], inside);
+          if (inside) worst = std::max(worst, double(p[k][2]) - z);
+        }
+        // terrain edge p[k] p[k+1] against road edge road[e] road[e+1]
+        for (int k = 0; k < 3; ++k)
+          for (int e = 0; e < 3; ++e) {
+            const float *s0 = p[k], *s1 = p[(k + 1) % 3], *r0 = road[e], *r1 = road[(e + 1) % 3];
+            const double dx = double(s1[0]) - s0[0], dy = double(s1[1]) - s0[1], ex = double(r1[0]) - r0[0], ey = double(r1[1]) - r0[1];
+            const double den = dx * ey - dy * ex;
+            if (std::fabs(den) < 1e-12) continue;
+            const double qx = double(r0[0]) - s0[0], qy = double(r0[1]) - s0[1];
+            const double u = (qx * ey - qy * ex) / den, v = (qx * dy - qy * dx) / den;
+            if (u < 0 || u > 1 || v < 0 || v > 1) continue;
+            const double terrainZ = s0[2] + u * (double(s1[2]) - s0[2]), roadZ = r0[2] + v * (double(r1[2]) - r0[2]);
+            worst = std::max(worst, terrainZ - roadZ);
+          }
+      }
+  return worst;
+}
+
 std::size_t groundFeatures(std::vector<Mesh>& meshes, const GroundAt& ground, double foundation) {
   std::size_t lowered = 0;
   for (Mesh& m : meshes) {
@@ -526,7 +574,7 @@ std::size_t groundFeatures(std::vector<Mesh>& meshes, const GroundAt& ground, do
   return lowered;
 }
 
-std::size_t liftRoads(std::vector<Mesh>& meshes, const GroundAt& ground, double clearance) {
+std::size_t liftRoads(std::vector<Mesh>& meshes, const GroundAt& ground, double clearance, const TerrainHeights* own) {
   std::size_t lifted = 0;
   for (Mesh& m : meshes) {
     if (!isLevelledRoadMesh(m)) continue;
@@ -537,6 +585,22 @@ std::size_t liftRoads(std::vector<Mesh>& meshes, const GroundAt& ground, double 
         ++lifted;
       }
     }
+    if (!own) continue;
+    // a triangle raised as a whole (its three vertices) by what the terrain lacks under it;
+    // raising a vertex only raises the triangles around it, so one pass keeps every triangle clear
+    std::vector<double> raise(m.vertexCount(), 0.0);
+    for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
+      const float* p[3];
+      for (std::size_t k = 0; k < 3; ++k) p[k] = &m.positions[3 * std::size_t(m.indices[t + k])];
+      const double need = own->maxAbove(p[0], p[1], p[2]) + clearance;
+      if (need <= 0) continue;
+      for (std::size_t k = 0; k < 3; ++k) raise[m.indices[t + k]] = std::max(raise[m.indices[t + k]], need);
+    }
+    for (std::size_t v = 0; v < m.vertexCount(); ++v)
+      if (raise[v] > 0) {
+        m.positions[3 * v + 2] = static_cast<float>(double(m.positions[3 * v + 2]) + raise[v]);
+        ++lifted;
+      }
   }
   return lifted;
 }

@@ -123,7 +123,10 @@ using GroundAt = std::function<double(double x, double y, double z)>;
 // Raises the vertices of the levelled road meshes (isLevelledRoadMesh) of `meshes` that lie below
 // `ground` + `clearance` to that height: at coarse levels the terrain, meshed within a larger
 // bound, may rise above a road drawn over it. Returns the number of vertices raised.
-std::size_t liftRoads(std::vector<Mesh>& meshes, const GroundAt& ground, double clearance);
+// `own`, when given (the tile's own terrain), also lifts each road triangle as a whole so that the
+// terrain nowhere rises through it between its vertices (TerrainHeights::maxAbove): a long road
+// triangle over a coarse terrain that bulges under it.
+std::size_t liftRoads(std::vector<Mesh>& meshes, const GroundAt& ground, double clearance, const class TerrainHeights* own = nullptr);
 
 // Heights of a terrain mesh (x, y in its own frame) at any point inside it, by its triangles.
 class TerrainHeights {
@@ -131,6 +134,11 @@ class TerrainHeights {
   explicit TerrainHeights(const Mesh& terrain);
   // The height of the terrain's surface at (x, y), NaN outside every triangle.
   [[nodiscard]] double at(double x, double y) const;
+  // How far the terrain rises above the plane of triangle (a, b, c) (x, y, z each) within the
+  // triangle's horizontal footprint, metres: the largest of terrain - plane over the terrain's
+  // vertices inside it and the points where its edges cross the terrain's edges (the terrain is
+  // planar between them, so this is exact). -infinity where no terrain lies under it.
+  [[nodiscard]] double maxAbove(const float* a, const float* b, const float* c) const;
 
  private:
   const Mesh& m_;

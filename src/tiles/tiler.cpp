@@ -239,7 +239,7 @@ class Tiler {
       groundFeatures(features, ground, kFoundation);
       // the leaves' ground is lowered under the roads (the terrain recipe's keepBelow); above them
       // the coarser terrain may rise over a road: the road is laid on it
-      if (l < q_.D) liftRoads(features, ground, kRoadClearance);
+      if (l < q_.D) liftRoads(features, ground, kRoadClearance, &own);
     }
     for (Mesh& m : features) {
       rec.box.add(m);

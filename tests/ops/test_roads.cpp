@@ -478,8 +478,8 @@ TEST(RoadsE2E, RoadsAreDrawnAtCoarseLevelsOnTheirTilesTerrain) {
   Diagnostics diags;
   app.build(writeJson(out, d), out, {}, diags);
   std::map<int, std::size_t> roadTriangles;  // depth -> road triangles drawn there
-  std::size_t coarseTiles = 0, checked = 0;
-  double worst = -1e300;
+  std::size_t coarseTiles = 0, checked = 0, checkedBetween = 0;
+  double worst = -1e300, worstBetween = -1e300;
   int deepest = 0;
   for (const auto& tile : test::readTileContents(out / "tiles" / "tileset.json")) {
     deepest = std::max(deepest, tile.depth);
@@ -496,21 +496,38 @@ TEST(RoadsE2E, RoadsAreDrawnAtCoarseLevelsOnTheirTilesTerrain) {
     roadTriangles[tile.depth] += road.idx.size() / 3;
     if (tile.leaf) continue;
     ++coarseTiles;
-    const Surface ground(terrain);
+    const Surface ground(terrain), surface(road);
     for (const auto& p : road.v) {  // every road vertex on or above its coarse tile's terrain
       const double g = ground.at(p.e, p.n);
       if (std::isnan(g)) continue;
       worst = std::max(worst, g - p.u);
       ++checked;
     }
+    // between the road's vertices: the terrain's own vertices under the road (where a coarse
+    // terrain may bulge through a long road triangle) and points along every road edge
+    AboveRoad between{ground, surface};
+    for (const auto& p : terrain.v) between.sample(p.e, p.n);
+    for (std::size_t t = 0; t + 2 < road.idx.size(); t += 3)
+      for (int k = 0; k < 3; ++k) {
+        const V3 &a = road.v[road.idx[t + std::size_t(k)]], &b = road.v[road.idx[t + std::size_t((k + 1) % 3)]];
+        if (steep(a, b, road.v[road.idx[t + std::size_t((k + 2) % 3)]])) break;
+        for (int i = 1; i < 8; ++i) between.sample(a.e + (b.e - a.e) * i / 8.0, a.n + (b.n - a.n) * i / 8.0);
+      }
+    worstBetween = std::max(worstBetween, between.worst);
+    checkedBetween += between.checked;
   }
   std::printf("measured (tiles, levels): road triangles per depth:");
   for (const auto& [depth, n] : roadTriangles) std::printf(" %d: %zu", depth, n);
-  std::printf("; %zu coarse tiles with roads, terrain above a road vertex by at most %.4f m over %zu vertices\n", coarseTiles, worst, checked);
+  std::printf("; %zu coarse tiles with roads, terrain above a road vertex by at most %.4f m over %zu vertices, between them by %.4f m "
+              "over %zu points\n",
+              coarseTiles, worst, checked, worstBetween, checkedBetween);
   EXPECT_GE(roadTriangles.size(), 2u) << "roads only at one level";
   EXPECT_GT(coarseTiles, 0u);
   EXPECT_GT(checked, 100u);
   EXPECT_LE(worst, -0.04) << "a coarse tile's terrain rises over a road it draws";
+  EXPECT_GT(checkedBetween, 5 * checked);
+  // measured before the triangles were lifted whole: 0.66 m through long road triangles
+  EXPECT_LE(worstBetween, -0.04) << "a coarse tile's terrain rises through a road between its vertices";
   // the tiles above the roads' first level say they omit them
   const json ts = json::parse(std::ifstream(out / "tiles" / "tileset.json"));
   EXPECT_GE(ts["root"]["geometricError"].get<double>(), 8 * 3.0) << "the root omits roads at least 3 m wide";
