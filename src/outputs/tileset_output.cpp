@@ -29,6 +29,11 @@ OutputSignature tilesetSignature() {
       option("max_error", OptionType::Number, "largest vertical error of a leaf mesh vs the elevation raster (0 = full grid at the leaves); level k above the leaves meshes its 2^k-coarser lattice to 2^k times this").def(0.5).range(0.0, std::nullopt).unit("m"),
       option("skirt_depth", OptionType::Number, "depth of the walls hanging from tile borders that hide cracks between levels (0 = automatic: 2 x the level's error bound, at least one cell)").def(0.0).range(0.0, std::nullopt).unit("m"),
       option("resume", OptionType::Bool, "reuse the complete tiles of an interrupted build with the same settings").def(true),
+      enumOption("tiling", {"auto", "explicit", "implicit"},
+                 "how tileset.json lists the tiles: explicit = every tile in it (about 0.5 KB each); implicit = 3D Tiles 1.1 implicit "
+                 "tiling (a quadtree root, availability and each tile's exact box and error in subtree files); auto = implicit from 200 "
+                 "tiles with content")
+          .def("auto"),
   };
   for (auto& o : textureOptionSpecs()) {
     if (o.name == "texture_max_size") o.def(1024);
@@ -57,6 +62,8 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
   o.maxError = in.leafBound;
   o.skirtDepth = c.constraints.number("skirt_depth");
   o.resume = c.constraints.boolean("resume");
+  const std::string tiling = c.constraints.string("tiling");
+  o.tiling = tiling == "explicit" ? TilingMode::Explicit : tiling == "implicit" ? TilingMode::Implicit : TilingMode::Auto;
   if (o.tileSize > 0 && o.levels > 0) c.fail("/constraints", {}, kBothSizes, "drop one of them");  // check reports it too
   const TilesetReport r = writeTileset(*in.dem, o, c.file.parent_path());
   if (!r.warning.empty())
@@ -83,7 +90,9 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
   std::ostringstream note;
   note.setf(std::ios::fixed);
   note.precision(2);
-  note << r.tiles << " tiles in " << r.levels << " levels (leaf " << r.leafSizeMetres << " m, " << r.tileCells << " cells), "
+  note << r.tiles << " tiles in " << r.levels << " levels";
+  if (r.implicit) note << " (implicit tiling, " << r.subtrees << " subtree files)";
+  note << " (leaf " << r.leafSizeMetres << " m, " << r.tileCells << " cells), "
        << r.leafTriangles << " leaf triangles, " << r.buildingTriangles << " building and road triangles, root geometric error "
        << r.rootError << " m";
   if (r.reused > 0) note << ", " << r.reused << " tiles reused from an interrupted build";

@@ -126,7 +126,7 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                        {"drape", {options.drape.maxSize, options.drape.format, options.drape.quality}},
                        {"texture", {options.gltf.textureFormat, options.gltf.jpegQuality, options.gltf.maxTextureSize}},
                        {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
-                       {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 6}};
+                       {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 7}};
   return hashBytes(settingsJson.dump());
 }
 
@@ -156,7 +156,11 @@ std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler
   return out;
 }
 
-std::string stemOf(int l, int x, int y) { return "t/" + std::to_string(l) + "/" + std::to_string(x) + "/" + std::to_string(y); }
+// A tile's name, t/<level>/<x>/<y>, in 3D Tiles implicit tiling coordinates (TileTree): x from
+// the west, y from the south, while the tiler counts rows from the north.
+std::string stemOf(int l, int x, int row) {
+  return "t/" + std::to_string(l) + "/" + std::to_string(x) + "/" + std::to_string(implicitY(l, row));
+}
 
 // Builds the tiles of every level, leaves first, and keeps their records.
 class Tiler {
@@ -252,7 +256,7 @@ class Tiler {
       out.meshes = std::move(meshes);
       GltfOptions go = options_.gltf;
       go.extras["frame"] = "ENU of the tileset root (tileset.json root.transform); glTF y-up";
-      go.extras["tile"] = {{"level", l}, {"x", id.x}, {"y", id.y}};
+      go.extras["tile"] = {{"level", l}, {"x", id.x}, {"y", implicitY(l, id.y)}};  // as in its name
       go.publish = Publish::InPlace;  // tiles resume piece by piece: replaced as they are made
       writeGltf(out, folder_ / (stem + ".glb"), go);
       rec.uris.push_back(stem + ".glb");
@@ -508,6 +512,14 @@ TilesetReport writeTileset(const HeightSampler& dem, const TilesetOptions& optio
   layout.tileCells = q.N;
   layout.leafSizeMetres = q.N * q.cellMetres;
   layout.leafBound = options.maxError;
+  layout.tiling = options.tiling;
+  std::shared_ptr<Transformer> toFrame;
+  if (dem.crs().isGeographic()) toFrame = std::make_shared<Transformer>(dem.crs(), frame.crs);
+  layout.samplePosition = [&q, toFrame](double col, double row) {
+    std::array<double, 2> p = {q.full.x0 + col * q.full.dx, q.full.y0 + row * q.full.dy};
+    if (toFrame) toFrame->transform(&p[0], &p[1], nullptr, 1);
+    return p;
+  };
   writeTilesetJson(tiler.records(), layout, frame, enuRoot, folder, report);
   // the lattices were only needed to build the parents
   std::error_code ec;

@@ -55,7 +55,17 @@ struct TilingCommon {
   std::string identity;
 };
 
+// How the tiles are listed in tileset.json.
+enum class TilingMode {
+  Explicit,  // every tile in tileset.json (about 0.5 KB per tile)
+  Implicit,  // 3D Tiles 1.1 implicit tiling: a quadtree root, availability and each tile's exact
+             // box and error in subtree files (docs/tiles.md)
+  Auto,      // implicit from kImplicitFromTiles tiles with content, explicit below
+};
+constexpr std::size_t kImplicitFromTiles = 200;  // about 100 KB of explicit tileset.json
+
 struct TilesetOptions : TilingCommon {
+  TilingMode tiling = TilingMode::Auto;
   int tileCells = 0;      // leaf tile side in cells (= samples at every level); 0 = from tileSize/levels, else 256
   double tileSize = 0;    // leaf tile side in metres (rounded to whole cells); 0 = not given
   int levels = 0;         // number of levels (root = level 0); 0 = as many as needed for tileCells
@@ -80,6 +90,8 @@ struct TilesetReport {
   std::filesystem::path tileset;
   std::string warning;         // non-empty: the placement is approximate (e.g. no geoid grid)
   OperationInfo georef;        // the one PROJ operation placing the tileset (origin, transform, vertices)
+  bool implicit = false;       // tileset.json uses implicit tiling (subtree files beside it)
+  std::size_t subtrees = 0;    // subtree files written (implicit)
 };
 
 // Writes `folder`/tileset.json and `folder`/t/<level>/<x>/<y>.glb (terrain, skirt, buildings,

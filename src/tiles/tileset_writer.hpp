@@ -2,8 +2,11 @@
 // The tileset writer: tileset.json from the records of a finished quadtree of tiles (the tiler,
 // tiler.cpp, builds them). Internal to src/tiles; OGC 3D Tiles 1.1: asset.version "1.1",
 // geometricError, root.transform, boundingVolume.box, refine, content (one per tile), children.
+#include <array>
 #include <filesystem>
+#include <functional>
 #include <map>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -14,8 +17,21 @@
 
 namespace tg::tiling {
 
-// The records of one level, by tile (x, y).
+// The records of one level, by tile (x, row): rows counted from the north, as the tiler does.
 using LevelRecords = std::map<std::pair<int, int>, TileRecord>;
+
+// The y of a level-`level` tile in 3D Tiles implicit tiling order (from the south: along the +y
+// half-axis of the implicit root box, which points north) from its row (from the north).
+constexpr int implicitY(int level, int row) { return (1 << level) - 1 - row; }
+
+// A tile of the finished tree: one that has content or a descendant with content.
+struct TreeTile {
+  Box box;            // its content and its descendants', ENU
+  double error = 0;   // geometricError, metres: its own, and at least its children's
+  std::string uri;    // its content ("" none)
+};
+// Per level (root 0), the tiles by (x, y) in implicit tiling coordinates (implicitY).
+using TileTree = std::vector<std::map<std::pair<int, int>, TreeTile>>;
 
 // What the tileset describes beyond its tiles.
 struct TilesetLayout {
@@ -23,10 +39,15 @@ struct TilesetLayout {
   int tileCells = 0;        // N
   double leafSizeMetres = 0;
   double leafBound = 0;     // the leaves' error bound asked for, metres
+  TilingMode tiling = TilingMode::Auto;
+  // The position in the frame's CRS of a (fractional) sample position of the whole grid: col,
+  // row (0.5, 0.5 = the centre of cell 0) -- for the implicit root box, which follows the grid.
+  std::function<std::array<double, 2>(double col, double row)> samplePosition;
 };
 
 // Writes `folder`/tileset.json (atomically) from `records` (level 0 = root): boxes bottom-up (a
-// tile's box holds its content and its children's), geometric errors, contents; the root
+// tile's box holds its content and its children's), geometric errors, contents, listed per
+// layout.tiling (implicit: implicit_writer.hpp, with `folder`/subtrees/...); the root
 // transform is `enuRoot`'s. Adds the tiles' counts to `report` and sets its tileset path, root
 // error and the vertical-datum warning. Throws tg::Error when no tile has content.
 void writeTilesetJson(const std::vector<LevelRecords>& records, const TilesetLayout& layout, const LocalFrame& frame,

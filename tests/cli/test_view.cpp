@@ -214,29 +214,36 @@ TEST(View, ChromiumLoadsAMinimal3DTilesTileset) {
 
 // The 3DTILES output itself (src/tiles): a 4-level quadtree of terrain tiles plus building
 // contents, as CesiumJS loads it: every requested tile loads, no page error, not blank.
+// Both ways of listing the tiles (issue 12, item 2: implicit tiling, subtree files read by
+// CesiumJS as it refines).
 TEST(View, ChromiumLoadsTheTilesetTheBuildWrites) {
   TG_REQUIRE_CESIUM();
   const fs::path dir = tg::test::scratchDir("view_3dtiles");
   buildSmallTheater(dir);
   Json j = Json::parse(std::ifstream(dir / "theater.json"));
-  j["Outputs"] = Json::array({{{"format", "3DTILES"}, {"data", {"Town"}}, {"file", "tiles/tileset.json"}, {"constraints", {{"tile_size", 64}}}}});
+  j["Outputs"] = Json::array({{{"format", "3DTILES"}, {"data", {"Town"}}, {"file", "tiles/tileset.json"}, {"constraints", {{"tile_size", 64}, {"tiling", "explicit"}}}},
+                              {{"format", "3DTILES"}, {"data", {"Town"}}, {"file", "implicit/tileset.json"}, {"constraints", {{"tile_size", 64}, {"tiling", "implicit"}}}}});
   std::ofstream(dir / "tiles.json") << j.dump(2);
   App app;
   Diagnostics d;
   app.build(dir / "tiles.json", dir / "out", {}, d);
-  ASSERT_TRUE(fs::exists(dir / "out" / "tiles" / "tileset.json"));
-  tg::test::CesiumCheckOptions o;
-  o.screenshot = dir / "3dtiles.png";
-  o.backdrop = false;
-  const auto r = tg::test::cesiumCheck(dir / "out" / "tiles", o);
-  ASSERT_TRUE(r.ran) << r.output;
-  EXPECT_EQ(r.report["tilesets"], 1) << describe(r);
-  EXPECT_GE(r.report["tilesLoaded"].get<int>(), 1) << describe(r);
-  EXPECT_TRUE(r.report["failures"].empty()) << describe(r);
-  EXPECT_TRUE(r.report["pageErrors"].empty()) << describe(r);
-  EXPECT_GT(r.report["nonBackgroundFraction"].get<double>(), 0.02) << "blank screenshot: " << describe(r);
-  EXPECT_TRUE(r.report["ok"]) << describe(r);
-  EXPECT_EQ(r.exitCode, 0);  EXPECT_EQ(r.report["baseLayer"]["layers"], 0) << "?backdrop=off adds no imagery: " << describe(r);
+  for (const std::string name : {"tiles", "implicit"}) {
+    SCOPED_TRACE(name);
+    ASSERT_TRUE(fs::exists(dir / "out" / name / "tileset.json"));
+    tg::test::CesiumCheckOptions o;
+    o.screenshot = dir / (name + ".png");
+    o.backdrop = false;
+    const auto r = tg::test::cesiumCheck(dir / "out" / name, o);
+    ASSERT_TRUE(r.ran) << r.output;
+    EXPECT_EQ(r.report["tilesets"], 1) << describe(r);
+    EXPECT_GE(r.report["tilesLoaded"].get<int>(), name == "implicit" ? 2 : 1) << "refined past the root: " << describe(r);
+    EXPECT_TRUE(r.report["failures"].empty()) << describe(r);
+    EXPECT_TRUE(r.report["pageErrors"].empty()) << describe(r);
+    EXPECT_GT(r.report["nonBackgroundFraction"].get<double>(), 0.02) << "blank screenshot: " << describe(r);
+    EXPECT_TRUE(r.report["ok"]) << describe(r);
+    EXPECT_EQ(r.exitCode, 0);
+    EXPECT_EQ(r.report["baseLayer"]["layers"], 0) << "?backdrop=off adds no imagery: " << describe(r);
+  }
 }
 
 TEST(View, ChromiumReportsATileThatFailsToLoad) {

@@ -20,6 +20,7 @@
 #include "cli/app.hpp"
 #include "geo/crs.hpp"
 #include "geo/ecef.hpp"
+#include "support/implicit.hpp"
 #include "support/support.hpp"
 #include "synth/region.hpp"
 #include "tiles/tiles.hpp"
@@ -128,16 +129,18 @@ std::vector<std::array<double, 3>> allPositions(const tg::test::Gltf& g) {
 
 // tileset.json against the official 3D Tiles 1.1 JSON Schemas (../shared/schemas/3d-tiles-1.1,
 // tools/validate-tileset.py with python3-jsonschema); a note when the schemas are absent.
-void expectSchemaValid(const fs::path& tilesetFile) {
+// `subtree`: a subtree JSON file (its schema: Subtree/subtree.schema.json).
+void expectSchemaValid(const fs::path& tilesetFile, bool subtree = false) {
   const auto schemas = tg::test::sharedData("../schemas/3d-tiles-1.1");
   if (!schemas || !fs::exists(*schemas / "tileset.schema.json")) {
     std::cout << "note: 3D Tiles 1.1 schemas not found beside the shared data: tileset.json not schema-checked\n";
     return;
   }
   std::string out;
-  const int rc = tg::test::run({"python3", (tg::test::sourceDir() / "tools/validate-tileset.py").string(), schemas->string(),
-                                tilesetFile.string()},
-                               &out);
+  std::vector<std::string> argv{"python3", (tg::test::sourceDir() / "tools/validate-tileset.py").string(), schemas->string()};
+  if (subtree) argv.push_back("--subtree");
+  argv.push_back(tilesetFile.string());
+  const int rc = tg::test::run(argv, &out);
   ASSERT_TRUE(rc == 0 || rc == 1) << "schema check could not run: " << out.substr(0, 2000);
   const Json report = Json::parse(out);
   ASSERT_EQ(report.size(), 1u);
@@ -148,8 +151,8 @@ void expectSchemaValid(const fs::path& tilesetFile) {
 std::size_t checkTileset(const fs::path& tilesetFile) {
   expectSchemaValid(tilesetFile);
   std::ifstream in(tilesetFile);
-  const Json ts = Json::parse(in);
   const fs::path dir = tilesetFile.parent_path();
+  const Json ts = tg::test::explicitTileset(Json::parse(in), dir);  // an implicit tileset: the tiles it stands for
   EXPECT_EQ(ts.at("asset").at("version"), "1.1");
   EXPECT_TRUE(ts.at("geometricError").is_number());
   const Json& root = ts.at("root");
@@ -312,6 +315,80 @@ TEST(Tiles, TilesetIsValid3DTiles11WithBuildingsAndTextures) {
     EXPECT_EQ(g.json.dump().find("KHR_materials_unlit"), std::string::npos) << f;
     EXPECT_TRUE(g.json.contains("textures")) << f;
   }
+}
+
+// Issue 12, item 2: the same tiles listed with 3D Tiles 1.1 implicit tiling. The implicit
+// tileset, read back by the test's own reader (support/implicit.cpp), stands for exactly the
+// explicit one's tiles: the same content files, boxes and geometric errors (from the tile
+// metadata semantics); the boxes implicit subdivision gives lie on them, and the errors it gives
+// are never smaller. tileset.json and every subtree pass the official schemas.
+TEST(Tiles, ImplicitTilesetStandsForTheExplicitOne) {
+  const Region region = makeRegion("tiles_implicit");
+  const fs::path desc = writeDescription(
+      region.dir, R"({ "format": "3DTILES", "data": ["TB", "O"], "file": "explicit/tileset.json", "constraints": { "tile_size": 64, "tiling": "explicit" } },
+                     { "format": "3DTILES", "data": ["TB", "O"], "file": "implicit/tileset.json", "constraints": { "tile_size": 64, "tiling": "implicit" } })");
+  build(desc, region.dir / "out");
+  const fs::path ex = region.dir / "out/explicit/tileset.json", im = region.dir / "out/implicit/tileset.json";
+  ASSERT_TRUE(fs::exists(ex) && fs::exists(im));
+  EXPECT_EQ(checkTileset(im), checkTileset(ex));
+  const Json exJson = Json::parse(std::ifstream(ex)), imJson = Json::parse(std::ifstream(im));
+  EXPECT_EQ(imJson["extras"]["tiling"], "implicit");
+  EXPECT_EQ(exJson["extras"]["tiling"], "explicit");
+  const Json expanded = tg::test::explicitTileset(imJson, im.parent_path());
+  // every tile: content, box, error as in the explicit tileset; implicit box and error bounds
+  std::map<std::string, const Json*> byUri;
+  std::vector<TileRef> exTiles, imTiles;
+  collect(exJson["root"], -1, 0, exTiles);
+  collect(expanded["root"], -1, 0, imTiles);
+  EXPECT_EQ(imTiles.size(), exTiles.size());
+  EXPECT_GT(imTiles.size(), 21u);
+  std::size_t matched = 0;
+  double offBox = 0;  // how far a tile's exact box reaches out of its implicit one, metres
+  for (const auto& r : exTiles)
+    if (r.tile->contains("content")) byUri[(*r.tile)["content"]["uri"].get<std::string>()] = r.tile;
+  for (const auto& r : imTiles) {
+    const Json& t = *r.tile;
+    const Json& x = t["extras"];
+    EXPECT_GE(x["implicit_error"].get<double>(), t["geometricError"].get<double>() - 1e-9) << "implicit error below the measured one";
+    if (!t.contains("content")) continue;
+    const std::string uri = t["content"]["uri"];
+    auto it = byUri.find(uri);
+    ASSERT_NE(it, byUri.end()) << uri << " is not a tile of the explicit tileset";
+    EXPECT_EQ(uri, "t/" + std::to_string(x["level"].get<int>()) + "/" + std::to_string(x["x"].get<long long>()) + "/" +
+                       std::to_string(x["y"].get<long long>()) + ".glb");
+    EXPECT_EQ(t["geometricError"], (*it->second)["geometricError"]) << uri;
+    EXPECT_EQ(t["boundingVolume"]["box"], (*it->second)["boundingVolume"]["box"]) << uri;
+    // the exact (axis-aligned) box's corners against the implicit (oriented) box
+    const Json& b = t["boundingVolume"]["box"];
+    const Json& ib = x["implicit_box"];
+    for (int corner = 0; corner < 4; ++corner) {  // horizontal corners
+      const double p[2] = {b[0].get<double>() + ((corner & 1) ? 1 : -1) * b[3].get<double>(),
+                           b[1].get<double>() + ((corner & 2) ? 1 : -1) * b[7].get<double>()};
+      for (int axis = 0; axis < 2; ++axis) {
+        const double ax = ib[std::size_t(3 + 3 * axis)].get<double>(), ay = ib[std::size_t(4 + 3 * axis)].get<double>();
+        const double len = std::hypot(ax, ay);
+        const double along = ((p[0] - ib[0].get<double>()) * ax + (p[1] - ib[1].get<double>()) * ay) / len;
+        offBox = std::max(offBox, std::fabs(along) - len);
+      }
+    }
+    ++matched;
+  }
+  EXPECT_EQ(matched, byUri.size()) << "every explicit content is listed by the implicit tileset";
+  std::cout << "implicit tiling: " << matched << " contents in " << imTiles.size() << " tiles; tileset.json " << fs::file_size(im)
+            << " bytes (explicit " << fs::file_size(ex) << "); exact boxes reach out of the implicit ones by at most " << offBox << " m\n";
+  // the implicit boxes follow the grid: a tile's content (with its skirts and buildings) reaches
+  // beyond its subdivided box by at most the buildings that straddle its border
+  EXPECT_LT(offBox, 40.0);
+  EXPECT_LT(fs::file_size(im), fs::file_size(ex));
+  std::size_t subtrees = 0;
+  for (const auto& e : fs::recursive_directory_iterator(im.parent_path() / "subtrees")) {
+    if (e.path().extension() != ".subtree") continue;
+    ++subtrees;
+    const fs::path json = region.dir / ("subtree_" + std::to_string(subtrees) + ".json");
+    std::ofstream(json) << tg::test::subtreeJson(e.path()).dump();
+    expectSchemaValid(json, true);
+  }
+  EXPECT_GE(subtrees, 1u);
 }
 
 // The terrain mesh of a tile GLB, for heights at any (east, north) of the tile frame.
@@ -489,7 +566,7 @@ TEST(Tiles, RealBuildingsAreGroundedInEveryTile) {
 
 // Tiles read back into map coordinates (EPSG:3946), with their level and position.
 struct MapTile {
-  int level = 0, x = 0, y = 0;
+  int level = 0, x = 0, y = 0;  // y: the row, from the north
   std::vector<std::array<double, 3>> terrain;  // map x, y, height
   std::vector<std::uint32_t> indices;
   std::vector<std::array<double, 3>> skirt;
@@ -510,7 +587,7 @@ std::vector<MapTile> readTiles(const fs::path& tilesetFile, const std::string& c
     MapTile t;
     t.level = g.json["asset"]["extras"]["tile"]["level"];
     t.x = g.json["asset"]["extras"]["tile"]["x"];
-    t.y = g.json["asset"]["extras"]["tile"]["y"];
+    t.y = (1 << t.level) - 1 - g.json["asset"]["extras"]["tile"]["y"].get<int>();  // the row (from the north) of the implicit y
     for (std::size_t mi = 0; mi < g.json["meshes"].size(); ++mi) {
       const bool skirt = g.json["meshes"][mi]["name"] == "skirt";
       const auto p = g.positions(static_cast<int>(mi), 0);
@@ -769,9 +846,9 @@ TEST(Tiles, InterruptedBuildResumesWithCompleteTiles) {
   const std::string before = tg::test::readFile(dir / "tileset.json");
   // "interrupt": the tileset and a few tiles are gone, one tile left half-written
   fs::remove(dir / "tileset.json");
-  fs::remove(dir / "t/3/0/0.json");
-  fs::remove(dir / "t/3/1/0.glb");
-  std::ofstream(dir / "t/2/0/0.json") << "{ \"settings\": ";
+  fs::remove(dir / "t/3/0/7.json");  // the north-west leaf (y from the south: 2^3 - 1)
+  fs::remove(dir / "t/3/1/7.glb");
+  std::ofstream(dir / "t/2/0/3.json") << "{ \"settings\": ";
   std::size_t calls = 0;
   o.progress = [&](const tg::TileProgress&) { ++calls; };
   const auto second = tg::writeTileset(dem, o, dir);

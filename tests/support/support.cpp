@@ -12,6 +12,8 @@
 #include <iterator>
 #include <fstream>
 
+#include "support/implicit.hpp"
+
 namespace tg::test {
 namespace fs = std::filesystem;
 
@@ -229,7 +231,7 @@ std::vector<LeafContent> readTileContents(const fs::path& tileset, bool leavesOn
   std::vector<LeafContent> out;
   std::ifstream in(tileset);
   try {
-    const nlohmann::json ts = nlohmann::json::parse(in);
+    const nlohmann::json ts = explicitTileset(nlohmann::json::parse(in), tileset.parent_path());  // an implicit one expanded
     collectTiles(ts.at("root"), tileset.parent_path(), 0, leavesOnly, out);
   } catch (const std::exception& e) {
     ADD_FAILURE() << "cannot read tileset " << tileset << ": " << e.what();
