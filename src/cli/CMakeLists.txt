@@ -7,7 +7,13 @@ tg_library(tg_app
   PRIVATE_DEPS PkgConfig::HTTPLIB Threads::Threads)
 # `theatergen view` finds CesiumJS in the source tree's tools/ (npm ci) unless told otherwise.
 target_compile_definitions(tg_app PRIVATE TG_CESIUM_DIR="${PROJECT_SOURCE_DIR}/tools/node_modules/cesium/Build/Cesium")
-add_executable(theatergen main.cpp)
+# MPI (Debian's OpenMPI) is optional: without it the CLI builds, and mpirun runs whole builds.
+find_package(MPI COMPONENTS C QUIET)
+add_executable(theatergen main.cpp cluster.cpp)
 target_link_libraries(theatergen PRIVATE tg_app CLI11::CLI11)
+if(MPI_C_FOUND)
+  target_link_libraries(theatergen PRIVATE MPI::MPI_C)
+  target_compile_definitions(theatergen PRIVATE THEATERGEN_MPI)
+endif()
 target_compile_definitions(theatergen PRIVATE TG_VERSION="${PROJECT_VERSION}")
 tg_target(theatergen)

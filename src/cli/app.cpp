@@ -241,6 +241,8 @@ App::OutputReport App::writeOutput(const OutputJob& job, const OutputDecl& out) 
   }
   OutputContext ctx{*sig, out, constraints, rep.file, fs::absolute(job.description), job.graph, job.eval, job.diags,
                     job.options.threads, nullptr, key, nullptr};
+  ctx.shard = job.options.shard;
+  ctx.shards = job.options.shards;
   if (job.options.progress)
     ctx.progress = [&progress = job.options.progress, label = out.file.string()](const TileProgress& p) { progress(label, p); };
   ctx.openElevation = [&scene = job.scene, &graph = job.graph, &diags = job.diags](const std::string& id) {
@@ -330,7 +332,11 @@ App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const 
   {
     PublishBatch batch;  // every output is staged, then published together (or none is)
     try {
-      for (const auto& out : scene.outputs) report.outputs.push_back(writeOutput(job, out));
+      for (const auto& out : scene.outputs) {
+        const OutputSignature* sig = catalog_.findOutput(out.format);
+        if (options.shards > 1 && (!sig || sig->format != "3DTILES")) continue;  // a share: its tiles only
+        report.outputs.push_back(writeOutput(job, out));
+      }
       batch.publish();
     } catch (Error& e) {
       Diagnostics d = e.diagnostics();
@@ -343,7 +349,7 @@ App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const 
     }
   }
   threadWarnings.moveTo(diags);
-  if (cache) recordOutputs(*cache, scene, report.outputs, diags);
+  if (cache && options.shards <= 1) recordOutputs(*cache, scene, report.outputs, diags);  // a share records no output
   diags.append(eval.diagnostics());
   report.timings = eval.timings();
   report.nodes = nodeReports(scene, graph, eval, cache ? &*cache : nullptr, report.timings);

@@ -88,6 +88,10 @@ class App {
     std::uint64_t maxMemory = 0;
     // Tiled outputs: called after each tile (output file as written in the description).
     std::function<void(const std::string& output, const TileProgress&)> progress;
+    // A share of a build spread over processes or machines (docs/cluster.md): with shards > 1,
+    // only the 3DTILES outputs are written, and of them the tiles of share `shard` (0-based);
+    // a build without shards then reuses those tiles and writes everything else.
+    int shard = 0, shards = 1;
   };
   BuildReport build(const std::filesystem::path& file, const std::filesystem::path& outDir, const Variables& vars,
                     Diagnostics& diags, const BuildOptions& options) const;

@@ -7,8 +7,11 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <tuple>
+#include <utility>
 
 #include "cli/app.hpp"
+#include "cli/cluster.hpp"
 #include "cli/view.hpp"
 #include "cli/progress.hpp"
 #include "core/atomic_file.hpp"
@@ -96,7 +99,7 @@ struct Command {
   std::string file, outDir, graphFormat = "text", opName, schemaOut, docsOut = "docs";
   std::vector<std::string> vars;
   bool noProbe = false, allowExec = false, noBuildCache = false, noProgress = false;
-  std::string reportFile, cacheDir, buildCacheDir, maxMemory;
+  std::string reportFile, cacheDir, buildCacheDir, maxMemory, shard;
   App::BuildOptions buildOptions;
   RegionOptions region;
   std::string synthDir;
@@ -126,6 +129,20 @@ std::optional<std::uint64_t> parseSize(const std::string& text) {
   return static_cast<std::uint64_t>(bytes);
 }
 
+// "K/N" with 0 <= K < N, N >= 1.
+std::optional<std::pair<int, int>> parseShard(const std::string& v) {
+  const auto slash = v.find('/');
+  if (slash == std::string::npos) return std::nullopt;
+  try {
+    std::size_t a = 0, b = 0;
+    const int k = std::stoi(v.substr(0, slash), &a), n = std::stoi(v.substr(slash + 1), &b);
+    if (a != slash || b != v.size() - slash - 1 || n < 1 || n > 100000 || k < 0 || k >= n) return std::nullopt;
+    return std::make_pair(k, n);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+}
+
 void addCheckAndBuild(CLI::App& cli, Command& c) {
   c.check = cli.add_subcommand("check", "Validate a description: every problem, with its JSON pointer and id; exit 1 on errors");
   c.check->add_option("FILE", c.file, "description file (.json)")->required();
@@ -145,6 +162,10 @@ void addCheckAndBuild(CLI::App& cli, Command& c) {
   build->add_option("--cache-dir", c.buildCacheDir,
                     "incremental-build cache: reused data nodes and outputs (default: <output folder>/.theatergen-cache; docs/incremental.md)");
   build->add_flag("--no-cache", c.noBuildCache, "rebuild everything; neither read nor write the incremental-build cache");
+  build->add_option("--shard", c.shard,
+                    "build one share of the tiles of the 3DTILES outputs, K of N (0-based), into the shared output folder; a build "
+                    "without --shard then reuses them and writes the rest (docs/cluster.md). Under mpirun, each rank is a share")
+      ->check(CLI::Validator([](std::string& v) { return parseShard(v) ? std::string() : "not K/N with 0 <= K < N"; }, "K/N"));
   build->add_option("--threads", c.buildOptions.threads, "worker threads of tiled outputs (0 = every core)")->check(CLI::Range(0, 1024))->capture_default_str();
   build->add_flag("--no-progress", c.noProgress, "no progress output for tiled outputs");
   build->add_option("--max-memory", c.maxMemory,
@@ -200,18 +221,18 @@ int runCheck(const App& app, const Command& c) {
   return 0;
 }
 
-int runBuild(const App& app, Command& c) {
+// One build (or one share of it: options.shards > 1); 0 when it succeeded.
+int buildOnce(const App& app, const Command& c, const App::BuildOptions& options, bool writeReport) {
   Diagnostics d;
   try {
-    c.buildOptions.remote.cacheDir = c.cacheDir;
-    c.buildOptions.incremental = !c.noBuildCache;
-    c.buildOptions.cacheDir = c.buildCacheDir;
-    c.buildOptions.maxMemory = c.maxMemory.empty() ? App::defaultMaxMemory() : *parseSize(c.maxMemory);
-    if (!c.noProgress && !gQuiet) c.buildOptions.progress = TileProgressPrinter();
-    const auto report = app.build(c.file, c.outDir, parseVars(c.vars), d, c.buildOptions);
+    const auto report = app.build(c.file, c.outDir, parseVars(c.vars), d, options);
     printDiagnostics(d);
-    if (!gQuiet) std::cout << "built " << c.file << "\n" << report.toText();
-    if (!c.reportFile.empty()) writeText(c.reportFile, report.toJson().dump(2) + "\n");
+    if (!gQuiet) {
+      std::cout << "built " << c.file;
+      if (options.shards > 1) std::cout << " (share " << options.shard << " of " << options.shards << ")";
+      std::cout << "\n" << report.toText();
+    }
+    if (writeReport && !c.reportFile.empty()) writeText(c.reportFile, report.toJson().dump(2) + "\n");
     return 0;
   } catch (const Error& e) {
     printDiagnostics(d);
@@ -219,6 +240,29 @@ int runBuild(const App& app, Command& c) {
     std::cerr << "build failed: " << e.diagnostics().errorCount() << " error(s)\n";
     return 1;
   }
+}
+
+// A build, a share of one (--shard), or under mpirun a share per rank, then rank 0 finishes it
+// (cli/cluster.hpp).
+int runBuild(const App& app, Command& c, const Cluster& cluster) {
+  App::BuildOptions& o = c.buildOptions;
+  o.remote.cacheDir = c.cacheDir;
+  o.incremental = !c.noBuildCache;
+  o.cacheDir = c.buildCacheDir;
+  o.maxMemory = c.maxMemory.empty() ? App::defaultMaxMemory() : *parseSize(c.maxMemory);
+  if (!c.noProgress && !gQuiet) o.progress = TileProgressPrinter();
+  if (!c.shard.empty()) std::tie(o.shard, o.shards) = *parseShard(c.shard);
+  const ClusterRank& me = cluster.self();
+  if (me.size <= 1 || o.shards > 1) return buildOnce(app, c, o, true);
+  App::BuildOptions share = o;
+  share.shard = me.rank;
+  share.shards = me.size;
+  const int rc = buildOnce(app, c, share, false);
+  const bool everyShare = cluster.allDone(rc == 0);
+  if (me.rank != 0) return rc;
+  // rank 0 finishes: every tile a share built is reused, those of a failed share are built here
+  if (!everyShare && !gQuiet) std::cerr << "note: a share failed; rank 0 builds its tiles too\n";
+  return buildOnce(app, c, o, true);
 }
 
 int runGraph(const App& app, const Command& c) {
@@ -246,10 +290,10 @@ int runSynth(Command& c) {
 }
 
 // Runs the subcommand given.
-int run(App& app, Command& c) {
+int run(App& app, Command& c, const Cluster& cluster) {
   app.setAllowExec(c.allowExec);
   if (*c.check) return runCheck(app, c);
-  if (*c.build) return runBuild(app, c);
+  if (*c.build) return runBuild(app, c, cluster);
   if (*c.view) {
     c.viewOptions.path = c.viewPath;
     c.viewOptions.cesiumDir = c.viewCesium;
@@ -282,6 +326,7 @@ int run(App& app, Command& c) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  const Cluster cluster(argc, argv);  // MPI_Init inside an MPI job, before the arguments are read
   try {
     App app;
     {
@@ -302,7 +347,7 @@ int main(int argc, char** argv) {
     cli.footer(helpFooter(app));
     addCheckAndBuild(cli, c);
     addOthers(cli, c);
-    cli.set_version_flag("--version", std::string("theatergen ") + TG_VERSION);
+    cli.set_version_flag("--version", std::string("theatergen ") + TG_VERSION + ", " + clusterSupport());
     try {
       cli.parse(argc, argv);
     } catch (const CLI::ParseError& e) {
@@ -310,7 +355,7 @@ int main(int argc, char** argv) {
       const int rc = cli.exit(e);
       return rc == 0 ? 0 : 2;
     }
-    return run(app, c);
+    return run(app, c, cluster);
   } catch (const Error& e) {
     printDiagnostics(e.diagnostics());
     return 1;

@@ -66,6 +66,9 @@ struct OutputContext {
   std::string identity;
   // Opens elevation data `id` window by window when it is an acquisition that can be read so.
   std::function<ElevationWindows(const std::string& id)> openElevation;
+  // A share of a sharded build (App::BuildOptions::shard): 3DTILES builds share `shard` of
+  // `shards` of its tiles only (TilesetOptions::shard); 1 share = the whole output.
+  int shard = 0, shards = 1;
 
   // "output GLTF" (the declared name), for messages.
   [[nodiscard]] std::string what() const;

@@ -65,7 +65,19 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
   const std::string tiling = c.constraints.string("tiling");
   o.tiling = tiling == "explicit" ? TilingMode::Explicit : tiling == "implicit" ? TilingMode::Implicit : TilingMode::Auto;
   if (o.tileSize > 0 && o.levels > 0) c.fail("/constraints", {}, kBothSizes, "drop one of them");  // check reports it too
+  o.shard = c.shard;
+  o.shards = c.shards;
+  if (c.shards > 1 && (c.identity.empty() || !o.resume))
+    c.fail("/constraints", {}, "a share of a tileset (--shard) is finished by a build that reuses its tiles, which needs the build cache and \"resume\"",
+           "drop --no-cache and \"resume\": false");
   const TilesetReport r = writeTileset(*in.dem, o, c.file.parent_path());
+  if (c.shards > 1) {
+    rep.note += "share " + std::to_string(c.shard) + " of " + std::to_string(c.shards) + ": " + std::to_string(r.tiles) +
+                " tiles with content, levels " + std::to_string(r.splitLevel) + " to " + std::to_string(r.levels - 1) + " (" +
+                std::to_string(r.reused) + " reused); tileset.json is written by the build without --shard, which reuses them. ";
+    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return rep;
+  }
   if (!r.warning.empty())
     c.diags.warning(c.decl.pointer, in.modelId, r.warning,
                     "install the grid (PROJ's projsync, or a package with it) or give the heights above the ellipsoid");

@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <map>
 #include <memory>
@@ -156,6 +157,33 @@ std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler
   return out;
 }
 
+// The tiles share `shard` of `shards` builds, per level (TilesetOptions::shard); all of them for
+// one share. `split`: the shallowest level built.
+std::vector<std::vector<TileId>> shareOf(const Quadtree& q, int shard, int shards, int& split) {
+  split = 0;
+  if (shards <= 1) return q.tiles;
+  split = q.D;
+  for (int l = 0; l < q.D; ++l)
+    if (q.tiles[std::size_t(l)].size() >= 4 * std::size_t(shards)) {
+      split = l;
+      break;
+    }
+  const auto morton = [](int x, int y) {
+    std::uint64_t m = 0;
+    for (int b = 0; b < 31; ++b) m |= (std::uint64_t((x >> b) & 1) << (2 * b)) | (std::uint64_t((y >> b) & 1) << (2 * b + 1));
+    return m;
+  };
+  std::vector<TileId> top = q.tiles[std::size_t(split)];
+  std::sort(top.begin(), top.end(), [&](TileId a, TileId b) { return morton(a.x, a.y) < morton(b.x, b.y); });
+  std::map<std::pair<int, int>, int> owner;
+  for (std::size_t i = 0; i < top.size(); ++i) owner[{top[i].x, top[i].y}] = int(i * std::size_t(shards) / top.size());
+  std::vector<std::vector<TileId>> out(q.tiles.size());
+  for (int l = split; l <= q.D; ++l)
+    for (const TileId& id : q.tiles[std::size_t(l)])
+      if (owner[{id.x >> (l - split), id.y >> (l - split)}] == shard) out[std::size_t(l)].push_back(id);
+  return out;
+}
+
 // A tile's name, t/<level>/<x>/<y>, in 3D Tiles implicit tiling coordinates (TileTree): x from
 // the west, y from the south, while the tiler counts rows from the north.
 std::string stemOf(int l, int x, int row) {
@@ -183,15 +211,16 @@ class Tiler {
   }
 
   // Every level, leaves first, each on the worker threads; seconds per level (root first).
-  std::vector<double> run() {
+  std::vector<double> run(int& splitLevel) {
     noData_ = noDataTiles(dem_, q_, options_.threads);
+    const std::vector<std::vector<TileId>> share = shareOf(q_, options_.shard, options_.shards, splitLevel);
     std::vector<double> seconds(std::size_t(q_.D) + 1, 0.0);
     std::mutex progressMutex;
     TileProgress progress;
-    progress.total = q_.total;
+    for (const auto& level : share) progress.total += level.size();
     for (int l = q_.D; l >= 0; --l) {
       const auto levelStart = std::chrono::steady_clock::now();
-      const auto& list = q_.tiles[std::size_t(l)];
+      const auto& list = share[std::size_t(l)];
       progress.level = l;
       parallelFor<std::unique_ptr<EnuFrame>>(list.size(), options_.threads, [&](std::size_t k, std::unique_ptr<EnuFrame>& enuHeld) {
         const TileId id = list[k];
@@ -506,7 +535,13 @@ TilesetReport writeTileset(const HeightSampler& dem, const TilesetOptions& optio
   report.levels = q.D + 1;
   report.tileCells = q.N;
   report.leafSizeMetres = q.N * q.cellMetres;
-  report.levelSeconds = tiler.run();
+  report.levelSeconds = tiler.run(report.splitLevel);
+  if (options.shards > 1) {  // a share: its tiles and lattices only, for the build that finishes it
+    for (const auto& level : tiler.records())
+      for (const auto& [key, r] : level)
+        if (r.done && r.content) ++report.tiles;
+    return report;
+  }
   TilesetLayout layout;
   layout.levels = q.D + 1;
   layout.tileCells = q.N;

@@ -66,6 +66,13 @@ constexpr std::size_t kImplicitFromTiles = 200;  // about 100 KB of explicit til
 
 struct TilesetOptions : TilingCommon {
   TilingMode tiling = TilingMode::Auto;
+  // A share of the build (docs/cluster.md): with shards > 1, only the tiles of share `shard`
+  // (0 <= shard < shards) are built, from the leaves up to the split level (the shallowest with
+  // at least 4 tiles per share; each share: a run of that level's tiles in Morton order and all
+  // their descendants), and neither tileset.json nor the levels above are written. A build
+  // without shards then reuses every complete tile (resume, which needs an identity) and builds
+  // the rest: the result is byte-identical to a build in one process.
+  int shard = 0, shards = 1;
   int tileCells = 0;      // leaf tile side in cells (= samples at every level); 0 = from tileSize/levels, else 256
   double tileSize = 0;    // leaf tile side in metres (rounded to whole cells); 0 = not given
   int levels = 0;         // number of levels (root = level 0); 0 = as many as needed for tileCells
@@ -90,6 +97,7 @@ struct TilesetReport {
   std::filesystem::path tileset;
   std::string warning;         // non-empty: the placement is approximate (e.g. no geoid grid)
   OperationInfo georef;        // the one PROJ operation placing the tileset (origin, transform, vertices)
+  int splitLevel = 0;          // a share (shards > 1): the shallowest level it built; nothing written above
   bool implicit = false;       // tileset.json uses implicit tiling (subtree files beside it)
   std::size_t subtrees = 0;    // subtree files written (implicit)
 };

@@ -8,6 +8,7 @@
 // skirts deep enough to cover the step between neighbours of different levels; the N x M split
 // (files, index, union of extents, heights equal to the DEM); resuming an interrupted build.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -866,6 +867,86 @@ TEST(Tiles, InterruptedBuildResumesWithCompleteTiles) {
   EXPECT_EQ(tg::writeTileset(dem, o, dir).reused, 0u);
   o.identity.clear();
   EXPECT_EQ(tg::writeTileset(dem, o, dir).reused, 0u);
+}
+
+// Every output file of a folder, by relative path, with its bytes: not the build cache, nor the
+// tiles' resume records (they hold the output's cache key, which names its folder).
+std::map<std::string, std::string> filesOf(const fs::path& dir) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    const std::string rel = fs::relative(e.path(), dir).string();
+    const bool record = rel.rfind("tiles/t/", 0) == 0 && e.path().extension() == ".json";
+    if (e.is_regular_file() && rel.rfind(".theatergen-cache", 0) != 0 && e.path().extension() != ".lat" && !record)
+      out[rel] = tg::test::readFile(e.path());
+  }
+  return out;
+}
+
+// The paths whose bytes differ between two folders' files (or that only one has).
+std::vector<std::string> differing(const std::map<std::string, std::string>& a, const std::map<std::string, std::string>& b) {
+  std::vector<std::string> out;
+  for (const auto& [k, v] : a)
+    if (!b.count(k) || b.at(k) != v) out.push_back(k);
+  for (const auto& [k, v] : b)
+    if (!a.count(k)) out.push_back(k);
+  return out;
+}
+
+// Issue 12, item 5: a build spread over shares (--shard K/N, then a build without it) and over
+// MPI ranks (mpirun -n 2) writes exactly the files one process writes; a share that never ran
+// (a rank that died) is built by the final build.
+TEST(Tiles, ShardsAndMpiRanksBuildTheSameTileset) {
+  const Region region = makeRegion("tiles_shards");
+  const fs::path desc = writeDescription(
+      region.dir, R"({ "format": "3DTILES", "data": ["TB", "O"], "file": "tiles/tileset.json", "constraints": { "tile_size": 64 } },
+                     { "format": "GLTF", "data": ["TB"], "file": "whole.glb" })");
+  const std::string exe = tg::test::theatergenExe().string();
+  std::string out;
+  const auto build = [&](const std::string& folder, std::vector<std::string> extra) {
+    std::vector<std::string> argv{exe, "build", desc.string(), "-o", (region.dir / folder).string(), "--threads", "1", "--no-progress"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return tg::test::run(argv, &out);
+  };
+  for (const char* f : {"one", "shards", "died", "mpi"}) fs::remove_all(region.dir / f);
+  ASSERT_EQ(build("one", {}), 0) << out;
+  const auto one = filesOf(region.dir / "one");
+  std::size_t glbs = 0;
+  for (const auto& [rel, bytes] : one) glbs += rel.size() > 4 && rel.substr(rel.size() - 4) == ".glb" && rel.rfind("tiles/", 0) == 0;
+  ASSERT_GT(glbs, 40u);
+  // two shares: each builds its tiles only, nothing else; together every tile below the split
+  ASSERT_EQ(build("shards", {"--shard", "0/2"}), 0) << out;
+  EXPECT_NE(out.find("share 0 of 2"), std::string::npos) << out;
+  const std::size_t first = filesOf(region.dir / "shards").size();
+  EXPECT_FALSE(fs::exists(region.dir / "shards/tiles/tileset.json")) << "a share writes no tileset.json";
+  EXPECT_FALSE(fs::exists(region.dir / "shards/whole.glb")) << "a share writes only its tiles";
+  ASSERT_EQ(build("shards", {"--shard", "1/2"}), 0) << out;
+  EXPECT_GT(filesOf(region.dir / "shards").size(), first + 10) << "the second share adds its own tiles";
+  ASSERT_EQ(build("shards", {}), 0) << out;
+  EXPECT_NE(out.find("tiles reused from an interrupted build"), std::string::npos) << "the final build reuses the shares: " << out;
+  EXPECT_EQ(differing(filesOf(region.dir / "shards"), one), std::vector<std::string>{}) << "shares + final build differ from one build";
+  // a share that never ran: the final build makes its tiles
+  ASSERT_EQ(build("died", {"--shard", "1/3"}), 0) << out;
+  ASSERT_EQ(build("died", {}), 0) << out;
+  EXPECT_EQ(differing(filesOf(region.dir / "died"), one), std::vector<std::string>{}) << "a missing share is not built by the final build";
+  // bad shares are refused before anything is built
+  EXPECT_EQ(build("bad", {"--shard", "2/2"}), 2) << out;
+  EXPECT_EQ(build("bad", {"--shard", "1/2", "--no-cache"}), 1) << out;
+  EXPECT_NE(out.find("needs the build cache"), std::string::npos) << out;
+  // MPI ranks (when the CLI was built with MPI and mpirun is here)
+  std::string version;
+  tg::test::run({exe, "--version"}, &version);
+  if (version.find("MPI 3") == std::string::npos || tg::test::run({"sh", "-c", "command -v mpirun"}, &out) != 0) {
+    std::cout << "note: no MPI build or no mpirun: the MPI part of this test did not run\n";
+    return;
+  }
+  std::vector<std::string> mpi{"mpirun", "-n", "2", "--oversubscribe"};
+  if (geteuid() == 0) mpi.push_back("--allow-run-as-root");
+  for (const std::string& a : {exe, std::string("build"), desc.string(), std::string("-o"), (region.dir / "mpi").string(),
+                               std::string("--threads"), std::string("1"), std::string("--no-progress")})
+    mpi.push_back(a);
+  ASSERT_EQ(tg::test::run(mpi, &out), 0) << out;
+  EXPECT_NE(out.find("share 1 of 2"), std::string::npos) << out;
+  EXPECT_EQ(differing(filesOf(region.dir / "mpi"), one), std::vector<std::string>{}) << "mpirun -n 2 differs from one build";
 }
 
 TEST(Tiles, CliBuildsWithThreadsLogsProgressAndResumes) {
