@@ -1,8 +1,10 @@
 // MPI ranks for sharded builds (cli/cluster.hpp).
 #include "cli/cluster.hpp"
 
+#include <chrono>
 #include <cstdlib>
 #include <string>
+#include <thread>
 
 #ifdef THEATERGEN_MPI
 #define OMPI_SKIP_MPICXX 1  // the C API only: no deprecated C++ bindings to link
@@ -40,8 +42,13 @@ Cluster::~Cluster() {
 bool Cluster::allDone(bool ok) const {
 #ifdef THEATERGEN_MPI
   if (self_.mpi) {
-    int mine = ok ? 1 : 0, all = 0;
-    MPI_Allreduce(&mine, &all, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    // non-blocking, tested every 20 ms: a rank that finished first sleeps instead of spinning
+    // on a core the others need (MPI implementations poll at full speed in blocking calls)
+    int mine = ok ? 1 : 0, all = 0, done = 0;
+    MPI_Request request;
+    MPI_Iallreduce(&mine, &all, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD, &request);
+    for (MPI_Test(&request, &done, MPI_STATUS_IGNORE); !done; MPI_Test(&request, &done, MPI_STATUS_IGNORE))
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     return all == 1;
   }
 #endif
