@@ -9,8 +9,9 @@
 //  - the integer decompressor codes a correction to a prediction: the number k of significant
 //    bits of the correction (a symbol model per context), then its low bits (a model per k for
 //    k <= 8, higher bits raw).
-// Input comes from a byte window refilled on demand; reads past the end of the window yield
-// zeros and are counted, so a damaged stream ends as an error (overrun()) rather than a hang.
+// Input comes from a byte window refilled on demand (or from one buffer, setInput); reads past
+// the end of the input yield zeros and are counted, so a damaged stream ends as an error
+// (overrun()) rather than a hang.
 #include <algorithm>
 #include <cstdint>
 #include <functional>
@@ -58,6 +59,15 @@ class ArithDecoder {
   // input). It is called only when the window is exhausted.
   using Refill = std::function<std::size_t(const unsigned char*& data)>;
   explicit ArithDecoder(Refill refill) : refill_(std::move(refill)) {}
+  // Without a refill: the input is what setInput gives (a layer of a layered chunk).
+  ArithDecoder() = default;
+
+  // The whole input (`n` bytes at `data`, kept by the caller); resets the overrun count.
+  void setInput(const unsigned char* data, std::size_t n) {
+    cur_ = data;
+    end_ = data + n;
+    overrun_ = 0;
+  }
 
   void init();  // reads the first 4 bytes of a stream
   std::uint32_t decodeBit(BitModel& m);

@@ -56,7 +56,7 @@ LazVlr parseLazVlr(const std::vector<unsigned char>& body, const std::string& na
   return v;
 }
 
-LazPointReader::LazPointReader(LasBytes& bytes, const LasHeader& h, std::string name)
+LazPointReader::LazPointReader(LasBytes& bytes, const LasHeader& h, std::string name, const LazFields& fields)
     : bytes_(bytes), h_(h), name_(std::move(name)), dec_([this](const unsigned char*& data) -> std::size_t {
         if (pos_ >= end_) return 0;
         const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(kWindow, end_ - pos_));
@@ -65,41 +65,49 @@ LazPointReader::LazPointReader(LasBytes& bytes, const LasHeader& h, std::string 
         pos_ += n;
         data = window_.data();
         return n;
-      }) {
-  const std::string where = "'" + name_ + "'";
-  if (h.pointFormat >= 6 || (!h.laszip.empty() && get<std::uint16_t>(h.laszip, 0) == 3))
-    throw Error(where + " is LAZ with layered compression (LAS 1.4 point format " + std::to_string(h.pointFormat) +
-                    "), which theatergen does not read yet (point formats 0-3 are read)",
-                "convert it to LAS first: `laszip -i in.laz -o out.las` or `pdal translate in.laz out.las`");
+      }),
+      fields_(fields) {
   if (h.laszip.empty())
-    throw Error(where + " is marked compressed but has no LASzip VLR (\"laszip encoded\", record 22204)",
+    throw Error("'" + name_ + "' is marked compressed but has no LASzip VLR (\"laszip encoded\", record 22204)",
                 "the file is damaged; decompress it again from the original");
   vlr_ = parseLazVlr(h.laszip, name_);
-  const std::string hint = "convert it to LAS first: `laszip -i in.laz -o out.las` or `pdal translate in.laz out.las`";
-  if (vlr_.coder != 0) throw Error(where + ": LASzip coder " + std::to_string(vlr_.coder) + " is unknown (0 = arithmetic)", hint);
-  if (vlr_.compressor != 2)
-    throw Error(where + ": LASzip compressor " + std::to_string(vlr_.compressor) +
-                    (vlr_.compressor == 1 ? " (point-wise, unchunked: LASzip 1.x)" : "") +
-                    " is not read (theatergen reads the point-wise chunked compressor 2)",
-                hint);
-  std::uint32_t total = 0;
-  for (const LazItem& it : vlr_.items) {
-    if (it.version != 2 || !laz::makeItemDecoder(dec_, it.type, it.size))
-      throw Error(where + ": LASzip item " + itemName(it.type) + " version " + std::to_string(it.version) + " (" +
-                      std::to_string(it.size) + " bytes) is not read yet (theatergen reads POINT10, GPSTIME11, RGB12 and "
-                      "BYTE version 2: point formats 0-3 of LASzip 2.0 and later)",
-                  hint);
-    total += it.size;
-  }
-  if (vlr_.items.empty() || vlr_.items.front().type != 6 || total != h.recordLength)
-    throw Error(where + ": the LASzip items (" + std::to_string(vlr_.items.size()) + ", " + std::to_string(total) +
-                    " bytes) do not make up point format " + std::to_string(h.pointFormat) + "'s " +
-                    std::to_string(h.recordLength) + "-byte records",
-                "the file is damaged; decompress it again from the original");
-  if (vlr_.chunkSize == 0) throw Error(where + ": the LASzip chunk size is 0", "the file is damaged");
+  checkItems();
   first_.resize(h.recordLength);
   if (h.pointCount > 0) readChunkTable(static_cast<std::uint64_t>(h.pointOffset) + 8);
   chunk_ = 0;
+}
+
+// The compressor and items are read, and make up the header's records.
+void LazPointReader::checkItems() const {
+  const std::string where = "'" + name_ + "'";
+  const std::string hint = "convert it to LAS first: `laszip -i in.laz -o out.las` or `pdal translate in.laz out.las`";
+  if (vlr_.coder != 0) throw Error(where + ": LASzip coder " + std::to_string(vlr_.coder) + " is unknown (0 = arithmetic)", hint);
+  const bool layered = vlr_.compressor == 3;
+  if (vlr_.compressor != 2 && !layered)
+    throw Error(where + ": LASzip compressor " + std::to_string(vlr_.compressor) +
+                    (vlr_.compressor == 1 ? " (point-wise, unchunked: LASzip 1.x)" : "") +
+                    " is not read (theatergen reads the chunked compressors: 2 point-wise, 3 layered)",
+                hint);
+  std::uint32_t total = 0;
+  laz::ArithDecoder probe;
+  for (const LazItem& it : vlr_.items) {
+    const bool known = layered ? it.version == 3 && laz::makeLayeredItemDecoder(it.type, it.size, fields_)
+                               : it.version == 2 && laz::makeItemDecoder(probe, it.type, it.size);
+    if (!known)
+      throw Error(where + ": LASzip item " + itemName(it.type) + " version " + std::to_string(it.version) + " (" +
+                      std::to_string(it.size) + " bytes) of the " + (layered ? "layered" : "point-wise") +
+                      " compressor is not read (theatergen reads POINT10, GPSTIME11, RGB12 and BYTE version 2, "
+                      "point formats 0-3 of LASzip 2.0 and later, and POINT14, RGB14, RGBNIR14, BYTE14 and WAVEPACKET14 "
+                      "version 3, point formats 6-10 of LASzip 3)",
+                  hint);
+    total += it.size;
+  }
+  if (vlr_.items.empty() || vlr_.items.front().type != (layered ? 10 : 6) || total != h_.recordLength)
+    throw Error(where + ": the LASzip items (" + std::to_string(vlr_.items.size()) + ", " + std::to_string(total) +
+                    " bytes) do not make up point format " + std::to_string(h_.pointFormat) + "'s " +
+                    std::to_string(h_.recordLength) + "-byte records",
+                "the file is damaged; decompress it again from the original");
+  if (vlr_.chunkSize == 0) throw Error(where + ": the LASzip chunk size is 0", "the file is damaged");
 }
 
 LazPointReader::~LazPointReader() = default;
@@ -159,11 +167,17 @@ void LazPointReader::readChunkTable(std::uint64_t dataStart) {
             " points, the header declares " + std::to_string(h_.pointCount));
 }
 
+std::string LazPointReader::chunkName() const {
+  return "chunk " + std::to_string(chunk_) + " of " + std::to_string(chunks_.size());
+}
+
 void LazPointReader::startChunk() {
   const Chunk& c = chunks_[chunk_];
-  const std::string which = "chunk " + std::to_string(chunk_) + " of " + std::to_string(chunks_.size());
   if (!bytes_.read(c.start, first_.data(), first_.size()))
-    damaged(which + " is truncated (its first point at byte " + std::to_string(c.start) + " is missing)");
+    damaged(chunkName() + " is truncated (its first point at byte " + std::to_string(c.start) + " is missing)");
+  leftInChunk_ = c.points;
+  firstPending_ = true;
+  if (vlr_.compressor == 3) return startLayeredChunk();
   items_.clear();
   std::size_t off = 0;
   for (const LazItem& it : vlr_.items) {
@@ -175,8 +189,83 @@ void LazPointReader::startChunk() {
   end_ = c.start + c.bytes;
   dec_.resetInput();
   if (c.points > 1) dec_.init();
-  leftInChunk_ = c.points;
-  firstPending_ = true;
+}
+
+// After the raw first point: the point count, the byte size of every layer, then the layers. The
+// wanted ones are read into layerBytes_, the others skipped.
+void LazPointReader::startLayeredChunk() {
+  const Chunk& c = chunks_[chunk_];
+  layered_.clear();
+  std::size_t layers = 0;
+  for (const LazItem& it : vlr_.items) {
+    layered_.push_back(laz::makeLayeredItemDecoder(it.type, it.size, fields_));
+    layers += layered_.back()->layers();
+  }
+  std::vector<std::uint32_t> sizes(1 + layers);
+  const std::uint64_t headAt = c.start + first_.size(), head = 4 * sizes.size();
+  if (head > c.bytes - first_.size() || !bytes_.read(headAt, sizes.data(), head))
+    damaged(chunkName() + " is truncated (its layer sizes at byte " + std::to_string(headAt) + " are missing)");
+  if (sizes[0] < c.points)
+    damaged(chunkName() + " holds " + std::to_string(sizes[0]) + " points, the chunk table says " + std::to_string(c.points));
+  std::uint64_t total = first_.size() + head, wanted = 0;
+  std::size_t k = 1;
+  for (const auto& item : layered_)
+    for (std::size_t j = 0; j < item->layers(); ++j, ++k) {
+      total += sizes[k];
+      if (item->wants(j)) wanted += sizes[k];
+    }
+  if (total > c.bytes)
+    damaged(chunkName() + ": its layers need " + std::to_string(total) + " bytes, the chunk table gives it " +
+            std::to_string(c.bytes));
+  layerBytes_.resize(static_cast<std::size_t>(wanted));
+  std::vector<laz::Layer> layer(layers);
+  std::uint64_t at = headAt + head;
+  std::size_t off = 0;
+  k = 0;
+  for (const auto& item : layered_)
+    for (std::size_t j = 0; j < item->layers(); ++j, ++k) {
+      const std::uint32_t n = sizes[k + 1];
+      if (item->wants(j) && n > 0) {
+        if (!bytes_.read(at, layerBytes_.data() + off, n))
+          damaged(chunkName() + " is truncated (layer " + std::to_string(k) + " at byte " + std::to_string(at) + ")");
+        layer[k] = {layerBytes_.data() + off, n};
+        off += n;
+      }
+      at += n;
+    }
+  std::size_t itemAt = 0;
+  k = 0;
+  for (std::size_t i = 0; i < layered_.size(); ++i) {
+    layered_[i]->init(first_.data() + itemAt, layer.data() + k, context_);
+    itemAt += vlr_.items[i].size;
+    k += layered_[i]->layers();
+  }
+}
+
+void LazPointReader::decode(unsigned char* rec) {
+  std::size_t off = 0;
+  if (vlr_.compressor == 3) {
+    for (std::size_t i = 0; i < layered_.size(); ++i) {
+      layered_[i]->read(rec + off, context_);
+      off += vlr_.items[i].size;
+    }
+    return;
+  }
+  for (std::size_t i = 0; i < items_.size(); ++i) {
+    items_[i]->read(rec + off);
+    off += vlr_.items[i].size;
+  }
+  if (dec_.overrun() > kSlack) checkStreams();
+}
+
+// A stream read past its bytes: the chunk is damaged.
+void LazPointReader::checkStreams() const {
+  std::uint64_t over = vlr_.compressor == 3 ? 0 : dec_.overrun();
+  for (const auto& item : layered_) over = std::max(over, item->overrun());
+  if (over > kSlack)
+    damaged(chunkName() + " is damaged: its point " + std::to_string(chunks_[chunk_].points - leftInChunk_) +
+            " needs more than the chunk's " + std::to_string(chunks_[chunk_].bytes) + " bytes" +
+            (vlr_.compressor == 3 ? " (a layer ran past its size)" : ""));
 }
 
 std::size_t LazPointReader::read(unsigned char* dst, std::size_t n) {
@@ -196,19 +285,15 @@ std::size_t LazPointReader::read(unsigned char* dst, std::size_t n) {
       std::memcpy(rec, first_.data(), rl);
       firstPending_ = false;
     } else {
-      std::size_t off = 0;
-      for (std::size_t i = 0; i < items_.size(); ++i) {
-        items_[i]->read(rec + off);
-        off += vlr_.items[i].size;
-      }
-      if (dec_.overrun() > kSlack)
-        damaged("chunk " + std::to_string(chunk_) + " of " + std::to_string(chunks_.size()) + " is damaged: its point " +
-                std::to_string(chunks_[chunk_].points - leftInChunk_) + " needs more than the chunk's " +
-                std::to_string(chunks_[chunk_].bytes) + " bytes");
+      decode(rec);
     }
     ++done;
-    if (--leftInChunk_ == 0) ++chunk_;
+    if (--leftInChunk_ == 0) {
+      checkStreams();
+      ++chunk_;
+    }
   }
+  if (leftInChunk_ > 0) checkStreams();
   return done;
 }
 

@@ -6,13 +6,18 @@
 //  - the LASzip VLR (user id "laszip encoded", record 22204): compressor, coder, version,
 //    chunk size and the list of items (type, size, version) that make up a point record;
 //  - the point data: an 8-byte offset to the chunk table (-1: the offset is in the file's last 8
-//    bytes), then the chunks, each its first point raw and the rest arithmetic-coded;
+//    bytes), then the chunks, each its first point raw and the rest arithmetic-coded: in one
+//    stream (point-wise) or, for the layered compressor, in separate layers per field
+//    (laz_layered.hpp);
 //  - the chunk table: version (0), chunk count, then the byte size (and for variable chunk sizes
 //    the point count) of every chunk, integer-compressed against the previous chunk's.
 // Supported: the point-wise chunked compressor (2) with version-2 items POINT10, GPSTIME11,
-// RGB12 and BYTE, i.e. point formats 0-3 with extra bytes, fixed or variable chunk sizes.
-// Refused with a tg::Error: layered compression (compressor 3, point formats 6-10), the
-// unchunked compressor (1), version-1 items, wave packets (formats 4, 5).
+// RGB12 and BYTE (point formats 0-3 with extra bytes), and the layered chunked compressor (3)
+// with version-3 items POINT14, RGB14, RGBNIR14, BYTE14 and WAVEPACKET14 (LAS 1.4 point formats
+// 6-10 with extra bytes); fixed or variable chunk sizes. Layered LAZ can skip the fields an
+// operation does not need (LazFields).
+// Refused with a tg::Error: the unchunked compressor (1), version-1 items (LASzip 1.x), version-4
+// items, wave packets of formats 4 and 5 (WAVEPACKET13).
 // Every offset and count is checked against the file size; a damaged chunk gives a tg::Error
 // naming the file and the chunk.
 #include <cstdint>
@@ -23,6 +28,7 @@
 #include "io/arith_decoder.hpp"
 #include "io/las_header.hpp"
 #include "io/laz_items.hpp"
+#include "io/laz_layered.hpp"
 
 namespace tg::io {
 
@@ -42,19 +48,23 @@ struct LazVlr {
 LazVlr parseLazVlr(const std::vector<unsigned char>& body, const std::string& name);
 
 // Streams the point records of a LAZ file in the LAS record layout (h.recordLength bytes each),
-// chunk by chunk: memory is one decoder state and a 64 KiB input window.
+// chunk by chunk: memory is one decoder state and a 64 KiB input window (point-wise), or one
+// decoder state and the wanted layers of one chunk (layered: at most the chunk's bytes, which the
+// chunk table bounds by the file size).
 class LazPointReader {
  public:
   // Reads the LASzip VLR (h.laszip) and the chunk table; throws tg::Error naming `name` for an
-  // unsupported compression (layered formats 6-10, ...), a missing or damaged chunk table.
-  LazPointReader(LasBytes& bytes, const LasHeader& h, std::string name);
+  // unsupported compression (see above), a missing or damaged chunk table. `fields`: what layered
+  // LAZ decodes (the rest is 0, see LazFields); point-wise LAZ decodes every field.
+  LazPointReader(LasBytes& bytes, const LasHeader& h, std::string name, const LazFields& fields = {});
   ~LazPointReader();
   LazPointReader(const LazPointReader&) = delete;
   LazPointReader& operator=(const LazPointReader&) = delete;
 
   // Decodes up to `n` records into `dst` (n * h.recordLength bytes); returns how many were
   // decoded (fewer only at the end of the points). Throws tg::Error naming the file and the
-  // chunk when a chunk is truncated or its stream runs past the chunk's bytes.
+  // chunk when a chunk is truncated, its layer sizes do not fit in it, or its stream (a layer)
+  // runs past the chunk's (the layer's) bytes.
   std::size_t read(unsigned char* dst, std::size_t n);
   [[nodiscard]] std::size_t chunkCount() const { return chunks_.size(); }
 
@@ -62,8 +72,13 @@ class LazPointReader {
   struct Chunk {
     std::uint64_t start = 0, bytes = 0, points = 0;
   };
+  void checkItems() const;
   void readChunkTable(std::uint64_t dataStart);
   void startChunk();
+  void startLayeredChunk();
+  void decode(unsigned char* rec);
+  void checkStreams() const;
+  [[nodiscard]] std::string chunkName() const;
   [[noreturn]] void damaged(const std::string& what) const;
 
   LasBytes& bytes_;
@@ -76,7 +91,11 @@ class LazPointReader {
   std::uint64_t pos_ = 0, end_ = 0;  // input position and end of the current chunk's bytes
   std::vector<unsigned char> window_;
   laz::ArithDecoder dec_;
-  std::vector<std::unique_ptr<laz::ItemDecoder>> items_;
+  std::vector<std::unique_ptr<laz::ItemDecoder>> items_;            // point-wise
+  std::vector<std::unique_ptr<laz::LayeredItemDecoder>> layered_;   // layered
+  LazFields fields_;
+  std::vector<unsigned char> layerBytes_;  // the wanted layers of the current chunk
+  std::uint32_t context_ = 0;              // the scanner channel (layered)
   std::vector<unsigned char> first_;  // the raw first record of the chunk (pending output)
   bool firstPending_ = false;
 };

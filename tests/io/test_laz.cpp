@@ -188,12 +188,61 @@ TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
   EXPECT_LT(s, 120.0);
 }
 
-TEST(LazReader, LayeredCompressionIsRefusedClearly) {
-  TG_REQUIRE_SHARED(ign, "ign_lidarhd/lidarhd_870000_6618000_subset.laz");
-  const std::string err = errorOfRead(readFile(ign), "ign.laz");
-  EXPECT_NE(err.find("layered"), std::string::npos) << err;
-  EXPECT_NE(err.find("not read yet"), std::string::npos) << err;
-  EXPECT_NE(err.find("pdal translate"), std::string::npos) << err;
+// The first byte where `got` and `expected` (records of `rl` bytes) differ, as "record r, offset o".
+std::string firstDifference(const std::string& got, const std::string& expected, std::size_t rl) {
+  std::size_t i = 0;
+  while (i < got.size() && i < expected.size() && got[i] == expected[i]) ++i;
+  if (i == got.size() && i == expected.size()) return {};
+  return "record " + std::to_string(i / rl) + ", offset " + std::to_string(i % rl);
+}
+
+// The point records of a LAS file.
+std::string lasRecords(const std::string& las) {
+  io::LasMemoryBytes m(las.data(), las.size());
+  const io::LasHeader h = io::readLasHeader(m, "twin.las");
+  return las.substr(h.pointOffset, static_cast<std::size_t>(h.pointCount) * h.recordLength);
+}
+
+constexpr const char* kIgnLaz = "ign_lidarhd/lidarhd_870000_6618000_subset.laz";
+constexpr const char* kIgnLas = "ign_lidarhd/lidarhd_870000_6618000_subset.las";
+
+TEST(LazLayered, IgnDecodesToItsTwin) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  TG_REQUIRE_SHARED(las, kIgnLas);
+  const std::string z = readFile(laz), s = readFile(las);
+  io::LasMemoryBytes zm(z.data(), z.size()), sm(s.data(), s.size());
+  const io::LasHeader hz = io::readLasHeader(zm, "ign.laz"), hs = io::readLasHeader(sm, "ign.las");
+  ASSERT_EQ(hz.pointFormat, 8);
+  ASSERT_EQ(hz.recordLength, 94);  // 38 + 56 extra bytes
+  ASSERT_EQ(hz.pointCount, hs.pointCount);
+  const std::string expected = lasRecords(s);
+  for (std::size_t batch : {std::size_t{1}, std::size_t{777}, std::size_t{1} << 20}) {
+    const std::string got = decodeAll(z, "ign.laz", batch);
+    EXPECT_EQ(got.size(), expected.size()) << "batch " << batch;
+    EXPECT_EQ(firstDifference(got, expected, hz.recordLength), "") << "batch " << batch;
+  }
+  // The same cloud through the LAS reader, unfiltered and filtered.
+  io::LasReadOptions o;
+  o.chunkPoints = 5000;
+  PointCloud a = io::readLasPoints(sm, hs, o, "ign.las"), b = io::readLasPoints(zm, hz, o, "ign.laz");
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.z, b.z);
+  EXPECT_EQ(a.classification, b.classification);
+  EXPECT_EQ(a.intensity, b.intensity);
+  EXPECT_EQ(a.r, b.r);
+  EXPECT_EQ(a.b, b.b);
+  o.thin = 2;
+  o.keepClass.fill(false);
+  o.keepClass[2] = o.keepClass[6] = o.keepClass[208] = true;
+  o.bbox = Extent{870220, 6617090, 870280, 6617130};
+  io::LasReadStats sa, sb;
+  a = io::readLasPoints(sm, hs, o, "ign.las", &sa);
+  b = io::readLasPoints(zm, hz, o, "ign.laz", &sb);
+  EXPECT_GT(a.size(), 1000u);
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.y, b.y);
+  EXPECT_EQ(sa.outside, sb.outside);
+  EXPECT_EQ(sa.otherClass, sb.otherClass);
 }
 
 }  // namespace

@@ -1,0 +1,226 @@
+// LASzip layered item decompressors of version 3 beside POINT14: RGB14, RGBNIR14, BYTE14 and
+// WAVEPACKET14, after the LASzip specification (M. Isenburg, "LASzip: lossless compression of
+// LiDAR data", PE&RS 79(2), 2013; LASzip/design/specification.rst; LASzip 3's "native LAS 1.4
+// extension"): see laz_layered.hpp. Written from the published description of the layers and
+// models, not from LASzip's code. Each keeps its models and its last item per scanner channel,
+// the channel being POINT14's:
+//  - RGB: as RGB12 (laz_fields.hpp) in its layer; NIR: a 2-bit mask of the changed bytes, then
+//    per-byte corrections to the last NIR, in a second layer;
+//  - BYTE14: each extra byte in a layer of its own, a correction to the last value of that byte;
+//  - WAVEPACKET14: the descriptor index (a symbol), the packet's byte offset (same as the last,
+//    the last's end, a 32-bit difference to the last, or raw 64 bits), then the packet size,
+//    return point and x/y/z of the wave as integer corrections to the last.
+#include <array>
+#include <cstring>
+#include <vector>
+
+#include "io/laz_common.hpp"
+#include "io/laz_fields.hpp"
+#include "io/laz_layered.hpp"
+
+namespace tg::io::laz {
+
+namespace {
+
+// The per-channel states of an item following POINT14's scanner channel: a channel first met in
+// a chunk starts from the last item of the channel before. `make(bytes)` builds a state whose
+// last item is `bytes`.
+template <class State>
+class Channels {
+ public:
+  template <class Make>
+  void start(std::uint32_t context, const unsigned char* first, Make&& make) {
+    for (auto& s : s_) s.reset();
+    cur_ = context & 3u;
+    s_[cur_] = make(first);
+  }
+  template <class Make>
+  State& at(std::uint32_t context, Make&& make) {
+    if (context != cur_) [[unlikely]] {
+      const State& prev = *s_[cur_];
+      cur_ = context & 3u;
+      if (!s_[cur_]) s_[cur_] = make(prev.last.data());
+    }
+    return *s_[cur_];
+  }
+
+ private:
+  std::array<std::unique_ptr<State>, 4> s_;
+  std::uint32_t cur_ = 0;
+};
+
+// The common part: the layers' decoders, which of them are wanted and active (wanted, not empty).
+class Layered : public LayeredItemDecoder {
+ public:
+  explicit Layered(std::vector<bool> wants) : wants_(std::move(wants)), active_(wants_.size()), dec_(wants_.size()) {}
+  [[nodiscard]] std::size_t layers() const override { return wants_.size(); }
+  [[nodiscard]] bool wants(std::size_t layer) const override { return layer < wants_.size() && wants_[layer]; }
+  [[nodiscard]] std::uint64_t overrun() const override {
+    std::uint64_t n = 0;
+    for (const auto& d : dec_) n += d.overrun();
+    return n;
+  }
+
+ protected:
+  void open(const Layer* layer) {
+    for (std::size_t i = 0; i < dec_.size(); ++i) {
+      active_[i] = wants_[i] && layer[i].data != nullptr && layer[i].size > 0;
+      dec_[i].setInput(layer[i].data, active_[i] ? layer[i].size : 0);
+      if (active_[i]) dec_[i].init();
+    }
+  }
+  std::vector<bool> wants_, active_;
+  std::vector<ArithDecoder> dec_;
+};
+
+struct RgbNirState {
+  RgbNirState(ArithDecoder& rgbDec, const unsigned char* from, std::size_t size)
+      : rgb(rgbDec), nirUsed(4), nir{SymbolModel(256), SymbolModel(256)} {
+    std::memcpy(last.data(), from, size);
+  }
+  RgbDecoder rgb;
+  SymbolModel nirUsed;
+  std::array<SymbolModel, 2> nir;
+  std::array<unsigned char, 8> last{};
+};
+
+// RGB14 (6 bytes, 1 layer) and RGBNIR14 (8 bytes, 2 layers).
+class RgbNir14 final : public Layered {
+ public:
+  RgbNir14(bool withNir, const LazFields& f)
+      : Layered(withNir ? std::vector<bool>{f.rgb, f.nir} : std::vector<bool>{f.rgb}), size_(withNir ? 8 : 6) {}
+
+  void init(unsigned char* item, const Layer* layer, std::uint32_t& context) override {
+    if (!wants_[0]) std::memset(item, 0, 6);
+    if (size_ == 8 && !wants_[1]) std::memset(item + 6, 0, 2);
+    open(layer);
+    ch_.start(context, item, [this](const unsigned char* f) { return fresh(f); });
+  }
+
+  void read(unsigned char* item, std::uint32_t& context) override {
+    RgbNirState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); });
+    if (active_[0]) {
+      std::array<std::uint16_t, 3> v{ld<std::uint16_t>(s.last.data()), ld<std::uint16_t>(s.last.data() + 2),
+                                     ld<std::uint16_t>(s.last.data() + 4)};
+      s.rgb.read(v.data(), v.data());
+      for (std::size_t c = 0; c < 3; ++c) st(s.last.data() + 2 * c, v[c]);
+    }
+    if (size_ == 8 && active_[1]) {
+      ArithDecoder& d = dec_[1];
+      const std::uint32_t sym = d.decodeSymbol(s.nirUsed);
+      for (std::size_t b = 0; b < 2; ++b)
+        if (sym & (1u << b)) s.last[6 + b] = static_cast<unsigned char>(s.last[6 + b] + d.decodeSymbol(s.nir[b]));
+    }
+    std::memcpy(item, s.last.data(), size_);
+  }
+
+ private:
+  std::unique_ptr<RgbNirState> fresh(const unsigned char* from) { return std::make_unique<RgbNirState>(dec_[0], from, size_); }
+  std::size_t size_;
+  Channels<RgbNirState> ch_;
+};
+
+struct BytesState {
+  BytesState(const std::vector<bool>& active, const unsigned char* from) : last(from, from + active.size()) {
+    for (bool a : active) models.emplace_back(a ? 256u : 2u);  // inactive bytes are never decoded
+  }
+  std::vector<SymbolModel> models;
+  std::vector<unsigned char> last;
+};
+
+// BYTE14: n extra bytes, a layer each.
+class Bytes14 final : public Layered {
+ public:
+  Bytes14(std::size_t n, const LazFields& f) : Layered(std::vector<bool>(n, f.extraBytes)) {}
+
+  void init(unsigned char* item, const Layer* layer, std::uint32_t& context) override {
+    if (!wants_[0]) std::memset(item, 0, wants_.size());
+    open(layer);
+    decoded_.clear();
+    for (std::size_t i = 0; i < active_.size(); ++i)
+      if (active_[i]) decoded_.push_back(i);
+    ch_.start(context, item, [this](const unsigned char* f) { return fresh(f); });
+  }
+
+  void read(unsigned char* item, std::uint32_t& context) override {
+    BytesState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); });
+    for (const std::size_t i : decoded_)
+      s.last[i] = static_cast<unsigned char>(s.last[i] + dec_[i].decodeSymbol(s.models[i]));
+    std::memcpy(item, s.last.data(), s.last.size());
+  }
+
+ private:
+  std::unique_ptr<BytesState> fresh(const unsigned char* from) { return std::make_unique<BytesState>(active_, from); }
+  std::vector<std::size_t> decoded_;  // the active layers
+  Channels<BytesState> ch_;
+};
+
+struct WaveState {
+  WaveState(ArithDecoder& d, const unsigned char* from)
+      : index(256), offsetKind(4, SymbolModel(4)), offsetDiff(d, 32, 1), size(d, 32, 1), returnPoint(d, 32, 1), xyz(d, 32, 3) {
+    std::memcpy(last.data(), from, last.size());
+  }
+  SymbolModel index;
+  std::vector<SymbolModel> offsetKind;  // by the last point's kind
+  IntegerDecompressor offsetDiff, size, returnPoint, xyz;
+  std::int32_t lastDiff = 0;
+  std::uint32_t lastKind = 0;
+  std::array<unsigned char, 29> last{};  // descriptor index, u64 offset, u32 size, f32 return point, f32 x, y, z
+};
+
+// WAVEPACKET14 (29 bytes, 1 layer).
+class Wave14 final : public Layered {
+ public:
+  explicit Wave14(const LazFields& f) : Layered({f.wavePacket}) {}
+
+  void init(unsigned char* item, const Layer* layer, std::uint32_t& context) override {
+    if (!wants_[0]) std::memset(item, 0, 29);
+    open(layer);
+    ch_.start(context, item, [this](const unsigned char* f) { return fresh(f); });
+  }
+
+  void read(unsigned char* item, std::uint32_t& context) override {
+    WaveState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); });
+    if (active_[0]) decode(s);
+    std::memcpy(item, s.last.data(), s.last.size());
+  }
+
+ private:
+  void decode(WaveState& s) {
+    ArithDecoder& d = dec_[0];
+    unsigned char* p = s.last.data();
+    p[0] = static_cast<unsigned char>(d.decodeSymbol(s.index));
+    s.lastKind = d.decodeSymbol(s.offsetKind[s.lastKind]);
+    const std::uint64_t offset = ld<std::uint64_t>(p + 1);
+    const std::uint32_t bytes = ld<std::uint32_t>(p + 9);
+    if (s.lastKind == 1) {
+      st<std::uint64_t>(p + 1, offset + bytes);
+    } else if (s.lastKind == 2) {
+      s.lastDiff = s.offsetDiff.decompress(s.lastDiff);
+      st<std::uint64_t>(p + 1, offset + static_cast<std::uint64_t>(static_cast<std::int64_t>(s.lastDiff)));
+    } else if (s.lastKind == 3) {
+      const std::uint64_t lo = d.readInt();
+      st<std::uint64_t>(p + 1, lo | (static_cast<std::uint64_t>(d.readInt()) << 32));
+    }
+    st(p + 9, s.size.decompress(static_cast<std::int32_t>(bytes)));
+    st(p + 13, s.returnPoint.decompress(ld<std::int32_t>(p + 13)));
+    for (std::uint32_t k = 0; k < 3; ++k) st(p + 17 + 4 * k, s.xyz.decompress(ld<std::int32_t>(p + 17 + 4 * k), k));
+  }
+  std::unique_ptr<WaveState> fresh(const unsigned char* from) { return std::make_unique<WaveState>(dec_[0], from); }
+  Channels<WaveState> ch_;
+};
+
+}  // namespace
+
+std::unique_ptr<LayeredItemDecoder> makeLayeredItemDecoder(std::uint16_t type, std::uint16_t size, const LazFields& fields) {
+  switch (type) {
+    case 10: return size == 30 ? makePoint14Decoder(fields) : nullptr;
+    case 11: return size == 6 ? std::make_unique<RgbNir14>(false, fields) : nullptr;
+    case 12: return size == 8 ? std::make_unique<RgbNir14>(true, fields) : nullptr;
+    case 13: return size == 29 ? std::make_unique<Wave14>(fields) : nullptr;
+    case 14: return size > 0 ? std::make_unique<Bytes14>(size, fields) : nullptr;
+    default: return nullptr;
+  }
+}
+
+}  // namespace tg::io::laz
