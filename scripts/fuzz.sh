@@ -7,7 +7,8 @@
 #   scripts/fuzz.sh [SECONDS_PER_TARGET]   (default 60; env FUZZ_SECONDS)
 #
 # The corpus starts from tests/fuzz/<target>/ (kept in git), the descriptions of tests/scene and
-# examples/, LAS files of ../shared/data (their first 16 KiB) and its small LAZ samples when present, and the OWS answers the
+# examples/, LAS files of ../shared/data (their first 16 KiB), its small LAZ samples and small cuts of
+# its layered IGN LAZ (test_las LasFuzz.LayeredSeedsForTheCorpus) when present, and the OWS answers the
 # ctest regression makes with GDAL (test_ows_fuzz, TG_FUZZ_SEED_DIR); what libFuzzer finds on top
 # stays in build/fuzz/corpus/ for the next run.
 set -euo pipefail
@@ -19,7 +20,7 @@ launcher=()
 command -v ccache >/dev/null 2>&1 && launcher=(-DCMAKE_CXX_COMPILER_LAUNCHER=ccache -DCMAKE_C_COMPILER_LAUNCHER=ccache)
 CC=clang CXX=clang++ cmake -S . -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTG_FUZZ=ON -DTG_SANITIZE=ON \
   -DTG_WERROR=OFF "${launcher[@]}" >/dev/null
-cmake --build "$build" -j "$(nproc)" --target fuzz_scene fuzz_las fuzz_ows test_ows_fuzz
+cmake --build "$build" -j "$(nproc)" --target fuzz_scene fuzz_las fuzz_ows test_ows_fuzz test_las
 
 corpus="$build/corpus"
 mkdir -p "$corpus"/{scene,las,ows} "$build/artifacts"
@@ -35,6 +36,8 @@ if [ -d "$data" ]; then
   done
 fi
 TG_FUZZ_SEED_DIR="$PWD/$corpus/ows" "$build/tests/io/test_ows_fuzz" --gtest_brief=1 >/dev/null
+# layered LAZ (format 8): small cuts of the shared IGN file, made by the LAS test (nothing kept in git)
+TG_FUZZ_SEED_DIR="$PWD/$corpus/las" "$build/tests/io/test_las" --gtest_filter='LasFuzz.LayeredSeedsForTheCorpus' --gtest_brief=1 >/dev/null
 for f in tests/fuzz/ows/*; do
   # kept text answers are named <decoder digit>_<name>: the input is decoder, width, height, body
   d="$(basename "$f" | cut -c1)"

@@ -89,10 +89,9 @@ void LazPointReader::checkItems() const {
                     " is not read (theatergen reads the chunked compressors: 2 point-wise, 3 layered)",
                 hint);
   std::uint32_t total = 0;
-  laz::ArithDecoder probe;
   for (const LazItem& it : vlr_.items) {
-    const bool known = layered ? it.version == 3 && laz::makeLayeredItemDecoder(it.type, it.size, fields_)
-                               : it.version == 2 && laz::makeItemDecoder(probe, it.type, it.size);
+    const bool known = layered ? it.version == 3 && laz::layeredItemKnown(it.type, it.size)
+                               : it.version == 2 && laz::itemKnown(it.type, it.size);
     if (!known)
       throw Error(where + ": LASzip item " + itemName(it.type) + " version " + std::to_string(it.version) + " (" +
                       std::to_string(it.size) + " bytes) of the " + (layered ? "layered" : "point-wise") +

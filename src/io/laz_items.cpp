@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstring>
+#include <deque>
 #include <vector>
 
 #include "io/laz_common.hpp"
@@ -119,19 +120,29 @@ class Bytes final : public ItemDecoder {
 
  private:
   ArithDecoder& d_;
-  std::vector<SymbolModel> models_;
+  std::deque<SymbolModel> models_;  // no single allocation grows with the number of extra bytes
   std::vector<unsigned char> last_;
 };
 
 }  // namespace
 
-std::unique_ptr<ItemDecoder> makeItemDecoder(ArithDecoder& dec, std::uint16_t type, std::uint16_t size) {
+bool itemKnown(std::uint16_t type, std::uint16_t size) {
   switch (type) {
-    case 0: return size > 0 ? std::make_unique<Bytes>(dec, size) : nullptr;
-    case 6: return size == 20 ? std::make_unique<Point10>(dec) : nullptr;
-    case 7: return size == 8 ? std::make_unique<GpsTime11>(dec) : nullptr;
-    case 8: return size == 6 ? std::make_unique<Rgb12>(dec) : nullptr;
-    default: return nullptr;
+    case 0: return size > 0;
+    case 6: return size == 20;
+    case 7: return size == 8;
+    case 8: return size == 6;
+    default: return false;
+  }
+}
+
+std::unique_ptr<ItemDecoder> makeItemDecoder(ArithDecoder& dec, std::uint16_t type, std::uint16_t size) {
+  if (!itemKnown(type, size)) return nullptr;
+  switch (type) {
+    case 0: return std::make_unique<Bytes>(dec, size);
+    case 6: return std::make_unique<Point10>(dec);
+    case 7: return std::make_unique<GpsTime11>(dec);
+    default: return std::make_unique<Rgb12>(dec);
   }
 }
 

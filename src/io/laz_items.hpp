@@ -26,6 +26,7 @@ class ItemDecoder {
 
 // `type` is the LASzip item type (0 BYTE, 6 POINT10, 7 GPSTIME11, 8 RGB12) with version 2;
 // `size` its byte size (BYTE: the number of extra bytes). Null for any other item.
+bool itemKnown(std::uint16_t type, std::uint16_t size);
 std::unique_ptr<ItemDecoder> makeItemDecoder(ArithDecoder& dec, std::uint16_t type, std::uint16_t size);
 
 }  // namespace tg::io::laz

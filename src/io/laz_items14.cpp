@@ -12,6 +12,7 @@
 //    return point and x/y/z of the wave as integer corrections to the last.
 #include <array>
 #include <cstring>
+#include <deque>
 #include <vector>
 
 #include "io/laz_common.hpp"
@@ -50,6 +51,8 @@ class Channels {
 };
 
 // The common part: the layers' decoders, which of them are wanted and active (wanted, not empty).
+// Decoders and per-byte models are held in deques: no single allocation grows with the number of
+// extra bytes (which the file size backs only a few bytes per layer).
 class Layered : public LayeredItemDecoder {
  public:
   explicit Layered(std::vector<bool> wants) : wants_(std::move(wants)), active_(wants_.size()), dec_(wants_.size()) {}
@@ -70,7 +73,7 @@ class Layered : public LayeredItemDecoder {
     }
   }
   std::vector<bool> wants_, active_;
-  std::vector<ArithDecoder> dec_;
+  std::deque<ArithDecoder> dec_;
 };
 
 struct RgbNirState {
@@ -121,10 +124,8 @@ class RgbNir14 final : public Layered {
 };
 
 struct BytesState {
-  BytesState(const std::vector<bool>& active, const unsigned char* from) : last(from, from + active.size()) {
-    for (bool a : active) models.emplace_back(a ? 256u : 2u);  // inactive bytes are never decoded
-  }
-  std::vector<SymbolModel> models;
+  BytesState(std::size_t n, std::size_t decoded, const unsigned char* from) : models(decoded, SymbolModel(256)), last(from, from + n) {}
+  std::deque<SymbolModel> models;  // one per decoded byte
   std::vector<unsigned char> last;
 };
 
@@ -144,13 +145,17 @@ class Bytes14 final : public Layered {
 
   void read(unsigned char* item, std::uint32_t& context) override {
     BytesState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); });
-    for (const std::size_t i : decoded_)
-      s.last[i] = static_cast<unsigned char>(s.last[i] + dec_[i].decodeSymbol(s.models[i]));
+    for (std::size_t j = 0; j < decoded_.size(); ++j) {
+      const std::size_t i = decoded_[j];
+      s.last[i] = static_cast<unsigned char>(s.last[i] + dec_[i].decodeSymbol(s.models[j]));
+    }
     std::memcpy(item, s.last.data(), s.last.size());
   }
 
  private:
-  std::unique_ptr<BytesState> fresh(const unsigned char* from) { return std::make_unique<BytesState>(active_, from); }
+  std::unique_ptr<BytesState> fresh(const unsigned char* from) {
+    return std::make_unique<BytesState>(wants_.size(), decoded_.size(), from);
+  }
   std::vector<std::size_t> decoded_;  // the active layers
   Channels<BytesState> ch_;
 };
@@ -212,14 +217,25 @@ class Wave14 final : public Layered {
 
 }  // namespace
 
-std::unique_ptr<LayeredItemDecoder> makeLayeredItemDecoder(std::uint16_t type, std::uint16_t size, const LazFields& fields) {
+bool layeredItemKnown(std::uint16_t type, std::uint16_t size) {
   switch (type) {
-    case 10: return size == 30 ? makePoint14Decoder(fields) : nullptr;
-    case 11: return size == 6 ? std::make_unique<RgbNir14>(false, fields) : nullptr;
-    case 12: return size == 8 ? std::make_unique<RgbNir14>(true, fields) : nullptr;
-    case 13: return size == 29 ? std::make_unique<Wave14>(fields) : nullptr;
-    case 14: return size > 0 ? std::make_unique<Bytes14>(size, fields) : nullptr;
-    default: return nullptr;
+    case 10: return size == 30;
+    case 11: return size == 6;
+    case 12: return size == 8;
+    case 13: return size == 29;
+    case 14: return size > 0;
+    default: return false;
+  }
+}
+
+std::unique_ptr<LayeredItemDecoder> makeLayeredItemDecoder(std::uint16_t type, std::uint16_t size, const LazFields& fields) {
+  if (!layeredItemKnown(type, size)) return nullptr;
+  switch (type) {
+    case 10: return makePoint14Decoder(fields);
+    case 11: return std::make_unique<RgbNir14>(false, fields);
+    case 12: return std::make_unique<RgbNir14>(true, fields);
+    case 13: return std::make_unique<Wave14>(fields);
+    default: return std::make_unique<Bytes14>(size, fields);
   }
 }
 

@@ -65,6 +65,7 @@ class LayeredItemDecoder {
 
 // `type` the LASzip item type (10 POINT14, 11 RGB14, 12 RGBNIR14, 13 WAVEPACKET14, 14 BYTE14)
 // with version 3, `size` its byte size (BYTE14: the number of extra bytes). Null for any other.
+bool layeredItemKnown(std::uint16_t type, std::uint16_t size);
 std::unique_ptr<LayeredItemDecoder> makeLayeredItemDecoder(std::uint16_t type, std::uint16_t size, const LazFields& fields);
 std::unique_ptr<LayeredItemDecoder> makePoint14Decoder(const LazFields& fields);  // laz_point14.cpp
 

@@ -319,12 +319,10 @@ TEST(LasReader, DamagedFilesAreClearErrors) {
   laz[104] = static_cast<char>(0x80 | 0);
   const std::string lazErr = headerError(laz);
   EXPECT_NE(lazErr.find("no LASzip VLR"), std::string::npos) << lazErr;
-  laz[104] = static_cast<char>(0x80 | 6);  // layered formats 6-10: not read yet
+  laz[104] = static_cast<char>(0x80 | 6);  // layered formats 6-10 too
   LasBuilder::put<std::uint16_t>(laz, 105, 30);
   const std::string layered = headerError(laz);
-  EXPECT_NE(layered.find("layered compression"), std::string::npos) << layered;
-  EXPECT_NE(layered.find("laszip -i in.laz -o out.las"), std::string::npos) << layered;
-  EXPECT_NE(layered.find("pdal translate"), std::string::npos) << layered;
+  EXPECT_NE(layered.find("no LASzip VLR"), std::string::npos) << layered;
 }
 
 // --- acquisitions -------------------------------------------------------------------------
@@ -439,7 +437,7 @@ TEST(LasAcquire, LazAndProbeErrors) {
 }
 
 // A LAZ is accepted wherever a LAS is: probe and acquisition (bbox, classes, thinning) give the
-// same as its LAS twin; layered LAZ (formats 6-10) is refused at probe time already.
+// same as its LAS twin, point-wise (autzen, format 3) and layered (IGN, format 8).
 TEST(LasAcquire, LazReadsLikeItsTwin) {
   TG_REQUIRE_SHARED(dir, "laz_samples");
   const auto laz = localSource("z", dir / "autzen_trim.laz", "EPSG:2994");
@@ -453,8 +451,17 @@ TEST(LasAcquire, LazReadsLikeItsTwin) {
   EXPECT_EQ(a.z, b.z);
   EXPECT_EQ(a.r, b.r);
   if (auto ign = sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.laz")) {
-    const std::string err = errorOf([&] { probeSource(localSource("i", *ign, "EPSG:2154")); });
-    EXPECT_NE(err.find("layered compression"), std::string::npos) << err;
+    const auto iz = localSource("i", *ign, "EPSG:2154");
+    const auto is = localSource("j", *sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.las"), "EPSG:2154");
+    EXPECT_EQ(probeSource(iz).extent.xmax, probeSource(is).extent.xmax);
+    const Json ground = {{"classes", Json::array({2, 6})}};
+    const std::array<double, 4> part = {870210, 6617090, 870260, 6617140};
+    const PointCloud c = acquireCloud(iz, ground, part), d = acquireCloud(is, ground, part);
+    EXPECT_GT(c.size(), 5000u);
+    EXPECT_EQ(c.x, d.x);
+    EXPECT_EQ(c.z, d.z);
+    EXPECT_EQ(c.classification, d.classification);
+    EXPECT_EQ(c.g, d.g);
   }
 }
 

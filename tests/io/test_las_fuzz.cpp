@@ -1,7 +1,7 @@
 // Fuzz regression (runs in ctest with the normal compiler): the libFuzzer entry point of
 // fuzz_las.cpp fed thousands of deterministic mutations of real LAS headers (every shared LAS
-// file cut to a few hundred points, small LAZ files, plus hand-built LAS 1.4 files of formats 6-10
-// with EVLRs):
+// file cut to a few hundred points, small LAZ files (layered ones cut from the IGN file), plus
+// hand-built LAS 1.4 files of formats 6-10 with EVLRs):
 // bit flips, truncations, huge counts and offsets, zero/short/huge record lengths, broken VLR
 // lengths. It must never crash (the test would die), and no single allocation may exceed what
 // the input size can back (tracked by a replaced operator new while the loop runs).
@@ -9,13 +9,17 @@
 
 #include <atomic>
 #include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <new>
 #include <random>
 
 #include "core/diagnostics.hpp"
 #include "io/las_header.hpp"
+#include "io/las_reader.hpp"
 #include "las_test_helpers.hpp"
+#include "laz_test_helpers.hpp"
 #include "support/support.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size);
@@ -96,6 +100,31 @@ std::string built14(int format) {
   return b.build();
 }
 
+// Layered LAZ (format 8, extra bytes): small cuts of the IGN file (laz_test_helpers.hpp).
+std::vector<std::string> layeredSeeds() {
+  auto p = sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.laz");
+  if (!p) return {};
+  const std::string ign = readFile(*p);
+  return {cutLayered(ign, 300).laz, cutLayered(ign, 30, 1).laz};
+}
+
+// With TG_FUZZ_SEED_DIR set, the layered seeds are written there for the libFuzzer corpus
+// (scripts/fuzz.sh); each is a valid file.
+TEST(LasFuzz, LayeredSeedsForTheCorpus) {
+  const std::vector<std::string> layered = layeredSeeds();
+  if (layered.empty()) GTEST_SKIP() << "ign_lidarhd/lidarhd_870000_6618000_subset.laz not in the shared data";
+  for (const std::string& s : layered) {
+    io::LasMemoryBytes m(s.data(), s.size());
+    const io::LasHeader h = io::readLasHeader(m, "seed.laz");
+    EXPECT_EQ(io::readLasPoints(m, h, {}, "seed.laz").size(), h.pointCount);
+  }
+  if (const char* dir = std::getenv("TG_FUZZ_SEED_DIR")) {
+    std::filesystem::create_directories(dir);
+    for (std::size_t i = 0; i < layered.size(); ++i)
+      std::ofstream(std::filesystem::path(dir) / ("layered" + std::to_string(i) + ".laz"), std::ios::binary) << layered[i];
+  }
+}
+
 struct Field {
   std::size_t offset, size;
 };
@@ -111,6 +140,8 @@ TEST(LasFuzz, MutatedHeadersNeverCrashOrOverAllocate) {
   for (const char* f : {"laz_samples/point10.las.laz", "laz_samples/point-color-time.las.laz", "laz_samples/extrabytes.laz",
                         "laz_samples/point-time-1.4.las.laz"})
     if (auto p = sharedData(f)) seeds.push_back(readFile(*p));
+  const std::vector<std::string> layered = layeredSeeds();
+  seeds.insert(seeds.end(), layered.begin(), layered.end());
   for (int format = 0; format <= 10; ++format) {
     if (format < 6) {
       LasBuilder b;

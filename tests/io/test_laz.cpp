@@ -12,6 +12,7 @@
 #include "io/las_reader.hpp"
 #include "io/laz_decoder.hpp"
 #include "io_test_helpers.hpp"
+#include "laz_test_helpers.hpp"
 #include "support/mutate.hpp"
 #include "support/support.hpp"
 
@@ -243,6 +244,136 @@ TEST(LazLayered, IgnDecodesToItsTwin) {
   EXPECT_EQ(a.y, b.y);
   EXPECT_EQ(sa.outside, sb.outside);
   EXPECT_EQ(sa.otherClass, sb.otherClass);
+}
+
+// Every record of a LAZ held in memory, decoding only `fields` (layered LAZ).
+std::string decodeFields(const std::string& bytes, const io::LazFields& fields) {
+  io::LasMemoryBytes m(bytes.data(), bytes.size());
+  const io::LasHeader h = io::readLasHeader(m, "f.laz");
+  io::LazPointReader r(m, h, "f.laz", fields);
+  std::string out(static_cast<std::size_t>(h.pointCount) * h.recordLength, '\0');
+  out.resize(r.read(reinterpret_cast<unsigned char*>(out.data()), static_cast<std::size_t>(h.pointCount)) * h.recordLength);
+  return out;
+}
+
+// Record bytes of a format 8 record (94 bytes: 38 + 56 extra) per LazFields member; x, y (0-7),
+// the return numbers (14) and the scanner channel (bits 4-5 of 15) are always decoded.
+struct FieldBytes {
+  bool io::LazFields::*field;
+  std::size_t from, size;
+  unsigned char mask = 0xff;
+};
+const std::vector<FieldBytes>& format8Fields() {
+  static const std::vector<FieldBytes> f = {
+      {&io::LazFields::z, 8, 4},           {&io::LazFields::intensity, 12, 2},  {&io::LazFields::flags, 15, 1, 0xcf},
+      {&io::LazFields::classification, 16, 1}, {&io::LazFields::userData, 17, 1}, {&io::LazFields::scanAngle, 18, 2},
+      {&io::LazFields::pointSourceId, 20, 2}, {&io::LazFields::gpsTime, 22, 8},   {&io::LazFields::rgb, 30, 6},
+      {&io::LazFields::nir, 36, 2},         {&io::LazFields::extraBytes, 38, 56}};
+  return f;
+}
+
+// Skipped fields are 0 in every record, decoded ones equal the twin's, for a few selections.
+TEST(LazLayered, SelectiveDecompressionZeroesTheSkippedFields) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  TG_REQUIRE_SHARED(las, kIgnLas);
+  const std::string z = readFile(laz), expected = lasRecords(readFile(las));
+  const std::size_t rl = 94;
+  io::LazFields none;
+  for (const FieldBytes& f : format8Fields()) none.*f.field = false;
+  io::LazFields xyzClass = none, noExtra, noTimeNoColour;
+  xyzClass.z = xyzClass.classification = true;
+  noExtra.extraBytes = false;
+  noTimeNoColour.gpsTime = noTimeNoColour.rgb = noTimeNoColour.nir = false;
+  for (const io::LazFields& sel : {none, xyzClass, noExtra, noTimeNoColour}) {
+    const std::string got = decodeFields(z, sel);
+    ASSERT_EQ(got.size(), expected.size());
+    std::size_t wrong = 0, nonZero = 0;
+    for (std::size_t r = 0; r < got.size() / rl; ++r) {
+      const char* g = got.data() + r * rl;
+      const char* e = expected.data() + r * rl;
+      wrong += std::memcmp(g, e, 8) != 0 || g[14] != e[14] || (g[15] & 0x30) != (e[15] & 0x30);
+      for (const FieldBytes& f : format8Fields())
+        for (std::size_t k = f.from; k < f.from + f.size; ++k) {
+          const auto gb = static_cast<unsigned char>(g[k] & f.mask), eb = static_cast<unsigned char>(e[k] & f.mask);
+          if (sel.*f.field) wrong += gb != eb;
+          else nonZero += gb != 0;
+        }
+    }
+    EXPECT_EQ(wrong, 0u) << "decoded bytes differing from the twin";
+    EXPECT_EQ(nonZero, 0u) << "skipped bytes not 0";
+  }
+}
+
+// A small cut of the IGN file (2 chunks of 300 points, variable chunk sizes, a chunk table written
+// by the test encoder) decodes to the twin's records: the seed of the damaged-file tests.
+LayeredCut smallIgn(const std::filesystem::path& laz) { return cutLayered(readFile(laz), 300); }
+
+std::string expectedOfCut(const LayeredCut& cut, const std::string& twin) {
+  std::string out;
+  for (const std::uint64_t first : cut.firstPoints) out += twin.substr(static_cast<std::size_t>(first) * 94, cut.perChunk * 94);
+  return out;
+}
+
+TEST(LazLayered, SmallCutDecodesToTheTwinsRecords) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  TG_REQUIRE_SHARED(las, kIgnLas);
+  const LayeredCut cut = smallIgn(laz);
+  EXPECT_LT(cut.laz.size(), 120000u);  // from 1 MB
+  const std::string got = decodeAll(cut.laz, "cut.laz", 100);
+  EXPECT_EQ(firstDifference(got, expectedOfCut(cut, lasRecords(readFile(las))), 94), "");
+}
+
+TEST(LazLayered, DamagedFilesNameTheFileAndTheChunk) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  const LayeredCut cut = smallIgn(laz);
+  const std::string& f = cut.laz;
+  const std::size_t chunk0 = getAt<std::uint32_t>(f, 96) + 8, sizes = chunk0 + 94 + 4;
+  const auto expectError = [](const std::string& bytes, const std::string& what) {
+    const std::string err = errorOfRead(bytes, "d.laz");
+    EXPECT_NE(err.find("'d.laz'"), std::string::npos) << err;
+    EXPECT_NE(err.find(what), std::string::npos) << err;
+  };
+  // The first layer (scanner channel, returns, x, y) said to be shorter: it runs past its bytes.
+  std::string shorter = f;
+  putAt<std::uint32_t>(shorter, sizes, getAt<std::uint32_t>(f, sizes) / 2);
+  expectError(shorter, "chunk 0 of 2 is damaged");
+  // A layer said to be longer than the chunk.
+  std::string longer = f;
+  putAt<std::uint32_t>(longer, sizes + 4, 1u << 30);
+  expectError(longer, "chunk 0 of 2: its layers need");
+  // Fewer points in the chunk than its chunk table entry.
+  std::string fewer = f;
+  putAt<std::uint32_t>(fewer, chunk0 + 94, 12);
+  expectError(fewer, "chunk 0 of 2 holds 12 points, the chunk table says 300");
+  // The file cut inside chunk 1: the chunk table is gone.
+  expectError(f.substr(0, f.size() - 3000), "chunk table");
+  // Chunk 1's first layer overwritten: the stream decodes garbage, never past its bytes unseen.
+  std::string corrupt = f;
+  const std::size_t chunk1 = chunk0 + (f.size() - chunk0) / 2;
+  for (std::size_t i = chunk1; i < chunk1 + 400 && i < f.size(); ++i) corrupt[i] = static_cast<char>(corrupt[i] ^ 0xa5);
+  const std::string err = errorOfRead(corrupt, "d.laz");
+  if (!err.empty()) {
+    EXPECT_NE(err.find("'d.laz'"), std::string::npos) << err;
+  }
+}
+
+TEST(LazLayered, MutantsGiveErrorsNeverCrashesOrHangs) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  const std::vector<std::string> seeds = {smallIgn(laz).laz, cutLayered(readFile(laz), 40, 1).laz};
+  const auto t0 = std::chrono::steady_clock::now();
+  std::size_t runs = 0, rejected = 0;
+  for (const std::string& in : mutants(seeds, 1500, 18)) {
+    ++runs;
+    const std::string err = errorOfRead(in, "m.laz");
+    if (!err.empty()) {
+      ++rejected;
+      EXPECT_NE(err.find("'m.laz'"), std::string::npos) << err;
+    }
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << "[ mutants ] " << runs << " layered inputs, " << rejected << " rejected, " << s << " s\n";
+  EXPECT_GT(rejected, runs / 10);
+  EXPECT_LT(s, 120.0);
 }
 
 }  // namespace
