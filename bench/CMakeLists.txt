@@ -24,8 +24,9 @@ add_executable(bench_tiles bench_tiles.cpp)
 target_link_libraries(bench_tiles PRIVATE tg_app tg_synth)
 tg_target(bench_tiles)
 
-# LAZ decoding speed (io/laz_decoder.hpp) on laz_samples/autzen_trim.laz: points per second per
-# core, CPU seconds beside wall time, optionally next to npm laz-perf (lazperf.js; docs/sources.md).
+# LAZ decoding speed (io/laz_decoder.hpp) on laz_samples/autzen_trim.laz (format 3) and the IGN
+# file (format 8, layered): points per second per core, CPU seconds beside wall time, optionally
+# next to npm laz-perf in the same run, with the ratios (lazperf.js; docs/sources.md).
 add_executable(bench_laz bench_laz.cpp)
 target_link_libraries(bench_laz PRIVATE tg_io)
 target_compile_definitions(bench_laz PRIVATE TG_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

@@ -1,14 +1,18 @@
 // bench_laz: LAZ decoding speed of theatergen's own LASzip decoder (io/laz_decoder.hpp) on one
-// core: decoded point records per second, and the full LAS reader path (records to a cloud) per
+// core: decoded point records per second (every field; for layered LAZ also the fields a point
+// cloud keeps, the other layers skipped), and the full LAS reader path (records to a cloud) per
 // second, CPU seconds beside wall time.
 //
 //   bench_laz [--repeat N] [--lazperf node_modules/laz-perf] [file.laz ...]
 //
 // --lazperf runs the npm laz-perf WebAssembly decoder (node bench/lazperf.js) on the same files
-// in the same run, for comparison (install it anywhere with `npm install laz-perf`).
+// in the same run and prints the ratios of the speeds per core (install it anywhere with
+// `npm install laz-perf`).
 //
-// Without a file, the shared sample laz_samples/autzen_trim.laz (point format 3, 110,000 points)
-// is used (../shared/data, or TG_SHARED_DATA).
+// Without a file, the shared samples laz_samples/autzen_trim.laz (point format 3, point-wise,
+// 110,000 points) and ign_lidarhd/lidarhd_870000_6618000_subset.laz (point format 8, layered,
+// extra bytes, 70,840 points) are used (../shared/data, or TG_SHARED_DATA). The machine's load
+// average is printed first: on a loaded machine the figures are lower bounds.
 #include <sys/resource.h>
 
 #include <chrono>
@@ -16,6 +20,8 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,12 +38,14 @@ double cpuSeconds() {
          1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
-std::filesystem::path defaultFile() {
+std::vector<std::filesystem::path> defaultFiles() {
   const char* env = std::getenv("TG_SHARED_DATA");
   for (const std::filesystem::path& base : {std::filesystem::path(env ? env : ""), std::filesystem::path("../shared/data"),
-                                           std::filesystem::path("/work/wt/shared/data"), std::filesystem::path("/work/wt/shared")}) {
-    const auto p = base / "laz_samples" / "autzen_trim.laz";
-    if (!base.empty() && std::filesystem::exists(p)) return p;
+                                           std::filesystem::path("/work/wt/shared/data"), std::filesystem::path("/work/shared/data")}) {
+    std::vector<std::filesystem::path> found;
+    for (const char* f : {"laz_samples/autzen_trim.laz", "ign_lidarhd/lidarhd_870000_6618000_subset.laz"})
+      if (!base.empty() && std::filesystem::exists(base / f)) found.push_back(base / f);
+    if (!found.empty()) return found;
   }
   return {};
 }
@@ -45,6 +53,7 @@ std::filesystem::path defaultFile() {
 struct Timing {
   double wall = 0, cpu = 0;
   std::uint64_t points = 0;
+  [[nodiscard]] double perCore() const { return cpu > 0 ? 1e-6 * static_cast<double>(points) / cpu : 0; }
 };
 
 template <typename F>
@@ -60,56 +69,85 @@ Timing measure(int repeat, F&& f) {
 
 void print(const char* what, const std::string& file, const Timing& t) {
   std::printf("%-9s %-28s %10llu points  wall %7.3f s  cpu %7.3f s  %6.2f M points/s (wall)  %6.2f M points/s per core (cpu)\n",
-              what, file.c_str(), static_cast<unsigned long long>(t.points), t.wall, t.cpu, 1e-6 * t.points / t.wall,
-              1e-6 * t.points / t.cpu);
+              what, file.c_str(), static_cast<unsigned long long>(t.points), t.wall, t.cpu,
+              1e-6 * static_cast<double>(t.points) / t.wall, t.perCore());
+}
+
+// laz-perf on `file` through node: its line is printed as it is; the timing is parsed from it.
+std::optional<Timing> lazperf(const std::string& module, int repeat, const std::string& file) {
+  const auto script = std::filesystem::path(TG_BENCH_DIR) / "lazperf.js";
+  const std::string cmd = "node '" + script.string() + "' '" + module + "' " + std::to_string(repeat) + " '" + file + "'";
+  std::fflush(stdout);
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return std::nullopt;
+  char line[512];
+  std::optional<Timing> t;
+  while (std::fgets(line, sizeof line, p)) {
+    std::fputs(line, stdout);
+    Timing got;
+    const char* at = std::strstr(line, " points  wall");
+    if (!at || std::sscanf(at, " points  wall %lf s  cpu %lf s", &got.wall, &got.cpu) != 2) continue;
+    const char* digits = at;
+    while (digits > line && digits[-1] >= '0' && digits[-1] <= '9') --digits;
+    got.points = std::strtoull(digits, nullptr, 10);
+    t = got;
+  }
+  if (pclose(p) != 0) std::fprintf(stderr, "bench_laz: laz-perf run failed (%s)\n", cmd.c_str());
+  return t;
+}
+
+void benchFile(const std::filesystem::path& file, int repeat, const std::string& module) {
+  tg::io::LasFileBytes bytes(file);
+  const tg::io::LasHeader h = tg::io::readLasHeader(bytes, file.string());
+  const std::string name = file.filename().string();
+  std::printf("%s: LAS %d.%d, point format %d, %u-byte records, %llu points, %llu bytes, %d repeats\n", name.c_str(),
+              h.versionMajor, h.versionMinor, h.pointFormat, h.recordLength, static_cast<unsigned long long>(h.pointCount),
+              static_cast<unsigned long long>(bytes.size()), repeat);
+  std::vector<unsigned char> buf(std::size_t{1} << 21);
+  const std::size_t batch = buf.size() / h.recordLength;
+  const auto records = [&](const tg::io::LazFields& fields) {
+    tg::io::LazPointReader r(bytes, h, file.string(), fields);
+    std::uint64_t n = 0;
+    while (const std::size_t got = r.read(buf.data(), batch)) n += got;
+    return n;
+  };
+  const Timing all = measure(repeat, [&] { return records({}); });
+  print("records", name, all);
+  if (h.pointFormat >= 6) {
+    tg::io::LazFields cloud;  // what readLasPoints keeps
+    cloud.flags = cloud.scanAngle = cloud.userData = cloud.pointSourceId = cloud.gpsTime = cloud.nir = cloud.extraBytes =
+        cloud.wavePacket = false;
+    print("selected", name, measure(repeat, [&] { return records(cloud); }));
+  }
+  print("cloud", name, measure(repeat, [&] {
+          return static_cast<std::uint64_t>(tg::io::readLasPoints(bytes, h, {}, file.string()).size());
+        }));
+  if (module.empty()) return;
+  if (const auto lp = lazperf(module, repeat, file.string()); lp && lp->perCore() > 0)
+    std::printf("ratio     %-28s records per core: theatergen / laz-perf = %.2f\n", name.c_str(), all.perCore() / lp->perCore());
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
   int repeat = 5;
-  std::string lazperf;
+  std::string module;
   std::vector<std::filesystem::path> files;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
-    else if (std::strcmp(argv[i], "--lazperf") == 0 && i + 1 < argc) lazperf = argv[++i];
+    else if (std::strcmp(argv[i], "--lazperf") == 0 && i + 1 < argc) module = argv[++i];
     else files.emplace_back(argv[i]);
   }
+  if (files.empty()) files = defaultFiles();
   if (files.empty()) {
-    const auto p = defaultFile();
-    if (p.empty()) {
-      std::fprintf(stderr, "bench_laz: laz_samples/autzen_trim.laz not found (set TG_SHARED_DATA or give a file)\n");
-      return 2;
-    }
-    files.push_back(p);
+    std::fprintf(stderr, "bench_laz: the shared LAZ samples were not found (set TG_SHARED_DATA or give a file)\n");
+    return 2;
   }
+  std::string load;
+  std::getline(std::ifstream("/proc/loadavg"), load);
+  std::printf("load average: %s (2 cores shared: a loaded machine gives lower figures)\n", load.c_str());
   try {
-    for (const auto& file : files) {
-      tg::io::LasFileBytes bytes(file);
-      const tg::io::LasHeader h = tg::io::readLasHeader(bytes, file.string());
-      const std::string name = file.filename().string();
-      std::printf("%s: LAS %d.%d, point format %d, %u-byte records, %llu points, %llu bytes, %d repeats\n", name.c_str(),
-                  h.versionMajor, h.versionMinor, h.pointFormat, h.recordLength,
-                  static_cast<unsigned long long>(h.pointCount), static_cast<unsigned long long>(bytes.size()), repeat);
-      std::vector<unsigned char> buf(std::size_t{1} << 16 << 5);
-      const std::size_t batch = buf.size() / h.recordLength;
-      print("records", name, measure(repeat, [&] {
-              tg::io::LazPointReader r(bytes, h, file.string());
-              std::uint64_t n = 0;
-              while (const std::size_t got = r.read(buf.data(), batch)) n += got;
-              return n;
-            }));
-      print("cloud", name, measure(repeat, [&] {
-              return static_cast<std::uint64_t>(tg::io::readLasPoints(bytes, h, {}, file.string()).size());
-            }));
-      if (!lazperf.empty()) {
-        std::fflush(stdout);
-        const auto script = std::filesystem::path(TG_BENCH_DIR) / "lazperf.js";
-        const std::string cmd = "node '" + script.string() + "' '" + lazperf + "' " + std::to_string(repeat) + " '" +
-                                file.string() + "'";
-        if (std::system(cmd.c_str()) != 0) std::fprintf(stderr, "bench_laz: laz-perf run failed (%s)\n", cmd.c_str());
-      }
-    }
+    for (const auto& file : files) benchFile(file, repeat, module);
   } catch (const tg::Error& e) {
     std::fprintf(stderr, "bench_laz: %s\n", e.what());
     return 1;

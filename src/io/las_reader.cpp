@@ -40,6 +40,13 @@ void reserveCloud(PointCloud& pc, std::size_t n, bool rgb) {
   }
 }
 
+// The fields of a record that readLasPoints keeps: x, y, z, classification, intensity, RGB.
+LazFields cloudFields() {
+  LazFields f;
+  f.flags = f.scanAngle = f.userData = f.pointSourceId = f.gpsTime = f.nir = f.extraBytes = f.wavePacket = false;
+  return f;
+}
+
 }  // namespace
 
 bool lasFormatHasRgb(int f) { return f == 2 || f == 3 || f == 5 || f == 7 || f == 8 || f == 10; }
@@ -116,9 +123,10 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
       throw Error("'" + name + "': scale factor " + std::to_string(h.scale[k]) + " / offset " + std::to_string(h.offset[k]) +
                       " of axis " + "xyz"[k] + " is impossible",
                   "the file is damaged; rewrite it with `pdal translate` or `las2las`");
-  // LAZ: decoded chunk by chunk into the same records (the chunk table bounds the count).
+  // LAZ: decoded chunk by chunk into the same records (the chunk table bounds the count); of
+  // layered LAZ only the fields a cloud keeps (the others stay 0 in the records).
   std::unique_ptr<LazPointReader> laz;
-  if (h.compressed) laz = std::make_unique<LazPointReader>(bytes, h, name);
+  if (h.compressed) laz = std::make_unique<LazPointReader>(bytes, h, name, cloudFields());
   // Never trust the count beyond what the bytes can hold (readLasHeader checked it too).
   const std::uint64_t fileSize = bytes.size();
   const std::uint64_t available = h.pointOffset <= fileSize ? (fileSize - h.pointOffset) / h.recordLength : 0;

@@ -14,8 +14,9 @@
 //    are kept (as PDAL does); filter them with the class list if needed.
 //  - RGB is copied as stored (16-bit fields; some writers put 8-bit values in them).
 //  - LAZ (compression bit 7/6 of the format byte, or a LASzip VLR) is decoded chunk by chunk
-//    (io/laz_decoder.hpp) into the same records: point-wise LASzip, point formats 0-3 with extra
-//    bytes. Layered LAZ (formats 6-10) is refused with a tg::Error saying how to decompress it.
+//    (io/laz_decoder.hpp) into the same records: point-wise LASzip (point formats 0-3 with extra
+//    bytes) and layered LASzip (LAS 1.4 point formats 6-10 with extra bytes); of layered LAZ,
+//    readLasPoints decodes only the layers a cloud keeps (z, classification, intensity, RGB).
 #include <array>
 #include <cstdint>
 #include <limits>

@@ -55,9 +55,9 @@ std::shared_ptr<HeightSampler> openElevationSampler(const AcquisitionDecl& acqui
 // WKT record, else its GeoTIFF EPSG key; none usable is an error asking to declare one. With a
 // bbox (in the acquisition CRS), the points inside it, borders included; x/y reprojected when the
 // acquisition CRS differs, z kept (verticalUnit from the GeoTIFF vertical-unit key or the CRS).
-// Args "classes" (ASPRS codes to keep, default all) and "thin" (every Nth point). LAZ point
-// formats 0-3 (point-wise LASzip) are decoded chunk by chunk; layered LAZ (formats 6-10) is
-// refused with how to decompress it; no point left after filtering is an error.
+// Args "classes" (ASPRS codes to keep, default all) and "thin" (every Nth point). LAZ is decoded
+// chunk by chunk: point formats 0-3 (point-wise LASzip) and 6-10 (layered LASzip, LAS 1.4); no
+// point left after filtering is an error.
 DataValue acquire(const AcquisitionDecl& acquisition, const SourceDecl& source);
 
 // How geoserver sources (io/ows.hpp: WMS, WFS, WCS, WPS) reach their servers.
