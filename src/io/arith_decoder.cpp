@@ -29,7 +29,7 @@ SymbolModel::SymbolModel(std::uint32_t symbols) : symbols_(std::clamp<std::uint3
 }
 
 void SymbolModel::reset() {
-  std::fill(count_.begin(), count_.end(), 1u);
+  std::fill(count_.begin(), count_.end(), std::uint16_t{1});
   totalCount_ = 0;
   updateCycle_ = symbols_;
   update();
@@ -39,21 +39,21 @@ void SymbolModel::reset() {
 void SymbolModel::update() {
   if ((totalCount_ += updateCycle_) > kSymMaxCount) {
     totalCount_ = 0;
-    for (std::uint32_t n = 0; n < symbols_; ++n) totalCount_ += (count_[n] = (count_[n] + 1) >> 1);
+    for (std::uint32_t n = 0; n < symbols_; ++n) totalCount_ += (count_[n] = static_cast<std::uint16_t>((count_[n] + 1) >> 1));
   }
   const std::uint32_t scale = 0x80000000u / totalCount_;
   std::uint32_t sum = 0, s = 0;
   for (std::uint32_t k = 0; k < symbols_; ++k) {
-    distribution_[k] = (scale * sum) >> (31 - kSymShift);
+    distribution_[k] = static_cast<std::uint16_t>((scale * sum) >> (31 - kSymShift));
     sum += count_[k];
     if (tableSize_ != 0) {
       const std::uint32_t w = distribution_[k] >> tableShift_;
-      while (s < w) table_[++s] = k - 1;
+      while (s < w) table_[++s] = static_cast<std::uint16_t>(k - 1);
     }
   }
   if (tableSize_ != 0) {
     table_[0] = 0;
-    while (s <= tableSize_) table_[++s] = symbols_ - 1;
+    while (s <= tableSize_) table_[++s] = static_cast<std::uint16_t>(symbols_ - 1);
   }
   updateCycle_ = (5 * updateCycle_) >> 2;
   updateCycle_ = std::min(updateCycle_, (symbols_ + 6) << 3);

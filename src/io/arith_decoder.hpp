@@ -34,7 +34,8 @@ class SymbolModel {
   void update();
   std::uint32_t symbols_, lastSymbol_, tableSize_ = 0, tableShift_ = 0;
   std::uint32_t totalCount_ = 0, updateCycle_ = 0, untilUpdate_ = 0;
-  std::vector<std::uint32_t> distribution_, count_, table_;
+  // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache footprint
+  std::vector<std::uint16_t> distribution_, count_, table_;
 };
 
 class BitModel {
@@ -157,15 +158,13 @@ inline std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
   } else {
     length_ >>= kLazSymShift;
     std::uint32_t n = m.symbols_, k = n >> 1;
-    do {
+    do {  // branch-free steps (conditional moves): the comparisons are unpredictable
       const std::uint32_t z = length_ * m.distribution_[k];
-      if (z > value_) {
-        n = k;
-        y = z;
-      } else {
-        sym = k;
-        x = z;
-      }
+      const bool above = z > value_;
+      n = above ? k : n;
+      y = above ? z : y;
+      sym = above ? sym : k;
+      x = above ? x : z;
     } while ((k = (sym + n) >> 1) != sym);
   }
   value_ -= x;
