@@ -438,31 +438,28 @@ TEST(LasAcquire, LazAndProbeErrors) {
 
 // A LAZ is accepted wherever a LAS is: probe and acquisition (bbox, classes, thinning) give the
 // same as its LAS twin, point-wise (autzen, format 3) and layered (IGN, format 8).
-TEST(LasAcquire, LazReadsLikeItsTwin) {
-  TG_REQUIRE_SHARED(dir, "laz_samples");
-  const auto laz = localSource("z", dir / "autzen_trim.laz", "EPSG:2994");
-  const auto las = localSource("s", dir / "autzen_trim.las", "EPSG:2994");
-  EXPECT_EQ(probeSource(laz).extent.xmin, probeSource(las).extent.xmin);
-  const Json args = {{"classes", Json::array({2})}, {"thin", 2}};
-  const std::array<double, 4> box = {636200, 849000, 636800, 849400};
-  const PointCloud a = acquireCloud(laz, args, box), b = acquireCloud(las, args, box);
-  EXPECT_GT(a.size(), 1000u);
+void expectSameAcquisition(const std::filesystem::path& laz, const std::filesystem::path& las, const std::string& crs,
+                           const Json& args, const std::array<double, 4>& box, std::size_t atLeast) {
+  SCOPED_TRACE(laz.filename().string());
+  const auto z = localSource("z", laz, crs), s = localSource("s", las, crs);
+  EXPECT_EQ(probeSource(z).extent.xmin, probeSource(s).extent.xmin);
+  EXPECT_EQ(probeSource(z).extent.ymax, probeSource(s).extent.ymax);
+  const PointCloud a = acquireCloud(z, args, box), b = acquireCloud(s, args, box);
+  EXPECT_GT(a.size(), atLeast);
   EXPECT_EQ(a.x, b.x);
   EXPECT_EQ(a.z, b.z);
+  EXPECT_EQ(a.classification, b.classification);
   EXPECT_EQ(a.r, b.r);
-  if (auto ign = sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.laz")) {
-    const auto iz = localSource("i", *ign, "EPSG:2154");
-    const auto is = localSource("j", *sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.las"), "EPSG:2154");
-    EXPECT_EQ(probeSource(iz).extent.xmax, probeSource(is).extent.xmax);
-    const Json ground = {{"classes", Json::array({2, 6})}};
-    const std::array<double, 4> part = {870210, 6617090, 870260, 6617140};
-    const PointCloud c = acquireCloud(iz, ground, part), d = acquireCloud(is, ground, part);
-    EXPECT_GT(c.size(), 5000u);
-    EXPECT_EQ(c.x, d.x);
-    EXPECT_EQ(c.z, d.z);
-    EXPECT_EQ(c.classification, d.classification);
-    EXPECT_EQ(c.g, d.g);
-  }
+  EXPECT_EQ(a.g, b.g);
+}
+
+TEST(LasAcquire, LazReadsLikeItsTwin) {
+  TG_REQUIRE_SHARED(dir, "laz_samples");
+  expectSameAcquisition(dir / "autzen_trim.laz", dir / "autzen_trim.las", "EPSG:2994",
+                        {{"classes", Json::array({2})}, {"thin", 2}}, {636200, 849000, 636800, 849400}, 1000);
+  if (auto ign = sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.laz"))
+    expectSameAcquisition(*ign, *sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.las"), "EPSG:2154",
+                          {{"classes", Json::array({2, 6})}}, {870210, 6617090, 870260, 6617140}, 5000);
 }
 
 }  // namespace

@@ -1,8 +1,10 @@
-// LAZ reader (src/io/laz_decoder.*, arith_decoder.*, laz_items.*): every LAZ of
-// ../shared/data/laz_samples with a LAS twin decodes to exactly the twin's point records (every
-// byte of every record, extra bytes included) and to the same cloud through readLasPoints;
-// damaged inputs (truncations, a broken chunk table, corrupted bytes, deterministic mutants) give
-// a tg::Error naming the file (and the chunk), never a crash or a hang.
+// LAZ reader (src/io/laz_decoder.*, arith_decoder.*, laz_items.*, laz_point14.cpp,
+// laz_items14.cpp): every LAZ of ../shared/data/laz_samples with a LAS twin (point-wise) and the
+// IGN LiDAR HD file (layered, format 8, extra bytes) decode to exactly their twins' point records
+// (every byte of every record, extra bytes included) and to the same cloud through readLasPoints;
+// layered LAZ skips the fields not asked for (0 in the records); damaged inputs (truncations, a
+// broken chunk table, wrong layer sizes, corrupted bytes, deterministic mutants) give a tg::Error
+// naming the file (and the chunk), never a crash or a hang.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -51,6 +53,17 @@ std::string decodeAll(const std::string& bytes, const std::string& name, std::si
   return out;
 }
 
+void expectSameCloud(const PointCloud& a, const PointCloud& b) {
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.y, b.y);
+  EXPECT_EQ(a.z, b.z);
+  EXPECT_EQ(a.classification, b.classification);
+  EXPECT_EQ(a.intensity, b.intensity);
+  EXPECT_EQ(a.r, b.r);
+  EXPECT_EQ(a.g, b.g);
+  EXPECT_EQ(a.b, b.b);
+}
+
 TEST(LazReader, TwinsDecodeToTheSameRecords) {
   TG_REQUIRE_SHARED(dir, "laz_samples");
   int checked = 0;
@@ -81,12 +94,7 @@ TEST(LazReader, TwinsDecodeToTheSameRecords) {
     io::LasReadOptions o;
     o.chunkPoints = 333;
     const PointCloud a = io::readLasPoints(lm, hl, o, t.las), b = io::readLasPoints(zm, hz, o, t.laz);
-    EXPECT_EQ(a.x, b.x);
-    EXPECT_EQ(a.y, b.y);
-    EXPECT_EQ(a.z, b.z);
-    EXPECT_EQ(a.classification, b.classification);
-    EXPECT_EQ(a.intensity, b.intensity);
-    EXPECT_EQ(a.r, b.r);
+    expectSameCloud(a, b);
     if (!a.x.empty()) {
       o.thin = 3;
       o.keepClass.fill(false);
@@ -167,15 +175,11 @@ TEST(LazReader, DamagedFilesNameTheFileAndTheChunk) {
   EXPECT_NE(mo.find("hold 150000 points, the header declares 160000"), std::string::npos) << mo;
 }
 
-TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
-  TG_REQUIRE_SHARED(dir, "laz_samples");
-  std::vector<std::string> seeds;
-  for (const char* f : {"point10.las.laz", "point-color-time.las.laz", "extrabytes.laz", "point-time-1.4.las.laz",
-                        "no-points-1.3.laz"})
-    seeds.push_back(readFile(dir / f));
+// 1,500 mutants of `seeds`: each decodes or gives an error naming the file, in bounded time.
+void expectMutantsRejectedClearly(const std::vector<std::string>& seeds, std::uint64_t seed, const std::string& what) {
   const auto t0 = std::chrono::steady_clock::now();
   std::size_t runs = 0, rejected = 0;
-  for (const std::string& in : mutants(seeds, 1500, 17)) {
+  for (const std::string& in : mutants(seeds, 1500, seed)) {
     ++runs;
     const std::string err = errorOfRead(in, "m.laz");
     if (!err.empty()) {
@@ -184,9 +188,18 @@ TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
     }
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "[ mutants ] " << runs << " inputs, " << rejected << " rejected, " << s << " s\n";
+  std::cout << "[ mutants ] " << runs << " " << what << " inputs, " << rejected << " rejected, " << s << " s\n";
   EXPECT_GT(rejected, runs / 10);
   EXPECT_LT(s, 120.0);
+}
+
+TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
+  TG_REQUIRE_SHARED(dir, "laz_samples");
+  std::vector<std::string> seeds;
+  for (const char* f : {"point10.las.laz", "point-color-time.las.laz", "extrabytes.laz", "point-time-1.4.las.laz",
+                        "no-points-1.3.laz"})
+    seeds.push_back(readFile(dir / f));
+  expectMutantsRejectedClearly(seeds, 17, "point-wise");
 }
 
 // The first byte where `got` and `expected` (records of `rl` bytes) differ, as "record r, offset o".
@@ -226,12 +239,7 @@ TEST(LazLayered, IgnDecodesToItsTwin) {
   io::LasReadOptions o;
   o.chunkPoints = 5000;
   PointCloud a = io::readLasPoints(sm, hs, o, "ign.las"), b = io::readLasPoints(zm, hz, o, "ign.laz");
-  EXPECT_EQ(a.x, b.x);
-  EXPECT_EQ(a.z, b.z);
-  EXPECT_EQ(a.classification, b.classification);
-  EXPECT_EQ(a.intensity, b.intensity);
-  EXPECT_EQ(a.r, b.r);
-  EXPECT_EQ(a.b, b.b);
+  expectSameCloud(a, b);
   o.thin = 2;
   o.keepClass.fill(false);
   o.keepClass[2] = o.keepClass[6] = o.keepClass[208] = true;
@@ -359,21 +367,7 @@ TEST(LazLayered, DamagedFilesNameTheFileAndTheChunk) {
 
 TEST(LazLayered, MutantsGiveErrorsNeverCrashesOrHangs) {
   TG_REQUIRE_SHARED(laz, kIgnLaz);
-  const std::vector<std::string> seeds = {smallIgn(laz).laz, cutLayered(readFile(laz), 40, 1).laz};
-  const auto t0 = std::chrono::steady_clock::now();
-  std::size_t runs = 0, rejected = 0;
-  for (const std::string& in : mutants(seeds, 1500, 18)) {
-    ++runs;
-    const std::string err = errorOfRead(in, "m.laz");
-    if (!err.empty()) {
-      ++rejected;
-      EXPECT_NE(err.find("'m.laz'"), std::string::npos) << err;
-    }
-  }
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "[ mutants ] " << runs << " layered inputs, " << rejected << " rejected, " << s << " s\n";
-  EXPECT_GT(rejected, runs / 10);
-  EXPECT_LT(s, 120.0);
+  expectMutantsRejectedClearly({smallIgn(laz).laz, cutLayered(readFile(laz), 40, 1).laz}, 18, "layered");
 }
 
 }  // namespace
