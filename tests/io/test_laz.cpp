@@ -365,6 +365,27 @@ TEST(LazLayered, DamagedFilesNameTheFileAndTheChunk) {
   }
 }
 
+// What stays unread is refused clearly: item version 4, an unknown item, the unchunked compressor.
+TEST(LazLayered, UnreadVariantsAreClearErrors) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  const std::string f = smallIgn(laz).laz;
+  std::size_t body = getAt<std::uint16_t>(f, 94);  // the LASzip VLR's body: after its 54-byte header
+  while (getAt<std::uint16_t>(f, body + 18) != 22204) body += 54 + getAt<std::uint16_t>(f, body + 20);
+  body += 54;
+  std::string v4 = f, unknown = f, unchunked = f;
+  putAt<std::uint16_t>(v4, body + 34 + 6 + 4, 4);  // RGBNIR14 version 4
+  putAt<std::uint16_t>(unknown, body + 34 + 6, 9);  // WAVEPACKET13 in a layered file
+  putAt<std::uint16_t>(unchunked, body, 1);
+  for (const auto& [bytes, what] : {std::pair{v4, "RGBNIR14 version 4 (8 bytes) of the layered compressor is not read"},
+                                    std::pair{unknown, "WAVEPACKET13 version 3"},
+                                    std::pair{unchunked, "compressor 1 (point-wise, unchunked: LASzip 1.x) is not read"}}) {
+    const std::string err = errorOfRead(bytes, "u.laz");
+    EXPECT_NE(err.find("'u.laz'"), std::string::npos) << err;
+    EXPECT_NE(err.find(what), std::string::npos) << err;
+    EXPECT_NE(err.find("pdal translate"), std::string::npos) << err;
+  }
+}
+
 TEST(LazLayered, MutantsGiveErrorsNeverCrashesOrHangs) {
   TG_REQUIRE_SHARED(laz, kIgnLaz);
   expectMutantsRejectedClearly({smallIgn(laz).laz, cutLayered(readFile(laz), 40, 1).laz}, 18, "layered");
