@@ -1,10 +1,10 @@
 #pragma once
-// The layered LASzip item decompressors, version 3 (LASzip 3.x, laz-perf 3.x; LAS 1.4 point
-// formats 6-10), after the LASzip specification (M. Isenburg, "LASzip: lossless compression of
-// LiDAR data", PE&RS 79(2), 2013; LASzip/design/specification.rst and LASzip 3's description of
-// the "native LAS 1.4 extension"). A layered chunk holds its first point raw, then its point
-// count (u32), then for every item the byte size (u32) of each of its layers, then the layers in
-// the same order, each a separate arithmetic-coded stream:
+// The layered LASzip item decompressors, version 3 (LASzip 3.x, as laz-perf and PDAL write them;
+// LAS 1.4 point formats 6-10), after the LASzip specification (M. Isenburg, "LASzip: lossless
+// compression of LiDAR data", PE&RS 79(2), 2013; LASzip/design/specification.rst and LASzip 3's
+// description of the "native LAS 1.4 extension"). A layered chunk holds its first point raw, then
+// its point count (u32), then for every item the byte size (u32) of each of its layers, then the
+// layers in the same order, each a separate arithmetic-coded stream:
 //  - POINT14 (30 bytes), 9 layers: (0) scanner channel, return numbers, x, y; (1) z;
 //    (2) classification; (3) flags (classification flags, scan direction, edge of flight line);
 //    (4) intensity; (5) scan angle; (6) user data; (7) point source id; (8) GPS time;
