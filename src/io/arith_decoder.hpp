@@ -9,8 +9,9 @@
 //  - the integer decompressor codes a correction to a prediction: the number k of significant
 //    bits of the correction (a symbol model per context), then its low bits (a model per k for
 //    k <= 8, higher bits raw).
-// Input comes from a byte window refilled on demand; reads past the end of the window yield
-// zeros and are counted, so a damaged stream ends as an error (overrun()) rather than a hang.
+// Input comes from a byte window refilled on demand (or from one buffer, setInput); reads past
+// the end of the input yield zeros and are counted, so a damaged stream ends as an error
+// (overrun()) rather than a hang.
 #include <algorithm>
 #include <cstdint>
 #include <functional>
@@ -33,7 +34,8 @@ class SymbolModel {
   void update();
   std::uint32_t symbols_, lastSymbol_, tableSize_ = 0, tableShift_ = 0;
   std::uint32_t totalCount_ = 0, updateCycle_ = 0, untilUpdate_ = 0;
-  std::vector<std::uint32_t> distribution_, count_, table_;
+  // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache footprint
+  std::vector<std::uint16_t> distribution_, count_, table_;
 };
 
 class BitModel {
@@ -58,6 +60,15 @@ class ArithDecoder {
   // input). It is called only when the window is exhausted.
   using Refill = std::function<std::size_t(const unsigned char*& data)>;
   explicit ArithDecoder(Refill refill) : refill_(std::move(refill)) {}
+  // Without a refill: the input is what setInput gives (a layer of a layered chunk).
+  ArithDecoder() = default;
+
+  // The whole input (`n` bytes at `data`, kept by the caller); resets the overrun count.
+  void setInput(const unsigned char* data, std::size_t n) {
+    cur_ = data;
+    end_ = data + n;
+    overrun_ = 0;
+  }
 
   void init();  // reads the first 4 bytes of a stream
   std::uint32_t decodeBit(BitModel& m);
@@ -147,15 +158,13 @@ inline std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
   } else {
     length_ >>= kLazSymShift;
     std::uint32_t n = m.symbols_, k = n >> 1;
-    do {
+    do {  // branch-free steps (conditional moves): the comparisons are unpredictable
       const std::uint32_t z = length_ * m.distribution_[k];
-      if (z > value_) {
-        n = k;
-        y = z;
-      } else {
-        sym = k;
-        x = z;
-      }
+      const bool above = z > value_;
+      n = above ? k : n;
+      y = above ? z : y;
+      sym = above ? sym : k;
+      x = above ? x : z;
     } while ((k = (sym + n) >> 1) != sym);
   }
   value_ -= x;

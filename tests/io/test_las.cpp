@@ -319,12 +319,10 @@ TEST(LasReader, DamagedFilesAreClearErrors) {
   laz[104] = static_cast<char>(0x80 | 0);
   const std::string lazErr = headerError(laz);
   EXPECT_NE(lazErr.find("no LASzip VLR"), std::string::npos) << lazErr;
-  laz[104] = static_cast<char>(0x80 | 6);  // layered formats 6-10: not read yet
+  laz[104] = static_cast<char>(0x80 | 6);  // layered formats 6-10 too
   LasBuilder::put<std::uint16_t>(laz, 105, 30);
   const std::string layered = headerError(laz);
-  EXPECT_NE(layered.find("layered compression"), std::string::npos) << layered;
-  EXPECT_NE(layered.find("laszip -i in.laz -o out.las"), std::string::npos) << layered;
-  EXPECT_NE(layered.find("pdal translate"), std::string::npos) << layered;
+  EXPECT_NE(layered.find("no LASzip VLR"), std::string::npos) << layered;
 }
 
 // --- acquisitions -------------------------------------------------------------------------
@@ -439,23 +437,29 @@ TEST(LasAcquire, LazAndProbeErrors) {
 }
 
 // A LAZ is accepted wherever a LAS is: probe and acquisition (bbox, classes, thinning) give the
-// same as its LAS twin; layered LAZ (formats 6-10) is refused at probe time already.
-TEST(LasAcquire, LazReadsLikeItsTwin) {
-  TG_REQUIRE_SHARED(dir, "laz_samples");
-  const auto laz = localSource("z", dir / "autzen_trim.laz", "EPSG:2994");
-  const auto las = localSource("s", dir / "autzen_trim.las", "EPSG:2994");
-  EXPECT_EQ(probeSource(laz).extent.xmin, probeSource(las).extent.xmin);
-  const Json args = {{"classes", Json::array({2})}, {"thin", 2}};
-  const std::array<double, 4> box = {636200, 849000, 636800, 849400};
-  const PointCloud a = acquireCloud(laz, args, box), b = acquireCloud(las, args, box);
-  EXPECT_GT(a.size(), 1000u);
+// same as its LAS twin, point-wise (autzen, format 3) and layered (IGN, format 8).
+void expectSameAcquisition(const std::filesystem::path& laz, const std::filesystem::path& las, const std::string& crs,
+                           const Json& args, const std::array<double, 4>& box, std::size_t atLeast) {
+  SCOPED_TRACE(laz.filename().string());
+  const auto z = localSource("z", laz, crs), s = localSource("s", las, crs);
+  EXPECT_EQ(probeSource(z).extent.xmin, probeSource(s).extent.xmin);
+  EXPECT_EQ(probeSource(z).extent.ymax, probeSource(s).extent.ymax);
+  const PointCloud a = acquireCloud(z, args, box), b = acquireCloud(s, args, box);
+  EXPECT_GT(a.size(), atLeast);
   EXPECT_EQ(a.x, b.x);
   EXPECT_EQ(a.z, b.z);
+  EXPECT_EQ(a.classification, b.classification);
   EXPECT_EQ(a.r, b.r);
-  if (auto ign = sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.laz")) {
-    const std::string err = errorOf([&] { probeSource(localSource("i", *ign, "EPSG:2154")); });
-    EXPECT_NE(err.find("layered compression"), std::string::npos) << err;
-  }
+  EXPECT_EQ(a.g, b.g);
+}
+
+TEST(LasAcquire, LazReadsLikeItsTwin) {
+  TG_REQUIRE_SHARED(dir, "laz_samples");
+  expectSameAcquisition(dir / "autzen_trim.laz", dir / "autzen_trim.las", "EPSG:2994",
+                        {{"classes", Json::array({2})}, {"thin", 2}}, {636200, 849000, 636800, 849400}, 1000);
+  if (auto ign = sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.laz"))
+    expectSameAcquisition(*ign, *sharedData("ign_lidarhd/lidarhd_870000_6618000_subset.las"), "EPSG:2154",
+                          {{"classes", Json::array({2, 6})}}, {870210, 6617090, 870260, 6617140}, 5000);
 }
 
 }  // namespace

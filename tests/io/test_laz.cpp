@@ -1,8 +1,10 @@
-// LAZ reader (src/io/laz_decoder.*, arith_decoder.*, laz_items.*): every LAZ of
-// ../shared/data/laz_samples with a LAS twin decodes to exactly the twin's point records (every
-// byte of every record, extra bytes included) and to the same cloud through readLasPoints;
-// damaged inputs (truncations, a broken chunk table, corrupted bytes, deterministic mutants) give
-// a tg::Error naming the file (and the chunk), never a crash or a hang.
+// LAZ reader (src/io/laz_decoder.*, arith_decoder.*, laz_items.*, laz_point14.cpp,
+// laz_items14.cpp): every LAZ of ../shared/data/laz_samples with a LAS twin (point-wise) and the
+// IGN LiDAR HD file (layered, format 8, extra bytes) decode to exactly their twins' point records
+// (every byte of every record, extra bytes included) and to the same cloud through readLasPoints;
+// layered LAZ skips the fields not asked for (0 in the records); damaged inputs (truncations, a
+// broken chunk table, wrong layer sizes, corrupted bytes, deterministic mutants) give a tg::Error
+// naming the file (and the chunk), never a crash or a hang.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -12,6 +14,7 @@
 #include "io/las_reader.hpp"
 #include "io/laz_decoder.hpp"
 #include "io_test_helpers.hpp"
+#include "laz_test_helpers.hpp"
 #include "support/mutate.hpp"
 #include "support/support.hpp"
 
@@ -50,6 +53,17 @@ std::string decodeAll(const std::string& bytes, const std::string& name, std::si
   return out;
 }
 
+void expectSameCloud(const PointCloud& a, const PointCloud& b) {
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.y, b.y);
+  EXPECT_EQ(a.z, b.z);
+  EXPECT_EQ(a.classification, b.classification);
+  EXPECT_EQ(a.intensity, b.intensity);
+  EXPECT_EQ(a.r, b.r);
+  EXPECT_EQ(a.g, b.g);
+  EXPECT_EQ(a.b, b.b);
+}
+
 TEST(LazReader, TwinsDecodeToTheSameRecords) {
   TG_REQUIRE_SHARED(dir, "laz_samples");
   int checked = 0;
@@ -80,12 +94,7 @@ TEST(LazReader, TwinsDecodeToTheSameRecords) {
     io::LasReadOptions o;
     o.chunkPoints = 333;
     const PointCloud a = io::readLasPoints(lm, hl, o, t.las), b = io::readLasPoints(zm, hz, o, t.laz);
-    EXPECT_EQ(a.x, b.x);
-    EXPECT_EQ(a.y, b.y);
-    EXPECT_EQ(a.z, b.z);
-    EXPECT_EQ(a.classification, b.classification);
-    EXPECT_EQ(a.intensity, b.intensity);
-    EXPECT_EQ(a.r, b.r);
+    expectSameCloud(a, b);
     if (!a.x.empty()) {
       o.thin = 3;
       o.keepClass.fill(false);
@@ -166,15 +175,11 @@ TEST(LazReader, DamagedFilesNameTheFileAndTheChunk) {
   EXPECT_NE(mo.find("hold 150000 points, the header declares 160000"), std::string::npos) << mo;
 }
 
-TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
-  TG_REQUIRE_SHARED(dir, "laz_samples");
-  std::vector<std::string> seeds;
-  for (const char* f : {"point10.las.laz", "point-color-time.las.laz", "extrabytes.laz", "point-time-1.4.las.laz",
-                        "no-points-1.3.laz"})
-    seeds.push_back(readFile(dir / f));
+// 1,500 mutants of `seeds`: each decodes or gives an error naming the file, in bounded time.
+void expectMutantsRejectedClearly(const std::vector<std::string>& seeds, std::uint64_t seed, const std::string& what) {
   const auto t0 = std::chrono::steady_clock::now();
   std::size_t runs = 0, rejected = 0;
-  for (const std::string& in : mutants(seeds, 1500, 17)) {
+  for (const std::string& in : mutants(seeds, 1500, seed)) {
     ++runs;
     const std::string err = errorOfRead(in, "m.laz");
     if (!err.empty()) {
@@ -183,17 +188,207 @@ TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
     }
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "[ mutants ] " << runs << " inputs, " << rejected << " rejected, " << s << " s\n";
+  std::cout << "[ mutants ] " << runs << " " << what << " inputs, " << rejected << " rejected, " << s << " s\n";
   EXPECT_GT(rejected, runs / 10);
   EXPECT_LT(s, 120.0);
 }
 
-TEST(LazReader, LayeredCompressionIsRefusedClearly) {
-  TG_REQUIRE_SHARED(ign, "ign_lidarhd/lidarhd_870000_6618000_subset.laz");
-  const std::string err = errorOfRead(readFile(ign), "ign.laz");
-  EXPECT_NE(err.find("layered"), std::string::npos) << err;
-  EXPECT_NE(err.find("not read yet"), std::string::npos) << err;
-  EXPECT_NE(err.find("pdal translate"), std::string::npos) << err;
+TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
+  TG_REQUIRE_SHARED(dir, "laz_samples");
+  std::vector<std::string> seeds;
+  for (const char* f : {"point10.las.laz", "point-color-time.las.laz", "extrabytes.laz", "point-time-1.4.las.laz",
+                        "no-points-1.3.laz"})
+    seeds.push_back(readFile(dir / f));
+  expectMutantsRejectedClearly(seeds, 17, "point-wise");
+}
+
+// The first byte where `got` and `expected` (records of `rl` bytes) differ, as "record r, offset o".
+std::string firstDifference(const std::string& got, const std::string& expected, std::size_t rl) {
+  std::size_t i = 0;
+  while (i < got.size() && i < expected.size() && got[i] == expected[i]) ++i;
+  if (i == got.size() && i == expected.size()) return {};
+  return "record " + std::to_string(i / rl) + ", offset " + std::to_string(i % rl);
+}
+
+// The point records of a LAS file.
+std::string lasRecords(const std::string& las) {
+  io::LasMemoryBytes m(las.data(), las.size());
+  const io::LasHeader h = io::readLasHeader(m, "twin.las");
+  return las.substr(h.pointOffset, static_cast<std::size_t>(h.pointCount) * h.recordLength);
+}
+
+constexpr const char* kIgnLaz = "ign_lidarhd/lidarhd_870000_6618000_subset.laz";
+constexpr const char* kIgnLas = "ign_lidarhd/lidarhd_870000_6618000_subset.las";
+
+TEST(LazLayered, IgnDecodesToItsTwin) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  TG_REQUIRE_SHARED(las, kIgnLas);
+  const std::string z = readFile(laz), s = readFile(las);
+  io::LasMemoryBytes zm(z.data(), z.size()), sm(s.data(), s.size());
+  const io::LasHeader hz = io::readLasHeader(zm, "ign.laz"), hs = io::readLasHeader(sm, "ign.las");
+  ASSERT_EQ(hz.pointFormat, 8);
+  ASSERT_EQ(hz.recordLength, 94);  // 38 + 56 extra bytes
+  ASSERT_EQ(hz.pointCount, hs.pointCount);
+  const std::string expected = lasRecords(s);
+  for (std::size_t batch : {std::size_t{1}, std::size_t{777}, std::size_t{1} << 20}) {
+    const std::string got = decodeAll(z, "ign.laz", batch);
+    EXPECT_EQ(got.size(), expected.size()) << "batch " << batch;
+    EXPECT_EQ(firstDifference(got, expected, hz.recordLength), "") << "batch " << batch;
+  }
+  // The same cloud through the LAS reader, unfiltered and filtered.
+  io::LasReadOptions o;
+  o.chunkPoints = 5000;
+  PointCloud a = io::readLasPoints(sm, hs, o, "ign.las"), b = io::readLasPoints(zm, hz, o, "ign.laz");
+  expectSameCloud(a, b);
+  o.thin = 2;
+  o.keepClass.fill(false);
+  o.keepClass[2] = o.keepClass[6] = o.keepClass[208] = true;
+  o.bbox = Extent{870220, 6617090, 870280, 6617130};
+  io::LasReadStats sa, sb;
+  a = io::readLasPoints(sm, hs, o, "ign.las", &sa);
+  b = io::readLasPoints(zm, hz, o, "ign.laz", &sb);
+  EXPECT_GT(a.size(), 1000u);
+  EXPECT_EQ(a.x, b.x);
+  EXPECT_EQ(a.y, b.y);
+  EXPECT_EQ(sa.outside, sb.outside);
+  EXPECT_EQ(sa.otherClass, sb.otherClass);
+}
+
+// Every record of a LAZ held in memory, decoding only `fields` (layered LAZ).
+std::string decodeFields(const std::string& bytes, const io::LazFields& fields) {
+  io::LasMemoryBytes m(bytes.data(), bytes.size());
+  const io::LasHeader h = io::readLasHeader(m, "f.laz");
+  io::LazPointReader r(m, h, "f.laz", fields);
+  std::string out(static_cast<std::size_t>(h.pointCount) * h.recordLength, '\0');
+  out.resize(r.read(reinterpret_cast<unsigned char*>(out.data()), static_cast<std::size_t>(h.pointCount)) * h.recordLength);
+  return out;
+}
+
+// Record bytes of a format 8 record (94 bytes: 38 + 56 extra) per LazFields member; x, y (0-7),
+// the return numbers (14) and the scanner channel (bits 4-5 of 15) are always decoded.
+struct FieldBytes {
+  bool io::LazFields::*field;
+  std::size_t from, size;
+  unsigned char mask = 0xff;
+};
+const std::vector<FieldBytes>& format8Fields() {
+  static const std::vector<FieldBytes> f = {
+      {&io::LazFields::z, 8, 4},           {&io::LazFields::intensity, 12, 2},  {&io::LazFields::flags, 15, 1, 0xcf},
+      {&io::LazFields::classification, 16, 1}, {&io::LazFields::userData, 17, 1}, {&io::LazFields::scanAngle, 18, 2},
+      {&io::LazFields::pointSourceId, 20, 2}, {&io::LazFields::gpsTime, 22, 8},   {&io::LazFields::rgb, 30, 6},
+      {&io::LazFields::nir, 36, 2},         {&io::LazFields::extraBytes, 38, 56}};
+  return f;
+}
+
+// Skipped fields are 0 in every record, decoded ones equal the twin's, for a few selections.
+TEST(LazLayered, SelectiveDecompressionZeroesTheSkippedFields) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  TG_REQUIRE_SHARED(las, kIgnLas);
+  const std::string z = readFile(laz), expected = lasRecords(readFile(las));
+  const std::size_t rl = 94;
+  io::LazFields none;
+  for (const FieldBytes& f : format8Fields()) none.*f.field = false;
+  io::LazFields xyzClass = none, noExtra, noTimeNoColour;
+  xyzClass.z = xyzClass.classification = true;
+  noExtra.extraBytes = false;
+  noTimeNoColour.gpsTime = noTimeNoColour.rgb = noTimeNoColour.nir = false;
+  for (const io::LazFields& sel : {none, xyzClass, noExtra, noTimeNoColour}) {
+    const std::string got = decodeFields(z, sel);
+    ASSERT_EQ(got.size(), expected.size());
+    std::size_t wrong = 0, nonZero = 0;
+    for (std::size_t r = 0; r < got.size() / rl; ++r) {
+      const char* g = got.data() + r * rl;
+      const char* e = expected.data() + r * rl;
+      wrong += std::memcmp(g, e, 8) != 0 || g[14] != e[14] || (g[15] & 0x30) != (e[15] & 0x30);
+      for (const FieldBytes& f : format8Fields())
+        for (std::size_t k = f.from; k < f.from + f.size; ++k) {
+          const auto gb = static_cast<unsigned char>(g[k] & f.mask), eb = static_cast<unsigned char>(e[k] & f.mask);
+          if (sel.*f.field) wrong += gb != eb;
+          else nonZero += gb != 0;
+        }
+    }
+    EXPECT_EQ(wrong, 0u) << "decoded bytes differing from the twin";
+    EXPECT_EQ(nonZero, 0u) << "skipped bytes not 0";
+  }
+}
+
+// A small cut of the IGN file (2 chunks of 300 points, variable chunk sizes, a chunk table written
+// by the test encoder) decodes to the twin's records: the seed of the damaged-file tests.
+LayeredCut smallIgn(const std::filesystem::path& laz) { return cutLayered(readFile(laz), 300); }
+
+std::string expectedOfCut(const LayeredCut& cut, const std::string& twin) {
+  std::string out;
+  for (const std::uint64_t first : cut.firstPoints) out += twin.substr(static_cast<std::size_t>(first) * 94, cut.perChunk * 94);
+  return out;
+}
+
+TEST(LazLayered, SmallCutDecodesToTheTwinsRecords) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  TG_REQUIRE_SHARED(las, kIgnLas);
+  const LayeredCut cut = smallIgn(laz);
+  EXPECT_LT(cut.laz.size(), 120000u);  // from 1 MB
+  const std::string got = decodeAll(cut.laz, "cut.laz", 100);
+  EXPECT_EQ(firstDifference(got, expectedOfCut(cut, lasRecords(readFile(las))), 94), "");
+}
+
+TEST(LazLayered, DamagedFilesNameTheFileAndTheChunk) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  const LayeredCut cut = smallIgn(laz);
+  const std::string& f = cut.laz;
+  const std::size_t chunk0 = getAt<std::uint32_t>(f, 96) + 8, sizes = chunk0 + 94 + 4;
+  const auto expectError = [](const std::string& bytes, const std::string& what) {
+    const std::string err = errorOfRead(bytes, "d.laz");
+    EXPECT_NE(err.find("'d.laz'"), std::string::npos) << err;
+    EXPECT_NE(err.find(what), std::string::npos) << err;
+  };
+  // The first layer (scanner channel, returns, x, y) said to be shorter: it runs past its bytes.
+  std::string shorter = f;
+  putAt<std::uint32_t>(shorter, sizes, getAt<std::uint32_t>(f, sizes) / 2);
+  expectError(shorter, "chunk 0 of 2 is damaged");
+  // A layer said to be longer than the chunk.
+  std::string longer = f;
+  putAt<std::uint32_t>(longer, sizes + 4, 1u << 30);
+  expectError(longer, "chunk 0 of 2: its layers need");
+  // Fewer points in the chunk than its chunk table entry.
+  std::string fewer = f;
+  putAt<std::uint32_t>(fewer, chunk0 + 94, 12);
+  expectError(fewer, "chunk 0 of 2 holds 12 points, the chunk table says 300");
+  // The file cut inside chunk 1: the chunk table is gone.
+  expectError(f.substr(0, f.size() - 3000), "chunk table");
+  // Chunk 1's first layer overwritten: the stream decodes garbage, never past its bytes unseen.
+  std::string corrupt = f;
+  const std::size_t chunk1 = chunk0 + (f.size() - chunk0) / 2;
+  for (std::size_t i = chunk1; i < chunk1 + 400 && i < f.size(); ++i) corrupt[i] = static_cast<char>(corrupt[i] ^ 0xa5);
+  const std::string err = errorOfRead(corrupt, "d.laz");
+  if (!err.empty()) {
+    EXPECT_NE(err.find("'d.laz'"), std::string::npos) << err;
+  }
+}
+
+// What stays unread is refused clearly: item version 4, an unknown item, the unchunked compressor.
+TEST(LazLayered, UnreadVariantsAreClearErrors) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  const std::string f = smallIgn(laz).laz;
+  std::size_t body = getAt<std::uint16_t>(f, 94);  // the LASzip VLR's body: after its 54-byte header
+  while (getAt<std::uint16_t>(f, body + 18) != 22204) body += 54 + getAt<std::uint16_t>(f, body + 20);
+  body += 54;
+  std::string v4 = f, unknown = f, unchunked = f;
+  putAt<std::uint16_t>(v4, body + 34 + 6 + 4, 4);  // RGBNIR14 version 4
+  putAt<std::uint16_t>(unknown, body + 34 + 6, 9);  // WAVEPACKET13 in a layered file
+  putAt<std::uint16_t>(unchunked, body, 1);
+  for (const auto& [bytes, what] : {std::pair{v4, "RGBNIR14 version 4 (8 bytes) of the layered compressor is not read"},
+                                    std::pair{unknown, "WAVEPACKET13 version 3"},
+                                    std::pair{unchunked, "compressor 1 (point-wise, unchunked: LASzip 1.x) is not read"}}) {
+    const std::string err = errorOfRead(bytes, "u.laz");
+    EXPECT_NE(err.find("'u.laz'"), std::string::npos) << err;
+    EXPECT_NE(err.find(what), std::string::npos) << err;
+    EXPECT_NE(err.find("pdal translate"), std::string::npos) << err;
+  }
+}
+
+TEST(LazLayered, MutantsGiveErrorsNeverCrashesOrHangs) {
+  TG_REQUIRE_SHARED(laz, kIgnLaz);
+  expectMutantsRejectedClearly({smallIgn(laz).laz, cutLayered(readFile(laz), 40, 1).laz}, 18, "layered");
 }
 
 }  // namespace
