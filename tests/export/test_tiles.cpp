@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -939,7 +940,11 @@ TEST(Tiles, ShardsAndMpiRanksBuildTheSameTileset) {
     std::cout << "note: no MPI build or no mpirun: the MPI part of this test did not run\n";
     return;
   }
-  std::vector<std::string> mpi{"mpirun", "-n", "2", "--oversubscribe"};
+  // OpenMPI leaks its own allocations at exit (LeakSanitizer finds them in libmpi and its
+  // plugins): under the sanitizer the ranks check memory errors but not leaks
+  const char* asan = std::getenv("ASAN_OPTIONS");
+  const std::string asanOptions = "ASAN_OPTIONS=" + std::string(asan ? asan : "") + (asan && *asan ? ":" : "") + "detect_leaks=0";
+  std::vector<std::string> mpi{"env", asanOptions, "mpirun", "-n", "2", "--oversubscribe", "-x", "ASAN_OPTIONS"};
   if (geteuid() == 0) mpi.push_back("--allow-run-as-root");
   for (const std::string& a : {exe, std::string("build"), desc.string(), std::string("-o"), (region.dir / "mpi").string(),
                                std::string("--threads"), std::string("1"), std::string("--no-progress")})
