@@ -458,15 +458,22 @@ Grounding groundingOf(const fs::path& dir) {
     const Json& prim = t.g.json["meshes"][std::size_t(t.buildingMesh)]["primitives"][0];
     const auto bp = t.g.positions(t.buildingMesh, 0);
     const auto fid = t.g.accessor(prim["attributes"]["_FEATURE_ID_0"].get<int>());
-    std::map<int, double> lowest;
+    // a feature's base: its vertices at its lowest height, allowing for the Earth's curvature (a
+    // base flat in the map drops by d^2 / 2R at a distance d from the ENU origin)
+    std::map<int, double> lowest, near2, far2;
     for (std::size_t v = 0; v < fid.size(); ++v) {
-      auto [it, fresh] = lowest.emplace(int(fid[v]), zUp(bp, v)[2]);
-      if (!fresh) it->second = std::min(it->second, zUp(bp, v)[2]);
+      const auto p = zUp(bp, v);
+      const double d2 = p[0] * p[0] + p[1] * p[1];
+      auto [it, fresh] = lowest.emplace(int(fid[v]), p[2]);
+      if (!fresh) it->second = std::min(it->second, p[2]);
+      near2[int(fid[v])] = fresh ? d2 : std::min(near2[int(fid[v])], d2);
+      far2[int(fid[v])] = std::max(far2[int(fid[v])], d2);
     }
     out.buildings += lowest.size();
     for (std::size_t v = 0; v < fid.size(); ++v) {
       const auto p = zUp(bp, v);
-      if (p[2] > lowest[int(fid[v])] + 1e-3) continue;
+      const int f = int(fid[v]);
+      if (p[2] > lowest[f] + 1e-3 + (far2[f] - near2[f]) / (2 * 6.3e6)) continue;
       ++out.baseVertices;
       double z = t.ground.at(p[0], p[1]);
       for (std::size_t k = 0; std::isnan(z) && k < tiles.size(); ++k)
