@@ -17,15 +17,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// (x, y) of a Morton index: x in the even bits, y in the odd ones.
-void demorton(std::uint64_t m, std::uint32_t& x, std::uint32_t& y) {
-  x = y = 0;
-  for (int b = 0; b < 32; ++b) {
-    x |= std::uint32_t((m >> (2 * b)) & 1u) << b;
-    y |= std::uint32_t((m >> (2 * b + 1)) & 1u) << b;
-  }
-}
-
 // One subtree's binary chunk and JSON, built piece by piece.
 class SubtreeFile {
  public:

@@ -168,13 +168,9 @@ std::vector<std::vector<TileId>> shareOf(const Quadtree& q, int shard, int shard
       split = l;
       break;
     }
-  const auto morton = [](int x, int y) {
-    std::uint64_t m = 0;
-    for (int b = 0; b < 31; ++b) m |= (std::uint64_t((x >> b) & 1) << (2 * b)) | (std::uint64_t((y >> b) & 1) << (2 * b + 1));
-    return m;
-  };
   std::vector<TileId> top = q.tiles[std::size_t(split)];
-  std::sort(top.begin(), top.end(), [&](TileId a, TileId b) { return morton(a.x, a.y) < morton(b.x, b.y); });
+  const auto order = [](TileId t) { return morton(std::uint32_t(t.x), std::uint32_t(t.y)); };
+  std::sort(top.begin(), top.end(), [&](TileId a, TileId b) { return order(a) < order(b); });
   std::map<std::pair<int, int>, int> owner;
   for (std::size_t i = 0; i < top.size(); ++i) owner[{top[i].x, top[i].y}] = int(i * std::size_t(shards) / top.size());
   std::vector<std::vector<TileId>> out(q.tiles.size());

@@ -3,6 +3,7 @@
 // tiler.cpp, builds them). Internal to src/tiles; OGC 3D Tiles 1.1: asset.version "1.1",
 // geometricError, root.transform, boundingVolume.box, refine, content (one per tile), children.
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <map>
@@ -23,6 +24,21 @@ using LevelRecords = std::map<std::pair<int, int>, TileRecord>;
 // The y of a level-`level` tile in 3D Tiles implicit tiling order (from the south: along the +y
 // half-axis of the implicit root box, which points north) from its row (from the north).
 constexpr int implicitY(int level, int row) { return (1 << level) - 1 - row; }
+
+// The Morton index of (x, y): x in the even bits, y in the odd ones (implicit tiling's order,
+// and the order a sharded build cuts a level in); and its inverse.
+constexpr std::uint64_t morton(std::uint32_t x, std::uint32_t y) {
+  std::uint64_t m = 0;
+  for (int b = 0; b < 32; ++b) m |= (std::uint64_t((x >> b) & 1u) << (2 * b)) | (std::uint64_t((y >> b) & 1u) << (2 * b + 1));
+  return m;
+}
+constexpr void demorton(std::uint64_t m, std::uint32_t& x, std::uint32_t& y) {
+  x = y = 0;
+  for (int b = 0; b < 32; ++b) {
+    x |= std::uint32_t((m >> (2 * b)) & 1u) << b;
+    y |= std::uint32_t((m >> (2 * b + 1)) & 1u) << b;
+  }
+}
 
 // A tile of the finished tree: one that has content or a descendant with content.
 struct TreeTile {
