@@ -4,7 +4,7 @@ include(GoogleTest)
 # Shared helpers: paths to shared data and the glTF validator.
 add_library(tg_test_support STATIC support/support.cpp support/cesium.cpp support/mutate.cpp)
 target_include_directories(tg_test_support PUBLIC ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(tg_test_support PUBLIC tg_core GTest::gtest)
+target_link_libraries(tg_test_support PUBLIC tg_core GTest::gtest PRIVATE meshoptimizer::meshoptimizer)
 target_compile_definitions(tg_test_support PUBLIC
   TG_SHARED_DATA="${TG_SHARED_DATA}"
   TG_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -50,8 +50,8 @@ struct Image {
   Crs crs;
   int channels = 3;
   std::vector<std::uint8_t> pixels;  // row-major, interleaved, row 0 = top
-  // How a writer should embed it (set by texturing, see terrain/drape.hpp): "png", "jpeg" or ""
-  // (the writer's choice), and the JPEG quality 1..100 (0 = the writer's).
+  // How a writer should embed it (set by texturing, see terrain/drape.hpp): "png", "jpeg", "webp"
+  // or "" (the writer's choice), and the JPEG / WebP quality 1..100 (0 = the writer's).
   std::string encoding;
   int encodingQuality = 0;
 };

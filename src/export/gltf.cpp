@@ -29,6 +29,7 @@
 #include "core/atomic_file.hpp"
 #include "core/diagnostics.hpp"
 #include "data/image_ops.hpp"
+#include "export/gltf_compress.hpp"
 #include "export/image_encode.hpp"
 
 #ifndef TG_VERSION
@@ -38,7 +39,8 @@
 namespace tg {
 namespace {
 
-constexpr int kFloat = 5126, kUint8 = 5121, kUint16 = 5123, kUint32 = 5125;
+using gltfz::kFloat;
+constexpr int kUint16 = gltfz::kUnsignedShort, kUint32 = gltfz::kUnsignedInt;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
 
 // Where the bytes go: raw (GLB BIN chunk) or base64 (data: URI of a .gltf).
@@ -93,21 +95,39 @@ class Sink {
 
 // The binary payload as a list of views, each produced on demand into the sink.
 struct View {
-  std::size_t offset = 0, length = 0;
+  std::size_t offset = 0, length = 0;  // in buffer 0 (the GLB BIN chunk)
   int target = 0;  // 0: none (images)
   std::function<void(Sink&)> produce;
+  std::size_t byteStride = 0;  // 0: none
+  // EXT_meshopt_compression: the bytes above are its bitstream, decoded into `decoded` (its count,
+  // stride, mode, filter) at `fallbackOffset` of the fallback buffer (buffer 1, no data).
+  const gltfz::MeshoptView* decoded = nullptr;
+  std::size_t fallbackOffset = 0;
 };
 
 struct Layout {
   std::vector<View> views;
   std::size_t size = 0;
   std::size_t endAlign = 4;  // padding of the whole buffer (8 with EXT_structural_metadata)
+  std::size_t fallbackSize = 0;  // of buffer 1: the decoded compressed views
+  std::deque<gltfz::MeshoptView> compressed;  // alive until streamed
   // `align`: byte alignment of the view's offset (4, or 8 for metadata tables).
-  int add(std::size_t length, int target, std::function<void(Sink&)> produce, std::size_t align = 4) {
+  int add(std::size_t length, int target, std::function<void(Sink&)> produce, std::size_t align = 4, std::size_t byteStride = 0) {
     size = (size + align - 1) / align * align;
-    views.push_back({size, length, target, std::move(produce)});
+    views.push_back({size, length, target, std::move(produce), byteStride});
     size += length;
     return static_cast<int>(views.size() - 1);
+  }
+  // A compressed view; vertex attributes (ARRAY_BUFFER) get their byteStride.
+  int addCompressed(gltfz::MeshoptView v, int target) {
+    compressed.push_back(std::move(v));
+    const gltfz::MeshoptView* c = &compressed.back();
+    const int id = add(c->bytes.size(), target, [c](Sink& s) { s.write(c->bytes.data(), c->bytes.size()); }, 4,
+                       target == kArrayBuffer ? c->stride : 0);
+    views.back().decoded = c;
+    views.back().fallbackOffset = fallbackSize;
+    fallbackSize += (c->count * c->stride + 3) / 4 * 4;
+    return id;
   }
   void stream(Sink& sink) const {
     static const std::uint8_t zeros[8] = {0, 0, 0, 0, 0, 0, 0, 0};
@@ -292,17 +312,27 @@ void checkMesh(const Mesh& mesh, std::size_t i, const std::filesystem::path& pat
 
 // The glTF document of a model, built mesh by mesh: the JSON arrays and the layout of the binary
 // buffer (views are added in the order their bytes are streamed).
+// The image encodings of GltfOptions::textureFormat.
+enum class TextureEncoding { Png, Jpeg, Webp };
+
 class GltfBuilder {
  public:
-  GltfBuilder(const std::filesystem::path& path, const GltfOptions& options, bool jpeg) : path_(path), options_(options), jpeg_(jpeg) {}
+  // `step`: the position grid of compressed geometry (0 without compression).
+  GltfBuilder(const std::filesystem::path& path, const GltfOptions& options, TextureEncoding encoding, double step)
+      : path_(path), options_(options), encoding_(encoding), step_(step) {}
 
   // One mesh: positions (east, north, up -> east, up, -north), then either a lines-only mesh
   // or normals, uvs, indices, its material, feature ids and its lines.
   void addMesh(const Mesh& mesh, std::size_t mi, const LocalFrame& f) {
+    growBbox(mesh, f);
+    if (options_.compress) {
+      addCompressedMesh(mesh, mi);
+      return;
+    }
     Json attributes = Json::object();
-    attributes["POSITION"] = positions(mesh, f);
+    attributes["POSITION"] = positions(mesh);
     if (mesh.indices.empty()) {  // lines only (e.g. contours draped on a terrain): positions and one LINES primitive
-      addNode(meshLabel(mesh, mi), Json::array({linePrimitive(mesh, attributes)}));
+      addNode(meshLabel(mesh, mi), Json::array({linePrimitive(indexAccessor(mesh.lines, mesh.vertexCount()), attributes)}));
       return;
     }
     const std::size_t nv = mesh.vertexCount();
@@ -314,11 +344,9 @@ class GltfBuilder {
     }
     const int indices = indexAccessor(mesh.indices, nv);
     const int material = materialOf(mesh, mi);
-    Json primitiveExt = featureIds(mesh, attributes);
-    Json primitive = {{"attributes", attributes}, {"indices", indices}, {"material", material}, {"mode", 4}};
-    if (!primitiveExt.empty()) primitive["extensions"] = std::move(primitiveExt);
-    Json primitives = Json::array({std::move(primitive)});
-    if (!mesh.lines.empty()) primitives.push_back(linePrimitive(mesh, attributes));
+    if (!mesh.featureIds.empty()) attributes["_FEATURE_ID_0"] = featureIds(mesh);
+    Json primitives = Json::array({trianglePrimitive(mesh, attributes, indices, material)});
+    if (!mesh.lines.empty()) primitives.push_back(linePrimitive(indexAccessor(mesh.lines, nv), attributes));
     addNode(meshLabel(mesh, mi), std::move(primitives));
   }
 
@@ -332,11 +360,7 @@ class GltfBuilder {
                  {"materials", materials_},
                  {"accessors", accessors_}};
     const bool structural = !metadata_.tables.empty();
-    Json used = Json::array();
-    if (anyFeatureIds_) used.push_back("EXT_mesh_features");
-    if (anyFeatureIds_ && structural) used.push_back("EXT_structural_metadata");
-    if (anyUnlit_) used.push_back("KHR_materials_unlit");  // not required: the PBR fallback (metallic 0, roughness 1) is close
-    if (!used.empty()) gltf["extensionsUsed"] = std::move(used);
+    declareExtensions(gltf, structural);
     if (structural) {
       gltf["extensions"]["EXT_structural_metadata"] = {
           {"schema", {{"id", "theatergen"}, {"classes", std::move(metadata_.classes)}}},
@@ -358,6 +382,9 @@ class GltfBuilder {
     } else {
       gltf["buffers"] = Json::array({{{"byteLength", bufferLength}, {"uri", kPlaceholder}}});
     }
+    // EXT_meshopt_compression: the decoded views' buffer, without data (so the extension is required)
+    if (layout_.fallbackSize > 0)
+      gltf["buffers"].push_back({{"byteLength", layout_.fallbackSize}, {"extensions", {{"EXT_meshopt_compression", {{"fallback", true}}}}}});
     return gltf;
   }
 
@@ -367,34 +394,99 @@ class GltfBuilder {
   static constexpr const char* kPlaceholder = "@@theatergen-buffer-data@@";
 
  private:
+  // extensionsUsed and extensionsRequired.
+  void declareExtensions(Json& gltf, bool structural) const {
+    Json used = Json::array(), required = Json::array();
+    if (anyFeatureIds_) used.push_back("EXT_mesh_features");
+    if (anyFeatureIds_ && structural) used.push_back("EXT_structural_metadata");
+    if (anyUnlit_) used.push_back("KHR_materials_unlit");  // not required: the PBR fallback (metallic 0, roughness 1) is close
+    if (anyQuantized_) required.push_back("KHR_mesh_quantization");
+    if (layout_.fallbackSize > 0) required.push_back("EXT_meshopt_compression");
+    if (anyWebp_) (options_.webpFallback ? used : required).push_back("EXT_texture_webp");
+    for (const auto& r : required) used.push_back(r);
+    if (!used.empty()) gltf["extensionsUsed"] = std::move(used);
+    if (!required.empty()) gltf["extensionsRequired"] = std::move(required);
+  }
+
   int accessor(int view, int componentType, std::size_t count, const char* type) {
     accessors_.push_back({{"bufferView", view}, {"componentType", componentType}, {"count", count}, {"type", type}});
     return static_cast<int>(accessors_.size() - 1);
   }
 
-  void addNode(const std::string& name, Json primitives) {
+  // The node of a mesh; `transform`: its "scale" and "translation" (dequantization), or null.
+  void addNode(const std::string& name, Json primitives, const gltfz::EncodedMesh* transform = nullptr) {
     meshes_.push_back({{"name", name}, {"primitives", std::move(primitives)}});
-    nodes_.push_back({{"name", name}, {"mesh", meshes_.size() - 1}});
+    Json node = {{"name", name}, {"mesh", meshes_.size() - 1}};
+    if (transform && !transform->scale.is_null()) {
+      node["scale"] = transform->scale;
+      node["translation"] = transform->translation;
+    }
+    nodes_.push_back(std::move(node));
     sceneNodes_.push_back(nodes_.size() - 1);
   }
 
+  // The triangle primitive, with its feature ids' extensions (their property table goes to the buffer here).
+  Json trianglePrimitive(const Mesh& mesh, const Json& attributes, int indices, int material) {
+    Json primitive = {{"attributes", attributes}, {"indices", indices}, {"material", material}, {"mode", 4}};
+    if (!mesh.featureIds.empty()) primitive["extensions"] = featureExtension(mesh);
+    return primitive;
+  }
+
+  // A mesh quantized and meshopt-compressed (export/gltf_compress.hpp): its views, accessors
+  // and node (with the dequantization).
+  void addCompressedMesh(const Mesh& mesh, std::size_t mi) {
+    gltfz::EncodedMesh e = gltfz::encodeMesh(mesh, step_);
+    anyQuantized_ = anyQuantized_ || e.quantized;
+    Json attributes = Json::object();
+    for (auto& a : e.attributes) {
+      a.accessor["bufferView"] = layout_.addCompressed(std::move(a.view), kArrayBuffer);
+      accessors_.push_back(std::move(a.accessor));
+      attributes[a.semantic] = accessors_.size() - 1;
+    }
+    auto indexView = [&](gltfz::MeshoptView& v) {
+      const std::size_t n = v.count;
+      return accessor(layout_.addCompressed(std::move(v), kElementArrayBuffer), e.indexType, n, "SCALAR");
+    };
+    Json primitives = Json::array();
+    if (e.triangles.count > 0) {
+      const int indices = indexView(e.triangles);
+      primitives.push_back(trianglePrimitive(mesh, attributes, indices, materialOf(mesh, mi)));
+    }
+    if (e.lines.count > 0) primitives.push_back(linePrimitive(indexView(e.lines), attributes));
+    addNode(meshLabel(mesh, mi), std::move(primitives), &e);
+  }
+
+  // asset.extras bbox (CRS units) grows by the mesh's footprint.
+  void growBbox(const Mesh& mesh, const LocalFrame& f) {
+    double lo[2] = {std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity()};
+    double hi[2] = {-lo[0], -lo[1]};
+    for (std::size_t v = 0; v < mesh.vertexCount(); ++v)
+      for (std::size_t k = 0; k < 2; ++k) {
+        lo[k] = std::min(lo[k], static_cast<double>(mesh.positions[3 * v + k]));
+        hi[k] = std::max(hi[k], static_cast<double>(mesh.positions[3 * v + k]));
+      }
+    bbox_.expand(lo[0] / f.unit + f.origin[0], lo[1] / f.unit + f.origin[1]);
+    bbox_.expand(hi[0] / f.unit + f.origin[0], hi[1] / f.unit + f.origin[1]);
+  }
+
   // Positions: (east, north, up) -> (east, up, -north). This is a rotation (determinant +1),
-  // so counter-clockwise triangles stay counter-clockwise seen from outside. Grows the bbox.
-  int positions(const Mesh& mesh, const LocalFrame& f) {
+  // so counter-clockwise triangles stay counter-clockwise seen from outside.
+  int positions(const Mesh& mesh) {
     const std::size_t nv = mesh.vertexCount();
     std::array<float, 3> mn{}, mx{};
     mn.fill(std::numeric_limits<float>::infinity());
     mx.fill(-std::numeric_limits<float>::infinity());
     const float* p = mesh.positions.data();
     for (std::size_t v = 0; v < nv; ++v) {
-      const float c[3] = {p[3 * v], p[3 * v + 2], -p[3 * v + 1]};
+      const auto c = gltfz::gltfAxes(p + 3 * v);
       for (std::size_t k = 0; k < 3; ++k) { mn[k] = std::min(mn[k], c[k]); mx[k] = std::max(mx[k], c[k]); }
     }
-    bbox_.expand(mn[0] / f.unit + f.origin[0], -mx[2] / f.unit + f.origin[1]);
-    bbox_.expand(mx[0] / f.unit + f.origin[0], -mn[2] / f.unit + f.origin[1]);
     const int view = layout_.add(nv * 12, kArrayBuffer, [p, nv](Sink& s) {
       streamConverted<float>(s, nv, 3, [p](std::size_t first, std::size_t n, float* o) {
-        for (std::size_t v = first; v < first + n; ++v, o += 3) { o[0] = p[3 * v]; o[1] = p[3 * v + 2]; o[2] = -p[3 * v + 1]; }
+        for (std::size_t v = first; v < first + n; ++v, o += 3) {
+          const auto c = gltfz::gltfAxes(p + 3 * v);
+          std::copy(c.begin(), c.end(), o);
+        }
       });
     });
     const int acc = accessor(view, kFloat, nv, "VEC3");
@@ -410,14 +502,8 @@ class GltfBuilder {
     const int view = layout_.add(nv * 12, kArrayBuffer, [q, nv](Sink& s) {
       streamConverted<float>(s, nv, 3, [q](std::size_t first, std::size_t n, float* o) {
         for (std::size_t v = first; v < first + n; ++v, o += 3) {
-          float c[3] = {q[3 * v], q[3 * v + 2], -q[3 * v + 1]};
-          const float len = std::sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
-          if (!(len > 1e-12f) || !std::isfinite(len)) {
-            c[0] = 0; c[1] = 1; c[2] = 0;  // degenerate normal: point up
-          } else if (std::fabs(len - 1.0f) > 1e-4f) {
-            for (float& x : c) x /= len;
-          }
-          o[0] = c[0]; o[1] = c[1]; o[2] = c[2];
+          const auto c = gltfz::gltfNormal(q + 3 * v);
+          std::copy(c.begin(), c.end(), o);
         }
       });
     });
@@ -439,9 +525,8 @@ class GltfBuilder {
     return accessor(layout_.add(ni * 4, kElementArrayBuffer, [ix, ni](Sink& s) { s.write(ix, ni * 4); }), kUint32, ni, "SCALAR");
   }
 
-  // Mesh::lines: a LINES primitive (mode 1) on the mesh's attributes, one light-red material.
-  Json linePrimitive(const Mesh& mesh, const Json& attributes) {
-    const int acc = indexAccessor(mesh.lines, mesh.vertexCount());
+  // Mesh::lines (accessor `acc`): a LINES primitive (mode 1) on the mesh's attributes, one light-red material.
+  Json linePrimitive(int acc, const Json& attributes) {
     if (linesMaterial_ < 0) {
       Json mat = plainMaterial();
       mat["name"] = "lines";
@@ -457,29 +542,49 @@ class GltfBuilder {
             {"pbrMetallicRoughness", {{"baseColorFactor", {1.0, 1.0, 1.0, 1.0}}, {"metallicFactor", 0.0}, {"roughnessFactor", 1.0}}}};
   }
 
+  // The texture of the mesh's image, encoded here: PNG, JPEG, or WebP (EXT_texture_webp) with or
+  // without a PNG / JPEG fallback source. `alpha`: how the material uses its alpha (JPEG drops it:
+  // only a PNG or WebP texture can be transparent).
+  int texture(const Mesh& mesh, std::size_t mi, AlphaUse& alpha) {
+    const std::string label = meshLabel(mesh, mi);
+    const bool webp = encoding_ == TextureEncoding::Webp;
+    Json tex = {{"sampler", 0}};
+    try {
+      const int maxSide = options_.maxTextureSize;
+      const Image img = downsampleToFit(*mesh.texture, webp && (maxSide <= 0 || maxSide > kWebpMaxSide) ? kWebpMaxSide : maxSide);
+      const bool png = encoding_ == TextureEncoding::Png || (webp && img.channels % 2 == 0);  // a WebP's fallback keeps its alpha
+      alpha = encoding_ == TextureEncoding::Jpeg ? AlphaUse::Opaque : alphaUse(img);
+      if (!webp || options_.webpFallback)
+        tex["source"] = image(png ? encodePng(img) : encodeJpeg(img, options_.jpegQuality), png ? "image/png" : "image/jpeg", label + "_texture");
+      if (webp) tex["extensions"]["EXT_texture_webp"]["source"] = image(encodeWebp(img, options_.jpegQuality), "image/webp", label + "_texture_webp");
+    } catch (const Error& e) {
+      throw Error("cannot write glTF '" + path_.string() + "': texture of mesh '" + label + "': " + e.what());
+    }
+    anyWebp_ = anyWebp_ || webp;
+    textures_.push_back(std::move(tex));
+    return static_cast<int>(textures_.size() - 1);
+  }
+
+  // An image in the buffer (its bytes kept until streamed); returns its index.
+  int image(std::vector<std::uint8_t> bytes, const char* mimeType, const std::string& name) {
+    encoded_.push_back(std::move(bytes));
+    const auto* b = &encoded_.back();
+    const int view = layout_.add(b->size(), 0, [b](Sink& s) { s.write(b->data(), b->size()); });
+    images_.push_back({{"name", name}, {"mimeType", mimeType}, {"bufferView", view}});
+    return static_cast<int>(images_.size() - 1);
+  }
+
   // The mesh's material: its texture (encoded here), the buildings' light grey, or the default.
   int materialOf(const Mesh& mesh, std::size_t mi) {
     if (mesh.texture && !mesh.uvs.empty()) {
       // meshes sharing an image (a tile's terrain and its skirt) share its texture and the first
       // one's material (a tile's terrain comes first: its skirt is unlit with it)
       if (auto it = textureMaterials_.find(mesh.texture.get()); it != textureMaterials_.end()) return it->second;
-      Image img;
-      try {
-        img = downsampleToFit(*mesh.texture, options_.maxTextureSize);
-        encoded_.push_back(jpeg_ ? encodeJpeg(img, options_.jpegQuality) : encodePng(img));
-      } catch (const Error& e) {
-        throw Error("cannot write glTF '" + path_.string() + "': texture of mesh '" + meshLabel(mesh, mi) + "': " + e.what());
-      }
-      const auto* bytes = &encoded_.back();
-      const int view = layout_.add(bytes->size(), 0, [bytes](Sink& s) { s.write(bytes->data(), bytes->size()); });
-      images_.push_back({{"name", meshLabel(mesh, mi) + "_texture"}, {"mimeType", jpeg_ ? "image/jpeg" : "image/png"},
-                         {"bufferView", view}});
-      textures_.push_back({{"sampler", 0}, {"source", images_.size() - 1}});
+      AlphaUse alpha = AlphaUse::Opaque;
+      const int tex = texture(mesh, mi, alpha);
       Json mat = plainMaterial();
       mat["name"] = meshLabel(mesh, mi) + "_material";
-      mat["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", textures_.size() - 1}};
-      // JPEG drops the alpha: only a PNG texture can be transparent.
-      const AlphaUse alpha = jpeg_ ? AlphaUse::Opaque : alphaUse(img);
+      mat["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", tex}};
       if (alpha == AlphaUse::Mask) {
         mat["alphaMode"] = "MASK";
         mat["alphaCutoff"] = 0.5;
@@ -512,35 +617,27 @@ class GltfBuilder {
   }
 
   // Feature ids (EXT_mesh_features): `_FEATURE_ID_0`, UNSIGNED_BYTE / UNSIGNED_SHORT (4-byte
-  // stride: vertex attributes are 4-byte aligned) or FLOAT above 65535, exact up to 2^24; the
-  // property table through EXT_structural_metadata. Returns the primitive's extensions.
-  Json featureIds(const Mesh& mesh, Json& attributes) {
-    Json primitiveExt = Json::object();
-    if (mesh.featureIds.empty()) return primitiveExt;
+  // stride: vertex attributes are 4-byte aligned) or FLOAT above 65535, exact up to 2^24.
+  int featureIds(const Mesh& mesh) {
     const std::size_t nv = mesh.vertexCount();
     const std::uint32_t* fid = mesh.featureIds.data();
-    const std::uint32_t top = *std::max_element(mesh.featureIds.begin(), mesh.featureIds.end());
-    const int type = top < 256 ? kUint8 : top < 65536 ? kUint16 : kFloat;
+    const int type = gltfz::featureIdType(mesh);
     const int view = layout_.add(nv * 4, kArrayBuffer, [fid, nv, type](Sink& s) {
       streamConverted<std::uint32_t>(s, nv, 1, [fid, type](std::size_t first, std::size_t n, std::uint32_t* o) {
-        for (std::size_t i = 0; i < n; ++i) {
-          const std::uint32_t v = fid[first + i];
-          if (type == kFloat) {
-            const auto f32 = static_cast<float>(v);
-            std::memcpy(&o[i], &f32, 4);
-          } else {
-            o[i] = v;  // little-endian: the low byte / short first, zero padding after
-          }
-        }
+        for (std::size_t i = 0; i < n; ++i) o[i] = gltfz::featureIdSlot(fid[first + i], type);
       });
-    });
-    attributes["_FEATURE_ID_0"] = accessor(view, type, nv, "SCALAR");
+    }, 4, 4);
+    return accessor(view, type, nv, "SCALAR");
+  }
+
+  // The primitive's extensions for its feature ids: EXT_mesh_features, the property table through
+  // EXT_structural_metadata.
+  Json featureExtension(const Mesh& mesh) {
     const std::set<std::uint32_t> distinct(mesh.featureIds.begin(), mesh.featureIds.end());
     Json fidDef = {{"featureCount", distinct.size()}, {"attribute", 0}};
     if (mesh.table) fidDef["propertyTable"] = metadata_.add(*mesh.table, layout_);
-    primitiveExt["EXT_mesh_features"] = {{"featureIds", Json::array({fidDef})}};
     anyFeatureIds_ = true;
-    return primitiveExt;
+    return {{"EXT_mesh_features", {{"featureIds", Json::array({fidDef})}}}};
   }
 
   Json bufferViews() const {
@@ -548,19 +645,26 @@ class GltfBuilder {
     for (const auto& v : layout_.views) {
       Json jv = {{"buffer", 0}, {"byteOffset", v.offset}, {"byteLength", v.length}};
       if (v.target) jv["target"] = v.target;
+      if (v.byteStride) jv["byteStride"] = v.byteStride;
+      if (v.decoded) {  // the fallback layout in buffer 1; the bitstream in buffer 0
+        const gltfz::MeshoptView& d = *v.decoded;
+        Json ext = {{"buffer", 0}, {"byteOffset", v.offset}, {"byteLength", v.length}, {"byteStride", d.stride},
+                    {"count", d.count}, {"mode", d.mode}};
+        if (d.filter) ext["filter"] = d.filter;
+        jv["buffer"] = 1;
+        jv["byteOffset"] = v.fallbackOffset;
+        jv["byteLength"] = d.count * d.stride;
+        jv["extensions"]["EXT_meshopt_compression"] = std::move(ext);
+      }
       views.push_back(std::move(jv));
     }
-    // The feature id views hold 1- or 2-byte scalars in 4-byte slots.
-    for (const auto& a : accessors_)
-      if (a.contains("bufferView") && (a["componentType"] == kUint8 || a["componentType"] == kUint16) &&
-          views[a["bufferView"].get<std::size_t>()].value("target", 0) == kArrayBuffer)
-        views[a["bufferView"].get<std::size_t>()]["byteStride"] = 4;
     return views;
   }
 
   const std::filesystem::path& path_;
   const GltfOptions& options_;
-  const bool jpeg_;
+  const TextureEncoding encoding_;
+  const double step_;
   Json accessors_ = Json::array(), meshes_ = Json::array(), nodes_ = Json::array(), materials_ = Json::array();
   Json images_ = Json::array(), textures_ = Json::array(), sceneNodes_ = Json::array();
   std::map<const Image*, int> textureMaterials_;  // image -> its material
@@ -568,7 +672,7 @@ class GltfBuilder {
   std::deque<std::vector<std::uint8_t>> encoded_;  // image bytes, alive (and in place) until streamed
   int plainIndex_ = -1, buildingsIndex_ = -1, linesMaterial_ = -1;
   MetadataWriter metadata_;
-  bool anyFeatureIds_ = false, anyUnlit_ = false;
+  bool anyFeatureIds_ = false, anyUnlit_ = false, anyQuantized_ = false, anyWebp_ = false;
   Extent bbox_;
 };
 
@@ -636,11 +740,14 @@ void writeGltf(const Model& model, const std::filesystem::path& path, const Gltf
     throw Error("cannot write glTF '" + path.string() + "': the model has no meshes",
                 "check the steps that produce the model");
   for (std::size_t i = 0; i < model.meshes.size(); ++i) checkMesh(model.meshes[i], i, path);
-  const bool jpeg = options.textureFormat == "jpeg" || options.textureFormat == "jpg";
-  if (!jpeg && options.textureFormat != "png")
-    throw Error("cannot write glTF '" + path.string() + "': unknown textureFormat '" + options.textureFormat + "'",
-                "use \"png\" or \"jpeg\"");
-  GltfBuilder builder(path, options, jpeg);
+  const std::string& format = options.textureFormat;
+  const TextureEncoding encoding = format == "jpeg" || format == "jpg" ? TextureEncoding::Jpeg
+                                   : format == "webp"                  ? TextureEncoding::Webp
+                                                                       : TextureEncoding::Png;
+  if (encoding == TextureEncoding::Png && format != "png")
+    throw Error("cannot write glTF '" + path.string() + "': unknown textureFormat '" + format + "'", "use \"png\", \"jpeg\" or \"webp\"");
+  const double step = !options.compress ? 0.0 : options.positionStep > 0 ? options.positionStep : gltfz::modelPositionStep(model);
+  GltfBuilder builder(path, options, encoding, step);
   for (std::size_t mi = 0; mi < model.meshes.size(); ++mi) builder.addMesh(model.meshes[mi], mi, model.frame);
   const Json gltf = builder.document(assetExtras(model.frame, builder.bbox(), options));
   AtomicFile file(path, options.publish);

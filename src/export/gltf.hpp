@@ -32,6 +32,25 @@
 // tables and the GLB chunks are 8-byte aligned, as that extension requires. The Khronos
 // validator does not check these two extensions (it reports them as unsupported, info only);
 // tests decode them against the spec.
+// Compression (GltfOptions::compress; export/gltf_compress.hpp has the scheme, docs/tiles.md the
+// measurements): KHR_mesh_quantization and EXT_meshopt_compression, both in extensionsRequired.
+// Every mesh's node carries its dequantization: POSITION is SHORT (not normalized, 8-byte stride)
+// on a grid of `positionStep` metres whose origin is the frame origin, shared by every mesh of the
+// file (and, when the caller gives the step, by every file: the tiles of a tileset), node scale =
+// the step (uniform: normals keep their direction) and node translation = a whole number of steps
+// (so a vertex decodes to exactly round(p / step) * step, the same in every tile that holds it);
+// a mesh wider than 65535 steps keeps FLOAT positions (the node has no transform). NORMAL is BYTE
+// normalized (octahedral, 8 bits, the OCTAHEDRAL filter), TEXCOORD_0 UNSIGNED_SHORT normalized
+// when every uv lies in [0, 1] (else FLOAT), `_FEATURE_ID_0` as without compression (exact
+// integers, as EXT_mesh_features requires). Vertex and index views are encoded with meshoptimizer
+// (ATTRIBUTES, TRIANGLES for triangles, INDICES for lines) after reordering the triangles for the
+// vertex cache and the vertices in the order the triangles use them; their uncompressed layout is
+// a fallback buffer without data (buffer 1, "fallback": true). Images and the property tables
+// of EXT_structural_metadata stay uncompressed in buffer 0, as do their ids.
+// WebP (textureFormat "webp"): the image is encoded with libwebp (lossy at jpegQuality, alpha kept
+// lossless) and referenced through EXT_texture_webp; with webpFallback the JPEG (PNG when the
+// image has alpha) is embedded too as the texture's source and the extension is used, not
+// required; without, the texture has no source and EXT_texture_webp is required.
 // Writes atomically: the file appears only when complete. Throws tg::Error (naming the file and
 // the mesh) for an empty model, a mesh without triangles, out-of-range indices, non-finite
 // positions or mismatched normal/uv counts: no invalid glTF is ever written.
@@ -47,10 +66,15 @@ namespace tg {
 struct GltfOptions {
   bool binary = true;      // GLB; false writes .gltf JSON with a data: URI buffer
   Json extras = Json::object();  // merged into asset.extras (e.g. lineage, source ids); its keys win
-  // Encoding of Mesh.texture (embedded in the buffer): "png" (lossless, default, keeps alpha) or
-  // "jpeg" (much smaller for RGB photos; alpha is dropped).
+  // Encoding of Mesh.texture (embedded in the buffer): "png" (lossless, default, keeps alpha),
+  // "jpeg" (much smaller for RGB photos; alpha is dropped) or "webp" (EXT_texture_webp: smaller
+  // than JPEG at the same quality, keeps alpha; at most 16383 pixels a side, larger textures are
+  // downsampled to that).
   std::string textureFormat = "png";
-  int jpegQuality = 90;    // 1..100, used when textureFormat is "jpeg"
+  int jpegQuality = 90;    // 1..100, used when textureFormat is "jpeg" or "webp"
+  // With "webp": also embed the JPEG (PNG for images with alpha) as the fallback for viewers
+  // without EXT_texture_webp (larger files); false = WebP alone, EXT_texture_webp required.
+  bool webpFallback = true;
   // Textures larger than this (pixels, either side) are downsampled by area averaging, keeping
   // the aspect ratio; 0 = never. Power-of-two sizes are not required (glTF 2.0 allows any size).
   int maxTextureSize = 8192;
@@ -58,11 +82,22 @@ struct GltfOptions {
   // the ground already holds the sun's light and shadows, so viewers show its own colours instead
   // of lighting it a second time. Buildings, roads, lines and untextured meshes stay lit.
   bool unlitTerrain = false;
+  // Quantized, meshopt-compressed geometry (see above); false = FLOAT attributes, no required extension.
+  bool compress = false;
+  // The position grid's step, metres (a power of two is exact: use tilePositionStep); 0 = the
+  // finest power of two for which the widest mesh of the file spans at most 65535 steps.
+  double positionStep = 0;
   // When the file takes its name (core/atomic_file.hpp): outputs of a build use WithBuild (a
   // single GLB, the GLBs of a split) or InPlace (tiles).
   Publish publish = Publish::Now;
 };
 
 void writeGltf(const Model& model, const std::filesystem::path& path, const GltfOptions& options = {});
+
+// The position step for files whose meshes span about `sideMetres` (a tile's side): the finest
+// power of two s with sideMetres <= 32768 s, so a mesh may span twice the side (relief, skirts,
+// buildings over the border) in the 65536 steps of a SHORT. E.g. 256 m -> 2^-7 m (7.8 mm: a
+// vertex moves at most 3.9 mm). sideMetres <= 0 gives 0 (the writer's choice per file).
+double tilePositionStep(double sideMetres);
 
 }  // namespace tg

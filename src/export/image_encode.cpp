@@ -7,6 +7,8 @@
 #include "core/diagnostics.hpp"
 #include "data/image_ops.hpp"
 
+#include <webp/encode.h>
+
 #define STB_IMAGE_WRITE_IMPLEMENTATION
 #define STB_IMAGE_WRITE_STATIC
 // stb's own code trips GCC's -O3 null-dereference analysis; the warning is about the library.
@@ -54,6 +56,34 @@ std::vector<std::uint8_t> encodeJpeg(const Image& image, int quality) {
                                         src->pixels.data(), std::clamp(quality, 1, 100));
   if (!ok || out.empty()) throw Error("JPEG encoding of a " + std::to_string(image.grid.width) + "x" +
                                       std::to_string(image.grid.height) + " texture failed");
+  return out;
+}
+
+std::vector<std::uint8_t> encodeWebp(const Image& image, int quality) {
+  checkImage(image);
+  const int w = image.grid.width, h = image.grid.height;
+  if (w > kWebpMaxSide || h > kWebpMaxSide)
+    throw Error("WebP holds at most " + std::to_string(kWebpMaxSide) + " pixels a side, the texture is " + std::to_string(w) + "x" +
+                std::to_string(h));
+  const bool alpha = image.channels == 2 || image.channels == 4;
+  std::vector<std::uint8_t> rgb;  // grey (and grey + alpha) spread to RGB(A)
+  const std::uint8_t* px = image.pixels.data();
+  if (image.channels < 3) {
+    const auto ci = static_cast<std::size_t>(image.channels), co = std::size_t{alpha ? 4u : 3u};
+    rgb.resize(image.grid.cells() * co);
+    for (std::size_t i = 0; i < image.grid.cells(); ++i) {
+      for (std::size_t c = 0; c < 3; ++c) rgb[i * co + c] = image.pixels[i * ci];
+      if (alpha) rgb[i * co + 3] = image.pixels[i * ci + 1];
+    }
+    px = rgb.data();
+  }
+  const int stride = w * (alpha ? 4 : 3);
+  const auto q = static_cast<float>(std::clamp(quality, 1, 100));
+  std::uint8_t* data = nullptr;
+  const std::size_t n = alpha ? WebPEncodeRGBA(px, w, h, stride, q, &data) : WebPEncodeRGB(px, w, h, stride, q, &data);
+  std::vector<std::uint8_t> out(data, data + n);
+  WebPFree(data);
+  if (out.empty()) throw Error("WebP encoding of a " + std::to_string(w) + "x" + std::to_string(h) + " texture failed");
   return out;
 }
 

@@ -46,6 +46,8 @@ OutputSignature gltfSignature() {
   // Images listed in "data" are draped on the terrain of the models listed with them (paper 4.1 c).
   for (auto& o : textureOptionSpecs()) gltf.constraints.push_back(std::move(o));
   gltf.constraints.push_back(unlitOption());
+  gltf.constraints.push_back(textureFallbackOption());
+  gltf.constraints.push_back(compressOption(false));
   // Feature sets listed in "data" (lines, polygon outlines: e.g. contours) are draped on the terrain as glTF LINES.
   gltf.constraints.push_back(option("line_lift", OptionType::Number, "height of feature lines draped on the terrain above it")
                                  .def(0.5).range(0.0, std::nullopt).unit("m"));
@@ -227,7 +229,8 @@ std::shared_ptr<const Model> mergeModels(const OutputContext& c, const Listed& l
 
 // The encoding of the file's textures (the glTF writer takes one for all): texture_format and
 // texture_quality when the output states them, else what the textures ask for (their
-// `encoding`, set when they were draped): PNG as soon as one texture wants PNG, else JPEG.
+// `encoding`, set when they were draped): WebP as soon as one texture wants WebP (it keeps alpha
+// too), else PNG as soon as one wants PNG, else JPEG.
 void setTextureEncoding(GltfOptions& go, const Model& model, const Args& constraints, const Json& given) {
   go.maxTextureSize = static_cast<int>(constraints.integer("texture_max_size"));
   go.jpegQuality = static_cast<int>(constraints.integer("texture_quality"));
@@ -237,16 +240,18 @@ void setTextureEncoding(GltfOptions& go, const Model& model, const Args& constra
     go.textureFormat = format;
     return;
   }
-  bool anyPng = false, any = false;
+  bool anyPng = false, anyWebp = false, any = false;
   int quality = 0;
   for (const Mesh& m : model.meshes) {
     if (!m.texture || m.uvs.empty()) continue;
     any = true;
-    anyPng = anyPng || resolveTextureFormat(m.texture->encoding.empty() ? "auto" : m.texture->encoding, *m.texture) == "png";
+    const std::string wanted = resolveTextureFormat(m.texture->encoding.empty() ? "auto" : m.texture->encoding, *m.texture);
+    anyPng = anyPng || wanted == "png";
+    anyWebp = anyWebp || wanted == "webp";
     if (quality == 0 && m.texture->encodingQuality > 0) quality = m.texture->encodingQuality;
   }
   if (!any) return;
-  go.textureFormat = anyPng ? "png" : "jpeg";
+  go.textureFormat = anyWebp ? "webp" : anyPng ? "png" : "jpeg";
   if (!qualityGiven && quality > 0) go.jpegQuality = quality;
 }
 
@@ -284,6 +289,8 @@ OutputReport writeSingleFile(const OutputContext& c) {
   go.binary = toLower(c.decl.file.extension().string()) != ".gltf";
   setTextureEncoding(go, merged, c.constraints, c.decl.constraints);
   go.unlitTerrain = c.constraints.boolean("unlit");
+  go.compress = c.constraints.boolean("compress");
+  go.webpFallback = c.constraints.boolean("texture_fallback");
   go.extras["theatergen"] = {{"description", c.portablePath(c.description)}, {"data", c.lineage()}};
   placeOnGlobeInExtras(c, merged.frame, go, rep);
   go.publish = Publish::WithBuild;

@@ -10,6 +10,22 @@ OptionSpec unlitOption() {
       .def(true);
 }
 
+OptionSpec compressOption(bool byDefault) {
+  return option("compress", OptionType::Bool,
+                "quantize the geometry (KHR_mesh_quantization: positions on a grid of steps far below the error bound, "
+                "normals in 8 bits, uvs in 16) and compress it (EXT_meshopt_compression); both extensions become required: "
+                "CesiumJS, three.js and glTFast read them, some importers (Blender) do not. Feature ids and property tables "
+                "stay exact; false = float32 geometry every glTF reader takes")
+      .def(byDefault);
+}
+
+OptionSpec textureFallbackOption() {
+  return option("texture_fallback", OptionType::Bool,
+                "with texture_format webp: also embed each texture as JPEG (PNG when it has alpha) for viewers without "
+                "EXT_texture_webp, which is then optional; false = WebP alone (smallest files, EXT_texture_webp required)")
+      .def(true);
+}
+
 std::string OutputContext::what() const { return "output " + signature.format; }
 
 void OutputContext::fail(const std::string& where, const std::string& id, const std::string& message, const std::string& hint) const {

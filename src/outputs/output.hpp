@@ -105,6 +105,16 @@ void registerAllOutputs(OutputRegistry& registry);
 // on the textured terrain (export/gltf.hpp GltfOptions::unlitTerrain). Default true.
 OptionSpec unlitOption();
 
+// The "compress" constraint of the formats that write glTF (export/gltf.hpp GltfOptions::compress:
+// KHR_mesh_quantization + EXT_meshopt_compression, both required). On by default for 3DTILES (its
+// viewers decode both: CesiumJS, cesium-native), off for GLTF (an interchange file many importers
+// read: Blender's does not decode EXT_meshopt_compression).
+OptionSpec compressOption(bool byDefault);
+
+// The "texture_fallback" constraint: with texture_format "webp", also embed the JPEG (PNG with
+// alpha) for viewers without EXT_texture_webp (GltfOptions::webpFallback). Default true.
+OptionSpec textureFallbackOption();
+
 // One declaration per format file.
 OutputFormatDef gltfOutput();     // gltf_output.cpp: GLB / .gltf, optionally split into N x M files
 OutputFormatDef tilesetOutput();  // tileset_output.cpp: OGC 3D Tiles 1.1

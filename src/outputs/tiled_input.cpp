@@ -86,6 +86,8 @@ void setCommon(const OutputContext& c, TiledInput& in) {
   common.gltf.jpegQuality = common.drape.quality;
   if (common.image) common.gltf.textureFormat = resolveTextureFormat(common.drape.format, *common.image);
   common.gltf.unlitTerrain = c.constraints.boolean("unlit");
+  common.gltf.compress = c.constraints.boolean("compress");  // the tiler gives the position step of each level
+  common.gltf.webpFallback = c.constraints.boolean("texture_fallback");
   common.progress = c.progress;
   Json lineage = Json::array();
   lineage.push_back(in.modelId);

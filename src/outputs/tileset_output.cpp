@@ -35,6 +35,8 @@ OutputSignature tilesetSignature() {
     s.constraints.push_back(std::move(o));
   }
   s.constraints.push_back(unlitOption());
+  s.constraints.push_back(textureFallbackOption());
+  s.constraints.push_back(compressOption(true));
   s.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
     if (a.number("tile_size") > 0 && a.integer("levels") > 0) d.error(pointer, id, kBothSizes, "drop one of them");
   };

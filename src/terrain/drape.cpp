@@ -16,7 +16,7 @@
 namespace tg {
 
 std::string resolveTextureFormat(const std::string& format, const Image& image) {
-  if (format == "png" || format == "jpeg") return format;
+  if (format == "png" || format == "jpeg" || format == "webp") return format;
   if (format == "jpg") return "jpeg";
   return image.channels % 2 == 0 ? "png" : "jpeg";
 }
@@ -24,8 +24,10 @@ std::string resolveTextureFormat(const std::string& format, const Image& image) 
 std::vector<OptionSpec> textureOptionSpecs() {
   return {
       option("texture_max_size", OptionType::Integer, "longest side of an embedded texture; larger crops are downsampled by area averaging").def(8192).range(1.0, 65536.0).unit("px"),
-      enumOption("texture_format", {"auto", "png", "jpeg"}, "texture encoding: auto = JPEG for grey/RGB photos, PNG when the image has alpha (e.g. NoData)").def("auto"),
-      option("texture_quality", OptionType::Integer, "JPEG quality of the textures").def(90).range(1.0, 100.0),
+      enumOption("texture_format", {"auto", "png", "jpeg", "webp"},
+                 "texture encoding: auto = JPEG for grey/RGB photos, PNG when the image has alpha (e.g. NoData); webp = WebP "
+                 "(EXT_texture_webp: about a third smaller than JPEG, keeps alpha; see texture_fallback)").def("auto"),
+      option("texture_quality", OptionType::Integer, "JPEG and WebP quality of the textures").def(90).range(1.0, 100.0),
   };
 }
 

@@ -35,8 +35,8 @@ namespace tg {
 
 struct DrapeOptions {
   int maxSize = 8192;           // longest side of each texture, pixels (0 = no limit)
-  std::string format = "auto";  // "auto" (JPEG for grey/RGB, PNG when the image has alpha), "png", "jpeg"
-  int quality = 90;             // JPEG quality 1..100
+  std::string format = "auto";  // "auto" (JPEG for grey/RGB, PNG when the image has alpha), "png", "jpeg", "webp"
+  int quality = 90;             // JPEG / WebP quality 1..100
 };
 
 struct DrapeStats {
@@ -61,7 +61,7 @@ std::shared_ptr<Model> drapeImage(const Model& model, const Image& image, const 
                                   DrapeStats* stats = nullptr);
 
 // The texture options of textureMesh and of the GLTF output's constraints (same names):
-// texture_max_size (px, default 8192), texture_format (auto|png|jpeg), texture_quality (1..100, 90).
+// texture_max_size (px, default 8192), texture_format (auto|png|jpeg|webp), texture_quality (1..100, 90).
 std::vector<OptionSpec> textureOptionSpecs();
 // One line for a build report: crops, texture sizes, uncovered share.
 std::string drapeNote(const DrapeStats& stats, const std::string& image, const std::string& target);
@@ -71,7 +71,8 @@ void drapeWarnings(const DrapeStats& stats, const std::string& image, const std:
 // `e` (from drapeImage) with `what` prefixed to each message and the location filled in.
 Error drapeError(const Error& e, const std::string& what, const std::string& pointer, const std::string& id);
 
-// "auto" resolved for an image: "png" when it has alpha (2 or 4 channels), else "jpeg".
+// "auto" resolved for an image: "png" when it has alpha (2 or 4 channels), else "jpeg"; "png",
+// "jpeg" ("jpg") and "webp" as they are.
 std::string resolveTextureFormat(const std::string& format, const Image& image);
 
 }  // namespace tg

@@ -164,6 +164,7 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     // a CRS PROJ cannot place on the globe: the files keep their CRS and origin only
   }
   const NoDataChunks noData(dem, windows, options.threads);
+  const double step = tilePositionStep(cellMetres(dem, frame) * std::max(double(W - 1) / options.cols, double(H - 1) / options.rows));
   parallelFor<NoState>(n, options.threads, [&](std::size_t k, NoState&) {
     const int tx = static_cast<int>(k % std::size_t(options.cols)), ty = static_cast<int>(k / std::size_t(options.cols));
     const Window& w = windows[k];
@@ -203,6 +204,7 @@ GlbSplitReport writeGlbSplit(const HeightSampler& dem, const GlbSplitOptions& op
     e.triangles = tile.triangleCount();
     for (const Mesh& m : tile.meshes) e.vertices += m.vertexCount();
     GltfOptions go = options.gltf;
+    go.positionStep = step;  // one grid for every file: shared borders decode to the same bits
     go.extras["tile"] = {{"column", tx}, {"row", ty}, {"columns", options.cols}, {"rows", options.rows}};
     if (!georef.is_null()) go.extras["georeference"] = georef;
     writeGltf(tile, e.file, go);

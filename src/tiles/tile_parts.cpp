@@ -344,6 +344,20 @@ struct FeatureBoxes {
   [[nodiscard]] double sizeOf(std::size_t f) const {
     return std::max({hi[3 * f] - lo[3 * f], hi[3 * f + 1] - lo[3 * f + 1], hi[3 * f + 2] - lo[3 * f + 2]});
   }
+  // How far above feature f's lowest vertex its base may lie in an ENU frame (origin 0, 0): a base
+  // flat in the map drops by d^2 / 2R at a distance d from the origin, so across the feature's box
+  // by up to (dmax^2 - dmin^2) / 2R (R = 6300 km, below the ellipsoid's smallest radius of
+  // curvature); plus 1 mm. 2 mm for a 28 m building 450 m away, 0.8 m for a 100 m one 25 km away.
+  [[nodiscard]] double baseSlack(std::size_t f) const {
+    double near2 = 0, far2 = 0;
+    for (std::size_t k = 0; k < 2; ++k) {
+      const double a = lo[3 * f + k], b = hi[3 * f + k];
+      const double nearest = a > 0 ? a : b < 0 ? b : 0.0;
+      near2 += nearest * nearest;
+      far2 += std::max(a * a, b * b);
+    }
+    return 1e-3 + (far2 - near2) / (2 * 6.3e6);
+  }
 };
 
 }  // namespace
@@ -560,14 +574,14 @@ std::size_t groundFeatures(std::vector<Mesh>& meshes, const GroundAt& ground, do
     for (std::size_t v = 0; v < m.vertexCount(); ++v) {
       const std::size_t f = m.featureIds[v];
       const double z = m.positions[3 * v + 2];
-      if (z > boxes.lo[3 * f + 2] + 1e-3) continue;  // not on the base
+      if (z > boxes.lo[3 * f + 2] + boxes.baseSlack(f)) continue;  // not on the base
       const double g = ground(m.positions[3 * v], m.positions[3 * v + 1], m.positions[3 * v + 2]);
       if (std::isfinite(g)) drop[f] = std::max(drop[f], z - (g - foundation));
     }
     for (std::size_t f = 0; f < boxes.size(); ++f) lowered += drop[f] > 0 ? 1 : 0;
     for (std::size_t v = 0; v < m.vertexCount(); ++v) {
       const std::size_t f = m.featureIds[v];
-      if (drop[f] > 0 && m.positions[3 * v + 2] <= boxes.lo[3 * f + 2] + 1e-3)
+      if (drop[f] > 0 && m.positions[3 * v + 2] <= boxes.lo[3 * f + 2] + boxes.baseSlack(f))
         m.positions[3 * v + 2] = static_cast<float>(double(m.positions[3 * v + 2]) - drop[f]);
     }
   }

@@ -148,9 +148,10 @@ class TerrainHeights {
 };
 
 // Lowers the base of every feature of the levelled meshes `meshes` (vertices at the feature's
-// lowest height, in the frame of `ground`) to at least `foundation` metres below the terrain
-// `ground` under each of them, so no base floats above the terrain drawn there. Returns the
-// number of features lowered.
+// lowest height, in the frame of `ground`: the tiles' ENU frame, where a base flat in the map is
+// curved by the Earth's radius, so "at the lowest height" allows for that curvature) to at least
+// `foundation` metres below the terrain `ground` under each of them, so no base floats above the
+// terrain drawn there. Returns the number of features lowered.
 std::size_t groundFeatures(std::vector<Mesh>& meshes, const GroundAt& ground, double foundation);
 
 // The overlay triangles of `parts` as meshes, vertices as map coordinates -> `place` (in place

@@ -40,6 +40,12 @@ struct Box {
       add(p);
     }
   }
+  void grow(double d) {  // every side moves out by d
+    for (int k = 0; k < 3; ++k) {
+      lo[k] -= d;
+      hi[k] += d;
+    }
+  }
   [[nodiscard]] Json json() const {  // 3D Tiles box: centre and three half-axes (min 1 cm)
     Json b = Json::array();
     double c[3], h[3];

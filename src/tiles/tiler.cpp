@@ -125,6 +125,7 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                                                : Json()},
                        {"drape", {options.drape.maxSize, options.drape.format, options.drape.quality}},
                        {"texture", {options.gltf.textureFormat, options.gltf.jpegQuality, options.gltf.maxTextureSize}},
+                       {"compress", {options.gltf.compress, options.gltf.webpFallback}},
                        {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
                        {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 6}};
   return hashBytes(settingsJson.dump());
@@ -254,6 +255,10 @@ class Tiler {
       go.extras["frame"] = "ENU of the tileset root (tileset.json root.transform); glTF y-up";
       go.extras["tile"] = {{"level", l}, {"x", id.x}, {"y", id.y}};
       go.publish = Publish::InPlace;  // tiles resume piece by piece: replaced as they are made
+      // one position grid per level (same-level borders decode to the same bits); vertices move
+      // by at most half a step: the box holds them
+      go.positionStep = tilePositionStep(q_.side(l));
+      if (go.compress) rec.box.grow(go.positionStep / 2);
       writeGltf(out, folder_ / (stem + ".glb"), go);
       rec.uris.push_back(stem + ".glb");
       rec.content = true;

@@ -56,6 +56,7 @@ struct TilingCommon {
 };
 
 struct TilesetOptions : TilingCommon {
+  TilesetOptions() { gltf.compress = true; }  // tiles are compressed unless told (the 3DTILES "compress" constraint)
   int tileCells = 0;      // leaf tile side in cells (= samples at every level); 0 = from tileSize/levels, else 256
   double tileSize = 0;    // leaf tile side in metres (rounded to whole cells); 0 = not given
   int levels = 0;         // number of levels (root = level 0); 0 = as many as needed for tileCells

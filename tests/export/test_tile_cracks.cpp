@@ -71,7 +71,10 @@ std::vector<Leaf> readLeaves(const fs::path& tilesetFile, const std::string& crs
 }
 
 // The lattice of the vertices along one axis: its step (the smallest gap between distinct
-// coordinates) and a reference coordinate, so that index = round((v - ref) / step).
+// coordinates, refined over the whole span) and a reference coordinate, so that index =
+// round((v - ref) / step). Coordinates closer than 5 cm are the same lattice line: quantized
+// positions (KHR_mesh_quantization: under 1 cm at these tile sizes) and the round trip through
+// ECEF move vertices off it by that little, cells are metres.
 struct Axis {
   double ref = 0, step = 1;
   [[nodiscard]] long index(double v) const { return std::lround((v - ref) / step); }
@@ -85,7 +88,9 @@ Axis axisOf(const std::vector<Leaf>& leaves, int k) {
   a.ref = v.front();
   a.step = INFINITY;
   for (std::size_t i = 1; i < v.size(); ++i)
-    if (v[i] - v[i - 1] > 1e-3) a.step = std::min(a.step, v[i] - v[i - 1]);
+    if (v[i] - v[i - 1] > 0.05) a.step = std::min(a.step, v[i] - v[i - 1]);
+  const double span = v.back() - v.front();
+  if (std::isfinite(a.step) && span > 0) a.step = span / std::round(span / a.step);
   return a;
 }
 

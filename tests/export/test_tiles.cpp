@@ -379,15 +379,22 @@ Grounding groundingOf(const fs::path& dir) {
     const Json& prim = t.g.json["meshes"][std::size_t(t.buildingMesh)]["primitives"][0];
     const auto bp = t.g.positions(t.buildingMesh, 0);
     const auto fid = t.g.accessor(prim["attributes"]["_FEATURE_ID_0"].get<int>());
-    std::map<int, double> lowest;
+    // a feature's base: its vertices at its lowest height, allowing for the Earth's curvature (a
+    // base flat in the map drops by d^2 / 2R at a distance d from the ENU origin)
+    std::map<int, double> lowest, near2, far2;
     for (std::size_t v = 0; v < fid.size(); ++v) {
-      auto [it, fresh] = lowest.emplace(int(fid[v]), zUp(bp, v)[2]);
-      if (!fresh) it->second = std::min(it->second, zUp(bp, v)[2]);
+      const auto p = zUp(bp, v);
+      const double d2 = p[0] * p[0] + p[1] * p[1];
+      auto [it, fresh] = lowest.emplace(int(fid[v]), p[2]);
+      if (!fresh) it->second = std::min(it->second, p[2]);
+      near2[int(fid[v])] = fresh ? d2 : std::min(near2[int(fid[v])], d2);
+      far2[int(fid[v])] = std::max(far2[int(fid[v])], d2);
     }
     out.buildings += lowest.size();
     for (std::size_t v = 0; v < fid.size(); ++v) {
       const auto p = zUp(bp, v);
-      if (p[2] > lowest[int(fid[v])] + 1e-3) continue;
+      const int f = int(fid[v]);
+      if (p[2] > lowest[f] + 1e-3 + (far2[f] - near2[f]) / (2 * 6.3e6)) continue;
       ++out.baseVertices;
       double z = t.ground.at(p[0], p[1]);
       for (std::size_t k = 0; std::isnan(z) && k < tiles.size(); ++k)
@@ -541,10 +548,14 @@ TEST(Tiles, RootTransformPlacesVerticesWithin5cmOfProj) {
     for (int c = 0; c < 201; ++c)
       raster->z[std::size_t(r) * 201 + std::size_t(c)] = static_cast<float>(300 + 80 * std::sin(c * 0.05) * std::cos(r * 0.07));
   const tg::MemoryHeightSampler dem(raster);
+  // uncompressed, then compressed: there each vertex may move by its tile's quantization too (at
+  // most half a step on each axis: sqrt(3) / 2 steps, the step being the node's scale)
+  for (const bool compress : {false, true}) {
   tg::TilesetOptions o;
   o.tileCells = 25;
   o.maxError = 0.5;
-  const fs::path dir = tg::test::scratchDir("tiles_georef");
+  o.gltf.compress = compress;
+  const fs::path dir = tg::test::scratchDir(compress ? "tiles_georef_compressed" : "tiles_georef");
   tg::writeTileset(dem, o, dir);
   std::ifstream in(dir / "tileset.json");
   const Json ts = Json::parse(in);
@@ -552,11 +563,14 @@ TEST(Tiles, RootTransformPlacesVerticesWithin5cmOfProj) {
   tg::Transformer fwd(tg::Crs::fromUser("EPSG:3946"), tg::Crs::fromUser("EPSG:4978"));
   tg::Transformer back(tg::Crs::fromUser("EPSG:4978"), tg::Crs::fromUser("EPSG:3946"));
   std::size_t checked = 0;
-  double worst = 0;
+  double worst = -1e300, worstQuantization = 0, farthest = 0;
   for (const auto& f : glbFiles(dir)) {
     const auto g = readGltf(f);
     ASSERT_EQ(g.json["meshes"][0]["name"], "terrain");
     const auto p = g.positions(0, 0);
+    const double quantization = std::sqrt(3.0) / 2 * g.json["nodes"][0].value("scale", Json::array({0.0}))[0].get<double>();
+    EXPECT_EQ(quantization > 0, compress) << f;
+    worstQuantization = std::max(worstQuantization, quantization);
     for (std::size_t v = 0; v < p.size() / 3; ++v) {
       const auto e = applyTransform(m, zUp(p, v));
       // the ground point this vertex stands for: its cell centre and the DEM height there
@@ -566,12 +580,16 @@ TEST(Tiles, RootTransformPlacesVerticesWithin5cmOfProj) {
       ASSERT_TRUE(c >= 0 && c < 201 && r >= 0 && r < 201);
       const auto truth = fwd.transform(1830000.0 + (c + 0.5) * 100.0, 5190000.0 - (r + 0.5) * 100.0, raster->at(c, r));
       const double d = std::hypot(e[0] - truth[0], e[1] - truth[1], e[2] - truth[2]);
-      worst = std::max(worst, d);
+      worst = std::max(worst, d - quantization);
+      farthest = std::max(farthest, d);
       ++checked;
     }
   }
   EXPECT_GT(checked, 1000u);
-  EXPECT_LT(worst, 0.05) << "worst vertex " << worst << " m from PROJ's ECEF position";
+  EXPECT_LT(worst, 0.05) << "worst vertex " << worst << " m from PROJ's ECEF position, beyond the quantization (compress " << compress << ")";
+  std::cout << "compress " << compress << ": worst vertex " << farthest << " m from PROJ's ECEF position, " << worst
+            << " m beyond its tile's quantization bound (at most " << worstQuantization << " m: the root's)\n";
+  }
 }
 
 tg::TilesetOptions crackOptions() {

@@ -504,13 +504,15 @@ TEST(RoadsE2E, RoadsAreDrawnAtCoarseLevelsOnTheirTilesTerrain) {
       ++checked;
     }
     // between the road's vertices: the terrain's own vertices under the road (where a coarse
-    // terrain may bulge through a long road triangle) and points along every road edge
+    // terrain may bulge through a long road triangle) and points along every road edge that is
+    // not vertical (those of slivers too: quantized positions, a few mm apart, flatten many slivers
+    // into triangles of no plan area, whose edges are still edges of the road)
     AboveRoad between{ground, surface};
     for (const auto& p : terrain.v) between.sample(p.e, p.n);
     for (std::size_t t = 0; t + 2 < road.idx.size(); t += 3)
       for (int k = 0; k < 3; ++k) {
         const V3 &a = road.v[road.idx[t + std::size_t(k)]], &b = road.v[road.idx[t + std::size_t((k + 1) % 3)]];
-        if (steep(a, b, road.v[road.idx[t + std::size_t((k + 2) % 3)]])) break;
+        if (std::hypot(b.e - a.e, b.n - a.n) < 0.01) continue;
         for (int i = 1; i < 8; ++i) between.sample(a.e + (b.e - a.e) * i / 8.0, a.n + (b.n - a.n) * i / 8.0);
       }
     worstBetween = std::max(worstBetween, between.worst);

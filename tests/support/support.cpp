@@ -1,6 +1,7 @@
 #include "support/support.hpp"
 
 #include <gtest/gtest.h>
+#include <meshoptimizer.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -115,6 +116,60 @@ std::vector<unsigned char> base64Decode(const std::string& in) {
   }
   return out;
 }
+
+// Decodes one EXT_meshopt_compression view into `g.decoded`; false (and a failure) when it cannot.
+bool decodeMeshoptView(Gltf& g, const nlohmann::json& view) {
+  const auto& ext = view.at("extensions").at("EXT_meshopt_compression");
+  const std::size_t count = ext.at("count").get<std::size_t>(), stride = ext.at("byteStride").get<std::size_t>();
+  const std::size_t from = ext.value("byteOffset", std::size_t{0}), length = ext.at("byteLength").get<std::size_t>();
+  const std::size_t buffer = view.at("buffer").get<std::size_t>(), at = view.value("byteOffset", std::size_t{0});
+  const std::string mode = ext.at("mode").get<std::string>(), filter = ext.value("filter", std::string("NONE"));
+  EXPECT_EQ(ext.at("buffer").get<int>(), 0) << "compressed data in the GLB buffer";
+  EXPECT_EQ(view.at("byteLength").get<std::size_t>(), count * stride) << "EXT_meshopt_compression: byteLength = byteStride x count";
+  auto& out = g.decoded[buffer];
+  out.resize(std::max(out.size(), g.json.at("buffers").at(buffer).at("byteLength").get<std::size_t>()));
+  if (from + length > g.bin.size() || at + count * stride > out.size()) {
+    ADD_FAILURE() << "EXT_meshopt_compression view out of its buffers: " << view.dump();
+    return false;
+  }
+  const unsigned char* src = g.bin.data() + from;
+  unsigned char* dst = out.data() + at;
+  int rc = -1;
+  if (mode == "ATTRIBUTES") rc = meshopt_decodeVertexBuffer(dst, count, stride, src, length);
+  if (mode == "TRIANGLES") rc = meshopt_decodeIndexBuffer(dst, count, stride, src, length);
+  if (mode == "INDICES") rc = meshopt_decodeIndexSequence(dst, count, stride, src, length);
+  if (rc != 0) {
+    ADD_FAILURE() << "meshoptimizer cannot decode view (" << mode << ", error " << rc << "): " << view.dump();
+    return false;
+  }
+  if (filter == "OCTAHEDRAL") meshopt_decodeFilterOct(dst, count, stride);
+  if (filter == "QUATERNION") meshopt_decodeFilterQuat(dst, count, stride);
+  if (filter == "EXPONENTIAL") meshopt_decodeFilterExp(dst, count, stride);
+  return true;
+}
+
+void decodeMeshopt(Gltf& g) {
+  for (const auto& view : g.json.value("bufferViews", nlohmann::json::array()))
+    if (view.contains("extensions") && view["extensions"].contains("EXT_meshopt_compression") && !decodeMeshoptView(g, view)) return;
+}
+
+// One component of an accessor at `p`, widened (and dequantized when normalized).
+double component(const unsigned char* p, int ct, bool normalized) {
+  auto read = [p](auto v) {
+    std::memcpy(&v, p, sizeof v);
+    return static_cast<double>(v);
+  };
+  switch (ct) {
+    case 5126: return read(float{});
+    case 5125: return read(std::uint32_t{});
+    case 5123: return normalized ? read(std::uint16_t{}) / 65535.0 : read(std::uint16_t{});
+    case 5122: return normalized ? std::max(read(std::int16_t{}) / 32767.0, -1.0) : read(std::int16_t{});
+    case 5121: return normalized ? read(std::uint8_t{}) / 255.0 : read(std::uint8_t{});
+    case 5120: return normalized ? std::max(read(std::int8_t{}) / 127.0, -1.0) : read(std::int8_t{});
+    default: ADD_FAILURE() << "unknown componentType " << ct; return 0;
+  }
+}
+
 }  // namespace
 
 Gltf readGltf(const fs::path& file) {
@@ -140,10 +195,25 @@ Gltf readGltf(const fs::path& file) {
       const auto comma = uri.find(',');
       g.bin = base64Decode(uri.substr(comma + 1));
     }
+    decodeMeshopt(g);
   } catch (const std::exception& e) {
     ADD_FAILURE() << "cannot read glTF " << file << ": " << e.what();
   }
   return g;
+}
+
+const std::vector<unsigned char>& Gltf::bufferBytes(std::size_t buffer) const {
+  static const std::vector<unsigned char> none;
+  if (buffer == 0) return bin;
+  auto it = decoded.find(buffer);
+  return it == decoded.end() ? none : it->second;
+}
+
+const nlohmann::json* Gltf::nodeOf(int mesh) const {
+  if (!json.contains("nodes")) return nullptr;
+  for (const auto& node : json.at("nodes"))
+    if (node.contains("mesh") && node["mesh"].get<int>() == mesh) return &node;
+  return nullptr;
 }
 
 std::vector<double> Gltf::accessor(int index) const {
@@ -153,25 +223,35 @@ std::vector<double> Gltf::accessor(int index) const {
   const std::string type = acc.at("type").get<std::string>();
   const std::size_t comps = type == "SCALAR" ? 1 : type == "VEC2" ? 2 : type == "VEC3" ? 3 : 4;
   const int ct = acc.at("componentType").get<int>();
-  const std::size_t csize = ct == 5126 || ct == 5125 ? 4 : ct == 5123 ? 2 : 1;
+  const bool normalized = acc.value("normalized", false);
+  const std::size_t csize = ct == 5126 || ct == 5125 ? 4 : ct == 5123 || ct == 5122 ? 2 : 1;
   const std::size_t stride = view.value("byteStride", comps * csize);
   const std::size_t base = view.value("byteOffset", std::size_t{0}) + acc.value("byteOffset", std::size_t{0});
+  const auto& bytes = bufferBytes(view.value("buffer", std::size_t{0}));
+  if (count > 0 && base + (count - 1) * stride + comps * csize > bytes.size()) {
+    ADD_FAILURE() << "accessor " << index << " reads past its buffer";
+    return {};
+  }
   std::vector<double> out;
   out.reserve(count * comps);
   for (std::size_t i = 0; i < count; ++i)
-    for (std::size_t c = 0; c < comps; ++c) {
-      const unsigned char* p = bin.data() + base + i * stride + c * csize;
-      if (ct == 5126) { float f; std::memcpy(&f, p, 4); out.push_back(static_cast<double>(f)); }
-      else if (ct == 5125) { std::uint32_t v; std::memcpy(&v, p, 4); out.push_back(v); }
-      else if (ct == 5123) { std::uint16_t v; std::memcpy(&v, p, 2); out.push_back(v); }
-      else out.push_back(*p);
-    }
+    for (std::size_t c = 0; c < comps; ++c) out.push_back(component(bytes.data() + base + i * stride + c * csize, ct, normalized));
   return out;
 }
 
 std::vector<double> Gltf::positions(int mesh, int prim) const {
   const auto& p = json.at("meshes").at(static_cast<std::size_t>(mesh)).at("primitives").at(static_cast<std::size_t>(prim));
-  return accessor(p.at("attributes").at("POSITION").get<int>());
+  std::vector<double> pos = accessor(p.at("attributes").at("POSITION").get<int>());
+  const nlohmann::json* node = nodeOf(mesh);
+  if (!node) return pos;
+  EXPECT_FALSE(node->contains("rotation") || node->contains("matrix")) << "the writer sets scale and translation only";
+  std::array<double, 3> s{1, 1, 1}, t{0, 0, 0};
+  for (std::size_t k = 0; k < 3; ++k) {
+    if (node->contains("scale")) s[k] = node->at("scale").at(k).get<double>();
+    if (node->contains("translation")) t[k] = node->at("translation").at(k).get<double>();
+  }
+  for (std::size_t i = 0; i < pos.size(); ++i) pos[i] = pos[i] * s[i % 3] + t[i % 3];
+  return pos;
 }
 
 std::vector<double> Gltf::indices(int mesh, int prim) const {
@@ -204,9 +284,6 @@ void collectTiles(const nlohmann::json& tile, const fs::path& dir, int depth, bo
     for (const auto& node : g.json.value("nodes", nlohmann::json::array())) {
       if (!node.contains("mesh")) continue;
       const int m = node.at("mesh").get<int>();
-      std::array<double, 3> t{0, 0, 0};
-      if (node.contains("translation"))
-        for (std::size_t k = 0; k < 3; ++k) t[k] = node.at("translation").at(k).get<double>();
       EnuMesh& em = lc.meshes[node.value("name", std::string())];
       const std::size_t prims = g.json.at("meshes").at(static_cast<std::size_t>(m)).at("primitives").size();
       for (std::size_t p = 0; p < prims; ++p) {
@@ -215,7 +292,7 @@ void collectTiles(const nlohmann::json& tile, const fs::path& dir, int depth, bo
         const auto pos = g.positions(m, static_cast<int>(p));
         const auto idx = g.indices(m, static_cast<int>(p));
         const auto base = static_cast<std::uint32_t>(em.v.size());
-        for (std::size_t i = 0; i + 2 < pos.size(); i += 3) em.v.push_back({pos[i] + t[0], -(pos[i + 2] + t[2]), pos[i + 1] + t[1]});
+        for (std::size_t i = 0; i + 2 < pos.size(); i += 3) em.v.push_back({pos[i], -pos[i + 2], pos[i + 1]});  // positions(): node applied
         for (double x : idx) em.idx.push_back(base + static_cast<std::uint32_t>(x));
       }
     }

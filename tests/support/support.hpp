@@ -43,15 +43,24 @@ std::filesystem::path theatergenExe();  // the built CLI
 
 namespace tg::test {
 
-// A parsed .glb (or .gltf with a data: URI buffer): the JSON and the binary buffer.
+// A parsed .glb (or .gltf with a data: URI buffer): the JSON and the binary buffer, with the
+// EXT_meshopt_compression views decoded (meshoptimizer's decoders and filters) into the buffers
+// their bufferViews name (the fallback buffer, which holds no data in the file).
 struct Gltf {
   nlohmann::json json;
-  std::vector<unsigned char> bin;
-  // Reads accessor `index` as floats (componentType 5126) or integers (5121/5123/5125) widened to double.
+  std::vector<unsigned char> bin;                              // buffer 0 as stored
+  std::map<std::size_t, std::vector<unsigned char>> decoded;   // buffer index -> decoded views
+  // Reads accessor `index` widened to double: floats (5126), integers (5120..5125), normalized
+  // integers dequantized as KHR_mesh_quantization specifies (e.g. BYTE: max(c / 127, -1)).
   [[nodiscard]] std::vector<double> accessor(int index) const;
-  // POSITION / indices of mesh `mesh`, primitive `prim`.
+  // POSITION of mesh `mesh`, primitive `prim`, in the scene: through its node's scale and
+  // translation (KHR_mesh_quantization's dequantization; the writer sets no rotation).
   [[nodiscard]] std::vector<double> positions(int mesh = 0, int prim = 0) const;
   [[nodiscard]] std::vector<double> indices(int mesh = 0, int prim = 0) const;
+  // The first node drawing mesh `mesh` (null when none).
+  [[nodiscard]] const nlohmann::json* nodeOf(int mesh) const;
+  // The bytes of buffer `buffer` (0: bin, else its decoded views).
+  [[nodiscard]] const std::vector<unsigned char>& bufferBytes(std::size_t buffer) const;
 };
 Gltf readGltf(const std::filesystem::path& file);  // ADD_FAILURE on malformed files
 

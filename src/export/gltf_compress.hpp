@@ -1,0 +1,81 @@
+#pragma once
+// The compressed encoding of a mesh for the glTF writer (export/gltf.hpp, "Compression"):
+// KHR_mesh_quantization storage and EXT_meshopt_compression bitstreams made with Debian's
+// libmeshoptimizer (0.18: vertex codec version 0 and index codec version 1, the versions
+// EXT_meshopt_compression specifies). Internal to src/export: gltf.cpp places the views in its
+// buffers and writes the JSON around them.
+//
+// Why these choices (the bench and the tests measure them, docs/tiles.md):
+//  - POSITION: SHORT, not normalized, on one grid per file (or per tileset: the caller's step),
+//    so that a vertex shared by two files decodes to the same bits in both (tile borders);
+//    normalized storage would tie the grid to each mesh's bounds. The step is uniform across the
+//    axes, as KHR_mesh_quantization recommends (a non-uniform node scale would bend normals).
+//  - NORMAL: 8-bit octahedral (meshopt's OCTAHEDRAL filter) in a 4-byte BYTE normalized slot:
+//    a direction within about 0.8 degrees, half the bytes of 16 bits, and it compresses better
+//    than 8-bit x, y, z.
+//  - TEXCOORD_0: UNSIGNED_SHORT normalized (1/65535 of the texture: 0.125 px of a 8192 px one),
+//    FLOAT when some uv lies outside [0, 1] (KHR_mesh_quantization would need a texture transform).
+//  - `_FEATURE_ID_0`: the uncompressed writer's slots (UNSIGNED_BYTE / UNSIGNED_SHORT in 4 bytes,
+//    FLOAT above 65535): EXT_mesh_features takes those types, the ATTRIBUTES codec is lossless.
+//  - Triangles are reordered for the vertex cache and vertices by first use (meshoptimizer's
+//    optimizeVertexCache and optimizeVertexFetchRemap): the codecs need that locality (see the
+//    extension's "Compressing geometry data"). Vertices no triangle uses (lines only) follow in
+//    their order.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "core/options.hpp"
+#include "data/mesh.hpp"
+
+namespace tg::gltfz {
+
+constexpr int kByte = 5120, kUnsignedByte = 5121, kShort = 5122, kUnsignedShort = 5123, kUnsignedInt = 5125, kFloat = 5126;
+
+// (east, north, up) -> glTF (east, up, -north): a rotation, so orientations are kept.
+inline std::array<float, 3> gltfAxes(const float* enu) { return {enu[0], enu[2], -enu[1]}; }
+// A normal in glTF axes, unit length; a degenerate one (zero, NaN) points up.
+std::array<float, 3> gltfNormal(const float* enu);
+
+// Feature ids: the component type of a mesh's `_FEATURE_ID_0` (largest id < 256: UNSIGNED_BYTE,
+// < 65536: UNSIGNED_SHORT, else FLOAT, exact below 2^24) and one id in its 4-byte slot.
+int featureIdType(const Mesh& mesh);
+std::uint32_t featureIdSlot(std::uint32_t id, int type);
+
+// One buffer view encoded for EXT_meshopt_compression: decoded, `count` elements of `stride` bytes.
+struct MeshoptView {
+  std::vector<std::uint8_t> bytes;  // the compressed bitstream
+  std::size_t count = 0, stride = 0;
+  const char* mode = "ATTRIBUTES";  // "ATTRIBUTES", "TRIANGLES" or "INDICES"
+  const char* filter = nullptr;     // nullptr = "NONE", or "OCTAHEDRAL"
+};
+
+// An attribute of an encoded mesh: its view and its accessor (without "bufferView").
+struct EncodedAttribute {
+  const char* semantic = "";
+  MeshoptView view;
+  Json accessor;
+};
+
+// A mesh encoded: attributes, triangle indices (empty view for a lines-only mesh), line indices
+// (empty when none) and the node's dequantization.
+struct EncodedMesh {
+  std::vector<EncodedAttribute> attributes;
+  MeshoptView triangles, lines;
+  int indexType = kUnsignedShort;  // UNSIGNED_SHORT below 65536 vertices, else UNSIGNED_INT
+  // Node "scale" and "translation" of quantized positions (null when POSITION stayed FLOAT).
+  Json scale, translation;
+  bool quantized = false;  // some attribute uses a type KHR_mesh_quantization adds
+};
+
+// The mesh in the encoding above, POSITION on the grid of `step` metres (> 0) whose origin is the
+// mesh's frame origin. Throws tg::Error if meshoptimizer fails (it cannot with the bounds used).
+EncodedMesh encodeMesh(const Mesh& mesh, double step);
+
+// The finest power-of-two step (metres) for which each mesh of `model` spans at most 65535 steps
+// on every axis; 1 m for a model of single points.
+double modelPositionStep(const Model& model);
+
+}  // namespace tg::gltfz
