@@ -17,6 +17,9 @@ find_package(Threads REQUIRED)
 # Compressed glTF geometry (EXT_meshopt_compression): Debian libmeshoptimizer-dev 0.18 ships a CMake
 # config; the writer (src/export) encodes with it, the tests' glTF reader decodes with it.
 find_package(meshoptimizer 0.18 CONFIG REQUIRED)
+# WebP textures (EXT_texture_webp): Debian libwebp-dev, pkg-config only.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
 
 add_subdirectory(src)
 add_subdirectory(plugins)

@@ -5,7 +5,9 @@
 // 2.5e9 cells (10 GB of Float32 before compression), so by default the areas measured are
 // 4, 16, 64 and 400 km^2; time and memory per km^2 show whether the cost grows linearly, and
 // the last column extrapolates to 2500 km^2. Each case runs in its own child process (its own
-// peak RSS), at 1 and at 2 threads.
+// peak RSS), at 1 and at 2 threads, and with and without the compressed glTF of issue 12
+// (KHR_mesh_quantization + EXT_meshopt_compression: the tileset's default, the split's option):
+// the same meshes, so the same geometric error, in fewer bytes (the bytes columns) and more CPU.
 //   bench_tiles [WORKDIR] [SIZES_KM] [THREADS]     e.g. bench_tiles bench-work 2,4,8,20 1,2
 // Regions are generated once into WORKDIR/region_<size>km (DEM only) and reused; any raster
 // GDAL reads can stand there as dem.tif (e.g. a VRT mosaic of a generated region, to reach
@@ -31,19 +33,20 @@ using namespace tg;
 namespace {
 
 struct Result {
-  double total = 0, cpu = 0;
+  double total = 0, cpu = 0, bytes = 0;
   long triangles = 0, rssKiB = 0, files = 0;
   bool ok = false;
 };
 
-Result runCase(const fs::path& region, const fs::path& work, bool tileset, int threads) {
-  const std::string tag = std::string(tileset ? "tiles" : "split") + "_" + region.filename().string() + "_t" + std::to_string(threads);
+Result runCase(const fs::path& region, const fs::path& work, bool tileset, int threads, bool compress) {
+  const std::string tag = std::string(tileset ? "tiles" : "split") + "_" + region.filename().string() + "_t" + std::to_string(threads) +
+                          (compress ? "_c" : "_u");
   const fs::path desc = work / (tag + ".json");
   const fs::path resultFile = work / (tag + ".result");
   nlohmann::json output = tileset ? nlohmann::json{{"format", "3DTILES"}, {"data", {"T"}}, {"file", tag + "/tileset.json"},
-                                                   {"constraints", {{"max_error", 0.5}, {"resume", false}}}}
+                                                   {"constraints", {{"max_error", 0.5}, {"resume", false}, {"compress", compress}}}}
                                   : nlohmann::json{{"format", "GLTF"}, {"data", {"T"}}, {"file", tag + "/theater.glb"},
-                                                   {"constraints", {{"tiles", {4, 4}}}}};
+                                                   {"constraints", {{"tiles", {4, 4}}, {"compress", compress}}}};
   const nlohmann::json j = {
       {"Sources", {{{"id", "Dem"}, {"type", "localAccess"}, {"path", (region / "dem.tif").string()}}}},
       {"Populate", {{{"source", "Dem"}, {"id", "H"}}}},
@@ -63,7 +66,7 @@ Result runCase(const fs::path& region, const fs::path& work, bool tileset, int t
     long files = 0;
     for (const auto& e : fs::recursive_directory_iterator(work / tag))
       if (e.path().extension() == ".glb") ++files;
-    return nlohmann::json{{"total", total}, {"triangles", rep.outputs.at(0).triangles}, {"files", files}};
+    return nlohmann::json{{"total", total}, {"triangles", rep.outputs.at(0).triangles}, {"files", files}, {"bytes", rep.outputs.at(0).bytes}};
   });
   Result res;
   if (!r.is_object()) return res;
@@ -73,6 +76,7 @@ Result runCase(const fs::path& region, const fs::path& work, bool tileset, int t
   res.rssKiB = r["rss_kib"];
   res.triangles = r["triangles"];
   res.files = r["files"];
+  res.bytes = r["bytes"];
   fs::remove_all(work / tag, ec);  // keep the disk use of the benchmark small
   return res;
 }
@@ -96,8 +100,8 @@ int main(int argc, char** argv) {
     while (std::getline(ss, item, ',')) threadCounts.push_back(std::stoi(item));
   }
   fs::create_directories(work);
-  std::printf("| area | case | threads | wall (s) | CPU (s) | s per km² | triangles | GLB files | peak RSS (MiB) | speed-up 1 -> 2 threads | extrapolated to 2500 km² | paper (50 km x 50 km, 4 cores) |\n");
-  std::printf("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |\n");
+  std::printf("| area | case | threads | wall (s) | CPU (s) | s per km² | triangles | GLB files | bytes | bytes per km² | compressed / uncompressed | peak RSS (MiB) | speed-up 1 -> 2 threads | extrapolated to 2500 km² | paper (50 km x 50 km, 4 cores) |\n");
+  std::printf("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |\n");
   for (double km : sizes) {
     const fs::path region = work / ("region_" + std::to_string(static_cast<int>(km)) + "km");
     if (!fs::exists(region / "dem.tif")) {
@@ -114,22 +118,29 @@ int main(int argc, char** argv) {
     }
     const double area = km * km;
     for (const bool tileset : {true, false}) {
-      double oneThread = 0;
+      double oneThread[2] = {0, 0};  // wall at 1 thread, uncompressed and compressed
       for (const int threads : threadCounts) {
-        const Result r = runCase(region, work, tileset, threads);
-        const char* name = tileset ? "Full large zone (3D Tiles, 0.5 m)" : "Full zone split into 16 tiles (4 x 4 GLB, 0.5 m)";
-        const char* paper = tileset ? "3 h 15 min" : "1 h 07 min";
-        if (!r.ok) {
-          std::printf("| %.0f km² | %s | %d | failed | | | | | | | | %s |\n", area, name, threads, paper);
-          continue;
+        double uncompressedBytes = 0;
+        for (const bool compress : {false, true}) {
+          const Result r = runCase(region, work, tileset, threads, compress);
+          std::string name = tileset ? "Full large zone (3D Tiles, 0.5 m" : "Full zone split into 16 tiles (4 x 4 GLB, 0.5 m";
+          name += compress ? ", compressed)" : ", uncompressed)";
+          const char* paper = tileset ? "3 h 15 min" : "1 h 07 min";
+          if (!r.ok) {
+            std::printf("| %.0f km² | %s | %d | failed | | | | | | | | | | | %s |\n", area, name.c_str(), threads, paper);
+            continue;
+          }
+          if (!compress) uncompressedBytes = r.bytes;
+          if (threads == 1) oneThread[compress] = r.total;
+          char speedup[32] = "", ratio[32] = "";
+          if (threads == 2 && oneThread[compress] > 0) std::snprintf(speedup, sizeof speedup, "%.2f", oneThread[compress] / r.total);
+          if (compress && uncompressedBytes > 0) std::snprintf(ratio, sizeof ratio, "%.3f", r.bytes / uncompressedBytes);
+          const double extrapolated = r.total / area * 2500.0;
+          std::printf("| %.0f km² | %s | %d | %.2f | %.2f | %.3f | %ld | %ld | %.0f | %.0f | %s | %.0f | %s | %.0f min | %s |\n", area, name.c_str(), threads,
+                      r.total, r.cpu, r.total / area, r.triangles, r.files, r.bytes, r.bytes / area, ratio,
+                      static_cast<double>(r.rssKiB) / 1024.0, speedup, extrapolated / 60.0, paper);
+          std::fflush(stdout);
         }
-        if (threads == 1) oneThread = r.total;
-        char speedup[32] = "";
-        if (threads == 2 && oneThread > 0) std::snprintf(speedup, sizeof speedup, "%.2f", oneThread / r.total);
-        const double extrapolated = r.total / area * 2500.0;
-        std::printf("| %.0f km² | %s | %d | %.2f | %.2f | %.3f | %ld | %ld | %.0f | %s | %.0f min | %s |\n", area, name, threads, r.total, r.cpu,
-                    r.total / area, r.triangles, r.files, static_cast<double>(r.rssKiB) / 1024.0, speedup, extrapolated / 60.0, paper);
-        std::fflush(stdout);
       }
     }
   }

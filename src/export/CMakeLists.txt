@@ -1,7 +1,4 @@
-# meshoptimizer (found at the top level) encodes compressed geometry; libwebp (Debian libwebp-dev,
-# pkg-config only) the WebP textures.
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
+# meshoptimizer encodes compressed geometry, libwebp the WebP textures (both found at the top level).
 tg_library(tg_export
   SOURCES gltf.cpp gltf_compress.cpp image_encode.cpp
   PUBLIC_DEPS tg_data

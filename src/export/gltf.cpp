@@ -352,6 +352,7 @@ class GltfBuilder {
 
   // The whole document, with `extras` as asset.extras and the buffer (a placeholder uri for .gltf).
   Json document(const Json& extras) {
+    flushStreams();
     Json gltf = {{"asset", {{"version", "2.0"}, {"generator", std::string("theatergen ") + TG_VERSION}, {"extras", extras}}},
                  {"scene", 0},
                  {"scenes", Json::array({{{"nodes", sceneNodes_}}})},
@@ -414,7 +415,7 @@ class GltfBuilder {
   }
 
   // The node of a mesh; `transform`: its "scale" and "translation" (dequantization), or null.
-  void addNode(const std::string& name, Json primitives, const gltfz::EncodedMesh* transform = nullptr) {
+  void addNode(const std::string& name, Json primitives, const gltfz::QuantizedMesh* transform = nullptr) {
     meshes_.push_back({{"name", name}, {"primitives", std::move(primitives)}});
     Json node = {{"name", name}, {"mesh", meshes_.size() - 1}};
     if (transform && !transform->scale.is_null()) {
@@ -432,28 +433,42 @@ class GltfBuilder {
     return primitive;
   }
 
-  // A mesh quantized and meshopt-compressed (export/gltf_compress.hpp): its views, accessors
-  // and node (with the dequantization).
+  // A mesh quantized (export/gltf_compress.hpp): its data appended to the file's streams (encoded
+  // by flushStreams), its accessors and node (with the dequantization).
   void addCompressedMesh(const Mesh& mesh, std::size_t mi) {
-    gltfz::EncodedMesh e = gltfz::encodeMesh(mesh, step_);
-    anyQuantized_ = anyQuantized_ || e.quantized;
+    const gltfz::QuantizedMesh q = gltfz::quantizeMesh(mesh, step_);
+    anyQuantized_ = anyQuantized_ || q.quantized;
     Json attributes = Json::object();
-    for (auto& a : e.attributes) {
-      a.accessor["bufferView"] = layout_.addCompressed(std::move(a.view), kArrayBuffer);
-      accessors_.push_back(std::move(a.accessor));
-      attributes[a.semantic] = accessors_.size() - 1;
-    }
-    auto indexView = [&](gltfz::MeshoptView& v) {
-      const std::size_t n = v.count;
-      return accessor(layout_.addCompressed(std::move(v), kElementArrayBuffer), e.indexType, n, "SCALAR");
+    for (const auto& a : q.attributes) attributes[a.semantic] = streamAccessor(streams_.add(a), a.accessor);
+    const std::size_t indexSize = q.indexType == kUint16 ? 2 : 4;
+    auto indices = [&](const std::vector<std::uint32_t>& idx, bool triangles) {
+      const Json acc = {{"componentType", q.indexType}, {"count", idx.size()}, {"type", "SCALAR"}};
+      return streamAccessor(streams_.addIndices(idx, indexSize, triangles), acc);
     };
     Json primitives = Json::array();
-    if (e.triangles.count > 0) {
-      const int indices = indexView(e.triangles);
-      primitives.push_back(trianglePrimitive(mesh, attributes, indices, materialOf(mesh, mi)));
+    if (!q.triangles.empty()) {
+      const int tri = indices(q.triangles, true);
+      primitives.push_back(trianglePrimitive(mesh, attributes, tri, materialOf(mesh, mi)));
     }
-    if (e.lines.count > 0) primitives.push_back(linePrimitive(indexView(e.lines), attributes));
-    addNode(meshLabel(mesh, mi), std::move(primitives), &e);
+    if (!q.lines.empty()) primitives.push_back(linePrimitive(indices(q.lines, false), attributes));
+    addNode(meshLabel(mesh, mi), std::move(primitives), &q);
+  }
+
+  // An accessor of data in stream `at.stream` (its view is known once flushStreams made it).
+  int streamAccessor(gltfz::MeshoptStreams::Place at, Json acc) {
+    if (at.byteOffset > 0) acc["byteOffset"] = at.byteOffset;
+    accessors_.push_back(std::move(acc));
+    streamOf_.emplace_back(accessors_.size() - 1, at.stream);
+    return static_cast<int>(accessors_.size() - 1);
+  }
+
+  // Every stream meshopt-encoded into its view; their accessors get it.
+  void flushStreams() {
+    std::vector<int> view(streams_.size());
+    for (std::size_t k = 0; k < streams_.size(); ++k)
+      view[k] = layout_.addCompressed(streams_.encode(k), streams_.isIndices(k) ? kElementArrayBuffer : kArrayBuffer);
+    for (const auto& [acc, stream] : streamOf_) accessors_[acc]["bufferView"] = view[stream];
+    streamOf_.clear();
   }
 
   // asset.extras bbox (CRS units) grows by the mesh's footprint.
@@ -672,6 +687,8 @@ class GltfBuilder {
   std::deque<std::vector<std::uint8_t>> encoded_;  // image bytes, alive (and in place) until streamed
   int plainIndex_ = -1, buildingsIndex_ = -1, linesMaterial_ = -1;
   MetadataWriter metadata_;
+  gltfz::MeshoptStreams streams_;                          // compressed data, until flushStreams
+  std::vector<std::pair<std::size_t, std::size_t>> streamOf_;  // accessor -> its stream
   bool anyFeatureIds_ = false, anyUnlit_ = false, anyQuantized_ = false, anyWebp_ = false;
   Extent bbox_;
 };

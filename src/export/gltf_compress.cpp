@@ -45,32 +45,18 @@ void useExtensionVersions() {
   });
 }
 
-MeshoptView attributes(const void* data, std::size_t count, std::size_t stride, const char* filter = nullptr) {
-  useExtensionVersions();
-  MeshoptView v;
-  v.count = count;
-  v.stride = stride;
-  v.filter = filter;
-  v.bytes.resize(meshopt_encodeVertexBufferBound(count, stride));
-  const std::size_t n = meshopt_encodeVertexBuffer(v.bytes.data(), v.bytes.size(), data, count, stride);
-  if (n == 0) throw Error("meshoptimizer could not encode a vertex stream of " + std::to_string(count) + " vertices");
-  v.bytes.resize(n);
-  return v;
-}
-
-// Triangles (TRIANGLES) or other index lists (INDICES, e.g. lines), decoded as `indexSize` bytes.
-MeshoptView indexStream(const std::vector<std::uint32_t>& idx, std::size_t nv, std::size_t indexSize, bool triangles) {
-  useExtensionVersions();
-  MeshoptView v;
-  v.count = idx.size();
-  v.stride = indexSize;
-  v.mode = triangles ? "TRIANGLES" : "INDICES";
-  v.bytes.resize(triangles ? meshopt_encodeIndexBufferBound(idx.size(), nv) : meshopt_encodeIndexSequenceBound(idx.size(), nv));
-  const std::size_t n = triangles ? meshopt_encodeIndexBuffer(v.bytes.data(), v.bytes.size(), idx.data(), idx.size())
-                                  : meshopt_encodeIndexSequence(v.bytes.data(), v.bytes.size(), idx.data(), idx.size());
-  if (n == 0) throw Error("meshoptimizer could not encode " + std::to_string(idx.size()) + " indices");
-  v.bytes.resize(n);
-  return v;
+template <class T> Attribute attribute(const char* semantic, const std::vector<T>& values, std::size_t count, Json accessor,
+                                      const char* filter = nullptr) {
+  Attribute a;
+  a.semantic = semantic;
+  a.count = count;
+  a.stride = values.size() * sizeof(T) / std::max<std::size_t>(count, 1);
+  a.filter = filter;
+  a.bytes.resize(values.size() * sizeof(T));
+  std::memcpy(a.bytes.data(), values.data(), a.bytes.size());
+  accessor["count"] = count;
+  a.accessor = std::move(accessor);
+  return a;
 }
 
 // `src` reordered: triangles for the vertex cache, vertices by first use (unused ones after, in
@@ -110,7 +96,7 @@ long long floorHalf(long long a) { return a >= 0 ? a / 2 : -((1 - a) / 2); }
 
 // POSITION on the grid: SHORT x, y, z (+ a zero pad) from a whole-step offset; false when the
 // mesh spans more than 65535 steps on an axis.
-bool quantizedPositions(const Mesh& m, double step, EncodedMesh& out) {
+bool quantizedPositions(const Mesh& m, double step, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
   std::vector<long long> q(3 * nv);
   std::array<long long, 3> lo{}, hi{};
@@ -134,10 +120,10 @@ bool quantizedPositions(const Mesh& m, double step, EncodedMesh& out) {
   std::vector<std::int16_t> xyzw(4 * nv, 0);
   for (std::size_t v = 0; v < nv; ++v)
     for (std::size_t k = 0; k < 3; ++k) xyzw[4 * v + k] = static_cast<std::int16_t>(q[3 * v + k] - offset[k]);
-  Json acc = {{"componentType", kShort}, {"count", nv}, {"type", "VEC3"}};
+  Json acc = {{"componentType", kShort}, {"type", "VEC3"}};
   acc["min"] = {lo[0] - offset[0], lo[1] - offset[1], lo[2] - offset[2]};
   acc["max"] = {hi[0] - offset[0], hi[1] - offset[1], hi[2] - offset[2]};
-  out.attributes.push_back({"POSITION", attributes(xyzw.data(), nv, 8), std::move(acc)});
+  out.attributes.push_back(attribute("POSITION", xyzw, nv, std::move(acc)));
   // whole steps times a power of two: exact doubles, so q * step + translation is round(p / step) * step
   out.translation = {static_cast<double>(offset[0]) * step, static_cast<double>(offset[1]) * step, static_cast<double>(offset[2]) * step};
   out.scale = {step, step, step};
@@ -146,7 +132,7 @@ bool quantizedPositions(const Mesh& m, double step, EncodedMesh& out) {
 }
 
 // POSITION as FLOAT (a mesh too wide for the grid).
-void floatPositions(const Mesh& m, EncodedMesh& out) {
+void floatPositions(const Mesh& m, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
   std::vector<float> xyz(3 * nv);
   std::array<float, 3> lo{}, hi{};
@@ -160,14 +146,14 @@ void floatPositions(const Mesh& m, EncodedMesh& out) {
       hi[k] = std::max(hi[k], g[k]);
     }
   }
-  Json acc = {{"componentType", kFloat}, {"count", nv}, {"type", "VEC3"}};
+  Json acc = {{"componentType", kFloat}, {"type", "VEC3"}};
   acc["min"] = {lo[0], lo[1], lo[2]};
   acc["max"] = {hi[0], hi[1], hi[2]};
-  out.attributes.push_back({"POSITION", attributes(xyz.data(), nv, 12), std::move(acc)});
+  out.attributes.push_back(attribute("POSITION", xyz, nv, std::move(acc)));
 }
 
 // NORMAL: 8-bit octahedral in BYTE normalized x, y, z (+ w) slots.
-void octahedralNormals(const Mesh& m, EncodedMesh& out) {
+void octahedralNormals(const Mesh& m, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
   std::vector<float> xyzw(4 * nv, 0.0f);
   for (std::size_t v = 0; v < nv; ++v) {
@@ -176,32 +162,29 @@ void octahedralNormals(const Mesh& m, EncodedMesh& out) {
   }
   std::vector<std::int8_t> oct(4 * nv);
   meshopt_encodeFilterOct(oct.data(), nv, 4, 8, xyzw.data());
-  out.attributes.push_back({"NORMAL", attributes(oct.data(), nv, 4, "OCTAHEDRAL"),
-                            {{"componentType", kByte}, {"normalized", true}, {"count", nv}, {"type", "VEC3"}}});
+  out.attributes.push_back(attribute("NORMAL", oct, nv, {{"componentType", kByte}, {"normalized", true}, {"type", "VEC3"}}, "OCTAHEDRAL"));
   out.quantized = true;
 }
 
 // TEXCOORD_0: UNSIGNED_SHORT normalized when every uv is in [0, 1], else FLOAT.
-void texcoords(const Mesh& m, EncodedMesh& out) {
+void texcoords(const Mesh& m, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
   const bool unit = std::all_of(m.uvs.begin(), m.uvs.end(), [](float t) { return t >= 0.0f && t <= 1.0f; });
   if (!unit) {
-    out.attributes.push_back({"TEXCOORD_0", attributes(m.uvs.data(), nv, 8), {{"componentType", kFloat}, {"count", nv}, {"type", "VEC2"}}});
+    out.attributes.push_back(attribute("TEXCOORD_0", m.uvs, nv, {{"componentType", kFloat}, {"type", "VEC2"}}));
     return;
   }
   std::vector<std::uint16_t> uv(2 * nv);
   for (std::size_t i = 0; i < uv.size(); ++i) uv[i] = static_cast<std::uint16_t>(std::lround(static_cast<double>(m.uvs[i]) * 65535.0));
-  out.attributes.push_back({"TEXCOORD_0", attributes(uv.data(), nv, 4),
-                            {{"componentType", kUnsignedShort}, {"normalized", true}, {"count", nv}, {"type", "VEC2"}}});
+  out.attributes.push_back(attribute("TEXCOORD_0", uv, nv, {{"componentType", kUnsignedShort}, {"normalized", true}, {"type", "VEC2"}}));
   out.quantized = true;
 }
 
-void featureIds(const Mesh& m, EncodedMesh& out) {
+void featureIds(const Mesh& m, QuantizedMesh& out) {
   const int type = featureIdType(m);
   std::vector<std::uint32_t> slots(m.featureIds.size());
   for (std::size_t i = 0; i < slots.size(); ++i) slots[i] = featureIdSlot(m.featureIds[i], type);
-  out.attributes.push_back({"_FEATURE_ID_0", attributes(slots.data(), slots.size(), 4),
-                            {{"componentType", type}, {"count", slots.size()}, {"type", "SCALAR"}}});
+  out.attributes.push_back(attribute("_FEATURE_ID_0", slots, slots.size(), {{"componentType", type}, {"type", "SCALAR"}}));
 }
 
 }  // namespace
@@ -228,22 +211,73 @@ std::uint32_t featureIdSlot(std::uint32_t id, int type) {
   return bits;
 }
 
-EncodedMesh encodeMesh(const Mesh& mesh, double step) {
+QuantizedMesh quantizeMesh(const Mesh& mesh, double step) {
   if (!(step > 0)) throw Error("glTF compression needs a position step > 0, got " + std::to_string(step));
-  const Mesh m = reordered(mesh);
-  const std::size_t nv = m.vertexCount();
-  EncodedMesh out;
+  Mesh m = reordered(mesh);
+  QuantizedMesh out;
+  out.vertexCount = m.vertexCount();
   if (!quantizedPositions(m, step, out)) floatPositions(m, out);
   if (!m.indices.empty()) {  // a lines-only mesh has POSITION alone
     if (!m.normals.empty()) octahedralNormals(m, out);
     if (!m.uvs.empty()) texcoords(m, out);
     if (!m.featureIds.empty()) featureIds(m, out);
   }
-  out.indexType = nv < 65536 ? kUnsignedShort : kUnsignedInt;
-  const std::size_t indexSize = nv < 65536 ? 2 : 4;
-  if (!m.indices.empty()) out.triangles = indexStream(m.indices, nv, indexSize, true);
-  if (!m.lines.empty()) out.lines = indexStream(m.lines, nv, indexSize, false);
+  out.indexType = out.vertexCount < 65536 ? kUnsignedShort : kUnsignedInt;
+  out.triangles = std::move(m.indices);
+  out.lines = std::move(m.lines);
   return out;
+}
+
+MeshoptStreams::Stream& MeshoptStreams::find(std::size_t stride, const char* filter, const char* mode) {
+  auto same = [](const char* a, const char* b) { return a == b || (a && b && std::strcmp(a, b) == 0); };
+  for (Stream& s : streams_)
+    if (s.stride == stride && same(s.filter, filter) && same(s.mode, mode)) return s;
+  streams_.push_back({stride, filter, mode, {}, {}, 0, 0});
+  return streams_.back();
+}
+
+MeshoptStreams::Place MeshoptStreams::add(const Attribute& a) {
+  Stream& s = find(a.stride, a.filter, nullptr);
+  const Place at{static_cast<std::size_t>(&s - streams_.data()), s.bytes.size()};
+  s.bytes.insert(s.bytes.end(), a.bytes.begin(), a.bytes.end());
+  s.count += a.count;
+  return at;
+}
+
+MeshoptStreams::Place MeshoptStreams::addIndices(const std::vector<std::uint32_t>& indices, std::size_t indexSize, bool triangles) {
+  Stream& s = find(indexSize, nullptr, triangles ? "TRIANGLES" : "INDICES");
+  const Place at{static_cast<std::size_t>(&s - streams_.data()), s.count * indexSize};
+  s.indices.insert(s.indices.end(), indices.begin(), indices.end());
+  s.count += indices.size();
+  for (std::uint32_t i : indices) s.top = std::max(s.top, i + 1);
+  return at;
+}
+
+MeshoptView MeshoptStreams::encode(std::size_t stream) {
+  useExtensionVersions();
+  Stream& s = streams_[stream];
+  MeshoptView v;
+  v.count = s.count;
+  v.stride = s.stride;
+  v.filter = s.filter;
+  std::size_t n = 0;
+  if (!s.mode) {
+    v.bytes.resize(meshopt_encodeVertexBufferBound(s.count, s.stride));
+    n = meshopt_encodeVertexBuffer(v.bytes.data(), v.bytes.size(), s.bytes.data(), s.count, s.stride);
+  } else if (std::strcmp(s.mode, "TRIANGLES") == 0) {
+    v.mode = "TRIANGLES";
+    v.bytes.resize(meshopt_encodeIndexBufferBound(s.count, s.top));
+    n = meshopt_encodeIndexBuffer(v.bytes.data(), v.bytes.size(), s.indices.data(), s.count);
+  } else {
+    v.mode = "INDICES";
+    v.bytes.resize(meshopt_encodeIndexSequenceBound(s.count, s.top));
+    n = meshopt_encodeIndexSequence(v.bytes.data(), v.bytes.size(), s.indices.data(), s.count);
+  }
+  if (n == 0) throw Error("meshoptimizer could not encode a stream of " + std::to_string(s.count) + " elements");
+  v.bytes.resize(n);
+  s.bytes = {};
+  s.indices = {};
+  return v;
 }
 
 double modelPositionStep(const Model& model) {

@@ -52,27 +52,63 @@ struct MeshoptView {
   const char* filter = nullptr;     // nullptr = "NONE", or "OCTAHEDRAL"
 };
 
-// An attribute of an encoded mesh: its view and its accessor (without "bufferView").
-struct EncodedAttribute {
+// A vertex attribute of a quantized mesh: `count` elements of `stride` bytes as the ATTRIBUTES
+// codec takes them (with a filter: the filter's encoding, which decodes to the accessor's values),
+// and its accessor without "bufferView" and "byteOffset".
+struct Attribute {
   const char* semantic = "";
-  MeshoptView view;
+  std::vector<std::uint8_t> bytes;
+  std::size_t count = 0, stride = 0;
+  const char* filter = nullptr;  // nullptr = "NONE", or "OCTAHEDRAL"
   Json accessor;
 };
 
-// A mesh encoded: attributes, triangle indices (empty view for a lines-only mesh), line indices
-// (empty when none) and the node's dequantization.
-struct EncodedMesh {
-  std::vector<EncodedAttribute> attributes;
-  MeshoptView triangles, lines;
+// A mesh in the storage above, reordered: its attributes, triangles (empty for a lines-only
+// mesh: POSITION alone), lines, and the node's dequantization.
+struct QuantizedMesh {
+  std::vector<Attribute> attributes;
+  std::vector<std::uint32_t> triangles, lines;
+  std::size_t vertexCount = 0;
   int indexType = kUnsignedShort;  // UNSIGNED_SHORT below 65536 vertices, else UNSIGNED_INT
   // Node "scale" and "translation" of quantized positions (null when POSITION stayed FLOAT).
   Json scale, translation;
   bool quantized = false;  // some attribute uses a type KHR_mesh_quantization adds
 };
 
-// The mesh in the encoding above, POSITION on the grid of `step` metres (> 0) whose origin is the
-// mesh's frame origin. Throws tg::Error if meshoptimizer fails (it cannot with the bounds used).
-EncodedMesh encodeMesh(const Mesh& mesh, double step);
+// The mesh with POSITION on the grid of `step` metres (> 0) whose origin is the mesh's frame
+// origin. Throws tg::Error for a step <= 0.
+QuantizedMesh quantizeMesh(const Mesh& mesh, double step);
+
+// The compressed views of a file: the meshes' attributes and indices appended to one stream per
+// kind (layout, filter, index size), each stream one meshopt-encoded buffer view: a tile's terrain
+// and skirt share their views, which saves the codec's per-stream overhead and the JSON of the
+// views (about 200 bytes each). Holds the file's quantized data until encoded.
+class MeshoptStreams {
+ public:
+  struct Place {
+    std::size_t stream = 0, byteOffset = 0;
+  };
+  Place add(const Attribute& a);
+  // Triangles (mode TRIANGLES) or line segments (INDICES), decoded as `indexSize` (2 or 4) bytes.
+  Place addIndices(const std::vector<std::uint32_t>& indices, std::size_t indexSize, bool triangles);
+  [[nodiscard]] std::size_t size() const { return streams_.size(); }
+  [[nodiscard]] bool isIndices(std::size_t stream) const { return streams_[stream].mode != nullptr; }
+  // Encodes stream `stream` and frees its data. Throws tg::Error if meshoptimizer fails.
+  MeshoptView encode(std::size_t stream);
+
+ private:
+  struct Stream {
+    std::size_t stride = 0;
+    const char* filter = nullptr;
+    const char* mode = nullptr;  // null: ATTRIBUTES
+    std::vector<std::uint8_t> bytes;
+    std::vector<std::uint32_t> indices;
+    std::size_t count = 0;
+    std::uint32_t top = 0;  // largest index + 1
+  };
+  Stream& find(std::size_t stride, const char* filter, const char* mode);
+  std::vector<Stream> streams_;
+};
 
 // The finest power-of-two step (metres) for which each mesh of `model` spans at most 65535 steps
 // on every axis; 1 m for a model of single points.

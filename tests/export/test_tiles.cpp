@@ -662,6 +662,61 @@ TEST(Tiles, SameLevelNeighboursShareBitwiseIdenticalBorders) {
   EXPECT_GT(pairs, 20u);
 }
 
+// Issue 12, item 1: a compressed tileset (the default) holds the uncompressed one's vertices on
+// its level's grid, exactly round(p / step) * step with step = tilePositionStep(the level's tile
+// side), the same number of triangles, and the quantization error (half a step at most) lies far
+// below every tile's geometric error; the files are a fraction of the bytes.
+TEST(Tiles, CompressedTilesHoldTheVerticesOnTheirLevelsGrid) {
+  const tg::MemoryHeightSampler dem(regionRaster(300, 200));
+  const fs::path dir = tg::test::scratchDir("tiles_compressed");
+  tg::TilesetOptions o = crackOptions();
+  o.maxError = 0;  // full-grid leaves: tiles of thousands of vertices (a few dozen are mostly JSON)
+  EXPECT_TRUE(o.gltf.compress) << "tilesets are compressed by default";
+  const auto packed = tg::writeTileset(dem, o, dir / "packed");
+  o.gltf.compress = false;
+  const auto plain = tg::writeTileset(dem, o, dir / "plain");
+  std::map<std::string, double> errorOf;  // content uri -> the tile's geometric error
+  std::vector<TileRef> refs;
+  const Json ts = Json::parse(std::ifstream(dir / "packed/tileset.json"));
+  collect(ts["root"], -1, 0, refs);
+  for (const auto& r : refs)
+    for (const auto& u : urisOf(*r.tile)) errorOf[u] = (*r.tile)["geometricError"].get<double>();
+  double worst = 0, worstRatio = 0;
+  std::size_t vertices = 0;
+  for (const auto& f : glbFiles(dir / "plain")) {
+    const std::string uri = fs::relative(f, dir / "plain").generic_string();
+    const auto a = readGltf(f), b = readGltf(dir / "packed" / uri);
+    const int level = a.json["asset"]["extras"]["tile"]["level"].get<int>();
+    const double step = tg::tilePositionStep(std::ldexp(plain.leafSizeMetres, plain.levels - 1 - level));
+    ASSERT_EQ(a.json["meshes"].size(), b.json["meshes"].size()) << uri;
+    for (std::size_t m = 0; m < a.json["meshes"].size(); ++m) {
+      EXPECT_EQ(b.json["nodes"][m]["scale"][0].get<double>(), step) << uri << ": one grid per level";
+      const auto pa = a.positions(int(m), 0), pb = b.positions(int(m), 0);
+      std::multiset<std::array<double, 3>> want, got;
+      for (std::size_t v = 0; v < pa.size() / 3; ++v) {
+        std::array<double, 3> q{};
+        for (std::size_t k = 0; k < 3; ++k) {
+          q[k] = std::round(pa[3 * v + k] / step) * step;
+          worst = std::max(worst, std::fabs(q[k] - pa[3 * v + k]));
+        }
+        want.insert(q);
+        got.insert({pb[3 * v], pb[3 * v + 1], pb[3 * v + 2]});
+      }
+      EXPECT_TRUE(want == got) << uri << " mesh " << m << ": not the uncompressed vertices on the grid";
+      EXPECT_EQ(a.indices(int(m), 0).size(), b.indices(int(m), 0).size()) << uri;
+      vertices += pa.size() / 3;
+    }
+    ASSERT_TRUE(errorOf.count(uri)) << uri;
+    if (errorOf[uri] > 0) worstRatio = std::max(worstRatio, step / 2 / errorOf[uri]);
+  }
+  EXPECT_GT(vertices, 10000u);
+  EXPECT_LE(worstRatio, 1.0 / 50) << "half a step is at most 2 % of the tile's geometric error";
+  EXPECT_LT(packed.bytes * 4, plain.bytes) << "compressed tiles are under a quarter of the bytes";
+  std::printf("measured: %ju -> %ju bytes (%.3fx), leaf step %.5f m, worst position error %.5f m, half a step <= %.4f x the tile's geometric error\n",
+              std::uintmax_t(plain.bytes), std::uintmax_t(packed.bytes), double(packed.bytes) / double(plain.bytes),
+              tg::tilePositionStep(plain.leafSizeMetres), worst, worstRatio);
+}
+
 TEST(Tiles, SkirtsCoverTheStepBetweenLevels) {
   const int W = 300, H = 200;
   const tg::MemoryHeightSampler dem(regionRaster(W, H));
