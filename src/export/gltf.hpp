@@ -39,7 +39,8 @@
 // file (and, when the caller gives the step, by every file: the tiles of a tileset), node scale =
 // the step (uniform: normals keep their direction) and node translation = a whole number of steps
 // (so a vertex decodes to exactly round(p / step) * step, the same in every tile that holds it);
-// a mesh wider than 65535 steps keeps FLOAT positions (the node has no transform). NORMAL is BYTE
+// a mesh wider than 65535 steps keeps FLOAT positions (the node has no transform), rounded to
+// the grid all the same (so borders still match: a tall cliff in a small tile). NORMAL is BYTE
 // normalized (octahedral, 8 bits, the OCTAHEDRAL filter), TEXCOORD_0 UNSIGNED_SHORT normalized
 // when every uv lies in [0, 1] (else FLOAT), `_FEATURE_ID_0` as without compression (exact
 // integers, as EXT_mesh_features requires). Vertex and index views are encoded with meshoptimizer

@@ -131,8 +131,10 @@ bool quantizedPositions(const Mesh& m, double step, QuantizedMesh& out) {
   return true;
 }
 
-// POSITION as FLOAT (a mesh too wide for the grid).
-void floatPositions(const Mesh& m, QuantizedMesh& out) {
+// POSITION as FLOAT (a mesh too wide for the grid), still on the grid: a vertex it shares with a
+// quantized mesh (a neighbouring tile's border) decodes to the same value, round(p / step) * step,
+// exact in a float below 2^24 steps from the origin (beyond, the float as it is).
+void floatPositions(const Mesh& m, double step, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
   std::vector<float> xyz(3 * nv);
   std::array<float, 3> lo{}, hi{};
@@ -141,9 +143,11 @@ void floatPositions(const Mesh& m, QuantizedMesh& out) {
   for (std::size_t v = 0; v < nv; ++v) {
     const auto g = gltfAxes(&m.positions[3 * v]);
     for (std::size_t k = 0; k < 3; ++k) {
-      xyz[3 * v + k] = g[k];
-      lo[k] = std::min(lo[k], g[k]);
-      hi[k] = std::max(hi[k], g[k]);
+      const double q = std::round(static_cast<double>(g[k]) / step);
+      const float f = std::fabs(q) < 16777216.0 ? static_cast<float>(q * step) : g[k];
+      xyz[3 * v + k] = f;
+      lo[k] = std::min(lo[k], f);
+      hi[k] = std::max(hi[k], f);
     }
   }
   Json acc = {{"componentType", kFloat}, {"type", "VEC3"}};
@@ -216,7 +220,7 @@ QuantizedMesh quantizeMesh(const Mesh& mesh, double step) {
   Mesh m = reordered(mesh);
   QuantizedMesh out;
   out.vertexCount = m.vertexCount();
-  if (!quantizedPositions(m, step, out)) floatPositions(m, out);
+  if (!quantizedPositions(m, step, out)) floatPositions(m, step, out);
   if (!m.indices.empty()) {  // a lines-only mesh has POSITION alone
     if (!m.normals.empty()) octahedralNormals(m, out);
     if (!m.uvs.empty()) texcoords(m, out);

@@ -76,7 +76,8 @@ struct QuantizedMesh {
 };
 
 // The mesh with POSITION on the grid of `step` metres (> 0) whose origin is the mesh's frame
-// origin. Throws tg::Error for a step <= 0.
+// origin: SHORT, or FLOAT values on the grid when the mesh spans more than 65535 steps. Throws
+// tg::Error for a step <= 0.
 QuantizedMesh quantizeMesh(const Mesh& mesh, double step);
 
 // The compressed views of a file: the meshes' attributes and indices appended to one stream per

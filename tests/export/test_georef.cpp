@@ -96,27 +96,30 @@ TEST(Georef, KrovakTilesetHasOneGeoreference) {
   const tg::Transformer ecefToGeo(tg::Crs::fromUser("EPSG:4978"), tg::Crs::fromUser("EPSG:4979"));
   const double bound = ex["leaf_max_error_m"].get<double>() + 0.01;
   std::size_t checked = 0;
-  double worstUp = 0, worstPlan = 0;
+  double worstUp = 0, worstPlan = -1e300, worstQuantized = 0;
   for (const auto& leaf : tg::test::readLeafContents(dir / "tileset.json")) {
     const auto g = tg::test::readGltf(leaf.file);
     EXPECT_EQ(g.json["asset"]["extras"]["georeference"]["operation"], name) << leaf.file;
     auto it = leaf.meshes.find("terrain");
     if (it == leaf.meshes.end()) continue;
+    // compressed tiles: a vertex moved by up to half the quantization step on each axis
+    const double quantized = std::sqrt(0.5) * it->second.step;
+    worstQuantized = std::max(worstQuantized, quantized);
     for (const auto& v : it->second.v) {
       auto q = ecefToGeo.transform(rootToEcef(m, v)[0], rootToEcef(m, v)[1], rootToEcef(m, v)[2]);
       ASSERT_TRUE(op.inverse(&q[0], &q[1], &q[2], 1));
       // a leaf vertex is a cell centre with its height
       const double fc = (q[0] - raster->grid.x0) / 10.0 - 0.5, fr = (raster->grid.y0 - q[1]) / 10.0 - 0.5;
-      worstPlan = std::max(worstPlan, 10.0 * std::hypot(fc - std::round(fc), fr - std::round(fr)));
+      worstPlan = std::max(worstPlan, 10.0 * std::hypot(fc - std::round(fc), fr - std::round(fr)) - quantized);
       worstUp = std::max(worstUp, std::fabs(q[2] - demAt(*raster, q[0], q[1])));
       ++checked;
     }
   }
   EXPECT_GT(checked, 1000u);
   EXPECT_LT(worstUp, bound) << "a leaf vertex lands " << worstUp << " m off the DEM";
-  EXPECT_LT(worstPlan, 0.01) << "a leaf vertex lands " << worstPlan << " m from its cell centre";
-  std::printf("leaf vertices back in EPSG:5514: %zu, worst %.4f m off the DEM, %.4f m from their cell centre\n", checked, worstUp,
-              worstPlan);
+  EXPECT_LT(worstPlan, 0.01) << "a leaf vertex lands " << worstPlan << " m from its cell centre, beyond the quantization";
+  std::printf("leaf vertices back in EPSG:5514: %zu, worst %.4f m off the DEM, %.4f m from their cell centre beyond the quantization (<= %.4f m)\n",
+              checked, worstUp, worstPlan, worstQuantized);
 }
 
 TEST(Georef, BallparkOrCoarseOperationsWarnWithACode) {
@@ -167,25 +170,27 @@ TEST(Georef, GeographicDemTilesIn3DTilesThroughItsUtmZone) {
   const tg::Transformer ecefToGeo(tg::Crs::fromUser("EPSG:4978"), tg::Crs::fromUser("EPSG:4979"));
   const double bound = ex["leaf_max_error_m"].get<double>() + 0.01;
   std::size_t checked = 0;
-  double worstUp = 0, worstPlan = 0;
+  double worstUp = 0, worstPlan = -1e300, worstQuantized = 0;
   for (const auto& leaf : tg::test::readLeafContents(dir / "tileset.json")) {
     auto it = leaf.meshes.find("terrain");
     if (it == leaf.meshes.end()) continue;
+    const double quantized = std::sqrt(0.5) * it->second.step;  // compressed tiles: half a step on each axis
+    worstQuantized = std::max(worstQuantized, quantized);
     for (const auto& v : it->second.v) {
       const auto e = rootToEcef(m, v);
       const auto q = ecefToGeo.transform(e[0], e[1], e[2]);
       const double fc = (q[0] - raster->grid.x0) / cell - 0.5, fr = (raster->grid.y0 - q[1]) / cell - 0.5;
       // metres from the nearest sample (a degree of longitude is cos(lat) shorter)
-      worstPlan = std::max(worstPlan, 111320.0 * cell * std::hypot((fc - std::round(fc)) * std::cos(49.2 * M_PI / 180), fr - std::round(fr)));
+      worstPlan = std::max(worstPlan, 111320.0 * cell * std::hypot((fc - std::round(fc)) * std::cos(49.2 * M_PI / 180), fr - std::round(fr)) - quantized);
       worstUp = std::max(worstUp, std::fabs(q[2] - demAt(*raster, q[0], q[1])));
       ++checked;
     }
   }
   EXPECT_GT(checked, 1000u);
   EXPECT_LT(worstUp, bound) << "a leaf vertex lands " << worstUp << " m off the DEM";
-  EXPECT_LT(worstPlan, 0.01) << "a leaf vertex lands " << worstPlan << " m from its sample";
-  std::printf("degree DEM: %zu leaf vertices back in lon/lat, worst %.4f m off the DEM, %.4f m from their sample\n", checked, worstUp,
-              worstPlan);
+  EXPECT_LT(worstPlan, 0.01) << "a leaf vertex lands " << worstPlan << " m from its sample, beyond the quantization";
+  std::printf("degree DEM: %zu leaf vertices back in lon/lat, worst %.4f m off the DEM, %.4f m from their sample beyond the quantization (<= %.4f m)\n",
+              checked, worstUp, worstPlan, worstQuantized);
   std::vector<std::string> argv{"node", (tg::test::sourceDir() / "tools/validate-gltf-many.mjs").string()};
   const auto files = glbFiles(dir);
   for (const auto& f : files) argv.push_back(f.string());

@@ -288,7 +288,7 @@ TEST(GltfCompress, StepFromTheWidestMeshAndFloatPastTheGrid) {
   auto g = tg::test::readGltf(dir / "auto.glb");
   EXPECT_EQ(g.json["nodes"][0]["scale"][0].get<double>(), 1.0 / 256);
   EXPECT_EQ(g.json["nodes"][1]["scale"][0].get<double>(), 1.0 / 256) << "one grid for every mesh of the file";
-  // a grid too fine for the terrain (65535 steps of 2^-10 m: 64 m): its positions stay FLOAT, exact
+  // a grid too fine for the terrain (65535 steps of 2^-10 m: 64 m): its positions stay FLOAT, on the grid
   o.positionStep = 1.0 / 1024;
   tg::writeGltf(mdl, dir / "fine.glb", o);
   g = tg::test::readGltf(dir / "fine.glb");
@@ -298,7 +298,7 @@ TEST(GltfCompress, StepFromTheWidestMeshAndFloatPastTheGrid) {
   std::multiset<P3> got, want;
   for (const auto& p : triples(g.positions(0, 0))) got.insert(p);
   const auto& src = mdl.meshes[0].positions;
-  for (std::size_t i = 0; i + 2 < src.size(); i += 3) want.insert({src[i], src[i + 2], -double(src[i + 1])});
+  for (std::size_t i = 0; i + 2 < src.size(); i += 3) want.insert(onGrid({src[i], src[i + 2], -double(src[i + 1])}, 1.0 / 1024));
   EXPECT_TRUE(got == want);
   EXPECT_EQ(g.json["nodes"][1]["scale"][0].get<double>(), 1.0 / 1024) << "the buildings fit the grid";
   expectValidatorClean(dir / "fine.glb");

@@ -316,19 +316,25 @@ Cracks splitCracks(const fs::path& index) {
 TEST(TileCracks, GlbSplitNextToNoDataLeavesNoCrack) {
   TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
   const fs::path dir = tg::test::scratchDir("tile_cracks_split");
-  const Json desc = {
-      {"Sources", {{{"id", "Dem"}, {"type", "localAccess"}, {"path", dem.string()}}}},
-      {"Populate", {{{"source", "Dem"}, {"id", "H"}}}},
-      {"Build", {{{"operation", "HeightMapToMesh"}, {"input", "H"}, {"id", "T"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}}}}},
-      {"Outputs", {{{"format", "GLTF"}, {"data", {"T"}}, {"file", "split/theater.glb"}, {"constraints", {{"tiles", {8, 8}}, {"max_error", 0.5}}}}}}};
-  std::ofstream(dir / "split.json") << desc.dump(2);
-  tg::App app;
-  tg::Diagnostics d;
-  app.build(dir / "split.json", dir, {}, d);
-  const Cracks c = splitCracks(dir / "split" / "theater_index.json");
-  EXPECT_EQ(c.pairs, 112u);
-  EXPECT_EQ(c.mismatching, 0u) << "max gap " << c.maxGap << " m";
-  std::cout << "devils_tower split 8 x 8: " << c.mismatching << " of " << c.pairs << " pairs differ, max gap " << c.maxGap << " m\n";
+  for (const bool compress : {false, true}) {  // the split's files share one position grid when compressed
+    const std::string split = compress ? "packed" : "split";
+    const Json desc = {
+        {"Sources", {{{"id", "Dem"}, {"type", "localAccess"}, {"path", dem.string()}}}},
+        {"Populate", {{{"source", "Dem"}, {"id", "H"}}}},
+        {"Build", {{{"operation", "HeightMapToMesh"}, {"input", "H"}, {"id", "T"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}}}}},
+        {"Outputs",
+         {{{"format", "GLTF"}, {"data", {"T"}}, {"file", split + "/theater.glb"},
+           {"constraints", {{"tiles", {8, 8}}, {"max_error", 0.5}, {"compress", compress}}}}}}};
+    std::ofstream(dir / (split + ".json")) << desc.dump(2);
+    tg::App app;
+    tg::Diagnostics d;
+    app.build(dir / (split + ".json"), dir, {}, d);
+    const Cracks c = splitCracks(dir / split / "theater_index.json");
+    EXPECT_EQ(c.pairs, 112u);
+    EXPECT_EQ(c.mismatching, 0u) << "max gap " << c.maxGap << " m (compress " << compress << ")";
+    std::cout << "devils_tower split 8 x 8, compress " << compress << ": " << c.mismatching << " of " << c.pairs
+              << " pairs differ, max gap " << c.maxGap << " m\n";
+  }
 }
 
 }  // namespace

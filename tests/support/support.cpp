@@ -285,6 +285,7 @@ void collectTiles(const nlohmann::json& tile, const fs::path& dir, int depth, bo
       if (!node.contains("mesh")) continue;
       const int m = node.at("mesh").get<int>();
       EnuMesh& em = lc.meshes[node.value("name", std::string())];
+      if (node.contains("scale")) em.step = std::max(em.step, node.at("scale").at(0).get<double>());
       const std::size_t prims = g.json.at("meshes").at(static_cast<std::size_t>(m)).at("primitives").size();
       for (std::size_t p = 0; p < prims; ++p) {
         const auto& prim = g.json.at("meshes").at(static_cast<std::size_t>(m)).at("primitives").at(p);

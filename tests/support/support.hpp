@@ -80,6 +80,9 @@ inline std::array<double, 3> applyTransform(const nlohmann::json& m, const std::
 struct EnuMesh {
   std::vector<std::array<double, 3>> v;
   std::vector<std::uint32_t> idx;  // triangles
+  // The largest quantization step of its nodes (their scale: KHR_mesh_quantization), metres: each
+  // vertex lies within step / 2 of where it was on every axis. 0: FLOAT positions.
+  double step = 0;
 };
 
 // The contents of the leaf tiles (tiles without children) of a 3D Tiles tileset.json: one entry
