@@ -418,15 +418,24 @@ TEST(View, ChromiumShowsUnlitTerrainInTheImageColours) {
   GltfOptions go;
   go.unlitTerrain = true;
   writeGltf(mdl, dir / "flat.glb", go);
-  tg::test::CesiumCheckOptions o;
-  o.screenshot = dir / "flat.png";
-  o.backdrop = false;  // measured on the bare globe anyway
-  const auto r = tg::test::cesiumCheck(dir / "flat.glb", o);
-  ASSERT_TRUE(r.ran) << r.output;
-  EXPECT_TRUE(r.report["ok"]) << describe(r);
-  const Json mean = r.report["nonBackgroundMean"];
-  ASSERT_TRUE(mean.is_array()) << describe(r);
-  EXPECT_GT(r.report["nonBackgroundFraction"].get<double>(), 0.1) << describe(r);
-  for (std::size_t k = 0; k < 3; ++k)
-    EXPECT_NEAR(mean[k].get<double>(), colour[k], 4.0) << "unlit: the texture's own colour, got " << mean.dump() << "\n" << describe(r);
+  // the same compressed (KHR_mesh_quantization, EXT_meshopt_compression) with a WebP texture and no
+  // fallback (EXT_texture_webp required): CesiumJS decodes all three
+  GltfOptions packed = go;
+  packed.compress = true;
+  packed.textureFormat = "webp";
+  packed.webpFallback = false;
+  writeGltf(mdl, dir / "packed" / "flat.glb", packed);
+  for (const fs::path& file : {dir / "flat.glb", dir / "packed" / "flat.glb"}) {
+    tg::test::CesiumCheckOptions o;
+    o.screenshot = file.parent_path() / "flat.png";
+    o.backdrop = false;  // measured on the bare globe anyway
+    const auto r = tg::test::cesiumCheck(file, o);
+    ASSERT_TRUE(r.ran) << r.output;
+    EXPECT_TRUE(r.report["ok"]) << file << describe(r);
+    const Json mean = r.report["nonBackgroundMean"];
+    ASSERT_TRUE(mean.is_array()) << describe(r);
+    EXPECT_GT(r.report["nonBackgroundFraction"].get<double>(), 0.1) << file << describe(r);
+    for (std::size_t k = 0; k < 3; ++k)
+      EXPECT_NEAR(mean[k].get<double>(), colour[k], 4.0) << file << ": unlit, the texture's own colour, got " << mean.dump() << "\n" << describe(r);
+  }
 }
