@@ -436,21 +436,26 @@ class GltfBuilder {
   // A mesh quantized (export/gltf_compress.hpp): its data appended to the file's streams (encoded
   // by flushStreams), its accessors and node (with the dequantization).
   void addCompressedMesh(const Mesh& mesh, std::size_t mi) {
-    const gltfz::QuantizedMesh q = gltfz::quantizeMesh(mesh, step_);
+    gltfz::QuantizedMesh q = gltfz::quantizeMesh(mesh, step_);
     anyQuantized_ = anyQuantized_ || q.quantized;
     Json attributes = Json::object();
-    for (const auto& a : q.attributes) attributes[a.semantic] = streamAccessor(streams_.add(a), a.accessor);
+    for (auto& a : q.attributes) {
+      const char* semantic = a.semantic;
+      Json acc = std::move(a.accessor);
+      attributes[semantic] = streamAccessor(streams_.add(std::move(a)), std::move(acc));
+    }
     const std::size_t indexSize = q.indexType == kUint16 ? 2 : 4;
-    auto indices = [&](const std::vector<std::uint32_t>& idx, bool triangles) {
+    auto indices = [&](std::vector<std::uint32_t>& idx, bool triangles) {
       const Json acc = {{"componentType", q.indexType}, {"count", idx.size()}, {"type", "SCALAR"}};
-      return streamAccessor(streams_.addIndices(idx, indexSize, triangles), acc);
+      return streamAccessor(streams_.addIndices(std::move(idx), indexSize, triangles), acc);
     };
     Json primitives = Json::array();
+    const bool lines = !q.lines.empty();
     if (!q.triangles.empty()) {
       const int tri = indices(q.triangles, true);
       primitives.push_back(trianglePrimitive(mesh, attributes, tri, materialOf(mesh, mi)));
     }
-    if (!q.lines.empty()) primitives.push_back(linePrimitive(indices(q.lines, false), attributes));
+    if (lines) primitives.push_back(linePrimitive(indices(q.lines, false), attributes));
     addNode(meshLabel(mesh, mi), std::move(primitives), &q);
   }
 

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <string>
 
@@ -45,50 +46,43 @@ void useExtensionVersions() {
   });
 }
 
-template <class T> Attribute attribute(const char* semantic, const std::vector<T>& values, std::size_t count, Json accessor,
-                                      const char* filter = nullptr) {
+// An attribute of `count` elements of `stride` bytes, zero-filled (padding stays 0), its bytes
+// written through put().
+Attribute attribute(const char* semantic, std::size_t count, std::size_t stride, Json accessor, const char* filter = nullptr) {
   Attribute a;
   a.semantic = semantic;
   a.count = count;
-  a.stride = values.size() * sizeof(T) / std::max<std::size_t>(count, 1);
+  a.stride = stride;
   a.filter = filter;
-  a.bytes.resize(values.size() * sizeof(T));
-  std::memcpy(a.bytes.data(), values.data(), a.bytes.size());
+  a.bytes.resize(count * stride);
   accessor["count"] = count;
   a.accessor = std::move(accessor);
   return a;
 }
+template <class T> void put(Attribute& a, std::size_t at, T v) { std::memcpy(a.bytes.data() + at, &v, sizeof v); }
 
-// `src` reordered: triangles for the vertex cache, vertices by first use (unused ones after, in
-// their order). Texture, table and everything else shared.
-Mesh reordered(const Mesh& src) {
+// The mesh's new order: vertex n of the file is vertex old[n] of the mesh; triangles reordered
+// for the vertex cache, vertices by first use (unused ones after, in their order); triangles and
+// lines in the new numbering. The mesh itself is read through `old` (no copy of its arrays).
+struct Order {
+  std::vector<std::uint32_t> old, triangles, lines;
+};
+
+Order reorder(const Mesh& src) {
   const std::size_t nv = src.vertexCount();
-  std::vector<std::uint32_t> tri(src.indices.size());
-  if (!tri.empty()) meshopt_optimizeVertexCache(tri.data(), src.indices.data(), tri.size(), nv);
+  Order o;
+  o.triangles.resize(src.indices.size());
+  if (!o.triangles.empty()) meshopt_optimizeVertexCacheFifo(o.triangles.data(), src.indices.data(), o.triangles.size(), nv, 16);
   std::vector<std::uint32_t> remap(nv, ~0u);
-  std::size_t next = tri.empty() ? 0 : meshopt_optimizeVertexFetchRemap(remap.data(), tri.data(), tri.size(), nv);
+  std::size_t next = o.triangles.empty() ? 0 : meshopt_optimizeVertexFetchRemap(remap.data(), o.triangles.data(), o.triangles.size(), nv);
   for (auto& r : remap)
     if (r == ~0u) r = static_cast<std::uint32_t>(next++);
-  Mesh m;
-  m.name = src.name;
-  m.role = src.role;
-  m.texture = src.texture;
-  m.table = src.table;
-  auto permute = [&](const auto& in, auto& out, std::size_t per) {
-    out.resize(in.size());
-    if (in.empty()) return;
-    for (std::size_t v = 0; v < nv; ++v)
-      for (std::size_t k = 0; k < per; ++k) out[per * remap[v] + k] = in[per * v + k];
-  };
-  permute(src.positions, m.positions, 3);
-  permute(src.normals, m.normals, 3);
-  permute(src.uvs, m.uvs, 2);
-  permute(src.featureIds, m.featureIds, 1);
-  m.indices.resize(tri.size());
-  for (std::size_t i = 0; i < tri.size(); ++i) m.indices[i] = remap[tri[i]];
-  m.lines.resize(src.lines.size());
-  for (std::size_t i = 0; i < src.lines.size(); ++i) m.lines[i] = remap[src.lines[i]];
-  return m;
+  o.old.resize(nv);
+  for (std::size_t v = 0; v < nv; ++v) o.old[remap[v]] = static_cast<std::uint32_t>(v);
+  for (auto& i : o.triangles) i = remap[i];
+  o.lines.resize(src.lines.size());
+  for (std::size_t i = 0; i < src.lines.size(); ++i) o.lines[i] = remap[src.lines[i]];
+  return o;
 }
 
 // floor(a / 2) for any sign.
@@ -96,34 +90,31 @@ long long floorHalf(long long a) { return a >= 0 ? a / 2 : -((1 - a) / 2); }
 
 // POSITION on the grid: SHORT x, y, z (+ a zero pad) from a whole-step offset; false when the
 // mesh spans more than 65535 steps on an axis.
-bool quantizedPositions(const Mesh& m, double step, QuantizedMesh& out) {
+bool quantizedPositions(const Mesh& m, const Order& o, double step, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
-  std::vector<long long> q(3 * nv);
+  // two passes (the range, then the values) rather than a model-sized array of steps
+  const auto steps = [&](std::size_t v, std::size_t k) { return std::llround(static_cast<double>(gltfAxes(&m.positions[3 * v])[k]) / step); };
   std::array<long long, 3> lo{}, hi{};
   lo.fill(std::numeric_limits<long long>::max());
   hi.fill(std::numeric_limits<long long>::min());
-  for (std::size_t v = 0; v < nv; ++v) {
-    const auto g = gltfAxes(&m.positions[3 * v]);
+  for (std::size_t v = 0; v < nv; ++v)
     for (std::size_t k = 0; k < 3; ++k) {
-      const double x = static_cast<double>(g[k]) / step;
-      if (!(std::fabs(x) < 4e18)) return false;
-      q[3 * v + k] = std::llround(x);
-      lo[k] = std::min(lo[k], q[3 * v + k]);
-      hi[k] = std::max(hi[k], q[3 * v + k]);
+      if (!(std::fabs(static_cast<double>(m.positions[3 * v + k]) / step) < 4e18)) return false;
+      lo[k] = std::min(lo[k], steps(v, k));
+      hi[k] = std::max(hi[k], steps(v, k));
     }
-  }
   std::array<long long, 3> offset{};
   for (std::size_t k = 0; k < 3; ++k) {
     if (hi[k] - lo[k] > 65535) return false;
     offset[k] = floorHalf(lo[k] + hi[k] + 1);  // hi - offset <= 32767, lo - offset >= -32768
   }
-  std::vector<std::int16_t> xyzw(4 * nv, 0);
-  for (std::size_t v = 0; v < nv; ++v)
-    for (std::size_t k = 0; k < 3; ++k) xyzw[4 * v + k] = static_cast<std::int16_t>(q[3 * v + k] - offset[k]);
   Json acc = {{"componentType", kShort}, {"type", "VEC3"}};
   acc["min"] = {lo[0] - offset[0], lo[1] - offset[1], lo[2] - offset[2]};
   acc["max"] = {hi[0] - offset[0], hi[1] - offset[1], hi[2] - offset[2]};
-  out.attributes.push_back(attribute("POSITION", xyzw, nv, std::move(acc)));
+  Attribute a = attribute("POSITION", nv, 8, std::move(acc));
+  for (std::size_t n = 0; n < nv; ++n)
+    for (std::size_t k = 0; k < 3; ++k) put(a, 8 * n + 2 * k, static_cast<std::int16_t>(steps(o.old[n], k) - offset[k]));
+  out.attributes.push_back(std::move(a));
   // whole steps times a power of two: exact doubles, so q * step + translation is round(p / step) * step
   out.translation = {static_cast<double>(offset[0]) * step, static_cast<double>(offset[1]) * step, static_cast<double>(offset[2]) * step};
   out.scale = {step, step, step};
@@ -134,61 +125,67 @@ bool quantizedPositions(const Mesh& m, double step, QuantizedMesh& out) {
 // POSITION as FLOAT (a mesh too wide for the grid), still on the grid: a vertex it shares with a
 // quantized mesh (a neighbouring tile's border) decodes to the same value, round(p / step) * step,
 // exact in a float below 2^24 steps from the origin (beyond, the float as it is).
-void floatPositions(const Mesh& m, double step, QuantizedMesh& out) {
+void floatPositions(const Mesh& m, const Order& o, double step, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
-  std::vector<float> xyz(3 * nv);
+  Attribute a = attribute("POSITION", nv, 12, {{"componentType", kFloat}, {"type", "VEC3"}});
   std::array<float, 3> lo{}, hi{};
   lo.fill(std::numeric_limits<float>::infinity());
   hi.fill(-std::numeric_limits<float>::infinity());
-  for (std::size_t v = 0; v < nv; ++v) {
-    const auto g = gltfAxes(&m.positions[3 * v]);
+  for (std::size_t n = 0; n < nv; ++n) {
+    const auto g = gltfAxes(&m.positions[3 * o.old[n]]);
     for (std::size_t k = 0; k < 3; ++k) {
       const double q = std::round(static_cast<double>(g[k]) / step);
       const float f = std::fabs(q) < 16777216.0 ? static_cast<float>(q * step) : g[k];
-      xyz[3 * v + k] = f;
+      put(a, 12 * n + 4 * k, f);
       lo[k] = std::min(lo[k], f);
       hi[k] = std::max(hi[k], f);
     }
   }
-  Json acc = {{"componentType", kFloat}, {"type", "VEC3"}};
-  acc["min"] = {lo[0], lo[1], lo[2]};
-  acc["max"] = {hi[0], hi[1], hi[2]};
-  out.attributes.push_back(attribute("POSITION", xyz, nv, std::move(acc)));
+  a.accessor["min"] = {lo[0], lo[1], lo[2]};
+  a.accessor["max"] = {hi[0], hi[1], hi[2]};
+  out.attributes.push_back(std::move(a));
 }
 
-// NORMAL: 8-bit octahedral in BYTE normalized x, y, z (+ w) slots.
-void octahedralNormals(const Mesh& m, QuantizedMesh& out) {
+// NORMAL: 8-bit octahedral in BYTE normalized x, y, z (+ w) slots, filtered in blocks.
+void octahedralNormals(const Mesh& m, const Order& o, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
-  std::vector<float> xyzw(4 * nv, 0.0f);
-  for (std::size_t v = 0; v < nv; ++v) {
-    const auto n = gltfNormal(&m.normals[3 * v]);
-    std::copy(n.begin(), n.end(), xyzw.begin() + static_cast<std::ptrdiff_t>(4 * v));
+  Attribute a = attribute("NORMAL", nv, 4, {{"componentType", kByte}, {"normalized", true}, {"type", "VEC3"}}, "OCTAHEDRAL");
+  constexpr std::size_t block = 65536;
+  std::vector<float> xyzw(4 * std::min(nv, block), 0.0f);
+  for (std::size_t first = 0; first < nv; first += block) {
+    const std::size_t n = std::min(block, nv - first);
+    for (std::size_t i = 0; i < n; ++i) {
+      const auto c = gltfNormal(&m.normals[3 * o.old[first + i]]);
+      std::copy(c.begin(), c.end(), xyzw.begin() + static_cast<std::ptrdiff_t>(4 * i));
+    }
+    meshopt_encodeFilterOct(a.bytes.data() + 4 * first, n, 4, 8, xyzw.data());
   }
-  std::vector<std::int8_t> oct(4 * nv);
-  meshopt_encodeFilterOct(oct.data(), nv, 4, 8, xyzw.data());
-  out.attributes.push_back(attribute("NORMAL", oct, nv, {{"componentType", kByte}, {"normalized", true}, {"type", "VEC3"}}, "OCTAHEDRAL"));
+  out.attributes.push_back(std::move(a));
   out.quantized = true;
 }
 
 // TEXCOORD_0: UNSIGNED_SHORT normalized when every uv is in [0, 1], else FLOAT.
-void texcoords(const Mesh& m, QuantizedMesh& out) {
+void texcoords(const Mesh& m, const Order& o, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
   const bool unit = std::all_of(m.uvs.begin(), m.uvs.end(), [](float t) { return t >= 0.0f && t <= 1.0f; });
-  if (!unit) {
-    out.attributes.push_back(attribute("TEXCOORD_0", m.uvs, nv, {{"componentType", kFloat}, {"type", "VEC2"}}));
-    return;
-  }
-  std::vector<std::uint16_t> uv(2 * nv);
-  for (std::size_t i = 0; i < uv.size(); ++i) uv[i] = static_cast<std::uint16_t>(std::lround(static_cast<double>(m.uvs[i]) * 65535.0));
-  out.attributes.push_back(attribute("TEXCOORD_0", uv, nv, {{"componentType", kUnsignedShort}, {"normalized", true}, {"type", "VEC2"}}));
-  out.quantized = true;
+  Attribute a = unit ? attribute("TEXCOORD_0", nv, 4, {{"componentType", kUnsignedShort}, {"normalized", true}, {"type", "VEC2"}})
+                     : attribute("TEXCOORD_0", nv, 8, {{"componentType", kFloat}, {"type", "VEC2"}});
+  for (std::size_t n = 0; n < nv; ++n)
+    for (std::size_t k = 0; k < 2; ++k) {
+      const float t = m.uvs[2 * o.old[n] + k];
+      if (unit) put(a, 4 * n + 2 * k, static_cast<std::uint16_t>(std::lround(static_cast<double>(t) * 65535.0)));
+      else put(a, 8 * n + 4 * k, t);
+    }
+  out.quantized = out.quantized || unit;
+  out.attributes.push_back(std::move(a));
 }
 
-void featureIds(const Mesh& m, QuantizedMesh& out) {
+void featureIds(const Mesh& m, const Order& o, QuantizedMesh& out) {
   const int type = featureIdType(m);
-  std::vector<std::uint32_t> slots(m.featureIds.size());
-  for (std::size_t i = 0; i < slots.size(); ++i) slots[i] = featureIdSlot(m.featureIds[i], type);
-  out.attributes.push_back(attribute("_FEATURE_ID_0", slots, slots.size(), {{"componentType", type}, {"type", "SCALAR"}}));
+  const std::size_t nv = m.vertexCount();
+  Attribute a = attribute("_FEATURE_ID_0", nv, 4, {{"componentType", type}, {"type", "SCALAR"}});
+  for (std::size_t n = 0; n < nv; ++n) put(a, 4 * n, featureIdSlot(m.featureIds[o.old[n]], type));
+  out.attributes.push_back(std::move(a));
 }
 
 }  // namespace
@@ -217,18 +214,18 @@ std::uint32_t featureIdSlot(std::uint32_t id, int type) {
 
 QuantizedMesh quantizeMesh(const Mesh& mesh, double step) {
   if (!(step > 0)) throw Error("glTF compression needs a position step > 0, got " + std::to_string(step));
-  Mesh m = reordered(mesh);
+  Order o = reorder(mesh);
   QuantizedMesh out;
-  out.vertexCount = m.vertexCount();
-  if (!quantizedPositions(m, step, out)) floatPositions(m, step, out);
-  if (!m.indices.empty()) {  // a lines-only mesh has POSITION alone
-    if (!m.normals.empty()) octahedralNormals(m, out);
-    if (!m.uvs.empty()) texcoords(m, out);
-    if (!m.featureIds.empty()) featureIds(m, out);
+  out.vertexCount = mesh.vertexCount();
+  if (!quantizedPositions(mesh, o, step, out)) floatPositions(mesh, o, step, out);
+  if (!mesh.indices.empty()) {  // a lines-only mesh has POSITION alone
+    if (!mesh.normals.empty()) octahedralNormals(mesh, o, out);
+    if (!mesh.uvs.empty()) texcoords(mesh, o, out);
+    if (!mesh.featureIds.empty()) featureIds(mesh, o, out);
   }
   out.indexType = out.vertexCount < 65536 ? kUnsignedShort : kUnsignedInt;
-  out.triangles = std::move(m.indices);
-  out.lines = std::move(m.lines);
+  out.triangles = std::move(o.triangles);
+  out.lines = std::move(o.lines);
   return out;
 }
 
@@ -240,20 +237,26 @@ MeshoptStreams::Stream& MeshoptStreams::find(std::size_t stride, const char* fil
   return streams_.back();
 }
 
-MeshoptStreams::Place MeshoptStreams::add(const Attribute& a) {
+// Appends `from` to `to`, taking it whole into an empty stream (no copy of a single mesh's data).
+template <class T> void append(std::vector<T>& to, std::vector<T>&& from) {
+  if (to.empty()) to = std::move(from);
+  else to.insert(to.end(), from.begin(), from.end());
+}
+
+MeshoptStreams::Place MeshoptStreams::add(Attribute&& a) {
   Stream& s = find(a.stride, a.filter, nullptr);
   const Place at{static_cast<std::size_t>(&s - streams_.data()), s.bytes.size()};
-  s.bytes.insert(s.bytes.end(), a.bytes.begin(), a.bytes.end());
+  append(s.bytes, std::move(a.bytes));
   s.count += a.count;
   return at;
 }
 
-MeshoptStreams::Place MeshoptStreams::addIndices(const std::vector<std::uint32_t>& indices, std::size_t indexSize, bool triangles) {
+MeshoptStreams::Place MeshoptStreams::addIndices(std::vector<std::uint32_t>&& indices, std::size_t indexSize, bool triangles) {
   Stream& s = find(indexSize, nullptr, triangles ? "TRIANGLES" : "INDICES");
   const Place at{static_cast<std::size_t>(&s - streams_.data()), s.count * indexSize};
-  s.indices.insert(s.indices.end(), indices.begin(), indices.end());
-  s.count += indices.size();
   for (std::uint32_t i : indices) s.top = std::max(s.top, i + 1);
+  s.count += indices.size();
+  append(s.indices, std::move(indices));
   return at;
 }
 
@@ -264,21 +267,18 @@ MeshoptView MeshoptStreams::encode(std::size_t stream) {
   v.count = s.count;
   v.stride = s.stride;
   v.filter = s.filter;
-  std::size_t n = 0;
-  if (!s.mode) {
-    v.bytes.resize(meshopt_encodeVertexBufferBound(s.count, s.stride));
-    n = meshopt_encodeVertexBuffer(v.bytes.data(), v.bytes.size(), s.bytes.data(), s.count, s.stride);
-  } else if (std::strcmp(s.mode, "TRIANGLES") == 0) {
-    v.mode = "TRIANGLES";
-    v.bytes.resize(meshopt_encodeIndexBufferBound(s.count, s.top));
-    n = meshopt_encodeIndexBuffer(v.bytes.data(), v.bytes.size(), s.indices.data(), s.count);
-  } else {
-    v.mode = "INDICES";
-    v.bytes.resize(meshopt_encodeIndexSequenceBound(s.count, s.top));
-    n = meshopt_encodeIndexSequence(v.bytes.data(), v.bytes.size(), s.indices.data(), s.count);
-  }
+  const bool triangles = s.mode && std::strcmp(s.mode, "TRIANGLES") == 0;
+  if (s.mode) v.mode = triangles ? "TRIANGLES" : "INDICES";
+  const std::size_t bound = !s.mode   ? meshopt_encodeVertexBufferBound(s.count, s.stride)
+                            : triangles ? meshopt_encodeIndexBufferBound(s.count, s.top)
+                                        : meshopt_encodeIndexSequenceBound(s.count, s.top);
+  // the bound is several times the result: not zero-filled (the pages the encoder never writes are never touched)
+  const std::unique_ptr<unsigned char[]> buf(new unsigned char[bound]);
+  const std::size_t n = !s.mode   ? meshopt_encodeVertexBuffer(buf.get(), bound, s.bytes.data(), s.count, s.stride)
+                        : triangles ? meshopt_encodeIndexBuffer(buf.get(), bound, s.indices.data(), s.count)
+                                    : meshopt_encodeIndexSequence(buf.get(), bound, s.indices.data(), s.count);
   if (n == 0) throw Error("meshoptimizer could not encode a stream of " + std::to_string(s.count) + " elements");
-  v.bytes.resize(n);
+  v.bytes.assign(buf.get(), buf.get() + n);
   s.bytes = {};
   s.indices = {};
   return v;

@@ -18,9 +18,11 @@
 //  - `_FEATURE_ID_0`: the uncompressed writer's slots (UNSIGNED_BYTE / UNSIGNED_SHORT in 4 bytes,
 //    FLOAT above 65535): EXT_mesh_features takes those types, the ATTRIBUTES codec is lossless.
 //  - Triangles are reordered for the vertex cache and vertices by first use (meshoptimizer's
-//    optimizeVertexCache and optimizeVertexFetchRemap): the codecs need that locality (see the
-//    extension's "Compressing geometry data"). Vertices no triangle uses (lines only) follow in
-//    their order.
+//    optimizeVertexCacheFifo, a 16-entry cache, and optimizeVertexFetchRemap): the codecs need that
+//    locality (see the extension's "Compressing geometry data"). The FIFO variant was measured
+//    faster than optimizeVertexCache and as small: 1.6 % smaller on the bench's 64 km² tileset,
+//    1.5 % larger on a 4 M-vertex grid GLB. Vertices no triangle uses (lines only) follow in their
+//    order.
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -89,9 +91,9 @@ class MeshoptStreams {
   struct Place {
     std::size_t stream = 0, byteOffset = 0;
   };
-  Place add(const Attribute& a);
+  Place add(Attribute&& a);
   // Triangles (mode TRIANGLES) or line segments (INDICES), decoded as `indexSize` (2 or 4) bytes.
-  Place addIndices(const std::vector<std::uint32_t>& indices, std::size_t indexSize, bool triangles);
+  Place addIndices(std::vector<std::uint32_t>&& indices, std::size_t indexSize, bool triangles);
   [[nodiscard]] std::size_t size() const { return streams_.size(); }
   [[nodiscard]] bool isIndices(std::size_t stream) const { return streams_[stream].mode != nullptr; }
   // Encodes stream `stream` and frees its data. Throws tg::Error if meshoptimizer fails.
