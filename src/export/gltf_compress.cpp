@@ -61,6 +61,9 @@ Attribute attribute(const char* semantic, std::size_t count, std::size_t stride,
 }
 template <class T> void put(Attribute& a, std::size_t at, T v) { std::memcpy(a.bytes.data() + at, &v, sizeof v); }
 
+// Triangles from which a mesh is ordered by optimizeVertexCache rather than its FIFO variant.
+constexpr std::size_t kLargeMesh = 4096;
+
 // The mesh's new order: vertex n of the file is vertex old[n] of the mesh; triangles reordered
 // for the vertex cache, vertices by first use (unused ones after, in their order); triangles and
 // lines in the new numbering. The mesh itself is read through `old` (no copy of its arrays).
@@ -72,7 +75,9 @@ Order reorder(const Mesh& src) {
   const std::size_t nv = src.vertexCount();
   Order o;
   o.triangles.resize(src.indices.size());
-  if (!o.triangles.empty()) meshopt_optimizeVertexCacheFifo(o.triangles.data(), src.indices.data(), o.triangles.size(), nv, 16);
+  const std::size_t ni = o.triangles.size();
+  if (ni >= 3 * kLargeMesh) meshopt_optimizeVertexCache(o.triangles.data(), src.indices.data(), ni, nv);
+  else if (ni > 0) meshopt_optimizeVertexCacheFifo(o.triangles.data(), src.indices.data(), ni, nv, 16);
   std::vector<std::uint32_t> remap(nv, ~0u);
   std::size_t next = o.triangles.empty() ? 0 : meshopt_optimizeVertexFetchRemap(remap.data(), o.triangles.data(), o.triangles.size(), nv);
   for (auto& r : remap)

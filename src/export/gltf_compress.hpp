@@ -18,11 +18,11 @@
 //  - `_FEATURE_ID_0`: the uncompressed writer's slots (UNSIGNED_BYTE / UNSIGNED_SHORT in 4 bytes,
 //    FLOAT above 65535): EXT_mesh_features takes those types, the ATTRIBUTES codec is lossless.
 //  - Triangles are reordered for the vertex cache and vertices by first use (meshoptimizer's
-//    optimizeVertexCacheFifo, a 16-entry cache, and optimizeVertexFetchRemap): the codecs need that
-//    locality (see the extension's "Compressing geometry data"). The FIFO variant was measured
-//    faster than optimizeVertexCache and as small: 1.6 % smaller on the bench's 64 km² tileset,
-//    1.5 % larger on a 4 M-vertex grid GLB. Vertices no triangle uses (lines only) follow in their
-//    order.
+//    optimizeVertexFetchRemap): the codecs need that locality (see the extension's "Compressing
+//    geometry data"). Meshes of 4096 triangles or more are ordered by optimizeVertexCache, smaller
+//    ones by its FIFO variant (16 entries), as measured: the FIFO order made the bench's 64 km²
+//    tileset (tiles of ~220 triangles) 1.6 % smaller, and its 16-file split (~9000 triangles a
+//    file) 5 % larger. Vertices no triangle uses (lines only) follow in their order.
 #include <array>
 #include <cstddef>
 #include <cstdint>
