@@ -12,10 +12,10 @@ OptionSpec unlitOption() {
 
 OptionSpec compressOption(bool byDefault) {
   return option("compress", OptionType::Bool,
-                "quantize the geometry (KHR_mesh_quantization: positions on a grid of steps far below the error bound, "
-                "normals in 8 bits, uvs in 16) and compress it (EXT_meshopt_compression); both extensions become required: "
-                "CesiumJS, three.js and glTFast read them, some importers (Blender) do not. Feature ids and property tables "
-                "stay exact; false = float32 geometry every glTF reader takes")
+                "quantize the geometry (KHR_mesh_quantization: positions on a grid of 1/32768 of a tile side, normals in 8 "
+                "bits, uvs in 16) and compress it (EXT_meshopt_compression); both extensions become required: CesiumJS, "
+                "three.js and glTFast read them, not every importer does. Feature ids and property tables stay exact; "
+                "false = float32 geometry every glTF reader takes")
       .def(byDefault);
 }
 

@@ -106,9 +106,9 @@ void registerAllOutputs(OutputRegistry& registry);
 OptionSpec unlitOption();
 
 // The "compress" constraint of the formats that write glTF (export/gltf.hpp GltfOptions::compress:
-// KHR_mesh_quantization + EXT_meshopt_compression, both required). On by default for 3DTILES (its
-// viewers decode both: CesiumJS, cesium-native), off for GLTF (an interchange file many importers
-// read: Blender's does not decode EXT_meshopt_compression).
+// KHR_mesh_quantization + EXT_meshopt_compression, both required). On by default for 3DTILES (made
+// for streaming viewers, which decode both: CesiumJS is tested, docs/tiles.md), off for GLTF (an
+// interchange file: a required extension an importer lacks makes the whole file unreadable to it).
 OptionSpec compressOption(bool byDefault);
 
 // The "texture_fallback" constraint: with texture_format "webp", also embed the JPEG (PNG with

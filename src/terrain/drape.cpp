@@ -26,7 +26,8 @@ std::vector<OptionSpec> textureOptionSpecs() {
       option("texture_max_size", OptionType::Integer, "longest side of an embedded texture; larger crops are downsampled by area averaging").def(8192).range(1.0, 65536.0).unit("px"),
       enumOption("texture_format", {"auto", "png", "jpeg", "webp"},
                  "texture encoding: auto = JPEG for grey/RGB photos, PNG when the image has alpha (e.g. NoData); webp = WebP "
-                 "(EXT_texture_webp: about a third smaller than JPEG, keeps alpha; see texture_fallback)").def("auto"),
+                 "(EXT_texture_webp: smaller than JPEG at the same quality, keeps alpha; the outputs' texture_fallback says "
+                 "whether a JPEG / PNG copy goes with it)").def("auto"),
       option("texture_quality", OptionType::Integer, "JPEG and WebP quality of the textures").def(90).range(1.0, 100.0),
   };
 }

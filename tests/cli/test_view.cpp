@@ -25,8 +25,8 @@ using namespace tg;
 namespace {
 
 // A small synthetic terrain (500 m at 4 m, with its LoD1 town of 14 buildings) built into
-// dir/out/theater.glb.
-fs::path buildSmallTheater(const fs::path& dir) {
+// dir/out/theater.glb (with "compress": quantized and meshopt-compressed).
+fs::path buildSmallTheater(const fs::path& dir, bool compress = false) {
   RegionOptions o;
   o.width = o.height = 500;
   o.resolution = 4;
@@ -42,7 +42,7 @@ fs::path buildSmallTheater(const fs::path& dir) {
       {"Build",
        {{{"operation", "HeightMapToMesh"}, {"input", "Heights"}, {"id", "Terrain"}, {"args", {{"mode", "grid"}}}},
         {{"operation", "addBuildingsToMesh"}, {"input", "Terrain"}, {"id", "Town"}, {"args", {{"features", "Footprints"}}}}}},
-      {"Outputs", {{{"format", "GLTF"}, {"data", {"Town"}}, {"file", "theater.glb"}}}}};
+      {"Outputs", {{{"format", "GLTF"}, {"data", {"Town"}}, {"file", "theater.glb"}, {"constraints", {{"compress", compress}}}}}}};
   std::ofstream(dir / "theater.json") << j.dump(2);
   App app;
   Diagnostics d;
@@ -51,7 +51,8 @@ fs::path buildSmallTheater(const fs::path& dir) {
 }
 
 // A minimal 3D Tiles 1.1 tileset: one root tile whose content is `glb` (copied next to it) and
-// whose transform is the ENU -> ECEF matrix at the GLB's origin; box from the POSITION bounds.
+// whose transform is the ENU -> ECEF matrix at the GLB's origin; box from the positions (through
+// each node's dequantization when the GLB is compressed).
 void writeTileset(const fs::path& dir, const fs::path& glb, const std::string& contentUri) {
   fs::create_directories(dir);
   fs::copy_file(glb, dir / "terrain.glb", fs::copy_options::overwrite_existing);
@@ -61,13 +62,13 @@ void writeTileset(const fs::path& dir, const fs::path& glb, const std::string& c
   const GlobePlacement p = placeOnGlobe(Crs::fromUser(extras["crs"].get<std::string>()), {o[0].get<double>(), o[1].get<double>(), o[2].get<double>()});
   // glTF y-up (x east, y up, z -north) -> tile z-up: east = x, north = -z, up = y.
   double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
-  for (const auto& mesh : g.json["meshes"])
-    for (const auto& prim : mesh["primitives"]) {
-      const auto& acc = g.json["accessors"][prim["attributes"]["POSITION"].get<int>()];
-      const double mn[3] = {acc["min"][0], -acc["max"][2].get<double>(), acc["min"][1]};
-      const double mx[3] = {acc["max"][0], -acc["min"][2].get<double>(), acc["max"][1]};
-      for (int i = 0; i < 3; ++i) lo[i] = std::min(lo[i], mn[i]), hi[i] = std::max(hi[i], mx[i]);
+  for (std::size_t m = 0; m < g.json["meshes"].size(); ++m) {
+    const auto pos = g.positions(int(m), 0);
+    for (std::size_t v = 0; v + 2 < pos.size(); v += 3) {
+      const double q[3] = {pos[v], -pos[v + 2], pos[v + 1]};
+      for (int i = 0; i < 3; ++i) lo[i] = std::min(lo[i], q[i]), hi[i] = std::max(hi[i], q[i]);
     }
+  }
   Json box = Json::array();
   for (int i = 0; i < 3; ++i) box.push_back((lo[i] + hi[i]) / 2);
   for (int i = 0; i < 3; ++i)
@@ -86,10 +87,10 @@ void writeTileset(const fs::path& dir, const fs::path& glb, const std::string& c
 // column-major, local east/north/up -> ECEF). Empty when the GLB has no mesh with feature ids.
 std::string roofCentreEcef(const fs::path& glb, const Json& matrix) {
   const auto g = tg::test::readGltf(glb);
-  for (const auto& mesh : g.json["meshes"]) {
-    const auto& prim = mesh["primitives"][0];
+  for (std::size_t m = 0; m < g.json["meshes"].size(); ++m) {
+    const auto& prim = g.json["meshes"][m]["primitives"][0];
     if (!prim["attributes"].contains("_FEATURE_ID_0")) continue;
-    const auto pos = g.accessor(prim["attributes"]["POSITION"].get<int>());
+    const auto pos = g.positions(int(m), 0);
     const auto ids = g.accessor(prim["attributes"]["_FEATURE_ID_0"].get<int>());
     struct Roof { double top = -1e300, sx = 0, sz = 0; int n = 0; };
     std::map<double, Roof> roofs;
@@ -190,8 +191,11 @@ TEST(View, ChromiumShowsAGlbFromTheWriter) {
 
 TEST(View, ChromiumLoadsAMinimal3DTilesTileset) {
   TG_REQUIRE_CESIUM();
-  const fs::path dir = tg::test::scratchDir("view_tileset");
-  const fs::path glb = buildSmallTheater(dir);
+  // also compressed: CesiumJS decodes the geometry and picks the building's properties through it
+  for (const bool compress : {false, true}) {
+  SCOPED_TRACE(compress ? "compressed" : "uncompressed");
+  const fs::path dir = tg::test::scratchDir(compress ? "view_tileset_compressed" : "view_tileset");
+  const fs::path glb = buildSmallTheater(dir, compress);
   writeTileset(dir / "tiles", glb, "terrain.glb");
   tg::test::CesiumCheckOptions o;
   o.screenshot = dir / "tileset.png";
@@ -210,6 +214,7 @@ TEST(View, ChromiumLoadsAMinimal3DTilesTileset) {
   EXPECT_TRUE(r.report["ok"]) << describe(r);
   ASSERT_TRUE(r.report["picked"].is_object()) << "the click missed the building: " << describe(r);
   EXPECT_TRUE(r.report["picked"].contains("height")) << describe(r);
+  }
 }
 
 // The 3DTILES output itself (src/tiles): a 4-level quadtree of terrain tiles plus building
