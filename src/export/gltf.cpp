@@ -310,10 +310,12 @@ void checkMesh(const Mesh& mesh, std::size_t i, const std::filesystem::path& pat
   }
 }
 
-// The glTF document of a model, built mesh by mesh: the JSON arrays and the layout of the binary
-// buffer (views are added in the order their bytes are streamed).
 // The image encodings of GltfOptions::textureFormat.
 enum class TextureEncoding { Png, Jpeg, Webp };
+
+// The glTF document of a model, built mesh by mesh: the JSON arrays and the layout of the binary
+// buffer (views are added in the order their bytes are streamed; compressed views when the
+// document is made, from the streams the meshes filled).
 
 class GltfBuilder {
  public:
@@ -450,12 +452,11 @@ class GltfBuilder {
       return streamAccessor(streams_.addIndices(std::move(idx), indexSize, triangles), acc);
     };
     Json primitives = Json::array();
-    const bool lines = !q.lines.empty();
     if (!q.triangles.empty()) {
       const int tri = indices(q.triangles, true);
       primitives.push_back(trianglePrimitive(mesh, attributes, tri, materialOf(mesh, mi)));
     }
-    if (lines) primitives.push_back(linePrimitive(indices(q.lines, false), attributes));
+    if (!q.lines.empty()) primitives.push_back(linePrimitive(indices(q.lines, false), attributes));
     addNode(meshLabel(mesh, mi), std::move(primitives), &q);
   }
 
