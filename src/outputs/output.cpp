@@ -12,8 +12,9 @@ OptionSpec unlitOption() {
 
 OptionSpec compressOption(bool byDefault) {
   return option("compress", OptionType::Bool,
-                "quantize the geometry (KHR_mesh_quantization: positions on a grid of 1/32768 of a tile side, normals in 8 "
-                "bits, uvs in 16) and compress it (EXT_meshopt_compression); both extensions become required: CesiumJS, "
+                "quantize the geometry (KHR_mesh_quantization: positions on a power-of-two grid of at most 1/32768 of a tile "
+                "side, or 1/65534 of a single file's widest mesh; normals in 8 bits, uvs in 16) and compress it "
+                "(EXT_meshopt_compression); both extensions become required: CesiumJS, "
                 "three.js and glTFast read them, not every importer does. Feature ids and property tables stay exact; "
                 "false = float32 geometry every glTF reader takes")
       .def(byDefault);

@@ -347,7 +347,7 @@ struct FeatureBoxes {
   // How far above feature f's lowest vertex its base may lie in an ENU frame (origin 0, 0): a base
   // flat in the map drops by d^2 / 2R at a distance d from the origin, so across the feature's box
   // by up to (dmax^2 - dmin^2) / 2R (R = 6300 km, below the ellipsoid's smallest radius of
-  // curvature); plus 1 mm. 2 mm for a 28 m building 450 m away, 0.8 m for a 100 m one 25 km away.
+  // curvature); plus 1 mm. 2 mm for a 28 m building 450 m away, 0.4 m for a 100 m one 25 km away.
   [[nodiscard]] double baseSlack(std::size_t f) const {
     double near2 = 0, far2 = 0;
     for (std::size_t k = 0; k < 2; ++k) {
