@@ -1,6 +1,7 @@
 #pragma once
 // glTF 2.0 output (.glb binary or .gltf with an embedded base64 buffer). The binary data is
-// streamed from the meshes (no model-sized copies; see gltf.cpp for why not tinygltf).
+// streamed from the meshes (no model-sized copies, but for compression below; see gltf.cpp for
+// why not tinygltf).
 //
 // Axes follow the 3D Tiles convention: glTF x = east, y = up, z = -north, metres, relative to
 // the model's frame origin. asset.extras carries the georeference so the model can be placed:
