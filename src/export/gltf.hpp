@@ -49,8 +49,8 @@
 // vertex cache and the vertices in the order the triangles use them; their uncompressed layout is
 // a fallback buffer without data (buffer 1, "fallback": true). Images and the property tables
 // of EXT_structural_metadata stay uncompressed in buffer 0. Unlike the uncompressed writer, this
-// holds the file's quantized streams until they are encoded (about 40 bytes per vertex of a
-// terrain grid: a 4 M-vertex GLB peaked at 536 MiB instead of 270).
+// holds the file's quantized streams and reordered indices until they are encoded (a 4 M-vertex
+// grid GLB peaked at 536 MiB instead of 270: about 70 bytes more per vertex).
 // WebP (textureFormat "webp"): the image is encoded with libwebp (lossy at jpegQuality, alpha kept
 // lossless) and referenced through EXT_texture_webp; with webpFallback the JPEG (PNG when the
 // image has alpha) is embedded too as the texture's source and the extension is used, not
