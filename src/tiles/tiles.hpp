@@ -65,6 +65,7 @@ enum class TilingMode {
 constexpr std::size_t kImplicitFromTiles = 200;  // about 100 KB of explicit tileset.json
 
 struct TilesetOptions : TilingCommon {
+  TilesetOptions() { gltf.compress = true; }  // tiles are compressed unless told (the 3DTILES "compress" constraint)
   TilingMode tiling = TilingMode::Auto;
   // A share of the build (docs/cluster.md): with shards > 1, only the tiles of share `shard`
   // (0 <= shard < shards) are built, from the leaves up to the split level (the shallowest with

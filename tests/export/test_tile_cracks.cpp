@@ -71,7 +71,10 @@ std::vector<Leaf> readLeaves(const fs::path& tilesetFile, const std::string& crs
 }
 
 // The lattice of the vertices along one axis: its step (the smallest gap between distinct
-// coordinates) and a reference coordinate, so that index = round((v - ref) / step).
+// coordinates, refined over the whole span) and a reference coordinate, so that index =
+// round((v - ref) / step). Coordinates closer than 5 cm are the same lattice line: quantized
+// positions (KHR_mesh_quantization: under 1 cm at these tile sizes) and the round trip through
+// ECEF move vertices off it by that little, cells are metres.
 struct Axis {
   double ref = 0, step = 1;
   [[nodiscard]] long index(double v) const { return std::lround((v - ref) / step); }
@@ -85,7 +88,9 @@ Axis axisOf(const std::vector<Leaf>& leaves, int k) {
   a.ref = v.front();
   a.step = INFINITY;
   for (std::size_t i = 1; i < v.size(); ++i)
-    if (v[i] - v[i - 1] > 1e-3) a.step = std::min(a.step, v[i] - v[i - 1]);
+    if (v[i] - v[i - 1] > 0.05) a.step = std::min(a.step, v[i] - v[i - 1]);
+  const double span = v.back() - v.front();
+  if (std::isfinite(a.step) && span > 0) a.step = span / std::round(span / a.step);
   return a;
 }
 
@@ -311,19 +316,25 @@ Cracks splitCracks(const fs::path& index) {
 TEST(TileCracks, GlbSplitNextToNoDataLeavesNoCrack) {
   TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
   const fs::path dir = tg::test::scratchDir("tile_cracks_split");
-  const Json desc = {
-      {"Sources", {{{"id", "Dem"}, {"type", "localAccess"}, {"path", dem.string()}}}},
-      {"Populate", {{{"source", "Dem"}, {"id", "H"}}}},
-      {"Build", {{{"operation", "HeightMapToMesh"}, {"input", "H"}, {"id", "T"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}}}}},
-      {"Outputs", {{{"format", "GLTF"}, {"data", {"T"}}, {"file", "split/theater.glb"}, {"constraints", {{"tiles", {8, 8}}, {"max_error", 0.5}}}}}}};
-  std::ofstream(dir / "split.json") << desc.dump(2);
-  tg::App app;
-  tg::Diagnostics d;
-  app.build(dir / "split.json", dir, {}, d);
-  const Cracks c = splitCracks(dir / "split" / "theater_index.json");
-  EXPECT_EQ(c.pairs, 112u);
-  EXPECT_EQ(c.mismatching, 0u) << "max gap " << c.maxGap << " m";
-  std::cout << "devils_tower split 8 x 8: " << c.mismatching << " of " << c.pairs << " pairs differ, max gap " << c.maxGap << " m\n";
+  for (const bool compress : {false, true}) {  // the split's files share one position grid when compressed
+    const std::string split = compress ? "packed" : "split";
+    const Json desc = {
+        {"Sources", {{{"id", "Dem"}, {"type", "localAccess"}, {"path", dem.string()}}}},
+        {"Populate", {{{"source", "Dem"}, {"id", "H"}}}},
+        {"Build", {{{"operation", "HeightMapToMesh"}, {"input", "H"}, {"id", "T"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}}}}},
+        {"Outputs",
+         {{{"format", "GLTF"}, {"data", {"T"}}, {"file", split + "/theater.glb"},
+           {"constraints", {{"tiles", {8, 8}}, {"max_error", 0.5}, {"compress", compress}}}}}}};
+    std::ofstream(dir / (split + ".json")) << desc.dump(2);
+    tg::App app;
+    tg::Diagnostics d;
+    app.build(dir / (split + ".json"), dir, {}, d);
+    const Cracks c = splitCracks(dir / split / "theater_index.json");
+    EXPECT_EQ(c.pairs, 112u);
+    EXPECT_EQ(c.mismatching, 0u) << "max gap " << c.maxGap << " m (compress " << compress << ")";
+    std::cout << "devils_tower split 8 x 8, compress " << compress << ": " << c.mismatching << " of " << c.pairs
+              << " pairs differ, max gap " << c.maxGap << " m\n";
+  }
 }
 
 }  // namespace

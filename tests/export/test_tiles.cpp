@@ -627,10 +627,14 @@ TEST(Tiles, RootTransformPlacesVerticesWithin5cmOfProj) {
     for (int c = 0; c < 201; ++c)
       raster->z[std::size_t(r) * 201 + std::size_t(c)] = static_cast<float>(300 + 80 * std::sin(c * 0.05) * std::cos(r * 0.07));
   const tg::MemoryHeightSampler dem(raster);
+  // uncompressed, then compressed: there each vertex may move by its tile's quantization too (at
+  // most half a step on each axis: sqrt(3) / 2 steps, the step being the node's scale)
+  for (const bool compress : {false, true}) {
   tg::TilesetOptions o;
   o.tileCells = 25;
   o.maxError = 0.5;
-  const fs::path dir = tg::test::scratchDir("tiles_georef");
+  o.gltf.compress = compress;
+  const fs::path dir = tg::test::scratchDir(compress ? "tiles_georef_compressed" : "tiles_georef");
   tg::writeTileset(dem, o, dir);
   std::ifstream in(dir / "tileset.json");
   const Json ts = Json::parse(in);
@@ -638,11 +642,14 @@ TEST(Tiles, RootTransformPlacesVerticesWithin5cmOfProj) {
   tg::Transformer fwd(tg::Crs::fromUser("EPSG:3946"), tg::Crs::fromUser("EPSG:4978"));
   tg::Transformer back(tg::Crs::fromUser("EPSG:4978"), tg::Crs::fromUser("EPSG:3946"));
   std::size_t checked = 0;
-  double worst = 0;
+  double worst = -1e300, worstQuantization = 0, farthest = 0;
   for (const auto& f : glbFiles(dir)) {
     const auto g = readGltf(f);
     ASSERT_EQ(g.json["meshes"][0]["name"], "terrain");
     const auto p = g.positions(0, 0);
+    const double quantization = std::sqrt(3.0) / 2 * g.json["nodes"][0].value("scale", Json::array({0.0}))[0].get<double>();
+    EXPECT_EQ(quantization > 0, compress) << f;
+    worstQuantization = std::max(worstQuantization, quantization);
     for (std::size_t v = 0; v < p.size() / 3; ++v) {
       const auto e = applyTransform(m, zUp(p, v));
       // the ground point this vertex stands for: its cell centre and the DEM height there
@@ -652,12 +659,16 @@ TEST(Tiles, RootTransformPlacesVerticesWithin5cmOfProj) {
       ASSERT_TRUE(c >= 0 && c < 201 && r >= 0 && r < 201);
       const auto truth = fwd.transform(1830000.0 + (c + 0.5) * 100.0, 5190000.0 - (r + 0.5) * 100.0, raster->at(c, r));
       const double d = std::hypot(e[0] - truth[0], e[1] - truth[1], e[2] - truth[2]);
-      worst = std::max(worst, d);
+      worst = std::max(worst, d - quantization);
+      farthest = std::max(farthest, d);
       ++checked;
     }
   }
   EXPECT_GT(checked, 1000u);
-  EXPECT_LT(worst, 0.05) << "worst vertex " << worst << " m from PROJ's ECEF position";
+  EXPECT_LT(worst, 0.05) << "worst vertex " << worst << " m from PROJ's ECEF position, beyond the quantization (compress " << compress << ")";
+  std::cout << "compress " << compress << ": worst vertex " << farthest << " m from PROJ's ECEF position, " << worst
+            << " m beyond its tile's quantization bound (at most " << worstQuantization << " m: the root's)\n";
+  }
 }
 
 tg::TilesetOptions crackOptions() {
@@ -728,6 +739,61 @@ TEST(Tiles, SameLevelNeighboursShareBitwiseIdenticalBorders) {
       ++pairs;
     }
   EXPECT_GT(pairs, 20u);
+}
+
+// Issue 12, item 1: a compressed tileset (the default) holds the uncompressed one's vertices on
+// its level's grid, exactly round(p / step) * step with step = tilePositionStep(the level's tile
+// side), the same number of triangles, and the quantization error (half a step at most) lies far
+// below every tile's geometric error; the files are a fraction of the bytes.
+TEST(Tiles, CompressedTilesHoldTheVerticesOnTheirLevelsGrid) {
+  const tg::MemoryHeightSampler dem(regionRaster(300, 200));
+  const fs::path dir = tg::test::scratchDir("tiles_compressed");
+  tg::TilesetOptions o = crackOptions();
+  o.maxError = 0;  // full-grid leaves: tiles of thousands of vertices (a few dozen are mostly JSON)
+  EXPECT_TRUE(o.gltf.compress) << "tilesets are compressed by default";
+  const auto packed = tg::writeTileset(dem, o, dir / "packed");
+  o.gltf.compress = false;
+  const auto plain = tg::writeTileset(dem, o, dir / "plain");
+  std::map<std::string, double> errorOf;  // content uri -> the tile's geometric error
+  std::vector<TileRef> refs;
+  const Json ts = Json::parse(std::ifstream(dir / "packed/tileset.json"));
+  collect(ts["root"], -1, 0, refs);
+  for (const auto& r : refs)
+    for (const auto& u : urisOf(*r.tile)) errorOf[u] = (*r.tile)["geometricError"].get<double>();
+  double worst = 0, worstRatio = 0;
+  std::size_t vertices = 0;
+  for (const auto& f : glbFiles(dir / "plain")) {
+    const std::string uri = fs::relative(f, dir / "plain").generic_string();
+    const auto a = readGltf(f), b = readGltf(dir / "packed" / uri);
+    const int level = a.json["asset"]["extras"]["tile"]["level"].get<int>();
+    const double step = tg::tilePositionStep(std::ldexp(plain.leafSizeMetres, plain.levels - 1 - level));
+    ASSERT_EQ(a.json["meshes"].size(), b.json["meshes"].size()) << uri;
+    for (std::size_t m = 0; m < a.json["meshes"].size(); ++m) {
+      EXPECT_EQ(b.json["nodes"][m]["scale"][0].get<double>(), step) << uri << ": one grid per level";
+      const auto pa = a.positions(int(m), 0), pb = b.positions(int(m), 0);
+      std::multiset<std::array<double, 3>> want, got;
+      for (std::size_t v = 0; v < pa.size() / 3; ++v) {
+        std::array<double, 3> q{};
+        for (std::size_t k = 0; k < 3; ++k) {
+          q[k] = std::round(pa[3 * v + k] / step) * step;
+          worst = std::max(worst, std::fabs(q[k] - pa[3 * v + k]));
+        }
+        want.insert(q);
+        got.insert({pb[3 * v], pb[3 * v + 1], pb[3 * v + 2]});
+      }
+      EXPECT_TRUE(want == got) << uri << " mesh " << m << ": not the uncompressed vertices on the grid";
+      EXPECT_EQ(a.indices(int(m), 0).size(), b.indices(int(m), 0).size()) << uri;
+      vertices += pa.size() / 3;
+    }
+    ASSERT_TRUE(errorOf.count(uri)) << uri;
+    if (errorOf[uri] > 0) worstRatio = std::max(worstRatio, step / 2 / errorOf[uri]);
+  }
+  EXPECT_GT(vertices, 10000u);
+  EXPECT_LE(worstRatio, 1.0 / 50) << "half a step is at most 2 % of the tile's geometric error";
+  EXPECT_LT(packed.bytes * 4, plain.bytes) << "compressed tiles are under a quarter of the bytes";
+  std::printf("measured: %ju -> %ju bytes (%.3fx), leaf step %.5f m, worst position error %.5f m, half a step <= %.4f x the tile's geometric error\n",
+              std::uintmax_t(plain.bytes), std::uintmax_t(packed.bytes), double(packed.bytes) / double(plain.bytes),
+              tg::tilePositionStep(plain.leafSizeMetres), worst, worstRatio);
 }
 
 TEST(Tiles, SkirtsCoverTheStepBetweenLevels) {
