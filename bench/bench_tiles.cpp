@@ -7,7 +7,8 @@
 // the last column extrapolates to 2500 km^2. Each case runs in its own child process (its own
 // peak RSS), at 1 and at 2 threads, and with and without the compressed glTF of issue 12
 // (KHR_mesh_quantization + EXT_meshopt_compression: the tileset's default, the split's option):
-// the same meshes, so the same geometric error, in fewer bytes (the bytes columns) and more CPU.
+// the same error bound at the leaves, in fewer bytes (the bytes columns) and more CPU; the
+// tileset's leaves are then 512 cells instead of 256 (its default when compressed, tiles.hpp).
 //   bench_tiles [WORKDIR] [SIZES_KM] [THREADS]     e.g. bench_tiles bench-work 2,4,8,20 1,2
 // Regions are generated once into WORKDIR/region_<size>km (DEM only) and reused; any raster
 // GDAL reads can stand there as dem.tif (e.g. a VRT mosaic of a generated region, to reach
@@ -34,6 +35,7 @@ namespace {
 
 struct Result {
   double total = 0, cpu = 0, bytes = 0;
+  long tilesetJson = 0;  // bytes of tileset.json (3D Tiles; implicit from 200 tiles)
   long triangles = 0, rssKiB = 0, files = 0;
   bool ok = false;
 };
@@ -66,7 +68,10 @@ Result runCase(const fs::path& region, const fs::path& work, bool tileset, int t
     long files = 0;
     for (const auto& e : fs::recursive_directory_iterator(work / tag))
       if (e.path().extension() == ".glb") ++files;
-    return nlohmann::json{{"total", total}, {"triangles", rep.outputs.at(0).triangles}, {"files", files}, {"bytes", rep.outputs.at(0).bytes}};
+    const fs::path root = work / tag / "tileset.json";
+    const long rootBytes = fs::exists(root) ? static_cast<long>(fs::file_size(root)) : 0;
+    return nlohmann::json{{"total", total},   {"triangles", rep.outputs.at(0).triangles}, {"files", files},
+                          {"bytes", rep.outputs.at(0).bytes}, {"tileset_json", rootBytes}};
   });
   Result res;
   if (!r.is_object()) return res;
@@ -77,6 +82,7 @@ Result runCase(const fs::path& region, const fs::path& work, bool tileset, int t
   res.triangles = r["triangles"];
   res.files = r["files"];
   res.bytes = r["bytes"];
+  res.tilesetJson = r["tileset_json"];
   fs::remove_all(work / tag, ec);  // keep the disk use of the benchmark small
   return res;
 }
@@ -100,8 +106,8 @@ int main(int argc, char** argv) {
     while (std::getline(ss, item, ',')) threadCounts.push_back(std::stoi(item));
   }
   fs::create_directories(work);
-  std::printf("| area | case | threads | wall (s) | CPU (s) | s per km² | triangles | GLB files | bytes | bytes per km² | compressed / uncompressed | peak RSS (MiB) | speed-up 1 -> 2 threads | extrapolated to 2500 km² | paper (50 km x 50 km, 4 cores) |\n");
-  std::printf("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |\n");
+  std::printf("| area | case | threads | wall (s) | CPU (s) | s per km² | triangles | GLB files | bytes | bytes per km² | compressed / uncompressed | tileset.json bytes | peak RSS (MiB) | speed-up 1 -> 2 threads | extrapolated to 2500 km² | paper (50 km x 50 km, 4 cores) |\n");
+  std::printf("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- |\n");
   for (double km : sizes) {
     const fs::path region = work / ("region_" + std::to_string(static_cast<int>(km)) + "km");
     if (!fs::exists(region / "dem.tif")) {
@@ -124,10 +130,12 @@ int main(int argc, char** argv) {
         for (const bool compress : {false, true}) {
           const Result r = runCase(region, work, tileset, threads, compress);
           std::string name = tileset ? "Full large zone (3D Tiles, 0.5 m" : "Full zone split into 16 tiles (4 x 4 GLB, 0.5 m";
-          name += compress ? ", compressed)" : ", uncompressed)";
+          // The tileset's leaves: 512 cells compressed, 256 uncompressed (the defaults; tiles.hpp)
+          if (tileset) name += compress ? ", compressed, 512-cell leaves)" : ", uncompressed, 256-cell leaves)";
+          else name += compress ? ", compressed)" : ", uncompressed)";
           const char* paper = tileset ? "3 h 15 min" : "1 h 07 min";
           if (!r.ok) {
-            std::printf("| %.0f km² | %s | %d | failed | | | | | | | | | | | %s |\n", area, name.c_str(), threads, paper);
+            std::printf("| %.0f km² | %s | %d | failed | | | | | | | | | | | | %s |\n", area, name.c_str(), threads, paper);
             continue;
           }
           if (!compress) uncompressedBytes = r.bytes;
@@ -136,8 +144,10 @@ int main(int argc, char** argv) {
           if (threads == 2 && oneThread[compress] > 0) std::snprintf(speedup, sizeof speedup, "%.2f", oneThread[compress] / r.total);
           if (compress && uncompressedBytes > 0) std::snprintf(ratio, sizeof ratio, "%.3f", r.bytes / uncompressedBytes);
           const double extrapolated = r.total / area * 2500.0;
-          std::printf("| %.0f km² | %s | %d | %.2f | %.2f | %.3f | %ld | %ld | %.0f | %.0f | %s | %.0f | %s | %.0f min | %s |\n", area, name.c_str(), threads,
-                      r.total, r.cpu, r.total / area, r.triangles, r.files, r.bytes, r.bytes / area, ratio,
+          char rootJson[32] = "";
+          if (r.tilesetJson > 0) std::snprintf(rootJson, sizeof rootJson, "%ld", r.tilesetJson);
+          std::printf("| %.0f km² | %s | %d | %.2f | %.2f | %.3f | %ld | %ld | %.0f | %.0f | %s | %s | %.0f | %s | %.0f min | %s |\n", area, name.c_str(), threads,
+                      r.total, r.cpu, r.total / area, r.triangles, r.files, r.bytes, r.bytes / area, ratio, rootJson,
                       static_cast<double>(r.rssKiB) / 1024.0, speedup, extrapolated / 60.0, paper);
           std::fflush(stdout);
         }

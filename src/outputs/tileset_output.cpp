@@ -24,7 +24,7 @@ OutputSignature tilesetSignature() {
       "listed in \"data\" is draped, cropped per tile. \"file\" is the tileset.json path; tiles go to the folder holding it";
   s.extensions = {".json"};
   s.constraints = {
-      option("tile_size", OptionType::Number, "side of a leaf tile, rounded to whole cells (0 = from \"levels\", else 256 cells)").def(0.0).range(0.0, std::nullopt).unit("m"),
+      option("tile_size", OptionType::Number, "side of a leaf tile, rounded to whole cells (0 = from \"levels\", else 512 cells compressed, 256 uncompressed)").def(0.0).range(0.0, std::nullopt).unit("m"),
       option("levels", OptionType::Integer, "number of levels of the quadtree, root included (0 = as many as \"tile_size\" needs)").def(0).range(0.0, 21.0),
       option("max_error", OptionType::Number, "largest vertical error of a leaf mesh vs the elevation raster (0 = full grid at the leaves); level k above the leaves meshes its 2^k-coarser lattice to 2^k times this").def(0.5).range(0.0, std::nullopt).unit("m"),
       option("skirt_depth", OptionType::Number, "depth of the walls hanging from tile borders that hide cracks between levels (0 = automatic: 2 x the level's error bound, at least one cell)").def(0.0).range(0.0, std::nullopt).unit("m"),

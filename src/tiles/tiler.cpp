@@ -98,7 +98,7 @@ Quadtree planQuadtree(const HeightSampler& dem, const LocalFrame& frame, const T
   int N = options.tileCells;
   if (N <= 0 && options.tileSize > 0) N = static_cast<int>(std::lround(options.tileSize / q.cellMetres));
   if (N <= 0 && options.levels > 0) N = static_cast<int>(std::ceil(span / std::ldexp(1.0, options.levels - 1)));
-  if (N <= 0) N = 256;
+  if (N <= 0) N = options.gltf.compress ? kCompressedTileCells : kTileCells;
   N = std::max(N + (N % 2), 2);  // even: a parent's samples are every second sample of its children
   int D = 0;
   while (static_cast<long long>(N) << D < span) ++D;

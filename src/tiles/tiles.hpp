@@ -62,7 +62,13 @@ enum class TilingMode {
              // box and error in subtree files (docs/tiles.md)
   Auto,      // implicit from kImplicitFromTiles tiles with content, explicit below
 };
-constexpr std::size_t kImplicitFromTiles = 200;  // about 100 KB of explicit tileset.json
+constexpr std::size_t kImplicitFromTiles = 200;
+// Default leaf side in cells. A compressed tile's JSON (accessors, compressed views, the
+// georeference in asset.extras: about 2.8 KB) does not shrink with its geometry, so compressed
+// tiles are four times as large: at 256 cells, 1 m and 0.5 m a rolling tile held 220 triangles in
+// 650 bytes of geometry beside that JSON (docs/tiles.md, "Compression").
+constexpr int kTileCells = 256;
+constexpr int kCompressedTileCells = 512;  // about 100 KB of explicit tileset.json
 
 struct TilesetOptions : TilingCommon {
   TilesetOptions() { gltf.compress = true; }  // tiles are compressed unless told (the 3DTILES "compress" constraint)
@@ -74,7 +80,9 @@ struct TilesetOptions : TilingCommon {
   // without shards then reuses every complete tile (resume, which needs an identity) and builds
   // the rest: the result is byte-identical to a build in one process.
   int shard = 0, shards = 1;
-  int tileCells = 0;      // leaf tile side in cells (= samples at every level); 0 = from tileSize/levels, else 256
+  // Leaf tile side in cells (= samples at every level); 0 = from tileSize/levels, else
+  // kCompressedTileCells when gltf.compress, kTileCells when not.
+  int tileCells = 0;
   double tileSize = 0;    // leaf tile side in metres (rounded to whole cells); 0 = not given
   int levels = 0;         // number of levels (root = level 0); 0 = as many as needed for tileCells
   double skirtDepth = 0;  // metres; 0 = automatic (4 x the level's error bound, at least one cell)
