@@ -110,6 +110,7 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
        << r.leafTriangles << " leaf triangles, " << r.buildingTriangles << " building and road triangles, root geometric error "
        << r.rootError << " m";
   if (r.reused > 0) note << ", " << r.reused << " tiles reused from an interrupted build";
+  if (r.noDataRecorded > 0) note << " (the NoData of " << r.noDataRecorded << " leaves known from their records, not read again)";
   note << "; seconds per level, root first:";
   for (double t : r.levelSeconds) note << " " << t;
   note << ". Georeference: '" << r.georef.name << "', accuracy " << r.georef.accuracyText() << ". ";

@@ -14,6 +14,7 @@ Json recordJson(const TileRecord& r, const std::string& settings) {
             {"lattice_error", r.latticeError}, {"lattice_truth", r.latticeTruth},
             {"uris", r.uris}, {"triangles", r.triangles}, {"overlay_triangles", r.overlayTriangles}, {"vertices", r.vertices}, {"bytes", r.bytes}};
   if (r.box.valid()) j["box"] = r.box.minmax();
+  if (r.noData >= 0) j["nodata"] = r.noData == 1;
   return j;
 }
 
@@ -38,6 +39,7 @@ std::optional<TileRecord> loadRecord(const fs::path& file, const fs::path& folde
     r.vertices = j.value("vertices", std::size_t(0));
     r.bytes = j.at("bytes").get<std::uintmax_t>();
     if (j.contains("box")) r.box = Box::from(j.at("box"));
+    if (j.contains("nodata")) r.noData = j.at("nodata").get<bool>() ? 1 : 0;
     for (const auto& u : r.uris)
       if (!fs::exists(folder / u, ec)) return std::nullopt;
     return r;

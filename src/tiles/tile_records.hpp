@@ -79,6 +79,9 @@ struct TileRecord {
   std::vector<std::string> uris;
   std::size_t triangles = 0, overlayTriangles = 0, vertices = 0;
   std::uintmax_t bytes = 0;
+  // Leaves: 1 when one of the window's samples is NoData, 0 when none is; -1 unknown (coarser
+  // tiles, older records). A resumed or final build (after shares) reads it instead of the DEM.
+  int noData = -1;
   bool reused = false;
 };
 

@@ -13,10 +13,12 @@
 // laid on it, placed in
 // ENU, one GLB written with its record), then write tileset.json (tileset_writer.hpp).
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -84,6 +86,10 @@ struct Quadtree {
   [[nodiscard]] double side(int level) const { return std::ldexp(N * cellMetres, D - level); }
 };
 
+bool hasNoData(const std::vector<float>& z) {
+  return std::any_of(z.begin(), z.end(), [](float v) { return std::isnan(v); });
+}
+
 long long keyOf(TileId id) { return static_cast<long long>(id.y) * (1ll << 31) + id.x; }
 
 Quadtree planQuadtree(const HeightSampler& dem, const LocalFrame& frame, const TilesetOptions& options) {
@@ -133,17 +139,24 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
 }
 
 // Per level, every tile and whether it may hold NoData: a leaf when one of its samples is NoData
-// (a first read of every leaf window, before any is meshed), a coarser tile when one of its
+// (a first read of every leaf window, before any is meshed, unless `recorded` knows: the record
+// of a leaf an earlier process built, -1 when there is none), a coarser tile when one of its
 // children may (its samples are some of theirs). A function of the global lattice only, known
 // to every tile before its level is built (Tiler::keptSides).
-std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler& dem, const Quadtree& q, int threads) {
+std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler& dem, const Quadtree& q, int threads,
+                                                             const std::function<int(TileId)>& recorded) {
   std::vector<std::map<std::pair<int, int>, bool>> out(std::size_t(q.D) + 1);
   const auto& leaves = q.tiles[std::size_t(q.D)];
   std::vector<char> leafHas(leaves.size(), 0);
   parallelFor<NoState>(leaves.size(), threads, [&](std::size_t k, NoState&) {
+    const int known = recorded(leaves[k]);
+    if (known >= 0) {
+      leafHas[k] = static_cast<char>(known);
+      return;
+    }
     const Window w = q.window(q.D, leaves[k].x, leaves[k].y);
     const std::vector<float> z = dem.sample(w.col0, w.row0, 1, w.nx, w.ny);
-    leafHas[k] = std::any_of(z.begin(), z.end(), [](float v) { return std::isnan(v); }) ? 1 : 0;
+    leafHas[k] = hasNoData(z) ? 1 : 0;
   });
   for (std::size_t k = 0; k < leaves.size(); ++k) out[std::size_t(q.D)][{leaves[k].x, leaves[k].y}] = leafHas[k] != 0;
   for (int l = q.D - 1; l >= 0; --l)
@@ -209,7 +222,14 @@ class Tiler {
 
   // Every level, leaves first, each on the worker threads; seconds per level (root first).
   std::vector<double> run(int& splitLevel) {
-    noData_ = noDataTiles(dem_, q_, options_.threads);
+    const bool resume = options_.resume && !options_.identity.empty();
+    noData_ = noDataTiles(dem_, q_, options_.threads, [&](TileId id) {
+      if (!resume) return -1;
+      const auto old = loadRecord(folder_ / (stemOf(q_.D, id.x, id.y) + ".json"), folder_, settings_);
+      const int known = old ? old->noData : -1;
+      if (known >= 0) noDataRecorded_.fetch_add(1, std::memory_order_relaxed);
+      return known;
+    });
     const std::vector<std::vector<TileId>> share = shareOf(q_, options_.shard, options_.shards, splitLevel);
     std::vector<double> seconds(std::size_t(q_.D) + 1, 0.0);
     std::mutex progressMutex;
@@ -234,6 +254,8 @@ class Tiler {
   }
 
   [[nodiscard]] const std::vector<LevelRecords>& records() const { return records_; }
+  // Leaves whose NoData the first pass took from their records instead of reading the DEM.
+  [[nodiscard]] std::size_t noDataRecorded() const { return noDataRecorded_.load(); }
 
  private:
   // One tile: its record from an interrupted build, or built and written now.
@@ -253,6 +275,7 @@ class Tiler {
     const ElevationRaster r = samples(l, id, w);
     TileRecord rec;
     rec.done = true;
+    if (l == q_.D) rec.noData = hasNoData(r.z) ? 1 : 0;
     rec.error = std::max(childError, omittedError(l, id));
     rec.latticeTruth = latticeTruth;
     if (l > 0) writeLattice(folder_ / (stem + ".lat"), r, &rec.latticeError);
@@ -516,6 +539,7 @@ class Tiler {
   LevelledFeatures levelled_;    // every level: buildings and roads
   std::vector<LevelRecords> records_;
   std::vector<std::map<std::pair<int, int>, bool>> noData_;  // per level: tile -> may hold NoData
+  std::atomic<std::size_t> noDataRecorded_{0};
 };
 
 }  // namespace
@@ -537,6 +561,7 @@ TilesetReport writeTileset(const HeightSampler& dem, const TilesetOptions& optio
   report.tileCells = q.N;
   report.leafSizeMetres = q.N * q.cellMetres;
   report.levelSeconds = tiler.run(report.splitLevel);
+  report.noDataRecorded = tiler.noDataRecorded();
   if (options.shards > 1) {  // a share: its tiles and lattices only, for the build that finishes it
     for (const auto& level : tiler.records())
       for (const auto& [key, r] : level)

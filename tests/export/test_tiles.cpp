@@ -997,6 +997,15 @@ TEST(Tiles, ShardsAndMpiRanksBuildTheSameTileset) {
   EXPECT_GT(filesOf(region.dir / "shards").size(), first + 10) << "the second share adds its own tiles";
   ASSERT_EQ(build("shards", {}), 0) << out;
   EXPECT_NE(out.find("tiles reused from an interrupted build"), std::string::npos) << "the final build reuses the shares: " << out;
+  // every leaf's record (tiles/t/<deepest level>/x/y.json) gives its NoData: the DEM is not read again
+  int deepest = 0;
+  for (const auto& e : fs::directory_iterator(region.dir / "one/tiles/t")) deepest = std::max(deepest, std::stoi(e.path().filename().string()));
+  std::size_t leafRecords = 0;
+  for (const auto& e : fs::recursive_directory_iterator(region.dir / "one/tiles/t" / std::to_string(deepest)))
+    leafRecords += e.is_regular_file() && e.path().extension() == ".json";
+  ASSERT_GT(leafRecords, 20u);
+  EXPECT_NE(out.find("the NoData of " + std::to_string(leafRecords) + " leaves known from their records, not read again"), std::string::npos)
+      << "the final build takes every leaf's NoData from the shares' records (" << leafRecords << " leaves): " << out;
   EXPECT_EQ(differing(filesOf(region.dir / "shards"), one), std::vector<std::string>{}) << "shares + final build differ from one build";
   // a share that never ran: the final build makes its tiles
   ASSERT_EQ(build("died", {"--shard", "1/3"}), 0) << out;
