@@ -2,7 +2,8 @@
 #   core <- geo <- data <- io (GDAL only here)
 #   core, geo <- scene (language);  scene, data <- graph;  data <- terrain (meshers, draping)
 #   graph, terrain <- ops;  data <- export (glTF writer);  terrain, export <- tiles (tiler, tileset writer)
-#   graph, tiles <- outputs (one file per output format);  io <- synth;  everything <- cli
+#   graph, tiles <- outputs (one file per output format);  data, terrain <- query (simulation
+#   queries);  io <- synth;  everything <- cli
 add_subdirectory(core)
 add_subdirectory(geo)
 add_subdirectory(data)
@@ -15,6 +16,7 @@ add_subdirectory(ops)
 add_subdirectory(export)
 add_subdirectory(tiles)
 add_subdirectory(outputs)
+add_subdirectory(query)
 add_subdirectory(synth)
 add_subdirectory(plugin)
 add_subdirectory(cli)

@@ -42,6 +42,7 @@ add_subdirectory(ops)
 add_subdirectory(terrain)
 add_subdirectory(export)
 add_subdirectory(outputs)
+add_subdirectory(query)
 add_subdirectory(synth)
 add_subdirectory(cli)
 

@@ -1,0 +1,316 @@
+// Line of sight, height and viewshed over the full-resolution terrain (query/terrain_query.hpp).
+// Issue 13; the paper's §1.3 (inter-visibility checks as a simulation constraint). The line is
+// traversed down a max pyramid of the surface's 2x2 blocks of cell centres ("maximum mipmap"
+// height-field ray casting, as in Tevs, Ihrke & Seidel 2008): a group of blocks is skipped when
+// the line's lowest point over it lies above the group's highest height; the blocks reached
+// are tested exactly, triangle by triangle, in the order the line enters them.
+#include "query/terrain_query.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "core/diagnostics.hpp"
+#include "core/parallel.hpp"
+#include "terrain/grid_block.hpp"
+
+namespace tg::query {
+
+namespace {
+constexpr double kEarthRadius = 6371000.0;
+constexpr double kBelow = 1e-6;  // metres below the surface that block a line
+constexpr float kNone = -std::numeric_limits<float>::infinity();
+}  // namespace
+
+// The line from a to b: map position a + t (dx, dy), height (metres, in the frame where the
+// surface is not lowered) z(t) = za + dz t + curve t^2 (curve >= 0 is the Earth's drop, moved
+// from the surface to the line).
+struct TerrainSurface::Line {
+  Point3 a, b;
+  double dx = 0, dy = 0, dz = 0, curve = 0, length2d = 0;
+  [[nodiscard]] double z(double t) const { return a.z + t * (dz + curve * t); }
+  // The smallest t in [lo, hi] of the line's box clip against [x0, x1] x [y0, y1]; false when
+  // it misses.
+  bool clip(double x0, double x1, double y0, double y1, double& lo, double& hi) const {
+    const auto slab = [&](double p, double d, double s0, double s1) {
+      if (d == 0) return p >= s0 && p <= s1;
+      double u0 = (s0 - p) / d, u1 = (s1 - p) / d;
+      if (u0 > u1) std::swap(u0, u1);
+      lo = std::max(lo, u0);
+      hi = std::min(hi, u1);
+      return lo <= hi;
+    };
+    return slab(a.x, dx, x0, x1) && slab(a.y, dy, y0, y1);
+  }
+};
+
+TerrainSurface::TerrainSurface(ElevationRaster raster) : raster_(std::move(raster)) {
+  const GridGeometry& g = raster_.grid;
+  if (g.width < 2 || g.height < 2) throw Error("a terrain query needs at least 2 x 2 cells, not " + std::to_string(g.width) + " x " + std::to_string(g.height));
+  scale_ = raster_.verticalUnit > 0 ? raster_.verticalUnit : 1.0;
+  int w = g.width - 1, h = g.height - 1;
+  std::vector<float> level(std::size_t(w) * std::size_t(h), kNone);
+  for (int r = 0; r < h; ++r)
+    for (int c = 0; c < w; ++c) {
+      const float z[4] = {raster_.at(c, r), raster_.at(c + 1, r), raster_.at(c, r + 1), raster_.at(c + 1, r + 1)};
+      int valid = 0;
+      float m = kNone;
+      for (float v : z)
+        if (!std::isnan(v)) {
+          ++valid;
+          m = std::max(m, v);
+        }
+      if (valid >= 3) level[std::size_t(r) * std::size_t(w) + std::size_t(c)] = m;
+    }
+  max_.push_back(std::move(level));
+  levelW_.push_back(w);
+  levelH_.push_back(h);
+  while (w > 1 || h > 1) {
+    const int nw = (w + 1) / 2, nh = (h + 1) / 2;
+    const std::vector<float>& below = max_.back();
+    std::vector<float> up(std::size_t(nw) * std::size_t(nh), kNone);
+    for (int r = 0; r < h; ++r)
+      for (int c = 0; c < w; ++c) {
+        float& m = up[std::size_t(r / 2) * std::size_t(nw) + std::size_t(c / 2)];
+        m = std::max(m, below[std::size_t(r) * std::size_t(w) + std::size_t(c)]);
+      }
+    max_.push_back(std::move(up));
+    levelW_.push_back(nw);
+    levelH_.push_back(nh);
+    w = nw;
+    h = nh;
+  }
+}
+
+std::optional<double> TerrainSurface::height(double x, double y) const {
+  const GridGeometry& g = raster_.grid;
+  const double u = (x - g.x0) / g.dx - 0.5, v = (y - g.y0) / g.dy - 0.5;  // in cell centres
+  if (!(u >= 0 && v >= 0 && u <= g.width - 1 && v <= g.height - 1)) return std::nullopt;
+  const int c = std::min(int(u), g.width - 2), r = std::min(int(v), g.height - 2);
+  const double fu = u - c, fv = v - r;
+  const float z[4] = {raster_.at(c, r), raster_.at(c + 1, r), raster_.at(c, r + 1), raster_.at(c + 1, r + 1)};
+  // corners in block space: a (0,0), b (1,0), d (0,1), e (1,1); barycentric within each triangle
+  static constexpr double kU[4] = {0, 1, 0, 1}, kV[4] = {0, 0, 1, 1};
+  std::optional<double> out;
+  terrain_detail::triangulateBlock(z[0], z[1], z[2], z[3], [&](int i, int j, int k) {
+    if (out) return;
+    const double x1 = kU[j] - kU[i], y1 = kV[j] - kV[i], x2 = kU[k] - kU[i], y2 = kV[k] - kV[i];
+    const double det = x1 * y2 - x2 * y1, px = fu - kU[i], py = fv - kV[i];
+    const double s = (px * y2 - x2 * py) / det, t = (x1 * py - px * y1) / det;
+    if (s < -1e-12 || t < -1e-12 || s + t > 1 + 1e-12) return;
+    out = (double(z[i]) + s * (double(z[j]) - z[i]) + t * (double(z[k]) - z[i])) * scale_;
+  });
+  return out;
+}
+
+// Block (c, r): the first t >= t0 where the line goes kBelow under one of its triangles.
+bool TerrainSurface::blockHit(const Line& line, int c, int r, double t0, double& tHit, double& zHit) const {
+  const GridGeometry& g = raster_.grid;
+  const float zc[4] = {raster_.at(c, r), raster_.at(c + 1, r), raster_.at(c, r + 1), raster_.at(c + 1, r + 1)};
+  const double px[4] = {g.cellX(c), g.cellX(c + 1), g.cellX(c), g.cellX(c + 1)};
+  const double py[4] = {g.cellY(r), g.cellY(r), g.cellY(r + 1), g.cellY(r + 1)};
+  bool hit = false;
+  double best = std::numeric_limits<double>::infinity(), bestZ = 0;
+  terrain_detail::triangulateBlock(zc[0], zc[1], zc[2], zc[3], [&](int i, int j, int k) {
+    const int v[3] = {i, j, k};
+    const double area = (px[j] - px[i]) * (py[k] - py[i]) - (px[k] - px[i]) * (py[j] - py[i]);
+    if (area == 0) return;
+    double lo = std::max(t0, 0.0), hi = 1.0;
+    for (int e = 0; e < 3; ++e) {  // inside every edge: s(t) = s0 + s1 t has the sign of the area
+      const int p = v[e], q = v[(e + 1) % 3];
+      const double ex = px[q] - px[p], ey = py[q] - py[p];
+      const double s0 = (ex * (line.a.y - py[p]) - ey * (line.a.x - px[p])) * (area > 0 ? 1 : -1);
+      const double s1 = (ex * line.dy - ey * line.dx) * (area > 0 ? 1 : -1);
+      if (s1 == 0) {
+        if (s0 < 0) return;
+      } else if (s1 > 0) {
+        lo = std::max(lo, -s0 / s1);
+      } else {
+        hi = std::min(hi, -s0 / s1);
+      }
+    }
+    if (lo > hi || lo >= best) return;
+    // the plane's height along the line: pa + pb t (metres)
+    const double z0 = zc[i] * scale_, z1 = zc[j] * scale_, z2 = zc[k] * scale_;
+    const double ax = px[j] - px[i], ay = py[j] - py[i], bx = px[k] - px[i], by = py[k] - py[i];
+    const double gx = ((z1 - z0) * by - (z2 - z0) * ay) / area, gy = ((z2 - z0) * ax - (z1 - z0) * bx) / area;
+    const double pa = z0 + gx * (line.a.x - px[i]) + gy * (line.a.y - py[i]), pb = gx * line.dx + gy * line.dy;
+    // f(t) = line - plane = c0 + c1 t + c2 t^2; the first t in [lo, hi] with f(t) < -kBelow
+    const double c0 = line.a.z - pa + kBelow, c1 = line.dz - pb, c2 = line.curve;
+    const auto f = [&](double t) { return c0 + t * (c1 + c2 * t); };
+    double t = std::numeric_limits<double>::quiet_NaN();
+    if (f(lo) < 0) {
+      t = lo;
+    } else {
+      double tm = hi;  // where f is smallest on [lo, hi] (convex: c2 >= 0)
+      if (c2 > 0) tm = std::clamp(-c1 / (2 * c2), lo, hi);
+      else if (c1 >= 0) return;
+      if (!(f(tm) < 0)) return;
+      if (c2 > 0) {
+        const double disc = c1 * c1 - 4 * c2 * c0;
+        const double root = (-c1 - std::sqrt(std::max(disc, 0.0))) / (2 * c2);
+        t = std::clamp(root, lo, tm);
+      } else {
+        t = std::clamp(-c0 / c1, lo, hi);
+      }
+    }
+    if (t >= 1.0) return;  // the end point itself never blocks
+    if (t < best) {
+      best = t;
+      bestZ = pa + pb * t - line.curve * t * t;  // the surface there, in its own heights
+      hit = true;
+    }
+  });
+  if (hit && best < tHit) {
+    tHit = best;
+    zHit = bestZ;
+  }
+  return hit;
+}
+
+bool TerrainSurface::descend(const Line& line, int level, int bx, int by, double& tHit, double& zHit) const {
+  const GridGeometry& g = raster_.grid;
+  const int span = 1 << level;
+  const int c0 = bx * span, r0 = by * span, c1 = std::min(c0 + span, g.width - 1), r1 = std::min(r0 + span, g.height - 1);
+  double lo = 0, hi = 1;
+  if (!line.clip(std::min(g.cellX(c0), g.cellX(c1)), std::max(g.cellX(c0), g.cellX(c1)), std::min(g.cellY(r0), g.cellY(r1)),
+                 std::max(g.cellY(r0), g.cellY(r1)), lo, hi))
+    return false;
+  const float top = max_[std::size_t(level)][std::size_t(by) * std::size_t(levelW_[std::size_t(level)]) + std::size_t(bx)];
+  if (top == kNone) return false;
+  const double lowest = std::min(line.a.z + line.dz * lo, line.a.z + line.dz * hi) + line.curve * lo * lo;
+  if (lowest - kBelow > double(top) * scale_ + 1e-9) return false;
+  if (level == 0) return blockHit(line, c0, r0, 0.0, tHit, zHit);
+  // the children the line crosses, in the order it enters them
+  std::array<std::pair<double, int>, 4> order;
+  int n = 0;
+  for (int k = 0; k < 4; ++k) {
+    const int cx = 2 * bx + (k & 1), cy = 2 * by + (k >> 1);
+    if (cx >= levelW_[std::size_t(level - 1)] || cy >= levelH_[std::size_t(level - 1)]) continue;
+    const int half = span / 2;
+    const int d0 = cx * half, e0 = cy * half, d1 = std::min(d0 + half, g.width - 1), e1 = std::min(e0 + half, g.height - 1);
+    double l = 0, h = 1;
+    if (!line.clip(std::min(g.cellX(d0), g.cellX(d1)), std::max(g.cellX(d0), g.cellX(d1)), std::min(g.cellY(e0), g.cellY(e1)),
+                   std::max(g.cellY(e0), g.cellY(e1)), l, h))
+      continue;
+    order[std::size_t(n++)] = {l, k};
+  }
+  for (int i = 1; i < n; ++i)  // insertion sort of at most 4
+    for (int j = i; j > 0 && order[std::size_t(j)] < order[std::size_t(j - 1)]; --j) std::swap(order[std::size_t(j)], order[std::size_t(j - 1)]);
+  for (int i = 0; i < n; ++i) {
+    if (order[std::size_t(i)].first > tHit) break;
+    const int k = order[std::size_t(i)].second;
+    descend(line, level - 1, 2 * bx + (k & 1), 2 * by + (k >> 1), tHit, zHit);
+    // children are entered in order along the line and overlap only on their shared sides: a hit
+    // in one is before any in the next, except on that side (kept by the t comparison above)
+  }
+  return tHit <= 1.0;
+}
+
+Sight TerrainSurface::answer(const Line& line, bool hit, double t, double z) const {
+  Sight s;
+  s.length = std::sqrt(line.length2d * line.length2d + (line.b.z - line.a.z) * (line.b.z - line.a.z));
+  if (!hit) return s;
+  s.visible = false;
+  s.fraction = t;
+  s.distance = t * line.length2d;
+  s.obstruction = {line.a.x + t * line.dx, line.a.y + t * line.dy, z};
+  return s;
+}
+
+namespace {
+template <class LineT>
+LineT makeLine(const Point3& from, const Point3& to, const SightOptions& o) {
+  LineT l;
+  l.a = from;
+  l.b = to;
+  l.dx = to.x - from.x;
+  l.dy = to.y - from.y;
+  l.length2d = std::hypot(l.dx, l.dy);
+  l.curve = o.curvature ? (1.0 - o.refraction) * l.length2d * l.length2d / (2 * kEarthRadius) : 0.0;
+  l.dz = (to.z - from.z) - l.curve;  // the far end keeps its height above the (curved) surface
+  return l;
+}
+}  // namespace
+
+Sight TerrainSurface::lineOfSight(const Point3& from, const Point3& to, const SightOptions& options) const {
+  const Line line = makeLine<Line>(from, to, options);
+  double t = std::numeric_limits<double>::infinity(), z = 0;
+  const int top = int(max_.size()) - 1;
+  descend(line, top, 0, 0, t, z);
+  return answer(line, t <= 1.0, t, z);
+}
+
+void TerrainSurface::lineOfSight(std::span<const Point3> from, std::span<const Point3> to, std::span<Sight> out, const SightOptions& options,
+                                 int threads) const {
+  if (from.size() != to.size() || out.size() != from.size()) throw Error("lineOfSight: from, to and out differ in size");
+  constexpr std::size_t kChunk = 1024;
+  parallelFor<NoState>((from.size() + kChunk - 1) / kChunk, threads, [&](std::size_t chunk, NoState&) {
+    const std::size_t end = std::min(from.size(), (chunk + 1) * kChunk);
+    for (std::size_t i = chunk * kChunk; i < end; ++i) out[i] = lineOfSight(from[i], to[i], options);
+  });
+}
+
+Sight TerrainSurface::lineOfSightBruteForce(const Point3& from, const Point3& to, const SightOptions& options) const {
+  const Line line = makeLine<Line>(from, to, options);
+  const GridGeometry& g = raster_.grid;
+  double t = std::numeric_limits<double>::infinity(), z = 0;
+  // every row of blocks the line crosses, and in it every block over the x range the line has
+  // within the row (one block more on each side)
+  for (int r = 0; r + 1 < g.height; ++r) {
+    const double y0 = std::min(g.cellY(r), g.cellY(r + 1)), y1 = std::max(g.cellY(r), g.cellY(r + 1));
+    double lo = 0, hi = 1;
+    if (line.dy == 0) {
+      if (from.y < y0 || from.y > y1) continue;
+    } else {
+      double u0 = (y0 - from.y) / line.dy, u1 = (y1 - from.y) / line.dy;
+      if (u0 > u1) std::swap(u0, u1);
+      lo = std::max(lo, u0);
+      hi = std::min(hi, u1);
+      if (lo > hi) continue;
+    }
+    const double xa = from.x + lo * line.dx, xb = from.x + hi * line.dx;
+    const double ua = (std::min(xa, xb) - g.x0) / g.dx - 0.5, ub = (std::max(xa, xb) - g.x0) / g.dx - 0.5;
+    const int c0 = std::max(0, int(std::floor(std::min(ua, ub))) - 1), c1 = std::min(g.width - 2, int(std::floor(std::max(ua, ub))) + 1);
+    for (int c = c0; c <= c1; ++c) blockHit(line, c, r, 0.0, t, z);
+  }
+  return answer(line, t <= 1.0, t, z);
+}
+
+Viewshed viewshed(const TerrainSurface& surface, double x, double y, const ViewshedOptions& options) {
+  const ElevationRaster& r = surface.raster();
+  const GridGeometry& g = r.grid;
+  const auto ground = surface.height(x, y);
+  if (!ground) throw Error("the observer (" + std::to_string(x) + ", " + std::to_string(y) + ") is not over the terrain",
+                           "give a point inside the raster's cell centres, over valid data");
+  const Point3 eye{x, y, *ground + options.observerHeight};
+  Viewshed v;
+  v.grid = g;
+  v.visible.assign(g.cells(), 0);
+  const double scale = r.verticalUnit > 0 ? r.verticalUnit : 1.0;
+  std::vector<std::size_t> visibleRows(std::size_t(g.height), 0), testedRows(std::size_t(g.height), 0);
+  parallelFor<NoState>(std::size_t(g.height), options.threads, [&](std::size_t row, NoState&) {
+    const double cy = g.cellY(double(row));
+    if (options.radius > 0 && std::fabs(cy - y) > options.radius) return;
+    for (int c = 0; c < g.width; ++c) {
+      const float h = r.at(c, int(row));
+      if (std::isnan(h)) continue;
+      const double cx = g.cellX(c);
+      if (options.radius > 0 && std::hypot(cx - x, cy - y) > options.radius) continue;
+      ++testedRows[row];
+      const Sight s = surface.lineOfSight(eye, {cx, cy, h * scale + options.targetHeight}, options.sight);
+      if (s.visible) {
+        v.visible[row * std::size_t(g.width) + std::size_t(c)] = 255;
+        ++visibleRows[row];
+      }
+    }
+  });
+  for (std::size_t k = 0; k < visibleRows.size(); ++k) {
+    v.visibleCells += visibleRows[k];
+    v.testedCells += testedRows[k];
+  }
+  return v;
+}
+
+}  // namespace tg::query
