@@ -299,6 +299,46 @@ Diagnostic whatWasKept(const PublishBatch& batch, const Scene& scene, const Cata
 
 }  // namespace
 
+DataValue App::evaluate(const fs::path& file, const std::string& id, const Variables& vars, Diagnostics& diags, const BuildOptions& options,
+                        std::string* chosen) const {
+  Diagnostics checkDiags;
+  const Scene scene = checkScene(file, vars, checkDiags, true, true);
+  if (checkDiags.hasErrors()) throw Error(checkDiags);
+  diags.append(checkDiags);
+  const DataGraph graph = DataGraph::fromScene(scene, catalog_);
+  std::string target = id;
+  if (target.empty()) {
+    // elevation data: declared so, or what a terrain is meshed from
+    std::vector<std::string> elevations;
+    const auto add = [&](const std::string& e) {
+      if (std::find(elevations.begin(), elevations.end(), e) == elevations.end()) elevations.push_back(e);
+    };
+    for (const auto& n : graph.nodes()) {
+      if (n.kind == DataKind::Elevation) add(n.id);
+      if (n.origin == DataNode::Origin::Operation && n.operation == "HeightMapToMesh" && !n.inputs.empty()) add(n.inputs.front());
+    }
+    if (elevations.size() != 1)
+      throw Error(elevations.empty() ? "the description has no elevation data to query" : "the description has several elevation data: " + join(elevations, ", "),
+                  elevations.empty() ? "query a description with a Populate of a DEM" : "name one with --terrain");
+    target = elevations.front();
+  }
+  if (!graph.find(target)) throw Error("no data '" + target + "' in " + file.string(), "give one of the ids of its Populate or Build blocks");
+  Evaluator eval(
+      graph, ops_, [remote = options.remote, &diags](const AcquisitionDecl& a, const SourceDecl& s) { return acquire(a, s, remote, diags); },
+      [&scene, policy = loadExecPolicy(allowExec_)](const DataNode& n, const std::vector<DataValue>& in) { return runProcess(n, in, scene, policy); });
+  MemoryBudget budget(graph, ops_, estimateAcquisition, options.maxMemory);
+  if (options.maxMemory > 0) eval.setMemoryBudget(&budget);
+  std::optional<NodeCache> cache;
+  if (options.incremental && !options.cacheDir.empty()) {
+    std::vector<fs::path> pluginFiles;
+    for (const auto& p : plugins_) pluginFiles.push_back(p.file);
+    cache.emplace(options.cacheDir, graph, codeIdentity(pluginFiles));
+    eval.setCache(&*cache);
+  }
+  if (chosen) *chosen = target;
+  return eval.get(target);
+}
+
 App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const Variables& vars, Diagnostics& diags,
                             const BuildOptions& options) const {
   const auto t0 = std::chrono::steady_clock::now();

@@ -97,6 +97,13 @@ class App {
                     Diagnostics& diags, const BuildOptions& options) const;
   // 3/4 of the machine's memory: physical RAM, or the cgroup's limit (memory.max) when lower.
   static std::uint64_t defaultMaxMemory();
+  // Checks the description and evaluates data `id` alone (what the simulation queries ask of a
+  // theater: its full-resolution terrain), through the build cache of `options` when
+  // incremental (a built output folder answers from its cache). `id` empty: the description's
+  // only elevation data (an error naming the candidates when there are several). Sets
+  // *chosen to the id evaluated. Throws tg::Error like build.
+  DataValue evaluate(const std::filesystem::path& file, const std::string& id, const Variables& vars, Diagnostics& diags,
+                     const BuildOptions& options, std::string* chosen = nullptr) const;
 
   // Text for `theatergen ops [NAME]` and docs/operations.md, generated from the declarations.
   [[nodiscard]] std::string operationsHelp(const std::string& name = {}) const;

@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "cli/app.hpp"
+#include "cli/query.hpp"
 #include "cli/cluster.hpp"
 #include "cli/view.hpp"
 #include "cli/progress.hpp"
@@ -94,7 +95,8 @@ std::string helpFooter(const App& app) {
 // Every option of every subcommand, and the subcommands (set when given).
 struct Command {
   CLI::App *check = nullptr, *build = nullptr, *graph = nullptr, *ops = nullptr, *synth = nullptr, *schema = nullptr,
-           *docs = nullptr, *view = nullptr;
+           *docs = nullptr, *view = nullptr, *query = nullptr;
+  QueryRequest queryRequest;
   std::vector<std::string> pluginDirsGiven;  // read before parsing (pluginArgs); declared so CLI11 accepts it
   std::string file, outDir, graphFormat = "text", opName, schemaOut, docsOut = "docs";
   std::vector<std::string> vars;
@@ -202,6 +204,24 @@ void addOthers(CLI::App& cli, Command& c) {
   c.docs = cli.add_subcommand("docs", "Write docs/operations.md from the operation declarations");
   c.docs->add_option("-o,--output", c.docsOut, "folder")->capture_default_str();
 
+  auto* query = c.query = cli.add_subcommand("query", "Ask a theater's full-resolution terrain: height at a point, line of sight, viewshed (JSON on stdout)");
+  QueryRequest& q = c.queryRequest;
+  query->add_option("FILE", q.description, "the theater's description (.json)")->required();
+  query->add_option("KIND", q.kind, "height, los or viewshed")->required()->check(CLI::IsMember({"height", "los", "viewshed"}));
+  query->add_option("-o,--output", q.outDir, "the built output folder: its build cache answers without reading the DEM again");
+  query->add_option("--terrain", q.terrain, "elevation data id (default: the description's only one)");
+  query->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
+  query->add_option("--at", q.at, "X,Y in the terrain's CRS (height, viewshed)")->delimiter(',');
+  query->add_option("--from", q.from, "X,Y,Z: the line's first point (los)")->delimiter(',');
+  query->add_option("--to", q.to, "X,Y,Z: its last point (los)")->delimiter(',');
+  query->add_flag("--above-ground", q.aboveGround, "los: Z are metres above the surface");
+  query->add_flag("--curvature", q.curvature, "allow for the Earth's curvature and refraction");
+  query->add_option("--refraction", q.refraction, "refraction coefficient with --curvature")->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  query->add_option("--radius", q.radius, "viewshed radius, metres");
+  query->add_option("--observer-height", q.observerHeight, "viewshed: eye height above the surface, metres")->capture_default_str();
+  query->add_option("--target-height", q.targetHeight, "viewshed: target height above the surface, metres")->capture_default_str();
+  query->add_option("--out", q.out, "viewshed: GeoTIFF to write (255 visible, 0 hidden or out of range)");
+
   auto* view = c.view = cli.add_subcommand("view", "Serve an output folder (tileset.json or GLB files) on 127.0.0.1 with a CesiumJS globe page");
   view->add_option("PATH", c.viewPath, "output folder, tileset.json or .glb")->required();
   view->add_option("--port", c.viewOptions.port, "TCP port (0: any free port; the URL printed says which)")->capture_default_str();
@@ -305,6 +325,14 @@ int run(App& app, Command& c, const Cluster& cluster) {
     return 0;
   }
   if (*c.graph) return runGraph(app, c);
+  if (*c.query) {
+    Diagnostics d;
+    c.queryRequest.vars = parseVars(c.vars);
+    const Json answer = runQuery(app, c.queryRequest, d);
+    printDiagnostics(d);
+    std::cout << answer.dump(2) << "\n";
+    return 0;
+  }
   if (*c.ops) {
     std::cout << app.operationsHelp(c.opName);
     return 0;

@@ -283,3 +283,51 @@ TEST(Incremental, AnOutputOfSeveralFilesIsKeptOnlyWhileEveryFileIsAsWritten) {
   std::ofstream(dir / "tileset.json") << "{ }";  // same mtime tick possible: the main file is hashed
   EXPECT_FALSE(cache.upToDateOutput(dir / "tileset.json", "k1")) << "the main file changed";
 }
+
+// theatergen query (issue 13): a built theater's terrain answers height, line of sight and
+// viewshed queries through the CLI, from the output folder's build cache; bad requests are
+// clear errors (exit 1) or usage errors (exit 2).
+TEST(Query, CliAnswersHeightLineOfSightAndViewshedOfABuiltTheater) {
+  const Fixture f = makeFixture("query_cli");
+  const std::string exe = tg::test::theatergenExe().string();
+  std::string out;
+  ASSERT_EQ(tg::test::run({exe, "build", f.desc.string(), "-o", f.out.string(), "-q"}, &out), 0) << out;
+  const auto query = [&](std::vector<std::string> args) {
+    std::vector<std::string> argv{exe, "query", f.desc.string()};
+    argv.insert(argv.end(), args.begin(), args.end());
+    argv.insert(argv.end(), {"-o", f.out.string(), "-q"});
+    return tg::test::run(argv, &out);
+  };
+  // height at a cell centre: the DEM's value there (2 m cells from (1840000, 5170400))
+  const RegionOptions o = smallRegion();
+  const double x = 1840000 + 2 * 60 + 1, y = 5170400 - 2 * 70 - 1;
+  ASSERT_EQ(query({"height", "--at", std::to_string(x) + "," + std::to_string(y)}), 0) << out;
+  const Json h = Json::parse(out);
+  EXPECT_EQ(h.at("terrain"), "LoadedHeightMap");
+  EXPECT_NEAR(h.at("height").get<double>(), regionHeight(o, x, y), 1e-3);
+  // a line from under the ground is blocked at once; 500 m above it sees everything
+  ASSERT_EQ(query({"los", "--from", "1840050,5170050,-5", "--to", "1840350,5170350,0", "--above-ground"}), 0) << out;
+  const Json under = Json::parse(out);
+  EXPECT_FALSE(under.at("visible").get<bool>());
+  EXPECT_NEAR(under.at("obstruction").at("distance").get<double>(), 0.0, 1e-6);
+  ASSERT_EQ(query({"los", "--from", "1840050,5170050,500", "--to", "1840350,5170350,500", "--above-ground", "--curvature"}), 0) << out;
+  EXPECT_TRUE(Json::parse(out).at("visible").get<bool>());
+  EXPECT_NEAR(Json::parse(out).at("length").get<double>(), std::hypot(300.0, 300.0), 50.0);
+  // a viewshed file with every tested cell in sight from 1 km up
+  const fs::path vs = f.dir / "viewshed.tif";
+  ASSERT_EQ(query({"viewshed", "--at", "1840200,5170200", "--radius", "150", "--observer-height", "1000", "--out", vs.string()}), 0) << out;
+  const Json v = Json::parse(out);
+  EXPECT_TRUE(fs::exists(vs));
+  EXPECT_GT(v.at("tested_cells").get<int>(), 17000);
+  EXPECT_EQ(v.at("visible_cells"), v.at("tested_cells"));
+  // bad requests
+  EXPECT_EQ(query({"height", "--at", "1840200"}), 1);
+  EXPECT_NE(out.find("--at needs 2 numbers"), std::string::npos) << out;
+  EXPECT_EQ(query({"height", "--at", "1840200,5170200", "--terrain", "TerrainMesh"}), 1);
+  EXPECT_NE(out.find("is not elevation data"), std::string::npos) << out;
+  EXPECT_EQ(query({"height", "--at", "1840200,5170200", "--terrain", "Nope"}), 1);
+  EXPECT_NE(out.find("no data 'Nope'"), std::string::npos) << out;
+  EXPECT_EQ(query({"viewshed", "--at", "1840200,5170200", "--radius", "1e7", "--out", vs.string()}), 1);
+  EXPECT_NE(out.find("more than 1e8 cells"), std::string::npos) << out;
+  EXPECT_EQ(query({"sideways", "--at", "1,2"}), 2) << "an unknown query is a usage error";
+}
