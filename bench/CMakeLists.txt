@@ -31,3 +31,9 @@ add_executable(bench_laz bench_laz.cpp)
 target_link_libraries(bench_laz PRIVATE tg_io)
 target_compile_definitions(bench_laz PRIVATE TG_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 tg_target(bench_laz)
+
+# Simulation queries (issue 13): line-of-sight throughput, the brute-force reference, and a
+# viewshed next to gdal_viewshed in the same run (docs/queries.md).
+add_executable(bench_query bench_query.cpp)
+target_link_libraries(bench_query PRIVATE tg_query tg_io tg_synth)
+tg_target(bench_query)

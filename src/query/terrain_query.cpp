@@ -169,43 +169,46 @@ bool TerrainSurface::blockHit(const Line& line, int c, int r, double t0, double&
   return hit;
 }
 
-bool TerrainSurface::descend(const Line& line, int level, int bx, int by, double& tHit, double& zHit) const {
+// The node's box of block centres [c0, c1] x [r0, r1] in map coordinates, clipped: false when the line misses it.
+bool TerrainSurface::clipNode(const Line& line, int level, int bx, int by, double& lo, double& hi) const {
   const GridGeometry& g = raster_.grid;
   const int span = 1 << level;
   const int c0 = bx * span, r0 = by * span, c1 = std::min(c0 + span, g.width - 1), r1 = std::min(r0 + span, g.height - 1);
-  double lo = 0, hi = 1;
-  if (!line.clip(std::min(g.cellX(c0), g.cellX(c1)), std::max(g.cellX(c0), g.cellX(c1)), std::min(g.cellY(r0), g.cellY(r1)),
-                 std::max(g.cellY(r0), g.cellY(r1)), lo, hi))
-    return false;
+  lo = 0;
+  hi = 1;
+  return line.clip(std::min(g.cellX(c0), g.cellX(c1)), std::max(g.cellX(c0), g.cellX(c1)), std::min(g.cellY(r0), g.cellY(r1)),
+                   std::max(g.cellY(r0), g.cellY(r1)), lo, hi);
+}
+
+// Node (level, bx, by), which the line crosses over [lo, hi]: the first hit in it, if before tHit.
+void TerrainSurface::descend(const Line& line, int level, int bx, int by, double lo, double hi, double& tHit, double& zHit) const {
   const float top = max_[std::size_t(level)][std::size_t(by) * std::size_t(levelW_[std::size_t(level)]) + std::size_t(bx)];
-  if (top == kNone) return false;
+  if (top == kNone) return;
   const double lowest = std::min(line.a.z + line.dz * lo, line.a.z + line.dz * hi) + line.curve * lo * lo;
-  if (lowest - kBelow > double(top) * scale_ + 1e-9) return false;
-  if (level == 0) return blockHit(line, c0, r0, 0.0, tHit, zHit);
+  if (lowest - kBelow > double(top) * scale_ + 1e-9) return;
+  if (level == 0) {
+    blockHit(line, bx, by, 0.0, tHit, zHit);
+    return;
+  }
   // the children the line crosses, in the order it enters them
-  std::array<std::pair<double, int>, 4> order;
+  std::array<std::array<double, 3>, 4> order;  // entry t, exit t, child k
   int n = 0;
   for (int k = 0; k < 4; ++k) {
     const int cx = 2 * bx + (k & 1), cy = 2 * by + (k >> 1);
     if (cx >= levelW_[std::size_t(level - 1)] || cy >= levelH_[std::size_t(level - 1)]) continue;
-    const int half = span / 2;
-    const int d0 = cx * half, e0 = cy * half, d1 = std::min(d0 + half, g.width - 1), e1 = std::min(e0 + half, g.height - 1);
     double l = 0, h = 1;
-    if (!line.clip(std::min(g.cellX(d0), g.cellX(d1)), std::max(g.cellX(d0), g.cellX(d1)), std::min(g.cellY(e0), g.cellY(e1)),
-                   std::max(g.cellY(e0), g.cellY(e1)), l, h))
-      continue;
-    order[std::size_t(n++)] = {l, k};
+    if (!clipNode(line, level - 1, cx, cy, l, h)) continue;
+    order[std::size_t(n++)] = {l, h, double(k)};
   }
   for (int i = 1; i < n; ++i)  // insertion sort of at most 4
-    for (int j = i; j > 0 && order[std::size_t(j)] < order[std::size_t(j - 1)]; --j) std::swap(order[std::size_t(j)], order[std::size_t(j - 1)]);
+    for (int j = i; j > 0 && order[std::size_t(j)][0] < order[std::size_t(j - 1)][0]; --j) std::swap(order[std::size_t(j)], order[std::size_t(j - 1)]);
+  // children are entered in order along the line and overlap only on their shared sides: a hit
+  // in one is before any in the next, except on that side (kept by the t comparison)
   for (int i = 0; i < n; ++i) {
-    if (order[std::size_t(i)].first > tHit) break;
-    const int k = order[std::size_t(i)].second;
-    descend(line, level - 1, 2 * bx + (k & 1), 2 * by + (k >> 1), tHit, zHit);
-    // children are entered in order along the line and overlap only on their shared sides: a hit
-    // in one is before any in the next, except on that side (kept by the t comparison above)
+    if (order[std::size_t(i)][0] > tHit) break;
+    const int k = int(order[std::size_t(i)][2]);
+    descend(line, level - 1, 2 * bx + (k & 1), 2 * by + (k >> 1), order[std::size_t(i)][0], order[std::size_t(i)][1], tHit, zHit);
   }
-  return tHit <= 1.0;
 }
 
 Sight TerrainSurface::answer(const Line& line, bool hit, double t, double z) const {
@@ -238,7 +241,8 @@ Sight TerrainSurface::lineOfSight(const Point3& from, const Point3& to, const Si
   const Line line = makeLine<Line>(from, to, options);
   double t = std::numeric_limits<double>::infinity(), z = 0;
   const int top = int(max_.size()) - 1;
-  descend(line, top, 0, 0, t, z);
+  double lo = 0, hi = 1;
+  if (clipNode(line, top, 0, 0, lo, hi)) descend(line, top, 0, 0, lo, hi, t, z);
   return answer(line, t <= 1.0, t, z);
 }
 

@@ -69,7 +69,8 @@ class TerrainSurface {
  private:
   struct Line;
   bool blockHit(const Line& line, int c, int r, double t0, double& tHit, double& zHit) const;
-  bool descend(const Line& line, int level, int bx, int by, double& tHit, double& zHit) const;
+  bool clipNode(const Line& line, int level, int bx, int by, double& lo, double& hi) const;
+  void descend(const Line& line, int level, int bx, int by, double lo, double hi, double& tHit, double& zHit) const;
   Sight answer(const Line& line, bool hit, double t, double z) const;
 
   ElevationRaster raster_;

@@ -1,0 +1,163 @@
+// bench_query: the simulation queries of issue 13 (query/terrain_query.hpp) on the synthetic
+// region at 1 m (2 km x 2 km by default, the example theater's size): line-of-sight throughput
+// for lines of about 1 km between points 2 m above the ground (batch API, 1 and 2 threads),
+// the brute-force reference's speed for scale, and a viewshed next to gdal_viewshed (GDAL's
+// approximation) from the same observer in the same run: time, CPU, agreement.
+//   bench_query [WORKDIR] [SIZE_M] [PAIRS]     e.g. bench_query bench-work 2000 1000000
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <numbers>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "io/sources.hpp"
+#include "io/writers.hpp"
+#include "query/terrain_query.hpp"
+#include "synth/region.hpp"
+
+namespace fs = std::filesystem;
+using namespace tg;
+
+namespace {
+
+double cpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec) + double(u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+double childCpuSeconds() {
+  rusage u{};
+  getrusage(RUSAGE_CHILDREN, &u);
+  return double(u.ru_utime.tv_sec) + double(u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
+struct Clock {
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  double cpu0 = cpuSeconds();
+  [[nodiscard]] double wall() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
+  [[nodiscard]] double cpu() const { return cpuSeconds() - cpu0; }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const fs::path work = fs::absolute(argc > 1 ? argv[1] : "bench-work");
+  const int size = argc > 2 ? std::atoi(argv[2]) : 2000;
+  const std::size_t pairs = argc > 3 ? std::strtoull(argv[3], nullptr, 10) : 1000000;
+  fs::create_directories(work);
+  RegionOptions o;
+  ElevationRaster r;
+  r.crs = Crs::fromUser(o.crs);
+  r.grid.width = r.grid.height = size;
+  r.grid.x0 = o.x0;
+  r.grid.y0 = o.y0 + size;
+  r.z.resize(r.grid.cells());
+  for (int row = 0; row < size; ++row)
+    for (int c = 0; c < size; ++c) r.z[std::size_t(row) * std::size_t(size) + std::size_t(c)] = float(regionHeight(o, r.grid.cellX(c), r.grid.cellY(row)));
+  const fs::path dem = work / ("query_dem_" + std::to_string(size) + ".tif");
+  writeElevationGeoTiff(r, dem);
+  const Clock prep;
+  const query::TerrainSurface s(r);
+  std::printf("synthetic region %d m x %d m at 1 m; max pyramid built in %.3f s\n\n", size, size, prep.wall());
+
+  // random lines of 0.8..1.2 km, both ends 2 m above the surface
+  std::mt19937_64 rng(7);
+  const GridGeometry& g = r.grid;
+  std::uniform_real_distribution<double> ux(g.cellX(0), g.cellX(g.width - 1)), uy(g.cellY(g.height - 1), g.cellY(0)), ul(800, 1200),
+      ua(0, 2 * std::numbers::pi);
+  std::vector<query::Point3> from, to;
+  while (from.size() < pairs) {
+    const double x = ux(rng), y = uy(rng), l = ul(rng), a = ua(rng);
+    const double x2 = x + l * std::cos(a), y2 = y + l * std::sin(a);
+    const auto h1 = s.height(x, y), h2 = s.height(x2, y2);
+    if (!h1 || !h2) continue;
+    from.push_back({x, y, *h1 + 2});
+    to.push_back({x2, y2, *h2 + 2});
+  }
+  std::vector<query::Sight> out(pairs);
+  std::printf("| query | threads | count | wall (s) | CPU (s) | per second (wall) | per CPU second | visible |\n");
+  std::printf("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+  for (int threads : {1, 2}) {
+    const Clock c;
+    s.lineOfSight(from, to, out, {}, threads);
+    const double wall = c.wall(), cpu = c.cpu();
+    std::size_t visible = 0;
+    for (const auto& q : out) visible += q.visible;
+    std::printf("| line of sight, ~1 km | %d | %zu | %.3f | %.3f | %.0f | %.0f | %.1f %% |\n", threads, pairs, wall, cpu, double(pairs) / wall,
+                double(pairs) / cpu, 100.0 * double(visible) / double(pairs));
+  }
+  {
+    const std::size_t n = std::min<std::size_t>(pairs, 10000);
+    const Clock c;
+    std::size_t disagree = 0;
+    for (std::size_t i = 0; i < n; ++i) disagree += s.lineOfSightBruteForce(from[i], to[i]).visible != out[i].visible;
+    std::printf("| brute-force reference, ~1 km | 1 | %zu | %.3f | %.3f | %.0f | %.0f | (%zu disagree) |\n", n, c.wall(), c.cpu(), double(n) / c.wall(),
+                double(n) / c.cpu(), disagree);
+  }
+
+  // viewshed from the centre, 10 m eye, 2 m targets, radius 0.45 x size
+  const double ox = g.cellX(size / 2), oy = g.cellY(size / 2), radius = 0.45 * size;
+  query::ViewshedOptions vo;
+  vo.observerHeight = 10;
+  vo.targetHeight = 2;
+  vo.radius = radius;
+  std::printf("\n| viewshed (radius %.0f m, eye 10 m, target 2 m) | threads | wall (s) | CPU (s) | visible cells | agreement with gdal_viewshed |\n", radius);
+  std::printf("| --- | ---: | ---: | ---: | ---: | ---: |\n");
+  query::Viewshed ours;
+  for (int threads : {1, 2}) {
+    vo.threads = threads;
+    const Clock c;
+    ours = query::viewshed(s, ox, oy, vo);
+    std::printf("| theatergen (exact: every cell's own sight line) | %d | %.3f | %.3f | %zu | |\n", threads, c.wall(), c.cpu(), ours.visibleCells);
+  }
+  const fs::path gv = work / "query_gdal_viewshed.tif";
+  char cmd[1024];
+  std::snprintf(cmd, sizeof cmd, "gdal_viewshed -q -ox %.3f -oy %.3f -oz 10 -tz 2 -md %.3f -cc 0 -vv 255 -iv 0 -ov 0 '%s' '%s'", ox, oy, radius,
+                dem.c_str(), gv.c_str());
+  const double childCpu0 = childCpuSeconds();
+  const auto t0 = std::chrono::steady_clock::now();
+  const int rc = std::system(cmd);
+  const double gWall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), gCpu = childCpuSeconds() - childCpu0;
+  if (rc != 0) {
+    std::printf("| gdal_viewshed | 1 | failed (%d) | | | |\n", rc);
+    return 0;
+  }
+  // read GDAL's result back through the project's own reader
+  SourceDecl src;
+  src.id = "g";
+  src.path = gv;
+  src.pointer = "/Sources/0";
+  AcquisitionDecl acq;
+  acq.source = "g";
+  acq.id = "v";
+  acq.args = {{"margin", 0}};
+  acq.pointer = "/Populate/0";
+  const auto value = acquire(acq, src);
+  const auto* gr = std::get_if<std::shared_ptr<const ElevationRaster>>(&value);
+  std::size_t agree = 0, both = 0, gVisible = 0;
+  if (gr && *gr) {
+    const int dc = int(std::lround(((*gr)->grid.x0 - g.x0) / g.dx)), dr = int(std::lround(((*gr)->grid.y0 - g.y0) / g.dy));
+    for (int row = 0; row < (*gr)->grid.height; ++row)
+      for (int c = 0; c < (*gr)->grid.width; ++c) {
+        const int oc = c + dc, orow = row + dr;
+        if (oc < 0 || orow < 0 || oc >= size || orow >= size) continue;
+        if (std::hypot(g.cellX(oc) - ox, g.cellY(orow) - oy) > radius - 1) continue;
+        ++both;
+        const bool theirs = (*gr)->at(c, row) > 127;
+        gVisible += theirs;
+        agree += theirs == (ours.visible[std::size_t(orow) * std::size_t(size) + std::size_t(oc)] == 255);
+      }
+  }
+  std::printf("| gdal_viewshed (GDAL 3.6, approximate) | 1 | %.3f | %.3f | %zu | %.4f (%zu of %zu cells) |\n", gWall, gCpu, gVisible,
+              both ? double(agree) / double(both) : 0.0, agree, both);
+  std::printf("\n%u cores available (shared).\n", std::thread::hardware_concurrency());
+  return 0;
+}
