@@ -1,5 +1,6 @@
 #pragma once
-// Internal helpers shared by the grid and adaptive meshers (not by the error referee).
+// Internal helpers shared by the grid and adaptive meshers and the terrain queries (query/: the
+// same surface), not by the error referee.
 #include <cmath>
 #include <cstdint>
 
