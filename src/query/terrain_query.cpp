@@ -29,20 +29,10 @@ constexpr float kNone = -std::numeric_limits<float>::infinity();
 struct TerrainSurface::Line {
   Point3 a, b;
   double dx = 0, dy = 0, dz = 0, curve = 0, length2d = 0;
+  // the same line in cell-centre index space: column u(t) = u0 + t du, row v(t) = v0 + t dv
+  double u0 = 0, du = 0, v0 = 0, dv = 0;
+  double invDu = 0, invDv = 0;  // 1 / du, 1 / dv (0 when du, dv are)
   [[nodiscard]] double z(double t) const { return a.z + t * (dz + curve * t); }
-  // The smallest t in [lo, hi] of the line's box clip against [x0, x1] x [y0, y1]; false when
-  // it misses.
-  bool clip(double x0, double x1, double y0, double y1, double& lo, double& hi) const {
-    const auto slab = [&](double p, double d, double s0, double s1) {
-      if (d == 0) return p >= s0 && p <= s1;
-      double u0 = (s0 - p) / d, u1 = (s1 - p) / d;
-      if (u0 > u1) std::swap(u0, u1);
-      lo = std::max(lo, u0);
-      hi = std::min(hi, u1);
-      return lo <= hi;
-    };
-    return slab(a.x, dx, x0, x1) && slab(a.y, dy, y0, y1);
-  }
 };
 
 TerrainSurface::TerrainSurface(ElevationRaster raster) : raster_(std::move(raster)) {
@@ -169,18 +159,27 @@ bool TerrainSurface::blockHit(const Line& line, int c, int r, double t0, double&
   return hit;
 }
 
-// The node's box of block centres [c0, c1] x [r0, r1] in map coordinates, clipped: false when the line misses it.
+// The node's box of block centres [c0, c1] x [r0, r1] (index space), clipped: false when the line misses it.
 bool TerrainSurface::clipNode(const Line& line, int level, int bx, int by, double& lo, double& hi) const {
   const GridGeometry& g = raster_.grid;
   const int span = 1 << level;
   const int c0 = bx * span, r0 = by * span, c1 = std::min(c0 + span, g.width - 1), r1 = std::min(r0 + span, g.height - 1);
   lo = 0;
   hi = 1;
-  return line.clip(std::min(g.cellX(c0), g.cellX(c1)), std::max(g.cellX(c0), g.cellX(c1)), std::min(g.cellY(r0), g.cellY(r1)),
-                   std::max(g.cellY(r0), g.cellY(r1)), lo, hi);
+  const auto slab = [&](double p, double d, double s0, double s1) {
+    if (d == 0) return p >= s0 && p <= s1;
+    double t0 = (s0 - p) / d, t1 = (s1 - p) / d;
+    if (t0 > t1) std::swap(t0, t1);
+    lo = std::max(lo, t0);
+    hi = std::min(hi, t1);
+    return lo <= hi;
+  };
+  return slab(line.u0, line.du, c0, c1) && slab(line.v0, line.dv, r0, r1);
 }
 
-// Node (level, bx, by), which the line crosses over [lo, hi]: the first hit in it, if before tHit.
+// Node (level, bx, by), which the line crosses over [lo, hi]: the first hit in it, if before
+// tHit. Its children are visited in the order the line enters them: the interval is cut where
+// the line crosses the node's middle column and middle row (at most three children).
 void TerrainSurface::descend(const Line& line, int level, int bx, int by, double lo, double hi, double& tHit, double& zHit) const {
   const float top = max_[std::size_t(level)][std::size_t(by) * std::size_t(levelW_[std::size_t(level)]) + std::size_t(bx)];
   if (top == kNone) return;
@@ -190,24 +189,28 @@ void TerrainSurface::descend(const Line& line, int level, int bx, int by, double
     blockHit(line, bx, by, 0.0, tHit, zHit);
     return;
   }
-  // the children the line crosses, in the order it enters them
-  std::array<std::array<double, 3>, 4> order;  // entry t, exit t, child k
-  int n = 0;
-  for (int k = 0; k < 4; ++k) {
-    const int cx = 2 * bx + (k & 1), cy = 2 * by + (k >> 1);
-    if (cx >= levelW_[std::size_t(level - 1)] || cy >= levelH_[std::size_t(level - 1)]) continue;
-    double l = 0, h = 1;
-    if (!clipNode(line, level - 1, cx, cy, l, h)) continue;
-    order[std::size_t(n++)] = {l, h, double(k)};
+  const int half = 1 << (level - 1);
+  const double cm = double(bx * 2 * half + half), rm = double(by * 2 * half + half);  // middle column and row (centre index)
+  double cuts[4] = {lo, 0, 0, hi};
+  int n = 1;
+  if (line.du != 0) {
+    const double t = (cm - line.u0) * line.invDu;
+    if (t > lo && t < hi) cuts[n++] = t;
   }
-  for (int i = 1; i < n; ++i)  // insertion sort of at most 4
-    for (int j = i; j > 0 && order[std::size_t(j)][0] < order[std::size_t(j - 1)][0]; --j) std::swap(order[std::size_t(j)], order[std::size_t(j - 1)]);
-  // children are entered in order along the line and overlap only on their shared sides: a hit
-  // in one is before any in the next, except on that side (kept by the t comparison)
+  if (line.dv != 0) {
+    const double t = (rm - line.v0) * line.invDv;
+    if (t > lo && t < hi) cuts[n++] = t;
+  }
+  if (n == 3 && cuts[2] < cuts[1]) std::swap(cuts[1], cuts[2]);
+  cuts[n] = hi;
+  const int cw = levelW_[std::size_t(level - 1)], ch = levelH_[std::size_t(level - 1)];
   for (int i = 0; i < n; ++i) {
-    if (order[std::size_t(i)][0] > tHit) break;
-    const int k = int(order[std::size_t(i)][2]);
-    descend(line, level - 1, 2 * bx + (k & 1), 2 * by + (k >> 1), order[std::size_t(i)][0], order[std::size_t(i)][1], tHit, zHit);
+    const double s0 = cuts[i], s1 = cuts[i + 1];
+    if (s0 > tHit) break;  // a later child cannot hold an earlier hit
+    const double tm = 0.5 * (s0 + s1);
+    const int cx = 2 * bx + (line.u0 + tm * line.du >= cm ? 1 : 0), cy = 2 * by + (line.v0 + tm * line.dv >= rm ? 1 : 0);
+    if (cx >= cw || cy >= ch) continue;
+    descend(line, level - 1, cx, cy, s0, s1, tHit, zHit);
   }
 }
 
@@ -224,8 +227,14 @@ Sight TerrainSurface::answer(const Line& line, bool hit, double t, double z) con
 
 namespace {
 template <class LineT>
-LineT makeLine(const Point3& from, const Point3& to, const SightOptions& o) {
+LineT makeLine(const Point3& from, const Point3& to, const SightOptions& o, const GridGeometry& g) {
   LineT l;
+  l.u0 = (from.x - g.x0) / g.dx - 0.5;
+  l.v0 = (from.y - g.y0) / g.dy - 0.5;
+  l.du = (to.x - from.x) / g.dx;
+  l.dv = (to.y - from.y) / g.dy;
+  l.invDu = l.du != 0 ? 1.0 / l.du : 0.0;
+  l.invDv = l.dv != 0 ? 1.0 / l.dv : 0.0;
   l.a = from;
   l.b = to;
   l.dx = to.x - from.x;
@@ -238,7 +247,7 @@ LineT makeLine(const Point3& from, const Point3& to, const SightOptions& o) {
 }  // namespace
 
 Sight TerrainSurface::lineOfSight(const Point3& from, const Point3& to, const SightOptions& options) const {
-  const Line line = makeLine<Line>(from, to, options);
+  const Line line = makeLine<Line>(from, to, options, raster_.grid);
   double t = std::numeric_limits<double>::infinity(), z = 0;
   const int top = int(max_.size()) - 1;
   double lo = 0, hi = 1;
@@ -257,7 +266,7 @@ void TerrainSurface::lineOfSight(std::span<const Point3> from, std::span<const P
 }
 
 Sight TerrainSurface::lineOfSightBruteForce(const Point3& from, const Point3& to, const SightOptions& options) const {
-  const Line line = makeLine<Line>(from, to, options);
+  const Line line = makeLine<Line>(from, to, options, raster_.grid);
   const GridGeometry& g = raster_.grid;
   double t = std::numeric_limits<double>::infinity(), z = 0;
   // every row of blocks the line crosses, and in it every block over the x range the line has
