@@ -9,6 +9,9 @@
 // Synthetic heights are quantised to 65536 steps over 0..300 m so the same values can be fed
 // to fogleman/hmm as a 16-bit PNG (hmm -z 300).
 #include <sys/resource.h>
+#include <unistd.h>
+
+#include <algorithm>
 
 #include <chrono>
 #include <ctime>
@@ -87,6 +90,26 @@ std::vector<float> synthDem(int n) {
   return z;
 }
 
+// The "rough" case: the same landscape (0..300 m) with metre-scale roughness (rocks, scree,
+// vegetation left in a DSM-like surface: fBm from 64 m down to 2 m wavelengths, 2 m at the
+// coarsest, each octave 0.6 of the last), quantised to 1 cm (so -z 655.35 feeds it to hmm
+// exactly as 16-bit steps).
+std::vector<float> roughDem(int n) {
+  std::vector<float> z = synthDem(n);
+  for (int y = 0; y < n; ++y)
+    for (int x = 0; x < n; ++x) {
+      double r = 0, amp = 2.0, wl = 64.0;
+      for (int o = 0; o < 6; ++o) {
+        r += amp * noise(x / wl, y / wl, 200u + std::uint32_t(o));
+        amp *= 0.6;
+        wl *= 0.5;
+      }
+      float& v = z[std::size_t(y) * std::size_t(n) + std::size_t(x)];
+      v = float(std::round((double(v) + 2.0 + r) * 100.0) / 100.0);
+    }
+  return z;
+}
+
 double cpuSeconds() {
   timespec ts{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
@@ -107,12 +130,59 @@ std::vector<std::string> splitList(const std::string& s) {
   return out;
 }
 
+// One run of an external hmm driver (hmm_drv in.u16 W H zscale bound out.raw, see the header):
+// its own triangulation-only wall and CPU seconds, parsed from its line "... wall W cpu C".
+struct HmmRun {
+  bool ok = false;
+  double wall = 0, cpu = 0;
+};
+HmmRun runHmm(const std::string& driver, const std::string& u16, int w, int h, double zRange, const std::string& bound,
+              const std::string& out) {
+  HmmRun res;
+  const std::string cmd = "'" + driver + "' '" + u16 + "' " + std::to_string(w) + " " + std::to_string(h) + " " +
+                          std::to_string(zRange) + " " + bound + " '" + out + "'";
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return res;
+  char line[512];
+  while (std::fgets(line, sizeof line, p)) {
+    std::fputs(line, stderr);
+    const char* wp = std::strstr(line, "wall ");
+    const char* cp = std::strstr(line, "cpu ");
+    if (wp && cp) {
+      res.wall = std::atof(wp + 5);
+      res.cpu = std::atof(cp + 4);
+      res.ok = true;
+    }
+  }
+  res.ok = pclose(p) == 0 && res.ok;
+  return res;
+}
+
+// Reads a mesh written by the hmm driver (uint32 nv, nt; int32 (col, row) per vertex; int32
+// triangles) and places it like ours, heights from the raster.
+tg::Mesh readHmmMesh(const std::string& path, const tg::ElevationRaster& r, const tg::GridPlacement& pl) {
+  std::ifstream f(path, std::ios::binary);
+  std::uint32_t nv = 0, nt = 0;
+  f.read(reinterpret_cast<char*>(&nv), 4);
+  f.read(reinterpret_cast<char*>(&nt), 4);
+  std::vector<std::int32_t> pts(2 * std::size_t(nv)), tri(3 * std::size_t(nt));
+  f.read(reinterpret_cast<char*>(pts.data()), std::streamsize(pts.size() * 4));
+  f.read(reinterpret_cast<char*>(tri.data()), std::streamsize(tri.size() * 4));
+  tg::Mesh m;
+  for (std::uint32_t i = 0; i < nv; ++i) {
+    const int c = pts[2 * i], rr = pts[2 * i + 1];
+    m.positions.insert(m.positions.end(), {float(pl.e0 + c * pl.de), float(pl.n0 + rr * pl.dn), r.at(c, rr)});
+  }
+  m.indices.assign(tri.begin(), tri.end());
+  return m;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int size = 4097, threads = 0, block = 0;
   bool flips = true;
-  std::string raw, u16Out, hmmMesh, caseName = "synthetic";
+  std::string raw, u16Out, hmmMesh, hmmDriver, dem = "synthetic", caseName;
   int rw = 0, rh = 0;
   double cell = 1.0, nodata = NAN;
   std::vector<std::string> errors{"0.5", "0.1"}, modes{"grid", "adaptive"};
@@ -131,6 +201,10 @@ int main(int argc, char** argv) {
         if (end && *end == 0 && end != argv[i + 1]) { nodata = v; ++i; }
       }
     }
+    else if (a == "--dem") {
+      need(1); dem = argv[++i];
+      if (dem != "synthetic" && dem != "rough") { std::fprintf(stderr, "--dem synthetic|rough\n"); return 2; }
+    }
     else if (a == "--name") { need(1); caseName = argv[++i]; }
     else if (a == "--errors") { need(1); errors = splitList(argv[++i]); }
     else if (a == "--modes") { need(1); modes = splitList(argv[++i]); }
@@ -139,8 +213,12 @@ int main(int argc, char** argv) {
     else if (a == "--block") { need(1); block = std::atoi(argv[++i]); }
     else if (a == "--write-u16") { need(1); u16Out = argv[++i]; }
     else if (a == "--hmm-mesh") { need(1); hmmMesh = argv[++i]; }
+    else if (a == "--hmm") { need(1); hmmDriver = argv[++i]; }
     else { std::fprintf(stderr, "unknown argument %s (see the header of bench_terrain.cpp)\n", a.c_str()); return 2; }
   }
+  if (caseName.empty()) caseName = raw.empty() ? dem : "raw";
+  // 16-bit steps for hmm: 300 m / 65535 (synthetic), 1 cm (rough)
+  const double zRange = dem == "rough" ? 655.35 : 300.0;
   tg::ElevationRaster r;
   const auto g0 = std::chrono::steady_clock::now();
   if (!raw.empty()) {
@@ -153,45 +231,38 @@ int main(int argc, char** argv) {
       if (!std::isnan(nodata) && (v == float(nodata) || v < -1e30f)) v = NAN;
   } else {
     r.grid.width = r.grid.height = size;
-    r.z = synthDem(size);
+    r.z = dem == "rough" ? roughDem(size) : synthDem(size);
   }
   r.grid.dx = cell; r.grid.dy = -cell;
   const double genSec = std::chrono::duration<double>(std::chrono::steady_clock::now() - g0).count();
   std::fprintf(stderr, "raster %dx%d ready in %.2f s\n", r.grid.width, r.grid.height, genSec);
   tg::GridPlacement pl;
   pl.de = cell; pl.dn = -cell;
+  if (!hmmDriver.empty() && u16Out.empty()) u16Out = "/tmp/bench_terrain_" + std::to_string(getpid()) + ".u16";
   if (!u16Out.empty()) {
     std::vector<std::uint16_t> q(r.z.size());
-    for (std::size_t i = 0; i < q.size(); ++i) q[i] = std::uint16_t(std::lround(double(r.z[i]) / 300.0 * 65535.0));
+    for (std::size_t i = 0; i < q.size(); ++i)
+      q[i] = std::uint16_t(std::clamp(std::lround(double(r.z[i]) / zRange * 65535.0), 0L, 65535L));
     std::ofstream f(u16Out, std::ios::binary);
     f.write(reinterpret_cast<const char*>(q.data()), std::streamsize(q.size() * 2));
     std::ofstream hd(u16Out.substr(0, u16Out.rfind('.')) + ".hdr");
     hd << "ENVI\nsamples = " << r.grid.width << "\nlines = " << r.grid.height
        << "\nbands = 1\nheader offset = 0\nfile type = ENVI Standard\ndata type = 12\ninterleave = bsq\nbyte order = 0\n";
-    std::fprintf(stderr, "wrote %s (+ .hdr); hmm -z 300\n", u16Out.c_str());
+    std::fprintf(stderr, "wrote %s (+ .hdr); hmm -z %g\n", u16Out.c_str(), zRange);
   }
   std::printf("| case | size | mode | max_error req (m) | measured max error (m) | triangles | vertices | wall (s) | cpu (s) | peak RSS (MB) |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|\n");
   const std::string sz = std::to_string(r.grid.width) + "x" + std::to_string(r.grid.height);
   if (!hmmMesh.empty()) {
-    std::ifstream f(hmmMesh, std::ios::binary);
-    std::uint32_t nv = 0, nt = 0;
-    f.read(reinterpret_cast<char*>(&nv), 4);
-    f.read(reinterpret_cast<char*>(&nt), 4);
-    std::vector<std::int32_t> pts(2 * std::size_t(nv)), tri(3 * std::size_t(nt));
-    f.read(reinterpret_cast<char*>(pts.data()), std::streamsize(pts.size() * 4));
-    f.read(reinterpret_cast<char*>(tri.data()), std::streamsize(tri.size() * 4));
-    tg::Mesh m;
-    for (std::uint32_t i = 0; i < nv; ++i) {
-      const int c = pts[2 * i], rr = pts[2 * i + 1];
-      m.positions.insert(m.positions.end(), {float(pl.e0 + c * pl.de), float(pl.n0 + rr * pl.dn), r.at(c, rr)});
-    }
-    m.indices.assign(tri.begin(), tri.end());
+    const tg::Mesh m = readHmmMesh(hmmMesh, r, pl);
     std::size_t unc = 0;
     const double e = tg::measureMaxError(r, pl, m, &unc);
-    std::printf("| %s | %s | hmm (measured here) | - | %.6f | %u | %u | see hmm log | - | - |\n", caseName.c_str(), sz.c_str(), e, nt, nv);
+    std::printf("| %s | %s | hmm (measured here) | - | %.6f | %zu | %zu | see hmm log | - | - |\n", caseName.c_str(), sz.c_str(), e,
+                m.triangleCount(), m.vertexCount());
     std::fprintf(stderr, "hmm mesh: uncovered valid cells %zu\n", unc);
   }
+  struct Ratio { std::string bound; double tri, cpu; };
+  std::vector<Ratio> ratios;
   for (const auto& mode : modes) {
     if (mode == "grid") {
       const auto t0 = std::chrono::steady_clock::now();
@@ -222,8 +293,29 @@ int main(int argc, char** argv) {
                   flips ? "" : " no-flips", threads, es.c_str(), measured, m.triangleCount(), m.vertexCount(), ws, cs, peakRssMb());
       if (unc || bad) std::fprintf(stderr, "adaptive %s: %zu valid cells uncovered, %zu NoData covered\n", es.c_str(), unc, bad);
       std::fflush(stdout);
+      if (!hmmDriver.empty()) {
+        const std::string out = u16Out + "." + es + ".raw";
+        const HmmRun hr = runHmm(hmmDriver, u16Out, r.grid.width, r.grid.height, zRange, es, out);
+        if (!hr.ok) { std::fprintf(stderr, "hmm driver %s failed\n", hmmDriver.c_str()); continue; }
+        const tg::Mesh hm = readHmmMesh(out, r, pl);
+        std::remove(out.c_str());
+        std::size_t hu = 0;
+        const double he = tg::measureMaxError(r, pl, hm, &hu);
+        std::printf("| %s | %s | fogleman/hmm | %s | %.6f | %zu | %zu | %.3f | %.3f | - |\n", caseName.c_str(), sz.c_str(), es.c_str(), he,
+                    hm.triangleCount(), hm.vertexCount(), hr.wall, hr.cpu);
+        if (hu) std::fprintf(stderr, "hmm %s: %zu valid cells uncovered\n", es.c_str(), hu);
+        ratios.push_back({es, double(m.triangleCount()) / double(hm.triangleCount()), cs / hr.cpu});
+        std::fflush(stdout);
+      }
     }
   }
-  std::printf("\nAnchors (brief, 4097^2 1 m DEM @ 0.5 m): fogleman/hmm 324k triangles in 3.7 s; delatin same triangles ~1.6x slower; martini overshoots ~2x.\n");
+  if (!ratios.empty()) {
+    std::printf("\n| bound (m) | triangles / hmm's | CPU s / hmm's |\n|---|---:|---:|\n");
+    for (const auto& q : ratios) std::printf("| %s | %.3f | %.3f |\n", q.bound.c_str(), q.tri, q.cpu);
+  }
+  if (!hmmDriver.empty()) {
+    std::remove(u16Out.c_str());
+    std::remove((u16Out.substr(0, u16Out.rfind('.')) + ".hdr").c_str());
+  }
   return 0;
 }
