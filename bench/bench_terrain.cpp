@@ -5,6 +5,17 @@
 //                 [--modes grid,adaptive] [--threads N] [--block N]
 //                 [--write-u16 out.u16]         (quantised heights for hmm, with an ENVI .hdr)
 //                 [--hmm-mesh hmm.raw]           (measure a mesh written by our hmm driver)
+//                 [--dem synthetic|rough]        (rough: metre-scale roughness, 1 cm steps)
+//                 [--hmm DRIVER [--hmm-z Z]]     (runs hmm per bound in the same run, see below)
+//                 [--write-f32 out.f32]          (the raster, to rerun it with --raw)
+//
+// DRIVER is a small program built outside the repository against fogleman/hmm's sources
+// (Triangulator, Heightmap and ThreadPool, unchanged): `DRIVER in.u16 W H Z bound out.raw` loads
+// the 16-bit heights (h / 65535 * Z metres, Z = 300 synthetic, 655.35 rough, or --hmm-z), runs
+// Triangulator::Run(bound / Z) on hmm's default thread pool, prints
+// "... triangles ... wall W cpu C" (triangulation only, CPU = user + sys of the process) and
+// writes uint32 nv, nt, int32 (col, row) per vertex and int32 index triples. Its mesh is then
+// measured here by the same referee as ours.
 //
 // Synthetic heights are quantised to 65536 steps over 0..300 m so the same values can be fed
 // to fogleman/hmm as a 16-bit PNG (hmm -z 300).
@@ -182,7 +193,8 @@ tg::Mesh readHmmMesh(const std::string& path, const tg::ElevationRaster& r, cons
 int main(int argc, char** argv) {
   int size = 4097, threads = 0, block = 0;
   bool flips = true;
-  std::string raw, u16Out, hmmMesh, hmmDriver, dem = "synthetic", caseName;
+  std::string raw, u16Out, f32Out, hmmMesh, hmmDriver, dem = "synthetic", caseName;
+  double hmmZ = 0;
   int rw = 0, rh = 0;
   double cell = 1.0, nodata = NAN;
   std::vector<std::string> errors{"0.5", "0.1"}, modes{"grid", "adaptive"};
@@ -214,11 +226,13 @@ int main(int argc, char** argv) {
     else if (a == "--write-u16") { need(1); u16Out = argv[++i]; }
     else if (a == "--hmm-mesh") { need(1); hmmMesh = argv[++i]; }
     else if (a == "--hmm") { need(1); hmmDriver = argv[++i]; }
+    else if (a == "--hmm-z") { need(1); hmmZ = std::atof(argv[++i]); }
+    else if (a == "--write-f32") { need(1); f32Out = argv[++i]; }
     else { std::fprintf(stderr, "unknown argument %s (see the header of bench_terrain.cpp)\n", a.c_str()); return 2; }
   }
   if (caseName.empty()) caseName = raw.empty() ? dem : "raw";
   // 16-bit steps for hmm: 300 m / 65535 (synthetic), 1 cm (rough)
-  const double zRange = dem == "rough" ? 655.35 : 300.0;
+  const double zRange = hmmZ > 0 ? hmmZ : dem == "rough" ? 655.35 : 300.0;
   tg::ElevationRaster r;
   const auto g0 = std::chrono::steady_clock::now();
   if (!raw.empty()) {
@@ -236,6 +250,10 @@ int main(int argc, char** argv) {
   r.grid.dx = cell; r.grid.dy = -cell;
   const double genSec = std::chrono::duration<double>(std::chrono::steady_clock::now() - g0).count();
   std::fprintf(stderr, "raster %dx%d ready in %.2f s\n", r.grid.width, r.grid.height, genSec);
+  if (!f32Out.empty()) {
+    std::ofstream f(f32Out, std::ios::binary);
+    f.write(reinterpret_cast<const char*>(r.z.data()), std::streamsize(r.z.size() * sizeof(float)));
+  }
   tg::GridPlacement pl;
   pl.de = cell; pl.dn = -cell;
   if (!hmmDriver.empty() && u16Out.empty()) u16Out = "/tmp/bench_terrain_" + std::to_string(getpid()) + ".u16";
