@@ -133,6 +133,18 @@ long peakRssMb() {
   return ru.ru_maxrss / 1024;
 }
 
+// FNV-1a of the mesh's positions and indices (to tell whether two builds give the same mesh)
+std::uint64_t meshHash(const tg::Mesh& m) {
+  std::uint64_t h = 1469598103934665603ull;
+  const auto add = [&](const void* p, std::size_t n) {
+    const auto* b = static_cast<const unsigned char*>(p);
+    for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  };
+  add(m.positions.data(), m.positions.size() * sizeof(float));
+  add(m.indices.data(), m.indices.size() * sizeof(std::uint32_t));
+  return h;
+}
+
 std::vector<std::string> splitList(const std::string& s) {
   std::vector<std::string> out;
   std::stringstream ss(s);
@@ -310,6 +322,7 @@ int main(int argc, char** argv) {
       std::printf("| %s | %s | adaptive%s (%d thr) | %s | %.6f | %zu | %zu | %.3f | %.3f | %ld |\n", caseName.c_str(), sz.c_str(),
                   flips ? "" : " no-flips", threads, es.c_str(), measured, m.triangleCount(), m.vertexCount(), ws, cs, peakRssMb());
       if (unc || bad) std::fprintf(stderr, "adaptive %s: %zu valid cells uncovered, %zu NoData covered\n", es.c_str(), unc, bad);
+      std::fprintf(stderr, "adaptive %s: mesh hash %016llx\n", es.c_str(), static_cast<unsigned long long>(meshHash(m)));
       std::fflush(stdout);
       if (!hmmDriver.empty()) {
         const std::string out = u16Out + "." + es + ".raw";

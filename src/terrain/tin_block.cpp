@@ -19,21 +19,40 @@ inline std::int64_t floorDiv(std::int64_t a, std::int64_t b) {  // b > 0
 }
 inline std::int64_t ceilDiv(std::int64_t a, std::int64_t b) { return -floorDiv(-a, b); }
 
-// max over k in [0, n) of |z0 + k * dz - row[k]| (SSE2, two doubles a step).
-inline double rowMax(const float* row, std::int64_t n, double z0, double dz) {
-  __m128d m = _mm_setzero_pd();
-  const __m128d sign = _mm_set1_pd(-0.0), step = _mm_set1_pd(2.0 * dz);
-  __m128d zp = _mm_set_pd(z0 + dz, z0);
-  std::int64_t k = 0;
-  for (; k + 2 <= n; k += 2) {
-    const __m128d h = _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i_u*>(row + k))));
-    m = _mm_max_pd(m, _mm_andnot_pd(sign, _mm_sub_pd(zp, h)));
-    zp = _mm_add_pd(zp, step);
+// Running max of |plane - height| with its first cell in raster order, two cells a step
+// (SSE2 doubles): each lane keeps its own first maximum (strict >), the lanes are merged at the
+// end, larger value first, then smaller cell index. Same values, same cell as a scalar scan
+// that evaluates z0 + k * dz per cell and keeps the first strict maximum.
+struct LaneMax {
+  __m128d best = _mm_setzero_pd();
+  __m128d idx = _mm_set1_pd(-1.0);  // linear cell index y * stride + x, as a double (exact)
+  // cells row[0, n) at linear index i0, plane z0 + k * dz. Reads row[n] when n is odd: the
+  // caller guarantees it is inside the raster row (the block's last column is never scanned).
+  void row(const float* row, std::int64_t n, double z0, double dz, double i0) {
+    const __m128d sign = _mm_set1_pd(-0.0), dzv = _mm_set1_pd(dz), z0v = _mm_set1_pd(z0), two = _mm_set1_pd(2.0);
+    __m128d k = _mm_set_pd(1.0, 0.0);
+    __m128d id = _mm_add_pd(_mm_set1_pd(i0), k);
+    const __m128d nv = _mm_set1_pd(double(n));
+    for (std::int64_t j = 0; j < n; j += 2) {
+      const __m128d h = _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i_u*>(row + j))));
+      const __m128d d = _mm_andnot_pd(sign, _mm_sub_pd(_mm_add_pd(z0v, _mm_mul_pd(k, dzv)), h));
+      const __m128d gt = _mm_and_pd(_mm_cmpgt_pd(d, best), _mm_cmplt_pd(k, nv));
+      best = _mm_or_pd(_mm_and_pd(gt, d), _mm_andnot_pd(gt, best));
+      idx = _mm_or_pd(_mm_and_pd(gt, id), _mm_andnot_pd(gt, idx));
+      k = _mm_add_pd(k, two);
+      id = _mm_add_pd(id, two);
+    }
   }
-  double best = std::max(_mm_cvtsd_f64(m), _mm_cvtsd_f64(_mm_unpackhi_pd(m, m)));
-  for (; k < n; ++k) best = std::max(best, std::fabs(z0 + double(k) * dz - double(row[k])));
-  return best;
-}
+  [[nodiscard]] double value() const { return std::max(_mm_cvtsd_f64(best), _mm_cvtsd_f64(_mm_unpackhi_pd(best, best))); }
+  // the merged maximum and its linear index (-1 when every residual is 0)
+  void result(double& v, std::int64_t& i) const {
+    const double b0 = _mm_cvtsd_f64(best), b1 = _mm_cvtsd_f64(_mm_unpackhi_pd(best, best));
+    const double i0 = _mm_cvtsd_f64(idx), i1 = _mm_cvtsd_f64(_mm_unpackhi_pd(idx, idx));
+    const bool second = b1 > b0 || (b1 == b0 && i1 >= 0 && (i0 < 0 || i1 < i0));
+    v = second ? b1 : b0;
+    i = std::int64_t(second ? i1 : i0);
+  }
+};
 
 // Exact x-intercepts of one triangle edge, row by row, without a division per row: x(y) =
 // xa + (y - ya) * dx / dy kept as quotient and remainder (dy > 0).
@@ -134,9 +153,12 @@ void TinBlock::setTri(int t, int a, int b, int c, int ab, int bc, int ca) {
   touch(t);
 }
 
-// Max |plane - height| over the interior cells of triangle (a, b, c) (point indices); the worst
-// cell goes to cand_[t] when t >= 0.
-double TinBlock::triError(int a, int b, int c, double bound, std::int32_t* cand) const {
+// Max |plane - height| over the interior cells of triangle (a, b, c) (point indices) and its
+// first cell in raster order (cand = (x, y), or (-1, -1) when no cell has a residual). Stops
+// as soon as the max reaches `bound` (then the result is only known to be >= bound). A
+// triangle vertex is exact: when the worst cell is one, its residual is rounding noise and the
+// error is 0.
+double TinBlock::triError(int a, int b, int c, double bound, std::int32_t* cand) {
   const std::int32_t* P = points.data();
   const std::int64_t X[3] = {P[2 * a], P[2 * b], P[2 * c]}, Y[3] = {P[2 * a + 1], P[2 * b + 1], P[2 * c + 1]};
   const double Z[3] = {z_[std::size_t(Y[0]) * stride_ + std::size_t(X[0])], z_[std::size_t(Y[1]) * stride_ + std::size_t(X[1])],
@@ -147,58 +169,32 @@ double TinBlock::triError(int a, int b, int c, double bound, std::int32_t* cand)
   cand[0] = cand[1] = -1;
   if (nz == 0) return 0.0;
   const double dzdx = -(uy * vz - uz * vy) / nz, dzdy = -(uz * vx - ux * vz) / nz;
-  double best = 0.0;
+  LaneMax m;
+  std::size_t cells = 0;
+  const double S = double(stride_);
   forEachSpan(X, Y, y0_ + 1, y1_ - 1, x0_ + 1, x1_ - 1, [&](std::int64_t y, std::int64_t lo, std::int64_t hi) {
-    const float* row = z_ + std::size_t(y) * stride_;
+    cells += std::size_t(hi - lo + 1);
     const double zp = Z[0] + dzdx * double(lo - X[0]) + dzdy * double(y - Y[0]);
-    if (rowMax(row + lo, hi - lo + 1, zp, dzdx) > best) {
-      for (std::int64_t x = lo; x <= hi; ++x) {
-        const double d = std::fabs(zp + double(x - lo) * dzdx - double(row[x]));
-        if (d > best) { best = d; cand[0] = std::int32_t(x); cand[1] = std::int32_t(y); }
-      }
-      if (best >= bound) return false;  // cannot win any more: stop early
-    }
-    return true;
+    m.row(z_ + std::size_t(y) * stride_ + std::size_t(lo), hi - lo + 1, zp, dzdx, double(y) * S + double(lo));
+    return !(m.value() >= bound);  // cannot win any more: stop early
   });
+  rasterised += cells;
+  double best = 0;
+  std::int64_t i = -1;
+  m.result(best, i);
   if (best >= bound) return best;
+  if (i < 0) return 0.0;
+  const std::int64_t bx = i % std::int64_t(stride_), by = i / std::int64_t(stride_);
+  cand[0] = std::int32_t(bx);
+  cand[1] = std::int32_t(by);
   for (int k = 0; k < 3; ++k)
-    if (cand[0] == X[k] && cand[1] == Y[k]) best = 0.0;
+    if (bx == X[k] && by == Y[k]) best = 0.0;
   return best;
 }
 
 void TinBlock::scan(int t) {
   const std::size_t e = 3 * std::size_t(t);
-  const std::int32_t* P = points.data();
-  const int ia = tris[e], ib = tris[e + 1], ic = tris[e + 2];
-  const std::int64_t X[3] = {P[2 * ia], P[2 * ib], P[2 * ic]}, Y[3] = {P[2 * ia + 1], P[2 * ib + 1], P[2 * ic + 1]};
-  const double Z[3] = {z_[std::size_t(Y[0]) * stride_ + std::size_t(X[0])], z_[std::size_t(Y[1]) * stride_ + std::size_t(X[1])],
-                       z_[std::size_t(Y[2]) * stride_ + std::size_t(X[2])]};
-  const double ux = double(X[1] - X[0]), uy = double(Y[1] - Y[0]), uz = Z[1] - Z[0];
-  const double vx = double(X[2] - X[0]), vy = double(Y[2] - Y[0]), vz = Z[2] - Z[0];
-  const double nz = ux * vy - uy * vx;
-  err_[std::size_t(t)] = 0.0;
-  if (nz == 0) return;
-  const double dzdx = -(uy * vz - uz * vy) / nz, dzdy = -(uz * vx - ux * vz) / nz;
-  double best = 0.0;
-  std::int64_t bx = -1, by = -1;
-  forEachSpan(X, Y, y0_ + 1, y1_ - 1, x0_ + 1, x1_ - 1, [&](std::int64_t y, std::int64_t lo, std::int64_t hi) {
-    rasterised += std::size_t(hi - lo + 1);
-    const float* row = z_ + std::size_t(y) * stride_;
-    const double zp = Z[0] + dzdx * double(lo - X[0]) + dzdy * double(y - Y[0]);
-    if (rowMax(row + lo, hi - lo + 1, zp, dzdx) > best) {
-      for (std::int64_t x = lo; x <= hi; ++x) {
-        const double d = std::fabs(zp + double(x - lo) * dzdx - double(row[x]));
-        if (d > best) { best = d; bx = x; by = y; }
-      }
-    }
-    return true;
-  });
-  // A triangle vertex is exact; its residual is rounding noise.
-  for (int k = 0; k < 3; ++k)
-    if (bx == X[k] && by == Y[k]) best = 0.0;
-  err_[std::size_t(t)] = best;
-  cand_[2 * std::size_t(t)] = std::int32_t(bx);
-  cand_[2 * std::size_t(t) + 1] = std::int32_t(by);
+  err_[std::size_t(t)] = triError(tris[e], tris[e + 1], tris[e + 2], INFINITY, &cand_[2 * std::size_t(t)]);
 }
 
 void TinBlock::flush() {

@@ -37,7 +37,7 @@ class TinBlock {
   void insert(int t, int x, int y);
   void splitEdge(int e, int p);
   bool flipImproves(int e);
-  double triError(int a, int b, int c, double bound, std::int32_t* cand) const;
+  double triError(int a, int b, int c, double bound, std::int32_t* cand);
 
   void heapPush(int t);
   void heapRemove(int t);
