@@ -129,13 +129,13 @@ int TinBlock::newTri() {
   opp_.resize(opp_.size() + 3, -1);
   cand_.resize(cand_.size() + 2, 0);
   err_.push_back(0.0);
-  heapPos_.push_back(-1);
+  stamp_.push_back(0);
   pending_.push_back(0);
   return t;
 }
 
 void TinBlock::touch(int t) {
-  heapRemove(t);
+  ++stamp_[std::size_t(t)];  // its queue entry, if any, is stale now
   if (!pending_[std::size_t(t)]) {
     pending_[std::size_t(t)] = 1;
     pendingList_.push_back(t);
@@ -378,9 +378,11 @@ void TinBlock::run(const std::vector<std::int32_t>& boundary) {
   }
   flush();
   while (!heap_.empty()) {
-    const int t = heap_[0];
-    if (err_[std::size_t(t)] <= thr_) break;
-    heapRemove(t);
+    const HeapEntry top = heap_.front();
+    std::pop_heap(heap_.begin(), heap_.end(), heapBelow);
+    heap_.pop_back();
+    const int t = top.t;
+    if (top.stamp != stamp_[std::size_t(t)]) continue;  // rewritten since it was queued
     insert(t, cand_[2 * std::size_t(t)], cand_[2 * std::size_t(t) + 1]);
     if (dataFlips_) {
       // Data-dependent pass (Dyn-Levin-Rippa style) over the triangles this insertion changed:
@@ -412,57 +414,15 @@ void TinBlock::run(const std::vector<std::int32_t>& boundary) {
   cand_.clear();
   err_.clear();
   heap_.clear();
-  heapPos_.clear();
+  stamp_.clear();
   pending_.clear();
 }
 
-// ---- indexed binary max-heap on err_ ----
-void TinBlock::heapSwap(int i, int j) {
-  const int a = heap_[std::size_t(i)], b = heap_[std::size_t(j)];
-  heap_[std::size_t(i)] = b;
-  heap_[std::size_t(j)] = a;
-  heapPos_[std::size_t(a)] = j;
-  heapPos_[std::size_t(b)] = i;
-}
-void TinBlock::heapUp(int i) {
-  while (i > 0) {
-    const int p = (i - 1) / 2;
-    if (!heapLess(i, p)) break;
-    heapSwap(i, p);
-    i = p;
-  }
-}
-bool TinBlock::heapDown(int i) {
-  const int i0 = i, n = int(heap_.size());
-  for (;;) {
-    const int l = 2 * i + 1;
-    if (l >= n) break;
-    int m = l;
-    if (l + 1 < n && heapLess(l + 1, l)) m = l + 1;
-    if (!heapLess(m, i)) break;
-    heapSwap(i, m);
-    i = m;
-  }
-  return i > i0;
-}
+// ---- max-heap of (error, triangle) with lazy invalidation: an entry is live while its stamp
+// is the triangle's (touch() bumps it), stale entries are dropped when they surface ----
 void TinBlock::heapPush(int t) {
-  heapPos_[std::size_t(t)] = int(heap_.size());
-  heap_.push_back(t);
-  heapUp(int(heap_.size()) - 1);
-}
-void TinBlock::heapRemove(int t) {
-  const int i = heapPos_[std::size_t(t)];
-  if (i < 0) return;
-  const int last = int(heap_.size()) - 1;
-  if (i != last) {
-    heapSwap(i, last);
-    heap_.pop_back();
-    heapPos_[std::size_t(t)] = -1;
-    if (!heapDown(i)) heapUp(i);
-  } else {
-    heap_.pop_back();
-    heapPos_[std::size_t(t)] = -1;
-  }
+  heap_.push_back({err_[std::size_t(t)], t, stamp_[std::size_t(t)]});
+  std::push_heap(heap_.begin(), heap_.end(), heapBelow);
 }
 
 }  // namespace tg::terrain_detail

@@ -39,12 +39,14 @@ class TinBlock {
   bool flipImproves(int e);
   double triError(int a, int b, int c, double bound, std::int32_t* cand);
 
+  struct HeapEntry {
+    double err;
+    std::int32_t t;
+    std::uint32_t stamp;
+  };
+  // priority order: larger error first, then the lower triangle index (deterministic ties)
+  static bool heapBelow(const HeapEntry& a, const HeapEntry& b) { return a.err < b.err || (a.err == b.err && a.t > b.t); }
   void heapPush(int t);
-  void heapRemove(int t);
-  void heapUp(int i);
-  bool heapDown(int i);
-  bool heapLess(int i, int j) const { return err_[std::size_t(heap_[std::size_t(i)])] > err_[std::size_t(heap_[std::size_t(j)])]; }
-  void heapSwap(int i, int j);
 
   const float* z_;
   std::size_t stride_;
@@ -54,9 +56,9 @@ class TinBlock {
   std::vector<std::int32_t> opp_;
   std::vector<std::int32_t> cand_;   // per triangle: candidate point (x, y)
   std::vector<double> err_;          // per triangle: error at the candidate (0 = done)
-  std::vector<std::int32_t> heapPos_;  // per triangle: position in heap_ or -1
+  std::vector<std::uint32_t> stamp_;   // per triangle: bumped whenever it is rewritten
   std::vector<std::uint8_t> pending_;
-  std::vector<std::int32_t> heap_;
+  std::vector<HeapEntry> heap_;
   std::vector<std::int32_t> pendingList_;
   bool tracing_ = false;               // record the triangles setTri writes (border phase)
   std::vector<std::int32_t> traced_;
