@@ -32,7 +32,10 @@ struct LeafMesh {
 
 class Planner {
  public:
-  Planner(const ElevationRaster& r, int block) : r_(r), w_(r.grid.width), h_(r.grid.height), block_(block) {
+  // block: side of the top-level blocks; refineThr > 0: NoData-free blocks wider and taller
+  // than kMinSplit are split in four where the terrain is busy at that bound (see busy()).
+  Planner(const ElevationRaster& r, int block, double refineThr)
+      : r_(r), w_(r.grid.width), h_(r.grid.height), block_(block), refineThr_(refineThr) {
     for (float v : r.z) hasNoData_ = hasNoData_ || std::isnan(v);
     if (hasNoData_) {
       // summed-area table of NoData counts over points
@@ -63,16 +66,59 @@ class Planner {
     const std::uint32_t n = noData(x0, y0, x1, y1);
     const std::uint32_t pts = std::uint32_t(x1 - x0 + 1) * std::uint32_t(y1 - y0 + 1);
     if (n == pts) return;  // nothing valid
-    if (n == 0) { out.push_back({x0, y0, x1, y1, true}); return; }
-    if (x1 - x0 <= 8 || y1 - y0 <= 8) { out.push_back({x0, y0, x1, y1, false}); return; }
+    if (n == 0 && !(refineThr_ > 0 && x1 - x0 > kMinSplit && y1 - y0 > kMinSplit && busy(x0, y0, x1, y1))) {
+      out.push_back({x0, y0, x1, y1, true});
+      return;
+    }
+    if (n > 0 && (x1 - x0 <= 8 || y1 - y0 <= 8)) { out.push_back({x0, y0, x1, y1, false}); return; }
     const int xm = (x0 + x1) / 2, ym = (y0 + y1) / 2;
     split(x0, y0, xm, ym, out);
     split(xm, y0, x1, ym, out);
     split(x0, ym, xm, y1, out);
     split(xm, ym, x1, y1, out);
   }
+  // Greedy insertion costs about (cells of the block) x (log of its triangle count), and a
+  // block's corners and border points are the only vertices it is forced to keep, so small
+  // blocks are cheaper and, where the mesh is dense anyway, cost no triangles. A block is busy
+  // when the Douglas-Peucker simplification of its two mid-lines at the bound keeps at least
+  // kBusyPoints points: the mesh will be dense enough there that 4 sub-blocks cost nothing.
+  static constexpr int kMinSplit = 96;    // sub-blocks of > 48 cells: 256 -> 128 -> 64
+  static constexpr int kBusyPoints = 8;
+  bool busy(int x0, int y0, int x1, int y1) const {
+    const int xm = (x0 + x1) / 2, ym = (y0 + y1) / 2;
+    const int kept = keptPoints(x0, ym, x1, ym, kBusyPoints);
+    return kept >= kBusyPoints || kept + keptPoints(xm, y0, xm, y1, kBusyPoints - kept) >= kBusyPoints;
+  }
+  // interior points Douglas-Peucker keeps on the line (xa, ya) -> (xb, yb) (horizontal or
+  // vertical), counted up to `limit`
+  int keptPoints(int xa, int ya, int xb, int yb, int limit) const {
+    const int n = std::max(xb - xa, yb - ya);
+    const int sx = xb > xa ? 1 : 0, sy = yb > ya ? 1 : 0;
+    const auto height = [&](int k) { return double(r_.at(xa + k * sx, ya + k * sy)); };
+    int kept = 0;
+    std::vector<std::pair<int, int>> stack{{0, n}};
+    while (!stack.empty() && kept < limit) {
+      const auto [i, j] = stack.back();
+      stack.pop_back();
+      if (j - i < 2) continue;
+      const double hi = height(i), hj = height(j), slope = (hj - hi) / double(j - i);
+      double best = 0;
+      int bk = -1;
+      for (int k = i + 1; k < j; ++k) {
+        const double d = std::fabs(hi + slope * double(k - i) - height(k));
+        if (d > best) { best = d; bk = k; }
+      }
+      if (best > refineThr_ && bk > 0) {
+        ++kept;
+        stack.push_back({i, bk});
+        stack.push_back({bk, j});
+      }
+    }
+    return kept;
+  }
   const ElevationRaster& r_;
   int w_, h_, block_;
+  double refineThr_;
   bool hasNoData_ = false;
   std::vector<std::uint32_t> sat_;
 };
@@ -301,7 +347,9 @@ Mesh triangulateAdaptive(const ElevationRaster& raster, const GridPlacement& pla
   int threads = options.threads > 0 ? options.threads : int(std::thread::hardware_concurrency());
   threads = std::clamp(threads, 1, 64);
 
-  const std::vector<Leaf> leaves = Planner(raster, block).leaves();
+  // automatic blocks: 256 cells, split down to 64 where the terrain is busy at the bound
+  const double refineThr = options.blockSize > 0 || options.maxTriangles > 0 || !(options.maxError > 0) ? 0.0 : std::max((options.maxError - margin) / scale, minThr);
+  const std::vector<Leaf> leaves = Planner(raster, block, refineThr).leaves();
   RunResult res;
   if (options.maxError > 0) {
     const double thr = std::max((options.maxError - margin) / scale, minThr);

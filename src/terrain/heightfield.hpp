@@ -31,7 +31,8 @@ Mesh triangulateGrid(const ElevationRaster& raster, const GridPlacement& placeme
 struct AdaptiveOptions {
   double maxError = 0.0;          // metres (in raster height units * zScale); 0 = no error bound
   std::size_t maxTriangles = 0;   // 0 = no triangle budget
-  int blockSize = 0;              // cells per side of the independent blocks; 0 = automatic (256)
+  int blockSize = 0;              // cells per side of the independent blocks; 0 = automatic (256,
+                                  // split down to 64 where the terrain is busy, see below)
   int threads = 0;                // worker threads; 0 = std::thread::hardware_concurrency()
   bool dataFlips = true;          // data-dependent edge flips (fewer triangles, slower)
   // Sides of the raster whose every valid point stays a vertex (no Douglas-Peucker there): bit 0
@@ -50,7 +51,10 @@ struct AdaptiveStats {
 };
 
 // Error-bounded TIN (Garland & Heckbert 1995 greedy insertion, run per block):
-//  1. The raster is cut into blocks of `blockSize` cells; blocks holding NoData are split in
+//  1. The raster is cut into blocks of `blockSize` cells (automatic, maxError alone: 256-cell
+//     blocks split in four, down to 64 cells, while the Douglas-Peucker simplification of
+//     their two mid-lines at the bound keeps >= 8 points: smaller blocks cost less greedy
+//     insertion and, where the mesh is that dense, no triangles); blocks holding NoData are split in
 //     four (quadtree) until they are NoData-free or 8 cells wide. NoData-free blocks are
 //     meshed adaptively; the small ones left with NoData are meshed like triangulateGrid
 //     (flattest diagonal, 3-valid-cell triangles), so no triangle has a NoData vertex or covers
