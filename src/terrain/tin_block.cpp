@@ -127,6 +127,7 @@ int TinBlock::newTri() {
   const int t = int(tris.size() / 3);
   tris.resize(tris.size() + 3, 0);
   opp_.resize(opp_.size() + 3, -1);
+  noFlip_.resize(noFlip_.size() + 3, 0);
   cand_.resize(cand_.size() + 2, 0);
   err_.push_back(0.0);
   stamp_.push_back(0);
@@ -135,7 +136,8 @@ int TinBlock::newTri() {
 }
 
 void TinBlock::touch(int t) {
-  ++stamp_[std::size_t(t)];  // its queue entry, if any, is stale now
+  if (stampClock_ == UINT32_MAX) restamp();
+  stamp_[std::size_t(t)] = ++stampClock_;  // unique: its queue entry and flip "no"s are stale now
   if (!pending_[std::size_t(t)]) {
     pending_[std::size_t(t)] = 1;
     pendingList_.push_back(t);
@@ -210,16 +212,26 @@ void TinBlock::flush() {
 
 // Flips the diagonal of the quad around halfedge e when that lowers max(error of both
 // triangles); returns whether it flipped.
+// A "no" is remembered on both halfedges with the stamps of the two triangles (the test
+// depends on nothing else), so the edge is not tested again from its other side or in a
+// later round until one of them changes.
 bool TinBlock::flipImproves(int e) {
   const int f = opp_[std::size_t(e)];
+  const std::uint32_t st = stamp_[std::size_t(e / 3)], su = stamp_[std::size_t(f / 3)];
+  const std::uint64_t key = e / 3 < f / 3 ? (std::uint64_t(st) << 32 | su) : (std::uint64_t(su) << 32 | st);
+  if (noFlip_[std::size_t(e)] == key) return false;
+  const auto no = [&] {
+    noFlip_[std::size_t(e)] = noFlip_[std::size_t(f)] = key;
+    return false;
+  };
   const int a = tris[std::size_t(e)], b = tris[std::size_t(nextE(e))], c = tris[std::size_t(prevE(e))];
   const int d = tris[std::size_t(prevE(f))];
   const std::int32_t* P = points.data();
   // the quad must be strictly convex for the flip to be valid
-  if (orient(P[2 * c], P[2 * c + 1], P[2 * a], P[2 * a + 1], P[2 * d], P[2 * d + 1]) <= 0) return false;
-  if (orient(P[2 * d], P[2 * d + 1], P[2 * b], P[2 * b + 1], P[2 * c], P[2 * c + 1]) <= 0) return false;
+  if (orient(P[2 * c], P[2 * c + 1], P[2 * a], P[2 * a + 1], P[2 * d], P[2 * d + 1]) <= 0) return no();
+  if (orient(P[2 * d], P[2 * d + 1], P[2 * b], P[2 * b + 1], P[2 * c], P[2 * c + 1]) <= 0) return no();
   const double now = std::max(err_[std::size_t(e / 3)], err_[std::size_t(f / 3)]);
-  if (now <= thr_) return false;  // both fine already: keep Delaunay
+  if (now <= thr_) return no();  // both fine already: keep Delaunay
   const double bound = now * 0.999;
   // Cheap necessary condition: the current worst cells of both triangles must get better.
   const auto hz = [&](int i) { return double(z_[std::size_t(P[2 * i + 1]) * stride_ + std::size_t(P[2 * i])]); };
@@ -232,17 +244,17 @@ bool TinBlock::flipImproves(int e) {
     const double x0 = P[2 * i0], y0 = P[2 * i0 + 1];
     const double ux = P[2 * i1] - x0, uy = P[2 * i1 + 1] - y0, vx = P[2 * i2] - x0, vy = P[2 * i2 + 1] - y0;
     const double den = ux * vy - uy * vx;
-    if (den == 0) return false;
+    if (den == 0) return no();
     const double px = double(qx) - x0, py = double(qy) - y0;
     const double s1 = (px * vy - py * vx) / den, s2 = (ux * py - uy * px) / den;
     const double zq = hz(i0) + s1 * (hz(i1) - hz(i0)) + s2 * (hz(i2) - hz(i0));
-    if (std::fabs(zq - double(z_[std::size_t(qy) * stride_ + std::size_t(qx)])) >= bound) return false;
+    if (std::fabs(zq - double(z_[std::size_t(qy) * stride_ + std::size_t(qx)])) >= bound) return no();
   }
   std::int32_t c0[2], c1[2];
   const double e0 = triError(c, a, d, bound, c0);
-  if (e0 >= bound) return false;
+  if (e0 >= bound) return no();
   const double e1 = triError(d, b, c, bound, c1);
-  if (e1 >= bound) return false;
+  if (e1 >= bound) return no();
   // flip, keeping the scan results (no rescan)
   const int t = e / 3, u = f / 3;
   flip(e);
@@ -415,11 +427,26 @@ void TinBlock::run(const std::vector<std::int32_t>& boundary) {
   err_.clear();
   heap_.clear();
   stamp_.clear();
+  noFlip_.clear();
   pending_.clear();
 }
 
 // ---- max-heap of (error, triangle) with lazy invalidation: an entry is live while its stamp
 // is the triangle's (touch() bumps it), stale entries are dropped when they surface ----
+// The stamp clock ran out (2^32 rewrites in one block): fresh stamps for every triangle, the
+// live queue entries carried over, the remembered flip "no"s forgotten.
+void TinBlock::restamp() {
+  std::vector<HeapEntry> live;
+  for (const HeapEntry& h : heap_)
+    if (h.stamp == stamp_[std::size_t(h.t)]) live.push_back(h);
+  stampClock_ = 0;
+  for (auto& st : stamp_) st = ++stampClock_;
+  for (HeapEntry& h : live) h.stamp = stamp_[std::size_t(h.t)];
+  heap_ = std::move(live);
+  std::make_heap(heap_.begin(), heap_.end(), heapBelow);
+  std::fill(noFlip_.begin(), noFlip_.end(), 0);
+}
+
 void TinBlock::heapPush(int t) {
   heap_.push_back({err_[std::size_t(t)], t, stamp_[std::size_t(t)]});
   std::push_heap(heap_.begin(), heap_.end(), heapBelow);

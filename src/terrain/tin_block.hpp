@@ -47,6 +47,7 @@ class TinBlock {
   // priority order: larger error first, then the lower triangle index (deterministic ties)
   static bool heapBelow(const HeapEntry& a, const HeapEntry& b) { return a.err < b.err || (a.err == b.err && a.t > b.t); }
   void heapPush(int t);
+  void restamp();
 
   const float* z_;
   std::size_t stride_;
@@ -56,7 +57,9 @@ class TinBlock {
   std::vector<std::int32_t> opp_;
   std::vector<std::int32_t> cand_;   // per triangle: candidate point (x, y)
   std::vector<double> err_;          // per triangle: error at the candidate (0 = done)
-  std::vector<std::uint32_t> stamp_;   // per triangle: bumped whenever it is rewritten
+  std::vector<std::uint32_t> stamp_;   // per triangle: a new value of stampClock_ whenever it is rewritten
+  std::uint32_t stampClock_ = 0;
+  std::vector<std::uint64_t> noFlip_;  // per halfedge: the two triangles' stamps when a flip test said no
   std::vector<std::uint8_t> pending_;
   std::vector<HeapEntry> heap_;
   std::vector<std::int32_t> pendingList_;
