@@ -6,6 +6,7 @@
 //                 [--write-u16 out.u16]         (quantised heights for hmm, with an ENVI .hdr)
 //                 [--hmm-mesh hmm.raw]           (measure a mesh written by our hmm driver)
 //                 [--dem synthetic|rough]        (rough: metre-scale roughness, 1 cm steps)
+//                 [--roughness A]                (rough: amplitude of its coarsest octave, default 2 m)
 //                 [--hmm DRIVER [--hmm-z Z]]     (runs hmm per bound in the same run, see below)
 //                 [--write-f32 out.f32]          (the raster, to rerun it with --raw)
 //
@@ -102,21 +103,21 @@ std::vector<float> synthDem(int n) {
 }
 
 // The "rough" case: the same landscape (0..300 m) with metre-scale roughness (rocks, scree,
-// vegetation left in a DSM-like surface: fBm from 64 m down to 2 m wavelengths, 2 m at the
+// vegetation left in a DSM-like surface: fBm from 64 m down to 2 m wavelengths, `amplitude` at the
 // coarsest, each octave 0.6 of the last), quantised to 1 cm (so -z 655.35 feeds it to hmm
 // exactly as 16-bit steps).
-std::vector<float> roughDem(int n) {
+std::vector<float> roughDem(int n, double amplitude) {
   std::vector<float> z = synthDem(n);
   for (int y = 0; y < n; ++y)
     for (int x = 0; x < n; ++x) {
-      double r = 0, amp = 2.0, wl = 64.0;
+      double r = 0, amp = amplitude, wl = 64.0;
       for (int o = 0; o < 6; ++o) {
         r += amp * noise(x / wl, y / wl, 200u + std::uint32_t(o));
         amp *= 0.6;
         wl *= 0.5;
       }
       float& v = z[std::size_t(y) * std::size_t(n) + std::size_t(x)];
-      v = float(std::round((double(v) + 2.0 + r) * 100.0) / 100.0);
+      v = float(std::round((double(v) + amplitude + r) * 100.0) / 100.0);
     }
   return z;
 }
@@ -206,7 +207,7 @@ int main(int argc, char** argv) {
   int size = 4097, threads = 0, block = 0;
   bool flips = true;
   std::string raw, u16Out, f32Out, hmmMesh, hmmDriver, dem = "synthetic", caseName;
-  double hmmZ = 0;
+  double hmmZ = 0, roughness = 2.0;
   int rw = 0, rh = 0;
   double cell = 1.0, nodata = NAN;
   std::vector<std::string> errors{"0.5", "0.1"}, modes{"grid", "adaptive"};
@@ -229,6 +230,7 @@ int main(int argc, char** argv) {
       need(1); dem = argv[++i];
       if (dem != "synthetic" && dem != "rough") { std::fprintf(stderr, "--dem synthetic|rough\n"); return 2; }
     }
+    else if (a == "--roughness") { need(1); roughness = std::atof(argv[++i]); }
     else if (a == "--name") { need(1); caseName = argv[++i]; }
     else if (a == "--errors") { need(1); errors = splitList(argv[++i]); }
     else if (a == "--modes") { need(1); modes = splitList(argv[++i]); }
@@ -257,7 +259,7 @@ int main(int argc, char** argv) {
       if (!std::isnan(nodata) && (v == float(nodata) || v < -1e30f)) v = NAN;
   } else {
     r.grid.width = r.grid.height = size;
-    r.z = dem == "rough" ? roughDem(size) : synthDem(size);
+    r.z = dem == "rough" ? roughDem(size, roughness) : synthDem(size);
   }
   r.grid.dx = cell; r.grid.dy = -cell;
   const double genSec = std::chrono::duration<double>(std::chrono::steady_clock::now() - g0).count();
