@@ -131,6 +131,7 @@ int TinBlock::newTri() {
   cand_.resize(cand_.size() + 2, 0);
   err_.push_back(0.0);
   stamp_.push_back(0);
+  queued_.push_back(0);
   pending_.push_back(0);
   return t;
 }
@@ -205,7 +206,7 @@ void TinBlock::flush() {
     if (!pending_[std::size_t(t)]) continue;  // already scanned by a flip test
     pending_[std::size_t(t)] = 0;
     scan(t);
-    if (err_[std::size_t(t)] > thr_) heapPush(t);
+    queueLater(t);
   }
   pendingList_.clear();
 }
@@ -267,7 +268,7 @@ bool TinBlock::flipImproves(int e) {
     err_[i] = errs[k];
     cand_[2 * i] = cs[k][0];
     cand_[2 * i + 1] = cs[k][1];
-    if (errs[k] > thr_) heapPush(ts[k]);
+    queueLater(ts[k]);
   }
   return true;
 }
@@ -389,6 +390,7 @@ void TinBlock::run(const std::vector<std::int32_t>& boundary) {
       }
   }
   flush();
+  queueChanged();
   while (!heap_.empty()) {
     const HeapEntry top = heap_.front();
     std::pop_heap(heap_.begin(), heap_.end(), heapBelow);
@@ -421,12 +423,14 @@ void TinBlock::run(const std::vector<std::int32_t>& boundary) {
     } else {
       flush();
     }
+    queueChanged();
   }
   opp_.clear();
   cand_.clear();
   err_.clear();
   heap_.clear();
   stamp_.clear();
+  queued_.clear();
   noFlip_.clear();
   pending_.clear();
 }
@@ -442,9 +446,24 @@ void TinBlock::restamp() {
   stampClock_ = 0;
   for (auto& st : stamp_) st = ++stampClock_;
   for (HeapEntry& h : live) h.stamp = stamp_[std::size_t(h.t)];
+  std::fill(queued_.begin(), queued_.end(), 0);
+  for (const HeapEntry& h : live) queued_[std::size_t(h.t)] = h.stamp;
   heap_ = std::move(live);
   std::make_heap(heap_.begin(), heap_.end(), heapBelow);
   std::fill(noFlip_.begin(), noFlip_.end(), 0);
+}
+
+// Triangles (re)scanned during one insertion and its flips are queued once at its end, in their
+// final state: the queue order is a total order on live entries, so when they are pushed does
+// not matter, and a triangle rewritten twice in one insertion leaves no stale entry.
+void TinBlock::queueChanged() {
+  for (const int t : toQueue_) {
+    const auto i = std::size_t(t);
+    if (queued_[i] == stamp_[i] || !(err_[i] > thr_)) continue;
+    queued_[i] = stamp_[i];
+    heapPush(t);
+  }
+  toQueue_.clear();
 }
 
 void TinBlock::heapPush(int t) {

@@ -47,6 +47,8 @@ class TinBlock {
   // priority order: larger error first, then the lower triangle index (deterministic ties)
   static bool heapBelow(const HeapEntry& a, const HeapEntry& b) { return a.err < b.err || (a.err == b.err && a.t > b.t); }
   void heapPush(int t);
+  void queueLater(int t) { toQueue_.push_back(t); }
+  void queueChanged();
   void restamp();
 
   const float* z_;
@@ -59,6 +61,8 @@ class TinBlock {
   std::vector<double> err_;          // per triangle: error at the candidate (0 = done)
   std::vector<std::uint32_t> stamp_;   // per triangle: a new value of stampClock_ whenever it is rewritten
   std::uint32_t stampClock_ = 0;
+  std::vector<std::uint32_t> queued_;  // per triangle: the stamp it was last queued with
+  std::vector<std::int32_t> toQueue_;  // scanned during the current insertion
   std::vector<std::uint64_t> noFlip_;  // per halfedge: the two triangles' stamps when a flip test said no
   std::vector<std::uint8_t> pending_;
   std::vector<HeapEntry> heap_;
