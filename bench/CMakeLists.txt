@@ -31,3 +31,20 @@ add_executable(bench_laz bench_laz.cpp)
 target_link_libraries(bench_laz PRIVATE tg_io)
 target_compile_definitions(bench_laz PRIVATE TG_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 tg_target(bench_laz)
+
+# fogleman/hmm for bench_terrain --hmm (README, "Adaptive mesher vs greedy insertion"): not part
+# of the build unless TG_HMM_SRC names a checkout's src/ folder (its triangulator and heightmap
+# sources, unchanged); needs glm (Debian libglm-dev) and stb_image.h (libstb-dev).
+set(TG_HMM_SRC "" CACHE PATH "fogleman/hmm src/ folder for bench_hmm_driver (optional)")
+if(TG_HMM_SRC)
+  find_path(TG_GLM_INCLUDE glm/glm.hpp REQUIRED)
+  find_path(TG_STB_INCLUDE stb_image.h PATHS /usr/include/stb REQUIRED)
+  add_executable(bench_hmm_driver hmm_driver.cpp ${TG_HMM_SRC}/triangulator.cpp ${TG_HMM_SRC}/heightmap.cpp)
+  target_include_directories(bench_hmm_driver PRIVATE ${TG_HMM_SRC} ${TG_GLM_INCLUDE} ${TG_STB_INCLUDE})
+  set_target_properties(bench_hmm_driver PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
+  # hmm's own release flags (its Makefile): -O3 -march=native -flto -DNDEBUG
+  target_compile_options(bench_hmm_driver PRIVATE -O3 -march=native -flto -DNDEBUG -w)
+  target_link_options(bench_hmm_driver PRIVATE -flto -O3)
+  find_package(Threads REQUIRED)
+  target_link_libraries(bench_hmm_driver PRIVATE Threads::Threads)
+endif()
