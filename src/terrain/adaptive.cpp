@@ -81,9 +81,11 @@ class Planner {
   // block's corners and border points are the only vertices it is forced to keep, so small
   // blocks are cheaper and, where the mesh is dense anyway, cost no triangles. A block is busy
   // when the Douglas-Peucker simplification of its two mid-lines at the bound keeps at least
-  // kBusyPoints points: the mesh will be dense enough there that 4 sub-blocks cost nothing.
+  // kBusyPoints points: the mesh will be dense enough there that 4 sub-blocks cost (almost)
+  // no triangles. 16 measured best of 8, 16, 32 on bench_terrain's synthetic and rough DEMs
+  // (8: +0.3 % triangles at 0.5 m on the synthetic one; 32: slower, more triangles on rough).
   static constexpr int kMinSplit = 96;    // sub-blocks of > 48 cells: 256 -> 128 -> 64
-  static constexpr int kBusyPoints = 8;
+  static constexpr int kBusyPoints = 16;
   bool busy(int x0, int y0, int x1, int y1) const {
     const int xm = (x0 + x1) / 2, ym = (y0 + y1) / 2;
     const int kept = keptPoints(x0, ym, x1, ym, kBusyPoints);

@@ -6,6 +6,12 @@
 // so that neighbouring blocks share them exactly) and only interior cells are ever inserted.
 // Optional data-dependent flips (Dyn, Levin & Rippa 1990): after Delaunay legalisation an edge
 // is flipped when that lowers the larger max-error of its two triangles.
+// Cost (bench_terrain, README): only the triangles an insertion rewrites are rescanned (G&H's
+// incremental update), each by one exact integer scanline pass whose max and first worst cell
+// are kept per SIMD lane; the queue invalidates lazily (stamped entries, pushed once per
+// insertion); a flip test's "no" is remembered per edge until one of its triangles changes.
+// Results depend only on the block and the bound (ties go to the first cell in raster order and
+// to the lower triangle index).
 #include <cstdint>
 #include <vector>
 
