@@ -66,7 +66,11 @@ class Planner {
     const std::uint32_t n = noData(x0, y0, x1, y1);
     const std::uint32_t pts = std::uint32_t(x1 - x0 + 1) * std::uint32_t(y1 - y0 + 1);
     if (n == pts) return;  // nothing valid
-    if (n == 0 && !(refineThr_ > 0 && x1 - x0 > kMinSplit && y1 - y0 > kMinSplit && busy(x0, y0, x1, y1))) {
+    // Blocks on the raster's sides are never split: their corners are the only forced points
+    // of those sides, so a neighbouring raster (the next tile, meshed on its own) forces the
+    // same ones and simplifies the shared side alike.
+    const bool inner = x0 > 0 && y0 > 0 && x1 < w_ - 1 && y1 < h_ - 1;
+    if (n == 0 && !(refineThr_ > 0 && inner && x1 - x0 > kMinSplit && y1 - y0 > kMinSplit && busy(x0, y0, x1, y1))) {
       out.push_back({x0, y0, x1, y1, true});
       return;
     }
@@ -349,7 +353,7 @@ Mesh triangulateAdaptive(const ElevationRaster& raster, const GridPlacement& pla
   int threads = options.threads > 0 ? options.threads : int(std::thread::hardware_concurrency());
   threads = std::clamp(threads, 1, 64);
 
-  // automatic blocks: 256 cells, split down to 64 where the terrain is busy at the bound
+  // automatic blocks: 256 cells, those off the raster sides split down to 64 where the terrain is busy at the bound
   const double refineThr = options.blockSize > 0 || options.maxTriangles > 0 || !(options.maxError > 0) ? 0.0 : std::max((options.maxError - margin) / scale, minThr);
   const std::vector<Leaf> leaves = Planner(raster, block, refineThr).leaves();
   RunResult res;

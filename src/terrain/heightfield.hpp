@@ -52,9 +52,11 @@ struct AdaptiveStats {
 
 // Error-bounded TIN (Garland & Heckbert 1995 greedy insertion, run per block):
 //  1. The raster is cut into blocks of `blockSize` cells (automatic, maxError alone: 256-cell
-//     blocks split in four, down to 64 cells, while the Douglas-Peucker simplification of
-//     their two mid-lines at the bound keeps >= 16 points: smaller blocks cost less greedy
-//     insertion and, where the mesh is that dense, no triangles); blocks holding NoData are split in
+//     blocks not on the raster's sides split in four, down to 64 cells, while the
+//     Douglas-Peucker simplification of their two mid-lines at the bound keeps >= 16 points:
+//     smaller blocks cost less greedy insertion and, where the mesh is that dense, no
+//     triangles; the raster's sides keep only the 256-cell corners forced, so adjacent rasters
+//     meshed apart, e.g. tiles, still share their sides' vertices); blocks holding NoData are split in
 //     four (quadtree) until they are NoData-free or 8 cells wide. NoData-free blocks are
 //     meshed adaptively; the small ones left with NoData are meshed like triangulateGrid
 //     (flattest diagonal, 3-valid-cell triangles), so no triangle has a NoData vertex or covers

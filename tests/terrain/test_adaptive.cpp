@@ -1,6 +1,7 @@
 // triangulateAdaptive: error-bounded TIN, checked by the independent referee measureMaxError.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -228,6 +229,72 @@ TEST(Adaptive, CrackFreeAcrossBlocks) {
     EXPECT_GT(open, 4u);
     EXPECT_LE(referee(r, pl, m).err, 0.3 + 1e-9);
   }
+}
+
+// Rough enough that the automatic 256-cell blocks off the raster sides split down to 64 cells.
+double rough(int x, int y) { return test::hills(x, y) + 3 * test::valueNoise(x, y, 6, 9) + 0.4 * test::hash01(x, y, 4); }
+
+// Open edges (used by one triangle) that are not on the raster border.
+std::size_t cracks(const Mesh& m, float right, float bottom) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> uses;
+  for (std::size_t t = 0; t < m.indices.size(); t += 3)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t a = m.indices[t + std::size_t(k)], b = m.indices[t + std::size_t((k + 1) % 3)];
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  std::size_t bad = 0;
+  for (const auto& [e, n] : uses) {
+    if (n == 2) continue;
+    const float ax = m.positions[3 * e.first], ay = m.positions[3 * e.first + 1];
+    const float bx = m.positions[3 * e.second], by = m.positions[3 * e.second + 1];
+    const bool onBorder = (ax == bx && (ax == 0.0f || ax == right)) || (ay == by && (ay == 0.0f || ay == bottom));
+    if (n > 2 || !onBorder) ++bad;
+  }
+  return bad;
+}
+
+TEST(Adaptive, AutomaticBlocksSplitWhereBusyAndStayCrackFree) {
+  const auto r = test::makeRaster(801, 777, rough);
+  GridPlacement pl;
+  for (const double bound : {0.5, 0.1}) {
+    AdaptiveOptions automatic, fixed;
+    automatic.maxError = fixed.maxError = bound;
+    fixed.blockSize = 256;  // explicit: never split
+    const Mesh a = triangulateAdaptive(r, pl, automatic), f = triangulateAdaptive(r, pl, fixed);
+    EXPECT_NE(a.indices, f.indices) << "no block was split at " << bound;
+    EXPECT_EQ(cracks(a, 800.0f, -776.0f), 0u) << bound;
+    const Check c = referee(r, pl, a);
+    EXPECT_LE(c.err, bound + 1e-9);
+    EXPECT_EQ(c.uncovered, 0u);
+    // splitting costs (almost) no triangles
+    EXPECT_LE(double(a.triangleCount()), 1.01 * double(f.triangleCount())) << bound;
+  }
+}
+
+// Two rasters sharing a column (adjacent tiles) meshed apart keep the same vertices on it,
+// whatever their interiors (the automatic blocks on a raster's sides are never split).
+TEST(Adaptive, AdjacentRastersShareTheirCommonSide) {
+  const int w = 1025, h = 700, mid = 512;  // the right raster starts at column 512 of the whole
+  // left: a plane (no block busy) but for the shared column; right: busy everywhere
+  const auto left = test::makeRaster(mid + 1, h, [](int x, int y) { return x == 512 ? rough(512, y) : 0.01 * x + 0.02 * y; });
+  const auto right = test::makeRaster(w - mid, h, [](int x, int y) { return rough(x + 512, y); });
+  auto busier = right;  // busier still, the shared column untouched
+  for (int y = 1; y < h - 1; ++y)
+    for (int x = 1; x < busier.grid.width; ++x) busier.z[std::size_t(y) * std::size_t(busier.grid.width) + std::size_t(x)] += float(2 * test::hash01(x, y, 8));
+  GridPlacement pl;
+  AdaptiveOptions o;
+  o.maxError = 0.1;
+  const auto sideRows = [&](const Mesh& m, float col) {
+    std::vector<float> rows;
+    for (std::size_t v = 0; v < m.vertexCount(); ++v)
+      if (m.positions[3 * v] == col) rows.push_back(m.positions[3 * v + 1]);
+    std::sort(rows.begin(), rows.end());
+    return rows;
+  };
+  const auto l = sideRows(triangulateAdaptive(left, pl, o), float(mid));
+  EXPECT_GT(l.size(), 4u);
+  EXPECT_EQ(l, sideRows(triangulateAdaptive(right, pl, o), 0.0f));
+  EXPECT_EQ(l, sideRows(triangulateAdaptive(busier, pl, o), 0.0f));
 }
 
 TEST(Adaptive, GeneralPlacementStaysCounterClockwise) {
