@@ -10,8 +10,9 @@
 //                 [--hmm DRIVER [--hmm-z Z]]     (runs hmm per bound in the same run, see below)
 //                 [--write-f32 out.f32]          (the raster, to rerun it with --raw)
 //
-// DRIVER is a small program built outside the repository against fogleman/hmm's sources
-// (Triangulator, Heightmap and ThreadPool, unchanged): `DRIVER in.u16 W H Z bound out.raw` loads
+// DRIVER is bench_hmm_driver (bench/hmm_driver.cpp, built when cmake is given TG_HMM_SRC =
+// fogleman/hmm's src/ folder: its Triangulator, Heightmap and ThreadPool, unchanged), or any
+// program with its interface: `DRIVER in.u16 W H Z bound out.raw` loads
 // the 16-bit heights (h / 65535 * Z metres, Z = 300 synthetic, 655.35 rough, or --hmm-z), runs
 // Triangulator::Run(bound / Z) on hmm's default thread pool, prints
 // "... triangles ... wall W cpu C" (triangulation only, CPU = user + sys of the process) and
@@ -24,7 +25,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-
 #include <chrono>
 #include <ctime>
 #include <cmath>
