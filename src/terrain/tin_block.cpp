@@ -19,21 +19,40 @@ inline std::int64_t floorDiv(std::int64_t a, std::int64_t b) {  // b > 0
 }
 inline std::int64_t ceilDiv(std::int64_t a, std::int64_t b) { return -floorDiv(-a, b); }
 
-// max over k in [0, n) of |z0 + k * dz - row[k]| (SSE2, two doubles a step).
-inline double rowMax(const float* row, std::int64_t n, double z0, double dz) {
-  __m128d m = _mm_setzero_pd();
-  const __m128d sign = _mm_set1_pd(-0.0), step = _mm_set1_pd(2.0 * dz);
-  __m128d zp = _mm_set_pd(z0 + dz, z0);
-  std::int64_t k = 0;
-  for (; k + 2 <= n; k += 2) {
-    const __m128d h = _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i_u*>(row + k))));
-    m = _mm_max_pd(m, _mm_andnot_pd(sign, _mm_sub_pd(zp, h)));
-    zp = _mm_add_pd(zp, step);
+// Running max of |plane - height| with its first cell in raster order, two cells a step
+// (SSE2 doubles): each lane keeps its own first maximum (strict >), the lanes are merged at the
+// end, larger value first, then smaller cell index. Same values, same cell as a scalar scan
+// that evaluates z0 + k * dz per cell and keeps the first strict maximum.
+struct LaneMax {
+  __m128d best = _mm_setzero_pd();
+  __m128d idx = _mm_set1_pd(-1.0);  // linear cell index y * stride + x, as a double (exact)
+  // cells row[0, n) at linear index i0, plane z0 + k * dz. Reads row[n] when n is odd: the
+  // caller guarantees it is inside the raster row (the block's last column is never scanned).
+  void row(const float* row, std::int64_t n, double z0, double dz, double i0) {
+    const __m128d sign = _mm_set1_pd(-0.0), dzv = _mm_set1_pd(dz), z0v = _mm_set1_pd(z0), two = _mm_set1_pd(2.0);
+    __m128d k = _mm_set_pd(1.0, 0.0);
+    __m128d id = _mm_add_pd(_mm_set1_pd(i0), k);
+    const __m128d nv = _mm_set1_pd(double(n));
+    for (std::int64_t j = 0; j < n; j += 2) {
+      const __m128d h = _mm_cvtps_pd(_mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i_u*>(row + j))));
+      const __m128d d = _mm_andnot_pd(sign, _mm_sub_pd(_mm_add_pd(z0v, _mm_mul_pd(k, dzv)), h));
+      const __m128d gt = _mm_and_pd(_mm_cmpgt_pd(d, best), _mm_cmplt_pd(k, nv));
+      best = _mm_or_pd(_mm_and_pd(gt, d), _mm_andnot_pd(gt, best));
+      idx = _mm_or_pd(_mm_and_pd(gt, id), _mm_andnot_pd(gt, idx));
+      k = _mm_add_pd(k, two);
+      id = _mm_add_pd(id, two);
+    }
   }
-  double best = std::max(_mm_cvtsd_f64(m), _mm_cvtsd_f64(_mm_unpackhi_pd(m, m)));
-  for (; k < n; ++k) best = std::max(best, std::fabs(z0 + double(k) * dz - double(row[k])));
-  return best;
-}
+  [[nodiscard]] double value() const { return std::max(_mm_cvtsd_f64(best), _mm_cvtsd_f64(_mm_unpackhi_pd(best, best))); }
+  // the merged maximum and its linear index (-1 when every residual is 0)
+  void result(double& v, std::int64_t& i) const {
+    const double b0 = _mm_cvtsd_f64(best), b1 = _mm_cvtsd_f64(_mm_unpackhi_pd(best, best));
+    const double i0 = _mm_cvtsd_f64(idx), i1 = _mm_cvtsd_f64(_mm_unpackhi_pd(idx, idx));
+    const bool second = b1 > b0 || (b1 == b0 && i1 >= 0 && (i0 < 0 || i1 < i0));
+    v = second ? b1 : b0;
+    i = std::int64_t(second ? i1 : i0);
+  }
+};
 
 // Exact x-intercepts of one triangle edge, row by row, without a division per row: x(y) =
 // xa + (y - ya) * dx / dy kept as quotient and remainder (dy > 0).
@@ -108,15 +127,18 @@ int TinBlock::newTri() {
   const int t = int(tris.size() / 3);
   tris.resize(tris.size() + 3, 0);
   opp_.resize(opp_.size() + 3, -1);
+  noFlip_.resize(noFlip_.size() + 3, 0);
   cand_.resize(cand_.size() + 2, 0);
   err_.push_back(0.0);
-  heapPos_.push_back(-1);
+  stamp_.push_back(0);
+  queued_.push_back(0);
   pending_.push_back(0);
   return t;
 }
 
 void TinBlock::touch(int t) {
-  heapRemove(t);
+  if (stampClock_ == UINT32_MAX) restamp();
+  stamp_[std::size_t(t)] = ++stampClock_;  // unique: its queue entry and flip "no"s are stale now
   if (!pending_[std::size_t(t)]) {
     pending_[std::size_t(t)] = 1;
     pendingList_.push_back(t);
@@ -134,9 +156,12 @@ void TinBlock::setTri(int t, int a, int b, int c, int ab, int bc, int ca) {
   touch(t);
 }
 
-// Max |plane - height| over the interior cells of triangle (a, b, c) (point indices); the worst
-// cell goes to cand_[t] when t >= 0.
-double TinBlock::triError(int a, int b, int c, double bound, std::int32_t* cand) const {
+// Max |plane - height| over the interior cells of triangle (a, b, c) (point indices) and its
+// first cell in raster order (cand = (x, y), or (-1, -1) when no cell has a residual). Stops
+// as soon as the max reaches `bound` (then the result is only known to be >= bound). A
+// triangle vertex is exact: when the worst cell is one, its residual is rounding noise and the
+// error is 0.
+double TinBlock::triError(int a, int b, int c, double bound, std::int32_t* cand) {
   const std::int32_t* P = points.data();
   const std::int64_t X[3] = {P[2 * a], P[2 * b], P[2 * c]}, Y[3] = {P[2 * a + 1], P[2 * b + 1], P[2 * c + 1]};
   const double Z[3] = {z_[std::size_t(Y[0]) * stride_ + std::size_t(X[0])], z_[std::size_t(Y[1]) * stride_ + std::size_t(X[1])],
@@ -147,58 +172,32 @@ double TinBlock::triError(int a, int b, int c, double bound, std::int32_t* cand)
   cand[0] = cand[1] = -1;
   if (nz == 0) return 0.0;
   const double dzdx = -(uy * vz - uz * vy) / nz, dzdy = -(uz * vx - ux * vz) / nz;
-  double best = 0.0;
+  LaneMax m;
+  std::size_t cells = 0;
+  const double S = double(stride_);
   forEachSpan(X, Y, y0_ + 1, y1_ - 1, x0_ + 1, x1_ - 1, [&](std::int64_t y, std::int64_t lo, std::int64_t hi) {
-    const float* row = z_ + std::size_t(y) * stride_;
+    cells += std::size_t(hi - lo + 1);
     const double zp = Z[0] + dzdx * double(lo - X[0]) + dzdy * double(y - Y[0]);
-    if (rowMax(row + lo, hi - lo + 1, zp, dzdx) > best) {
-      for (std::int64_t x = lo; x <= hi; ++x) {
-        const double d = std::fabs(zp + double(x - lo) * dzdx - double(row[x]));
-        if (d > best) { best = d; cand[0] = std::int32_t(x); cand[1] = std::int32_t(y); }
-      }
-      if (best >= bound) return false;  // cannot win any more: stop early
-    }
-    return true;
+    m.row(z_ + std::size_t(y) * stride_ + std::size_t(lo), hi - lo + 1, zp, dzdx, double(y) * S + double(lo));
+    return !(m.value() >= bound);  // cannot win any more: stop early
   });
+  rasterised += cells;
+  double best = 0;
+  std::int64_t i = -1;
+  m.result(best, i);
   if (best >= bound) return best;
+  if (i < 0) return 0.0;
+  const std::int64_t bx = i % std::int64_t(stride_), by = i / std::int64_t(stride_);
+  cand[0] = std::int32_t(bx);
+  cand[1] = std::int32_t(by);
   for (int k = 0; k < 3; ++k)
-    if (cand[0] == X[k] && cand[1] == Y[k]) best = 0.0;
+    if (bx == X[k] && by == Y[k]) best = 0.0;
   return best;
 }
 
 void TinBlock::scan(int t) {
   const std::size_t e = 3 * std::size_t(t);
-  const std::int32_t* P = points.data();
-  const int ia = tris[e], ib = tris[e + 1], ic = tris[e + 2];
-  const std::int64_t X[3] = {P[2 * ia], P[2 * ib], P[2 * ic]}, Y[3] = {P[2 * ia + 1], P[2 * ib + 1], P[2 * ic + 1]};
-  const double Z[3] = {z_[std::size_t(Y[0]) * stride_ + std::size_t(X[0])], z_[std::size_t(Y[1]) * stride_ + std::size_t(X[1])],
-                       z_[std::size_t(Y[2]) * stride_ + std::size_t(X[2])]};
-  const double ux = double(X[1] - X[0]), uy = double(Y[1] - Y[0]), uz = Z[1] - Z[0];
-  const double vx = double(X[2] - X[0]), vy = double(Y[2] - Y[0]), vz = Z[2] - Z[0];
-  const double nz = ux * vy - uy * vx;
-  err_[std::size_t(t)] = 0.0;
-  if (nz == 0) return;
-  const double dzdx = -(uy * vz - uz * vy) / nz, dzdy = -(uz * vx - ux * vz) / nz;
-  double best = 0.0;
-  std::int64_t bx = -1, by = -1;
-  forEachSpan(X, Y, y0_ + 1, y1_ - 1, x0_ + 1, x1_ - 1, [&](std::int64_t y, std::int64_t lo, std::int64_t hi) {
-    rasterised += std::size_t(hi - lo + 1);
-    const float* row = z_ + std::size_t(y) * stride_;
-    const double zp = Z[0] + dzdx * double(lo - X[0]) + dzdy * double(y - Y[0]);
-    if (rowMax(row + lo, hi - lo + 1, zp, dzdx) > best) {
-      for (std::int64_t x = lo; x <= hi; ++x) {
-        const double d = std::fabs(zp + double(x - lo) * dzdx - double(row[x]));
-        if (d > best) { best = d; bx = x; by = y; }
-      }
-    }
-    return true;
-  });
-  // A triangle vertex is exact; its residual is rounding noise.
-  for (int k = 0; k < 3; ++k)
-    if (bx == X[k] && by == Y[k]) best = 0.0;
-  err_[std::size_t(t)] = best;
-  cand_[2 * std::size_t(t)] = std::int32_t(bx);
-  cand_[2 * std::size_t(t) + 1] = std::int32_t(by);
+  err_[std::size_t(t)] = triError(tris[e], tris[e + 1], tris[e + 2], INFINITY, &cand_[2 * std::size_t(t)]);
 }
 
 void TinBlock::flush() {
@@ -207,23 +206,33 @@ void TinBlock::flush() {
     if (!pending_[std::size_t(t)]) continue;  // already scanned by a flip test
     pending_[std::size_t(t)] = 0;
     scan(t);
-    if (err_[std::size_t(t)] > thr_) heapPush(t);
+    queueLater(t);
   }
   pendingList_.clear();
 }
 
 // Flips the diagonal of the quad around halfedge e when that lowers max(error of both
 // triangles); returns whether it flipped.
+// A "no" is remembered on both halfedges with the stamps of the two triangles (the test
+// depends on nothing else), so the edge is not tested again from its other side or in a
+// later round until one of them changes.
 bool TinBlock::flipImproves(int e) {
   const int f = opp_[std::size_t(e)];
+  const std::uint32_t st = stamp_[std::size_t(e / 3)], su = stamp_[std::size_t(f / 3)];
+  const std::uint64_t key = e / 3 < f / 3 ? (std::uint64_t(st) << 32 | su) : (std::uint64_t(su) << 32 | st);
+  if (noFlip_[std::size_t(e)] == key) return false;
+  const auto no = [&] {
+    noFlip_[std::size_t(e)] = noFlip_[std::size_t(f)] = key;
+    return false;
+  };
   const int a = tris[std::size_t(e)], b = tris[std::size_t(nextE(e))], c = tris[std::size_t(prevE(e))];
   const int d = tris[std::size_t(prevE(f))];
   const std::int32_t* P = points.data();
   // the quad must be strictly convex for the flip to be valid
-  if (orient(P[2 * c], P[2 * c + 1], P[2 * a], P[2 * a + 1], P[2 * d], P[2 * d + 1]) <= 0) return false;
-  if (orient(P[2 * d], P[2 * d + 1], P[2 * b], P[2 * b + 1], P[2 * c], P[2 * c + 1]) <= 0) return false;
+  if (orient(P[2 * c], P[2 * c + 1], P[2 * a], P[2 * a + 1], P[2 * d], P[2 * d + 1]) <= 0) return no();
+  if (orient(P[2 * d], P[2 * d + 1], P[2 * b], P[2 * b + 1], P[2 * c], P[2 * c + 1]) <= 0) return no();
   const double now = std::max(err_[std::size_t(e / 3)], err_[std::size_t(f / 3)]);
-  if (now <= thr_) return false;  // both fine already: keep Delaunay
+  if (now <= thr_) return no();  // both fine already: keep Delaunay
   const double bound = now * 0.999;
   // Cheap necessary condition: the current worst cells of both triangles must get better.
   const auto hz = [&](int i) { return double(z_[std::size_t(P[2 * i + 1]) * stride_ + std::size_t(P[2 * i])]); };
@@ -236,17 +245,17 @@ bool TinBlock::flipImproves(int e) {
     const double x0 = P[2 * i0], y0 = P[2 * i0 + 1];
     const double ux = P[2 * i1] - x0, uy = P[2 * i1 + 1] - y0, vx = P[2 * i2] - x0, vy = P[2 * i2 + 1] - y0;
     const double den = ux * vy - uy * vx;
-    if (den == 0) return false;
+    if (den == 0) return no();
     const double px = double(qx) - x0, py = double(qy) - y0;
     const double s1 = (px * vy - py * vx) / den, s2 = (ux * py - uy * px) / den;
     const double zq = hz(i0) + s1 * (hz(i1) - hz(i0)) + s2 * (hz(i2) - hz(i0));
-    if (std::fabs(zq - double(z_[std::size_t(qy) * stride_ + std::size_t(qx)])) >= bound) return false;
+    if (std::fabs(zq - double(z_[std::size_t(qy) * stride_ + std::size_t(qx)])) >= bound) return no();
   }
   std::int32_t c0[2], c1[2];
   const double e0 = triError(c, a, d, bound, c0);
-  if (e0 >= bound) return false;
+  if (e0 >= bound) return no();
   const double e1 = triError(d, b, c, bound, c1);
-  if (e1 >= bound) return false;
+  if (e1 >= bound) return no();
   // flip, keeping the scan results (no rescan)
   const int t = e / 3, u = f / 3;
   flip(e);
@@ -259,7 +268,7 @@ bool TinBlock::flipImproves(int e) {
     err_[i] = errs[k];
     cand_[2 * i] = cs[k][0];
     cand_[2 * i + 1] = cs[k][1];
-    if (errs[k] > thr_) heapPush(ts[k]);
+    queueLater(ts[k]);
   }
   return true;
 }
@@ -381,10 +390,13 @@ void TinBlock::run(const std::vector<std::int32_t>& boundary) {
       }
   }
   flush();
+  queueChanged();
   while (!heap_.empty()) {
-    const int t = heap_[0];
-    if (err_[std::size_t(t)] <= thr_) break;
-    heapRemove(t);
+    const HeapEntry top = heap_.front();
+    std::pop_heap(heap_.begin(), heap_.end(), heapBelow);
+    heap_.pop_back();
+    const int t = top.t;
+    if (top.stamp != stamp_[std::size_t(t)]) continue;  // rewritten since it was queued
     insert(t, cand_[2 * std::size_t(t)], cand_[2 * std::size_t(t) + 1]);
     if (dataFlips_) {
       // Data-dependent pass (Dyn-Levin-Rippa style) over the triangles this insertion changed:
@@ -411,62 +423,52 @@ void TinBlock::run(const std::vector<std::int32_t>& boundary) {
     } else {
       flush();
     }
+    queueChanged();
   }
   opp_.clear();
   cand_.clear();
   err_.clear();
   heap_.clear();
-  heapPos_.clear();
+  stamp_.clear();
+  queued_.clear();
+  noFlip_.clear();
   pending_.clear();
 }
 
-// ---- indexed binary max-heap on err_ ----
-void TinBlock::heapSwap(int i, int j) {
-  const int a = heap_[std::size_t(i)], b = heap_[std::size_t(j)];
-  heap_[std::size_t(i)] = b;
-  heap_[std::size_t(j)] = a;
-  heapPos_[std::size_t(a)] = j;
-  heapPos_[std::size_t(b)] = i;
+// ---- max-heap of (error, triangle) with lazy invalidation: an entry is live while its stamp
+// is the triangle's (touch() bumps it), stale entries are dropped when they surface ----
+// The stamp clock ran out (2^32 rewrites in one block): fresh stamps for every triangle, the
+// live queue entries carried over, the remembered flip "no"s forgotten.
+void TinBlock::restamp() {
+  std::vector<HeapEntry> live;
+  for (const HeapEntry& h : heap_)
+    if (h.stamp == stamp_[std::size_t(h.t)]) live.push_back(h);
+  stampClock_ = 0;
+  for (auto& st : stamp_) st = ++stampClock_;
+  for (HeapEntry& h : live) h.stamp = stamp_[std::size_t(h.t)];
+  std::fill(queued_.begin(), queued_.end(), 0);
+  for (const HeapEntry& h : live) queued_[std::size_t(h.t)] = h.stamp;
+  heap_ = std::move(live);
+  std::make_heap(heap_.begin(), heap_.end(), heapBelow);
+  std::fill(noFlip_.begin(), noFlip_.end(), 0);
 }
-void TinBlock::heapUp(int i) {
-  while (i > 0) {
-    const int p = (i - 1) / 2;
-    if (!heapLess(i, p)) break;
-    heapSwap(i, p);
-    i = p;
+
+// Triangles (re)scanned during one insertion and its flips are queued once at its end, in their
+// final state: the queue order is a total order on live entries, so when they are pushed does
+// not matter, and a triangle rewritten twice in one insertion leaves no stale entry.
+void TinBlock::queueChanged() {
+  for (const int t : toQueue_) {
+    const auto i = std::size_t(t);
+    if (queued_[i] == stamp_[i] || !(err_[i] > thr_)) continue;
+    queued_[i] = stamp_[i];
+    heapPush(t);
   }
+  toQueue_.clear();
 }
-bool TinBlock::heapDown(int i) {
-  const int i0 = i, n = int(heap_.size());
-  for (;;) {
-    const int l = 2 * i + 1;
-    if (l >= n) break;
-    int m = l;
-    if (l + 1 < n && heapLess(l + 1, l)) m = l + 1;
-    if (!heapLess(m, i)) break;
-    heapSwap(i, m);
-    i = m;
-  }
-  return i > i0;
-}
+
 void TinBlock::heapPush(int t) {
-  heapPos_[std::size_t(t)] = int(heap_.size());
-  heap_.push_back(t);
-  heapUp(int(heap_.size()) - 1);
-}
-void TinBlock::heapRemove(int t) {
-  const int i = heapPos_[std::size_t(t)];
-  if (i < 0) return;
-  const int last = int(heap_.size()) - 1;
-  if (i != last) {
-    heapSwap(i, last);
-    heap_.pop_back();
-    heapPos_[std::size_t(t)] = -1;
-    if (!heapDown(i)) heapUp(i);
-  } else {
-    heap_.pop_back();
-    heapPos_[std::size_t(t)] = -1;
-  }
+  heap_.push_back({err_[std::size_t(t)], t, stamp_[std::size_t(t)]});
+  std::push_heap(heap_.begin(), heap_.end(), heapBelow);
 }
 
 }  // namespace tg::terrain_detail

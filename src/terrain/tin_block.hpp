@@ -6,6 +6,12 @@
 // so that neighbouring blocks share them exactly) and only interior cells are ever inserted.
 // Optional data-dependent flips (Dyn, Levin & Rippa 1990): after Delaunay legalisation an edge
 // is flipped when that lowers the larger max-error of its two triangles.
+// Cost (bench_terrain, README): only the triangles an insertion rewrites are rescanned (G&H's
+// incremental update), each by one exact integer scanline pass whose max and first worst cell
+// are kept per SIMD lane; the queue invalidates lazily (stamped entries, pushed once per
+// insertion); a flip test's "no" is remembered per edge until one of its triangles changes.
+// Results depend only on the block and the bound (ties go to the first cell in raster order and
+// to the lower triangle index).
 #include <cstdint>
 #include <vector>
 
@@ -37,14 +43,19 @@ class TinBlock {
   void insert(int t, int x, int y);
   void splitEdge(int e, int p);
   bool flipImproves(int e);
-  double triError(int a, int b, int c, double bound, std::int32_t* cand) const;
+  double triError(int a, int b, int c, double bound, std::int32_t* cand);
 
+  struct HeapEntry {
+    double err;
+    std::int32_t t;
+    std::uint32_t stamp;
+  };
+  // priority order: larger error first, then the lower triangle index (deterministic ties)
+  static bool heapBelow(const HeapEntry& a, const HeapEntry& b) { return a.err < b.err || (a.err == b.err && a.t > b.t); }
   void heapPush(int t);
-  void heapRemove(int t);
-  void heapUp(int i);
-  bool heapDown(int i);
-  bool heapLess(int i, int j) const { return err_[std::size_t(heap_[std::size_t(i)])] > err_[std::size_t(heap_[std::size_t(j)])]; }
-  void heapSwap(int i, int j);
+  void queueLater(int t) { toQueue_.push_back(t); }
+  void queueChanged();
+  void restamp();
 
   const float* z_;
   std::size_t stride_;
@@ -54,9 +65,13 @@ class TinBlock {
   std::vector<std::int32_t> opp_;
   std::vector<std::int32_t> cand_;   // per triangle: candidate point (x, y)
   std::vector<double> err_;          // per triangle: error at the candidate (0 = done)
-  std::vector<std::int32_t> heapPos_;  // per triangle: position in heap_ or -1
+  std::vector<std::uint32_t> stamp_;   // per triangle: a new value of stampClock_ whenever it is rewritten
+  std::uint32_t stampClock_ = 0;
+  std::vector<std::uint32_t> queued_;  // per triangle: the stamp it was last queued with
+  std::vector<std::int32_t> toQueue_;  // scanned during the current insertion
+  std::vector<std::uint64_t> noFlip_;  // per halfedge: the two triangles' stamps when a flip test said no
   std::vector<std::uint8_t> pending_;
-  std::vector<std::int32_t> heap_;
+  std::vector<HeapEntry> heap_;
   std::vector<std::int32_t> pendingList_;
   bool tracing_ = false;               // record the triangles setTri writes (border phase)
   std::vector<std::int32_t> traced_;
