@@ -15,6 +15,7 @@ PACKAGES=(
   cgi-mapserver lighttpd python3-pywps
   clang libclang-rt-14-dev
   libopenmpi-dev openmpi-bin
+  libopenscenegraph-dev openscenegraph
 )
 # Node.js and npm run the Khronos glTF-Validator. Debian's nodejs + npm are installed only when
 # no node/npm is on the PATH (a NodeSource nodejs already ships npm and conflicts with Debian's).

@@ -2,7 +2,8 @@
 #   core <- geo <- data <- io (GDAL only here)
 #   core, geo <- scene (language);  scene, data <- graph;  data <- terrain (meshers, draping)
 #   graph, terrain <- ops;  data <- export (glTF writer);  terrain, export <- tiles (tiler, tileset writer)
-#   graph, tiles <- outputs (one file per output format);  io <- synth;  everything <- cli
+#   export <- osg (OpenFlight: OpenSceneGraph only here)
+#   graph, tiles, osg <- outputs (one file per output format);  io <- synth;  everything <- cli
 add_subdirectory(core)
 add_subdirectory(geo)
 add_subdirectory(data)
@@ -14,6 +15,7 @@ add_subdirectory(terrain)
 add_subdirectory(ops)
 add_subdirectory(export)
 add_subdirectory(tiles)
+add_subdirectory(osg)
 add_subdirectory(outputs)
 add_subdirectory(synth)
 add_subdirectory(plugin)

@@ -157,6 +157,27 @@ std::string Crs::wktWithHeights() const {
   return impl_->compoundWkt.empty() ? impl_->wkt : impl_->compoundWkt;
 }
 
+std::string Crs::wktEsri() const {
+  if (!impl_) return {};
+  PjPtr pj(proj_create(ctx(), impl_->wkt.c_str()));
+  if (!pj) return {};
+  const char* opts[] = {"MULTILINE=NO", nullptr};
+  const char* w = proj_as_wkt(ctx(), pj.get(), PJ_WKT1_ESRI, opts);
+  return w ? std::string(w) : std::string{};
+}
+
+std::optional<std::array<double, 2>> Crs::ellipsoidAxes() const {
+  if (!impl_) return std::nullopt;
+  PjPtr pj(proj_create(ctx(), impl_->wkt.c_str()));
+  if (!pj) return std::nullopt;
+  PjPtr ell(proj_get_ellipsoid(ctx(), pj.get()));
+  if (!ell) return std::nullopt;
+  double a = 0, b = 0, invF = 0;
+  int computed = 0;
+  if (!proj_ellipsoid_get_parameters(ctx(), ell.get(), &a, &b, &computed, &invF)) return std::nullopt;
+  return std::array<double, 2>{a, b};
+}
+
 bool Crs::equivalentTo(const Crs& other) const {
   if (!impl_ || !other.impl_) return !impl_ && !other.impl_;
   if (impl_ == other.impl_ || impl_->wkt == other.impl_->wkt) return true;

@@ -42,6 +42,12 @@ class Crs {
   // WKT2:2019 of the whole compound CRS when there is a vertical part, else wkt(): what a file's
   // metadata should record so that its heights keep their datum.
   [[nodiscard]] std::string wktWithHeights() const;
+  // The horizontal CRS as ESRI WKT1 (one line), what a `.prj` sidecar holds (ArcGIS, QGIS, GDAL,
+  // Terra Vista and Blender GIS read it); empty for the empty CRS or when PROJ cannot express it.
+  [[nodiscard]] std::string wktEsri() const;
+  // Semi-major and semi-minor axes of the datum's ellipsoid, metres; nullopt for the empty CRS
+  // or when PROJ gives none.
+  [[nodiscard]] std::optional<std::array<double, 2>> ellipsoidAxes() const;
 
   struct Impl;
   [[nodiscard]] const Impl* impl() const { return impl_.get(); }

@@ -111,5 +111,8 @@ OptionSpec unlitOption();
 // One declaration per format file.
 OutputFormatDef gltfOutput();     // gltf_output.cpp: GLB / .gltf, optionally split into N x M files
 OutputFormatDef tilesetOutput();  // tileset_output.cpp: OGC 3D Tiles 1.1
+OutputFormatDef objOutput();         // obj_output.cpp: Wavefront OBJ + MTL + textures
+OutputFormatDef openflightOutput();  // openflight_output.cpp: OpenFlight 16.1 (OpenSceneGraph)
+OutputFormatDef colladaOutput();     // collada_output.cpp: COLLADA 1.4.1
 
 }  // namespace tg

@@ -6,6 +6,9 @@ namespace tg {
 void registerAllOutputs(OutputRegistry& registry) {
   registry.add(gltfOutput());
   registry.add(tilesetOutput());
+  registry.add(objOutput());
+  registry.add(openflightOutput());
+  registry.add(colladaOutput());
 }
 
 }  // namespace tg

@@ -1,2 +1,4 @@
 # tests for src/outputs: the registry, and the terrain recipe and history the formats read
 tg_test(test_outputs SOURCES test_outputs.cpp DEPS tg_app tg_io tg_synth)
+# OBJ, OPENFLIGHT, COLLADA against the GLB of the same build, read back with OpenSceneGraph (tg_osg)
+tg_test(test_model_formats SOURCES test_model_formats.cpp DEPS tg_app tg_io tg_synth tg_osg)

@@ -1,0 +1,47 @@
+#pragma once
+// What the single-file model outputs (GLTF as one file, OBJ, OPENFLIGHT, COLLADA) take from a
+// description, in named phases: read the listed data (mesh models, at most one image, feature
+// sets), fit the constraints (re-mesh a bare terrain from its recipe to max_triangles /
+// max_error), drape the image on every listed terrain, drape the feature sets as lines (formats
+// that hold lines), merge the models into the first one's frame. Writers then convert the merged
+// model (east, north, up metres around its frame origin) to their own axes.
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "geo/globe_placement.hpp"
+#include "outputs/output.hpp"
+
+namespace tg {
+
+struct SceneInput {
+  std::shared_ptr<const Model> model;                 // merged, in the first listed model's frame
+  std::vector<std::shared_ptr<const Model>> models;   // each listed model as fitted and draped
+};
+
+// The phases above. `lines`: feature sets listed in "data" are draped as lines on the first
+// terrain (needs the "line_lift" constraint); without, a feature set is refused naming /data/<i>.
+// Notes what it did in `rep.note`; fails (tg::Error with the block's pointer) on data the output
+// cannot take.
+SceneInput prepareScene(const OutputContext& c, OutputReport& rep, bool lines);
+
+// The constraints every single-file model format has: max_triangles and max_error.
+std::vector<OptionSpec> sceneFitOptionSpecs();
+
+// How the file's textures are encoded when the writer takes one encoding for all:
+// texture_format and texture_quality when the output states them, else what the textures ask
+// for (their `encoding`, set when they were draped): PNG as soon as one wants PNG, else JPEG.
+struct TextureEncoding {
+  std::string format = "png";  // "png" or "jpeg"
+  int quality = 90;            // JPEG quality 1..100
+  int maxSize = 8192;          // pixels, either side (0 = never downsample)
+};
+TextureEncoding textureEncoding(const Model& model, const Args& constraints, const Json& given);
+
+// The origin of `f` on the globe (geo/globe_placement.hpp), noted in `rep.note`, with a warning
+// when the operation is worse than 1 m; nullopt for a frame PROJ cannot place (no CRS, an
+// engineering CRS).
+std::optional<GlobePlacement> placeFrame(const OutputContext& c, const LocalFrame& f, OutputReport& rep);
+
+}  // namespace tg
