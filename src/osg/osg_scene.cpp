@@ -57,6 +57,36 @@ std::vector<char> readHeader(std::fstream& f, const fs::path& path) {
   return h;
 }
 
+// OSG's writer names each texture in the palette by the image's file name; with its option
+// stripTextureFilePath it also writes the `.attr` file under that stripped name, that is in the
+// process's working folder. So the images keep their full scratch paths (the .attr files go
+// beside them) and the palette's names are cut to the file name here: texture palette records
+// (opcode 64, 216 bytes, the name in 200 bytes from byte 4) come before the first push (10).
+void patchTexturePalette(const fs::path& path) {
+  std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
+  std::vector<char> rec(4);
+  std::streamoff at = 0;
+  while (f.seekg(at), f.read(rec.data(), 4)) {
+    const auto opcode = getBig<std::int16_t>(rec, 0);
+    const auto length = getBig<std::uint16_t>(rec, 2);
+    if (opcode == 10 || length < 4) break;
+    if (opcode == 64 && length >= 204) {
+      std::vector<char> name(200);
+      f.read(name.data(), 200);
+      const std::string full(name.data(), strnlen(name.data(), 200));
+      const std::string file = fs::path(full).filename().string();
+      std::fill(name.begin(), name.end(), '\0');
+      std::copy_n(file.begin(), std::min<std::size_t>(file.size(), 199), name.begin());
+      f.seekp(at + 4);
+      f.write(name.data(), 200);
+    }
+    at += length;
+  }
+  f.clear();
+  f.flush();
+  if (!f) throw Error("cannot write the OpenFlight texture palette of '" + path.string() + "'");
+}
+
 void patchFltHeader(const fs::path& path, const FltGeoreference& g) {
   std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
   std::vector<char> h = readHeader(f, path);
@@ -186,11 +216,13 @@ OpenFlightReport writeOpenFlight(const Model& model, const fs::path& path, const
   const std::vector<int> textureOf = writeTextureFiles(model, fs::absolute(scratch.dir), path.stem().string(), to, files);
   osg::ref_ptr<osg::Group> root = sceneOf(model, safeName(path.stem().string()), textureOf, files);
 
-  // tempDir first: a quoted value last leaves an empty token the plugin warns about
-  const std::string opts = "tempDir=\"" + fs::absolute(scratch.dir).string() + "\" version=16.1 units=METERS stripTextureFilePath";
+  // tempDir first: a quoted value last leaves an empty token the plugin warns about. No
+  // stripTextureFilePath (see patchTexturePalette).
+  const std::string opts = "tempDir=\"" + fs::absolute(scratch.dir).string() + "\" version=16.1 units=METERS";
   osg::ref_ptr<osgDB::Options> o = new osgDB::Options(opts);
   const osgDB::ReaderWriter::WriteResult r = rw->writeNode(*root, file.string(), o.get());
   if (!r.success()) throw Error("cannot write " + what + ": OpenSceneGraph: " + (r.message().empty() ? "write failed" : r.message()));
+  patchTexturePalette(file);
   if (options.georef) patchFltHeader(file, *options.georef);
 
   // every file made, the model first, each moved next to its target and committed to its name

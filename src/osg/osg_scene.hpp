@@ -11,6 +11,8 @@
 // Materials as the OBJ writer's (export/scene_files.hpp roleColour); textured meshes reference
 // their texture file, written beside the model (export/scene_files.hpp writeTextureFiles), by
 // file name in the texture palette (plus the `.attr` file OSG writes beside each texture).
+// Nothing is written outside the target's folder (OSG's own option for relative texture names
+// would write the .attr files in the working folder; osg_scene.cpp patchTexturePalette).
 //
 // All files are made in a scratch folder next to the target, then each committed to its name
 // (core/atomic_file.hpp, OpenFlightOptions::publish): a failed write leaves nothing.

@@ -162,6 +162,14 @@ TEST(ModelFormats, OpenFlightHasTheGlbsTrianglesBoxGroupsTexturesAndGeoreference
   const fs::path flt = b.out / "theater.flt";
   expectLikeTheGlb(flt, "OpenFlight");
   expectSidecars(flt);
+  // the texture palette names the file alone, and OSG's .attr files are beside the textures,
+  // not in the working folder
+  for (const auto& t : readOsgScene(flt).textures) {
+    EXPECT_EQ(t.find('/'), std::string::npos) << t;
+    EXPECT_TRUE(fs::exists(b.out / (t + ".attr"))) << t;
+    EXPECT_FALSE(fs::exists(fs::current_path() / (t + ".attr"))) << t;
+  }
+  EXPECT_EQ(test::readFile(flt).find(".partial-"), std::string::npos) << "a scratch path is in the file";
   const FltGeoreference g = readFltGeoreference(flt);
   const json& lonLat = b.glb.extras["georeference"]["origin_lon_lat"];
   EXPECT_DOUBLE_EQ(g.originLongitude, lonLat[0].get<double>());
