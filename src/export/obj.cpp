@@ -79,6 +79,12 @@ ObjReport writeObj(const Model& model, const std::filesystem::path& path, const 
   AtomicFile out(path, options.publish);
   std::ostream& os = out.stream();
   std::string s;
+  // the text goes out in blocks of about 1 MiB: nothing the size of the model is held
+  auto flush = [&] {
+    if (s.size() < (1u << 20)) return;
+    os << s;
+    s.clear();
+  };
   for (const auto& h : options.header) s += "# " + h + "\n";
   s += "mtllib " + rep.mtl.filename().string() + "\n";
   std::size_t base = 1, baseUv = 1, baseN = 1;  // OBJ indices start at 1, across the whole file
@@ -91,7 +97,10 @@ ObjReport writeObj(const Model& model, const std::filesystem::path& path, const 
     }
     s += "g " + names[mi] + "\nusemtl " + names[mi] + "\n";
     const std::size_t nv = m.vertexCount();
-    for (std::size_t v = 0; v < nv; ++v) put3(s, "v", m.positions[3 * v], m.positions[3 * v + 2], -m.positions[3 * v + 1]);
+    for (std::size_t v = 0; v < nv; ++v) {
+      put3(s, "v", m.positions[3 * v], m.positions[3 * v + 2], -m.positions[3 * v + 1]);
+      flush();
+    }
     const bool uv = textureOf[mi] >= 0, n = !m.normals.empty();
     if (uv)
       for (std::size_t v = 0; v < nv; ++v) {
@@ -102,7 +111,10 @@ ObjReport writeObj(const Model& model, const std::filesystem::path& path, const 
         s += '\n';
       }
     if (n)
-      for (std::size_t v = 0; v < nv; ++v) put3(s, "vn", m.normals[3 * v], m.normals[3 * v + 2], -m.normals[3 * v + 1]);
+      for (std::size_t v = 0; v < nv; ++v) {
+        put3(s, "vn", m.normals[3 * v], m.normals[3 * v + 2], -m.normals[3 * v + 1]);
+        flush();
+      }
     for (std::size_t t = 0; t + 2 < m.indices.size(); t += 3) {
       s += 'f';
       for (int k = 0; k < 3; ++k) {
@@ -113,6 +125,7 @@ ObjReport writeObj(const Model& model, const std::filesystem::path& path, const 
         if (n) s += '/' + std::to_string(baseN + i);
       }
       s += '\n';
+      flush();
     }
     for (std::size_t l = 0; l + 1 < m.lines.size(); l += 2)
       s += "l " + std::to_string(base + m.lines[l]) + ' ' + std::to_string(base + m.lines[l + 1]) + '\n';

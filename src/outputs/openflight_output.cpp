@@ -16,6 +16,9 @@ namespace tg {
 namespace {
 
 constexpr const char* kFltAxes = "x=east, y=north, z=up (metres)";
+// Vertices of one vertex palette: Face records point into it by signed 32-bit byte offsets, and
+// OSG writes each vertex as a 64-byte "vertex with normal and uv" record.
+constexpr std::size_t kFltMaxVertices = (std::size_t{1} << 31) / 64 - 1;
 
 OutputSignature openflightSignature() {
   OutputSignature s;
@@ -89,6 +92,13 @@ OutputReport writeOpenflightOutput(const OutputContext& c) {
   o.textures.jpegQuality = te.quality;
   o.textures.maxSize = te.maxSize;
   o.publish = Publish::WithBuild;
+  std::size_t vertices = 0;
+  for (const auto& m : model.meshes) vertices += m.vertexCount();
+  if (vertices > kFltMaxVertices)
+    c.fail("/data", {},
+           c.what() + ": the model has " + std::to_string(vertices) + " vertices; an OpenFlight vertex palette holds at most " +
+               std::to_string(kFltMaxVertices) + " (32-bit byte offsets, 64 bytes a vertex with normal and texture coordinates)",
+           "set \"max_triangles\" (the terrain is re-meshed adaptively to fit) or \"max_error\"");
   const auto placement = placeFrame(c, model.frame, rep);
   if (placement) o.georef = fltGeoreference(model.frame, *placement);
   const auto tw = std::chrono::steady_clock::now();
