@@ -29,13 +29,22 @@ void put(std::string& s, float v) {
   s.append(buf.data(), r.ptr);
 }
 
+// Sends `s` to `os` once it holds about 1 MiB: nothing the size of the model is held.
+void flush(std::string& s, std::ostream& os) {
+  if (s.size() < (1u << 20)) return;
+  os << s;
+  s.clear();
+}
+
 // A <source> of `n` elements of `stride` floats produced by `at(i, k)`.
-template <class F> void source(std::string& s, const std::string& id, std::size_t n, int stride, const char* params, F at) {
+template <class F>
+void source(std::string& s, std::ostream& os, const std::string& id, std::size_t n, int stride, const char* params, F at) {
   s += "        <source id=\"" + id + "\">\n          <float_array id=\"" + id + "-array\" count=\"" + std::to_string(n * static_cast<std::size_t>(stride)) + "\">";
   for (std::size_t i = 0; i < n; ++i)
     for (int k = 0; k < stride; ++k) {
       if (i + static_cast<std::size_t>(k) > 0) s += ' ';
       put(s, at(i, k));
+      flush(s, os);
     }
   s += "</float_array>\n          <technique_common>\n            <accessor source=\"#" + id + "-array\" count=\"" + std::to_string(n) +
        "\" stride=\"" + std::to_string(stride) + "\">";
@@ -79,15 +88,15 @@ std::string effects(const Model& model, const std::vector<int>& textureOf, const
   return s;
 }
 
-void geometry(std::string& s, const Mesh& m, std::size_t i, bool textured) {
+void geometry(std::string& s, std::ostream& os, const Mesh& m, std::size_t i, bool textured) {
   const std::string g = "geometry" + std::to_string(i);
   const std::size_t nv = m.vertexCount();
   s += "    <geometry id=\"" + g + "\" name=\"" + safeName(m.name.empty() ? "mesh_" + std::to_string(i) : m.name) + "\">\n      <mesh>\n";
-  source(s, g + "-positions", nv, 3, "XYZ", [&](std::size_t v, int k) { return m.positions[3 * v + static_cast<std::size_t>(k)]; });
+  source(s, os, g + "-positions", nv, 3, "XYZ", [&](std::size_t v, int k) { return m.positions[3 * v + static_cast<std::size_t>(k)]; });
   const bool normals = !m.normals.empty();
-  if (normals) source(s, g + "-normals", nv, 3, "XYZ", [&](std::size_t v, int k) { return m.normals[3 * v + static_cast<std::size_t>(k)]; });
+  if (normals) source(s, os, g + "-normals", nv, 3, "XYZ", [&](std::size_t v, int k) { return m.normals[3 * v + static_cast<std::size_t>(k)]; });
   if (textured)
-    source(s, g + "-uvs", nv, 2, "ST", [&](std::size_t v, int k) { return k == 0 ? m.uvs[2 * v] : 1.0f - m.uvs[2 * v + 1]; });
+    source(s, os, g + "-uvs", nv, 2, "ST", [&](std::size_t v, int k) { return k == 0 ? m.uvs[2 * v] : 1.0f - m.uvs[2 * v + 1]; });
   s += "        <vertices id=\"" + g + "-vertices\"><input semantic=\"POSITION\" source=\"#" + g + "-positions\"/></vertices>\n";
   std::string inputs = "<input semantic=\"VERTEX\" source=\"#" + g + "-vertices\" offset=\"0\"/>";
   if (normals) inputs += "<input semantic=\"NORMAL\" source=\"#" + g + "-normals\" offset=\"0\"/>";
@@ -98,6 +107,7 @@ void geometry(std::string& s, const Mesh& m, std::size_t i, bool textured) {
     for (std::size_t k = 0; k < idx.size(); ++k) {
       if (k) s += ' ';
       s += std::to_string(idx[k]);
+      flush(s, os);
     }
     s += std::string("</p></") + element + ">\n";
   };
@@ -122,6 +132,7 @@ ColladaReport writeCollada(const Model& model, const std::filesystem::path& path
       "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n"
       "<COLLADA xmlns=\"http://www.collada.org/2005/11/COLLADASchema\" version=\"1.4.1\">\n"
       "  <asset>\n    <contributor><authoring_tool>theatergen " TG_VERSION "</authoring_tool></contributor>\n"
+      // fixed dates: the same model gives the same bytes (builds are reproducible)
       "    <created>1970-01-01T00:00:00Z</created>\n    <modified>1970-01-01T00:00:00Z</modified>\n"
       "    <unit name=\"meter\" meter=\"1\"/>\n    <up_axis>Z_UP</up_axis>\n  </asset>\n";
   s += effects(model, textureOf, rep.textures);
@@ -129,7 +140,7 @@ ColladaReport writeCollada(const Model& model, const std::filesystem::path& path
   os << s;
   for (std::size_t i = 0; i < model.meshes.size(); ++i) {
     s.clear();
-    geometry(s, model.meshes[i], i, textureOf[i] >= 0);
+    geometry(s, os, model.meshes[i], i, textureOf[i] >= 0);
     os << s;
     rep.triangles += model.meshes[i].triangleCount();
     rep.vertices += model.meshes[i].vertexCount();
