@@ -262,7 +262,8 @@ void recordOutputs(NodeCache& cache, const Scene& scene, const std::vector<App::
     if (rep.reused || !rep.recordable || rep.cacheKey.empty()) continue;
     try {
       cache.recordOutput(rep.file, rep.cacheKey, {{"triangles", rep.triangles}, {"vertices", rep.vertices}, {"bytes", rep.bytes},
-                                                  {"max_error_m", rep.maxError}, {"note", rep.note}});
+                                                  {"max_error_m", rep.maxError}, {"note", rep.note}},
+                         rep.otherFiles);
     } catch (const std::exception& e) {
       diags.warning(scene.outputs[i].pointer, {}, std::string("could not record ") + rep.file.string() + " in the build cache: " + e.what());
     }

@@ -53,6 +53,8 @@ void finishModelOutput(const OutputContext& c, OutputReport& rep, const SceneInp
     const auto n = fs::file_size(stagedPath(p), ec);
     if (!ec) rep.bytes += n;
   }
+  for (const auto& p : files)
+    if (p != rep.file) rep.otherFiles.push_back(p);
   rep.note += std::to_string(files.size()) + " files: ";
   for (std::size_t i = 0; i < files.size(); ++i) rep.note += (i ? ", " : "") + files[i].filename().string();
   rep.note += ". ";

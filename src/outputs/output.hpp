@@ -41,6 +41,9 @@ struct OutputReport {
   // False for outputs that resume their own work piece by piece instead (tiled outputs: tiles).
   bool recordable = true;
   std::string cacheKey;  // the output's build-cache key (set by the application; empty without the cache)
+  // The other files of a recordable output (textures, sidecars): the build cache keeps the
+  // output only while each is as written (size and mtime; `file` itself is hashed).
+  std::vector<std::filesystem::path> otherFiles;
 };
 
 // An elevation data read window by window (io/sources.hpp openElevationSampler), or why not.

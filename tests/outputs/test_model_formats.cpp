@@ -241,3 +241,23 @@ TEST(ModelFormats, FeatureLinesAreRefusedByTheOsgFormatsNamingTheData) {
   }
   EXPECT_FALSE(fs::exists(d.parent_path() / "out" / "t.dae"));
 }
+
+TEST(ModelFormats, AnIncrementalBuildRewritesAnOutputWhoseTextureOrSidecarIsGone) {
+  const fs::path d = description("incremental", json::array({output("OBJ", "t.obj"), output("OPENFLIGHT", "t.flt")}));
+  const fs::path out = d.parent_path() / "out";
+  App app;
+  App::BuildOptions o;
+  o.incremental = true;
+  Diagnostics diags;
+  app.build(d, out, {}, diags, o);
+  const auto second = app.build(d, out, {}, diags, o);
+  ASSERT_EQ(second.outputs.size(), 2u);
+  EXPECT_TRUE(second.outputs[0].reused && second.outputs[1].reused) << "nothing changed";
+  fs::remove(out / "t.obj.geo.json");
+  fs::remove(out / "t_TerrainMesh.jpg.attr");
+  const auto third = app.build(d, out, {}, diags, o);
+  EXPECT_FALSE(third.outputs[0].reused) << "its sidecar is gone";
+  EXPECT_FALSE(third.outputs[1].reused) << "its texture's .attr is gone";
+  EXPECT_TRUE(fs::exists(out / "t.obj.geo.json"));
+  EXPECT_TRUE(fs::exists(out / "t_TerrainMesh.jpg.attr"));
+}
