@@ -24,6 +24,7 @@ namespace tg {
 namespace {
 
 void put(std::string& s, float v) {
+  if (v == 0.0f) v = 0.0f;  // no "-0" (a negated zero north)
   std::array<char, 32> buf{};
   const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), v);
   s.append(buf.data(), r.ptr);
