@@ -26,6 +26,9 @@ OutputSignature colladaSignature() {
   s.extensions = {".dae"};
   s.constraints = sceneFitOptionSpecs();
   for (auto& o : textureOptionSpecs()) s.constraints.push_back(std::move(o));
+  s.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
+    refuseWebp(a, pointer, id, "COLLADA", d);
+  };
   return s;
 }
 
@@ -35,7 +38,7 @@ OutputReport writeColladaOutput(const OutputContext& c) {
   rep.format = c.signature.format;
   const SceneInput in = prepareScene(c, rep, false);
   const Model& model = *in.model;
-  const TextureEncoding te = textureEncoding(model, c.constraints, c.decl.constraints);
+  const TextureEncoding te = textureEncoding(model, c.constraints, c.decl.constraints, false);
   ColladaOptions o;
   o.textures.format = te.format;
   o.textures.jpegQuality = te.quality;

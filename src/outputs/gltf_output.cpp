@@ -42,6 +42,8 @@ OutputSignature gltfSignature() {
   // Images listed in "data" are draped on the terrain of the models listed with them (paper 4.1 c).
   for (auto& o : textureOptionSpecs()) gltf.constraints.push_back(std::move(o));
   gltf.constraints.push_back(unlitOption());
+  gltf.constraints.push_back(textureFallbackOption());
+  gltf.constraints.push_back(compressOption(false));
   // Feature sets listed in "data" (lines, polygon outlines: e.g. contours) are draped on the terrain as glTF LINES.
   gltf.constraints.push_back(option("line_lift", OptionType::Number, "height of feature lines draped on the terrain above it")
                                  .def(0.5).range(0.0, std::nullopt).unit("m"));
@@ -53,7 +55,6 @@ OutputSignature gltfSignature() {
   gltf.tilesTerrain = [](const Args& a) { return !a.integers("tiles").empty(); };
   return gltf;
 }
-
 
 // One file: the phases of outputs/scene_input.hpp, then the glTF writer with the lineage in asset.extras.
 OutputReport writeSingleFile(const OutputContext& c) {
@@ -69,6 +70,8 @@ OutputReport writeSingleFile(const OutputContext& c) {
   go.jpegQuality = te.quality;
   go.maxTextureSize = te.maxSize;
   go.unlitTerrain = c.constraints.boolean("unlit");
+  go.compress = c.constraints.boolean("compress");
+  go.webpFallback = c.constraints.boolean("texture_fallback");
   go.extras["theatergen"] = {{"description", c.portablePath(c.description)}, {"data", c.lineage()}};
   if (const auto p = placeFrame(c, merged.frame, rep)) {
     Json g = georeferenceJson(p->operation);

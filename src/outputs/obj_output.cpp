@@ -26,6 +26,9 @@ OutputSignature objSignature() {
   s.extensions = {".obj"};
   s.constraints = sceneFitOptionSpecs();
   for (auto& o : textureOptionSpecs()) s.constraints.push_back(std::move(o));
+  s.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
+    refuseWebp(a, pointer, id, "OBJ", d);
+  };
   s.constraints.push_back(option("line_lift", OptionType::Number, "height of feature lines (OBJ `l` statements) draped on the terrain above it")
                               .def(0.5).range(0.0, std::nullopt).unit("m"));
   return s;
@@ -37,7 +40,7 @@ OutputReport writeObjOutput(const OutputContext& c) {
   rep.format = c.signature.format;
   const SceneInput in = prepareScene(c, rep, true);
   const Model& model = *in.model;
-  const TextureEncoding te = textureEncoding(model, c.constraints, c.decl.constraints);
+  const TextureEncoding te = textureEncoding(model, c.constraints, c.decl.constraints, false);
   ObjOptions o;
   o.textures.format = te.format;
   o.textures.jpegQuality = te.quality;

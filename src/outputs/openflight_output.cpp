@@ -31,6 +31,9 @@ OutputSignature openflightSignature() {
   s.extensions = {".flt"};
   s.constraints = sceneFitOptionSpecs();
   for (auto& o : textureOptionSpecs()) s.constraints.push_back(std::move(o));
+  s.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
+    refuseWebp(a, pointer, id, "OPENFLIGHT", d);
+  };
   return s;
 }
 
@@ -86,7 +89,7 @@ OutputReport writeOpenflightOutput(const OutputContext& c) {
   rep.format = c.signature.format;
   const SceneInput in = prepareScene(c, rep, false);
   const Model& model = *in.model;
-  const TextureEncoding te = textureEncoding(model, c.constraints, c.decl.constraints);
+  const TextureEncoding te = textureEncoding(model, c.constraints, c.decl.constraints, false);
   OpenFlightOptions o;
   o.textures.format = te.format;
   o.textures.jpegQuality = te.quality;

@@ -205,7 +205,7 @@ std::vector<OptionSpec> sceneFitOptionSpecs() {
   };
 }
 
-TextureEncoding textureEncoding(const Model& model, const Args& constraints, const Json& given) {
+TextureEncoding textureEncoding(const Model& model, const Args& constraints, const Json& given, bool webp) {
   TextureEncoding e;
   e.maxSize = static_cast<int>(constraints.integer("texture_max_size"));
   e.quality = static_cast<int>(constraints.integer("texture_quality"));
@@ -215,18 +215,27 @@ TextureEncoding textureEncoding(const Model& model, const Args& constraints, con
     e.format = format;
     return e;
   }
-  bool anyPng = false, any = false;
+  bool anyPng = false, anyWebp = false, any = false;
   int quality = 0;
   for (const Mesh& m : model.meshes) {
     if (!m.texture || m.uvs.empty()) continue;
     any = true;
-    anyPng = anyPng || resolveTextureFormat(m.texture->encoding.empty() ? "auto" : m.texture->encoding, *m.texture) == "png";
+    std::string wanted = resolveTextureFormat(m.texture->encoding.empty() ? "auto" : m.texture->encoding, *m.texture);
+    if (wanted == "webp" && !webp) wanted = resolveTextureFormat("auto", *m.texture);
+    anyPng = anyPng || wanted == "png";
+    anyWebp = anyWebp || wanted == "webp";
     if (quality == 0 && m.texture->encodingQuality > 0) quality = m.texture->encodingQuality;
   }
   if (!any) return e;
-  e.format = anyPng ? "png" : "jpeg";
+  e.format = anyWebp ? "webp" : anyPng ? "png" : "jpeg";
   if (!qualityGiven && quality > 0) e.quality = quality;
   return e;
+}
+
+void refuseWebp(const Args& constraints, const std::string& pointer, const std::string& id, const std::string& format, Diagnostics& diags) {
+  if (constraints.string("texture_format") == "webp")
+    diags.error(pointer + "/texture_format", id, "output " + format + " cannot hold WebP textures (its readers take PNG and JPEG)",
+                "use \"png\", \"jpeg\" or \"auto\"");
 }
 
 std::optional<GlobePlacement> placeFrame(const OutputContext& c, const LocalFrame& f, OutputReport& rep) {

@@ -31,13 +31,18 @@ std::vector<OptionSpec> sceneFitOptionSpecs();
 
 // How the file's textures are encoded when the writer takes one encoding for all:
 // texture_format and texture_quality when the output states them, else what the textures ask
-// for (their `encoding`, set when they were draped): PNG as soon as one wants PNG, else JPEG.
+// for (their `encoding`, set when they were draped): WebP as soon as one wants WebP (it keeps
+// alpha too), else PNG as soon as one wants PNG, else JPEG. Without `webp` (formats whose readers
+// take no WebP: OBJ, OPENFLIGHT, COLLADA) a texture that wants WebP counts as what "auto" gives it.
 struct TextureEncoding {
-  std::string format = "png";  // "png" or "jpeg"
-  int quality = 90;            // JPEG quality 1..100
+  std::string format = "png";  // "png", "jpeg" or "webp"
+  int quality = 90;            // JPEG / WebP quality 1..100
   int maxSize = 8192;          // pixels, either side (0 = never downsample)
 };
-TextureEncoding textureEncoding(const Model& model, const Args& constraints, const Json& given);
+TextureEncoding textureEncoding(const Model& model, const Args& constraints, const Json& given, bool webp = true);
+
+// The check of the formats without WebP: texture_format "webp" is an error at its pointer.
+void refuseWebp(const Args& constraints, const std::string& pointer, const std::string& id, const std::string& format, Diagnostics& diags);
 
 // The origin of `f` on the globe (geo/globe_placement.hpp), noted in `rep.note`, with a warning
 // when the operation is worse than 1 m; nullopt for a frame PROJ cannot place (no CRS, an

@@ -40,6 +40,12 @@ struct Box {
       add(p);
     }
   }
+  void grow(double d) {  // every side moves out by d
+    for (int k = 0; k < 3; ++k) {
+      lo[k] -= d;
+      hi[k] += d;
+    }
+  }
   [[nodiscard]] Json json() const {  // 3D Tiles box: centre and three half-axes (min 1 cm)
     Json b = Json::array();
     double c[3], h[3];
@@ -73,6 +79,9 @@ struct TileRecord {
   std::vector<std::string> uris;
   std::size_t triangles = 0, overlayTriangles = 0, vertices = 0;
   std::uintmax_t bytes = 0;
+  // Leaves: 1 when one of the window's samples is NoData, 0 when none is; -1 unknown (coarser
+  // tiles, older records). A resumed or final build (after shares) reads it instead of the DEM.
+  int noData = -1;
   bool reused = false;
 };
 

@@ -216,6 +216,9 @@ TEST(ModelFormats, WhatAFormatCannotHoldIsACheckError) {
       {output("OPENFLIGHT", "t.flt", {{"unlit", true}}), "/Outputs/0/constraints/unlit"},
       {output("COLLADA", "t.dae", {{"line_lift", 1.0}}), "/Outputs/0/constraints/line_lift"},
       {output("OBJ", "t.obj", {{"texture_max_size", 0}}), "/Outputs/0/constraints/texture_max_size"},
+      {output("OPENFLIGHT", "t.flt", {{"texture_format", "webp"}}), "/Outputs/0/constraints/texture_format"},
+      {output("COLLADA", "t.dae", {{"texture_format", "webp"}}), "/Outputs/0/constraints/texture_format"},
+      {output("OBJ", "t.obj", {{"texture_format", "webp"}}), "/Outputs/0/constraints/texture_format"},
   };
   for (std::size_t i = 0; i < cases.size(); ++i) {
     const fs::path d = description("check_" + std::to_string(i), json::array({cases[i].output}));
