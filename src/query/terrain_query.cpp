@@ -32,7 +32,6 @@ struct TerrainSurface::Line {
   // the same line in cell-centre index space: column u(t) = u0 + t du, row v(t) = v0 + t dv
   double u0 = 0, du = 0, v0 = 0, dv = 0;
   double invDu = 0, invDv = 0;  // 1 / du, 1 / dv (0 when du, dv are)
-  [[nodiscard]] double z(double t) const { return a.z + t * (dz + curve * t); }
 };
 
 TerrainSurface::TerrainSurface(ElevationRaster raster) : raster_(std::move(raster)) {
