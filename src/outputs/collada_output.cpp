@@ -17,18 +17,12 @@ namespace {
 constexpr const char* kDaeAxes = "x=east, y=north, z=up (metres)";
 
 OutputSignature colladaSignature() {
-  OutputSignature s;
-  s.format = "COLLADA";
+  OutputSignature s = modelFormatSignature("COLLADA");
   s.aliases = {"Collada", "collada", "DAE", "dae"};
   s.description =
       "COLLADA 1.4.1 document (.dae): x=east y=north z=up (Z_UP) metres around an origin, nodes terrain, buildings, roads, texture files "
       "beside it; the origin and CRS in <name>.<ext>.geo.json and <name>.prj";
   s.extensions = {".dae"};
-  s.constraints = sceneFitOptionSpecs();
-  for (auto& o : textureOptionSpecs()) s.constraints.push_back(std::move(o));
-  s.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
-    refuseWebp(a, pointer, id, "COLLADA", d);
-  };
   return s;
 }
 
@@ -40,10 +34,7 @@ OutputReport writeColladaOutput(const OutputContext& c) {
   const Model& model = *in.model;
   const TextureEncoding te = textureEncoding(model, c.constraints, c.decl.constraints, false);
   ColladaOptions o;
-  o.textures.format = te.format;
-  o.textures.jpegQuality = te.quality;
-  o.textures.maxSize = te.maxSize;
-  o.textures.publish = Publish::WithBuild;
+  o.textures = textureFiles(te);
   o.publish = Publish::WithBuild;
   const auto placement = placeFrame(c, model.frame, rep);
   const auto tw = std::chrono::steady_clock::now();

@@ -17,18 +17,12 @@ namespace {
 constexpr const char* kObjAxes = "x=east, y=up, z=-north (metres)";
 
 OutputSignature objSignature() {
-  OutputSignature s;
-  s.format = "OBJ";
+  OutputSignature s = modelFormatSignature("OBJ");
   s.aliases = {"obj", "Wavefront", "WavefrontOBJ"};
   s.description =
       "Wavefront OBJ (.obj + .mtl + texture files beside it) for modelling and game tools: x=east y=up z=-north metres around an origin, "
       "objects terrain, buildings, roads (a group per mesh); the origin and CRS in <name>.<ext>.geo.json and <name>.prj";
   s.extensions = {".obj"};
-  s.constraints = sceneFitOptionSpecs();
-  for (auto& o : textureOptionSpecs()) s.constraints.push_back(std::move(o));
-  s.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
-    refuseWebp(a, pointer, id, "OBJ", d);
-  };
   s.constraints.push_back(option("line_lift", OptionType::Number, "height of feature lines (OBJ `l` statements) draped on the terrain above it")
                               .def(0.5).range(0.0, std::nullopt).unit("m"));
   return s;
@@ -42,10 +36,7 @@ OutputReport writeObjOutput(const OutputContext& c) {
   const Model& model = *in.model;
   const TextureEncoding te = textureEncoding(model, c.constraints, c.decl.constraints, false);
   ObjOptions o;
-  o.textures.format = te.format;
-  o.textures.jpegQuality = te.quality;
-  o.textures.maxSize = te.maxSize;
-  o.textures.publish = Publish::WithBuild;
+  o.textures = textureFiles(te);
   o.publish = Publish::WithBuild;
   const auto placement = placeFrame(c, model.frame, rep);
   const LocalFrame& f = model.frame;

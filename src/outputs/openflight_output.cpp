@@ -21,19 +21,13 @@ constexpr const char* kFltAxes = "x=east, y=north, z=up (metres)";
 constexpr std::size_t kFltMaxVertices = (std::size_t{1} << 31) / 64 - 1;
 
 OutputSignature openflightSignature() {
-  OutputSignature s;
-  s.format = "OPENFLIGHT";
+  OutputSignature s = modelFormatSignature("OPENFLIGHT");
   s.aliases = {"OpenFlight", "openflight", "FLT", "flt"};
   s.description =
       "OpenFlight 16.1 database (.flt, through OpenSceneGraph) for simulators: x=east y=north z=up metres around an origin, groups terrain, "
       "buildings, roads, texture files beside it; origin latitude/longitude, extent corners, delta to map coordinates, UTM zone and "
       "ellipsoid in the header; the CRS in <name>.prj and <name>.<ext>.geo.json. One file (no paged database)";
   s.extensions = {".flt"};
-  s.constraints = sceneFitOptionSpecs();
-  for (auto& o : textureOptionSpecs()) s.constraints.push_back(std::move(o));
-  s.checkConstraints = [](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
-    refuseWebp(a, pointer, id, "OPENFLIGHT", d);
-  };
   return s;
 }
 
@@ -91,9 +85,7 @@ OutputReport writeOpenflightOutput(const OutputContext& c) {
   const Model& model = *in.model;
   const TextureEncoding te = textureEncoding(model, c.constraints, c.decl.constraints, false);
   OpenFlightOptions o;
-  o.textures.format = te.format;
-  o.textures.jpegQuality = te.quality;
-  o.textures.maxSize = te.maxSize;
+  o.textures = textureFiles(te);
   o.publish = Publish::WithBuild;
   std::size_t vertices = 0;
   for (const auto& m : model.meshes) vertices += m.vertexCount();

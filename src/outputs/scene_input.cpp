@@ -232,10 +232,26 @@ TextureEncoding textureEncoding(const Model& model, const Args& constraints, con
   return e;
 }
 
-void refuseWebp(const Args& constraints, const std::string& pointer, const std::string& id, const std::string& format, Diagnostics& diags) {
-  if (constraints.string("texture_format") == "webp")
-    diags.error(pointer + "/texture_format", id, "output " + format + " cannot hold WebP textures (its readers take PNG and JPEG)",
-                "use \"png\", \"jpeg\" or \"auto\"");
+OutputSignature modelFormatSignature(const std::string& format) {
+  OutputSignature s;
+  s.format = format;
+  s.constraints = sceneFitOptionSpecs();
+  for (auto& o : textureOptionSpecs()) s.constraints.push_back(std::move(o));
+  s.checkConstraints = [format](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
+    if (a.string("texture_format") == "webp")
+      d.error(pointer + "/texture_format", id, "output " + format + " cannot hold WebP textures (its readers take PNG and JPEG)",
+              "use \"png\", \"jpeg\" or \"auto\"");
+  };
+  return s;
+}
+
+TextureFileOptions textureFiles(const TextureEncoding& te) {
+  TextureFileOptions t;
+  t.format = te.format;
+  t.jpegQuality = te.quality;
+  t.maxSize = te.maxSize;
+  t.publish = Publish::WithBuild;
+  return t;
 }
 
 std::optional<GlobePlacement> placeFrame(const OutputContext& c, const LocalFrame& f, OutputReport& rep) {

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "export/scene_files.hpp"
 #include "geo/globe_placement.hpp"
 #include "outputs/output.hpp"
 
@@ -41,8 +42,13 @@ struct TextureEncoding {
 };
 TextureEncoding textureEncoding(const Model& model, const Args& constraints, const Json& given, bool webp = true);
 
-// The check of the formats without WebP: texture_format "webp" is an error at its pointer.
-void refuseWebp(const Args& constraints, const std::string& pointer, const std::string& id, const std::string& format, Diagnostics& diags);
+// The signature the single-file model formats without WebP share (OBJ, OPENFLIGHT, COLLADA):
+// `format`, the fit and texture constraints, and a check that makes texture_format "webp" an
+// error at its pointer. The format adds its aliases, description, extensions and own constraints.
+OutputSignature modelFormatSignature(const std::string& format);
+
+// The texture files of a model format as `te` encodes them, published with the build.
+TextureFileOptions textureFiles(const TextureEncoding& te);
 
 // The origin of `f` on the globe (geo/globe_placement.hpp), noted in `rep.note`, with a warning
 // when the operation is worse than 1 m; nullopt for a frame PROJ cannot place (no CRS, an
