@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <thread>
 #include <vector>
 
@@ -29,6 +30,33 @@ struct LeafMesh {
   std::vector<std::uint64_t> keys;   // grid point ids (row * width + col) of the local vertices
   std::vector<std::uint32_t> tris;   // local indices, positive grid-space orientation
 };
+
+// Douglas-Peucker on the points 0..n of a line, heights height(k): keep(k) for every point kept
+// (farther than thr from the chord of the span it splits), until `limit` are kept; how many were.
+template <class Height, class Keep>
+int douglasPeucker(int n, const Height& height, double thr, int limit, Keep&& keep) {
+  int kept = 0;
+  std::vector<std::pair<int, int>> stack{{0, n}};
+  while (!stack.empty() && kept < limit) {
+    const auto [i, j] = stack.back();
+    stack.pop_back();
+    if (j - i < 2) continue;
+    const double hi = height(i), hj = height(j), slope = (hj - hi) / double(j - i);
+    double best = 0;
+    int bk = -1;
+    for (int k = i + 1; k < j; ++k) {
+      const double d = std::fabs(hi + slope * double(k - i) - height(k));
+      if (d > best) { best = d; bk = k; }
+    }
+    if (best > thr && bk > 0) {
+      ++kept;
+      keep(bk);
+      stack.push_back({i, bk});
+      stack.push_back({bk, j});
+    }
+  }
+  return kept;
+}
 
 class Planner {
  public:
@@ -101,26 +129,7 @@ class Planner {
     const int n = std::max(xb - xa, yb - ya);
     const int sx = xb > xa ? 1 : 0, sy = yb > ya ? 1 : 0;
     const auto height = [&](int k) { return double(r_.at(xa + k * sx, ya + k * sy)); };
-    int kept = 0;
-    std::vector<std::pair<int, int>> stack{{0, n}};
-    while (!stack.empty() && kept < limit) {
-      const auto [i, j] = stack.back();
-      stack.pop_back();
-      if (j - i < 2) continue;
-      const double hi = height(i), hj = height(j), slope = (hj - hi) / double(j - i);
-      double best = 0;
-      int bk = -1;
-      for (int k = i + 1; k < j; ++k) {
-        const double d = std::fabs(hi + slope * double(k - i) - height(k));
-        if (d > best) { best = d; bk = k; }
-      }
-      if (best > refineThr_ && bk > 0) {
-        ++kept;
-        stack.push_back({i, bk});
-        stack.push_back({bk, j});
-      }
-    }
-    return kept;
+    return douglasPeucker(n, height, refineThr_, limit, [](int) {});
   }
   const ElevationRaster& r_;
   int w_, h_, block_;
@@ -136,24 +145,8 @@ void simplifyLine(const float* z, std::size_t stride, int xa, int ya, int xb, in
   if (n < 2) return;
   const int sx = (xb > xa) - (xb < xa), sy = (yb > ya) - (yb < ya);
   const auto height = [&](int k) { return double(z[std::size_t(ya + k * sy) * stride + std::size_t(xa + k * sx)]); };
-  std::vector<std::pair<int, int>> stack{{0, n}};
-  while (!stack.empty()) {
-    const auto [i, j] = stack.back();
-    stack.pop_back();
-    if (j - i < 2) continue;
-    const double hi = height(i), hj = height(j), slope = (hj - hi) / double(j - i);
-    double best = 0;
-    int bk = -1;
-    for (int k = i + 1; k < j; ++k) {
-      const double d = std::fabs(hi + slope * double(k - i) - height(k));
-      if (d > best) { best = d; bk = k; }
-    }
-    if (best > thr && bk > 0) {
-      flags[std::size_t(ya + bk * sy) * width + std::size_t(xa + bk * sx)] |= 2;
-      stack.push_back({i, bk});
-      stack.push_back({bk, j});
-    }
-  }
+  douglasPeucker(n, height, thr, std::numeric_limits<int>::max(),
+                 [&](int k) { flags[std::size_t(ya + k * sy) * width + std::size_t(xa + k * sx)] |= 2; });
 }
 
 struct RunResult {
