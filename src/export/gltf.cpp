@@ -13,6 +13,7 @@
 // padded with spaces, BIN chunk padded with zeros, all 4-byte aligned); the .gltf variant streams
 // the same bytes as base64 into a data: URI. Output is checked by the Khronos validator in tests.
 #include "export/gltf.hpp"
+#include "export/scene_files.hpp"
 
 #include <algorithm>
 #include <array>
@@ -277,27 +278,10 @@ std::string meshLabel(const Mesh& mesh, std::size_t i) {
 }
 
 void checkMesh(const Mesh& mesh, std::size_t i, const std::filesystem::path& path) {
+  checkWritableMesh(mesh, i, "glTF '" + path.string() + "'");
   const std::string where = "cannot write glTF '" + path.string() + "': mesh '" + meshLabel(mesh, i) + "' ";
   const std::size_t nv = mesh.vertexCount();
-  if (mesh.positions.size() % 3 != 0) throw Error(where + "has a position count that is not a multiple of 3");
-  if (mesh.indices.size() % 3 != 0) throw Error(where + "has an index count that is not a multiple of 3");
-  if (mesh.lines.size() % 2 != 0) throw Error(where + "has a line index count that is not a multiple of 2");
-  if ((mesh.triangleCount() == 0 && mesh.lines.empty()) || nv == 0)
-    throw Error(where + "has no triangles", "remove empty meshes before writing, or check the step that built it");
   if (nv > std::numeric_limits<std::uint32_t>::max()) throw Error(where + "has more than 2^32 vertices");
-  if (!mesh.normals.empty() && mesh.normals.size() != mesh.positions.size())
-    throw Error(where + "has " + std::to_string(mesh.normals.size() / 3) + " normals for " + std::to_string(nv) +
-                " vertices", "normals must be empty or one per vertex");
-  if (!mesh.uvs.empty() && mesh.uvs.size() != 2 * nv)
-    throw Error(where + "has " + std::to_string(mesh.uvs.size() / 2) + " uvs for " + std::to_string(nv) + " vertices",
-                "uvs must be empty or one pair per vertex");
-  for (const auto* list : {&mesh.indices, &mesh.lines})
-    for (std::uint32_t idx : *list)
-      if (idx >= nv)
-      throw Error(where + "has index " + std::to_string(idx) + " out of range (" + std::to_string(nv) + " vertices)");
-  for (float p : mesh.positions)
-    if (!std::isfinite(p)) throw Error(where + "has a non-finite vertex position (NaN or infinity)",
-                                       "fill NoData before meshing");
   if (!mesh.featureIds.empty()) {
     if (mesh.featureIds.size() != nv)
       throw Error(where + "has " + std::to_string(mesh.featureIds.size()) + " feature ids for " + std::to_string(nv) + " vertices",

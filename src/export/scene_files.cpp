@@ -45,14 +45,18 @@ void checkWritableMesh(const Mesh& mesh, std::size_t index, const std::string& w
   if (mesh.lines.size() % 2 != 0) throw Error(where + "has a line index count that is not a multiple of 2");
   if ((mesh.triangleCount() == 0 && mesh.lines.empty()) || nv == 0)
     throw Error(where + "has no triangles", "remove empty meshes before writing, or check the step that built it");
-  if (!mesh.normals.empty() && mesh.normals.size() != mesh.positions.size()) throw Error(where + "has a normal count unlike its vertex count");
-  if (!mesh.uvs.empty() && mesh.uvs.size() != 2 * nv) throw Error(where + "has a uv count unlike its vertex count");
+  if (!mesh.normals.empty() && mesh.normals.size() != mesh.positions.size())
+    throw Error(where + "has " + std::to_string(mesh.normals.size() / 3) + " normals for " + std::to_string(nv) + " vertices",
+                "normals must be empty or one per vertex");
+  if (!mesh.uvs.empty() && mesh.uvs.size() != 2 * nv)
+    throw Error(where + "has " + std::to_string(mesh.uvs.size() / 2) + " uvs for " + std::to_string(nv) + " vertices",
+                "uvs must be empty or one pair per vertex");
   for (std::uint32_t i : mesh.indices)
     if (i >= nv) throw Error(where + "has a triangle index " + std::to_string(i) + " out of range (" + std::to_string(nv) + " vertices)");
   for (std::uint32_t i : mesh.lines)
     if (i >= nv) throw Error(where + "has a line index " + std::to_string(i) + " out of range (" + std::to_string(nv) + " vertices)");
   for (float p : mesh.positions)
-    if (!std::isfinite(p)) throw Error(where + "has a non-finite position");
+    if (!std::isfinite(p)) throw Error(where + "has a non-finite vertex position (NaN or infinity)", "fill NoData before meshing");
 }
 
 std::vector<int> writeTextureFiles(const Model& model, const std::filesystem::path& folder, const std::string& stem,
