@@ -12,10 +12,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <mutex>
 #include <sstream>
+#include <type_traits>
 
+#include "core/parallel.hpp"
 #include "core/strings.hpp"
+#include "io/gdal_height_sampler.hpp"
 #include "io/nodata_sentinels.hpp"
 #include "io/readers.hpp"
 
@@ -592,74 +594,6 @@ Image readImage(OpenedSource& src, const ReadRequest& req) {
   return img;
 }
 
-namespace {
-
-// Reads every `stride`-th cell of a window row by row (one RasterIO per sampled row), so the
-// memory used is one row span per call whatever the raster's size. One dataset handle shared
-// by all threads under a mutex: GDAL datasets are not thread-safe, and GDAL's block cache is
-// per handle, so separate handles would decode the blocks that neighbouring tiles share once
-// per thread. Decoding is a small part of a tile's work (meshing and writing run in parallel).
-class GdalHeightSampler final : public HeightSampler {
- public:
-  GdalHeightSampler(std::string path, std::string driver, int band, const Window& w, const double gt[6], Crs crs,
-                    double verticalUnit, CellRule rule, double scale, double offset, std::string label)
-      : path_(std::move(path)), driver_(std::move(driver)), band_(band), w_(w), rule_(rule), scale_(scale), offset_(offset),
-        label_(std::move(label)) {
-    grid_ = gridOf(gt, w);
-    crs_ = std::move(crs);
-    verticalUnit_ = verticalUnit;
-  }
-  std::vector<float> sample(int col0, int row0, int stride, int nx, int ny) const override {
-    std::vector<float> out(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny), std::numeric_limits<float>::quiet_NaN());
-    if (stride < 1 || nx <= 0 || ny <= 0) return out;
-    // columns inside the grid: i in [ia, ib]
-    const long long s = stride;
-    long long ia = col0 >= 0 ? 0 : (-static_cast<long long>(col0) + s - 1) / s;
-    long long ib = std::min<long long>(nx - 1, (static_cast<long long>(w_.w) - 1 - col0) >= 0 ? (w_.w - 1 - col0) / s : -1);
-    if (ia > ib) return out;
-    const int c0 = static_cast<int>(col0 + ia * s), span = static_cast<int>((ib - ia) * s + 1);
-    std::vector<double> row(static_cast<std::size_t>(span));
-    std::lock_guard<std::mutex> lock(mutex_);
-    GDALRasterBand* band = dataset().GetRasterBand(band_);
-    SentinelCounts seen;  // counted once, when the sampler was opened
-    GdalErrorCapture cap;
-    for (int j = 0; j < ny; ++j) {
-      const long long r = row0 + static_cast<long long>(j) * s;
-      if (r < 0 || r >= w_.h) continue;
-      if (band->RasterIO(GF_Read, w_.col + c0, w_.row + static_cast<int>(r), span, 1, row.data(), span, 1, GDT_Float64, 0, 0, nullptr) !=
-          CE_None)
-        throw Error(label_ + ": reading the raster failed: " + cap.message(), "check the file is complete");
-      float* dst = out.data() + static_cast<std::size_t>(j) * static_cast<std::size_t>(nx);
-      for (long long i = ia; i <= ib; ++i) {
-        const double x = row[static_cast<std::size_t>((i - ia) * s)];
-        if (rule_.height(x, seen)) dst[i] = static_cast<float>(x * scale_ + offset_);
-      }
-    }
-    return out;
-  }
-
- private:
-  GDALDataset& dataset() const {  // under mutex_
-    if (!ds_) {
-      GdalErrorCapture cap;
-      const char* allowed[] = {driver_.c_str(), nullptr};
-      ds_.reset(GDALDataset::Open(path_.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, driver_.empty() ? nullptr : allowed, nullptr, nullptr));
-      if (!ds_) throw Error(label_ + ": GDAL cannot reopen it: " + cap.message("unknown error"), "check the file was not moved or changed");
-    }
-    return *ds_;
-  }
-  std::string path_, driver_;
-  int band_;
-  Window w_;
-  CellRule rule_;
-  double scale_, offset_;
-  std::string label_;
-  mutable std::mutex mutex_;
-  mutable DatasetPtr ds_;
-};
-
-}  // namespace
-
 std::shared_ptr<HeightSampler> elevationSampler(OpenedSource& src, const ReadRequest& req, std::string* whyNot) {
   GDALDataset& ds = *src.ds;
   const int bandNo = static_cast<int>(req.args.has("band") ? req.args.integer("band") : 1);
@@ -698,15 +632,14 @@ std::shared_ptr<HeightSampler> elevationSampler(OpenedSource& src, const ReadReq
   if (!CPLGetConfigOption("GDAL_CACHEMAX", nullptr) && GDALGetCacheMax64() > (GIntBig(128) << 20)) GDALSetCacheMax64(GIntBig(128) << 20);
   // The sentinels are counted here, in one pass over the window (one strip of rows at a time), so
   // that the warning names them as acquire() would; the sampler then reads them as NoData.
+  // The scan also maps which blocks hold NoData, so that tiled outputs need not read the raster
+  // once more to find the tiles that do (HeightSampler::noDataIn). It runs on every core.
   const CellRule rule = cellRule(band, req);
-  if (req.diags) {
-    SentinelCounts counts;
-    readRows(band, w, req, [&](int, const double* v) {
-      for (int c = 0; c < w.w; ++c) rule.height(v[c], counts);
-    });
-    warnSentinels(req, band, counts);
-  }
-  return std::make_shared<GdalHeightSampler>(src.path, src.driver, bandNo, w, gt, req.target, vunit, rule, scale, offset, req.label);
+  GdalSamplerSpec spec{src.path, src.driver, bandNo, {w.col, w.row, w.w, w.h}, gridOf(gt, w), req.target, vunit, rule, scale, offset, req.label};
+  SentinelCounts counts;
+  auto sampler = makeGdalHeightSampler(std::move(spec), req.diags ? &counts : nullptr);
+  if (req.diags) warnSentinels(req, band, counts);
+  return sampler;
 }
 
 }  // namespace tg::io

@@ -10,8 +10,10 @@
 #include <osg/Geometry>
 #include <osg/Group>
 #include <osg/Image>
+#include <osg/LOD>
 #include <osg/Material>
 #include <osg/NodeVisitor>
+#include <osg/ProxyNode>
 #include <osg/Texture2D>
 #include <osg/TriangleFunctor>
 #include <osgDB/ReadFile>
@@ -195,53 +197,100 @@ struct ScratchFolder {
 
 }  // namespace
 
-OpenFlightReport writeOpenFlight(const Model& model, const fs::path& path, const OpenFlightOptions& options) {
-  const std::string what = "OpenFlight '" + path.string() + "'";
-  if (model.meshes.empty()) throw Error("cannot write " + what + ": the model has no mesh");
-  for (std::size_t i = 0; i < model.meshes.size(); ++i) checkWritableMesh(model.meshes[i], i, what);
-  requireRegularTarget(path);
+namespace {
+
+osgDB::ReaderWriter& fltPlugin(const std::string& what) {
   osgDB::ReaderWriter* rw = osgDB::Registry::instance()->getReaderWriterForExtension("flt");
   if (!rw)
     throw Error("cannot write " + what + ": OpenSceneGraph has no 'flt' plugin",
                 "install the Debian packages libopenscenegraph-dev and openscenegraph (osgPlugins-3.6.5/osgdb_openflight.so)");
-  const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
-  fs::create_directories(folder);
-  ScratchFolder scratch{tempPathFor(path)};
-  fs::create_directories(scratch.dir);
-  const fs::path file = fs::absolute(scratch.dir / path.filename());
+  return *rw;
+}
 
+// Writes `root` as scratch/<file name of path> with OSG's writer, patches it, then moves every
+// file made in the scratch folder next to `path`, each committed to its name: the paths, `path`
+// first.
+std::vector<fs::path> writeAndCommit(const osg::Node& root, const fs::path& path, const ScratchFolder& scratch,
+                                     const std::optional<FltGeoreference>& georef, Publish publish, const std::string& what) {
+  const fs::path file = fs::absolute(scratch.dir / path.filename());
+  // tempDir first: a quoted value last leaves an empty token the plugin warns about. No
+  // stripTextureFilePath (see patchTexturePalette).
+  const std::string opts = "tempDir=\"" + fs::absolute(scratch.dir).string() + "\" version=16.1 units=METERS";
+  osg::ref_ptr<osgDB::Options> o = new osgDB::Options(opts);
+  const osgDB::ReaderWriter::WriteResult r = fltPlugin(what).writeNode(root, file.string(), o.get());
+  if (!r.success()) throw Error("cannot write " + what + ": OpenSceneGraph: " + (r.message().empty() ? "write failed" : r.message()));
+  patchTexturePalette(file);
+  if (georef) patchFltHeader(file, *georef);
+  std::vector<fs::path> made = {file};
+  for (const auto& e : fs::directory_iterator(scratch.dir))
+    if (e.is_regular_file() && e.path().filename() != file.filename() && e.path().filename() != "ofw_temp_records") made.push_back(e.path());
+  const fs::path folder = path.parent_path().empty() ? fs::path(".") : path.parent_path();
+  std::vector<fs::path> out;
+  for (const auto& m : made) {
+    const fs::path target = folder / m.filename();
+    const fs::path temp = tempPathFor(target);
+    fs::rename(m, temp);
+    commitTempFile(temp, target, publish);
+    out.push_back(target);
+  }
+  return out;
+}
+
+// The folder of `path` made, and a scratch folder beside it.
+ScratchFolder scratchFor(const fs::path& path) {
+  requireRegularTarget(path);
+  fs::create_directories(path.parent_path().empty() ? fs::path(".") : path.parent_path());
+  const fs::path dir = tempPathFor(path);
+  fs::create_directories(dir);
+  return ScratchFolder{dir};  // a prvalue: never copied (a copy's destructor would remove the folder)
+}
+
+}  // namespace
+
+OpenFlightReport writeOpenFlight(const Model& model, const fs::path& path, const OpenFlightOptions& options) {
+  const std::string what = "OpenFlight '" + path.string() + "'";
+  if (model.meshes.empty()) throw Error("cannot write " + what + ": the model has no mesh");
+  for (std::size_t i = 0; i < model.meshes.size(); ++i) checkWritableMesh(model.meshes[i], i, what);
+  fltPlugin(what);
+  const ScratchFolder scratch = scratchFor(path);
   TextureFileOptions to = options.textures;
   to.publish = Publish::Now;
   std::vector<TextureFile> files;
   const std::vector<int> textureOf = writeTextureFiles(model, fs::absolute(scratch.dir), path.stem().string(), to, files);
   osg::ref_ptr<osg::Group> root = sceneOf(model, safeName(path.stem().string()), textureOf, files);
-
-  // tempDir first: a quoted value last leaves an empty token the plugin warns about. No
-  // stripTextureFilePath (see patchTexturePalette).
-  const std::string opts = "tempDir=\"" + fs::absolute(scratch.dir).string() + "\" version=16.1 units=METERS";
-  osg::ref_ptr<osgDB::Options> o = new osgDB::Options(opts);
-  const osgDB::ReaderWriter::WriteResult r = rw->writeNode(*root, file.string(), o.get());
-  if (!r.success()) throw Error("cannot write " + what + ": OpenSceneGraph: " + (r.message().empty() ? "write failed" : r.message()));
-  patchTexturePalette(file);
-  if (options.georef) patchFltHeader(file, *options.georef);
-
-  // every file made, the model first, each moved next to its target and committed to its name
-  std::vector<fs::path> made = {file};
-  for (const auto& e : fs::directory_iterator(scratch.dir))
-    if (e.is_regular_file() && e.path().filename() != file.filename() && e.path().filename() != "ofw_temp_records") made.push_back(e.path());
   OpenFlightReport rep;
   rep.file = path;
-  for (const auto& m : made) {
-    const fs::path target = folder / m.filename();
-    const fs::path temp = tempPathFor(target);
-    fs::rename(m, temp);
-    commitTempFile(temp, target, options.publish);
-    rep.files.push_back(target);
-  }
+  rep.files = writeAndCommit(*root, path, scratch, options.georef, options.publish, what);
   for (const auto& m : model.meshes) {
     rep.triangles += m.triangleCount();
     rep.vertices += m.vertexCount();
   }
+  return rep;
+}
+
+OpenFlightReport writeOpenFlightMaster(const std::vector<FltPage>& pages, const fs::path& path, const std::optional<FltGeoreference>& georef,
+                                       Publish publish) {
+  const std::string what = "OpenFlight master '" + path.string() + "'";
+  if (pages.empty()) throw Error("cannot write " + what + ": no page");
+  fltPlugin(what);
+  const ScratchFolder scratch = scratchFor(path);
+  osg::ref_ptr<osg::Group> root = new osg::Group;
+  root->setName(safeName(path.stem().string()));
+  for (const FltPage& p : pages) {
+    if (!(p.range > 0)) throw Error("cannot write " + what + ": page '" + p.file + "' has no switch-in range");
+    osg::ref_ptr<osg::ProxyNode> proxy = new osg::ProxyNode;
+    proxy->setFileName(0, p.file);
+    proxy->setName(safeName(fs::path(p.file).stem().string()));
+    osg::ref_ptr<osg::LOD> lod = new osg::LOD;
+    lod->setName(safeName(p.name));
+    lod->setCenterMode(osg::LOD::USER_DEFINED_CENTER);
+    lod->setCenter(osg::Vec3(static_cast<float>(p.centre[0]), static_cast<float>(p.centre[1]), static_cast<float>(p.centre[2])));
+    lod->addChild(proxy.get(), 0.0f, static_cast<float>(p.range));
+    root->addChild(lod.get());
+  }
+  OpenFlightReport rep;
+  rep.file = path;
+  rep.files = writeAndCommit(*root, path, scratch, georef, publish, what);
   return rep;
 }
 
@@ -263,6 +312,12 @@ class SummaryVisitor : public osg::NodeVisitor {
   }
   void apply(osg::Group& node) override {
     s.names.push_back(node.getName());
+    state(node.getStateSet());
+    traverse(node);
+  }
+  void apply(osg::LOD& node) override {
+    s.names.push_back(node.getName());
+    s.lods.emplace_back(node.getNumRanges() > 0 ? double(node.getMaxRange(0)) : 0.0, node.getNumChildren());
     state(node.getStateSet());
     traverse(node);
   }

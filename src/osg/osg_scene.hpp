@@ -21,6 +21,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/atomic_file.hpp"
@@ -60,6 +61,22 @@ struct OpenFlightReport {
 // OSG plugin (naming the Debian package) or a failed write.
 OpenFlightReport writeOpenFlight(const Model& model, const std::filesystem::path& path, const OpenFlightOptions& options);
 
+// One page of a paged OpenFlight database (the OPENFLIGHT output with "tiles"): in the master
+// file, an LOD record (switch-in `range`, switch-out 0, centre `centre`) holding an External
+// Reference record to the page's own file, so a simulator pages the file in when the eye comes
+// within `range` metres of the centre.
+struct FltPage {
+  std::string file;                // the page's file name, in the master's folder
+  std::string name;                // the LOD node's name
+  std::array<double, 3> centre{};  // database coordinates, metres
+  double range = 0;                // switch-in distance, metres (> 0)
+};
+
+// Writes the master file of a paged database: a group named after the file holding one LOD node
+// per page; no geometry. The pages are written with writeOpenFlight. Throws tg::Error as it.
+OpenFlightReport writeOpenFlightMaster(const std::vector<FltPage>& pages, const std::filesystem::path& path,
+                                       const std::optional<FltGeoreference>& georef, Publish publish);
+
 // A model file as OpenSceneGraph reads it back (any format it has a plugin for: .flt, .dae,
 // .obj, ...).
 struct OsgSceneSummary {
@@ -69,8 +86,12 @@ struct OsgSceneSummary {
   std::vector<std::string> names;  // names of every group and geode, depth first
   std::vector<std::string> textures;         // file names of the texture images referenced
   std::size_t texturesLoaded = 0;  // of those, how many the reader found and loaded
+  // LOD nodes: switch-in range (metres) and how many children each holds (an OpenFlight
+  // reader loads external references as children)
+  std::vector<std::pair<double, std::size_t>> lods;
 };
-// Throws tg::Error when OSG cannot read `path`.
+// Throws tg::Error when OSG cannot read `path`. External references (paged OpenFlight) are read
+// with it.
 OsgSceneSummary readOsgScene(const std::filesystem::path& path);
 
 // Reads the georeference fields of an OpenFlight header (as writeOpenFlight patched them).

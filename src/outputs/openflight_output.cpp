@@ -2,16 +2,22 @@
 // simulators and their toolchains (Terra Vista, TerraTools, Trian3DBuilder, Creator, image
 // generators), written through OpenSceneGraph (osg/osg_scene.hpp): groups terrain, buildings,
 // roads; textures beside it; the georeference in the header and in <name>.prj / <name>.<ext>.geo.json
-// (outputs/georef_sidecars.hpp).
+// (outputs/georef_sidecars.hpp). With "tiles", a paged database: the model cut into pages
+// (outputs/model_pages.hpp), one file each, under a master file with one LOD node per page
+// holding an external reference to it.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "osg/osg_scene.hpp"
 #include "outputs/georef_sidecars.hpp"
+#include "outputs/model_pages.hpp"
 #include "outputs/scene_input.hpp"
 #include "terrain/drape.hpp"
 
 namespace tg {
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -26,9 +32,36 @@ OutputSignature openflightSignature() {
   s.description =
       "OpenFlight 16.1 database (.flt, through OpenSceneGraph) for simulators: x=east y=north z=up metres around an origin, groups terrain, "
       "buildings, roads, texture files beside it; origin latitude/longitude, extent corners, delta to map coordinates, UTM zone and "
-      "ellipsoid in the header; the CRS in <name>.prj and <name>.<ext>.geo.json. One file (no paged database)";
+      "ellipsoid in the header; the CRS in <name>.prj and <name>.<ext>.geo.json. With \"tiles\": a paged database (a master file of "
+      "LOD nodes with external references to one file per page)";
   s.extensions = {".flt"};
+  s.constraints.push_back(option("tiles", OptionType::IntegerList,
+                                 "write a paged database: the model cut into [columns, rows] pages <name>_<col>_<row>.flt (whole triangles, "
+                                 "each building whole in one page), under <name>.flt holding one LOD node per page with an external "
+                                 "reference to it (one number: square; empty = one file)")
+                              .range(1.0, 256.0));
+  s.constraints.push_back(option("page_range", OptionType::Number,
+                                 "paged database: the distance from a page's centre within which the simulator shows it (the LOD node's "
+                                 "switch-in distance; switch-out 0); 0 = 4 x the page's diagonal")
+                              .def(0.0).range(0.0, std::nullopt).unit("m"));
+  const auto base = s.checkConstraints;
+  s.checkConstraints = [base](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
+    if (base) base(a, pointer, id, d);
+    const auto t = a.integers("tiles");
+    if (t.size() > 2)
+      d.error(pointer + "/tiles", id, "\"tiles\" takes [columns, rows], got " + std::to_string(t.size()) + " numbers", "give two numbers");
+  };
   return s;
+}
+
+void checkVertices(const OutputContext& c, const Model& model, const std::string& what) {
+  std::size_t vertices = 0;
+  for (const auto& m : model.meshes) vertices += m.vertexCount();
+  if (vertices > kFltMaxVertices)
+    c.fail("/data", {},
+           c.what() + ": " + what + " has " + std::to_string(vertices) + " vertices; an OpenFlight vertex palette holds at most " +
+               std::to_string(kFltMaxVertices) + " (32-bit byte offsets, 64 bytes a vertex with normal and texture coordinates)",
+           "set \"max_triangles\" (the terrain is re-meshed adaptively to fit), \"max_error\" or more \"tiles\"");
 }
 
 // The header's georeference (osg/osg_scene.hpp FltGeoreference): origin and extent corners in
@@ -77,6 +110,47 @@ FltGeoreference fltGeoreference(const LocalFrame& f, const GlobePlacement& p) {
   return g;
 }
 
+// The paged database: each page its own file (its header's corners its own), then the master.
+OpenFlightReport writePaged(const OutputContext& c, const Model& model, int cols, int rows, const OpenFlightOptions& o,
+                            const std::optional<GlobePlacement>& placement) {
+  const std::vector<ModelPage> pages = pageModel(model, cols, rows);
+  const fs::path dir = c.file.parent_path();
+  const std::string stem = c.file.stem().string();
+  const double range = c.constraints.number("page_range");
+  OpenFlightReport rep;
+  std::vector<FltPage> entries;
+  std::vector<fs::path> pageFiles;
+  for (const ModelPage& p : pages) {
+    const std::string name = stem + "_" + std::to_string(p.column) + "_" + std::to_string(p.row);
+    checkVertices(c, p.model, "page " + std::to_string(p.column) + ", " + std::to_string(p.row));
+    OpenFlightOptions po = o;
+    if (placement) po.georef = fltGeoreference(p.model.frame, *placement);
+    const OpenFlightReport r = writeOpenFlight(p.model, dir / (name + ".flt"), po);
+    rep.triangles += r.triangles;
+    rep.vertices += r.vertices;
+    pageFiles.insert(pageFiles.end(), r.files.begin(), r.files.end());
+    double z0 = std::numeric_limits<double>::infinity(), z1 = -z0;
+    for (const Mesh& m : p.model.meshes)
+      for (std::size_t v = 0; v < m.vertexCount(); ++v) {
+        z0 = std::min(z0, double(m.positions[3 * v + 2]));
+        z1 = std::max(z1, double(m.positions[3 * v + 2]));
+      }
+    FltPage e;
+    e.file = name + ".flt";
+    e.name = "page_" + std::to_string(p.column) + "_" + std::to_string(p.row);
+    e.centre = {0.5 * (p.xmin + p.xmax), 0.5 * (p.ymin + p.ymax), 0.5 * (z0 + z1)};
+    e.range = range > 0 ? range : 4.0 * std::hypot(p.xmax - p.xmin, p.ymax - p.ymin, z1 - z0);
+    entries.push_back(e);
+  }
+  std::optional<FltGeoreference> georef;
+  if (placement) georef = fltGeoreference(model.frame, *placement);
+  const OpenFlightReport master = writeOpenFlightMaster(entries, c.file, georef, o.publish);
+  rep.file = c.file;
+  rep.files = master.files;
+  rep.files.insert(rep.files.end(), pageFiles.begin(), pageFiles.end());
+  return rep;
+}
+
 OutputReport writeOpenflightOutput(const OutputContext& c) {
   OutputReport rep;
   rep.file = c.file;
@@ -87,17 +161,14 @@ OutputReport writeOpenflightOutput(const OutputContext& c) {
   OpenFlightOptions o;
   o.textures = textureFiles(te);
   o.publish = Publish::WithBuild;
-  std::size_t vertices = 0;
-  for (const auto& m : model.meshes) vertices += m.vertexCount();
-  if (vertices > kFltMaxVertices)
-    c.fail("/data", {},
-           c.what() + ": the model has " + std::to_string(vertices) + " vertices; an OpenFlight vertex palette holds at most " +
-               std::to_string(kFltMaxVertices) + " (32-bit byte offsets, 64 bytes a vertex with normal and texture coordinates)",
-           "set \"max_triangles\" (the terrain is re-meshed adaptively to fit) or \"max_error\"");
+  const auto tiles = c.constraints.integers("tiles");
+  if (tiles.empty()) checkVertices(c, model, "the model");
   const auto placement = placeFrame(c, model.frame, rep);
   if (placement) o.georef = fltGeoreference(model.frame, *placement);
   const auto tw = std::chrono::steady_clock::now();
-  const OpenFlightReport r = writeOpenFlight(model, c.file, o);
+  const OpenFlightReport r = tiles.empty() ? writeOpenFlight(model, c.file, o)
+                                           : writePaged(c, model, static_cast<int>(tiles[0]),
+                                                        static_cast<int>(tiles.size() > 1 ? tiles[1] : tiles[0]), o, placement);
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count();
   rep.triangles = r.triangles;
   rep.vertices = r.vertices;

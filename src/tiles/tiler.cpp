@@ -140,7 +140,8 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
 
 // Per level, every tile and whether it may hold NoData: a leaf when one of its samples is NoData
 // (a first read of every leaf window, before any is meshed, unless `recorded` knows: the record
-// of a leaf an earlier process built, -1 when there is none), a coarser tile when one of its
+// of a leaf an earlier process built, -1 when there is none; or the sampler's NoData map does,
+// HeightSampler::noDataIn, which spares the read of every leaf far from NoData), a coarser tile when one of its
 // children may (its samples are some of theirs). A function of the global lattice only, known
 // to every tile before its level is built (Tiler::keptSides).
 std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler& dem, const Quadtree& q, int threads,
@@ -155,6 +156,10 @@ std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler
       return;
     }
     const Window w = q.window(q.D, leaves[k].x, leaves[k].y);
+    if (const int mapped = dem.noDataIn(w.col0, w.row0, w.nx, w.ny); mapped >= 0) {
+      leafHas[k] = static_cast<char>(mapped);  // the sampler's map of its opening scan: not read again
+      return;
+    }
     const std::vector<float> z = dem.sample(w.col0, w.row0, 1, w.nx, w.ny);
     leafHas[k] = hasNoData(z) ? 1 : 0;
   });
@@ -237,7 +242,13 @@ class Tiler {
     for (const auto& level : share) progress.total += level.size();
     for (int l = q_.D; l >= 0; --l) {
       const auto levelStart = std::chrono::steady_clock::now();
-      const auto& list = share[std::size_t(l)];
+      // Built in Morton order: consecutive tiles share raster blocks, which GDAL's block cache
+      // (capped at 128 MiB, io/raster_reader.cpp) then decodes once, where row by row a row of
+      // leaves across a 50 km raster outgrows it (measured: 160 s -> see docs/tiles.md).
+      std::vector<TileId> list = share[std::size_t(l)];
+      std::sort(list.begin(), list.end(), [](TileId a, TileId b) {
+        return morton(std::uint32_t(a.x), std::uint32_t(a.y)) < morton(std::uint32_t(b.x), std::uint32_t(b.y));
+      });
       progress.level = l;
       parallelFor<std::unique_ptr<EnuFrame>>(list.size(), options_.threads, [&](std::size_t k, std::unique_ptr<EnuFrame>& enuHeld) {
         const TileId id = list[k];

@@ -1,7 +1,7 @@
 # tests for src/io: local sources through GDAL/OGR, on the shared datasets and on fixtures made
 # with gdal-bin tools (gdal_translate, gdal_create, gdalwarp, ogr2ogr) in scratch folders.
 tg_test(test_io
-  SOURCES test_sources.cpp test_raster_sources.cpp test_vector_sources.cpp
+  SOURCES test_sources.cpp test_raster_sources.cpp test_vector_sources.cpp test_height_sampler.cpp
   DEPS tg_io)
 
 # LAS reader (src/io/las_*): shared LAS files, hand-built 1.4 files, acquisitions, and the fuzz

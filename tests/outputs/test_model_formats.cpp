@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <set>
 
 #include "cli/app.hpp"
 #include "osg/osg_scene.hpp"
@@ -103,7 +104,8 @@ const Built& built() {
   static const Built b = [] {
     Built r;
     const fs::path d = description("all", json::array({output("GLTF", "theater.glb"), output("OBJ", "theater.obj"),
-                                                       output("OPENFLIGHT", "theater.flt"), output("COLLADA", "theater.dae")}));
+                                                       output("OPENFLIGHT", "theater.flt"), output("COLLADA", "theater.dae"),
+                                                       output("OPENFLIGHT", "paged/theater.flt", {{"tiles", {3, 2}}})}));
     r.out = d.parent_path() / "out";
     Diagnostics diags;
     App app;
@@ -187,6 +189,47 @@ TEST(ModelFormats, OpenFlightHasTheGlbsTrianglesBoxGroupsTexturesAndGeoreference
   EXPECT_NEAR(g.minorAxis, 6356752.314140, 1e-5);
 }
 
+// A paged database: read through its master (OSG's reader loads the external references), the
+// pages together are the GLB: its triangles and box; one LOD node per page, each holding its
+// page; every page file beside the master with its own texture crop; the master's header has the
+// single file's georeference, each page's the same origin and delta with its own corners.
+TEST(ModelFormats, PagedOpenFlightIsTheGlbCutIntoPagesUnderLodNodes) {
+  const Built& b = built();
+  const fs::path master = b.out / "paged" / "theater.flt";
+  expectLikeTheGlb(master, "paged OpenFlight");
+  expectSidecars(master);
+  const OsgSceneSummary s = readOsgScene(master);
+  ASSERT_EQ(s.lods.size(), 6u) << "one LOD node per page of 3 x 2";
+  for (const auto& [range, children] : s.lods) {
+    EXPECT_EQ(children, 1u) << "the LOD node holds its page";
+    EXPECT_GT(range, 100.0);  // 4 x a page's diagonal (the 600 m region: pages of 200 x 300 m)
+  }
+  std::size_t pageTriangles = 0;
+  std::set<std::string> textures;
+  const FltGeoreference whole = readFltGeoreference(b.out / "theater.flt");
+  EXPECT_DOUBLE_EQ(readFltGeoreference(master).originLatitude, whole.originLatitude);
+  EXPECT_DOUBLE_EQ(readFltGeoreference(master).neLongitude, whole.neLongitude);
+  for (int col = 0; col < 3; ++col)
+    for (int row = 0; row < 2; ++row) {
+      const fs::path page = b.out / "paged" / ("theater_" + std::to_string(col) + "_" + std::to_string(row) + ".flt");
+      ASSERT_TRUE(fs::exists(page)) << page;
+      const OsgSceneSummary p = readOsgScene(page);
+      EXPECT_GT(p.triangles, 0u) << page;
+      EXPECT_LT(p.triangles, b.glb.triangles) << page;
+      pageTriangles += p.triangles;
+      for (const auto& t : p.textures) textures.insert(t);
+      const FltGeoreference g = readFltGeoreference(page);
+      EXPECT_DOUBLE_EQ(g.deltaX, whole.deltaX);
+      EXPECT_DOUBLE_EQ(g.originLongitude, whole.originLongitude);
+      EXPECT_GE(g.swLongitude, whole.swLongitude - 1e-9);
+      EXPECT_LE(g.neLongitude, whole.neLongitude + 1e-9);
+      EXPECT_LT(g.neLongitude - g.swLongitude, 0.5 * (whole.neLongitude - whole.swLongitude)) << "a page's own corners";
+    }
+  EXPECT_EQ(pageTriangles, b.glb.triangles) << "every triangle in exactly one page";
+  EXPECT_EQ(textures.size(), 6u) << "a texture crop per page";
+  for (const auto& t : textures) EXPECT_LT(test::readFile(b.out / "paged" / t).size(), test::readFile(b.out / "theater_TerrainMesh.jpg").size()) << t;
+}
+
 TEST(ModelFormats, ColladaHasTheGlbsTrianglesBoxGroupsAndTextures) {
   const Built& b = built();
   expectLikeTheGlb(b.out / "theater.dae", "COLLADA");
@@ -197,7 +240,7 @@ TEST(ModelFormats, ColladaHasTheGlbsTrianglesBoxGroupsAndTextures) {
 
 TEST(ModelFormats, TheReportCountsWhatWasWritten) {
   const Built& b = built();
-  ASSERT_EQ(b.report.outputs.size(), 4u);
+  ASSERT_EQ(b.report.outputs.size(), 5u);
   for (const auto& o : b.report.outputs) {
     EXPECT_EQ(o.triangles, b.glb.triangles) << o.format;
     EXPECT_GT(o.bytes, 0u) << o.format;
@@ -212,7 +255,9 @@ TEST(ModelFormats, WhatAFormatCannotHoldIsACheckError) {
   };
   const std::vector<Case> cases = {
       {output("OBJ", "t.obj", {{"tiles", {2, 2}}}), "/Outputs/0/constraints/tiles"},
-      {output("OPENFLIGHT", "t.flt", {{"tiles", {2, 2}}}), "/Outputs/0/constraints/tiles"},
+      {output("OPENFLIGHT", "t.flt", {{"tiles", {2, 2, 2}}}), "/Outputs/0/constraints/tiles"},
+      {output("OPENFLIGHT", "t.flt", {{"tiles", {0, 2}}}), "/Outputs/0/constraints/tiles"},
+      {output("OPENFLIGHT", "t.flt", {{"page_range", -1}}), "/Outputs/0/constraints/page_range"},
       {output("OPENFLIGHT", "t.flt", {{"unlit", true}}), "/Outputs/0/constraints/unlit"},
       {output("COLLADA", "t.dae", {{"line_lift", 1.0}}), "/Outputs/0/constraints/line_lift"},
       {output("OBJ", "t.obj", {{"texture_max_size", 0}}), "/Outputs/0/constraints/texture_max_size"},

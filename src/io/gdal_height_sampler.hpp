@@ -1,0 +1,31 @@
+#pragma once
+// The HeightSampler over a GDAL raster band that tiled outputs read window by window
+// (io/sources.hpp openElevationSampler). Internal to src/io.
+#include <memory>
+#include <string>
+
+#include "data/height_sampler.hpp"
+#include "io/nodata_sentinels.hpp"
+
+namespace tg::io {
+
+struct GdalSamplerSpec {
+  std::string path, driver;  // reopened per worker thread (driver: "" = any)
+  int band = 1;
+  struct Window {
+    int col = 0, row = 0, w = 0, h = 0;  // the acquired cells of the band
+  } window;
+  GridGeometry grid;  // of the window
+  Crs crs;
+  double verticalUnit = 1.0;
+  CellRule rule{std::nullopt, false};  // NoData and sentinels
+  double scale = 1.0, offset = 0.0;  // height = value * scale + offset
+  std::string label;                 // for messages
+};
+
+// With `scan`: one pass over the window on every core first, which counts the sentinels into
+// `scan` (for the acquisition's warning) and maps the blocks holding NoData
+// (HeightSampler::noDataIn).
+std::shared_ptr<HeightSampler> makeGdalHeightSampler(GdalSamplerSpec spec, SentinelCounts* scan);
+
+}  // namespace tg::io

@@ -1,0 +1,111 @@
+// The windowed GDAL elevation sampler (io/gdal_height_sampler.hpp, through openElevationSampler):
+// its samples are the file's cells at any stride, inside or across the grid's borders, from
+// several threads at once (pooled dataset handles); its opening scan counts the sentinels and
+// maps the 64-cell blocks holding NoData, so noDataIn answers "none" only where no cell is
+// NoData, "unknown" near one and "yes" for windows reaching outside the grid.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <thread>
+
+#include "io_test_helpers.hpp"
+
+namespace fs = std::filesystem;
+using namespace tg;
+
+namespace {
+
+constexpr int kCols = 300, kRows = 200;
+constexpr int kNoDataCol = 150, kNoDataRow = 10;   // the declared NoData (-9999)
+constexpr int kSentinelCol = 5, kSentinelRow = 190;  // an undeclared sentinel (-32768)
+
+double height(int c, int r) { return 100.0 + 0.5 * c + 0.25 * r; }  // exact in float
+
+fs::path grid() {
+  static const fs::path p = [] {
+    const fs::path f = test::scratchDir("height_sampler") / "dem.asc";
+    std::ofstream o(f);
+    o << "ncols " << kCols << "\nnrows " << kRows << "\nxllcorner 1000\nyllcorner 5000\ncellsize 2\nNODATA_value -9999\n";
+    for (int r = 0; r < kRows; ++r) {
+      for (int c = 0; c < kCols; ++c) {
+        if (c == kNoDataCol && r == kNoDataRow) o << "-9999 ";
+        else if (c == kSentinelCol && r == kSentinelRow) o << "-32768 ";
+        else o << height(c, r) << ' ';
+      }
+      o << '\n';
+    }
+    return f;
+  }();
+  return p;
+}
+
+std::shared_ptr<HeightSampler> open(Diagnostics* warnings) {
+  std::string whyNot;
+  auto s = openElevationSampler(test::acquisition("Dem", "H"), test::localSource("Dem", grid(), "EPSG:2154"), &whyNot, warnings);
+  EXPECT_TRUE(s) << whyNot;
+  return s;
+}
+
+// The expected sample: NaN outside the grid and at both NoData cells.
+double expected(int c, int r) {
+  if (c < 0 || r < 0 || c >= kCols || r >= kRows) return NAN;
+  if ((c == kNoDataCol && r == kNoDataRow) || (c == kSentinelCol && r == kSentinelRow)) return NAN;
+  return height(c, r);
+}
+
+void expectWindow(const HeightSampler& s, int col0, int row0, int stride, int nx, int ny) {
+  const std::vector<float> z = s.sample(col0, row0, stride, nx, ny);
+  ASSERT_EQ(z.size(), std::size_t(nx) * std::size_t(ny));
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) {
+      const double e = expected(col0 + i * stride, row0 + j * stride);
+      const float v = z[std::size_t(j) * std::size_t(nx) + std::size_t(i)];
+      if (std::isnan(e)) ASSERT_TRUE(std::isnan(v)) << "cell " << col0 + i * stride << ", " << row0 + j * stride;
+      else ASSERT_EQ(double(v), e) << "cell " << col0 + i * stride << ", " << row0 + j * stride << " stride " << stride;
+    }
+}
+
+}  // namespace
+
+TEST(HeightSampler, SamplesAreTheCellsAtEveryStrideAcrossTheBorders) {
+  const auto s = open(nullptr);
+  ASSERT_TRUE(s);
+  EXPECT_EQ(s->grid().width, kCols);
+  expectWindow(*s, 0, 0, 1, kCols, kRows);
+  expectWindow(*s, 140, 5, 1, 20, 10);    // around the NoData cell
+  expectWindow(*s, -7, -3, 1, 30, 12);    // across the north-west corner
+  expectWindow(*s, 290, 195, 1, 20, 20);  // across the south-east corner
+  expectWindow(*s, -5, -5, 3, 110, 70);   // a coarse level: every 3rd cell
+  expectWindow(*s, 1, 2, 4, 75, 50);
+  expectWindow(*s, 400, 0, 1, 5, 5);      // wholly outside: NaN
+}
+
+TEST(HeightSampler, ThreadsReadAtOnceAndGetTheSameCells) {
+  const auto s = open(nullptr);
+  ASSERT_TRUE(s);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t)
+    threads.emplace_back([&, t] {
+      for (int k = 0; k < 20; ++k) expectWindow(*s, (t * 37 + k * 11) % 250, (t * 23 + k * 7) % 150, 1 + (k % 3), 40, 40);
+    });
+  for (auto& t : threads) t.join();
+}
+
+TEST(HeightSampler, TheOpeningScanCountsSentinelsAndMapsNoDataBlocks) {
+  Diagnostics warnings;
+  const auto s = open(&warnings);
+  ASSERT_TRUE(s);
+  ASSERT_EQ(warnings.items().size(), 1u) << "the sentinel -32768 is named once";
+  EXPECT_NE(warnings.items().front().message.find("-32768"), std::string::npos) << warnings.items().front().format();
+  // blocks of 64 cells: the NoData cell (150, 10) is in block (2, 0), the sentinel (5, 190) in (0, 2)
+  EXPECT_EQ(s->noDataIn(0, 0, 64, 64), 0);
+  EXPECT_EQ(s->noDataIn(192, 64, 108, 136), 0);
+  EXPECT_EQ(s->noDataIn(140, 5, 20, 10), -1) << "holds the NoData cell: only a read tells";
+  EXPECT_EQ(s->noDataIn(130, 20, 10, 10), -1) << "shares a block with it";
+  EXPECT_EQ(s->noDataIn(0, 150, 20, 50), -1) << "holds the sentinel";
+  EXPECT_EQ(s->noDataIn(-1, 0, 10, 10), 1) << "reaches outside the grid";
+  EXPECT_EQ(s->noDataIn(295, 100, 10, 10), 1);
+  // without a scan (no warnings asked) it knows nothing
+  EXPECT_EQ(open(nullptr)->noDataIn(0, 0, 64, 64), -1);
+}
