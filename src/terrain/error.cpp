@@ -50,7 +50,28 @@ double measureMaxError(const ElevationRaster& raster, const GridPlacement& place
     const int r0 = std::max(0, int(std::ceil(std::min({gy[0], gy[1], gy[2]}) - 1e-9)));
     const int r1 = std::min(h - 1, int(std::floor(std::max({gy[0], gy[1], gy[2]}) + 1e-9)));
     for (int row = r0; row <= r1; ++row) {
-      for (int col = c0; col <= c1; ++col) {
+      // the row's columns the triangle may cover: its edges' crossings of the row, widened by a
+      // cell each side (the barycentric test below decides; this only skips cells of the
+      // triangle's box that are far outside it, half of the box on average)
+      double xl = INFINITY, xr = -INFINITY;
+      for (int k = 0; k < 3; ++k) {
+        const int k2 = (k + 1) % 3;
+        const double ya = gy[k], yb = gy[k2];
+        if (ya == yb) {
+          if (std::fabs(ya - row) <= 1.0) {
+            xl = std::min({xl, gx[k], gx[k2]});
+            xr = std::max({xr, gx[k], gx[k2]});
+          }
+          continue;
+        }
+        if (row < std::min(ya, yb) - 1e-6 || row > std::max(ya, yb) + 1e-6) continue;  // does not cross the row
+        const double f = std::clamp((row - ya) / (yb - ya), 0.0, 1.0);
+        const double x = gx[k] + f * (gx[k2] - gx[k]);
+        xl = std::min(xl, x);
+        xr = std::max(xr, x);
+      }
+      const int ca = std::max(c0, int(std::floor(xl)) - 1), cb = std::min(c1, int(std::ceil(xr)) + 1);
+      for (int col = ca; col <= cb; ++col) {
         // barycentric weights (signed areas of the sub-triangles opposite each vertex)
         const double px = col, py = row;
         const double l0 = ((gx[1] - px) * (gy[2] - py) - (gy[1] - py) * (gx[2] - px)) * inv;
