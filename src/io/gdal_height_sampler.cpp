@@ -6,8 +6,10 @@
 #include <algorithm>
 #include <cstdint>
 #include <limits>
+#include <list>
 #include <mutex>
 #include <type_traits>
+#include <unordered_map>
 #include <vector>
 
 #include "core/diagnostics.hpp"
@@ -21,22 +23,29 @@ namespace {
 // Cells a side of the blocks of the NoData map the opening scan makes (GdalHeightSampler::scan).
 constexpr int kNoDataBlock = 64;
 
-// Reads every `stride`-th cell of a window (every cell in one RasterIO at stride 1, one per
-// sampled row above), so the memory used is the window's samples whatever the raster's size.
+// Cells are read block by block (the band's own blocks: one GDAL decode each) into a cache of
+// decoded blocks shared by every thread (at most kCacheBytes): each block is decoded once while
+// it stays cached, whichever thread asks first (GDAL's own block cache is keyed per dataset
+// handle, so two threads' handles would decode the blocks on their tiles' shared border twice).
 // Dataset handles are pooled: a thread takes a free one (opened when none is free) for the time
-// of one call, so threads decode in parallel (GDAL datasets are not thread-safe; the block cache
-// is shared, keyed per handle: blocks on a border between two threads' tiles are decoded twice).
+// of one block read, so threads decode in parallel (GDAL datasets are not thread-safe).
 // The opening scan (scan()) counts the sentinels for the acquisition's warning and keeps, per
 // block of kNoDataBlock cells, whether it holds a NoData cell (noDataIn).
 class GdalHeightSampler final : public HeightSampler {
  public:
   explicit GdalHeightSampler(GdalSamplerSpec spec)
       : path_(std::move(spec.path)), driver_(std::move(spec.driver)), band_(spec.band), w_(spec.window), rule_(spec.rule),
-        scale_(spec.scale), offset_(spec.offset), label_(std::move(spec.label)) {
+        scale_(spec.scale), offset_(spec.offset), label_(std::move(spec.label)), bandW_(spec.bandWidth), bandH_(spec.bandHeight) {
     grid_ = spec.grid;
     crs_ = std::move(spec.crs);
     verticalUnit_ = spec.verticalUnit;
+    // the band's blocks, unless they are strips or huge: then 256 x 256 pieces
+    bw_ = spec.blockWidth;
+    bh_ = spec.blockHeight;
+    if (bw_ < 16 || bh_ < 16 || std::int64_t(bw_) * bh_ > (1 << 20)) bw_ = bh_ = 256;
+    capacity_ = std::max<std::size_t>(16, kCacheBytes / (std::size_t(bw_) * std::size_t(bh_) * sizeof(float)));
   }
+
   std::vector<float> sample(int col0, int row0, int stride, int nx, int ny) const override {
     std::vector<float> out(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny), std::numeric_limits<float>::quiet_NaN());
     if (stride < 1 || nx <= 0 || ny <= 0) return out;
@@ -49,42 +58,25 @@ class GdalHeightSampler final : public HeightSampler {
     };
     long long ia = 0, ib = 0, ja = 0, jb = 0;
     if (!inside(col0, nx, w_.w, ia, ib) || !inside(row0, ny, w_.h, ja, jb)) return out;
-    const int c0 = static_cast<int>(col0 + ia * s), span = static_cast<int>((ib - ia) * s + 1);
-    const int rows = stride == 1 ? static_cast<int>(jb - ja + 1) : 1;
-    Lease lease(*this);
-    GDALRasterBand* band = lease.ds->GetRasterBand(band_);
-    if (band->GetRasterDataType() == GDT_Float32)  // read as it is stored: every value the same, half the bytes
-      fill<float>(*band, out, c0, span, rows, row0, ja, jb, ia, ib, nx, s);
-    else
-      fill<double>(*band, out, c0, span, rows, row0, ja, jb, ia, ib, nx, s);
-    return out;
-  }
-
-  // sample()'s rows ja..jb, columns ia..ib of the window's samples, read as T.
-  template <class T>
-  void fill(GDALRasterBand& band, std::vector<float>& out, int c0, int span, int rows, int row0, long long ja, long long jb, long long ia,
-            long long ib, int nx, long long s) const {
-    constexpr GDALDataType kType = std::is_same_v<T, float> ? GDT_Float32 : GDT_Float64;
-    std::vector<T> buf(static_cast<std::size_t>(span) * static_cast<std::size_t>(rows));
-    SentinelCounts seen;  // counted once, when the sampler was opened
-    GdalErrorCapture cap;
-    const auto read = [&](long long r, int n) {
-      if (band.RasterIO(GF_Read, w_.col + c0, w_.row + static_cast<int>(r), span, n, buf.data(), span, n, kType, 0, 0, nullptr) != CE_None)
-        throw Error(label_ + ": reading the raster failed: " + cap.message(), "check the file is complete");
-    };
-    if (s == 1) read(row0 + ja, rows);
-    for (long long j = ja; j <= jb; ++j) {
-      const T* row = buf.data();
-      if (s == 1)
-        row += static_cast<std::size_t>(j - ja) * static_cast<std::size_t>(span);
-      else
-        read(row0 + j * s, 1);
-      float* dst = out.data() + static_cast<std::size_t>(j) * static_cast<std::size_t>(nx);
-      for (long long i = ia; i <= ib; ++i) {
-        const double x = row[static_cast<std::size_t>((i - ia) * s)];
-        if (rule_.height(x, seen)) dst[i] = static_cast<float>(x * scale_ + offset_);
+    // in band coordinates: sample i is band column bc0 + i * s, sample j band row br0 + j * s
+    const long long bc0 = static_cast<long long>(w_.col) + col0, br0 = static_cast<long long>(w_.row) + row0;
+    const auto ceilDiv = [](long long a, long long d) { return a >= 0 ? (a + d - 1) / d : -((-a) / d); };
+    const auto floorDiv = [](long long a, long long d) { return a >= 0 ? a / d : -((-a + d - 1) / d); };
+    for (long long by = (br0 + ja * s) / bh_; by <= (br0 + jb * s) / bh_; ++by) {
+      const long long jlo = std::max(ja, ceilDiv(by * bh_ - br0, s)), jhi = std::min(jb, floorDiv((by + 1) * bh_ - 1 - br0, s));
+      if (jlo > jhi) continue;
+      for (long long bx = (bc0 + ia * s) / bw_; bx <= (bc0 + ib * s) / bw_; ++bx) {
+        const long long ilo = std::max(ia, ceilDiv(bx * bw_ - bc0, s)), ihi = std::min(ib, floorDiv((bx + 1) * bw_ - 1 - bc0, s));
+        if (ilo > ihi) continue;
+        const std::shared_ptr<const Block> blk = block(static_cast<int>(bx), static_cast<int>(by));
+        for (long long j = jlo; j <= jhi; ++j) {
+          const float* src = blk->z.data() + static_cast<std::size_t>(br0 + j * s - by * bh_) * static_cast<std::size_t>(blk->width);
+          float* dst = out.data() + static_cast<std::size_t>(j) * static_cast<std::size_t>(nx);
+          for (long long i = ilo; i <= ihi; ++i) dst[i] = src[bc0 + i * s - bx * bw_];
+        }
       }
     }
+    return out;
   }
 
   int noDataIn(int col0, int row0, int nx, int ny) const override {
@@ -172,6 +164,65 @@ class GdalHeightSampler final : public HeightSampler {
     if (!ds) throw Error(label_ + ": GDAL cannot reopen it: " + cap.message("unknown error"), "check the file was not moved or changed");
     return ds;
   }
+  // A decoded block: heights (NaN for NoData and sentinels), row-major, `width` cells a row.
+  struct Block {
+    std::mutex m;
+    bool ready = false;
+    int width = 0;
+    std::vector<float> z;
+  };
+  static constexpr std::size_t kCacheBytes = std::size_t(96) << 20;
+
+  // Block (bx, by) of the band, decoded (by this thread, or waited for when another is at it).
+  std::shared_ptr<const Block> block(int bx, int by) const {
+    const std::int64_t key = std::int64_t(by) * ((bandW_ + bw_ - 1) / bw_) + bx;
+    std::shared_ptr<Block> b;
+    {
+      std::lock_guard<std::mutex> lock(cacheMutex_);
+      auto it = index_.find(key);
+      if (it != index_.end()) {
+        lru_.splice(lru_.begin(), lru_, it->second);
+        b = it->second->second;
+      } else {
+        b = std::make_shared<Block>();
+        lru_.emplace_front(key, b);
+        index_[key] = lru_.begin();
+        while (lru_.size() > capacity_) {  // users still hold theirs (shared_ptr)
+          index_.erase(lru_.back().first);
+          lru_.pop_back();
+        }
+      }
+    }
+    std::lock_guard<std::mutex> lock(b->m);
+    if (!b->ready) {
+      const int x0 = bx * bw_, y0 = by * bh_, n = std::min(bw_, bandW_ - x0), rows = std::min(bh_, bandH_ - y0);
+      Lease lease(*this);
+      GDALRasterBand& band = *lease.ds->GetRasterBand(band_);
+      b->z.assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(rows), std::numeric_limits<float>::quiet_NaN());
+      SentinelCounts seen;  // counted once, when the sampler was opened
+      const auto decode = [&](auto& buf, GDALDataType type) {
+        buf.resize(b->z.size());
+        GdalErrorCapture cap;
+        if (band.RasterIO(GF_Read, x0, y0, n, rows, buf.data(), n, rows, type, 0, 0, nullptr) != CE_None)
+          throw Error(label_ + ": reading the raster failed: " + cap.message(), "check the file is complete");
+        for (std::size_t k = 0; k < buf.size(); ++k) {
+          const double x = buf[k];
+          if (rule_.height(x, seen)) b->z[k] = static_cast<float>(x * scale_ + offset_);
+        }
+      };
+      if (band.GetRasterDataType() == GDT_Float32) {  // read as stored: every value the same, half the bytes
+        std::vector<float> buf;
+        decode(buf, GDT_Float32);
+      } else {
+        std::vector<double> buf;
+        decode(buf, GDT_Float64);
+      }
+      b->width = n;
+      b->ready = true;
+    }
+    return b;
+  }
+
   std::string path_, driver_;
   int band_;
   GdalSamplerSpec::Window w_;
@@ -182,6 +233,11 @@ class GdalHeightSampler final : public HeightSampler {
   mutable std::vector<DatasetPtr> free_;
   std::vector<std::uint8_t> noData_;  // per block: 1 = holds a NoData cell; empty = no scan
   int blocksX_ = 0;
+  int bandW_, bandH_, bw_ = 256, bh_ = 256;  // the band's size and its (cache) blocks' size
+  std::size_t capacity_ = 16;                // blocks the cache holds
+  mutable std::mutex cacheMutex_;
+  mutable std::list<std::pair<std::int64_t, std::shared_ptr<Block>>> lru_;  // most recent first
+  mutable std::unordered_map<std::int64_t, std::list<std::pair<std::int64_t, std::shared_ptr<Block>>>::iterator> index_;
 };
 
 }  // namespace

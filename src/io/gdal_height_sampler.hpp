@@ -15,6 +15,8 @@ struct GdalSamplerSpec {
   struct Window {
     int col = 0, row = 0, w = 0, h = 0;  // the acquired cells of the band
   } window;
+  int bandWidth = 0, bandHeight = 0;     // the band's size in cells
+  int blockWidth = 0, blockHeight = 0;   // its blocks' (GDALRasterBand::GetBlockSize)
   GridGeometry grid;  // of the window
   Crs crs;
   double verticalUnit = 1.0;

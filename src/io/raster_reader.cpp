@@ -635,7 +635,10 @@ std::shared_ptr<HeightSampler> elevationSampler(OpenedSource& src, const ReadReq
   // The scan also maps which blocks hold NoData, so that tiled outputs need not read the raster
   // once more to find the tiles that do (HeightSampler::noDataIn). It runs on every core.
   const CellRule rule = cellRule(band, req);
-  GdalSamplerSpec spec{src.path, src.driver, bandNo, {w.col, w.row, w.w, w.h}, gridOf(gt, w), req.target, vunit, rule, scale, offset, req.label};
+  int blockW = 0, blockH = 0;
+  band.GetBlockSize(&blockW, &blockH);
+  GdalSamplerSpec spec{src.path,       src.driver, bandNo, {w.col, w.row, w.w, w.h}, band.GetXSize(), band.GetYSize(), blockW, blockH,
+                       gridOf(gt, w), req.target, vunit,  rule,   scale,  offset,  req.label};
   SentinelCounts counts;
   auto sampler = makeGdalHeightSampler(std::move(spec), req.diags ? &counts : nullptr);
   if (req.diags) warnSentinels(req, band, counts);

@@ -40,9 +40,22 @@ fs::path grid() {
   return p;
 }
 
-std::shared_ptr<HeightSampler> open(Diagnostics* warnings) {
+// The same cells as a GeoTIFF of 16 x 16 blocks (19 x 13 of them): windows and strides that cut
+// across many blocks of the sampler's cache of decoded blocks. (Eviction is not reached here: the
+// cache holds 96 MiB of blocks.)
+fs::path tiled() {
+  static const fs::path p = [] {
+    const fs::path f = grid().parent_path() / "dem16.tif";
+    test::runOk({"gdal_translate", "-q", "-ot", "Float32", "-co", "TILED=YES", "-co", "BLOCKXSIZE=16", "-co", "BLOCKYSIZE=16",
+                 grid().string(), f.string()});
+    return f;
+  }();
+  return p;
+}
+
+std::shared_ptr<HeightSampler> open(Diagnostics* warnings, const fs::path& file = grid()) {
   std::string whyNot;
-  auto s = openElevationSampler(test::acquisition("Dem", "H"), test::localSource("Dem", grid(), "EPSG:2154"), &whyNot, warnings);
+  auto s = openElevationSampler(test::acquisition("Dem", "H"), test::localSource("Dem", file, "EPSG:2154"), &whyNot, warnings);
   EXPECT_TRUE(s) << whyNot;
   return s;
 }
@@ -69,7 +82,9 @@ void expectWindow(const HeightSampler& s, int col0, int row0, int stride, int nx
 }  // namespace
 
 TEST(HeightSampler, SamplesAreTheCellsAtEveryStrideAcrossTheBorders) {
-  const auto s = open(nullptr);
+  for (const fs::path& f : {grid(), tiled()}) {
+  SCOPED_TRACE(f.filename().string());
+  const auto s = open(nullptr, f);
   ASSERT_TRUE(s);
   EXPECT_EQ(s->grid().width, kCols);
   expectWindow(*s, 0, 0, 1, kCols, kRows);
@@ -79,10 +94,11 @@ TEST(HeightSampler, SamplesAreTheCellsAtEveryStrideAcrossTheBorders) {
   expectWindow(*s, -5, -5, 3, 110, 70);   // a coarse level: every 3rd cell
   expectWindow(*s, 1, 2, 4, 75, 50);
   expectWindow(*s, 400, 0, 1, 5, 5);      // wholly outside: NaN
+  }
 }
 
 TEST(HeightSampler, ThreadsReadAtOnceAndGetTheSameCells) {
-  const auto s = open(nullptr);
+  const auto s = open(nullptr, tiled());
   ASSERT_TRUE(s);
   std::vector<std::thread> threads;
   for (int t = 0; t < 4; ++t)
