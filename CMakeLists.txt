@@ -14,6 +14,8 @@ find_package(GEOS 3.10 CONFIG REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+# gzip of quantized-mesh tiles (src/tiles/quantized_mesh.cpp): Debian zlib1g-dev.
+find_package(ZLIB REQUIRED)
 # Compressed glTF geometry (EXT_meshopt_compression): Debian libmeshoptimizer-dev 0.18 ships a CMake
 # config; the writer (src/export) encodes with it, the tests' glTF reader decodes with it.
 find_package(meshoptimizer 0.18 CONFIG REQUIRED)

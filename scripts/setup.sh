@@ -8,7 +8,7 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libgdal-dev gdal-bin libproj-dev proj-bin libgeos-dev
   nlohmann-json3-dev libcli11-dev libgtest-dev libgmock-dev
-  libstb-dev libmeshoptimizer-dev libwebp-dev
+  libstb-dev libmeshoptimizer-dev libwebp-dev zlib1g-dev
   python3-jsonschema
   libcurl4-openssl-dev libssl-dev
   libxxhash-dev libcpp-httplib-dev chromium

@@ -17,7 +17,11 @@
 // at the pixels where these ECEF points (metres, EPSG:4978) are drawn, tried before --click.
 // --backdrop off: the page without base layer, sky box and atmosphere (its "?backdrop=off").
 //
-// Report: { ok, url, tilesets, models, tilesLoaded, settled, failures: [{url, message}],
+// TARGET may also be a folder or layer.json of quantized-mesh terrain: the page then uses
+// CesiumTerrainProvider with its image pyramid, and waits for the globe's tiles as well.
+//
+// Report: { ok, url, tilesets, models, tilesLoaded, settled, terrain: {tilesRequested, tilesLoaded,
+//           imagery} (quantized-mesh only), failures: [{url, message}],
 //           pageErrors: [...], consoleErrors: [...], nonBackgroundFraction, nonBackgroundMean,
 //           backdropFraction,
 //           baseLayer: {layers, ready, tilesLoaded, errors}, externalRequests: [...], screenshot,
@@ -70,6 +74,8 @@ async function waitStable(page, report) {
     const check = () => {
       let loaded = true;
       for (let i = 0; i < s.primitives.length; i++) if (s.primitives.get(i).tilesLoaded === false) loaded = false;
+      // a quantized-mesh terrain: the globe's tiles (terrain and imagery) too
+      if (window.theatergenView && window.theatergenView.terrain && !s.globe.tilesLoaded) loaded = false;
       if (!loaded) { run = 0; since = performance.now(); }
       else run++;
       const now = performance.now();
@@ -208,6 +214,7 @@ try {
   const state = await page.evaluate(() => window.theatergenView || null);
   if (!state) report.pageErrors.push("the page has no window.theatergenView (not a theatergen view page?)");
   else Object.assign(report, { tilesets: state.tilesets, models: state.models, tilesLoaded: state.tilesLoaded, settled: state.settled,
+                               terrain: state.terrain || null,
                                failures: state.failures, pageTimes: state.times, baseLayer: state.baseLayer });
   if (state) report.pageErrors.push(...state.errors);
   const png = await page.screenshot({ type: "png" });

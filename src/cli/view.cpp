@@ -91,6 +91,28 @@ bool isModel(const fs::path& p) {
   return e == ".glb" || e == ".gltf";
 }
 
+// A quantized-mesh layer.json (format "quantized-mesh-1.0"), or null.
+Json quantizedLayer(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) return {};
+  const Json j = Json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || j.value("format", std::string()) != "quantized-mesh-1.0") return {};
+  return j;
+}
+
+// The page's terrain entry of a quantized-mesh layer (tiles/quantized_mesh.hpp): the folder URL
+// CesiumTerrainProvider takes, the image pyramid's TMS folder, the extent and heights to frame.
+Json terrainEntry(const fs::path& root, const Json& j) {
+  const Json extras = j.value("theatergen", Json::object());
+  // the layer is layer.json of the served folder (the writer writes that name whatever "file" says)
+  Json t = {{"url", "/data/"},
+            {"extent", extras.value("extent_degrees", Json::array({-180, -90, 180, 90}))},
+            {"minHeight", extras.value("min_height", 0.0)},
+            {"maxHeight", extras.value("max_height", 0.0)}};
+  if (extras.contains("imagery")) t["imagery"] = urlOf(root, root / extras["imagery"].value("tms", std::string("imagery"))) + "/";
+  return t;
+}
+
 }  // namespace
 
 Json viewScene(const fs::path& path, fs::path* rootOut) {
@@ -106,6 +128,10 @@ Json viewScene(const fs::path& path, fs::path* rootOut) {
       scene["tilesets"].push_back({{"url", urlOf(root, root / "tileset.json")}});
       return scene;
     }
+    if (const Json layer = quantizedLayer(root / "layer.json"); !layer.is_null()) {
+      scene["terrain"] = terrainEntry(root, layer);
+      return scene;
+    }
     std::vector<fs::path> models;
     for (const auto& e : fs::directory_iterator(root, ec))
       if (e.is_regular_file() && isModel(e.path())) models.push_back(e.path());
@@ -116,7 +142,10 @@ Json viewScene(const fs::path& path, fs::path* rootOut) {
     return scene;
   }
   if (isModel(abs)) scene["models"].push_back(modelEntry(abs, urlOf(root, abs)));
-  else if (abs.extension() == ".json") scene["tilesets"].push_back({{"url", urlOf(root, abs)}});
+  else if (abs.extension() == ".json") {
+    if (const Json layer = quantizedLayer(abs); !layer.is_null()) scene["terrain"] = terrainEntry(root, layer);
+    else scene["tilesets"].push_back({{"url", urlOf(root, abs)}});
+  }
   else throw Error("'" + path.string() + "' is neither a folder, a tileset .json nor a .glb/.gltf", "give an output folder");
   return scene;
 }
@@ -155,6 +184,7 @@ void serveView(const ViewOptions& options) {
   server.set_file_extension_and_mimetype_mapping("gltf", "model/gltf+json");
   server.set_file_extension_and_mimetype_mapping("b3dm", "application/octet-stream");
   server.set_file_extension_and_mimetype_mapping("subtree", "application/octet-stream");
+  server.set_file_extension_and_mimetype_mapping("terrain", "application/vnd.quantized-mesh");
   server.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(viewPageHtml(), "text/html; charset=utf-8"); });
   const fs::path path = options.path;
   server.Get("/scene.json", [path](const httplib::Request&, httplib::Response& res) {
@@ -189,7 +219,18 @@ void serveView(const ViewOptions& options) {
     ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
   });
   // No caching by the browser: a rebuilt theater shows on reload.
-  server.set_post_routing_handler([](const httplib::Request&, httplib::Response& res) { res.set_header("Cache-Control", "no-store"); });
+  // quantized-mesh tiles are stored gzip-compressed (tiles/quantized_mesh.hpp): sent with
+  // Content-Encoding: gzip, as a terrain server does, so the browser inflates them.
+  server.set_post_routing_handler([served = fs::absolute(root)](const httplib::Request& req, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-store");
+    const std::string& p = req.path;
+    if (res.status == 200 && p.rfind("/data/", 0) == 0 && p.size() > 8 && p.compare(p.size() - 8, 8, ".terrain") == 0) {
+      std::ifstream in(served / fs::path(p.substr(6)).relative_path(), std::ios::binary);
+      unsigned char magic[2] = {0, 0};
+      in.read(reinterpret_cast<char*>(magic), 2);
+      if (in && magic[0] == 0x1f && magic[1] == 0x8b) res.set_header("Content-Encoding", "gzip");
+    }
+  });
 
   int port = options.port;
   if (port == 0) port = server.bind_to_any_port(options.host);

@@ -33,7 +33,10 @@ struct ViewOptions {
 //     "models": [{ "url": "/data/x.glb", "name", "crs", "origin": {lon, lat, height},
 //                  "matrix": 16 numbers (column-major, local frame -> ECEF, geo/globe_placement.hpp
 //                  frameToEcef), "enu": 16 numbers (ENU at the origin -> ECEF) }] }
-// A folder: its tileset.json if there is one, else every .glb/.gltf in it. A model's placement
+//   "terrain": { "url": folder of a quantized-mesh layer.json, "imagery": its image pyramid's TMS
+//                folder (when it has one), "extent": [w, s, e, n] degrees, "minHeight", "maxHeight" }
+// A folder: its tileset.json if there is one, else its quantized-mesh layer.json, else every
+// .glb/.gltf in it. A model's placement
 // comes from its asset.extras (crs / crs_wkt, origin, unit_metres, as export/gltf.hpp writes).
 // Throws tg::Error (naming the file) for a missing path, nothing to show, or a GLB without a
 // usable georeference.

@@ -99,7 +99,10 @@ async function addBaseLayer() {
 // Hides (false) or shows (true) the backdrop: base layer, sky box and atmosphere; resolves a few
 // frames later. tools/cesium-check.mjs measures the theater's own pixels on the bare globe.
 window.theatergenBackdrop = show => new Promise(resolve => {
-  for (let i = 0; i < viewer.imageryLayers.length; i++) viewer.imageryLayers.get(i).show = show;
+  for (let i = 0; i < viewer.imageryLayers.length; i++) {
+    const layer = viewer.imageryLayers.get(i);
+    if (!layer.theatergenOwn) layer.show = show;  // the theater's own image pyramid stays
+  }
   if (scene.skyBox) scene.skyBox.show = show;
   if (scene.skyAtmosphere) scene.skyAtmosphere.show = show;
   let frames = 0;
@@ -165,6 +168,37 @@ async function main() {
       tg.failures.push({ url: m.url, message: "model: " + String(e && e.message || e) });
     }
   }
+  // A quantized-mesh terrain (layer.json) and its image pyramid (TMS), draped by CesiumJS.
+  if (desc.terrain) {
+    const t = desc.terrain;
+    tg.terrain = { tilesRequested: 0, tilesLoaded: 0, imagery: false };
+    try {
+      const provider = await Cesium.CesiumTerrainProvider.fromUrl(t.url, { requestVertexNormals: true, requestWaterMask: true });
+      const request = provider.requestTileGeometry.bind(provider);
+      provider.requestTileGeometry = (x, y, level, req) => {
+        const p = request(x, y, level, req);
+        if (p) {
+          tg.terrain.tilesRequested++;
+          p.then(() => tg.terrain.tilesLoaded++,
+                 e => tg.failures.push({ url: t.url + level + "/" + x + "/" + y + ".terrain", message: String(e && e.message || e) }));
+        }
+        return p;
+      };
+      provider.errorEvent.addEventListener(e => tg.failures.push({ url: t.url, message: "terrain: " + String(e && e.message || e) }));
+      viewer.terrainProvider = provider;
+      if (t.imagery) {
+        const imagery = await Cesium.TileMapServiceImageryProvider.fromUrl(t.imagery);
+        imagery.errorEvent.addEventListener(e => tg.failures.push({ url: t.imagery, message: "imagery: " + String(e && e.message || e) }));
+        const layer = viewer.imageryLayers.addImageryProvider(imagery);
+        layer.theatergenOwn = true;
+        tg.terrain.imagery = true;
+      }
+      const e = t.extent;
+      spheres.push(Cesium.BoundingSphere.fromRectangle3D(Cesium.Rectangle.fromDegrees(e[0], e[1], e[2], e[3]), Cesium.Ellipsoid.WGS84, t.maxHeight));
+    } catch (e) {
+      tg.failures.push({ url: t.url, message: "terrain: " + String(e && e.message || e) });
+    }
+  }
   tg.ready = true;
   tg.times.created = performance.now();
   // Frame everything once the first bounding volumes are known (models know theirs when ready).
@@ -185,14 +219,14 @@ async function main() {
       // The base layer: its first tiles, not the whole globe at full resolution (slow in
       // software WebGL, and the globe shows coarser imagery until the finer loads).
       const baseLoading = tg.baseLayer.ready && tg.baseLayer.tilesLoaded === 0 && tg.baseLayer.errors.length === 0;
-      const loading = tilesets.some(t => !t.tilesLoaded) || baseLoading;
+      const loading = tilesets.some(t => !t.tilesLoaded) || baseLoading || (desc.terrain && !scene.globe.tilesLoaded);
       if (frames >= 3 && !loading) { scene.postRender.removeEventListener(check); resolve(); }
     };
     scene.postRender.addEventListener(check);
   });
   tg.settled = true;
   tg.times.settled = performance.now();
-  status((desc.tilesets || []).length + " tileset(s), " + (desc.models || []).length + " model(s), " + tg.tilesLoaded +
+  status((desc.terrain ? "terrain, " : "") + (desc.tilesets || []).length + " tileset(s), " + (desc.models || []).length + " model(s), " + tg.tilesLoaded +
          " tile(s) loaded, " + tg.failures.length + " failure(s)");
 }
 main().catch(e => { tg.errors.push("main: " + String(e && e.message || e)); tg.ready = true; tg.settled = true; });

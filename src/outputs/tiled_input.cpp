@@ -2,6 +2,7 @@
 #include "outputs/tiled_input.hpp"
 
 #include <algorithm>
+#include <functional>
 #include <optional>
 
 namespace tg {
@@ -97,8 +98,7 @@ void setCommon(const OutputContext& c, TiledInput& in) {
 
 }  // namespace
 
-TiledInput prepareTiled(const OutputContext& c, bool tileset) {
-  const std::string fmt = tileset ? "output 3DTILES" : "output GLTF with \"tiles\"";
+TiledInput prepareGround(const OutputContext& c, const std::string& fmt, const std::function<double(const TerrainInfo&)>& leafBound) {
   TiledInput in;
   std::size_t modelIndex = 0;
   readListed(c, fmt, in, modelIndex);
@@ -113,16 +113,24 @@ TiledInput prepareTiled(const OutputContext& c, bool tileset) {
   if (recipe->mode.empty() || recipe->source.empty())
     c.fail("/data/" + std::to_string(modelIndex), in.modelId, fmt + ": '" + in.modelId + "' does not come from HeightMapToMesh",
            "tiles re-mesh the terrain from its elevation raster: list a model whose lineage has HeightMapToMesh");
+  in.leafBound = leafBound(*recipe);
+  openGround(c, *recipe, in);
+  return in;
+}
 
+TiledInput prepareTiled(const OutputContext& c, bool tileset) {
+  const std::string fmt = tileset ? "output 3DTILES" : "output GLTF with \"tiles\"";
   // The bound of the leaf meshes: the output's max_error; a split without one keeps the terrain's
   // own (adaptive: its bound, or the default bound when it was made to a budget alone; grid: the
   // full grid).
-  in.leafBound = c.constraints.number("max_error");
-  if (!tileset && in.leafBound <= 0) {
-    const TerrainMeshSettings& s = recipe->settings;
-    in.leafBound = s.mode == "adaptive" ? (s.maxError > 0 ? s.maxError : kDefaultTerrainMaxError) : 0.0;
-  }
-  openGround(c, *recipe, in);
+  TiledInput in = prepareGround(c, fmt, [&](const TerrainInfo& recipe) {
+    double bound = c.constraints.number("max_error");
+    if (!tileset && bound <= 0) {
+      const TerrainMeshSettings& s = recipe.settings;
+      bound = s.mode == "adaptive" ? (s.maxError > 0 ? s.maxError : kDefaultTerrainMaxError) : 0.0;
+    }
+    return bound;
+  });
   setCommon(c, in);
   return in;
 }

@@ -3,6 +3,7 @@
 // terrain model, read through its terrain recipe, and at most one image to drape. They do not
 // evaluate a model that is its terrain alone (the recipe is declared: OperationDef::
 // plannedTerrain) but read the elevation raster it comes from window by window (tiles/tiles.hpp).
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -24,5 +25,10 @@ struct TiledInput {
 // Reads the listed data and the ground of `ctx`'s output. `tileset`: the 3DTILES format (else a
 // GLTF split, whose leaves default to the terrain's own bound). Fails naming the block and id.
 TiledInput prepareTiled(const OutputContext& ctx, bool tileset);
+
+// The listed model and image and the ground alone (no drape or glTF settings: `common` holds only
+// the image), for formats of their own (QUANTIZED_MESH). `fmt` names the output in messages;
+// `leafBound` gives the leaf bound from the terrain recipe (the ground under roads is lowered by it).
+TiledInput prepareGround(const OutputContext& ctx, const std::string& fmt, const std::function<double(const TerrainInfo&)>& leafBound);
 
 }  // namespace tg

@@ -40,6 +40,13 @@ struct OutputSignature {
   // the globe (3DTILES, GLTF "tiles"), which build refuses for an elevation without CRS: `check`
   // then refuses an elevation acquisition without one in the lineage of its data. May be empty.
   std::function<bool(const Args& constraints)> tilesTerrain;
+  // The kinds of data the format can hold (empty: not declared, any). `check` refuses a listed
+  // data of a known kind outside them, at its pointer ("/Outputs/i/data/j").
+  std::vector<DataKind> holds;
+  // A kind the format cannot be written without (Any: none): `check` refuses a "data" list whose
+  // kinds are all known and none of them is it, at "/Outputs/i/data" (QUANTIZED_MESH without a
+  // terrain model).
+  DataKind needs = DataKind::Any;
 };
 
 // Metadata of a source, read without loading its data.

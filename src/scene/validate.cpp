@@ -515,6 +515,33 @@ class Validator {
     }
   }
 
+  static std::string article(const std::string& noun) { return noun.find_first_of("aeiou") == 0 ? "an " : "a "; }
+
+  // What the format cannot hold (OutputSignature::holds) and what it cannot be written without
+  // (OutputSignature::needs), from the listed data's known kinds.
+  void dataKinds(const OutputDecl& out, const OutputSignature& sig, const std::vector<std::optional<DataKind>>& kinds,
+                 const std::string& itemBase, const std::string& dp, const std::string& label) {
+    bool allKnown = !kinds.empty(), found = false;
+    for (std::size_t k = 0; k < kinds.size(); ++k) {
+      const std::optional<DataKind>& kind = kinds[k];
+      if (!kind || *kind == DataKind::Any) {
+        allKnown = false;
+        continue;
+      }
+      found = found || *kind == sig.needs;
+      if (sig.holds.empty() || std::find(sig.holds.begin(), sig.holds.end(), *kind) != sig.holds.end()) continue;
+      std::string can;
+      for (DataKind h : sig.holds) can += std::string(can.empty() ? "" : " or ") + toString(h);
+      d_.error(itemBase.empty() ? dp : itemBase + "/" + std::to_string(k), label,
+               "output " + sig.format + " holds " + can + "; '" + out.data[k] + "' is " + article(toString(*kind)) + toString(*kind),
+               sig.needs == DataKind::Model ? "mesh it first with HeightMapToMesh and list that model" : "leave it out of \"data\"");
+    }
+    if (sig.needs != DataKind::Any && allKnown && !found)
+      d_.error(dp, label, "output " + sig.format + " needs " + std::string(sig.needs == DataKind::Model ? "a terrain model" : toString(sig.needs)) +
+                              " in \"data\", and none of the listed data is one",
+               sig.needs == DataKind::Model ? "list a model made by HeightMapToMesh" : "list one");
+  }
+
   void outputs() {
     const auto& T = scene_keys::outputKeys();
     std::map<std::string, std::string> files;  // normalised file -> pointer of the output writing it
@@ -546,8 +573,10 @@ class Validator {
           return false;
         }
       }();
+      std::vector<std::optional<DataKind>> kinds;
       for (std::size_t k = 0; k < out.data.size(); ++k)
-        ref(out.data[k], end, {}, dataArray ? dp + "/" + std::to_string(k) : dp, p, label);
+        kinds.push_back(ref(out.data[k], end, {}, dataArray ? dp + "/" + std::to_string(k) : dp, p, label));
+      if (sig) dataKinds(out, *sig, kinds, dataArray ? dp : std::string(), dp, label);
       if (out.file.empty()) {
         d_.error(p, label, "output has no 'file'", "give the file to write, e.g. \"file\": \"theater.glb\"");
       } else if (const std::string why = outputPathProblem(out.file); !why.empty()) {

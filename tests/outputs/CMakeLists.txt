@@ -2,3 +2,5 @@
 tg_test(test_outputs SOURCES test_outputs.cpp DEPS tg_app tg_io tg_synth)
 # OBJ, OPENFLIGHT, COLLADA against the GLB of the same build, read back with OpenSceneGraph (tg_osg)
 tg_test(test_model_formats SOURCES test_model_formats.cpp DEPS tg_app tg_io tg_synth tg_osg)
+# QUANTIZED_MESH: a decoder from the specification reads every tile (zlib for gzip, GDAL for the DEM)
+tg_test(test_quantized_mesh SOURCES test_quantized_mesh.cpp DEPS tg_app tg_io tg_synth ZLIB::ZLIB GDAL::GDAL)

@@ -1,0 +1,750 @@
+// quantized-mesh-1.0 terrain and its image pyramid (tiles/quantized_mesh.hpp), written from the
+// specification (CesiumGS/quantized-mesh README: the 88-byte header, zig-zag delta vertex data,
+// high-water-mark indices, edge indices, extensions 1 octvertexnormals and 2 watermask; layer.json
+// as TileJSON 2.1.0) and the TMS layout of the OSGeo Tile Map Service specification.
+#include "tiles/quantized_mesh.hpp"
+
+#include <zlib.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <map>
+#include <mutex>
+#include <sstream>
+
+#include "core/atomic_file.hpp"
+#include "core/diagnostics.hpp"
+#include "core/parallel.hpp"
+#include "export/image_encode.hpp"
+#include "geo/ecef.hpp"
+#include "terrain/heightfield.hpp"
+#include "tiles/tile_parts.hpp"
+
+namespace tg {
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kWgs84A = 6378137.0, kWgs84B = 6356752.314245179;
+constexpr int kQuant = 32767;         // u, v, height: 0..32767
+constexpr int kImageTile = 256;       // image tile side, pixels
+constexpr int kDeepest = 24;          // levels 0..24 at most
+constexpr double kMetresPerDegree = tiling::kMetresPerDegree;
+
+// The geographic tiling scheme: level L has 2^(L+1) x 2^L tiles of 180 / 2^L degrees.
+double tileDegrees(int level) { return 180.0 / std::ldexp(1.0, level); }
+
+// Lattice step of level L, degrees: one expression for every tile, so shared samples are the same doubles.
+double latticeStep(int level, int n) { return 180.0 / (double(n) * std::ldexp(1.0, level)); }
+
+// The tiles of a level over an extent in degrees (west, south, east, north); level 0: both.
+void tileRange(int level, const std::array<double, 4>& e, int& x0, int& y0, int& x1, int& y1) {
+  const int nx = 2 << level, ny = 1 << level;
+  if (level == 0) {
+    x0 = 0, y0 = 0, x1 = 1, y1 = 0;
+    return;
+  }
+  const double d = tileDegrees(level);
+  x0 = std::clamp(int(std::floor((e[0] + 180.0) / d)), 0, nx - 1);
+  x1 = std::clamp(int(std::floor((e[2] + 180.0) / d)), 0, nx - 1);
+  y0 = std::clamp(int(std::floor((e[1] + 90.0) / d)), 0, ny - 1);
+  y1 = std::clamp(int(std::floor((e[3] + 90.0) / d)), 0, ny - 1);
+}
+
+struct Writer;
+
+// The samples of one tile's lattice with a ring of one sample around it (for the normals):
+// (n + 3)^2, i and j in -1..n+1, j from the south.
+struct Lattice {
+  int n = 0, side = 0;
+  std::vector<float> h;       // ellipsoidal height, metres (0 where no data)
+  std::vector<float> z;       // the DEM's height, metres; NaN where no data
+  std::vector<double> lon, lat;
+  [[nodiscard]] std::size_t at(int i, int j) const { return std::size_t(j + 1) * std::size_t(side) + std::size_t(i + 1); }
+};
+
+// One thread's PROJ objects.
+struct ThreadGeo {
+  std::unique_ptr<Transformer> dem;    // DEM CRS -> EPSG:4979
+  std::unique_ptr<Transformer> image;  // image CRS -> EPSG:4326
+};
+
+struct Writer {
+  const HeightSampler& dem;
+  const QuantizedMeshOptions& o;
+  fs::path folder;
+  Transformer toGeo;                   // the one operation, DEM CRS -> EPSG:4979
+  std::array<double, 4> extent{};      // degrees
+  double cellMetres = 1;
+  int n = 64;
+
+  Writer(const HeightSampler& d, const QuantizedMeshOptions& opt, fs::path f, Transformer t)
+      : dem(d), o(opt), folder(std::move(f)), toGeo(std::move(t)) {}
+
+  // Every s-th DEM cell at level L: the largest power of two s with s cells within the lattice step.
+  [[nodiscard]] int strideOf(int level) const {
+    const double step = latticeStep(level, n) * kMetresPerDegree;
+    int s = 1;
+    while (s < (1 << 20) && 2.0 * s * cellMetres <= step) s *= 2;
+    return s;
+  }
+
+  [[nodiscard]] double boundOf(int level, int deepest) const {
+    if (level == deepest) return o.maxError;
+    return std::max(o.maxError, kCesiumLevelZeroError / std::ldexp(1.0, level));
+  }
+
+  Lattice sample(int level, int tx, int ty, int stride, Transformer& t) const {
+    Lattice L;
+    L.n = n;
+    L.side = n + 3;
+    const std::size_t count = std::size_t(L.side) * std::size_t(L.side);
+    L.h.assign(count, 0.0f);
+    L.z.assign(count, std::numeric_limits<float>::quiet_NaN());
+    L.lon.resize(count);
+    L.lat.resize(count);
+    const double step = latticeStep(level, n);
+    const double margin = 2 * step;
+    std::vector<std::size_t> inside;
+    std::vector<double> xs, ys, zs;
+    for (int j = -1; j <= n + 1; ++j)
+      for (int i = -1; i <= n + 1; ++i) {
+        const long long gi = static_cast<long long>(tx) * n + i, gj = static_cast<long long>(ty) * n + j;
+        const std::size_t k = L.at(i, j);
+        L.lon[k] = -180.0 + double(gi) * step;
+        L.lat[k] = std::clamp(-90.0 + double(gj) * step, -90.0, 90.0);
+        if (L.lon[k] >= extent[0] - margin && L.lon[k] <= extent[2] + margin && L.lat[k] >= extent[1] - margin &&
+            L.lat[k] <= extent[3] + margin) {
+          inside.push_back(k);
+          xs.push_back(L.lon[k]);
+          ys.push_back(L.lat[k]);
+          zs.push_back(0.0);
+        }
+      }
+    if (inside.empty()) return L;
+    t.inverse(xs.data(), ys.data(), zs.data(), xs.size());
+    const GridGeometry& g = dem.grid();
+    // fractional cell coordinates (cell centres at whole numbers)
+    std::vector<double> cs(xs.size()), rs(xs.size());
+    double cmin = 1e300, cmax = -1e300, rmin = 1e300, rmax = -1e300;
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      cs[k] = (xs[k] - g.x0) / g.dx - 0.5;
+      rs[k] = (ys[k] - g.y0) / g.dy - 0.5;
+      if (!std::isfinite(cs[k]) || !std::isfinite(rs[k])) continue;
+      cmin = std::min(cmin, cs[k]), cmax = std::max(cmax, cs[k]);
+      rmin = std::min(rmin, rs[k]), rmax = std::max(rmax, rs[k]);
+    }
+    if (!(cmax >= -1 && rmax >= -1 && cmin <= g.width && rmin <= g.height)) return L;
+    const auto down = [stride](double v) { return int(std::floor(std::floor(v) / stride)) * stride; };
+    const int col0 = std::max(down(std::max(cmin, -1.0)), -stride);
+    const int row0 = std::max(down(std::max(rmin, -1.0)), -stride);
+    const int col1 = int(std::ceil(std::min(cmax, double(g.width)))), row1 = int(std::ceil(std::min(rmax, double(g.height))));
+    const int nx = (col1 - col0) / stride + 2, ny = (row1 - row0) / stride + 2;
+    const std::vector<float> cells = dem.sample(col0, row0, stride, nx, ny);
+    const double vunit = dem.verticalUnit() > 0 ? dem.verticalUnit() : 1.0;
+    std::vector<std::size_t> valid;
+    std::vector<double> hx, hy, hz;
+    for (std::size_t k = 0; k < xs.size(); ++k) {
+      if (!std::isfinite(cs[k]) || !std::isfinite(rs[k])) continue;
+      const double fc = (cs[k] - col0) / stride, fr = (rs[k] - row0) / stride;
+      const int i0 = int(std::floor(fc)), j0 = int(std::floor(fr));
+      const double u = fc - i0, v = fr - j0;
+      double sum = 0, wsum = 0;
+      for (int c = 0; c < 4; ++c) {
+        const int ii = i0 + (c & 1), jj = j0 + (c >> 1);
+        if (ii < 0 || jj < 0 || ii >= nx || jj >= ny) continue;
+        const float zc = cells[std::size_t(jj) * std::size_t(nx) + std::size_t(ii)];
+        const double w = ((c & 1) ? u : 1 - u) * ((c >> 1) ? v : 1 - v);
+        if (std::isnan(zc) || w <= 0) continue;
+        sum += w * zc;
+        wsum += w;
+      }
+      // no data: no valid cell, or the valid ones weigh less than half (the point lies more than
+      // half a cell beyond the last valid centre: off the raster's cells)
+      if (wsum < 0.5) continue;
+      const float zm = float(sum / wsum * vunit);
+      L.z[inside[k]] = zm;
+      valid.push_back(inside[k]);
+      hx.push_back(xs[k]);
+      hy.push_back(ys[k]);
+      hz.push_back(double(zm));
+    }
+    if (!valid.empty()) t.transform(hx.data(), hy.data(), hz.data(), hx.size());
+    for (std::size_t k = 0; k < valid.size(); ++k) L.h[valid[k]] = std::isfinite(hz[k]) ? float(hz[k]) : 0.0f;
+    return L;
+  }
+};
+
+// ---- encoding ----------------------------------------------------------------------------------
+
+void put(std::vector<std::uint8_t>& b, const void* p, std::size_t n) {
+  const auto* c = static_cast<const std::uint8_t*>(p);
+  b.insert(b.end(), c, c + n);  // little-endian host (x86-64, aarch64)
+}
+void putU16(std::vector<std::uint8_t>& b, std::uint16_t v) { put(b, &v, 2); }
+void putU32(std::vector<std::uint8_t>& b, std::uint32_t v) { put(b, &v, 4); }
+void putF64(std::vector<std::uint8_t>& b, double v) { put(b, &v, 8); }
+void putF32(std::vector<std::uint8_t>& b, float v) { put(b, &v, 4); }
+
+std::uint16_t zigZag(int delta) { return std::uint16_t((unsigned(delta) << 1) ^ unsigned(delta >> 31)); }
+
+// Oct encoding of a unit vector into two bytes (Cigolle et al. 2014, as CesiumJS decodes it).
+std::array<std::uint8_t, 2> octEncode(double x, double y, double z) {
+  const double l1 = std::fabs(x) + std::fabs(y) + std::fabs(z);
+  double ox = x / l1, oy = y / l1;
+  if (z < 0) {
+    const double tx = ox;
+    ox = (1 - std::fabs(oy)) * (tx >= 0 ? 1 : -1);
+    oy = (1 - std::fabs(tx)) * (oy >= 0 ? 1 : -1);
+  }
+  const auto snorm = [](double v) { return std::uint8_t(std::lround((std::clamp(v, -1.0, 1.0) * 0.5 + 0.5) * 255.0)); };
+  return {snorm(ox), snorm(oy)};
+}
+
+std::array<double, 3> up(double lon, double lat) {
+  const double lo = lon * kPi / 180, la = lat * kPi / 180;
+  return {std::cos(la) * std::cos(lo), std::cos(la) * std::sin(lo), std::sin(la)};
+}
+
+struct TileResult {
+  std::size_t triangles = 0, vertices = 0;
+  std::uintmax_t bytes = 0;
+  double measured = 0;
+  float minH = 0, maxH = 0;
+  bool hasData = false;
+};
+
+// The horizon occlusion point of ECEF points (CesiumJS's EllipsoidalOccluder, in ellipsoid-scaled
+// space), in the direction `dir` (scaled, unit). When a point lies too far round the ellipsoid
+// for one (level-0 tiles span a hemisphere), a point a million radii out along `dir`: a point at
+// infinity in the direction of a tile's centre is below the horizon only when the whole
+// hemisphere around it is, which holds every tile within it.
+std::array<double, 3> horizonPoint(const std::vector<std::array<double, 3>>& pts, const std::array<double, 3>& dir) {
+  double best = 0;
+  for (const auto& p : pts) {
+    const double sx = p[0] / kWgs84A, sy = p[1] / kWgs84A, sz = p[2] / kWgs84B;
+    double m2 = sx * sx + sy * sy + sz * sz;
+    double m = std::sqrt(m2);
+    const double dx = sx / m, dy = sy / m, dz = sz / m;
+    m2 = std::max(1.0, m2);
+    m = std::max(1.0, m);
+    const double cosA = dx * dir[0] + dy * dir[1] + dz * dir[2];
+    const double cx = dy * dir[2] - dz * dir[1], cy = dz * dir[0] - dx * dir[2], cz = dx * dir[1] - dy * dir[0];
+    const double sinA = std::sqrt(cx * cx + cy * cy + cz * cz);
+    const double cosB = 1.0 / m, sinB = std::sqrt(m2 - 1.0) * cosB;
+    const double den = cosA * cosB - sinA * sinB;
+    if (!(den > 1e-9)) return {dir[0] * 1e6, dir[1] * 1e6, dir[2] * 1e6};
+    best = std::max(best, 1.0 / den);
+  }
+  return {dir[0] * best, dir[1] * best, dir[2] * best};
+}
+
+// One tile: meshed, encoded, written.
+TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, double bound, Transformer& t) {
+  TileResult res;
+  const int n = w.n;
+  const Lattice L = w.sample(level, tx, ty, stride, t);
+  // the tile's lattice as a raster, row 0 north
+  ElevationRaster r;
+  r.grid.width = r.grid.height = n + 1;
+  r.z.resize(std::size_t(n + 1) * std::size_t(n + 1));
+  for (int row = 0; row <= n; ++row)
+    for (int col = 0; col <= n; ++col) r.z[std::size_t(row) * std::size_t(n + 1) + std::size_t(col)] = L.h[L.at(col, n - row)];
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) res.hasData = res.hasData || !std::isnan(L.z[L.at(i, j)]);
+  GridPlacement pl;  // east = col, north = -row: counter-clockwise seen from above is counter-clockwise in (u, v)
+  pl.e0 = 0, pl.de = 1, pl.n0 = 0, pl.dn = -1;
+  Mesh m;
+  if (bound > 0) {
+    AdaptiveOptions ao;
+    ao.maxError = bound;
+    ao.threads = 1;
+    AdaptiveStats st;
+    m = triangulateAdaptive(r, pl, ao, &st);
+    res.measured = st.measuredMaxError;
+  } else {
+    m = triangulateGrid(r, pl);
+  }
+  // vertices in the order of first use (high-water-mark indices need it)
+  const std::size_t nv = m.vertexCount();
+  std::vector<std::uint32_t> order(nv, 0xffffffffu);
+  std::vector<std::uint32_t> byNew;
+  std::vector<std::uint32_t> tris;
+  tris.reserve(m.indices.size());
+  std::vector<int> col(nv), row(nv);
+  for (std::size_t v = 0; v < nv; ++v) {
+    col[v] = int(std::lround(m.positions[3 * v]));
+    row[v] = int(std::lround(-m.positions[3 * v + 1]));
+  }
+  const auto uOf = [n](int c) { return int(std::lround(double(c) * kQuant / n)); };
+  for (std::size_t k = 0; k + 2 < m.indices.size(); k += 3) {
+    std::array<std::uint32_t, 3> tri = {m.indices[k], m.indices[k + 1], m.indices[k + 2]};
+    // counter-clockwise in (u, v) (v north): (col, -row)
+    const double ax = col[tri[0]], ay = -row[tri[0]], bx = col[tri[1]], by = -row[tri[1]], cx = col[tri[2]], cy = -row[tri[2]];
+    const double area = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax);
+    if (area == 0) continue;
+    if (area < 0) std::swap(tri[1], tri[2]);
+    for (std::uint32_t v : tri) {
+      if (order[v] == 0xffffffffu) {
+        order[v] = std::uint32_t(byNew.size());
+        byNew.push_back(v);
+      }
+      tris.push_back(order[v]);
+    }
+  }
+  const std::size_t vc = byNew.size();
+  if (vc > 65536) throw Error("quantized-mesh: a tile has " + std::to_string(vc) + " vertices (16-bit indices hold 65536)");
+  std::vector<int> us(vc), vs(vc), is(vc), js(vc);
+  std::vector<float> hs(vc);
+  float minH = std::numeric_limits<float>::infinity(), maxH = -minH;
+  for (std::size_t k = 0; k < vc; ++k) {
+    is[k] = col[byNew[k]];
+    js[k] = n - row[byNew[k]];
+    us[k] = uOf(is[k]);
+    vs[k] = uOf(js[k]);
+    hs[k] = L.h[L.at(is[k], js[k])];
+    minH = std::min(minH, hs[k]);
+    maxH = std::max(maxH, hs[k]);
+  }
+  res.minH = minH;
+  res.maxH = maxH;
+  const double dmin = minH, drange = double(maxH) - double(minH);
+  std::vector<int> hq(vc);
+  for (std::size_t k = 0; k < vc; ++k) hq[k] = drange > 0 ? int(std::lround((double(hs[k]) - dmin) / drange * kQuant)) : 0;
+  // decoded positions (what a reader gets), ECEF
+  const double deg = tileDegrees(level);
+  const double west = -180.0 + tx * deg, south = -90.0 + ty * deg;
+  std::vector<std::array<double, 3>> ecef(vc);
+  std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (std::size_t k = 0; k < vc; ++k) {
+    const double lon = west + double(us[k]) / kQuant * deg, lat = south + double(vs[k]) / kQuant * deg;
+    const double h = dmin + double(hq[k]) / kQuant * drange;
+    ecef[k] = geodeticToEcef(lon, lat, h);
+    for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], ecef[k][c]), hi[c] = std::max(hi[c], ecef[k][c]);
+  }
+  std::array<double, 3> sc{};
+  for (int c = 0; c < 3; ++c) sc[c] = 0.5 * (lo[c] + hi[c]);
+  double radius = 0;
+  for (const auto& p : ecef) radius = std::max(radius, std::hypot(p[0] - sc[0], p[1] - sc[1], p[2] - sc[2]));
+  radius += 0.001;
+  const auto centre = geodeticToEcef(west + deg / 2, south + deg / 2, 0.5 * (dmin + maxH));
+  const auto mid = geodeticToEcef(west + deg / 2, south + deg / 2, 0.0);
+  std::array<double, 3> dir = {mid[0] / kWgs84A, mid[1] / kWgs84A, mid[2] / kWgs84B};
+  {
+    const double l = std::hypot(dir[0], dir[1], dir[2]);
+    for (double& d : dir) d /= l;
+  }
+  const auto horizon = horizonPoint(ecef, dir);
+
+  std::vector<std::uint8_t> b;
+  b.reserve(88 + 4 + vc * 10 + tris.size() * 2 + 64);
+  for (double v : centre) putF64(b, v);
+  putF32(b, minH);
+  putF32(b, maxH);
+  for (double v : sc) putF64(b, v);
+  putF64(b, radius);
+  for (double v : horizon) putF64(b, v);
+  putU32(b, std::uint32_t(vc));
+  for (const auto* arr : {&us, &vs, &hq}) {
+    int prev = 0;
+    for (int v : *arr) {
+      putU16(b, zigZag(v - prev));
+      prev = v;
+    }
+  }
+  if (b.size() % 2) b.push_back(0);  // 2-byte alignment of IndexData16
+  putU32(b, std::uint32_t(tris.size() / 3));
+  std::uint32_t highest = 0;
+  for (std::uint32_t idx : tris) {
+    const std::uint32_t code = highest - idx;
+    putU16(b, std::uint16_t(code));
+    if (code == 0) ++highest;
+  }
+  // edge indices: west (u = 0) and east (u = 32767) south to north, south (v = 0) and north west to east
+  const auto edge = [&](bool byU, int value) {
+    std::vector<std::uint32_t> e;
+    for (std::size_t k = 0; k < vc; ++k)
+      if ((byU ? us[k] : vs[k]) == value) e.push_back(std::uint32_t(k));
+    std::sort(e.begin(), e.end(), [&](std::uint32_t a, std::uint32_t c) { return byU ? vs[a] < vs[c] : us[a] < us[c]; });
+    putU32(b, std::uint32_t(e.size()));
+    for (std::uint32_t k : e) putU16(b, std::uint16_t(k));
+  };
+  edge(true, 0);
+  edge(false, 0);
+  edge(true, kQuant);
+  edge(false, kQuant);
+  // extension 1: oct-encoded ECEF normals, from the lattice (the same samples on both sides of a border)
+  b.push_back(1);
+  putU32(b, std::uint32_t(2 * vc));
+  for (std::size_t k = 0; k < vc; ++k) {
+    const int i = is[k], j = js[k];
+    const auto P = [&](int a, int c) {
+      const std::size_t s = L.at(a, c);
+      return geodeticToEcef(L.lon[s], L.lat[s], L.h[s]);
+    };
+    const auto e0 = P(i - 1, j), e1 = P(i + 1, j), n0 = P(i, j - 1), n1 = P(i, j + 1);
+    const std::array<double, 3> E = {e1[0] - e0[0], e1[1] - e0[1], e1[2] - e0[2]}, N = {n1[0] - n0[0], n1[1] - n0[1], n1[2] - n0[2]};
+    std::array<double, 3> nr = {E[1] * N[2] - E[2] * N[1], E[2] * N[0] - E[0] * N[2], E[0] * N[1] - E[1] * N[0]};
+    const auto u = up(L.lon[L.at(i, j)], L.lat[L.at(i, j)]);
+    double len = std::hypot(nr[0], nr[1], nr[2]);
+    if (!(len > 1e-9) || !std::isfinite(len)) nr = u, len = 1;
+    if (nr[0] * u[0] + nr[1] * u[1] + nr[2] * u[2] < 0) len = -len;
+    const auto oct = octEncode(nr[0] / len, nr[1] / len, nr[2] / len);
+    b.push_back(oct[0]);
+    b.push_back(oct[1]);
+  }
+  // extension 2: the water mask (rows north to south, columns west to east)
+  b.push_back(2);
+  std::vector<std::uint8_t> mask;
+  if (!std::isnan(w.o.waterLevel)) {
+    mask.assign(std::size_t(256) * 256, 0);
+    for (int py = 0; py < 256; ++py)
+      for (int px = 0; px < 256; ++px) {
+        const double fi = (px + 0.5) / 256.0 * n, fj = n - (py + 0.5) / 256.0 * n;
+        const int i0 = std::min(int(fi), n - 1), j0 = std::min(int(fj), n - 1);
+        const double a = fi - i0, c = fj - j0;
+        double sum = 0, ws = 0;
+        for (int q = 0; q < 4; ++q) {
+          const float z = L.z[L.at(i0 + (q & 1), j0 + (q >> 1))];
+          const double wt = ((q & 1) ? a : 1 - a) * ((q >> 1) ? c : 1 - c);
+          if (std::isnan(z) || wt <= 0) continue;
+          sum += wt * z;
+          ws += wt;
+        }
+        if (ws >= 0.5 && sum / ws <= w.o.waterLevel) mask[std::size_t(py) * 256 + std::size_t(px)] = 255;
+      }
+    if (std::all_of(mask.begin(), mask.end(), [&](std::uint8_t v) { return v == mask.front(); })) mask.resize(1);
+  } else {
+    mask.assign(1, 0);
+  }
+  putU32(b, std::uint32_t(mask.size()));
+  b.insert(b.end(), mask.begin(), mask.end());
+
+  const std::vector<std::uint8_t> out = w.o.gzip ? gzipBytes(b) : b;
+  const fs::path file = w.folder / std::to_string(level) / std::to_string(tx) / (std::to_string(ty) + ".terrain");
+  AtomicFile f(file, Publish::InPlace);
+  f.stream().write(reinterpret_cast<const char*>(out.data()), std::streamsize(out.size()));
+  f.commit();
+  res.bytes = out.size();
+  res.triangles = tris.size() / 3;
+  res.vertices = vc;
+  return res;
+}
+
+// ---- the image pyramid -------------------------------------------------------------------------
+
+// RGBA mip chain of the image (level k: 2^k source pixels a side, alpha-weighted box filter).
+std::vector<Image> mipChain(const Image& src) {
+  std::vector<Image> mips;
+  Image base;
+  base.grid = src.grid;
+  base.channels = 4;
+  base.pixels.resize(src.grid.cells() * 4);
+  const int c = src.channels;
+  for (std::size_t p = 0; p < src.grid.cells(); ++p) {
+    const std::uint8_t* s = &src.pixels[p * std::size_t(c)];
+    std::uint8_t* d = &base.pixels[p * 4];
+    if (c <= 2) d[0] = d[1] = d[2] = s[0];
+    else d[0] = s[0], d[1] = s[1], d[2] = s[2];
+    d[3] = (c == 2 || c == 4) ? s[c - 1] : 255;
+  }
+  mips.push_back(std::move(base));
+  while (mips.back().grid.width > 1 || mips.back().grid.height > 1) {
+    const Image& a = mips.back();
+    Image b;
+    b.channels = 4;
+    b.grid.width = std::max(1, (a.grid.width + 1) / 2);
+    b.grid.height = std::max(1, (a.grid.height + 1) / 2);
+    b.pixels.assign(b.grid.cells() * 4, 0);
+    for (int y = 0; y < b.grid.height; ++y)
+      for (int x = 0; x < b.grid.width; ++x) {
+        double rgb[3] = {0, 0, 0}, al = 0;
+        int cnt = 0;
+        for (int q = 0; q < 4; ++q) {
+          const int sx = 2 * x + (q & 1), sy = 2 * y + (q >> 1);
+          if (sx >= a.grid.width || sy >= a.grid.height) continue;
+          const std::uint8_t* s = &a.pixels[(std::size_t(sy) * std::size_t(a.grid.width) + std::size_t(sx)) * 4];
+          for (int k = 0; k < 3; ++k) rgb[k] += double(s[k]) * s[3];
+          al += s[3];
+          ++cnt;
+        }
+        std::uint8_t* d = &b.pixels[(std::size_t(y) * std::size_t(b.grid.width) + std::size_t(x)) * 4];
+        for (int k = 0; k < 3; ++k) d[k] = al > 0 ? std::uint8_t(std::lround(rgb[k] / al)) : 0;
+        d[3] = std::uint8_t(std::lround(al / std::max(cnt, 1)));
+      }
+    mips.push_back(std::move(b));
+  }
+  return mips;
+}
+
+// Bilinear RGBA of mip `m` at pixel coordinates (x, y) (pixel centres at +0.5), premultiplied by alpha.
+void sampleRgba(const Image& m, double x, double y, std::uint8_t* out) {
+  const double fx = x - 0.5, fy = y - 0.5;
+  const int x0 = int(std::floor(fx)), y0 = int(std::floor(fy));
+  const double a = fx - x0, c = fy - y0;
+  double rgb[3] = {0, 0, 0}, al = 0;
+  for (int q = 0; q < 4; ++q) {
+    const int sx = x0 + (q & 1), sy = y0 + (q >> 1);
+    if (sx < 0 || sy < 0 || sx >= m.grid.width || sy >= m.grid.height) continue;
+    const double wt = ((q & 1) ? a : 1 - a) * ((q >> 1) ? c : 1 - c);
+    const std::uint8_t* s = &m.pixels[(std::size_t(sy) * std::size_t(m.grid.width) + std::size_t(sx)) * 4];
+    for (int k = 0; k < 3; ++k) rgb[k] += wt * s[k] * s[3];
+    al += wt * s[3];
+  }
+  for (int k = 0; k < 3; ++k) out[k] = al > 0 ? std::uint8_t(std::clamp(std::lround(rgb[k] / al), 0l, 255l)) : 0;
+  out[3] = std::uint8_t(std::clamp(std::lround(al), 0l, 255l));
+}
+
+double pixelMetres(const GridGeometry& g, const Crs& crs) {
+  if (crs.isGeographic()) return std::fabs(g.dy) * kMetresPerDegree;
+  const double u = crs.linearUnitToMetre();
+  return std::min(std::fabs(g.dx), std::fabs(g.dy)) * (std::isfinite(u) && u > 0 ? u : 1.0);
+}
+
+}  // namespace
+
+std::vector<std::uint8_t> gzipBytes(const std::vector<std::uint8_t>& bytes) {
+  z_stream zs{};
+  if (deflateInit2(&zs, 9, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY) != Z_OK) throw Error("gzip: zlib's deflateInit2 failed");
+  std::vector<std::uint8_t> out(deflateBound(&zs, uLong(bytes.size())) + 32);
+  zs.next_in = const_cast<Bytef*>(bytes.data());
+  zs.avail_in = uInt(bytes.size());
+  zs.next_out = out.data();
+  zs.avail_out = uInt(out.size());
+  const int rc = deflate(&zs, Z_FINISH);
+  const std::size_t written = zs.total_out;
+  deflateEnd(&zs);
+  if (rc != Z_STREAM_END) throw Error("gzip: zlib's deflate failed (" + std::to_string(rc) + ")");
+  out.resize(written);
+  return out;
+}
+
+QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const QuantizedMeshOptions& o, const fs::path& folder) {
+  if (dem.crs().empty()) throw Error("quantized-mesh: the elevation raster has no CRS", "declare \"crs\" on its source");
+  if (o.tileSamples < 8 || o.tileSamples > 250) throw Error("quantized-mesh: tile_samples must be 8..250");
+  const GridGeometry& g = dem.grid();
+  if (g.width < 2 || g.height < 2) throw Error("quantized-mesh: the elevation raster has fewer than 2 x 2 cells");
+  const Crs geo3d = Crs::fromUser("EPSG:4979");
+  Writer w(dem, o, folder, Transformer::best(dem.crs(), geo3d, true, g.extent()));
+  w.n = o.tileSamples;
+  QuantizedMeshReport rep;
+  rep.georef = w.toGeo.operation();
+  if (w.toGeo.heightsApproximate())
+    rep.warning = "the heights' vertical CRS (" + dem.crs().verticalName() +
+                  ") has no grid PROJ can apply: tiles take the heights as ellipsoidal (off by the geoid undulation)";
+  const Extent ex = w.toGeo.transformExtent(g.extent());
+  if (!ex.valid() || !std::isfinite(ex.xmin) || !std::isfinite(ex.xmax))
+    throw Error("quantized-mesh: PROJ cannot take the elevation raster's extent to longitude / latitude");
+  if (ex.xmax - ex.xmin > 180 || ex.xmin < -180 || ex.xmax > 180 || ex.ymin < -89.9 || ex.ymax > 89.9)
+    throw Error("quantized-mesh: the elevation raster spans " + std::to_string(ex.xmin) + ".." + std::to_string(ex.xmax) +
+                    " degrees of longitude, " + std::to_string(ex.ymin) + ".." + std::to_string(ex.ymax) + " of latitude",
+                "tiles over the antimeridian or a pole are not written; acquire a smaller bbox");
+  w.extent = {ex.xmin, ex.ymin, ex.xmax, ex.ymax};
+  rep.extent = w.extent;
+  w.cellMetres = pixelMetres(g, dem.crs());
+  int deepest = o.maxLevel;
+  if (deepest <= 0) {
+    deepest = 1;
+    while (deepest < kDeepest && latticeStep(deepest, w.n) * kMetresPerDegree > w.cellMetres) ++deepest;
+  }
+  deepest = std::clamp(deepest, 1, kDeepest);
+  fs::create_directories(folder);
+
+  // the terrain, every level (independent tiles: any order)
+  struct Job {
+    int level, x, y;
+  };
+  std::vector<Job> jobs;
+  rep.levels.resize(std::size_t(deepest) + 1);
+  for (int l = 0; l <= deepest; ++l) {
+    QuantizedMeshLevel& lv = rep.levels[std::size_t(l)];
+    lv.level = l;
+    tileRange(l, w.extent, lv.x0, lv.y0, lv.x1, lv.y1);
+    lv.stride = w.strideOf(l);
+    lv.bound = w.boundOf(l, deepest);
+    for (int y = lv.y0; y <= lv.y1; ++y)
+      for (int x = lv.x0; x <= lv.x1; ++x) jobs.push_back({l, x, y});
+  }
+  std::vector<TileResult> results(jobs.size());
+  std::mutex progressMutex;
+  TileProgress progress;
+  progress.total = jobs.size();
+  parallelFor<ThreadGeo>(jobs.size(), o.threads, [&](std::size_t k, ThreadGeo& geo) {
+    if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
+    const Job& j = jobs[k];
+    const QuantizedMeshLevel& lv = rep.levels[std::size_t(j.level)];
+    results[k] = writeTile(w, j.level, j.x, j.y, lv.stride, lv.bound, *geo.dem);
+    std::lock_guard<std::mutex> lock(progressMutex);
+    ++progress.done;
+    progress.level = j.level;
+    if (o.progress) o.progress(progress);
+  });
+  rep.minHeight = 1e300;
+  rep.maxHeight = -1e300;
+  for (std::size_t k = 0; k < jobs.size(); ++k) {
+    QuantizedMeshLevel& lv = rep.levels[std::size_t(jobs[k].level)];
+    const TileResult& r = results[k];
+    ++lv.tiles;
+    lv.triangles += r.triangles;
+    lv.vertices += r.vertices;
+    lv.measured = std::max(lv.measured, r.measured);
+    rep.tiles++;
+    rep.triangles += r.triangles;
+    rep.vertices += r.vertices;
+    rep.bytes += r.bytes;
+    if (jobs[k].level == deepest && r.hasData) {
+      rep.minHeight = std::min(rep.minHeight, double(r.minH));
+      rep.maxHeight = std::max(rep.maxHeight, double(r.maxH));
+    }
+  }
+  if (rep.minHeight > rep.maxHeight) rep.minHeight = rep.maxHeight = 0;
+
+  // the image pyramid
+  Json imagery;
+  if (o.image) {
+    const Image& img = *o.image;
+    if (!img.georeferenced) throw Error("quantized-mesh: the image has no georeference", "give an image with a geotransform and CRS");
+    const Crs imgCrs = img.crs.empty() ? dem.crs() : img.crs;
+    const Transformer toLonLat(imgCrs, Crs::fromUser("EPSG:4326"));
+    const Extent ie = toLonLat.transformExtent(img.grid.extent());
+    if (!ie.valid() || !std::isfinite(ie.xmin)) throw Error("quantized-mesh: PROJ cannot take the image's extent to longitude / latitude");
+    const std::array<double, 4> iext = {ie.xmin, ie.ymin, ie.xmax, ie.ymax};
+    const double pixM = pixelMetres(img.grid, imgCrs);
+    int top = o.imageMaxLevel;
+    if (top <= 0) {
+      top = 0;
+      while (top < kDeepest && tileDegrees(top) / kImageTile * kMetresPerDegree > pixM) ++top;
+    }
+    top = std::clamp(top, 0, kDeepest);
+    const std::vector<Image> mips = mipChain(img);
+    const bool jpeg = o.imageFormat == "jpeg";
+    const std::string ext = jpeg ? "jpg" : "png";
+    std::vector<Job> ij;
+    for (int l = 0; l <= top; ++l) {
+      int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+      tileRange(l, iext, x0, y0, x1, y1);
+      if (l == 0) {  // level 0 too: only the tiles over the image
+        x0 = iext[0] + 180 >= 180 ? 1 : 0;
+        x1 = iext[2] + 180 >= 180 ? 1 : 0;
+      }
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) ij.push_back({l, x, y});
+    }
+    std::vector<std::uintmax_t> sizes(ij.size(), 0);
+    parallelFor<ThreadGeo>(ij.size(), o.threads, [&](std::size_t k, ThreadGeo& geo) {
+      if (!geo.image) geo.image = std::make_unique<Transformer>(toLonLat.clone());
+      const Job& j = ij[k];
+      const double deg = tileDegrees(j.level);
+      const double west = -180.0 + j.x * deg, north = -90.0 + (j.y + 1) * deg;
+      // 17 x 17 control points taken to image pixels; pixels between them interpolated
+      constexpr int kc = 17;
+      std::vector<double> cx(kc * kc), cy(kc * kc);
+      for (int b = 0; b < kc; ++b)
+        for (int a = 0; a < kc; ++a) {
+          cx[std::size_t(b * kc + a)] = west + deg * a / (kc - 1);
+          cy[std::size_t(b * kc + a)] = north - deg * b / (kc - 1);
+        }
+      geo.image->inverse(cx.data(), cy.data(), nullptr, cx.size());
+      for (std::size_t q = 0; q < cx.size(); ++q) {
+        cx[q] = (cx[q] - img.grid.x0) / img.grid.dx;
+        cy[q] = (cy[q] - img.grid.y0) / img.grid.dy;
+      }
+      const double tilePix = deg / kImageTile * kMetresPerDegree;
+      int mip = 0;
+      while (mip + 1 < int(mips.size()) && std::ldexp(pixM, mip + 1) <= tilePix) ++mip;
+      const Image& m = mips[std::size_t(mip)];
+      const double scale = std::ldexp(1.0, -mip);
+      Image out;
+      out.channels = jpeg ? 3 : 4;
+      out.grid.width = out.grid.height = kImageTile;
+      out.pixels.assign(std::size_t(kImageTile) * kImageTile * std::size_t(out.channels), 0);
+      for (int py = 0; py < kImageTile; ++py)
+        for (int px = 0; px < kImageTile; ++px) {
+          const double fa = (px + 0.5) / kImageTile * (kc - 1), fb = (py + 0.5) / kImageTile * (kc - 1);
+          const int a0 = std::min(int(fa), kc - 2), b0 = std::min(int(fb), kc - 2);
+          const double ta = fa - a0, tb = fb - b0;
+          const auto lerp = [&](const std::vector<double>& v) {
+            const double v00 = v[std::size_t(b0 * kc + a0)], v10 = v[std::size_t(b0 * kc + a0 + 1)];
+            const double v01 = v[std::size_t((b0 + 1) * kc + a0)], v11 = v[std::size_t((b0 + 1) * kc + a0 + 1)];
+            return (v00 * (1 - ta) + v10 * ta) * (1 - tb) + (v01 * (1 - ta) + v11 * ta) * tb;
+          };
+          std::uint8_t rgba[4] = {0, 0, 0, 0};
+          const double sx = lerp(cx) * scale, sy = lerp(cy) * scale;
+          if (std::isfinite(sx) && std::isfinite(sy)) sampleRgba(m, sx, sy, rgba);
+          std::uint8_t* d = &out.pixels[(std::size_t(py) * kImageTile + std::size_t(px)) * std::size_t(out.channels)];
+          for (int c = 0; c < out.channels; ++c) d[c] = rgba[c];
+        }
+      const std::vector<std::uint8_t> bytes = jpeg ? encodeJpeg(out, o.imageQuality) : encodePng(out);
+      AtomicFile f(folder / "imagery" / std::to_string(j.level) / std::to_string(j.x) / (std::to_string(j.y) + "." + ext), Publish::InPlace);
+      f.stream().write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+      f.commit();
+      sizes[k] = bytes.size();
+    });
+    rep.imageTiles = ij.size();
+    rep.imageLevels = top + 1;
+    for (auto s : sizes) rep.imageBytes += s;
+    // tilemapresource.xml (TMS, global-geodetic profile) for TileMapServiceImageryProvider
+    std::ostringstream xml;
+    xml.precision(17);
+    xml << "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<TileMap version=\"1.0.0\" tilemapservice=\"http://tms.osgeo.org/1.0.0\">\n"
+        << "  <Title>" << o.name << "</Title>\n  <Abstract>theatergen image pyramid, EPSG:4326 geographic tiling</Abstract>\n"
+        << "  <SRS>EPSG:4326</SRS>\n  <BoundingBox minx=\"" << iext[0] << "\" miny=\"" << iext[1] << "\" maxx=\"" << iext[2] << "\" maxy=\""
+        << iext[3] << "\"/>\n  <Origin x=\"-180\" y=\"-90\"/>\n  <TileFormat width=\"" << kImageTile << "\" height=\"" << kImageTile
+        << "\" mime-type=\"" << (jpeg ? "image/jpeg" : "image/png") << "\" extension=\"" << ext << "\"/>\n  <TileSets profile=\"geodetic\">\n";
+    for (int l = 0; l <= top; ++l)
+      xml << "    <TileSet href=\"" << l << "\" units-per-pixel=\"" << tileDegrees(l) / kImageTile << "\" order=\"" << l << "\"/>\n";
+    xml << "  </TileSets>\n</TileMap>\n";
+    {
+      AtomicFile f(folder / "imagery" / "tilemapresource.xml", Publish::WithBuild);
+      f.stream() << xml.str();
+      f.commit();
+    }
+    imagery = {{"tms", "imagery"}, {"url", "imagery/{z}/{x}/{reverseY}." + ext}, {"format", ext}, {"minzoom", 0}, {"maxzoom", top},
+               {"tile_size", kImageTile}, {"rectangle", {iext[0], iext[1], iext[2], iext[3]}}, {"tiles", rep.imageTiles}};
+  }
+
+  // layer.json, last
+  Json available = Json::array();
+  Json levels = Json::array();
+  for (const auto& lv : rep.levels) {
+    available.push_back(Json::array({{{"startX", lv.x0}, {"startY", lv.y0}, {"endX", lv.x1}, {"endY", lv.y1}}}));
+    levels.push_back({{"level", lv.level}, {"tiles", lv.tiles}, {"triangles", lv.triangles}, {"dem_stride", lv.stride},
+                      {"bound_m", lv.bound}, {"measured_error_m", lv.measured}});
+  }
+  Json extras = {{"heights", "WGS 84 ellipsoidal heights, metres (EPSG:4979)"},
+                 {"crs", dem.crs().definition()},
+                 {"georeference", georeferenceJson(rep.georef)},
+                 {"tile_samples", w.n},
+                 {"gzip", o.gzip},
+                 {"extent_degrees", {w.extent[0], w.extent[1], w.extent[2], w.extent[3]}},
+                 {"min_height", rep.minHeight},
+                 {"max_height", rep.maxHeight},
+                 {"outside", "samples without data lie on the ellipsoid (height 0)"},
+                 {"water_level", std::isnan(o.waterLevel) ? Json() : Json(o.waterLevel)},
+                 {"levels", levels}};
+  if (!imagery.is_null()) extras["imagery"] = imagery;
+  const Json layer = {{"tilejson", "2.1.0"},
+                      {"name", o.name},
+                      {"description", "quantized-mesh-1.0 terrain written by theatergen"},
+                      {"version", "1.0.0"},
+                      {"format", "quantized-mesh-1.0"},
+                      {"attribution", ""},
+                      {"scheme", "tms"},
+                      {"tiles", {"{z}/{x}/{y}.terrain?v={version}"}},
+                      {"projection", "EPSG:4326"},
+                      {"bounds", {-180.0, -90.0, 180.0, 90.0}},
+                      {"minzoom", 0},
+                      {"maxzoom", deepest},
+                      {"extensions", {"octvertexnormals", "watermask"}},
+                      {"available", available},
+                      {"theatergen", extras}};
+  rep.layer = folder / "layer.json";
+  tiling::writeJsonAtomic(rep.layer, layer, 1, Publish::WithBuild);
+  return rep;
+}
+
+}  // namespace tg
