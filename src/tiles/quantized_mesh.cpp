@@ -214,7 +214,7 @@ struct TileResult {
   std::size_t triangles = 0, vertices = 0;
   std::uintmax_t bytes = 0;
   double measured = 0;
-  float minH = 0, maxH = 0;
+  float minH = 0, maxH = 0;  // ellipsoidal heights of the samples with data (hasData)
   bool hasData = false;
 };
 
@@ -254,8 +254,14 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   r.z.resize(std::size_t(n + 1) * std::size_t(n + 1));
   for (int row = 0; row <= n; ++row)
     for (int col = 0; col <= n; ++col) r.z[std::size_t(row) * std::size_t(n + 1) + std::size_t(col)] = L.h[L.at(col, n - row)];
+  float dataMin = std::numeric_limits<float>::infinity(), dataMax = -dataMin;  // over the samples with data
   for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) res.hasData = res.hasData || !std::isnan(L.z[L.at(i, j)]);
+    for (int i = 0; i <= n; ++i)
+      if (!std::isnan(L.z[L.at(i, j)])) {
+        res.hasData = true;
+        dataMin = std::min(dataMin, L.h[L.at(i, j)]);
+        dataMax = std::max(dataMax, L.h[L.at(i, j)]);
+      }
   GridPlacement pl;  // east = col, north = -row: counter-clockwise seen from above is counter-clockwise in (u, v)
   pl.e0 = 0, pl.de = 1, pl.n0 = 0, pl.dn = -1;
   Mesh m;
@@ -310,8 +316,8 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
     minH = std::min(minH, hs[k]);
     maxH = std::max(maxH, hs[k]);
   }
-  res.minH = minH;
-  res.maxH = maxH;
+  res.minH = dataMin;
+  res.maxH = dataMax;
   const double dmin = minH, drange = double(maxH) - double(minH);
   std::vector<int> hq(vc);
   for (std::size_t k = 0; k < vc; ++k) hq[k] = drange > 0 ? int(std::lround((double(hs[k]) - dmin) / drange * kQuant)) : 0;

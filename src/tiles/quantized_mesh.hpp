@@ -75,7 +75,7 @@ struct QuantizedMeshReport {
   int imageLevels = 0;                     // image levels 0..imageLevels-1 (0: no image)
   std::uintmax_t bytes = 0, imageBytes = 0;
   std::array<double, 4> extent{};          // west, south, east, north of the DEM, degrees
-  double minHeight = 0, maxHeight = 0;     // ellipsoidal, metres, over the DEM's samples of the deepest level
+  double minHeight = 0, maxHeight = 0;     // ellipsoidal, metres, over the deepest level's samples with data
   std::filesystem::path layer;             // layer.json
   OperationInfo georef;                    // the one PROJ operation (DEM CRS -> EPSG:4979)
   std::string warning;                     // non-empty: the heights are placed approximately (no geoid grid)

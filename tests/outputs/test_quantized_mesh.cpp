@@ -512,6 +512,50 @@ TEST(QuantizedMesh, UncompressedTilesOnRequest) {
   EXPECT_FALSE(fs::exists(d.parent_path() / "out" / "qm" / "imagery"));
 }
 
+TEST(QuantizedMesh, WaterMaskMarksTheLake) {
+  RegionOptions ro;
+  ro.width = ro.height = 400;
+  ro.resolution = 2;
+  const RegionLayout lake = regionLayout(ro);
+  ASSERT_GT(lake.lakeMinRadius, 10.0);
+  const fs::path d = description("water", {"TerrainMesh"}, {{"water_level", lake.waterLevel + 0.01}});
+  Diagnostics diags;
+  App app;
+  app.build(d, d.parent_path() / "out", {}, diags);
+  const Layer L = readLayer(d.parent_path() / "out" / "qm");
+  const Dem dem(region() / "dem.tif");
+  const Transformer toDem(Crs::fromUser("EPSG:4326"), Crs::fromUser("EPSG:3946"));
+  const int deepest = L.layer["maxzoom"].get<int>();
+  std::size_t masks = 0, water = 0, inLake = 0;
+  for (const auto& [key, t] : L.tiles) {
+    if (key[0] != deepest) continue;
+    ASSERT_TRUE(t.water.size() == 1 || t.water.size() == 65536);
+    const double deg = 180.0 / std::ldexp(1.0, deepest), west = -180 + key[1] * deg, north = -90 + (key[2] + 1) * deg;
+    for (int py = 0; py < 256; ++py)
+      for (int px = 0; px < 256; ++px) {
+        const std::uint8_t m = t.water.size() == 1 ? t.water[0] : t.water[std::size_t(py) * 256 + std::size_t(px)];
+        double x = west + (px + 0.5) / 256 * deg, y = north - (py + 0.5) / 256 * deg;  // rows north to south
+        toDem.transform(&x, &y, nullptr, 1);
+        if (std::hypot(x - lake.lakeX, y - lake.lakeY) < lake.lakeMinRadius - 4) {
+          EXPECT_EQ(m, 255) << "dry in the lake";
+          ++inLake;
+        }
+        if (m == 255) {
+          ++water;
+          const double z = dem.at(x, y, 1);
+          if (!std::isnan(z)) {
+            EXPECT_LE(z, lake.waterLevel + 0.5) << "water above the level";
+          }
+        }
+      }
+    if (t.water.size() == 65536) ++masks;
+  }
+  EXPECT_GT(masks, 0u);
+  EXPECT_GT(inLake, 1000u);
+  EXPECT_GE(water, inLake);
+  std::printf("[ qmesh ] water mask: %zu tiles with a 256 x 256 mask, %zu water pixels, %zu in the lake\n", masks, water, inLake);
+}
+
 TEST(QuantizedMesh, WhatTheFormatCannotHoldIsACheckError) {
   App app;
   struct Case {
