@@ -277,19 +277,20 @@ TEST(QuantizedMesh, LayerJsonListsEveryTileAndItsParents) {
               std::uintmax_t(b.report.outputs[0].bytes), b.report.outputs[0].triangles, b.report.outputs[0].note.c_str());
 }
 
-TEST(QuantizedMesh, EveryTileIsWellFormed) {
-  const Built& b = built();
+// Every tile of `layer` against the specification; returns how many horizon checks ran.
+std::size_t expectWellFormed(const Layer& layer) {
   std::mt19937 rng(7);
   std::size_t occlusionChecks = 0;
-  for (const auto& [key, t] : b.layer.tiles) {
-    ASSERT_TRUE(t.ok) << t.why;
+  for (const auto& [key, t] : layer.tiles) {
+    EXPECT_TRUE(t.ok) << t.why;
+    if (!t.ok) continue;
     const std::string name = std::to_string(key[0]) + "/" + std::to_string(key[1]) + "/" + std::to_string(key[2]);
     const std::size_t n = t.u.size();
-    ASSERT_GT(n, 2u) << name;
-    ASSERT_EQ(t.indices.size() % 3, 0u);
+    EXPECT_GT(n, 2u) << name;
+    EXPECT_EQ(t.indices.size() % 3, 0u);
     double lo = 1e300, hi = -1e300;
     for (std::size_t k = 0; k < n; ++k) {
-      ASSERT_TRUE(t.u[k] >= 0 && t.u[k] <= 32767 && t.v[k] >= 0 && t.v[k] <= 32767 && t.h[k] >= 0 && t.h[k] <= 32767) << name;
+      EXPECT_TRUE(t.u[k] >= 0 && t.u[k] <= 32767 && t.v[k] >= 0 && t.v[k] <= 32767 && t.h[k] >= 0 && t.h[k] <= 32767) << name;
       lo = std::min(lo, t.height(k));
       hi = std::max(hi, t.height(k));
     }
@@ -300,7 +301,8 @@ TEST(QuantizedMesh, EveryTileIsWellFormed) {
     std::vector<char> used(n, 0);
     for (std::size_t k = 0; k < t.indices.size(); k += 3) {
       const auto a = t.indices[k], c = t.indices[k + 1], d = t.indices[k + 2];
-      ASSERT_TRUE(a < n && c < n && d < n) << name;
+      EXPECT_TRUE(a < n && c < n && d < n) << name;
+      if (a >= n || c >= n || d >= n) continue;
       const double area = double(t.u[c] - t.u[a]) * (t.v[d] - t.v[a]) - double(t.v[c] - t.v[a]) * (t.u[d] - t.u[a]);
       EXPECT_GT(area, 0) << name << " triangle " << k / 3;
       used[a] = used[c] = used[d] = 1;
@@ -355,20 +357,27 @@ TEST(QuantizedMesh, EveryTileIsWellFormed) {
       }
     }
   }
-  EXPECT_GT(occlusionChecks, 0u);
+  return occlusionChecks;
 }
 
-TEST(QuantizedMesh, HeightsAgreeWithTheDemWithinTheLevelsError) {
-  const Built& b = built();
-  const Dem dem(region() / "dem.tif");
-  ASSERT_FALSE(dem.z.empty());
-  const json& extras = b.layer.layer["theatergen"];
+TEST(QuantizedMesh, EveryTileIsWellFormed) { EXPECT_GT(expectWellFormed(built().layer), 0u); }
+
+struct HeightCounts {
+  std::size_t vertices = 0, lattice = 0, outside = 0;
+};
+
+// Heights of every tile of `layer` against the DEM `demFile` (CRS `demCrs`, heights taken as
+// ellipsoidal: a 2D CRS whose datum PROJ takes to WGS 84 without a shift).
+HeightCounts expectHeightsOfTheDem(const Layer& layer, const fs::path& demFile, const std::string& demCrs, double leafBound) {
+  const Dem dem(demFile);
+  EXPECT_FALSE(dem.z.empty());
+  const json& extras = layer.layer["theatergen"];
   const int N = extras["tile_samples"].get<int>();
-  const Transformer toDem(Crs::fromUser("EPSG:4326"), Crs::fromUser("EPSG:3946"));
+  const Transformer toDem(Crs::fromUser("EPSG:4326"), Crs::fromUser(demCrs));
   std::size_t vertices = 0, lattice = 0, outside = 0;
   double worstVertex = 0, worstMesh = 0;
-  const int deepest = b.layer.layer["maxzoom"].get<int>();
-  for (const auto& [key, t] : b.layer.tiles) {
+  const int deepest = layer.layer["maxzoom"].get<int>();
+  for (const auto& [key, t] : layer.tiles) {
     const int level = key[0];
     const json& lv = extras["levels"][std::size_t(level)];
     const int s = lv["dem_stride"].get<int>();
@@ -386,8 +395,8 @@ TEST(QuantizedMesh, HeightsAgreeWithTheDemWithinTheLevelsError) {
     // takes to WGS 84 with a null shift: ellipsoidal = the DEM's)
     for (std::size_t k = 0; k < t.u.size(); ++k) {
       const long long i = std::llround(t.u[k] * double(N) / 32767.0), j = std::llround(t.v[k] * double(N) / 32767.0);
-      ASSERT_EQ(t.u[k], std::lround(double(i) * 32767.0 / N));
-      ASSERT_EQ(t.v[k], std::lround(double(j) * 32767.0 / N));
+      EXPECT_EQ(t.u[k], std::lround(double(i) * 32767.0 / N));
+      EXPECT_EQ(t.v[k], std::lround(double(j) * 32767.0 / N));
       const double z = demAt(key[1] * N + i, key[2] * N + j);
       if (std::isnan(z)) continue;
       worstVertex = std::max(worstVertex, std::fabs(t.height(k) - z));
@@ -428,35 +437,41 @@ TEST(QuantizedMesh, HeightsAgreeWithTheDemWithinTheLevelsError) {
         }
     }
     if (level == deepest) {
-      EXPECT_LE(declared, 0.5 + 1e-9);
+      EXPECT_EQ(lv["bound_m"].get<double>(), leafBound);  // the deepest level is meshed within max_error
     }
   }
-  EXPECT_GT(vertices, 1000u);
-  EXPECT_GT(lattice, 10000u);
-  EXPECT_GT(outside, 0u);
   std::printf("[ qmesh ] %zu vertices within %.4f m of the DEM; %zu lattice points, worst over the declared error %.4f m; %zu off the DEM at 0\n",
               vertices, worstVertex, lattice, worstMesh, outside);
+  return {vertices, lattice, outside};
 }
 
-TEST(QuantizedMesh, NeighboursShareIdenticalEdgeVertices) {
-  const Built& b = built();
+TEST(QuantizedMesh, HeightsAgreeWithTheDemWithinTheLevelsError) {
+  const HeightCounts c = expectHeightsOfTheDem(built().layer, region() / "dem.tif", "EPSG:3946", 0.5);
+  EXPECT_GT(c.vertices, 1000u);
+  EXPECT_GT(c.lattice, 10000u);
+  EXPECT_GT(c.outside, 0u);
+}
+
+// Every same-level pair of neighbours of `layer` shares its edge vertices; returns the pairs.
+std::size_t expectSharedEdges(const Layer& layer) {
   std::size_t pairs = 0, shared = 0;
   double worst = 0;
-  for (const auto& [key, t] : b.layer.tiles)
+  for (const auto& [key, t] : layer.tiles)
     for (int dir = 0; dir < 2; ++dir) {  // 0: the tile to the east, 1: the tile to the north
-      const auto it = b.layer.tiles.find({key[0], key[1] + (dir == 0), key[2] + (dir == 1)});
-      if (it == b.layer.tiles.end()) continue;
+      const auto it = layer.tiles.find({key[0], key[1] + (dir == 0), key[2] + (dir == 1)});
+      if (it == layer.tiles.end()) continue;
       const Tile& o = it->second;
       // east edge of t (index 2) vs west edge of o (0); north of t (3) vs south of o (1)
       const auto& mine = t.edges[dir == 0 ? 2 : 3];
       const auto& theirs = o.edges[dir == 0 ? 0 : 1];
       std::map<int, std::size_t> along;  // the other coordinate -> vertex of o
       for (auto k : theirs) along[dir == 0 ? o.v[k] : o.u[k]] = k;
-      ASSERT_EQ(mine.size(), theirs.size()) << key[0] << "/" << key[1] << "/" << key[2] << " dir " << dir;
+      EXPECT_EQ(mine.size(), theirs.size()) << key[0] << "/" << key[1] << "/" << key[2] << " dir " << dir;
       for (auto k : mine) {
         const int c = dir == 0 ? t.v[k] : t.u[k];
         const auto f = along.find(c);
-        ASSERT_NE(f, along.end()) << "an edge vertex of " << key[0] << "/" << key[1] << "/" << key[2] << " has no twin";
+        EXPECT_NE(f, along.end()) << "an edge vertex of " << key[0] << "/" << key[1] << "/" << key[2] << " has no twin";
+        if (f == along.end()) continue;
         const double dh = std::fabs(t.height(k) - o.height(f->second));
         worst = std::max(worst, dh);
         // the same sample, quantized on each tile's own height range
@@ -467,9 +482,11 @@ TEST(QuantizedMesh, NeighboursShareIdenticalEdgeVertices) {
       }
       ++pairs;
     }
-  EXPECT_GT(pairs, 20u);
   std::printf("[ qmesh ] %zu neighbour pairs, %zu shared edge vertices, largest height difference %.5f m (quantization)\n", pairs, shared, worst);
+  return pairs;
 }
+
+TEST(QuantizedMesh, NeighboursShareIdenticalEdgeVertices) { EXPECT_GT(expectSharedEdges(built().layer), 20u); }
 
 TEST(QuantizedMesh, ImagePyramidMatchesTheTiling) {
   const Built& b = built();
@@ -634,4 +651,32 @@ TEST(QuantizedMesh, TheExampleBuilds) {
   for (const auto& [key, t] : L.tiles) EXPECT_TRUE(t.ok) << t.why;
   EXPECT_TRUE(fs::exists(out / "terrain" / "imagery" / "tilemapresource.xml"));
   EXPECT_EQ(L.layer["theatergen"]["imagery"]["format"], "jpg");
+}
+
+TEST(QuantizedMesh, ADegreeDemWithNoDataAndAnImageInItsUtmZone) {
+  // khlong_toei: a 1" DEM in EPSG:4326, half NoData (the river), and a Sentinel-2 image in UTM 47N
+  TG_REQUIRE_SHARED(dem, "khlong_toei/dem_nasa_1arcsec.tif");
+  TG_REQUIRE_SHARED(img, "khlong_toei/sentinel2_rgb_10m.tif");
+  const fs::path dir = test::scratchDir("qmesh_khlong");
+  const json d = {
+      {"Sources",
+       {{{"id", "Dem"}, {"type", "localAccess"}, {"path", dem.string()}, {"format", "GTiff"}},
+        {{"id", "S2"}, {"type", "localAccess"}, {"path", img.string()}, {"format", "GTiff"}}}},
+      {"Populate", {{{"source", "Dem"}, {"id", "LoadedDem"}}, {{"source", "S2"}, {"id", "Image"}}}},
+      {"Build", {{{"operation", "HeightMapToMesh"}, {"input", "LoadedDem"}, {"id", "Terrain"}, {"args", {{"mode", "adaptive"}, {"max_error", 1.0}}}}}},
+      {"Outputs", {{{"format", "QUANTIZED_MESH"}, {"data", {"Terrain", "Image"}}, {"file", "qm/layer.json"}, {"constraints", {{"max_error", 1.0}}}}}}};
+  std::ofstream(dir / "khlong.json") << d.dump(2);
+  Diagnostics diags;
+  App app;
+  const auto report = app.build(dir / "khlong.json", dir / "out", {}, diags);
+  ASSERT_FALSE(diags.hasErrors());
+  const Layer L = readLayer(dir / "out" / "qm");
+  ASSERT_GT(L.tiles.size(), 10u);
+  EXPECT_GT(expectWellFormed(L), 0u);
+  const HeightCounts c = expectHeightsOfTheDem(L, dem, "EPSG:4326", 1.0);
+  EXPECT_GT(c.vertices, 500u);
+  EXPECT_GT(c.outside, 0u);
+  EXPECT_GT(expectSharedEdges(L), 10u);
+  EXPECT_GT(L.layer["theatergen"]["imagery"]["tiles"].get<int>(), 0);
+  std::printf("[ qmesh ] khlong_toei: %zu tiles, maxzoom %d; %s\n", L.tiles.size(), L.layer["maxzoom"].get<int>(), report.outputs[0].note.c_str());
 }
