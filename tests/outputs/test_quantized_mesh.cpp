@@ -680,3 +680,32 @@ TEST(QuantizedMesh, ADegreeDemWithNoDataAndAnImageInItsUtmZone) {
   EXPECT_GT(L.layer["theatergen"]["imagery"]["tiles"].get<int>(), 0);
   std::printf("[ qmesh ] khlong_toei: %zu tiles, maxzoom %d; %s\n", L.tiles.size(), L.layer["maxzoom"].get<int>(), report.outputs[0].note.c_str());
 }
+
+TEST(QuantizedMesh, CompoundCrsHeightsGoThroughTheGeoid) {
+  // the same DEM declared EGM96 heights (EPSG:3946+5773): every tile is the 2D build's raised by
+  // the geoid undulation there (about 49.5 m near Lyon, EGM96 in Debian's proj-data)
+  const fs::path dir = test::scratchDir("qmesh_geoid");
+  json d = json::parse(test::readFile(description("geoid_src", {"TerrainMesh"}, json::object())));
+  d["Sources"][0]["crs"] = "EPSG:3946+5773";
+  std::ofstream(dir / "geoid.json") << d.dump(2);
+  Diagnostics diags;
+  App app;
+  app.build(dir / "geoid.json", dir / "out", {}, diags);
+  const Layer L = readLayer(dir / "out" / "qm");
+  const Layer& flat = built().layer;
+  std::size_t compared = 0;
+  double lo = 1e9, hi = -1e9;
+  for (const auto& [key, t] : L.tiles) {
+    if (key[0] != L.layer["maxzoom"].get<int>() || t.minH < 1) continue;  // tiles on the DEM alone (no sample at 0)
+    const auto f = flat.tiles.find(key);
+    ASSERT_NE(f, flat.tiles.end());
+    lo = std::min(lo, t.maxH - f->second.maxH);
+    hi = std::max(hi, t.maxH - f->second.maxH);
+    ++compared;
+  }
+  ASSERT_GT(compared, 5u);
+  EXPECT_GT(lo, 45.0);
+  EXPECT_LT(hi, 55.0);
+  EXPECT_LT(hi - lo, 0.5) << "the undulation varies by centimetres over 400 m";
+  std::printf("[ qmesh ] EGM96 heights: %zu tiles raised by %.3f to %.3f m\n", compared, lo, hi);
+}
