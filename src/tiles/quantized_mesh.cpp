@@ -18,9 +18,9 @@
 #include "core/atomic_file.hpp"
 #include "core/diagnostics.hpp"
 #include "core/parallel.hpp"
-#include "export/image_encode.hpp"
 #include "geo/ecef.hpp"
 #include "terrain/heightfield.hpp"
+#include "tiles/image_pyramid.hpp"
 #include "tiles/tile_parts.hpp"
 
 namespace tg {
@@ -28,32 +28,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using namespace geographic;
+
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kWgs84A = 6378137.0, kWgs84B = 6356752.314245179;
-constexpr int kQuant = 32767;         // u, v, height: 0..32767
-constexpr int kImageTile = 256;       // image tile side, pixels
-constexpr int kDeepest = 24;          // levels 0..24 at most
-constexpr double kMetresPerDegree = tiling::kMetresPerDegree;
-
-// The geographic tiling scheme: level L has 2^(L+1) x 2^L tiles of 180 / 2^L degrees.
-double tileDegrees(int level) { return 180.0 / std::ldexp(1.0, level); }
+constexpr int kQuant = 32767;  // u, v, height: 0..32767
 
 // Lattice step of level L, degrees: one expression for every tile, so shared samples are the same doubles.
 double latticeStep(int level, int n) { return 180.0 / (double(n) * std::ldexp(1.0, level)); }
-
-// The tiles of a level over an extent in degrees (west, south, east, north); level 0: both.
-void tileRange(int level, const std::array<double, 4>& e, int& x0, int& y0, int& x1, int& y1) {
-  const int nx = 2 << level, ny = 1 << level;
-  if (level == 0) {
-    x0 = 0, y0 = 0, x1 = 1, y1 = 0;
-    return;
-  }
-  const double d = tileDegrees(level);
-  x0 = std::clamp(int(std::floor((e[0] + 180.0) / d)), 0, nx - 1);
-  x1 = std::clamp(int(std::floor((e[2] + 180.0) / d)), 0, nx - 1);
-  y0 = std::clamp(int(std::floor((e[1] + 90.0) / d)), 0, ny - 1);
-  y1 = std::clamp(int(std::floor((e[3] + 90.0) / d)), 0, ny - 1);
-}
 
 struct Writer;
 
@@ -243,25 +225,24 @@ std::array<double, 3> horizonPoint(const std::vector<std::array<double, 3>>& pts
   return {dir[0] * best, dir[1] * best, dir[2] * best};
 }
 
-// One tile: meshed, encoded, written.
-TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, double bound, Transformer& t) {
-  TileResult res;
-  const int n = w.n;
-  const Lattice L = w.sample(level, tx, ty, stride, t);
+// A tile's lattice meshed within `bound`, its vertices in order of first use (high-water-mark
+// indices need it), on the lattice (is, js) and quantized (us, vs: 0..32767).
+struct TileMesh {
+  std::vector<int> us, vs, is, js;
+  std::vector<float> hs;  // ellipsoidal heights, metres
+  std::vector<std::uint32_t> tris;
+  float minH = 0, maxH = 0;  // of the vertices
+  double measured = 0;       // metres, against the lattice
+};
+
+TileMesh meshTile(const Lattice& L, int n, double bound) {
+  TileMesh tm;
   // the tile's lattice as a raster, row 0 north
   ElevationRaster r;
   r.grid.width = r.grid.height = n + 1;
   r.z.resize(std::size_t(n + 1) * std::size_t(n + 1));
   for (int row = 0; row <= n; ++row)
     for (int col = 0; col <= n; ++col) r.z[std::size_t(row) * std::size_t(n + 1) + std::size_t(col)] = L.h[L.at(col, n - row)];
-  float dataMin = std::numeric_limits<float>::infinity(), dataMax = -dataMin;  // over the samples with data
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i)
-      if (!std::isnan(L.z[L.at(i, j)])) {
-        res.hasData = true;
-        dataMin = std::min(dataMin, L.h[L.at(i, j)]);
-        dataMax = std::max(dataMax, L.h[L.at(i, j)]);
-      }
   GridPlacement pl;  // east = col, north = -row: counter-clockwise seen from above is counter-clockwise in (u, v)
   pl.e0 = 0, pl.de = 1, pl.n0 = 0, pl.dn = -1;
   Mesh m;
@@ -271,7 +252,7 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
     ao.threads = 1;
     AdaptiveStats st;
     m = triangulateAdaptive(r, pl, ao, &st);
-    res.measured = st.measuredMaxError;
+    tm.measured = st.measuredMaxError;
   } else {
     m = triangulateGrid(r, pl);
   }
@@ -279,7 +260,7 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   const std::size_t nv = m.vertexCount();
   std::vector<std::uint32_t> order(nv, 0xffffffffu);
   std::vector<std::uint32_t> byNew;
-  std::vector<std::uint32_t> tris;
+  std::vector<std::uint32_t>& tris = tm.tris;
   tris.reserve(m.indices.size());
   std::vector<int> col(nv), row(nv);
   for (std::size_t v = 0; v < nv; ++v) {
@@ -304,9 +285,12 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   }
   const std::size_t vc = byNew.size();
   if (vc > 65536) throw Error("quantized-mesh: a tile has " + std::to_string(vc) + " vertices (16-bit indices hold 65536)");
-  std::vector<int> us(vc), vs(vc), is(vc), js(vc);
-  std::vector<float> hs(vc);
-  float minH = std::numeric_limits<float>::infinity(), maxH = -minH;
+  std::vector<int>&us = tm.us, &vs = tm.vs, &is = tm.is, &js = tm.js;
+  std::vector<float>& hs = tm.hs;
+  us.resize(vc), vs.resize(vc), is.resize(vc), js.resize(vc), hs.resize(vc);
+  float& minH = tm.minH;
+  float& maxH = tm.maxH;
+  minH = std::numeric_limits<float>::infinity(), maxH = -minH;
   for (std::size_t k = 0; k < vc; ++k) {
     is[k] = col[byNew[k]];
     js[k] = n - row[byNew[k]];
@@ -316,8 +300,17 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
     minH = std::min(minH, hs[k]);
     maxH = std::max(maxH, hs[k]);
   }
-  res.minH = dataMin;
-  res.maxH = dataMax;
+  return tm;
+}
+
+// The tile's bytes (uncompressed): header, vertices, indices, edges, extensions 1 and 2.
+std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int level, int tx, int ty, double waterLevel) {
+  const int n = L.n;
+  const std::size_t vc = tm.us.size();
+  const std::vector<int>&us = tm.us, &vs = tm.vs, &is = tm.is, &js = tm.js;
+  const std::vector<float>& hs = tm.hs;
+  const std::vector<std::uint32_t>& tris = tm.tris;
+  const float minH = tm.minH, maxH = tm.maxH;
   const double dmin = minH, drange = double(maxH) - double(minH);
   std::vector<int> hq(vc);
   for (std::size_t k = 0; k < vc; ++k) hq[k] = drange > 0 ? int(std::lround((double(hs[k]) - dmin) / drange * kQuant)) : 0;
@@ -355,7 +348,7 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   putF64(b, radius);
   for (double v : horizon) putF64(b, v);
   putU32(b, std::uint32_t(vc));
-  for (const auto* arr : {&us, &vs, &hq}) {
+  for (const std::vector<int>* arr : {&us, &vs, static_cast<const std::vector<int>*>(&hq)}) {
     int prev = 0;
     for (int v : *arr) {
       putU16(b, zigZag(v - prev));
@@ -406,7 +399,7 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   // extension 2: the water mask (rows north to south, columns west to east)
   b.push_back(2);
   std::vector<std::uint8_t> mask;
-  if (!std::isnan(w.o.waterLevel)) {
+  if (!std::isnan(waterLevel)) {
     mask.assign(std::size_t(256) * 256, 0);
     for (int py = 0; py < 256; ++py)
       for (int px = 0; px < 256; ++px) {
@@ -421,7 +414,7 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
           sum += wt * z;
           ws += wt;
         }
-        if (ws >= 0.5 && sum / ws <= w.o.waterLevel) mask[std::size_t(py) * 256 + std::size_t(px)] = 255;
+        if (ws >= 0.5 && sum / ws <= waterLevel) mask[std::size_t(py) * 256 + std::size_t(px)] = 255;
       }
     if (std::all_of(mask.begin(), mask.end(), [&](std::uint8_t v) { return v == mask.front(); })) mask.resize(1);
   } else {
@@ -430,86 +423,38 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   putU32(b, std::uint32_t(mask.size()));
   b.insert(b.end(), mask.begin(), mask.end());
 
+  return b;
+}
+
+// One tile: sampled, meshed, encoded, written.
+TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, double bound, Transformer& t) {
+  TileResult res;
+  const int n = w.n;
+  const Lattice L = w.sample(level, tx, ty, stride, t);
+  float dataMin = std::numeric_limits<float>::infinity(), dataMax = -dataMin;  // over the samples with data
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i)
+      if (!std::isnan(L.z[L.at(i, j)])) {
+        res.hasData = true;
+        dataMin = std::min(dataMin, L.h[L.at(i, j)]);
+        dataMax = std::max(dataMax, L.h[L.at(i, j)]);
+      }
+  const TileMesh tm = meshTile(L, n, bound);
+  res.measured = tm.measured;
+  res.minH = dataMin;
+  res.maxH = dataMax;
+  const std::vector<std::uint8_t> b = encodeTile(tm, L, level, tx, ty, w.o.waterLevel);
   const std::vector<std::uint8_t> out = w.o.gzip ? gzipBytes(b) : b;
   const fs::path file = w.folder / std::to_string(level) / std::to_string(tx) / (std::to_string(ty) + ".terrain");
   AtomicFile f(file, Publish::InPlace);
   f.stream().write(reinterpret_cast<const char*>(out.data()), std::streamsize(out.size()));
   f.commit();
   res.bytes = out.size();
-  res.triangles = tris.size() / 3;
-  res.vertices = vc;
+  res.triangles = tm.tris.size() / 3;
+  res.vertices = tm.us.size();
   return res;
 }
 
-// ---- the image pyramid -------------------------------------------------------------------------
-
-// RGBA mip chain of the image (level k: 2^k source pixels a side, alpha-weighted box filter).
-std::vector<Image> mipChain(const Image& src) {
-  std::vector<Image> mips;
-  Image base;
-  base.grid = src.grid;
-  base.channels = 4;
-  base.pixels.resize(src.grid.cells() * 4);
-  const int c = src.channels;
-  for (std::size_t p = 0; p < src.grid.cells(); ++p) {
-    const std::uint8_t* s = &src.pixels[p * std::size_t(c)];
-    std::uint8_t* d = &base.pixels[p * 4];
-    if (c <= 2) d[0] = d[1] = d[2] = s[0];
-    else d[0] = s[0], d[1] = s[1], d[2] = s[2];
-    d[3] = (c == 2 || c == 4) ? s[c - 1] : 255;
-  }
-  mips.push_back(std::move(base));
-  while (mips.back().grid.width > 1 || mips.back().grid.height > 1) {
-    const Image& a = mips.back();
-    Image b;
-    b.channels = 4;
-    b.grid.width = std::max(1, (a.grid.width + 1) / 2);
-    b.grid.height = std::max(1, (a.grid.height + 1) / 2);
-    b.pixels.assign(b.grid.cells() * 4, 0);
-    for (int y = 0; y < b.grid.height; ++y)
-      for (int x = 0; x < b.grid.width; ++x) {
-        double rgb[3] = {0, 0, 0}, al = 0;
-        int cnt = 0;
-        for (int q = 0; q < 4; ++q) {
-          const int sx = 2 * x + (q & 1), sy = 2 * y + (q >> 1);
-          if (sx >= a.grid.width || sy >= a.grid.height) continue;
-          const std::uint8_t* s = &a.pixels[(std::size_t(sy) * std::size_t(a.grid.width) + std::size_t(sx)) * 4];
-          for (int k = 0; k < 3; ++k) rgb[k] += double(s[k]) * s[3];
-          al += s[3];
-          ++cnt;
-        }
-        std::uint8_t* d = &b.pixels[(std::size_t(y) * std::size_t(b.grid.width) + std::size_t(x)) * 4];
-        for (int k = 0; k < 3; ++k) d[k] = al > 0 ? std::uint8_t(std::lround(rgb[k] / al)) : 0;
-        d[3] = std::uint8_t(std::lround(al / std::max(cnt, 1)));
-      }
-    mips.push_back(std::move(b));
-  }
-  return mips;
-}
-
-// Bilinear RGBA of mip `m` at pixel coordinates (x, y) (pixel centres at +0.5), premultiplied by alpha.
-void sampleRgba(const Image& m, double x, double y, std::uint8_t* out) {
-  const double fx = x - 0.5, fy = y - 0.5;
-  const int x0 = int(std::floor(fx)), y0 = int(std::floor(fy));
-  const double a = fx - x0, c = fy - y0;
-  double rgb[3] = {0, 0, 0}, al = 0;
-  for (int q = 0; q < 4; ++q) {
-    const int sx = x0 + (q & 1), sy = y0 + (q >> 1);
-    if (sx < 0 || sy < 0 || sx >= m.grid.width || sy >= m.grid.height) continue;
-    const double wt = ((q & 1) ? a : 1 - a) * ((q >> 1) ? c : 1 - c);
-    const std::uint8_t* s = &m.pixels[(std::size_t(sy) * std::size_t(m.grid.width) + std::size_t(sx)) * 4];
-    for (int k = 0; k < 3; ++k) rgb[k] += wt * s[k] * s[3];
-    al += wt * s[3];
-  }
-  for (int k = 0; k < 3; ++k) out[k] = al > 0 ? std::uint8_t(std::clamp(std::lround(rgb[k] / al), 0l, 255l)) : 0;
-  out[3] = std::uint8_t(std::clamp(std::lround(al), 0l, 255l));
-}
-
-double pixelMetres(const GridGeometry& g, const Crs& crs) {
-  if (crs.isGeographic()) return std::fabs(g.dy) * kMetresPerDegree;
-  const double u = crs.linearUnitToMetre();
-  return std::min(std::fabs(g.dx), std::fabs(g.dy)) * (std::isfinite(u) && u > 0 ? u : 1.0);
-}
 
 }  // namespace
 
@@ -551,7 +496,7 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
                 "tiles over the antimeridian or a pole are not written; acquire a smaller bbox");
   w.extent = {ex.xmin, ex.ymin, ex.xmax, ex.ymax};
   rep.extent = w.extent;
-  w.cellMetres = pixelMetres(g, dem.crs());
+  w.cellMetres = cellMetres(g, dem.crs());
   int deepest = o.maxLevel;
   if (deepest <= 0) {
     deepest = 1;
@@ -612,105 +557,19 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
   // the image pyramid
   Json imagery;
   if (o.image) {
-    const Image& img = *o.image;
-    if (!img.georeferenced) throw Error("quantized-mesh: the image has no georeference", "give an image with a geotransform and CRS");
-    const Crs imgCrs = img.crs.empty() ? dem.crs() : img.crs;
-    const Transformer toLonLat(imgCrs, Crs::fromUser("EPSG:4326"));
-    const Extent ie = toLonLat.transformExtent(img.grid.extent());
-    if (!ie.valid() || !std::isfinite(ie.xmin)) throw Error("quantized-mesh: PROJ cannot take the image's extent to longitude / latitude");
-    const std::array<double, 4> iext = {ie.xmin, ie.ymin, ie.xmax, ie.ymax};
-    const double pixM = pixelMetres(img.grid, imgCrs);
-    int top = o.imageMaxLevel;
-    if (top <= 0) {
-      top = 0;
-      while (top < kDeepest && tileDegrees(top) / kImageTile * kMetresPerDegree > pixM) ++top;
-    }
-    top = std::clamp(top, 0, kDeepest);
-    const std::vector<Image> mips = mipChain(img);
-    const bool jpeg = o.imageFormat == "jpeg";
-    const std::string ext = jpeg ? "jpg" : "png";
-    std::vector<Job> ij;
-    for (int l = 0; l <= top; ++l) {
-      int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
-      tileRange(l, iext, x0, y0, x1, y1);
-      if (l == 0) {  // level 0 too: only the tiles over the image
-        x0 = iext[0] + 180 >= 180 ? 1 : 0;
-        x1 = iext[2] + 180 >= 180 ? 1 : 0;
-      }
-      for (int y = y0; y <= y1; ++y)
-        for (int x = x0; x <= x1; ++x) ij.push_back({l, x, y});
-    }
-    std::vector<std::uintmax_t> sizes(ij.size(), 0);
-    parallelFor<ThreadGeo>(ij.size(), o.threads, [&](std::size_t k, ThreadGeo& geo) {
-      if (!geo.image) geo.image = std::make_unique<Transformer>(toLonLat.clone());
-      const Job& j = ij[k];
-      const double deg = tileDegrees(j.level);
-      const double west = -180.0 + j.x * deg, north = -90.0 + (j.y + 1) * deg;
-      // 17 x 17 control points taken to image pixels; pixels between them interpolated
-      constexpr int kc = 17;
-      std::vector<double> cx(kc * kc), cy(kc * kc);
-      for (int b = 0; b < kc; ++b)
-        for (int a = 0; a < kc; ++a) {
-          cx[std::size_t(b * kc + a)] = west + deg * a / (kc - 1);
-          cy[std::size_t(b * kc + a)] = north - deg * b / (kc - 1);
-        }
-      geo.image->inverse(cx.data(), cy.data(), nullptr, cx.size());
-      for (std::size_t q = 0; q < cx.size(); ++q) {
-        cx[q] = (cx[q] - img.grid.x0) / img.grid.dx;
-        cy[q] = (cy[q] - img.grid.y0) / img.grid.dy;
-      }
-      const double tilePix = deg / kImageTile * kMetresPerDegree;
-      int mip = 0;
-      while (mip + 1 < int(mips.size()) && std::ldexp(pixM, mip + 1) <= tilePix) ++mip;
-      const Image& m = mips[std::size_t(mip)];
-      const double scale = std::ldexp(1.0, -mip);
-      Image out;
-      out.channels = jpeg ? 3 : 4;
-      out.grid.width = out.grid.height = kImageTile;
-      out.pixels.assign(std::size_t(kImageTile) * kImageTile * std::size_t(out.channels), 0);
-      for (int py = 0; py < kImageTile; ++py)
-        for (int px = 0; px < kImageTile; ++px) {
-          const double fa = (px + 0.5) / kImageTile * (kc - 1), fb = (py + 0.5) / kImageTile * (kc - 1);
-          const int a0 = std::min(int(fa), kc - 2), b0 = std::min(int(fb), kc - 2);
-          const double ta = fa - a0, tb = fb - b0;
-          const auto lerp = [&](const std::vector<double>& v) {
-            const double v00 = v[std::size_t(b0 * kc + a0)], v10 = v[std::size_t(b0 * kc + a0 + 1)];
-            const double v01 = v[std::size_t((b0 + 1) * kc + a0)], v11 = v[std::size_t((b0 + 1) * kc + a0 + 1)];
-            return (v00 * (1 - ta) + v10 * ta) * (1 - tb) + (v01 * (1 - ta) + v11 * ta) * tb;
-          };
-          std::uint8_t rgba[4] = {0, 0, 0, 0};
-          const double sx = lerp(cx) * scale, sy = lerp(cy) * scale;
-          if (std::isfinite(sx) && std::isfinite(sy)) sampleRgba(m, sx, sy, rgba);
-          std::uint8_t* d = &out.pixels[(std::size_t(py) * kImageTile + std::size_t(px)) * std::size_t(out.channels)];
-          for (int c = 0; c < out.channels; ++c) d[c] = rgba[c];
-        }
-      const std::vector<std::uint8_t> bytes = jpeg ? encodeJpeg(out, o.imageQuality) : encodePng(out);
-      AtomicFile f(folder / "imagery" / std::to_string(j.level) / std::to_string(j.x) / (std::to_string(j.y) + "." + ext), Publish::InPlace);
-      f.stream().write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
-      f.commit();
-      sizes[k] = bytes.size();
-    });
-    rep.imageTiles = ij.size();
-    rep.imageLevels = top + 1;
-    for (auto s : sizes) rep.imageBytes += s;
-    // tilemapresource.xml (TMS, global-geodetic profile) for TileMapServiceImageryProvider
-    std::ostringstream xml;
-    xml.precision(17);
-    xml << "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n<TileMap version=\"1.0.0\" tilemapservice=\"http://tms.osgeo.org/1.0.0\">\n"
-        << "  <Title>" << o.name << "</Title>\n  <Abstract>theatergen image pyramid, EPSG:4326 geographic tiling</Abstract>\n"
-        << "  <SRS>EPSG:4326</SRS>\n  <BoundingBox minx=\"" << iext[0] << "\" miny=\"" << iext[1] << "\" maxx=\"" << iext[2] << "\" maxy=\""
-        << iext[3] << "\"/>\n  <Origin x=\"-180\" y=\"-90\"/>\n  <TileFormat width=\"" << kImageTile << "\" height=\"" << kImageTile
-        << "\" mime-type=\"" << (jpeg ? "image/jpeg" : "image/png") << "\" extension=\"" << ext << "\"/>\n  <TileSets profile=\"geodetic\">\n";
-    for (int l = 0; l <= top; ++l)
-      xml << "    <TileSet href=\"" << l << "\" units-per-pixel=\"" << tileDegrees(l) / kImageTile << "\" order=\"" << l << "\"/>\n";
-    xml << "  </TileSets>\n</TileMap>\n";
-    {
-      AtomicFile f(folder / "imagery" / "tilemapresource.xml", Publish::WithBuild);
-      f.stream() << xml.str();
-      f.commit();
-    }
-    imagery = {{"tms", "imagery"}, {"url", "imagery/{z}/{x}/{reverseY}." + ext}, {"format", ext}, {"minzoom", 0}, {"maxzoom", top},
-               {"tile_size", kImageTile}, {"rectangle", {iext[0], iext[1], iext[2], iext[3]}}, {"tiles", rep.imageTiles}};
+    ImagePyramidOptions io;
+    io.maxLevel = o.imageMaxLevel;
+    io.format = o.imageFormat;
+    io.quality = o.imageQuality;
+    io.threads = o.threads;
+    io.title = o.name;
+    const ImagePyramidReport ir = writeImagePyramid(*o.image, dem.crs(), io, folder / "imagery");
+    rep.imageTiles = ir.tiles;
+    rep.imageLevels = ir.levels;
+    rep.imageBytes = ir.bytes;
+    const auto& e = ir.rectangle;
+    imagery = {{"tms", "imagery"}, {"url", "imagery/{z}/{x}/{reverseY}." + ir.extension}, {"format", ir.extension}, {"minzoom", 0},
+               {"maxzoom", ir.levels - 1}, {"tile_size", kImageTile}, {"rectangle", {e[0], e[1], e[2], e[3]}}, {"tiles", ir.tiles}};
   }
 
   // layer.json, last
