@@ -222,8 +222,8 @@ void addOthers(CLI::App& cli, Command& c) {
   query->add_option("--target-height", q.targetHeight, "viewshed: target height above the surface, metres")->capture_default_str();
   query->add_option("--out", q.out, "viewshed: GeoTIFF to write (255 visible, 0 hidden or out of range)");
 
-  auto* view = c.view = cli.add_subcommand("view", "Serve an output folder (tileset.json or GLB files) on 127.0.0.1 with a CesiumJS globe page");
-  view->add_option("PATH", c.viewPath, "output folder, tileset.json or .glb")->required();
+  auto* view = c.view = cli.add_subcommand("view", "Serve an output folder (tileset.json, quantized-mesh layer.json or GLB files) on 127.0.0.1 with a CesiumJS globe page");
+  view->add_option("PATH", c.viewPath, "output folder, tileset.json, layer.json or .glb")->required();
   view->add_option("--port", c.viewOptions.port, "TCP port (0: any free port; the URL printed says which)")->capture_default_str();
   view->add_option("--host", c.viewOptions.host, "address to listen on (keep the loopback unless you mean to share it)")->capture_default_str();
   view->add_option("--cesium", c.viewCesium, "CesiumJS Build/Cesium folder (default: tools/node_modules/cesium/Build/Cesium, $THEATERGEN_CESIUM)");

@@ -1,6 +1,6 @@
 #pragma once
 // `theatergen view`: serves an output folder on the loopback interface with a CesiumJS page
-// that shows its 3D Tiles tileset (tileset.json) or its GLB files on the globe; a click on a
+// that shows its 3D Tiles tileset (tileset.json), its quantized-mesh terrain (layer.json) or its GLB files on the globe; a click on a
 // building shows its attributes (EXT_structural_metadata). No Cesium ion, no network: the base
 // layer is CesiumJS's own Natural Earth II (Assets/Textures, served under /cesium), the sky its
 // own sky box and atmosphere (left out with "?backdrop=off"), the terrain the ellipsoid. The HTTP
@@ -20,7 +20,7 @@
 namespace tg {
 
 struct ViewOptions {
-  std::filesystem::path path;        // an output folder, a tileset.json or a .glb/.gltf
+  std::filesystem::path path;        // an output folder, a tileset.json, a quantized-mesh layer.json or a .glb/.gltf
   std::string host = "127.0.0.1";    // loopback only by default
   int port = 8000;                   // 0: any free port (the URL printed says which)
   std::filesystem::path cesiumDir;   // Build/Cesium of the npm package; empty: findCesium()
