@@ -1,6 +1,6 @@
 #pragma once
 // `theatergen view`: serves an output folder on the loopback interface with a CesiumJS page
-// that shows its 3D Tiles tileset (tileset.json) or its GLB files on the globe; a click on a
+// that shows its 3D Tiles tileset (tileset.json), its quantized-mesh terrain (layer.json) or its GLB files on the globe; a click on a
 // building shows its attributes (EXT_structural_metadata). No Cesium ion, no network: the base
 // layer is CesiumJS's own Natural Earth II (Assets/Textures, served under /cesium), the sky its
 // own sky box and atmosphere (left out with "?backdrop=off"), the terrain the ellipsoid. The HTTP
@@ -20,7 +20,7 @@
 namespace tg {
 
 struct ViewOptions {
-  std::filesystem::path path;        // an output folder, a tileset.json or a .glb/.gltf
+  std::filesystem::path path;        // an output folder, a tileset.json, a quantized-mesh layer.json or a .glb/.gltf
   std::string host = "127.0.0.1";    // loopback only by default
   int port = 8000;                   // 0: any free port (the URL printed says which)
   std::filesystem::path cesiumDir;   // Build/Cesium of the npm package; empty: findCesium()
@@ -33,7 +33,10 @@ struct ViewOptions {
 //     "models": [{ "url": "/data/x.glb", "name", "crs", "origin": {lon, lat, height},
 //                  "matrix": 16 numbers (column-major, local frame -> ECEF, geo/globe_placement.hpp
 //                  frameToEcef), "enu": 16 numbers (ENU at the origin -> ECEF) }] }
-// A folder: its tileset.json if there is one, else every .glb/.gltf in it. A model's placement
+//   "terrain": { "url": folder of a quantized-mesh layer.json, "imagery": its image pyramid's TMS
+//                folder (when it has one), "extent": [w, s, e, n] degrees, "minHeight", "maxHeight" }
+// A folder: its tileset.json if there is one, else its quantized-mesh layer.json, else every
+// .glb/.gltf in it. A model's placement
 // comes from its asset.extras (crs / crs_wkt, origin, unit_metres, as export/gltf.hpp writes).
 // Throws tg::Error (naming the file) for a missing path, nothing to show, or a GLB without a
 // usable georeference.
