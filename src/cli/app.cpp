@@ -488,12 +488,16 @@ std::string App::operationsMarkdown() const {
     for (auto k : s.inputs) ins.push_back(toString(k));
     o << "- input: " << (ins.empty() ? "none" : join(ins, ", ")) << "\n- output: " << toString(s.output) << "\n";
     if (!s.reference.empty()) o << "- implements: " << s.reference << "\n";
+    if (!s.provides.empty()) o << "- provides: " << join(s.provides, ", ") << " (what outputs may need)\n";
     o << "\n" << optionsMarkdown(s.options) << "\n";
   }
   o << "# Populate arguments\n\n" << optionsMarkdown(catalog_.acquisitionArgs) << "\n";
   for (const auto& out : catalog_.outputs) {
     o << "# Output " << out.format << "\n\n" << out.description << "\n\nFile extensions: " << join(out.extensions, ", ")
-      << ". Also accepted as format: " << join(out.aliases, ", ") << ".\n\n## Constraints\n\n" << optionsMarkdown(out.constraints) << "\n";
+      << ". Also accepted as format: " << join(out.aliases, ", ") << ".\n\n";
+    if (!out.needs.empty())
+      o << "Needs " << out.needs << ": one of its data must come from an operation providing them (a `check` error at `/Outputs/<i>/data` otherwise).\n\n";
+    o << "## Constraints\n\n" << optionsMarkdown(out.constraints) << "\n";
   }
   return o.str();
 }

@@ -102,6 +102,15 @@ struct Writer {
         for (const auto& a : row) attribute(a);
       }
     }
+    pod(static_cast<std::uint8_t>(m.roadNetwork != nullptr));
+    if (m.roadNetwork) {
+      pod(m.roadNetwork->spacing);
+      u64(m.roadNetwork->roads.size());
+      for (const RoadCentreline& r : m.roadNetwork->roads) {
+        pod(r.feature), str(r.name), str(r.roadClass), pod(r.halfWidth), pod(r.priority);
+        vec(r.pts), vec(r.s), vec(r.z), vec(r.tilt);
+      }
+    }
   }
 };
 
@@ -246,6 +255,22 @@ struct Reader {
         for (auto& a : row) a = attribute();
       }
       m.table = std::move(t);
+    }
+    if (u8(1)) {
+      auto net = std::make_shared<RoadNetworkData>();
+      net->spacing = pod<double>();
+      net->roads.resize(count(4 + 8 + 8 + 8 + 4 + 4 * 8));
+      for (RoadCentreline& r : net->roads) {
+        r.feature = pod<std::uint32_t>();
+        r.name = str();
+        r.roadClass = str();
+        r.halfWidth = pod<double>();
+        r.priority = pod<int>();
+        r.pts = vec<std::array<double, 2>>();
+        r.s = vec<double>(), r.z = vec<double>(), r.tilt = vec<double>();
+        if (r.s.size() != r.pts.size() || r.z.size() != r.pts.size() || r.tilt.size() != r.pts.size()) bad("road profile sizes");
+      }
+      m.roadNetwork = std::move(net);
     }
     return m;
   }

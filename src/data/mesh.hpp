@@ -11,6 +11,7 @@
 
 #include "data/features.hpp"
 #include "data/raster.hpp"
+#include "data/road_network.hpp"
 #include "geo/local_frame.hpp"
 
 namespace tg {
@@ -38,6 +39,10 @@ struct Mesh {
   std::shared_ptr<const Image> texture;  // optional
   std::vector<std::uint32_t> featureIds; // per vertex (may be empty): row in `table`
   std::shared_ptr<const PropertyTable> table;  // attributes per feature id (may be null)
+  // Road meshes made by addRoadsToMesh: the centrelines they were built from, in this mesh's
+  // frame (data/road_network.hpp; null for every other mesh). Writers that move a mesh into
+  // another frame do not move it: read it from the model that holds the mesh.
+  std::shared_ptr<const RoadNetworkData> roadNetwork;
 
   [[nodiscard]] std::size_t vertexCount() const { return positions.size() / 3; }
   [[nodiscard]] std::size_t triangleCount() const { return indices.size() / 3; }

@@ -1,6 +1,7 @@
 #include "geo/crs.hpp"
 
 #include <proj.h>
+#include <proj_experimental.h>  // proj_crs_create_bound_crs_to_WGS84
 
 #include <cmath>
 #include <limits>
@@ -164,6 +165,24 @@ std::string Crs::wktEsri() const {
   const char* opts[] = {"MULTILINE=NO", nullptr};
   const char* w = proj_as_wkt(ctx(), pj.get(), PJ_WKT1_ESRI, opts);
   return w ? std::string(w) : std::string{};
+}
+
+std::string Crs::projString() const {
+  if (!impl_) return {};
+  PjPtr pj(proj_create(ctx(), impl_->wkt.c_str()));
+  if (!pj) return {};
+  // A compound CRS: its horizontal part (OpenDRIVE heights are the file's own).
+  if (proj_get_type(pj.get()) == PJ_TYPE_COMPOUND_CRS) {
+    PjPtr h(proj_crs_get_sub_crs(ctx(), pj.get(), 0));
+    if (h) pj = std::move(h);
+  }
+  // Bound to WGS 84 (+towgs84 / +nadgrids) when PROJ knows how: a bare PROJ string names only the
+  // ellipsoid, and readers that go to longitude / latitude through it would drop the datum shift.
+  PjPtr bound(proj_crs_create_bound_crs_to_WGS84(ctx(), pj.get(), nullptr));
+  const char* opts[] = {"MULTILINE=NO", nullptr};
+  const char* p = proj_as_proj_string(ctx(), bound ? bound.get() : pj.get(), PJ_PROJ_5, opts);
+  if (!p && bound) p = proj_as_proj_string(ctx(), pj.get(), PJ_PROJ_5, opts);
+  return p ? std::string(p) : std::string{};
 }
 
 std::optional<std::array<double, 2>> Crs::ellipsoidAxes() const {

@@ -45,6 +45,11 @@ class Crs {
   // The horizontal CRS as ESRI WKT1 (one line), what a `.prj` sidecar holds (ArcGIS, QGIS, GDAL,
   // Terra Vista and Blender GIS read it); empty for the empty CRS or when PROJ cannot express it.
   [[nodiscard]] std::string wktEsri() const;
+  // The horizontal CRS as a PROJ string ("+proj=lcc +lat_0=46 ... +units=m +no_defs +type=crs",
+  // PROJ 5 conventions; what OpenDRIVE's <geoReference> holds), with the datum's shift to WGS 84
+  // (+towgs84, +nadgrids) when PROJ knows one; empty for the empty CRS or when PROJ cannot
+  // express it.
+  [[nodiscard]] std::string projString() const;
   // Semi-major and semi-minor axes of the datum's ellipsoid, metres; nullopt for the empty CRS
   // or when PROJ gives none.
   [[nodiscard]] std::optional<std::array<double, 2>> ellipsoidAxes() const;

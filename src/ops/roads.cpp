@@ -269,6 +269,11 @@ class RoadsRun {
   // line over the terrain (a warning for the parts off it). Throws when no part is over it.
   [[nodiscard]] std::vector<RoadGeometry> centrelines(const std::vector<PreparedRoad>& prepared, const TerrainSampler& sampler) const;
   [[nodiscard]] std::shared_ptr<const PropertyTable> table() const { return table_; }
+  // Name and class of each table row (data/road_network.hpp RoadCentreline).
+  struct RowInfo {
+    std::string name, roadClass;
+  };
+  [[nodiscard]] const std::vector<RowInfo>& rows() const { return rows_; }
 
  private:
   // Width of feature `f` of class `cls`: width attribute, else lanes x laneWidth, else the class table, else the default.
@@ -293,12 +298,13 @@ class RoadsRun {
   const std::string& id_;
   const std::string argPtr_;
   const LocalFrame& frame_;
-  int classField_ = -1, widthField_ = -1, lanesField_ = -1, tagsField_ = -1;
+  int classField_ = -1, widthField_ = -1, lanesField_ = -1, tagsField_ = -1, nameField_ = -1;
   bool allClasses_ = false;
   std::vector<std::string> keep_;  // classes kept (unless allClasses_)
   std::optional<Transformer> toFrame_;
   WarningSink warn_;
   std::shared_ptr<PropertyTable> table_;
+  std::vector<RowInfo> rows_;
 };
 
 std::vector<const Mesh*> RoadsRun::checkInputs() const {
@@ -324,6 +330,7 @@ void RoadsRun::findFields() {
   widthField_ = options_.widthAttribute.empty() ? findField(roads_, {"width", "breedte", "largeur"}) : explicitField(options_.widthAttribute, "width_attribute");
   lanesField_ = options_.lanesAttribute.empty() ? findField(roads_, {"lanes"}) : explicitField(options_.lanesAttribute, "lanes_attribute");
   tagsField_ = findField(roads_, {"other_tags"});
+  nameField_ = findField(roads_, {"name", "naam", "nom"});
   allClasses_ = options_.classes.size() == 1 && options_.classes[0] == "*";
   keep_ = options_.classes.empty() ? kDefaultRoadClasses : options_.classes;
   if (classField_ < 0 && !allClasses_ && !options_.classes.empty())
@@ -410,6 +417,10 @@ std::vector<PreparedRoad> RoadsRun::prepareRoads(PlanBox& box) {
     }
     p.row = static_cast<std::uint32_t>(table_->rows.size());
     addFeatureRow(*table_, roads_, f, {cls, width.width, width.source, len});
+    RowInfo info{{}, cls};
+    if (nameField_ >= 0)
+      if (const auto* nm = std::get_if<std::string>(&f.attributes[static_cast<std::size_t>(nameField_)])) info.name = *nm;
+    rows_.push_back(std::move(info));
     prepared.push_back(std::move(p));
   }
   warn_.flush();
@@ -654,6 +665,27 @@ RoadBuild buildRoads(const Model& terrain, const FeatureSet& roads, const RoadOp
   // Area, surface and skirt (road_surface.cpp).
   meshRoadArea(out, sampler, options, id);
   out.mesh.table = run.table();
+
+  // The centrelines as meshed, kept with the meshes (for road network writers: OpenDRIVE).
+  auto net = std::make_shared<RoadNetworkData>();
+  net->spacing = options.spacing;
+  for (const RoadGeometry& g : out.network.roads) {
+    RoadCentreline c;
+    c.feature = g.row;
+    if (g.row < run.rows().size()) {
+      c.name = run.rows()[g.row].name;
+      c.roadClass = run.rows()[g.row].roadClass;
+    }
+    c.halfWidth = g.halfWidth;
+    c.priority = g.priority;
+    c.pts = g.pts;
+    c.s = g.s;
+    c.z = g.z;
+    c.tilt = g.tilt;
+    net->roads.push_back(std::move(c));
+  }
+  out.mesh.roadNetwork = net;
+  out.surface.roadNetwork = net;
   return out;
 }
 
@@ -699,6 +731,7 @@ OperationDef addRoadsToMeshOperation() {
       "surface (GEOS union, no overlapping triangles), a skirt below the edges; class, name and width per road "
       "(glTF EXT_mesh_features + EXT_structural_metadata).";
   s.reference = "thesis 5.2, 6.3";
+  s.provides = {"roads"};
   s.inputs = {DataKind::Model};
   s.output = DataKind::Model;
   s.options = roadOptionSpecs();

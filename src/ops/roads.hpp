@@ -94,6 +94,7 @@ struct RoadBuild {
   RoadNetwork network;
   Mesh surface;  // top surface only (role Roads, no skirt): one piecewise-linear sheet, no overlaps
   Mesh mesh;     // surface + skirt, with feature ids and the property table (the output mesh)
+  // Both meshes' roadNetwork: network.roads as data (data/road_network.hpp), with names and classes.
 };
 
 // Builds road meshes for `roads` on the terrain meshes of `terrain`: centrelines to the frame,

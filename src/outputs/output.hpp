@@ -127,5 +127,6 @@ OutputFormatDef tilesetOutput();  // tileset_output.cpp: OGC 3D Tiles 1.1
 OutputFormatDef objOutput();         // obj_output.cpp: Wavefront OBJ + MTL + textures
 OutputFormatDef openflightOutput();  // openflight_output.cpp: OpenFlight 16.1 (OpenSceneGraph)
 OutputFormatDef colladaOutput();     // collada_output.cpp: COLLADA 1.4.1
+OutputFormatDef opendriveOutput();   // opendrive_output.cpp: ASAM OpenDRIVE 1.6 road networks
 
 }  // namespace tg

@@ -9,6 +9,7 @@ void registerAllOutputs(OutputRegistry& registry) {
   registry.add(objOutput());
   registry.add(openflightOutput());
   registry.add(colladaOutput());
+  registry.add(opendriveOutput());
 }
 
 }  // namespace tg

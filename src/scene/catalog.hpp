@@ -23,6 +23,9 @@ struct OperationSignature {
   std::vector<DataKind> inputs;
   DataKind output = DataKind::Any;
   std::vector<OptionSpec> options;
+  // What its output holds that outputs may need (OutputSignature::needs), e.g. "roads": the road
+  // network of addRoadsToMesh. Operations taking such a model as positional input keep it.
+  std::vector<std::string> provides;
 };
 
 struct OutputSignature {
@@ -40,6 +43,12 @@ struct OutputSignature {
   // the globe (3DTILES, GLTF "tiles"), which build refuses for an elevation without CRS: `check`
   // then refuses an elevation acquisition without one in the lineage of its data. May be empty.
   std::function<bool(const Args& constraints)> tilesTerrain;
+  // What one of its listed data must hold (OperationSignature::provides), e.g. "roads" for
+  // OPENDRIVE: `check` refuses the output at its "data" when no operation in the lineage of its
+  // data (through positional inputs) provides it, and none is an external process (unknown
+  // content). Empty = nothing needed. `needsHint` is the error's hint.
+  std::string needs;
+  std::string needsHint;
 };
 
 // Metadata of a source, read without loading its data.

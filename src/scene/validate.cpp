@@ -497,6 +497,41 @@ class Validator {
         for (const std::string& in : o.inputs) lineage(in, seen, out);
   }
 
+  // Whether an operation in the lineage of `id` (through positional inputs) provides `what`
+  // (OperationSignature::provides); also true when the lineage has an external process or an
+  // operation check does not know (its content cannot be told from the description).
+  bool mayProvide(const std::string& id, const std::string& what, std::set<std::string>& seen) const {
+    if (!seen.insert(id).second) return false;
+    bool declared = false;
+    for (const AcquisitionDecl& a : s_.acquisitions) declared = declared || a.id == id;
+    for (const OperationDecl& o : s_.operations) {
+      if (o.id != id) continue;
+      declared = true;
+      if (o.external()) return true;
+      const OperationSignature* sig = o.operation.empty() ? nullptr : c_.findOperation(o.operation);
+      if (!sig) return true;  // reported as unknown elsewhere
+      if (std::find(sig->provides.begin(), sig->provides.end(), what) != sig->provides.end()) return true;
+      for (const std::string& in : o.inputs)
+        if (mayProvide(in, what, seen)) return true;
+    }
+    return !declared;  // an unknown id is reported as such
+  }
+
+  // What build refuses for an output whose data hold none of what it needs (OPENDRIVE: roads).
+  void requireNeeded(const OutputDecl& out, const OutputSignature& sig, const std::string& dataPointer, const std::string& label) {
+    if (sig.needs.empty() || out.data.empty()) return;
+    std::set<std::string> seen;
+    for (const std::string& id : out.data)
+      if (mayProvide(id, sig.needs, seen)) return;
+    std::string providers;
+    for (const OperationSignature& op : c_.operations)
+      if (std::find(op.provides.begin(), op.provides.end(), sig.needs) != op.provides.end()) providers += (providers.empty() ? "" : ", ") + op.name;
+    d_.error(dataPointer, label,
+             "output " + sig.format + " needs " + sig.needs + ", and none of its data (" + join(out.data, ", ") + ") has them: no " +
+                 (providers.empty() ? std::string("operation providing them") : providers) + " in their lineage",
+             sig.needsHint.empty() ? "list data made by " + providers : sig.needsHint);
+  }
+
   // What build refuses for a tiled output, from the headers: an elevation without CRS under it.
   void requirePlacedTerrain(const OutputDecl& out, const OutputSignature& sig, const std::string& label) {
     std::set<std::string> seen;
@@ -574,6 +609,7 @@ class Validator {
         d_.append(local);
         if (valid && sig->checkConstraints) sig->checkConstraints(Args(given), cp, label, d_);
         if (valid && sig->tilesTerrain && sig->tilesTerrain(Args(given))) requirePlacedTerrain(out, *sig, label);
+        requireNeeded(out, *sig, dp, label);
       }
     }
   }

@@ -114,6 +114,13 @@ TEST(Codec, FeaturesPointCloudsImagesAndModelsRoundTrip) {
   table->fields = {{Field::Type::String, "name"}};
   table->rows = {{std::string("A")}};
   m.table = table;
+  auto net = std::make_shared<RoadNetworkData>();
+  net->spacing = 1.5;
+  RoadCentreline rc;
+  rc.feature = 3, rc.name = "Rue \"A\"", rc.roadClass = "residential", rc.halfWidth = 2.75, rc.priority = 5055;
+  rc.pts = {{0, 0}, {1.5, 0.1}}, rc.s = {0, 1.5033}, rc.z = {10, 10.25}, rc.tilt = {0.01, -0.02};
+  net->roads.push_back(rc);
+  m.roadNetwork = net;
   model->meshes.push_back(m);
   model->terrain.mode = "adaptive";
   model->terrain.maxError = 0.25;
@@ -138,6 +145,20 @@ TEST(Codec, FeaturesPointCloudsImagesAndModelsRoundTrip) {
   EXPECT_EQ(b.texture->encodingQuality, 77);
   ASSERT_TRUE(b.table);
   EXPECT_EQ(std::get<std::string>(b.table->rows[0][0]), "A");
+  // the road network a road mesh was built from (OPENDRIVE reads it)
+  ASSERT_TRUE(b.roadNetwork);
+  EXPECT_EQ(b.roadNetwork->spacing, 1.5);
+  ASSERT_EQ(b.roadNetwork->roads.size(), 1u);
+  const RoadCentreline& rb = b.roadNetwork->roads[0];
+  EXPECT_EQ(rb.feature, 3u);
+  EXPECT_EQ(rb.name, rc.name);
+  EXPECT_EQ(rb.roadClass, "residential");
+  EXPECT_EQ(rb.halfWidth, 2.75);
+  EXPECT_EQ(rb.priority, 5055);
+  EXPECT_EQ(rb.pts, rc.pts);
+  EXPECT_EQ(rb.s, rc.s);
+  EXPECT_EQ(rb.z, rc.z);
+  EXPECT_EQ(rb.tilt, rc.tilt);
   EXPECT_EQ(mo->frame.origin, model->frame.origin);
   EXPECT_EQ(mo->frame.vunit, 0.5);
   EXPECT_EQ(mo->terrain.mode, "adaptive");

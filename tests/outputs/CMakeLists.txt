@@ -2,3 +2,5 @@
 tg_test(test_outputs SOURCES test_outputs.cpp DEPS tg_app tg_io tg_synth)
 # OBJ, OPENFLIGHT, COLLADA against the GLB of the same build, read back with OpenSceneGraph (tg_osg)
 tg_test(test_model_formats SOURCES test_model_formats.cpp DEPS tg_app tg_io tg_synth tg_osg)
+# OPENDRIVE against the road mesh of the same build (an XML reader and an OpenDRIVE evaluator of its own)
+tg_test(test_opendrive SOURCES test_opendrive.cpp DEPS tg_app tg_io tg_synth)
