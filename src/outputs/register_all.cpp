@@ -10,6 +10,7 @@ void registerAllOutputs(OutputRegistry& registry) {
   registry.add(openflightOutput());
   registry.add(colladaOutput());
   registry.add(quantizedMeshOutput());
+  registry.add(opendriveOutput());
 }
 
 }  // namespace tg

@@ -23,6 +23,9 @@ struct OperationSignature {
   std::vector<DataKind> inputs;
   DataKind output = DataKind::Any;
   std::vector<OptionSpec> options;
+  // What its output holds that outputs may need (OutputSignature::needs), e.g. "roads": the road
+  // network of addRoadsToMesh. Operations taking such a model as positional input keep it.
+  std::vector<std::string> provides;
 };
 
 struct OutputSignature {
@@ -47,6 +50,12 @@ struct OutputSignature {
   // kinds are all known and none of them is it, at "/Outputs/i/data" (QUANTIZED_MESH without a
   // terrain model).
   DataKind needs = DataKind::Any;
+  // What one of its listed data must hold (OperationSignature::provides), e.g. "roads" for
+  // OPENDRIVE: `check` refuses the output at its "data" when no operation in the lineage of its
+  // data (through positional inputs) provides it, and none is an external process (unknown
+  // content). Empty = nothing needed. `needsContentHint` is the error's hint.
+  std::string needsContent;
+  std::string needsContentHint;
 };
 
 // Metadata of a source, read without loading its data.
