@@ -1,7 +1,10 @@
 // The listed data and ground of a tiled output (outputs/tiled_input.hpp).
 #include "outputs/tiled_input.hpp"
 
+#include "core/atomic_file.hpp"
+
 #include <algorithm>
+#include <filesystem>
 #include <functional>
 #include <optional>
 
@@ -133,6 +136,19 @@ TiledInput prepareTiled(const OutputContext& c, bool tileset) {
   });
   setCommon(c, in);
   return in;
+}
+
+void copyToAskedName(const OutputContext& c, const std::filesystem::path& written) {
+  if (c.file.filename() == written.filename()) return;
+  const std::filesystem::path temp = tempPathFor(c.file);
+  std::error_code ec;
+  std::filesystem::copy_file(stagedPath(written), temp, std::filesystem::copy_options::overwrite_existing, ec);
+  if (ec) {
+    const std::string why = ec.message();
+    std::filesystem::remove(temp, ec);
+    c.fail("/file", {}, "cannot copy " + written.string() + " to " + c.file.string() + ": " + why, {});
+  }
+  commitTempFile(temp, c.file, Publish::WithBuild);
 }
 
 }  // namespace tg

@@ -26,6 +26,11 @@ struct TiledInput {
 // GLTF split, whose leaves default to the terrain's own bound). Fails naming the block and id.
 TiledInput prepareTiled(const OutputContext& ctx, bool tileset);
 
+// A tiled output's entry file is written under its fixed name (tileset.json, layer.json) in the
+// output's folder; when the description names it otherwise, a copy under that name too,
+// published with the build. Fails at "/file" when the copy cannot be made.
+void copyToAskedName(const OutputContext& ctx, const std::filesystem::path& written);
+
 // The listed model and image and the ground alone (no drape or glTF settings: `common` holds only
 // the image), for formats of their own (QUANTIZED_MESH). `fmt` names the output in messages;
 // `leafBound` gives the leaf bound from the terrain recipe (the ground under roads is lowered by it).

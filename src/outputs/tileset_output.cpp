@@ -85,18 +85,7 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
                     "install the grid (PROJ's projsync, or a package with it) or give the heights above the ellipsoid");
   if (const std::string w = georeferenceWarning(r.georef, in.dem->crs()); !w.empty())
     c.diags.warning(c.decl.pointer, in.modelId, w, kGeoreferenceHint);
-  // the tileset is tileset.json in its folder; keep the name the description asked for too
-  if (c.file.filename() != "tileset.json") {
-    const fs::path temp = tempPathFor(c.file);
-    std::error_code ec;
-    fs::copy_file(stagedPath(r.tileset), temp, fs::copy_options::overwrite_existing, ec);
-    if (ec) {
-      const std::string why = ec.message();
-      fs::remove(temp, ec);
-      c.fail("/file", {}, "cannot copy " + r.tileset.string() + " to " + c.file.string() + ": " + why, {});
-    }
-    commitTempFile(temp, c.file, Publish::WithBuild);
-  }
+  copyToAskedName(c, r.tileset);  // tileset.json in its folder, and the name the description asked for
   rep.triangles = r.triangles;
   rep.vertices = r.vertices;
   rep.bytes = r.bytes;
