@@ -131,6 +131,13 @@ App::OutputReport keptOutput(App::OutputReport rep, const Json& kept) {
   return rep;
 }
 
+// The diagnostics of `from` that `to` does not hold yet (the same pointer and message), added to it.
+void addNew(const Diagnostics& from, Diagnostics& to) {
+  for (const Diagnostic& d : from.items())
+    if (std::none_of(to.items().begin(), to.items().end(), [&d](const Diagnostic& e) { return e.pointer == d.pointer && e.message == d.message; }))
+      to.add(d);
+}
+
 // Elevation data `id` window by window, when it is an acquisition whose source can be read so.
 // Its warnings go to `diags` unless the same one is there already (the acquisition was also
 // read whole, or another tiled output opened it).
@@ -143,10 +150,7 @@ ElevationWindows openWindows(const Scene& scene, const DataGraph& graph, const s
   if (src == scene.sources.end()) return w;
   Diagnostics opened;
   w.sampler = openElevationSampler(*n->acquisition, *src, &w.whyNot, &opened);
-  for (const Diagnostic& d : opened.items())
-    if (std::none_of(diags.items().begin(), diags.items().end(),
-                     [&d](const Diagnostic& e) { return e.pointer == d.pointer && e.message == d.message; }))
-      diags.add(d);
+  addNew(opened, diags);
   return w;
 }
 
@@ -245,10 +249,18 @@ App::OutputReport App::writeOutput(const OutputJob& job, const OutputDecl& out) 
   ctx.shards = job.options.shards;
   if (job.options.progress)
     ctx.progress = [&progress = job.options.progress, label = out.file.string()](const TileProgress& p) { progress(label, p); };
-  ctx.openElevation = [&scene = job.scene, &graph = job.graph, &diags = job.diags](const std::string& id) {
-    return openWindows(scene, graph, id, diags);
+  std::vector<std::shared_ptr<HeightSampler>> opened;  // their warnings name the cells the output read
+  ctx.openElevation = [&scene = job.scene, &graph = job.graph, &diags = job.diags, &opened](const std::string& id) {
+    ElevationWindows w = openWindows(scene, graph, id, diags);
+    if (w.sampler) opened.push_back(w.sampler);
+    return w;
   };
   rep = format->write(ctx);
+  for (const auto& sampler : opened) {
+    Diagnostics read;
+    sampler->warnAboutReads(read);
+    addNew(read, job.diags);
+  }
   rep.cacheKey = key;
   return rep;
 }

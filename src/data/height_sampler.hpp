@@ -11,6 +11,7 @@
 #include <memory>
 #include <vector>
 
+#include "core/diagnostics.hpp"
 #include "data/raster.hpp"
 
 namespace tg {
@@ -27,10 +28,10 @@ class HeightSampler {
   // row-major (j major). Cells outside the grid and NoData cells are NaN. stride >= 1.
   // Thread-safe: may be called from several threads at once. Throws tg::Error on read failures.
   [[nodiscard]] virtual std::vector<float> sample(int col0, int row0, int stride, int nx, int ny) const = 0;
-  // Whether the cells [col0, col0 + nx) x [row0, row0 + ny) hold a NoData cell (or lie partly
-  // outside the grid), when the sampler knows it without reading: 1 yes, 0 no, -1 unknown (read
-  // the cells to tell). Thread-safe.
-  [[nodiscard]] virtual int noDataIn(int /*col0*/, int /*row0*/, int /*nx*/, int /*ny*/) const { return -1; }
+  // Adds to `diags` the warnings about the cells read so far, as the acquisition read whole would
+  // give them (the GDAL sampler: its sentinel cells, each cell counted once however often it was
+  // read). Call once the reads are done. Thread-safe.
+  virtual void warnAboutReads(Diagnostics& /*diags*/) const {}
   // The same, as an ElevationRaster whose cell (i, j) is that sample (its grid has cells
   // `stride` times as large, centred on the sampled cells' centres).
   [[nodiscard]] ElevationRaster sampleRaster(int col0, int row0, int stride, int nx, int ny) const {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <list>
 #include <mutex>
@@ -20,17 +21,16 @@ namespace tg::io {
 
 namespace {
 
-// Cells a side of the blocks of the NoData map the opening scan makes (GdalHeightSampler::scan).
-constexpr int kNoDataBlock = 64;
-
 // Cells are read block by block (the band's own blocks: one GDAL decode each) into a cache of
 // decoded blocks shared by every thread (at most kCacheBytes): each block is decoded once while
 // it stays cached, whichever thread asks first (GDAL's own block cache is keyed per dataset
 // handle, so two threads' handles would decode the blocks on their tiles' shared border twice).
 // Dataset handles are pooled: a thread takes a free one (opened when none is free) for the time
 // of one block read, so threads decode in parallel (GDAL datasets are not thread-safe).
-// The opening scan (scan()) counts the sentinels for the acquisition's warning and keeps, per
-// block of kNoDataBlock cells, whether it holds a NoData cell (noDataIn).
+// The sentinels are counted as the blocks are decoded, each block once (a block evicted and
+// decoded again is not counted again), for the acquisition's warning (warnAboutReads): no pass
+// over the whole raster before the first window is read, which on a 50 km DEM cost a fifth of a
+// tileset build (docs/tiles.md).
 class GdalHeightSampler final : public HeightSampler {
  public:
   explicit GdalHeightSampler(GdalSamplerSpec spec)
@@ -44,6 +44,8 @@ class GdalHeightSampler final : public HeightSampler {
     bh_ = spec.blockHeight;
     if (bw_ < 16 || bh_ < 16 || std::int64_t(bw_) * bh_ > (1 << 20)) bw_ = bh_ = 256;
     capacity_ = std::max<std::size_t>(16, kCacheBytes / (std::size_t(bw_) * std::size_t(bh_) * sizeof(float)));
+    counted_.assign(std::size_t((bandW_ + bw_ - 1) / bw_) * std::size_t((bandH_ + bh_ - 1) / bh_), 0);
+    warn_ = std::move(spec.warnSentinels);
   }
 
   std::vector<float> sample(int col0, int row0, int stride, int nx, int ny) const override {
@@ -79,60 +81,13 @@ class GdalHeightSampler final : public HeightSampler {
     return out;
   }
 
-  int noDataIn(int col0, int row0, int nx, int ny) const override {
-    if (noData_.empty() || nx <= 0 || ny <= 0) return -1;
-    if (col0 < 0 || row0 < 0 || col0 + nx > w_.w || row0 + ny > w_.h) return 1;  // cells outside the grid are NaN
-    for (int by = row0 / kNoDataBlock; by <= (row0 + ny - 1) / kNoDataBlock; ++by)
-      for (int bx = col0 / kNoDataBlock; bx <= (col0 + nx - 1) / kNoDataBlock; ++bx)
-        if (noData_[static_cast<std::size_t>(by) * static_cast<std::size_t>(blocksX_) + static_cast<std::size_t>(bx)])
-          return -1;  // a block with NoData: maybe outside the window, only a read tells
-    return 0;
-  }
-
-  // One pass over the grid on `threads` threads, in pieces of 256 rows x 1024 columns (whole
-  // 256-cell blocks, the common GeoTIFF tiling, so no block is decoded twice): the sentinels'
-  // counts, and the NoData map.
-  SentinelCounts scan(int threads) {
-    blocksX_ = (w_.w + kNoDataBlock - 1) / kNoDataBlock;
-    const int blocksY = (w_.h + kNoDataBlock - 1) / kNoDataBlock;
-    constexpr int kRows = 4 * kNoDataBlock, kSpan = 16 * kNoDataBlock;
-    const int strips = (w_.h + kRows - 1) / kRows, spans = (w_.w + kSpan - 1) / kSpan;
-    std::vector<std::uint8_t> map(static_cast<std::size_t>(blocksX_) * static_cast<std::size_t>(blocksY), 0);
-    std::mutex merged;
+  void warnAboutReads(Diagnostics& diags) const override {
     SentinelCounts counts;
-    parallelFor<NoState>(static_cast<std::size_t>(strips) * static_cast<std::size_t>(spans), threads, [&](std::size_t k, NoState&) {
-      const int sy = static_cast<int>(k / static_cast<std::size_t>(spans)), sx = static_cast<int>(k % static_cast<std::size_t>(spans));
-      const int r0 = sy * kRows, n = std::min(kRows, w_.h - r0);
-      const int c0 = sx * kSpan, m = std::min(kSpan, w_.w - c0);
-      SentinelCounts local;
-      const auto mark = [&](const auto& buf) {
-        for (int j = 0; j < n; ++j)
-          for (int i = 0; i < m; ++i)
-            if (!rule_.height(double(buf[static_cast<std::size_t>(j) * static_cast<std::size_t>(m) + static_cast<std::size_t>(i)]), local))
-              map[static_cast<std::size_t>((r0 + j) / kNoDataBlock) * static_cast<std::size_t>(blocksX_) +
-                  static_cast<std::size_t>((c0 + i) / kNoDataBlock)] = 1;
-      };
-      Lease lease(*this);
-      GDALRasterBand& band = *lease.ds->GetRasterBand(band_);
-      GdalErrorCapture cap;
-      const auto read = [&](auto& buf, GDALDataType type) {
-        buf.resize(static_cast<std::size_t>(n) * static_cast<std::size_t>(m));
-        if (band.RasterIO(GF_Read, w_.col + c0, w_.row + r0, m, n, buf.data(), m, n, type, 0, 0, nullptr) != CE_None)
-          throw Error(label_ + ": reading the raster failed: " + cap.message(), "check the file is complete");
-        mark(buf);
-      };
-      if (band.GetRasterDataType() == GDT_Float32) {
-        std::vector<float> buf;
-        read(buf, GDT_Float32);
-      } else {
-        std::vector<double> buf;
-        read(buf, GDT_Float64);
-      }
-      std::lock_guard<std::mutex> lock(merged);
-      counts.merge(local);
-    });
-    noData_ = std::move(map);
-    return counts;
+    {
+      std::lock_guard<std::mutex> lock(countMutex_);
+      counts = counts_;
+    }
+    if (warn_ && !counts.empty()) warn_(counts, diags);
   }
 
  private:
@@ -199,15 +154,22 @@ class GdalHeightSampler final : public HeightSampler {
       Lease lease(*this);
       GDALRasterBand& band = *lease.ds->GetRasterBand(band_);
       b->z.assign(static_cast<std::size_t>(n) * static_cast<std::size_t>(rows), std::numeric_limits<float>::quiet_NaN());
-      SentinelCounts seen;  // counted once, when the sampler was opened
+      // the sentinels of the window's cells, counted the first time the block is decoded
+      const int c0 = std::max(0, w_.col - x0), c1 = std::min(n, w_.col + w_.w - x0);
+      const int r0 = std::max(0, w_.row - y0), r1 = std::min(rows, w_.row + w_.h - y0);
+      SentinelCounts seen, outside;
       const auto decode = [&](auto& buf, GDALDataType type) {
         buf.resize(b->z.size());
         GdalErrorCapture cap;
         if (band.RasterIO(GF_Read, x0, y0, n, rows, buf.data(), n, rows, type, 0, 0, nullptr) != CE_None)
           throw Error(label_ + ": reading the raster failed: " + cap.message(), "check the file is complete");
-        for (std::size_t k = 0; k < buf.size(); ++k) {
-          const double x = buf[k];
-          if (rule_.height(x, seen)) b->z[k] = static_cast<float>(x * scale_ + offset_);
+        for (int j = 0; j < rows; ++j) {
+          const bool rowIn = j >= r0 && j < r1;
+          for (int i = 0; i < n; ++i) {
+            const std::size_t k = static_cast<std::size_t>(j) * static_cast<std::size_t>(n) + static_cast<std::size_t>(i);
+            const double x = buf[k];
+            if (rule_.height(x, rowIn && i >= c0 && i < c1 ? seen : outside)) b->z[k] = static_cast<float>(x * scale_ + offset_);
+          }
         }
       };
       if (band.GetRasterDataType() == GDT_Float32) {  // read as stored: every value the same, half the bytes
@@ -219,6 +181,11 @@ class GdalHeightSampler final : public HeightSampler {
       }
       b->width = n;
       b->ready = true;
+      std::lock_guard<std::mutex> count(countMutex_);
+      if (!counted_[static_cast<std::size_t>(key)]) {
+        counted_[static_cast<std::size_t>(key)] = 1;
+        counts_.merge(seen);
+      }
     }
     return b;
   }
@@ -231,8 +198,10 @@ class GdalHeightSampler final : public HeightSampler {
   std::string label_;
   mutable std::mutex pool_;
   mutable std::vector<DatasetPtr> free_;
-  std::vector<std::uint8_t> noData_;  // per block: 1 = holds a NoData cell; empty = no scan
-  int blocksX_ = 0;
+  std::function<void(const SentinelCounts&, Diagnostics&)> warn_;
+  mutable std::mutex countMutex_;
+  mutable std::vector<std::uint8_t> counted_;  // per cache block: its sentinels are in counts_
+  mutable SentinelCounts counts_;
   int bandW_, bandH_, bw_ = 256, bh_ = 256;  // the band's size and its (cache) blocks' size
   std::size_t capacity_ = 16;                // blocks the cache holds
   mutable std::mutex cacheMutex_;
@@ -242,10 +211,6 @@ class GdalHeightSampler final : public HeightSampler {
 
 }  // namespace
 
-std::shared_ptr<HeightSampler> makeGdalHeightSampler(GdalSamplerSpec spec, SentinelCounts* scan) {
-  auto s = std::make_shared<GdalHeightSampler>(std::move(spec));
-  if (scan) *scan = s->scan(0);
-  return s;
-}
+std::shared_ptr<HeightSampler> makeGdalHeightSampler(GdalSamplerSpec spec) { return std::make_shared<GdalHeightSampler>(std::move(spec)); }
 
 }  // namespace tg::io

@@ -1,6 +1,7 @@
 #pragma once
 // The HeightSampler over a GDAL raster band that tiled outputs read window by window
 // (io/sources.hpp openElevationSampler). Internal to src/io.
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -23,11 +24,11 @@ struct GdalSamplerSpec {
   CellRule rule{std::nullopt, false};  // NoData and sentinels
   double scale = 1.0, offset = 0.0;  // height = value * scale + offset
   std::string label;                 // for messages
+  // The acquisition's warning about the sentinel cells read (HeightSampler::warnAboutReads); none: no warning.
+  std::function<void(const SentinelCounts&, Diagnostics&)> warnSentinels;
 };
 
-// With `scan`: one pass over the window on every core first, which counts the sentinels into
-// `scan` (for the acquisition's warning) and maps the blocks holding NoData
-// (HeightSampler::noDataIn).
-std::shared_ptr<HeightSampler> makeGdalHeightSampler(GdalSamplerSpec spec, SentinelCounts* scan);
+// Reads nothing until asked: the sentinels are counted as the cells are read.
+std::shared_ptr<HeightSampler> makeGdalHeightSampler(GdalSamplerSpec spec);
 
 }  // namespace tg::io

@@ -262,9 +262,8 @@ CellRule cellRule(GDALRasterBand& band, const ReadRequest& req) {
 }
 
 // The counted sentinels of an acquisition as one warning naming the values and their cells.
-void warnSentinels(const ReadRequest& req, GDALRasterBand& band, const SentinelCounts& counts) {
+void warnSentinels(const ReadRequest& req, const std::optional<double>& nd, const SentinelCounts& counts) {
   if (counts.empty()) return;
-  const std::optional<double> nd = nodataOf(band, req);
   const std::string declared = !nd ? std::string("the band declares no NoData") : "its NoData is " + num(*nd);
   warn(req, "NoData.Sentinel: " + counts.describe() + " (" + declared + "): common NoData values are never heights, these cells are NoData",
        "give the file's NoData in \"nodata\"; \"sentinels\": \"heights\" keeps -9999, -32768 and ±3.4e38 as heights");
@@ -517,7 +516,7 @@ ElevationRaster readElevation(OpenedSource& src, const ReadRequest& req) {
       if (w.w <= 0 || w.h <= 0) noOverlap(req, src, e);
     }
     out.grid = gridOf(gt, w);
-    warnSentinels(req, band, fillHeights(band, w, req, rule, scale, offset, out.z));
+    warnSentinels(req, nodataOf(band, req), fillHeights(band, w, req, rule, scale, offset, out.z));
     return out;
   }
   if (src.crs.empty() && req.target.empty())
@@ -530,7 +529,7 @@ ElevationRaster readElevation(OpenedSource& src, const ReadRequest& req) {
   SentinelCounts counts;
   DatasetPtr view = cleanedWindow(src, band, same, grid, rule, counts);
   if (!view) view = bandSubset(src, req, {bandNo}, req.args.optNumber("nodata"), false);
-  warnSentinels(req, band, counts);
+  warnSentinels(req, nodataOf(band, req), counts);
   DatasetPtr warped = warp(*view, src, same, grid, resamplingFor(req, "bilinear"), true);
   out.grid = grid;
   fillHeights(*warped->GetRasterBand(1), Window{0, 0, grid.width, grid.height}, req, CellRule(std::nan(""), true), scale, offset, out.z);
@@ -630,19 +629,20 @@ std::shared_ptr<HeightSampler> elevationSampler(OpenedSource& src, const ReadReq
   // to hold one row of blocks. Unless the user set GDAL_CACHEMAX, it is capped at 128 MiB (the
   // default is 5 % of the RAM) so that memory does not grow with the area.
   if (!CPLGetConfigOption("GDAL_CACHEMAX", nullptr) && GDALGetCacheMax64() > (GIntBig(128) << 20)) GDALSetCacheMax64(GIntBig(128) << 20);
-  // The sentinels are counted here, in one pass over the window (one strip of rows at a time), so
-  // that the warning names them as acquire() would; the sampler then reads them as NoData.
-  // The scan also maps which blocks hold NoData, so that tiled outputs need not read the raster
-  // once more to find the tiles that do (HeightSampler::noDataIn). It runs on every core.
+  // The sentinels are counted as the tiles read their cells, each once (the sampler's decoded
+  // blocks), and named after the reads by warnAboutReads, as acquire() would name them.
   const CellRule rule = cellRule(band, req);
   int blockW = 0, blockH = 0;
   band.GetBlockSize(&blockW, &blockH);
   GdalSamplerSpec spec{src.path,       src.driver, bandNo, {w.col, w.row, w.w, w.h}, band.GetXSize(), band.GetYSize(), blockW, blockH,
-                       gridOf(gt, w), req.target, vunit,  rule,   scale,  offset,  req.label};
-  SentinelCounts counts;
-  auto sampler = makeGdalHeightSampler(std::move(spec), req.diags ? &counts : nullptr);
-  if (req.diags) warnSentinels(req, band, counts);
-  return sampler;
+                       gridOf(gt, w), req.target, vunit,  rule,   scale,  offset,  req.label, {}};
+  if (req.diags)
+    spec.warnSentinels = [req, nd = nodataOf(band, req)](const SentinelCounts& counts, Diagnostics& diags) {
+      ReadRequest to = req;
+      to.diags = &diags;
+      warnSentinels(to, nd, counts);
+    };
+  return makeGdalHeightSampler(std::move(spec));
 }
 
 }  // namespace tg::io

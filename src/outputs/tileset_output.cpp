@@ -100,6 +100,7 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
        << r.rootError << " m";
   if (r.reused > 0) note << ", " << r.reused << " tiles reused from an interrupted build";
   if (r.noDataRecorded > 0) note << " (the NoData of " << r.noDataRecorded << " leaves known from their records, not read again)";
+  if (r.rebuiltLeaves > 0) note << " (" << r.rebuiltLeaves << " leaves beside NoData built again to share their border)";
   note << "; seconds per level, root first:";
   for (double t : r.levelSeconds) note << " " << t;
   note << ". Georeference: '" << r.georef.name << "', accuracy " << r.georef.accuracyText() << ". ";

@@ -49,10 +49,6 @@ class NoDataChunks {
       for (const Window& c : chunksOf(f)) all.push_back(c);
     std::vector<char> has(all.size(), 0);
     parallelFor<NoState>(all.size(), threads, [&](std::size_t k, NoState&) {
-      if (const int mapped = dem.noDataIn(all[k].col0, all[k].row0, all[k].nx, all[k].ny); mapped >= 0) {
-        has[k] = static_cast<char>(mapped);
-        return;
-      }
       const std::vector<float> z = dem.sample(all[k].col0, all[k].row0, 1, all[k].nx, all[k].ny);
       has[k] = std::any_of(z.begin(), z.end(), [](float v) { return std::isnan(v); }) ? 1 : 0;
     });

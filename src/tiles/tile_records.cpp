@@ -15,6 +15,7 @@ Json recordJson(const TileRecord& r, const std::string& settings) {
             {"uris", r.uris}, {"triangles", r.triangles}, {"overlay_triangles", r.overlayTriangles}, {"vertices", r.vertices}, {"bytes", r.bytes}};
   if (r.box.valid()) j["box"] = r.box.minmax();
   if (r.noData >= 0) j["nodata"] = r.noData == 1;
+  if (r.sides >= 0) j["sides"] = r.sides;
   return j;
 }
 
@@ -40,6 +41,7 @@ std::optional<TileRecord> loadRecord(const fs::path& file, const fs::path& folde
     r.bytes = j.at("bytes").get<std::uintmax_t>();
     if (j.contains("box")) r.box = Box::from(j.at("box"));
     if (j.contains("nodata")) r.noData = j.at("nodata").get<bool>() ? 1 : 0;
+    r.sides = j.value("sides", -1);
     for (const auto& u : r.uris)
       if (!fs::exists(folder / u, ec)) return std::nullopt;
     return r;

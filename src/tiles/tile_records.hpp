@@ -82,6 +82,8 @@ struct TileRecord {
   // Leaves: 1 when one of the window's samples is NoData, 0 when none is; -1 unknown (coarser
   // tiles, older records). A resumed or final build (after shares) reads it instead of the DEM.
   int noData = -1;
+  // The sides of its terrain kept whole (AdaptiveOptions::keepSides, Tiler::keptSides); -1 unknown.
+  int sides = -1;
   bool reused = false;
 };
 

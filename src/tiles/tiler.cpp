@@ -22,6 +22,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <unordered_map>
 
 #include "core/diagnostics.hpp"
@@ -134,16 +135,17 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                        {"texture", {options.gltf.textureFormat, options.gltf.jpegQuality, options.gltf.maxTextureSize}},
                        {"compress", {options.gltf.compress, options.gltf.webpFallback}},
                        {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
-                       {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 7}};
+                       {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 8}};
   return hashBytes(settingsJson.dump());
 }
 
-// Per level, every tile and whether it may hold NoData: a leaf when one of its samples is NoData
-// (a first read of every leaf window, before any is meshed, unless `recorded` knows: the record
-// of a leaf an earlier process built, -1 when there is none; or the sampler's NoData map does,
-// HeightSampler::noDataIn, which spares the read of every leaf far from NoData), a coarser tile when one of its
-// children may (its samples are some of theirs). A function of the global lattice only, known
-// to every tile before its level is built (Tiler::keptSides).
+void propagateNoData(const Quadtree& q, std::vector<std::map<std::pair<int, int>, bool>>& out);
+
+// Per level, every tile and whether it may hold NoData, before any leaf is built (a share of a
+// build, whose neighbours another process builds): a leaf when one of its samples is NoData (a
+// first read of every leaf window, unless `recorded` knows: the record of a leaf an earlier
+// process built, -1 when there is none), a coarser tile when one of its children may (its
+// samples are some of theirs). A function of the global lattice only (Tiler::keptSides).
 std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler& dem, const Quadtree& q, int threads,
                                                              const std::function<int(TileId)>& recorded) {
   std::vector<std::map<std::pair<int, int>, bool>> out(std::size_t(q.D) + 1);
@@ -156,14 +158,16 @@ std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler
       return;
     }
     const Window w = q.window(q.D, leaves[k].x, leaves[k].y);
-    if (const int mapped = dem.noDataIn(w.col0, w.row0, w.nx, w.ny); mapped >= 0) {
-      leafHas[k] = static_cast<char>(mapped);  // the sampler's map of its opening scan: not read again
-      return;
-    }
     const std::vector<float> z = dem.sample(w.col0, w.row0, 1, w.nx, w.ny);
     leafHas[k] = hasNoData(z) ? 1 : 0;
   });
   for (std::size_t k = 0; k < leaves.size(); ++k) out[std::size_t(q.D)][{leaves[k].x, leaves[k].y}] = leafHas[k] != 0;
+  propagateNoData(q, out);
+  return out;
+}
+
+// The coarser levels of `out` from its leaves: a tile may hold NoData when one of its children may.
+void propagateNoData(const Quadtree& q, std::vector<std::map<std::pair<int, int>, bool>>& out) {
   for (int l = q.D - 1; l >= 0; --l)
     for (const TileId& id : q.tiles[std::size_t(l)]) {
       bool has = false;
@@ -173,7 +177,6 @@ std::vector<std::map<std::pair<int, int>, bool>> noDataTiles(const HeightSampler
       }
       out[std::size_t(l)][{id.x, id.y}] = has;
     }
-  return out;
 }
 
 // The tiles share `shard` of `shards` builds, per level (TilesetOptions::shard); all of them for
@@ -211,7 +214,7 @@ class Tiler {
   Tiler(const HeightSampler& dem, const TilesetOptions& options, const fs::path& folder, const Quadtree& q, const LocalFrame& frame,
         const EnuFrame& enuRoot)
       : dem_(dem), options_(options), folder_(folder), q_(q), frame_(frame), enuRoot_(enuRoot), settings_(settingsKey(q, frame, options)),
-        records_(std::size_t(q.D) + 1) {
+        records_(std::size_t(q.D) + 1), optimistic_(options.shards <= 1) {
     for (int l = 0; l <= q.D; ++l)
       for (const TileId& id : q.tiles[std::size_t(l)]) records_[std::size_t(l)][{id.x, id.y}] = TileRecord{};
     if (!options.overlay) return;
@@ -228,13 +231,14 @@ class Tiler {
   // Every level, leaves first, each on the worker threads; seconds per level (root first).
   std::vector<double> run(int& splitLevel) {
     const bool resume = options_.resume && !options_.identity.empty();
-    noData_ = noDataTiles(dem_, q_, options_.threads, [&](TileId id) {
-      if (!resume) return -1;
-      const auto old = loadRecord(folder_ / (stemOf(q_.D, id.x, id.y) + ".json"), folder_, settings_);
-      const int known = old ? old->noData : -1;
-      if (known >= 0) noDataRecorded_.fetch_add(1, std::memory_order_relaxed);
-      return known;
-    });
+    if (!optimistic_)
+      noData_ = noDataTiles(dem_, q_, options_.threads, [&](TileId id) {
+        if (!resume) return -1;
+        const auto old = loadRecord(folder_ / (stemOf(q_.D, id.x, id.y) + ".json"), folder_, settings_);
+        const int known = old ? old->noData : -1;
+        if (known >= 0) noDataRecorded_.fetch_add(1, std::memory_order_relaxed);
+        return known;
+      });
     const std::vector<std::vector<TileId>> share = shareOf(q_, options_.shard, options_.shards, splitLevel);
     std::vector<double> seconds(std::size_t(q_.D) + 1, 0.0);
     std::mutex progressMutex;
@@ -250,15 +254,24 @@ class Tiler {
         return morton(std::uint32_t(a.x), std::uint32_t(a.y)) < morton(std::uint32_t(b.x), std::uint32_t(b.y));
       });
       progress.level = l;
-      parallelFor<std::unique_ptr<EnuFrame>>(list.size(), options_.threads, [&](std::size_t k, std::unique_ptr<EnuFrame>& enuHeld) {
-        const TileId id = list[k];
-        const TileRecord rec = tile(l, id, enuHeld);
-        std::lock_guard<std::mutex> lock(progressMutex);
-        records_[std::size_t(l)][{id.x, id.y}] = rec;
-        ++progress.done;
-        if (rec.reused) ++progress.reused;
-        if (options_.progress) options_.progress(progress);
-      });
+      const auto build = [&](const std::vector<TileId>& tiles, bool final) {
+        parallelFor<std::unique_ptr<EnuFrame>>(tiles.size(), options_.threads, [&](std::size_t k, std::unique_ptr<EnuFrame>& enuHeld) {
+          const TileId id = tiles[k];
+          const TileRecord rec = tile(l, id, enuHeld, final);
+          std::lock_guard<std::mutex> lock(progressMutex);
+          records_[std::size_t(l)][{id.x, id.y}] = rec;
+          if (!rec.done) return;  // only its NoData, for now
+          ++progress.done;
+          if (rec.reused) ++progress.reused;
+          if (options_.progress) options_.progress(progress);
+        });
+      };
+      build(list, !optimistic_ || l < q_.D);
+      if (optimistic_ && l == q_.D) {
+        const std::vector<TileId> again = leavesToRebuild();
+        progress.total += rebuilt_;
+        build(again, true);
+      }
       seconds[std::size_t(l)] = std::chrono::duration<double>(std::chrono::steady_clock::now() - levelStart).count();
     }
     return seconds;
@@ -267,10 +280,15 @@ class Tiler {
   [[nodiscard]] const std::vector<LevelRecords>& records() const { return records_; }
   // Leaves whose NoData the first pass took from their records instead of reading the DEM.
   [[nodiscard]] std::size_t noDataRecorded() const { return noDataRecorded_.load(); }
+  // Leaves built a second time once their neighbours' NoData was known (leavesToRebuild).
+  [[nodiscard]] std::size_t rebuiltLeaves() const { return rebuilt_; }
 
  private:
-  // One tile: its record from an interrupted build, or built and written now.
-  TileRecord tile(int l, TileId id, std::unique_ptr<EnuFrame>& enuHeld) const {
+  // One tile: its record from an interrupted build, or built and written now. `final`: built
+  // knowing the NoData of every leaf; else a leaf of the optimistic first pass (keptSides), and
+  // for a leaf with buildings or roads only its NoData (a record not `done`: their ground reaches
+  // into the neighbours' terrain, built once their NoData is known).
+  TileRecord tile(int l, TileId id, std::unique_ptr<EnuFrame>& enuHeld, bool final) {
     const std::string stem = stemOf(l, id.x, id.y);
     const fs::path recordFile = folder_ / (stem + ".json");
     double childError = 0, latticeTruth = 0;
@@ -281,17 +299,25 @@ class Tiler {
         childError = std::max(childError, it->second.error);
         latticeTruth = std::max(latticeTruth, it->second.latticeError + it->second.latticeTruth);
       }
-    if (auto old = options_.resume && !options_.identity.empty() ? loadRecord(recordFile, folder_, settings_) : std::nullopt) return *old;
+    const bool firstPass = !final && l == q_.D;
+    if (auto old = options_.resume && !options_.identity.empty() ? loadRecord(recordFile, folder_, settings_) : std::nullopt) {
+      if (firstPass) noDataRecorded_.fetch_add(1, std::memory_order_relaxed);
+      // (a leaf the first pass built before its neighbours' NoData was known: kept if it still fits)
+      if (firstPass || l < q_.D || old->sides == int(keptSides(l, id, old->noData != 0, true))) return *old;
+    }
     const Window w = q_.window(l, id.x, id.y);
     const ElevationRaster r = samples(l, id, w);
     TileRecord rec;
-    rec.done = true;
     if (l == q_.D) rec.noData = hasNoData(r.z) ? 1 : 0;
+    if (firstPass && hasFeatures(l, id)) return rec;
+    rec.done = true;
+    const unsigned sides = keptSides(l, id, rec.noData == 1, final);
+    rec.sides = int(sides);
     rec.error = std::max(childError, omittedError(l, id));
     rec.latticeTruth = latticeTruth;
     if (l > 0) writeLattice(folder_ / (stem + ".lat"), r, &rec.latticeError);
     if (!enuHeld) enuHeld = std::make_unique<EnuFrame>(enuRoot_.copy());
-    std::vector<Mesh> meshes = terrain(l, id, w, r, *enuHeld, childError, rec);
+    std::vector<Mesh> meshes = terrain(l, w, r, *enuHeld, childError, sides, rec);
     std::vector<Mesh> features = overlay(l, id, *enuHeld);
     if (!meshes.empty() && !features.empty()) {
       const TerrainHeights own(meshes.front());
@@ -410,12 +436,14 @@ class Tiler {
 
   // The terrain mesh a tile draws, in ENU, without its skirt and texture (empty when the tile has
   // no valid sample).
+  // Only built knowing every leaf's NoData (features are set on it: see tile()).
   Mesh bareTerrain(int l, TileId id, const EnuFrame& enu) const {
     const Window w = q_.window(l, id.x, id.y);
     const ElevationRaster r = samples(l, id, w);
     if (!anyValid(r.z)) return {};
     std::vector<Mesh> m;
-    m.push_back(std::move(meshWindow(r, w, q_.full, frame_, levelBound(l), 0, keptSides(l, id)).terrain));
+    const unsigned sides = keptSides(l, id, false, true);
+    m.push_back(std::move(meshWindow(r, w, q_.full, frame_, levelBound(l), 0, sides).terrain));
     toEnu(m, frame_, enu);
     return std::move(m.front());
   }
@@ -423,13 +451,13 @@ class Tiler {
   // The terrain of a tile, in ENU: meshed within the level's bound with a skirt, draped (the skirt
   // with its border's texture coordinates and normals, so it looks like the ground beside it); the
   // terrain mesh first. Empty when the window has no valid sample.
-  std::vector<Mesh> terrain(int l, TileId id, const Window& w, const ElevationRaster& r, const EnuFrame& enu, double childError,
-                            TileRecord& rec) const {
+  std::vector<Mesh> terrain(int l, const Window& w, const ElevationRaster& r, const EnuFrame& enu, double childError,
+                            unsigned sides, TileRecord& rec) const {
     if (!anyValid(r.z)) return {};
     const int s = 1 << (q_.D - l);
     const double bound = levelBound(l);
     const double skirt = options_.skirtDepth > 0 ? options_.skirtDepth : std::max(2.0 * bound, s * q_.cellMetres);
-    TerrainPiece piece = meshWindow(r, w, q_.full, frame_, bound, skirt, keptSides(l, id));
+    TerrainPiece piece = meshWindow(r, w, q_.full, frame_, bound, skirt, sides);
     if (piece.terrain.indices.empty()) return {};
     rec.measured = piece.measured;
     rec.error = std::max({rec.measured + rec.latticeTruth, childError, rec.error});
@@ -463,16 +491,50 @@ class Tiler {
   // The sides of tile `id` kept whole (AdaptiveOptions::keepSides): those shared with a tile of
   // its level when either of the two may hold NoData. Their border vertices are then every
   // sample of the side on both, whatever NoData blocks each tile's mesher made.
-  [[nodiscard]] unsigned keptSides(int l, TileId id) const {
-    const auto& level = noData_[std::size_t(l)];
-    const auto has = [&](int x, int y) { auto it = level.find({x, y}); return it != level.end() && it->second; };
-    const auto exists = [&](int x, int y) { return level.count({x, y}) > 0; };
-    const bool self = has(id.x, id.y);
+  // The optimistic first pass over the leaves (not `final`; one process builds every tile) knows
+  // only the leaf's own NoData (`selfHas`, from its samples): a leaf that has none keeps no side,
+  // as if its neighbours had none either, and leavesToRebuild builds again the few for which that
+  // was wrong. Else every leaf's NoData is known (noData_).
+  [[nodiscard]] unsigned keptSides(int l, TileId id, bool selfHas, bool final) const {
+    const bool guess = optimistic_ && l == q_.D && !final;
+    const auto has = [&](int x, int y) {
+      if (guess) return false;
+      const auto& level = noData_[std::size_t(l)];
+      auto it = level.find({x, y});
+      return it != level.end() && it->second;
+    };
+    const auto exists = [&](int x, int y) { return records_[std::size_t(l)].count({x, y}) > 0; };
+    const bool self = guess ? selfHas : has(id.x, id.y);
     const int dx[4] = {0, 1, 0, -1}, dy[4] = {-1, 0, 1, 0};  // row 0 (north), last column, last row, column 0
     unsigned sides = 0;
     for (int k = 0; k < 4; ++k)
       if (exists(id.x + dx[k], id.y + dy[k]) && (self || has(id.x + dx[k], id.y + dy[k]))) sides |= 1u << k;
     return sides;
+  }
+
+  // After the optimistic first pass over the leaves: every leaf's NoData (noData_, each level),
+  // and the leaves to build now that it is known: those without NoData beside one with (they
+  // kept no side; keptSides now keeps the shared one), and those with buildings or roads (not
+  // built yet). Deterministic: a function of the DEM's NoData, however the threads ran.
+  std::vector<TileId> leavesToRebuild() {
+    noData_.assign(std::size_t(q_.D) + 1, {});
+    auto& leaves = noData_[std::size_t(q_.D)];
+    for (const auto& [key, rec] : records_[std::size_t(q_.D)]) leaves[key] = rec.noData != 0;  // unknown (-1): may
+    propagateNoData(q_, noData_);
+    const auto has = [&](int x, int y) { auto it = leaves.find({x, y}); return it != leaves.end() && it->second; };
+    std::set<std::pair<int, int>> wrong;
+    for (const auto& [key, holds] : leaves)
+      if (!holds && (has(key.first, key.second - 1) || has(key.first + 1, key.second) || has(key.first, key.second + 1) ||
+                     has(key.first - 1, key.second)))
+        wrong.insert(key);
+    std::set<std::pair<int, int>> again = wrong;
+    for (const auto& [key, rec] : records_[std::size_t(q_.D)])
+      if (!rec.done) again.insert(key);
+    std::vector<TileId> out;
+    for (const auto& [x, y] : again) out.push_back(TileId{x, y});
+    rebuilt_ = wrong.size();
+    std::sort(out.begin(), out.end(), [](TileId a, TileId b) { return morton(std::uint32_t(a.x), std::uint32_t(a.y)) < morton(std::uint32_t(b.x), std::uint32_t(b.y)); });
+    return out;
   }
 
   // The skirt takes the normals, texture coordinates and texture of the border vertices it hangs
@@ -539,6 +601,13 @@ class Tiler {
     return out;
   }
 
+  // Whether tile `id` of level l draws buildings, roads or other overlay meshes (overlay()).
+  [[nodiscard]] bool hasFeatures(int l, TileId id) const {
+    if (!options_.overlay) return false;
+    if (!levelled_.parts.empty() && levelled_.parts[std::size_t(l)].count(keyOf(id))) return true;
+    return l == q_.D && overlay_.count(keyOf(id)) > 0;
+  }
+
   const HeightSampler& dem_;
   const TilesetOptions& options_;
   const fs::path& folder_;
@@ -551,6 +620,10 @@ class Tiler {
   std::vector<LevelRecords> records_;
   std::vector<std::map<std::pair<int, int>, bool>> noData_;  // per level: tile -> may hold NoData
   std::atomic<std::size_t> noDataRecorded_{0};
+  // One process builds every tile: the leaves are built without knowing their neighbours' NoData
+  // first (no read of the whole DEM before the first leaf), then the few it changes again.
+  bool optimistic_ = false;
+  std::size_t rebuilt_ = 0;
 };
 
 }  // namespace
@@ -573,6 +646,7 @@ TilesetReport writeTileset(const HeightSampler& dem, const TilesetOptions& optio
   report.leafSizeMetres = q.N * q.cellMetres;
   report.levelSeconds = tiler.run(report.splitLevel);
   report.noDataRecorded = tiler.noDataRecorded();
+  report.rebuiltLeaves = tiler.rebuiltLeaves();
   if (options.shards > 1) {  // a share: its tiles and lattices only, for the build that finishes it
     for (const auto& level : tiler.records())
       for (const auto& [key, r] : level)

@@ -93,6 +93,7 @@ struct TilesetReport {
   std::size_t tiles = 0;       // tiles with content
   std::size_t reused = 0;      // taken from an earlier, interrupted build
   std::size_t noDataRecorded = 0;  // leaves whose NoData check came from their records, not the DEM
+  std::size_t rebuiltLeaves = 0;   // leaves built twice: beside NoData, found as the leaves were built
   std::size_t triangles = 0;   // all tiles, all levels, skirts included
   std::size_t vertices = 0;    // the same
   std::size_t leafTriangles = 0;

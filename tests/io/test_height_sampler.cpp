@@ -1,8 +1,7 @@
 // The windowed GDAL elevation sampler (io/gdal_height_sampler.hpp, through openElevationSampler):
 // its samples are the file's cells at any stride, inside or across the grid's borders, from
-// several threads at once (pooled dataset handles); its opening scan counts the sentinels and
-// maps the 64-cell blocks holding NoData, so noDataIn answers "none" only where no cell is
-// NoData, "unknown" near one and "yes" for windows reaching outside the grid.
+// several threads at once (pooled dataset handles); it reads nothing when it opens, and counts the
+// sentinel cells as they are read, each once.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -108,20 +107,35 @@ TEST(HeightSampler, ThreadsReadAtOnceAndGetTheSameCells) {
   for (auto& t : threads) t.join();
 }
 
-TEST(HeightSampler, TheOpeningScanCountsSentinelsAndMapsNoDataBlocks) {
-  Diagnostics warnings;
-  const auto s = open(&warnings);
-  ASSERT_TRUE(s);
-  ASSERT_EQ(warnings.items().size(), 1u) << "the sentinel -32768 is named once";
-  EXPECT_NE(warnings.items().front().message.find("-32768"), std::string::npos) << warnings.items().front().format();
-  // blocks of 64 cells: the NoData cell (150, 10) is in block (2, 0), the sentinel (5, 190) in (0, 2)
-  EXPECT_EQ(s->noDataIn(0, 0, 64, 64), 0);
-  EXPECT_EQ(s->noDataIn(192, 64, 108, 136), 0);
-  EXPECT_EQ(s->noDataIn(140, 5, 20, 10), -1) << "holds the NoData cell: only a read tells";
-  EXPECT_EQ(s->noDataIn(130, 20, 10, 10), -1) << "shares a block with it";
-  EXPECT_EQ(s->noDataIn(0, 150, 20, 50), -1) << "holds the sentinel";
-  EXPECT_EQ(s->noDataIn(-1, 0, 10, 10), 1) << "reaches outside the grid";
-  EXPECT_EQ(s->noDataIn(295, 100, 10, 10), 1);
-  // without a scan (no warnings asked) it knows nothing
-  EXPECT_EQ(open(nullptr)->noDataIn(0, 0, 64, 64), -1);
+TEST(HeightSampler, SentinelsAreCountedOnceAsTheirCellsAreRead) {
+  for (const fs::path& f : {grid(), tiled()}) {
+    SCOPED_TRACE(f.filename().string());
+    Diagnostics opened;
+    const auto s = open(&opened, f);
+    ASSERT_TRUE(s);
+    EXPECT_TRUE(opened.items().empty()) << "nothing is read when the sampler opens: " << opened.format();
+    Diagnostics none;
+    expectWindow(*s, 260, 0, 1, 40, 100);  // blocks away from the sentinel (the .asc is read in 256-cell pieces)
+    s->warnAboutReads(none);
+    EXPECT_TRUE(none.items().empty()) << none.format();
+    // the sentinel's cell read many times over (windows, strides, threads): one cell
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 3; ++t)
+      threads.emplace_back([&] {
+        expectWindow(*s, 0, 150, 1, 40, 50);
+        expectWindow(*s, 1, 2, 4, 75, 50);
+      });
+    for (auto& t : threads) t.join();
+    expectWindow(*s, 0, 0, 1, kCols, kRows);
+    Diagnostics read;
+    s->warnAboutReads(read);
+    ASSERT_EQ(read.items().size(), 1u) << read.format();
+    EXPECT_NE(read.items().front().message.find("1 cell holds -32768"), std::string::npos) << read.items().front().format();
+    // without a place for warnings, none is made
+    const auto quiet = open(nullptr, f);
+    expectWindow(*quiet, 0, 0, 1, kCols, kRows);
+    Diagnostics dropped;
+    quiet->warnAboutReads(dropped);
+    EXPECT_TRUE(dropped.items().empty());
+  }
 }
