@@ -268,9 +268,11 @@ class Tiler {
       };
       build(list, !optimistic_ || l < q_.D);
       if (optimistic_ && l == q_.D) {
-        const std::vector<TileId> again = leavesToRebuild();
-        progress.total += rebuilt_;
+        std::set<std::pair<int, int>> wrong;
+        const std::vector<TileId> again = leavesToRebuild(wrong);
+        progress.total += wrong.size();
         build(again, true);
+        for (const auto& key : wrong) rebuilt_ += records_[std::size_t(l)][key].reused ? 0 : 1;
       }
       seconds[std::size_t(l)] = std::chrono::duration<double>(std::chrono::steady_clock::now() - levelStart).count();
     }
@@ -514,15 +516,14 @@ class Tiler {
 
   // After the optimistic first pass over the leaves: every leaf's NoData (noData_, each level),
   // and the leaves to build now that it is known: those without NoData beside one with (they
-  // kept no side; keptSides now keeps the shared one), and those with buildings or roads (not
-  // built yet). Deterministic: a function of the DEM's NoData, however the threads ran.
-  std::vector<TileId> leavesToRebuild() {
+  // kept no side; keptSides now keeps the shared one: `wrong`), and those with buildings or
+  // roads (not built yet). Deterministic: a function of the DEM's NoData, however the threads ran.
+  std::vector<TileId> leavesToRebuild(std::set<std::pair<int, int>>& wrong) {
     noData_.assign(std::size_t(q_.D) + 1, {});
     auto& leaves = noData_[std::size_t(q_.D)];
     for (const auto& [key, rec] : records_[std::size_t(q_.D)]) leaves[key] = rec.noData != 0;  // unknown (-1): may
     propagateNoData(q_, noData_);
     const auto has = [&](int x, int y) { auto it = leaves.find({x, y}); return it != leaves.end() && it->second; };
-    std::set<std::pair<int, int>> wrong;
     for (const auto& [key, holds] : leaves)
       if (!holds && (has(key.first, key.second - 1) || has(key.first + 1, key.second) || has(key.first, key.second + 1) ||
                      has(key.first - 1, key.second)))
@@ -532,7 +533,6 @@ class Tiler {
       if (!rec.done) again.insert(key);
     std::vector<TileId> out;
     for (const auto& [x, y] : again) out.push_back(TileId{x, y});
-    rebuilt_ = wrong.size();
     std::sort(out.begin(), out.end(), [](TileId a, TileId b) { return morton(std::uint32_t(a.x), std::uint32_t(a.y)) < morton(std::uint32_t(b.x), std::uint32_t(b.y)); });
     return out;
   }

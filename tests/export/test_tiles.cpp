@@ -1036,6 +1036,41 @@ TEST(Tiles, ShardsAndMpiRanksBuildTheSameTileset) {
   EXPECT_EQ(differing(filesOf(region.dir / "mpi"), one), std::vector<std::string>{}) << "mpirun -n 2 differs from one build";
 }
 
+// Issue 12, item 4: one process builds each leaf knowing only its own NoData and builds again
+// the leaves beside NoData once every leaf is known; a share reads every leaf window before it
+// meshes one. On a DEM with NoData along its border, both give the same files, and the leaves
+// built again are counted (devils_tower: 8 x 8 leaves of 32 cells).
+TEST(Tiles, LeavesBuiltAgainBesideNoDataGiveTheFilesOfShares) {
+  TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
+  const fs::path dir = tg::test::scratchDir("tiles_nodata_again");
+  const Json desc = {
+      {"Sources", {{{"id", "Dem"}, {"type", "localAccess"}, {"path", dem.string()}}}},
+      {"Populate", {{{"source", "Dem"}, {"id", "H"}}}},
+      {"Build", {{{"operation", "HeightMapToMesh"}, {"input", "H"}, {"id", "T"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}}}}},
+      {"Outputs", {{{"format", "3DTILES"}, {"data", {"T"}}, {"file", "tiles/tileset.json"}, {"constraints", {{"tile_size", 64}}}}}}};
+  const fs::path file = dir / "d.json";
+  std::ofstream(file) << desc.dump(2);
+  std::string out;
+  const auto build = [&](const std::string& folder, std::vector<std::string> extra) {
+    std::vector<std::string> argv{tg::test::theatergenExe().string(), "build", file.string(), "-o", (dir / folder).string(), "--threads", "2",
+                                  "--no-progress"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return tg::test::run(argv, &out);
+  };
+  ASSERT_EQ(build("one", {}), 0) << out;
+  const std::size_t at = out.find(" leaves beside NoData built again");
+  ASSERT_NE(at, std::string::npos) << out;
+  const std::size_t from = out.rfind('(', at);
+  const int again = std::stoi(out.substr(from + 1, at - from - 1));
+  EXPECT_GT(again, 0) << out;
+  EXPECT_LT(again, 64) << "only leaves beside NoData: " << out;
+  ASSERT_EQ(build("shards", {"--shard", "0/2"}), 0) << out;
+  ASSERT_EQ(build("shards", {"--shard", "1/2"}), 0) << out;
+  ASSERT_EQ(build("shards", {}), 0) << out;
+  EXPECT_EQ(out.find("built again"), std::string::npos) << "the shares' leaves knew their neighbours: " << out;
+  EXPECT_EQ(differing(filesOf(dir / "shards"), filesOf(dir / "one")), std::vector<std::string>{});
+}
+
 TEST(Tiles, CliBuildsWithThreadsLogsProgressAndResumes) {
   const Region region = makeRegion("tiles_cli");
   const fs::path desc = writeDescription(
