@@ -14,11 +14,130 @@
 #include <optional>
 
 #include "core/diagnostics.hpp"
+#include "export/opendrive_parts.hpp"
 
 namespace tg {
+
+// ---- shared curves and profile pieces (export/opendrive_parts.hpp) ---------------------------
+
+namespace odr {
+
+double Cubic2::length(double pa, double pb) const {
+  static constexpr double x[5] = {0.0, -0.5384693101056831, 0.5384693101056831, -0.9061798459386640, 0.9061798459386640};
+  static constexpr double w[5] = {0.5688888888888889, 0.4786286704993665, 0.4786286704993665, 0.2369268850561891, 0.2369268850561891};
+  const double h = (pb - pa) / 2, m = (pa + pb) / 2;
+  double sum = 0;
+  for (int i = 0; i < 5; ++i) sum += w[i] * speed(m + h * x[i]);
+  return sum * h;
+}
+
+std::vector<P2> tangents(const std::vector<P2>& p) {
+  const std::size_t n = p.size();
+  std::vector<P2> t(n, P2{1, 0});
+  for (std::size_t k = 0; k < n; ++k) {
+    P2 d;
+    if (n == 2) {
+      d = {p[1][0] - p[0][0], p[1][1] - p[0][1]};
+    } else if (k == 0) {
+      d = {-3 * p[0][0] + 4 * p[1][0] - p[2][0], -3 * p[0][1] + 4 * p[1][1] - p[2][1]};
+    } else if (k + 1 == n) {
+      d = {3 * p[k][0] - 4 * p[k - 1][0] + p[k - 2][0], 3 * p[k][1] - 4 * p[k - 1][1] + p[k - 2][1]};
+    } else {
+      d = {p[k + 1][0] - p[k - 1][0], p[k + 1][1] - p[k - 1][1]};
+    }
+    const double L = std::hypot(d[0], d[1]);
+    if (L > 0) t[k] = {d[0] / L, d[1] / L};
+    else if (k > 0) t[k] = t[k - 1];
+  }
+  return t;
+}
+
+Cubic2 hermite(const P2& p0, const P2& t0, const P2& p1, const P2& t1, double L) {
+  Cubic2 c;
+  c.p0 = p0;
+  for (std::size_t k = 0; k < 2; ++k) {
+    c.b[k] = L * t0[k];
+    c.c[k] = 3 * (p1[k] - p0[k]) - 2 * L * t0[k] - L * t1[k];
+    c.d[k] = 2 * (p0[k] - p1[k]) + L * t0[k] + L * t1[k];
+  }
+  return c;
+}
+
+std::vector<Piece> fitScalar(const std::vector<double>& xs, const std::vector<double>& v, double tol, double& maxErr, const double* slope0,
+                             const double* slope1) {
+  const std::size_t n = xs.size();
+  std::vector<double> m(n, 0.0);
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::size_t a = k > 0 ? k - 1 : 0, b = k + 1 < n ? k + 1 : k;
+    if (xs[b] > xs[a]) m[k] = (v[b] - v[a]) / (xs[b] - xs[a]);
+  }
+  if (n > 0 && slope0) m.front() = *slope0;
+  if (n > 0 && slope1) m.back() = *slope1;
+  auto piece = [&](std::size_t i, std::size_t j) {
+    Piece p;
+    p.s = xs[i];
+    const double h = xs[j] - xs[i];
+    p.a = v[i];
+    p.b = m[i];
+    if (h > 0) {
+      const double delta = (v[j] - v[i]) / h;
+      p.c = (3 * delta - 2 * m[i] - m[j]) / h;
+      p.d = (m[i] + m[j] - 2 * delta) / (h * h);
+    }
+    return p;
+  };
+  auto spanError = [&](std::size_t i, std::size_t j, const Piece& p) {
+    double e = 0;
+    for (std::size_t k = i + 1; k < j; ++k) e = std::max(e, std::fabs(p.at(xs[k]) - v[k]));
+    return e;
+  };
+  std::vector<Piece> out;
+  if (n == 0) return out;
+  if (n == 1) {
+    Piece p;
+    p.s = xs[0];
+    p.a = v[0];
+    out.push_back(p);
+    return out;
+  }
+  std::size_t i = 0;
+  while (i + 1 < n) {
+    std::size_t j = i + 1;
+    double err = 0;
+    for (std::size_t k = i + 2; k < n; ++k) {
+      const double e = spanError(i, k, piece(i, k));
+      if (e > tol) break;
+      j = k;
+      err = e;
+    }
+    out.push_back(piece(i, j));
+    maxErr = std::max(maxErr, err);
+    i = j;
+  }
+  return out;
+}
+
+double distToPolyline(const std::vector<P2>& l, const P2& q, double& sAt) {
+  double best = 1e300, acc = 0;
+  sAt = 0;
+  for (std::size_t i = 0; i + 1 < l.size(); ++i) {
+    const double de = l[i + 1][0] - l[i][0], dn = l[i + 1][1] - l[i][1], L2 = de * de + dn * dn;
+    const double u = L2 > 0 ? std::clamp(((q[0] - l[i][0]) * de + (q[1] - l[i][1]) * dn) / L2, 0.0, 1.0) : 0.0;
+    const double d = std::hypot(q[0] - l[i][0] - u * de, q[1] - l[i][1] - u * dn);
+    if (d < best) {
+      best = d;
+      sAt = acc + u * std::sqrt(L2);
+    }
+    acc += std::sqrt(L2);
+  }
+  return best;
+}
+
+}  // namespace odr
+
 namespace {
 
-using P2 = std::array<double, 2>;
+using namespace odr;
 
 // Appends the shortest decimal that reads back as exactly `v`.
 void put(std::string& s, double v) {
@@ -60,63 +179,6 @@ void sattr(std::string& s, const char* name, const std::string& v) {
   s += "=\"";
   s += escaped(v);
   s += '"';
-}
-
-// ---- cubic Hermite pieces ------------------------------------------------------------------
-
-// Unit tangents of a polyline: central differences inside, second-order one-sided at the ends.
-std::vector<P2> tangents(const std::vector<P2>& p) {
-  const std::size_t n = p.size();
-  std::vector<P2> t(n, P2{1, 0});
-  for (std::size_t k = 0; k < n; ++k) {
-    P2 d;
-    if (n == 2) {
-      d = {p[1][0] - p[0][0], p[1][1] - p[0][1]};
-    } else if (k == 0) {
-      d = {-3 * p[0][0] + 4 * p[1][0] - p[2][0], -3 * p[0][1] + 4 * p[1][1] - p[2][1]};
-    } else if (k + 1 == n) {
-      d = {3 * p[k][0] - 4 * p[k - 1][0] + p[k - 2][0], 3 * p[k][1] - 4 * p[k - 1][1] + p[k - 2][1]};
-    } else {
-      d = {p[k + 1][0] - p[k - 1][0], p[k + 1][1] - p[k - 1][1]};
-    }
-    const double L = std::hypot(d[0], d[1]);
-    if (L > 0) t[k] = {d[0] / L, d[1] / L};
-    else if (k > 0) t[k] = t[k - 1];
-  }
-  return t;
-}
-
-// The plane cubic P(p) = P0 + B p + C p^2 + D p^3, p in [0, 1], from P0 to P1 with tangents
-// L T0 and L T1.
-struct Cubic2 {
-  P2 p0, b, c, d;
-  [[nodiscard]] P2 at(double p) const {
-    return {p0[0] + p * (b[0] + p * (c[0] + p * d[0])), p0[1] + p * (b[1] + p * (c[1] + p * d[1]))};
-  }
-  [[nodiscard]] double speed(double p) const {
-    const double dx = b[0] + p * (2 * c[0] + 3 * p * d[0]), dy = b[1] + p * (2 * c[1] + 3 * p * d[1]);
-    return std::hypot(dx, dy);
-  }
-  // Arc length from pa to pb (5-point Gauss-Legendre: exact to rounding over centreline spacings).
-  [[nodiscard]] double length(double pa, double pb) const {
-    static constexpr double x[5] = {0.0, -0.5384693101056831, 0.5384693101056831, -0.9061798459386640, 0.9061798459386640};
-    static constexpr double w[5] = {0.5688888888888889, 0.4786286704993665, 0.4786286704993665, 0.2369268850561891, 0.2369268850561891};
-    const double h = (pb - pa) / 2, m = (pa + pb) / 2;
-    double sum = 0;
-    for (int i = 0; i < 5; ++i) sum += w[i] * speed(m + h * x[i]);
-    return sum * h;
-  }
-};
-
-Cubic2 hermite(const P2& p0, const P2& t0, const P2& p1, const P2& t1, double L) {
-  Cubic2 c;
-  c.p0 = p0;
-  for (int k = 0; k < 2; ++k) {
-    c.b[k] = L * t0[k];
-    c.c[k] = 3 * (p1[k] - p0[k]) - 2 * L * t0[k] - L * t1[k];
-    c.d[k] = 2 * (p0[k] - p1[k]) + L * t0[k] + L * t1[k];
-  }
-  return c;
 }
 
 struct PlanPiece {
@@ -188,68 +250,6 @@ std::vector<PlanPiece> fitPlan(const RoadCentreline& r, double tol, double maxLe
   return out;
 }
 
-// A scalar cubic a + b ds + c ds^2 + d ds^3 from s on.
-struct Piece {
-  double s = 0, a = 0, b = 0, c = 0, d = 0;
-  [[nodiscard]] double at(double x) const {
-    const double u = x - s;
-    return a + u * (b + u * (c + u * d));
-  }
-};
-
-// Greedy cubic Hermite pieces through (xs[k], v[k]) (xs increasing), each within `tol` of the
-// values between its ends; `maxErr` grows by the largest error.
-std::vector<Piece> fitScalar(const std::vector<double>& xs, const std::vector<double>& v, double tol, double& maxErr) {
-  const std::size_t n = xs.size();
-  std::vector<double> m(n, 0.0);
-  for (std::size_t k = 0; k < n; ++k) {
-    const std::size_t a = k > 0 ? k - 1 : 0, b = k + 1 < n ? k + 1 : k;
-    if (xs[b] > xs[a]) m[k] = (v[b] - v[a]) / (xs[b] - xs[a]);
-  }
-  auto piece = [&](std::size_t i, std::size_t j) {
-    Piece p;
-    p.s = xs[i];
-    const double h = xs[j] - xs[i];
-    p.a = v[i];
-    p.b = m[i];
-    if (h > 0) {
-      const double delta = (v[j] - v[i]) / h;
-      p.c = (3 * delta - 2 * m[i] - m[j]) / h;
-      p.d = (m[i] + m[j] - 2 * delta) / (h * h);
-    }
-    return p;
-  };
-  auto spanError = [&](std::size_t i, std::size_t j, const Piece& p) {
-    double e = 0;
-    for (std::size_t k = i + 1; k < j; ++k) e = std::max(e, std::fabs(p.at(xs[k]) - v[k]));
-    return e;
-  };
-  std::vector<Piece> out;
-  if (n == 0) return out;
-  if (n == 1) {
-    Piece p;
-    p.s = xs[0];
-    p.a = v[0];
-    out.push_back(p);
-    return out;
-  }
-  std::size_t i = 0;
-  while (i + 1 < n) {
-    std::size_t j = i + 1;
-    double err = 0;
-    for (std::size_t k = i + 2; k < n; ++k) {
-      const double e = spanError(i, k, piece(i, k));
-      if (e > tol) break;
-      j = k;
-      err = e;
-    }
-    out.push_back(piece(i, j));
-    maxErr = std::max(maxErr, err);
-    i = j;
-  }
-  return out;
-}
-
 void pieces(std::string& s, const char* indent, const char* tag, const char* sName, const std::vector<Piece>& ps) {
   for (const Piece& p : ps) {
     s += indent;
@@ -264,137 +264,19 @@ void pieces(std::string& s, const char* indent, const char* tag, const char* sNa
   }
 }
 
-// ---- road ends: links ------------------------------------------------------------------------
-
-struct End {
-  std::size_t road = 0;
-  bool atEnd = false;  // false: the road's start
-  P2 at{}, out{};      // position; unit direction pointing out of the road
-};
-
-struct Link {
-  std::optional<std::size_t> road;  // the other road
-  bool contactEnd = false;          // its contact point: end (true) or start
-};
-
-struct RoadLinks {
-  Link predecessor, successor;
-};
-
-double distToPolyline(const std::vector<P2>& l, const P2& q, double& sAt) {
-  double best = 1e300, acc = 0;
-  sAt = 0;
-  for (std::size_t i = 0; i + 1 < l.size(); ++i) {
-    const double de = l[i + 1][0] - l[i][0], dn = l[i + 1][1] - l[i][1], L2 = de * de + dn * dn;
-    const double u = L2 > 0 ? std::clamp(((q[0] - l[i][0]) * de + (q[1] - l[i][1]) * dn) / L2, 0.0, 1.0) : 0.0;
-    const double d = std::hypot(q[0] - l[i][0] - u * de, q[1] - l[i][1] - u * dn);
-    if (d < best) {
-      best = d;
-      sAt = acc + u * std::sqrt(L2);
-    }
-    acc += std::sqrt(L2);
-  }
-  return best;
-}
-
-// Road links: pairs of road ends that meet (exactly two within `linkDistance`, facing each
-// other); the places that would need a <junction> are counted in rep.unlinkedMeetings.
-std::vector<RoadLinks> findLinks(const std::vector<const RoadCentreline*>& roads, double linkDistance, OpenDriveReport& rep) {
-  std::vector<End> ends;
-  for (std::size_t k = 0; k < roads.size(); ++k) {
-    const auto& p = roads[k]->pts;
-    const std::vector<P2> t = tangents(p);
-    ends.push_back({k, false, p.front(), {-t.front()[0], -t.front()[1]}});
-    ends.push_back({k, true, p.back(), t.back()});
-  }
-  std::vector<RoadLinks> links(roads.size());
-  std::vector<std::vector<std::size_t>> near(ends.size());
-  for (std::size_t a = 0; a < ends.size(); ++a)
-    for (std::size_t b = a + 1; b < ends.size(); ++b)
-      if (ends[a].road != ends[b].road &&
-          std::hypot(ends[a].at[0] - ends[b].at[0], ends[a].at[1] - ends[b].at[1]) <= linkDistance) {
-        near[a].push_back(b);
-        near[b].push_back(a);
-      }
-  for (std::size_t a = 0; a < ends.size(); ++a) {
-    if (near[a].size() >= 2) {
-      bool first = true;  // count each crowded place once: at its lowest end index
-      for (std::size_t b : near[a]) first = first && b > a;
-      if (first) ++rep.unlinkedMeetings;
-      continue;
-    }
-    if (near[a].size() != 1) continue;
-    const std::size_t b = near[a][0];
-    if (b < a || near[b].size() != 1) continue;
-    const End& A = ends[a];
-    const End& B = ends[b];
-    if (A.out[0] * B.out[0] + A.out[1] * B.out[1] > -std::cos(30.0 * 3.14159265358979323846 / 180.0)) {
-      ++rep.unlinkedMeetings;  // they meet at an angle: a junction
-      continue;
-    }
-    (A.atEnd ? links[A.road].successor : links[A.road].predecessor) = {B.road, B.atEnd};
-    (B.atEnd ? links[B.road].successor : links[B.road].predecessor) = {A.road, A.atEnd};
-    ++rep.links;
-  }
-  // Ends on another road's side (T junctions).
-  std::vector<std::array<double, 4>> boxes;  // per road: plan bbox grown by its half width
-  for (const RoadCentreline* r : roads) {
-    std::array<double, 4> bb{1e300, 1e300, -1e300, -1e300};
-    for (const P2& q : r->pts) bb = {std::min(bb[0], q[0]), std::min(bb[1], q[1]), std::max(bb[2], q[0]), std::max(bb[3], q[1])};
-    boxes.push_back({bb[0] - r->halfWidth, bb[1] - r->halfWidth, bb[2] + r->halfWidth, bb[3] + r->halfWidth});
-  }
-  for (std::size_t a = 0; a < ends.size(); ++a) {
-    if (!near[a].empty()) continue;
-    const End& A = ends[a];
-    const double reach = roads[A.road]->halfWidth;
-    for (std::size_t k = 0; k < roads.size(); ++k) {
-      if (k == A.road) continue;
-      if (A.at[0] < boxes[k][0] - reach || A.at[0] > boxes[k][2] + reach || A.at[1] < boxes[k][1] - reach || A.at[1] > boxes[k][3] + reach) continue;
-      double sAt = 0;
-      const double d = distToPolyline(roads[k]->pts, A.at, sAt);
-      if (d <= roads[k]->halfWidth + roads[ends[a].road]->halfWidth) {
-        ++rep.unlinkedMeetings;
-        break;
-      }
-    }
-  }
-
-  // Crossings: centrelines of two roads that cut each other (X junctions), once per crossing.
-  auto cross = [](const P2& a, const P2& b, const P2& c, const P2& d) {
-    auto orient = [](const P2& p, const P2& q, const P2& r) { return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]); };
-    const double o1 = orient(a, b, c), o2 = orient(a, b, d), o3 = orient(c, d, a), o4 = orient(c, d, b);
-    return ((o1 > 0) != (o2 > 0)) && ((o3 > 0) != (o4 > 0)) && o1 != 0 && o2 != 0 && o3 != 0 && o4 != 0;
-  };
-  for (std::size_t i = 0; i < roads.size(); ++i)
-    for (std::size_t j = i + 1; j < roads.size(); ++j) {
-      if (boxes[i][0] > boxes[j][2] || boxes[j][0] > boxes[i][2] || boxes[i][1] > boxes[j][3] || boxes[j][1] > boxes[i][3]) continue;
-      const auto& a = roads[i]->pts;
-      const auto& b = roads[j]->pts;
-      for (std::size_t u = 0; u + 1 < a.size(); ++u) {
-        const double ax0 = std::min(a[u][0], a[u + 1][0]), ax1 = std::max(a[u][0], a[u + 1][0]);
-        const double ay0 = std::min(a[u][1], a[u + 1][1]), ay1 = std::max(a[u][1], a[u + 1][1]);
-        if (ax1 < boxes[j][0] || ax0 > boxes[j][2] || ay1 < boxes[j][1] || ay0 > boxes[j][3]) continue;
-        for (std::size_t v = 0; v + 1 < b.size(); ++v) {
-          if (std::max(b[v][0], b[v + 1][0]) < ax0 || std::min(b[v][0], b[v + 1][0]) > ax1 || std::max(b[v][1], b[v + 1][1]) < ay0 ||
-              std::min(b[v][1], b[v + 1][1]) > ay1)
-            continue;
-          if (cross(a[u], a[u + 1], b[v], b[v + 1])) ++rep.unlinkedMeetings;
-        }
-      }
-    }
-
-  return links;
-}
-
 // The XML declaration, the root and the header: extent, date, geoReference, offset.
-void writeHeader(std::string& x, const std::vector<const RoadCentreline*>& roads, const LocalFrame& frame, const OpenDriveOptions& options) {
+// `more`: further points (x, y, half width) of connecting roads.
+void writeHeader(std::string& x, const std::vector<const RoadCentreline*>& roads, const std::vector<std::array<double, 3>>& more,
+                 const LocalFrame& frame, const OpenDriveOptions& options) {
   // Extent (the file's x / y).
   double xmin = 1e300, ymin = 1e300, xmax = -1e300, ymax = -1e300;
+  auto grow = [&](double qx, double qy, double hw) {
+    xmin = std::min(xmin, qx - hw), xmax = std::max(xmax, qx + hw);
+    ymin = std::min(ymin, qy - hw), ymax = std::max(ymax, qy + hw);
+  };
   for (const RoadCentreline* r : roads)
-    for (const P2& q : r->pts) {
-      xmin = std::min(xmin, q[0] - r->halfWidth), xmax = std::max(xmax, q[0] + r->halfWidth);
-      ymin = std::min(ymin, q[1] - r->halfWidth), ymax = std::max(ymax, q[1] + r->halfWidth);
-    }
+    for (const P2& q : r->pts) grow(q[0], q[1], r->halfWidth);
+  for (const auto& q : more) grow(q[0], q[1], q[2]);
 
   std::string date = options.date;
   if (date.empty()) {
@@ -446,51 +328,114 @@ void writeHeader(std::string& x, const std::vector<const RoadCentreline*>& roads
 
 }
 
-// One <road> (id k + 1) with its links `L`.
-void writeRoad(std::string& x, const RoadCentreline& r, std::size_t k, const RoadLinks& L, double tol, double htol, double maxGeometry,
-               OpenDriveReport& rep) {
+// A road's reference line and profiles as written.
+struct Fitted {
+  std::vector<PlanPiece> plan;
+  double length = 0;
+  std::vector<Piece> elev, superel, widths;
+};
+
+// Fits `r` (a piece of a centreline): reference line, elevation, superelevation, lane width.
+Fitted fitRoad(const RoadCentreline& r, double tol, double htol, double maxGeometry, OpenDriveReport& rep) {
+  Fitted f;
   std::vector<double> sRef;
-  const std::vector<PlanPiece> plan = fitPlan(r, tol, maxGeometry > 0 ? maxGeometry : 200.0, sRef, rep.maxPlanError);
-  const double length = plan.back().s + plan.back().length;
+  f.plan = fitPlan(r, tol, maxGeometry > 0 ? maxGeometry : 200.0, sRef, rep.maxPlanError);
+  f.length = f.plan.back().s + f.plan.back().length;
   std::vector<double> sup(r.pts.size()), width(r.pts.size());
   for (std::size_t i = 0; i < r.pts.size(); ++i) {
     sup[i] = std::atan(r.tilt[i]);
     width[i] = r.halfWidth * std::sqrt(1 + r.tilt[i] * r.tilt[i]);
   }
-  const std::vector<Piece> elev = fitScalar(sRef, r.z, htol, rep.maxHeightError);
+  f.elev = fitScalar(sRef, r.z, htol, rep.maxHeightError);
   double ignored = 0;
-  const std::vector<Piece> superel = fitScalar(sRef, sup, htol / std::max(r.halfWidth, 0.5), ignored);
-  const std::vector<Piece> widths = fitScalar(sRef, width, htol, ignored);
-  rep.geometries += plan.size();
-  rep.elevations += elev.size();
-  rep.superelevations += superel.size();
-  rep.widths += 2 * widths.size();
-  rep.length += length;
+  f.superel = fitScalar(sRef, sup, htol / std::max(r.halfWidth, 0.5), ignored);
+  f.widths = fitScalar(sRef, width, htol, ignored);
+  return f;
+}
+
+// The profile pieces `ps` at s (the piece whose s is the largest not beyond it).
+const Piece& pieceAt(const std::vector<Piece>& ps, double s) {
+  const Piece* k = &ps.front();
+  for (const Piece& p : ps)
+    if (p.s <= s) k = &p;
+  return *k;
+}
+
+// The end of a fitted road at a junction, heading into it.
+ArmEnd armEnd(const Fitted& f, bool atEnd) {
+  ArmEnd a;
+  if (atEnd) {
+    const PlanPiece& pc = f.plan.back();
+    a.at = pc.curve.at(1.0);
+    const P2 d = pc.curve.derivative(1.0);
+    a.hdg = std::atan2(d[1], d[0]);
+    a.z = pieceAt(f.elev, f.length).at(f.length);
+    a.dz = pieceAt(f.elev, f.length).slope(f.length);
+    a.superelevation = pieceAt(f.superel, f.length).at(f.length);
+    a.width = pieceAt(f.widths, f.length).at(f.length);
+  } else {
+    // driving into the junction runs against s: the heading turns round, slope and
+    // superelevation change sign
+    const PlanPiece& pc = f.plan.front();
+    a.at = pc.curve.p0;
+    a.hdg = std::atan2(pc.curve.b[1], pc.curve.b[0]) + 3.14159265358979323846;
+    a.z = f.elev.front().a;
+    a.dz = -f.elev.front().b;
+    a.superelevation = -f.superel.front().a;
+    a.width = f.widths.front().a;
+  }
+  return a;
+}
+
+// What one end of a road links to, as written: a road (its id and contact point) or a junction.
+struct LinkOut {
+  bool junction = false;
+  std::size_t id = 0;
+  bool contactEnd = false;
+};
+
+struct RoadOut {
+  std::string name, roadClass, type;
+  std::optional<std::uint32_t> feature;
+  std::size_t id = 0;
+  std::optional<std::size_t> junction;  // a connecting road's junction id
+  std::optional<LinkOut> predecessor, successor;
+  bool twoWay = false, marks = true;
+};
+
+// One <road>.
+void writeRoad(std::string& x, const RoadOut& r, const Fitted& f, OpenDriveReport& rep) {
+  rep.geometries += f.plan.size();
+  rep.elevations += f.elev.size();
+  rep.superelevations += f.superel.size();
+  rep.widths += 2 * f.widths.size();
+  rep.length += f.length;
 
   x += "  <road";
   sattr(x, "name", r.name);
-  attr(x, "length", length);
-  sattr(x, "id", std::to_string(k + 1));
-  x += " junction=\"-1\">\n";
-  auto linkElem = [&](const char* tag, const Link& l) {
-    if (!l.road) return;
+  attr(x, "length", f.length);
+  sattr(x, "id", std::to_string(r.id));
+  sattr(x, "junction", r.junction ? std::to_string(*r.junction) : "-1");
+  x += ">\n";
+  auto linkElem = [&](const char* tag, const std::optional<LinkOut>& l) {
+    if (!l) return;
     x += "      <";
     x += tag;
-    x += " elementType=\"road\"";
-    sattr(x, "elementId", std::to_string(*l.road + 1));
-    sattr(x, "contactPoint", l.contactEnd ? "end" : "start");
+    x += l->junction ? " elementType=\"junction\"" : " elementType=\"road\"";
+    sattr(x, "elementId", std::to_string(l->id));
+    if (!l->junction) sattr(x, "contactPoint", l->contactEnd ? "end" : "start");
     x += "/>\n";
   };
-  if (L.predecessor.road || L.successor.road) {
+  if (r.predecessor || r.successor) {
     x += "    <link>\n";
-    linkElem("predecessor", L.predecessor);
-    linkElem("successor", L.successor);
+    linkElem("predecessor", r.predecessor);
+    linkElem("successor", r.successor);
     x += "    </link>\n";
   }
   x += "    <type s=\"0\"";
-  sattr(x, "type", roadType(r.roadClass));
+  sattr(x, "type", r.type);
   x += "/>\n    <planView>\n";
-  for (const PlanPiece& pc : plan) {
+  for (const PlanPiece& pc : f.plan) {
     const double hdg = std::atan2(pc.curve.b[1], pc.curve.b[0]);
     const double ch = std::cos(hdg), sh = std::sin(hdg);
     auto u = [&](const P2& v) { return v[0] * ch + v[1] * sh; };
@@ -511,33 +456,34 @@ void writeRoad(std::string& x, const RoadCentreline& r, std::size_t k, const Roa
     x += " pRange=\"normalized\"/>\n      </geometry>\n";
   }
   x += "    </planView>\n    <elevationProfile>\n";
-  pieces(x, "      ", "elevation", "s", elev);
+  pieces(x, "      ", "elevation", "s", f.elev);
   x += "    </elevationProfile>\n    <lateralProfile>\n";
-  pieces(x, "      ", "superelevation", "s", superel);
+  pieces(x, "      ", "superelevation", "s", f.superel);
   x += "    </lateralProfile>\n    <lanes>\n      <laneSection s=\"0\">\n";
   // Lane links follow the road links: the same side when the other road continues in this
   // road's direction (its contact point is its start after this road's end, or its end before
-  // this road's start), the other side when it runs the other way.
+  // this road's start), the other side when it runs the other way. Roads ending at a junction
+  // have none (the junction's laneLinks hold them).
+  const std::string mark = r.marks ? "solid" : "none";
   auto lane = [&](int id) {
     x += "          <lane";
     sattr(x, "id", std::to_string(id));
     x += " type=\"driving\" level=\"false\">\n";
-    const bool pred = L.predecessor.road.has_value(), succ = L.successor.road.has_value();
+    const bool pred = r.predecessor.has_value(), succ = r.successor.has_value();
     if (pred || succ) {
       x += "            <link>\n";
-      if (pred) x += "              <predecessor id=\"" + std::to_string(L.predecessor.contactEnd ? id : -id) + "\"/>\n";
-      if (succ) x += "              <successor id=\"" + std::to_string(L.successor.contactEnd ? -id : id) + "\"/>\n";
+      if (pred) x += "              <predecessor id=\"" + std::to_string(r.predecessor->contactEnd ? id : -id) + "\"/>\n";
+      if (succ) x += "              <successor id=\"" + std::to_string(r.successor->contactEnd ? -id : id) + "\"/>\n";
       x += "            </link>\n";
     }
-    pieces(x, "            ", "width", "sOffset", widths);
-    x += "            <roadMark sOffset=\"0\" type=\"solid\" weight=\"standard\" color=\"standard\" width=\"0.12\" laneChange=\"none\"/>\n";
+    pieces(x, "            ", "width", "sOffset", f.widths);
+    x += "            <roadMark sOffset=\"0\" type=\"" + mark + "\" weight=\"standard\" color=\"standard\" width=\"0.12\" laneChange=\"none\"/>\n";
     x += "          </lane>\n";
   };
   x += "        <left>\n";
   lane(1);
   x += "        </left>\n        <center>\n          <lane id=\"0\" type=\"none\" level=\"false\">\n";
-  const bool twoWay = 2 * r.halfWidth >= 5.0;
-  x += std::string("            <roadMark sOffset=\"0\" type=\"") + (twoWay ? "broken" : "none") +
+  x += std::string("            <roadMark sOffset=\"0\" type=\"") + (r.twoWay && r.marks ? "broken" : "none") +
        "\" weight=\"standard\" color=\"standard\" width=\"0.12\" laneChange=\"both\"/>\n";
   x += "          </lane>\n        </center>\n        <right>\n";
   lane(-1);
@@ -547,10 +493,45 @@ void writeRoad(std::string& x, const RoadCentreline& r, std::size_t k, const Roa
     sattr(x, "value", r.roadClass);
     x += "/>\n";
   }
-  x += "    <userData code=\"theatergen:feature\"";
-  sattr(x, "value", std::to_string(r.feature));
-  x += "/>\n  </road>\n";
+  if (r.feature) {
+    x += "    <userData code=\"theatergen:feature\"";
+    sattr(x, "value", std::to_string(*r.feature));
+    x += "/>\n";
+  }
+  x += "  </road>\n";
   ++rep.roads;
+}
+
+// The <junction>s (10.1-10.4): per connecting road a <connection> from each of its two incoming
+// roads; the incoming lane is the one driving into the junction (right-hand traffic: lane -1
+// towards a road's end, lane 1 towards its start), the connecting lane the one leaving that end
+// of the connecting road (-1 from its start, 1 from its end).
+void writeJunctions(std::string& x, const NetworkPlan& plan, const std::vector<ConnectingRoad>& connecting, std::size_t firstConnecting,
+                    std::size_t firstJunction, OpenDriveReport& rep) {
+  for (std::size_t j = 0; j < plan.junctions.size(); ++j) {
+    x += "  <junction";
+    sattr(x, "id", std::to_string(firstJunction + j));
+    sattr(x, "name", "junction " + std::to_string(j + 1));
+    x += ">\n";
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < connecting.size(); ++k) {
+      const ConnectingRoad& c = connecting[k];
+      if (c.junction != j) continue;
+      for (const auto& [arm, start] : {std::pair{c.from, true}, std::pair{c.to, false}}) {
+        x += "    <connection";
+        sattr(x, "id", std::to_string(n++));
+        sattr(x, "incomingRoad", std::to_string(arm.piece + 1));
+        sattr(x, "connectingRoad", std::to_string(firstConnecting + k));
+        sattr(x, "contactPoint", start ? "start" : "end");
+        x += ">\n      <laneLink";
+        sattr(x, "from", arm.atEnd ? "-1" : "1");
+        sattr(x, "to", start ? "-1" : "1");
+        x += "/>\n    </connection>\n";
+        ++rep.connections;
+      }
+    }
+    x += "  </junction>\n";
+  }
 }
 
 }  // namespace
@@ -581,11 +562,97 @@ OpenDriveReport writeOpenDrive(const RoadNetworkData& network, const LocalFrame&
   const double tol = options.planTolerance > 0 ? options.planTolerance : 0.01;
   const double htol = options.heightTolerance > 0 ? options.heightTolerance : 0.01;
 
-  const std::vector<RoadLinks> links = findLinks(roads, options.linkDistance, rep);
+  // Where roads meet: links, junctions, and the pieces of the roads between them.
+  const NetworkPlan plan = planNetwork(roads, options.linkDistance);
+  rep.links = plan.links;
+  rep.meetings = plan.meetings;
+  rep.unlinkedMeetings = plan.unresolved;
+  rep.junctions = plan.junctions.size();
+  std::vector<Fitted> fitted;
+  for (const RoadPiece& p : plan.pieces) {
+    const RoadCentreline& r = *roads[p.road];
+    RoadCentreline c = r;
+    const auto i0 = static_cast<std::ptrdiff_t>(p.i0), i1 = static_cast<std::ptrdiff_t>(p.i1) + 1;
+    c.pts.assign(r.pts.begin() + i0, r.pts.begin() + i1);
+    c.z.assign(r.z.begin() + i0, r.z.begin() + i1);
+    c.tilt.assign(r.tilt.begin() + i0, r.tilt.begin() + i1);
+    c.s.assign(r.s.begin() + i0, r.s.begin() + i1);
+    for (double& s : c.s) s -= r.s[p.i0];
+    fitted.push_back(fitRoad(c, tol, htol, options.maxGeometry, rep));
+  }
+
+  // Connecting roads: per junction one for each pair of its incoming roads (both lanes; one
+  // <connection> from either end).
+  const auto surface = [&](const P2& q) { return roadSurfaceHeight(roads, q); };
+  std::vector<ConnectingRoad> connecting;
+  for (std::size_t j = 0; j < plan.junctions.size(); ++j) {
+    const auto& arms = plan.junctions[j].arms;
+    for (std::size_t a = 0; a < arms.size(); ++a)
+      for (std::size_t b = a + 1; b < arms.size(); ++b) {
+        ConnectingRoad c = connect(armEnd(fitted[arms[a].piece], arms[a].atEnd), armEnd(fitted[arms[b].piece], arms[b].atEnd), surface, htol,
+                                   rep.maxHeightError);
+        c.junction = j;
+        c.from = arms[a];
+        c.to = arms[b];
+        connecting.push_back(std::move(c));
+      }
+  }
+  std::vector<std::array<double, 3>> more;
+  for (const ConnectingRoad& c : connecting)
+    for (int k = 0; k <= 16; ++k) {
+      const P2 q = c.curve.at(k / 16.0);
+      more.push_back({q[0], q[1], std::max(c.width.front().a, c.width.back().at(c.length))});
+    }
+
+  // Ids: road pieces 1.., then connecting roads, then junctions (unique across both).
+  const std::size_t firstConnecting = plan.pieces.size() + 1, firstJunction = firstConnecting + connecting.size();
   std::string x;
   x.reserve(1 << 16);
-  writeHeader(x, roads, frame, options);
-  for (std::size_t k = 0; k < roads.size(); ++k) writeRoad(x, *roads[k], k, links[k], tol, htol, options.maxGeometry, rep);
+  writeHeader(x, roads, more, frame, options);
+  auto linkOut = [&](const EndLink& l) -> std::optional<LinkOut> {
+    if (l.kind == EndLink::Kind::Road) return LinkOut{false, l.id + 1, l.contactEnd};
+    if (l.kind == EndLink::Kind::Junction) return LinkOut{true, firstJunction + l.id, false};
+    return std::nullopt;
+  };
+  for (std::size_t k = 0; k < plan.pieces.size(); ++k) {
+    const RoadPiece& p = plan.pieces[k];
+    const RoadCentreline& r = *roads[p.road];
+    RoadOut o;
+    o.name = r.name;
+    o.roadClass = r.roadClass;
+    o.type = roadType(r.roadClass);
+    o.feature = r.feature;
+    o.id = k + 1;
+    o.predecessor = linkOut(p.predecessor);
+    o.successor = linkOut(p.successor);
+    o.twoWay = 2 * r.halfWidth >= 5.0;
+    writeRoad(x, o, fitted[k], rep);
+  }
+  for (std::size_t k = 0; k < connecting.size(); ++k) {
+    const ConnectingRoad& c = connecting[k];
+    const RoadCentreline& from = *roads[plan.pieces[c.from.piece].road];
+    const RoadCentreline& to = *roads[plan.pieces[c.to.piece].road];
+    RoadOut o;
+    o.name = from.name == to.name ? from.name : (from.name.empty() || to.name.empty() ? from.name + to.name : from.name + " - " + to.name);
+    o.type = roadType(from.priority >= to.priority ? from.roadClass : to.roadClass);
+    o.id = firstConnecting + k;
+    o.junction = firstJunction + c.junction;
+    o.predecessor = LinkOut{false, c.from.piece + 1, c.from.atEnd};
+    o.successor = LinkOut{false, c.to.piece + 1, c.to.atEnd};
+    o.marks = false;
+    Fitted f;
+    PlanPiece pc;
+    pc.curve = c.curve;
+    pc.length = c.length;
+    f.plan = {pc};
+    f.length = c.length;
+    f.elev = c.elevation;
+    f.superel = c.superelevation;
+    f.widths = c.width;
+    writeRoad(x, o, f, rep);
+    ++rep.connectingRoads;
+  }
+  writeJunctions(x, plan, connecting, firstConnecting, firstJunction, rep);
   x += "</OpenDRIVE>\n";
 
   AtomicFile out(path, options.publish);

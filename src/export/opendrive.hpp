@@ -5,10 +5,9 @@
 //   - header (6.2): revMajor 1, revMinor 6, name, date, north/south/east/west (the file's x / y
 //     extent), vendor; <geoReference> the frame's CRS as a PROJ string (CDATA) and <offset> the
 //     frame origin in metres: map coordinates = file coordinates + offset (hdg 0);
-//   - one <road> per centreline (8), junction="-1", with
-//       link (8.3): predecessor / successor where exactly two road ends meet (a way split in
-//         two); ends of three or more roads, ends on another road's side and crossings would
-//         need a <junction> with connecting roads, which is not written (counted);
+//   - one <road> per piece of a centreline between junctions (8), junction="-1", with
+//       link (8.3): predecessor / successor where exactly two road ends meet in line (a way
+//         split in two), elementType "junction" where the road enters a junction;
 //       type (8.4): the class mapped to an OpenDRIVE road type (roadType below), the class and
 //         name also in <userData>;
 //       planView (7.3, 7.8): paramPoly3 geometries, pRange "normalized", each a cubic Hermite
@@ -25,7 +24,16 @@
 //       lanes (9): one laneSection, lane 0 (center, its road mark broken, none under 5 m),
 //         lane 1 (left) and -1 (right), type driving, each as wide as half the road measured
 //         along the tilted t axis (half width x sqrt(1 + tilt^2), cubic pieces), a solid edge
-//         mark; lane links where roads are linked.
+//         mark; lane links where roads are linked;
+//   - junctions (10, export/opendrive_parts.hpp planNetwork): where three or more road ends
+//     meet, two meet at an angle, an end is on another road's side (T) or two centrelines cross
+//     (X), the roads are cut at the junction's radius (1.2 x the two largest half widths + 1 m
+//     from the meeting point, at a centreline point) and one road per pair of incoming roads
+//     connects them (junction="<id>", U-turns left out): a normalized paramPoly3 from the one
+//     road's end to the other's with both headings, elevation from the road surface as meshed
+//     between the two roads' heights and slopes, superelevation and lane width blended, lanes
+//     1 / -1 without marks; <junction> holds a <connection> with a <laneLink> from either end.
+//     Road ids are 1.. (pieces in centreline order, then connecting roads), junction ids follow.
 // Written to a temporary file and renamed when complete (core/atomic_file.hpp).
 #include <cstdint>
 #include <filesystem>
@@ -50,13 +58,14 @@ struct OpenDriveOptions {
 struct OpenDriveReport {
   std::filesystem::path file;
   std::size_t roads = 0, geometries = 0, elevations = 0, superelevations = 0, widths = 0;
-  std::size_t links = 0;           // predecessor / successor pairs written
-  // Places where 3+ road ends meet, an end meets a road's side, or two centrelines cross (no
-  // <junction> written).
+  std::size_t links = 0;           // road-to-road predecessor / successor pairs written
+  std::size_t meetings = 0;        // places where roads meet but a link (before merging close ones)
+  std::size_t junctions = 0, connectingRoads = 0, connections = 0;  // written (roads counts connecting roads too)
+  // Meeting places where no junction could be written (fewer than two roads left there).
   std::size_t unlinkedMeetings = 0;
-  double length = 0;               // metres, sum of the roads' lengths
+  double length = 0;               // metres, sum of the roads' lengths (connecting roads included)
   double maxPlanError = 0;         // metres: largest distance of a centreline point from the reference line at its s
-  double maxHeightError = 0;       // metres: largest elevation error at a centreline point
+  double maxHeightError = 0;       // metres: largest elevation error at a centreline point or junction station
 };
 
 // The OpenDRIVE road type (e_roadType) of an OSM highway class: motorway -> motorway; trunk,

@@ -2,7 +2,8 @@
 // built them from, Mesh::roadNetwork, data/road_network.hpp) as ASAM OpenDRIVE 1.6 (.xodr,
 // export/opendrive.hpp) for driving simulators (CARLA, esmini, VTD) and RoadRunner: reference
 // lines, elevation and superelevation of the road surface as meshed (conformTerrainToRoads keeps
-// it), lanes as wide as the roads, the georeference in <header><geoReference> and <offset>.
+// it), lanes as wide as the roads, junctions with connecting roads where roads meet, the
+// georeference in <header><geoReference> and <offset>.
 // Data without roads is a `check` error at /Outputs/<i>/data (OutputSignature::needs).
 #include <chrono>
 #include <cmath>
@@ -25,7 +26,8 @@ OutputSignature opendriveSignature() {
   s.description =
       "ASAM OpenDRIVE 1.6 road network (.xodr) of the roads addRoadsToMesh built, for driving simulators (CARLA, esmini, VTD) "
       "and RoadRunner: paramPoly3 reference lines along the smoothed centrelines, elevation and superelevation of the road "
-      "surface, one driving lane each side as wide as half the road, links where two road ends meet, road classes and names; "
+      "surface, one driving lane each side as wide as half the road, links where two road ends meet, junctions with connecting roads where "
+      "three or more meet, a road ends on another's side or two cross, road classes and names; "
       "local metres with the origin in <header><offset> and the CRS as a PROJ string in <geoReference>";
   s.extensions = {".xodr"};
   s.constraints = {
@@ -100,17 +102,18 @@ OutputReport writeOpenDriveOutput(const OutputContext& c) {
   std::error_code ec;
   rep.bytes = fs::file_size(stagedPath(c.file), ec);
   rep.maxError = std::max(r.maxPlanError, r.maxHeightError);
-  rep.note = std::to_string(r.roads) + " roads (" + std::to_string(static_cast<long>(std::lround(r.length))) + " m), " +
-             std::to_string(r.geometries) + " paramPoly3, " + std::to_string(r.elevations) + " elevation records, " +
-             std::to_string(r.links) + " road links; reference line within " + std::to_string(r.maxPlanError) +
+  rep.note = std::to_string(r.roads - r.connectingRoads) + " roads and " + std::to_string(r.connectingRoads) + " connecting roads (" +
+             std::to_string(static_cast<long>(std::lround(r.length))) + " m), " + std::to_string(r.junctions) + " junctions (" +
+             std::to_string(r.connections) + " connections), " + std::to_string(r.links) + " road links, " + std::to_string(r.geometries) +
+             " paramPoly3, " + std::to_string(r.elevations) + " elevation records; reference line within " + std::to_string(r.maxPlanError) +
              " m of the centrelines, elevation within " + std::to_string(r.maxHeightError) + " m";
   if (r.unlinkedMeetings > 0) {
     rep.note += "; " + std::to_string(r.unlinkedMeetings) + " places where roads meet without a <junction>";
     c.diags.warning(c.decl.pointer, {},
                     std::to_string(r.unlinkedMeetings) +
-                        " places where three or more roads meet, a road ends on another's side or two roads cross are written without an OpenDRIVE "
-                        "<junction> (no connecting roads): the roads overlap there as their surfaces do",
-                    "docs/opendrive.md, \"Left out\"");
+                        " places where roads meet are written without an OpenDRIVE <junction>: the cut left fewer than two roads there "
+                        "(roads shorter than the junction)",
+                    "docs/opendrive.md, \"Junctions\"");
   }
   return rep;
 }

@@ -18,6 +18,7 @@
 #include <fstream>
 #include <cstring>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -222,7 +223,17 @@ std::vector<std::string> schemaOrderErrors(const Xml& doc) {
   for (const Xml* r : doc.all("road")) {
     expectOrder(*r, with({"link", "type", "planView", "elevationProfile", "lateralProfile", "lanes", "objects", "signals", "surface", "railroad"}),
                 {"planView", "lanes"}, e);
-    if (const Xml* l = r->child("link")) expectOrder(*l, with({"predecessor", "successor"}), {}, e);
+    if (const Xml* l = r->child("link")) {
+      expectOrder(*l, with({"predecessor", "successor"}), {}, e);
+      for (const auto& q : l->children) {
+        const std::string t = q.str("elementType");
+        if (t != "road" && t != "junction") e.push_back("road " + r->str("id") + ": <" + q.name + "> elementType \"" + t + "\"");
+        if (q.str("elementId").empty()) e.push_back("road " + r->str("id") + ": <" + q.name + "> without elementId");
+        // a road link needs its contact point (t_road_link_predecessorSuccessor)
+        if (t == "road" && q.str("contactPoint") != "start" && q.str("contactPoint") != "end")
+          e.push_back("road " + r->str("id") + ": <" + q.name + "> to a road without contactPoint");
+      }
+    }
     if (const Xml* pv = r->child("planView")) {
       expectOrder(*pv, with({"geometry"}), {"geometry"}, e);
       for (const Xml* g : pv->all("geometry"))
@@ -245,6 +256,18 @@ std::vector<std::string> schemaOrderErrors(const Xml& doc) {
             }
           }
       }
+    }
+  }
+  for (const Xml* j : doc.all("junction")) {
+    if (j->str("id").empty()) e.push_back("a <junction> without id");
+    expectOrder(*j, with({"connection", "priority", "controller", "surface"}), {"connection"}, e);
+    for (const Xml* c : j->all("connection")) {
+      for (const char* a : {"id", "incomingRoad", "connectingRoad", "contactPoint"})
+        if (c->str(a).empty()) e.push_back("junction " + j->str("id") + ": a <connection> without " + a);
+      if (c->str("contactPoint") != "start" && c->str("contactPoint") != "end") e.push_back("junction " + j->str("id") + ": contactPoint");
+      expectOrder(*c, with({"predecessor", "successor", "laneLink"}), {"laneLink"}, e);
+      for (const Xml* ll : c->all("laneLink"))
+        if (ll->str("from").empty() || ll->str("to").empty()) e.push_back("junction " + j->str("id") + ": a <laneLink> without from / to");
     }
   }
   return e;
@@ -283,8 +306,13 @@ struct Pose {
   double x, y, hdg;
 };
 
+struct OdrLink {
+  std::string type, id, contact;  // elementType, elementId, contactPoint (empty when absent)
+};
+
 struct OdrRoad {
-  std::string id, name;
+  std::string id, name, junction;
+  std::optional<OdrLink> predecessor, successor;
   double length = 0;
   std::vector<OdrGeometry> plan;
   std::vector<Cubic> elevation, superelevation, laneOffset;
@@ -379,6 +407,11 @@ std::vector<OdrRoad> roadsOf(const Xml& doc) {
     OdrRoad r;
     r.id = x->str("id");
     r.name = x->str("name");
+    r.junction = x->str("junction");
+    if (const Xml* l = x->child("link")) {
+      if (const Xml* q = l->child("predecessor")) r.predecessor = OdrLink{q->str("elementType"), q->str("elementId"), q->str("contactPoint")};
+      if (const Xml* q = l->child("successor")) r.successor = OdrLink{q->str("elementType"), q->str("elementId"), q->str("contactPoint")};
+    }
     r.length = x->num("length");
     if (!x->child("planView") || !x->child("lanes")) throw std::runtime_error("road " + r.id + " has no planView or lanes");
     for (const Xml* gx : x->child("planView")->all("geometry")) {
@@ -544,11 +577,13 @@ struct Comparison {
   std::size_t roads = 0, samples = 0, borderChecked = 0, borderSkipped = 0, heightChecked = 0, heightSkipped = 0, heightOutside = 0;
   double maxBorder = 0, maxHeight = 0, maxLinearShift = 0, meanBorder = 0;
   std::string worst;
+  // connecting roads (inside junctions): their centre's height against the mesh surface
+  std::size_t connecting = 0, connectingChecked = 0, connectingOutside = 0;
+  double maxConnectingHeight = 0;
 };
 
 Comparison compare(const std::vector<OdrRoad>& roads, const std::array<double, 3>& offset, const RoadMesh& mesh) {
   Comparison c;
-  c.roads = roads.size();
   // Each road's reference line sampled every metre (map coordinates), and its half widths.
   struct Sampled {
     std::vector<std::array<double, 3>> ref;
@@ -585,6 +620,22 @@ Comparison compare(const std::vector<OdrRoad>& roads, const std::array<double, 3
   for (std::size_t k = 0; k < roads.size(); ++k) {
     const OdrRoad& r = roads[k];
     const int n = static_cast<int>(std::floor(r.length));
+    if (r.junction != "-1") {
+      // a connecting road: its centre on the road surface (inside the junction, 1 m from its ends)
+      ++c.connecting;
+      for (double s = 1.0; s < r.length - 1.0; s += 1.0) {
+        auto p = at(r, s, 0);
+        const double z = mesh.heightAt(p[0] + offset[0], p[1] + offset[1]);
+        if (std::isnan(z)) {
+          ++c.connectingOutside;
+          continue;
+        }
+        ++c.connectingChecked;
+        c.maxConnectingHeight = std::max(c.maxConnectingHeight, std::fabs(z - p[2] - offset[2]));
+      }
+      continue;
+    }
+    ++c.roads;
     for (int i = 0; i <= n + 1; ++i) {
       const double s = std::min(static_cast<double>(i), r.length);
       ++c.samples;
@@ -705,6 +756,137 @@ const Built& synthetic() {
   return b;
 }
 
+// ---- junctions ---------------------------------------------------------------------------------
+
+struct JunctionCheck {
+  std::size_t junctions = 0, connecting = 0, connections = 0, incoming = 0;
+  double maxPosition = 0, maxHeading = 0, maxHeight = 0, maxSlope = 0;  // at the connecting roads' ends
+};
+
+// The elevation slope at s (of the record whose s is the largest not beyond it).
+double slopeAt(const std::vector<Cubic>& v, double s) {
+  const Cubic* k = &v.front();
+  for (const auto& c : v)
+    if (c.s <= s + 1e-9) k = &c;
+  const double u = s - k->s;
+  return k->b + u * (2 * k->c + 3 * u * k->d);
+}
+
+// Every <junction> against the roads it names, with the evaluator: each connection's incoming
+// road exists, is no connecting road and links to the junction at one end; its connecting road
+// belongs to the junction and links back to the incoming road at that contact point; there the
+// two reference lines meet in position (1 mm), heading (1e-3 rad, turned round where one runs
+// the other way), elevation (1 mm) and elevation slope; the lane links go from the lane driving
+// into the junction to the connecting road's lane leaving that end; every pair of incoming road
+// ends of a junction has one connecting road; every road linking to a junction is one of its
+// incoming roads.
+JunctionCheck checkJunctions(const Xml& doc, const std::vector<OdrRoad>& roads) {
+  JunctionCheck out;
+  std::map<std::string, const OdrRoad*> byId;
+  for (const OdrRoad& r : roads) EXPECT_TRUE(byId.emplace(r.id, &r).second) << "road id " << r.id << " twice";
+  std::set<std::string> junctionIds;
+  for (const Xml* j : doc.all("junction")) {
+    EXPECT_TRUE(junctionIds.insert(j->str("id")).second) << "junction id " << j->str("id") << " twice";
+    EXPECT_EQ(byId.count(j->str("id")), 0u) << "junction id " << j->str("id") << " is a road's too";
+  }
+  auto poseAt = [](const OdrRoad& r, bool atEnd) { return pose(r, atEnd ? r.length : 0.0); };
+  std::set<std::pair<std::string, bool>> incomingEnds;  // (road, at its end) named by connections
+  for (const Xml* j : doc.all("junction")) {
+    ++out.junctions;
+    const std::string jid = j->str("id");
+    std::map<std::string, std::vector<std::pair<std::string, bool>>> ends;  // connecting road -> incoming ends
+    std::set<std::pair<std::string, bool>> arms;
+    for (const Xml* c : j->all("connection")) {
+      ++out.connections;
+      const auto in = byId.find(c->str("incomingRoad"));
+      const auto cr = byId.find(c->str("connectingRoad"));
+      if (in == byId.end() || cr == byId.end()) {
+        ADD_FAILURE() << "junction " << jid << ": connection " << c->str("id") << " names a missing road";
+        continue;
+      }
+      const OdrRoad& inc = *in->second;
+      const OdrRoad& con = *cr->second;
+      EXPECT_EQ(inc.junction, "-1") << "junction " << jid << ": incoming road " << inc.id << " is a connecting road";
+      EXPECT_EQ(con.junction, jid) << "connecting road " << con.id;
+      const bool atStart = c->str("contactPoint") == "start";
+      const std::optional<OdrLink>& back = atStart ? con.predecessor : con.successor;
+      if (!back || back->type != "road" || back->id != inc.id) {
+        ADD_FAILURE() << "connecting road " << con.id << " does not link to incoming road " << inc.id << " at its " << c->str("contactPoint");
+        continue;
+      }
+      const bool incAtEnd = back->contact == "end";
+      const std::optional<OdrLink>& toJ = incAtEnd ? inc.successor : inc.predecessor;
+      EXPECT_TRUE(toJ && toJ->type == "junction" && toJ->id == jid) << "road " << inc.id << "'s " << back->contact << " does not link to junction " << jid;
+      arms.insert({inc.id, incAtEnd});
+      incomingEnds.insert({inc.id, incAtEnd});
+      ends[con.id].push_back({inc.id, incAtEnd});
+      // Geometry at the contact: the connecting road runs away from the incoming road at its
+      // start, towards it at its end; the incoming road runs towards the junction at its end.
+      const Pose pi = poseAt(inc, incAtEnd), pc = poseAt(con, !atStart);
+      out.maxPosition = std::max(out.maxPosition, std::hypot(pi.x - pc.x, pi.y - pc.y));
+      const bool same = atStart == incAtEnd;  // both run the same way through the contact
+      const double dh = std::fabs(std::remainder(pi.hdg - pc.hdg + (same ? 0.0 : std::numbers::pi), 2 * std::numbers::pi));
+      out.maxHeading = std::max(out.maxHeading, dh);
+      const double si = incAtEnd ? inc.length : 0.0, sc = atStart ? 0.0 : con.length;
+      out.maxHeight = std::max(out.maxHeight, std::fabs(evalCubics(inc.elevation, si) - evalCubics(con.elevation, sc)));
+      out.maxSlope = std::max(out.maxSlope, std::fabs(slopeAt(inc.elevation, si) - (same ? 1.0 : -1.0) * slopeAt(con.elevation, sc)));
+      // lanes: from the incoming lane driving into the junction to the connecting lane leaving
+      // the contact (right-hand traffic: -1 runs along s, 1 against it)
+      const auto links = c->all("laneLink");
+      if (links.size() != 1) {
+        ADD_FAILURE() << "junction " << jid << ": connection " << c->str("id") << " has " << links.size() << " laneLinks";
+        continue;
+      }
+      EXPECT_EQ(links[0]->str("from"), incAtEnd ? "-1" : "1") << "junction " << jid << " connection " << c->str("id");
+      EXPECT_EQ(links[0]->str("to"), atStart ? "-1" : "1") << "junction " << jid << " connection " << c->str("id");
+      EXPECT_TRUE(con.sections.at(0).widths.count(std::stoi(links[0]->str("to")))) << "connecting road " << con.id;
+    }
+    EXPECT_GE(arms.size(), 2u) << "junction " << jid;
+    out.incoming += arms.size();
+    // one connecting road per pair of incoming ends, entered from both of them
+    std::set<std::pair<std::pair<std::string, bool>, std::pair<std::string, bool>>> pairs;
+    for (const auto& [id, e] : ends) {
+      ++out.connecting;
+      EXPECT_EQ(e.size(), 2u) << "connecting road " << id;
+      if (e.size() != 2) continue;
+      EXPECT_NE(e[0], e[1]) << "connecting road " << id << " is a U-turn";
+      EXPECT_TRUE(pairs.insert({std::min(e[0], e[1]), std::max(e[0], e[1])}).second) << "two connecting roads for one pair, junction " << jid;
+    }
+    EXPECT_EQ(pairs.size(), arms.size() * (arms.size() - 1) / 2) << "junction " << jid;
+  }
+  // every road end that links to a junction is one of its incoming roads; connecting roads are
+  // all in a junction's connections
+  for (const OdrRoad& r : roads) {
+    if (r.junction != "-1") {
+      EXPECT_TRUE(junctionIds.count(r.junction)) << "connecting road " << r.id << " in a missing junction";
+      continue;
+    }
+    for (const auto& [l, atEnd] : {std::pair{r.predecessor, false}, std::pair{r.successor, true}})
+      if (l && l->type == "junction") {
+        EXPECT_TRUE(junctionIds.count(l->id)) << "road " << r.id << " links to missing junction " << l->id;
+        EXPECT_TRUE(incomingEnds.count({r.id, atEnd})) << "road " << r.id << " links to junction " << l->id << " without a connection";
+      } else if (l) {
+        EXPECT_TRUE(byId.count(l->id)) << "road " << r.id << " links to missing road " << l->id;
+      }
+  }
+  return out;
+}
+
+std::ostream& operator<<(std::ostream& o, const JunctionCheck& j) {
+  return o << j.junctions << " junctions, " << j.incoming << " incoming road ends, " << j.connecting << " connecting roads, " << j.connections
+           << " connections; at the contacts: position " << j.maxPosition << " m, heading " << j.maxHeading << " rad, elevation "
+           << j.maxHeight << " m, slope " << j.maxSlope;
+}
+
+void expectJoined(const JunctionCheck& j, const std::string& what) {
+  std::cout << what << ": " << j << "\n";
+  EXPECT_LE(j.maxPosition, 1e-3) << what;
+  EXPECT_LE(j.maxHeading, 1e-3) << what;
+  EXPECT_LE(j.maxHeight, 1e-3) << what;
+  EXPECT_LE(j.maxSlope, 1e-3) << what;
+  EXPECT_EQ(j.connections, 2 * j.connecting) << what;
+}
+
 void expectMatchesMesh(const Built& b, const std::string& what) {
   ASSERT_TRUE(b.error.empty()) << what << ": " << b.error;
   ASSERT_FALSE(b.roads.empty()) << what;
@@ -713,7 +895,8 @@ void expectMatchesMesh(const Built& b, const std::string& what) {
   std::cout << what << ": " << c.roads << " roads, " << c.samples << " stations; borders checked " << c.borderChecked << " (skipped in junctions "
             << c.borderSkipped << "), max " << c.maxBorder << " m, mean " << c.meanBorder << " m (worst: " << c.worst << "); heights checked "
             << c.heightChecked << " (skipped " << c.heightSkipped << ", outside the mesh " << c.heightOutside << "), max " << c.maxHeight
-            << " m; linear-p readers differ by at most " << c.maxLinearShift << " m\n";
+            << " m; linear-p readers differ by at most " << c.maxLinearShift << " m; " << c.connecting << " connecting roads: centre heights checked "
+            << c.connectingChecked << " (outside the mesh " << c.connectingOutside << "), max " << c.maxConnectingHeight << " m\n";
   EXPECT_LE(c.maxBorder, 0.05) << what << ": " << c.worst;
   EXPECT_LE(c.maxHeight, 0.05) << what;
   EXPECT_LE(c.maxLinearShift, 0.05) << what;
@@ -722,6 +905,9 @@ void expectMatchesMesh(const Built& b, const std::string& what) {
   EXPECT_GE(c.borderChecked, c.samples) << what;
   EXPECT_GE(c.heightChecked, 3 * c.samples) << what;
   EXPECT_EQ(c.heightOutside, 0u) << what;
+  // connecting roads follow the surface the roads are meshed on (their height from it)
+  EXPECT_LE(c.maxConnectingHeight, 0.1) << what;
+  EXPECT_GE(c.connectingChecked, 2 * c.connectingOutside) << what;
 }
 
 }  // namespace
@@ -773,7 +959,8 @@ TEST(OpenDrive, RoadsAreContinuousAndComplete) {
   std::set<std::string> ids;
   for (const Xml* rx : b.doc.all("road")) {
     EXPECT_TRUE(ids.insert(rx->str("id")).second) << rx->str("id");
-    EXPECT_EQ(rx->str("junction"), "-1");
+    const std::string j = rx->str("junction");
+    EXPECT_TRUE(j == "-1" || !j.empty()) << rx->str("id");
     ASSERT_NE(rx->child("type"), nullptr);
     EXPECT_NE(rx->child("type")->str("type"), "");
   }
@@ -802,6 +989,20 @@ TEST(OpenDrive, RoadsAreContinuousAndComplete) {
     EXPECT_GT(border(r, r.length / 2, 1), 1.0);
     EXPECT_LT(border(r, r.length / 2, -1), -1.0);
   }
+}
+
+// The junctions of the synthetic region: as many as the output reports, each joined to its
+// incoming roads (position, heading, elevation), no meeting place left without one.
+TEST(OpenDrive, JunctionsJoinTheirRoads) {
+  const Built& b = synthetic();
+  ASSERT_TRUE(b.error.empty()) << b.error;
+  const JunctionCheck j = checkJunctions(b.doc, b.roads);
+  expectJoined(j, "synthetic region");
+  const std::string& note = b.report.outputs[0].note;
+  EXPECT_NE(note.find(" " + std::to_string(j.junctions) + " junctions ("), std::string::npos) << note;
+  EXPECT_NE(note.find(" " + std::to_string(j.connecting) + " connecting roads"), std::string::npos) << note;
+  EXPECT_EQ(note.find("without a <junction>"), std::string::npos) << note;
+  EXPECT_GE(j.junctions, 3u) << note;  // the town's crossings and T junctions
 }
 
 TEST(OpenDrive, ReferenceLinesBordersAndHeightsOnTheRoadMesh) {
@@ -862,8 +1063,10 @@ TEST(OpenDrive, WithoutRoadsIsACheckError) {
 }
 
 // The writer alone on a made-up network: a curved road A, B continuing it end to end, C ending on
-// A's side, D crossing B. The reference lines pass within the tolerance of every centreline point, heights and
-// the cross slope are the profile's, A and B are linked (lanes too), C's T junction is reported.
+// A's side, D crossing B. A and B are linked (lanes too); the T (C on A) and the X (D across B)
+// are junctions whose connecting roads join their incoming roads; the reference lines of the
+// pieces pass within the tolerance of every centreline point left, heights and the cross slope
+// are the profile's.
 TEST(OpenDrive, WriterFollowsTheCentrelinesAndLinksContinuations) {
   RoadNetworkData net;
   auto road = [](std::uint32_t f, const std::string& cls, double hw, auto&& fn, double len) {
@@ -906,66 +1109,116 @@ TEST(OpenDrive, WriterFollowsTheCentrelinesAndLinksContinuations) {
   OpenDriveOptions o;
   o.name = "net";
   const OpenDriveReport rep = writeOpenDrive(net, frame, file, o);
-  EXPECT_EQ(rep.roads, 4u);
+  // A, B, D cut in two at the junctions (C only shortened): 7 pieces; the T (C on A's side: A's
+  // two pieces and C, 3 connecting roads) and the X (B's and D's two pieces each, 6)
+  EXPECT_EQ(rep.meetings, 2u);
+  EXPECT_EQ(rep.junctions, 2u);
+  EXPECT_EQ(rep.unlinkedMeetings, 0u);
+  EXPECT_EQ(rep.connectingRoads, 9u);
+  EXPECT_EQ(rep.roads, 16u);
+  EXPECT_EQ(rep.connections, 18u);
   EXPECT_EQ(rep.links, 1u);
-  EXPECT_EQ(rep.unlinkedMeetings, 2u);  // C's end on A's side, D crossing B
   EXPECT_LE(rep.maxPlanError, 0.01);
   const Xml doc = XmlReader(test::readFile(file)).document();
   for (const auto& e : schemaOrderErrors(doc)) ADD_FAILURE() << e;
+  const std::vector<OdrRoad> roads = roadsOf(doc);
+  ASSERT_EQ(doc.all("junction").size(), 2u);
+  expectJoined(checkJunctions(doc, roads), "made-up network");
+  // The pieces of each centreline (userData theatergen:feature), in s order.
+  std::map<std::uint32_t, std::vector<const Xml*>> pieces;
+  std::map<const Xml*, const OdrRoad*> evaluated;
   const auto xroads = doc.all("road");
-  ASSERT_EQ(xroads.size(), 4u);
-  EXPECT_EQ(xroads[0]->str("name"), "road & 0");
-  EXPECT_EQ(xroads[0]->child("type")->str("type"), "rural");
-  EXPECT_EQ(xroads[1]->child("type")->str("type"), "townLocal");
-  ASSERT_NE(xroads[0]->child("link"), nullptr);
-  const Xml* succ = xroads[0]->child("link")->child("successor");
+  ASSERT_EQ(xroads.size(), roads.size());
+  for (std::size_t k = 0; k < xroads.size(); ++k) {
+    evaluated[xroads[k]] = &roads[k];
+    for (const Xml* u : xroads[k]->all("userData"))
+      if (u->str("code") == "theatergen:feature") pieces[static_cast<std::uint32_t>(std::stoul(u->str("value")))].push_back(xroads[k]);
+  }
+  ASSERT_EQ(pieces[0].size(), 2u);
+  ASSERT_EQ(pieces[1].size(), 2u);
+  ASSERT_EQ(pieces[2].size(), 1u);
+  ASSERT_EQ(pieces[3].size(), 2u);
+  EXPECT_EQ(pieces[0][0]->str("name"), "road & 0");
+  EXPECT_EQ(pieces[0][0]->child("type")->str("type"), "rural");
+  EXPECT_EQ(pieces[1][0]->child("type")->str("type"), "townLocal");
+  // A continues in B: A's last piece to B's first
+  const Xml* aLast = pieces[0][1];
+  const Xml* bFirst = pieces[1][0];
+  ASSERT_NE(aLast->child("link"), nullptr);
+  const Xml* succ = aLast->child("link")->child("successor");
   ASSERT_NE(succ, nullptr);
-  EXPECT_EQ(succ->str("elementId"), xroads[1]->str("id"));
+  EXPECT_EQ(succ->str("elementType"), "road");
+  EXPECT_EQ(succ->str("elementId"), bFirst->str("id"));
   EXPECT_EQ(succ->str("contactPoint"), "start");
-  const Xml* pred = xroads[1]->child("link")->child("predecessor");
+  const Xml* pred = bFirst->child("link")->child("predecessor");
   ASSERT_NE(pred, nullptr);
-  EXPECT_EQ(pred->str("elementId"), xroads[0]->str("id"));
+  EXPECT_EQ(pred->str("elementId"), aLast->str("id"));
   EXPECT_EQ(pred->str("contactPoint"), "end");
-  EXPECT_EQ(xroads[2]->child("link"), nullptr);
-  const Xml* lane1 = xroads[0]->child("lanes")->child("laneSection")->child("left")->child("lane");
+  const Xml* lane1 = aLast->child("lanes")->child("laneSection")->child("left")->child("lane");
   ASSERT_NE(lane1->child("link"), nullptr);
   EXPECT_EQ(lane1->child("link")->child("successor")->str("id"), "1");
+  // the T: A's first piece ends, its second starts, C ends at the same junction
+  const Xml* cLink = pieces[2][0]->child("link");
+  ASSERT_NE(cLink, nullptr);
+  ASSERT_NE(cLink->child("successor"), nullptr);
+  EXPECT_EQ(cLink->child("successor")->str("elementType"), "junction");
+  EXPECT_EQ(cLink->child("predecessor"), nullptr);
+  const std::string tJunction = cLink->child("successor")->str("elementId");
+  EXPECT_EQ(pieces[0][0]->child("link")->child("successor")->str("elementId"), tJunction);
+  EXPECT_EQ(pieces[0][1]->child("link")->child("predecessor")->str("elementId"), tJunction);
+  // the X: B's and D's pieces meet at the other junction
+  const std::string xJunction = pieces[1][0]->child("link")->child("successor")->str("elementId");
+  EXPECT_NE(xJunction, tJunction);
+  for (const auto* p : {pieces[1][1], pieces[3][1]}) EXPECT_EQ(p->child("link")->child("predecessor")->str("elementId"), xJunction);
+  EXPECT_EQ(pieces[3][0]->child("link")->child("successor")->str("elementId"), xJunction);
+  // the junction's border: the incoming roads end outside the other roads' corridors
+  const Pose cEnd = pose(*evaluated[pieces[2][0]], evaluated[pieces[2][0]]->length);
+  EXPECT_LT(cEnd.y, -1.0 - 3.5) << "C ends inside A's corridor";
   const Xml* offset = doc.child("header")->child("offset");
   EXPECT_EQ(offset->num("x"), 1840000);
   EXPECT_EQ(offset->num("y"), 5170000);
 
-  const std::vector<OdrRoad> roads = roadsOf(doc);
-  for (std::size_t k = 0; k < roads.size(); ++k) {
-    const OdrRoad& r = roads[k];
+  // Every centreline point that is on a piece (not cut away in a junction): within the tolerance
+  // of the reference line, heights and cross slope as given.
+  for (std::uint32_t k = 0; k < net.roads.size(); ++k) {
     const RoadCentreline& c = net.roads[k];
-    // dense samples of the reference line (every 5 cm, and its end)
-    std::vector<std::array<double, 3>> ref;
-    std::vector<double> ss;
-    for (int j = 0;; ++j) {
-      const double s = std::min(0.05 * j, r.length);
-      ref.push_back(at(r, s, 0));
-      ss.push_back(s);
-      if (s >= r.length) break;
-    }
+    std::size_t onPiece = 0;
     for (std::size_t i = 0; i < c.pts.size(); ++i) {
-      // the nearest point of the sampled line (segments 5 cm long: their chord error is nil)
-      std::size_t best = 0;
-      double d = 1e300;
-      for (std::size_t j = 0; j + 1 < ref.size(); ++j) {
-        const double de = ref[j + 1][0] - ref[j][0], dn = ref[j + 1][1] - ref[j][1], L2 = de * de + dn * dn;
-        const double u = L2 > 0 ? std::clamp(((c.pts[i][0] - ref[j][0]) * de + (c.pts[i][1] - ref[j][1]) * dn) / L2, 0.0, 1.0) : 0.0;
-        const double dj = std::hypot(c.pts[i][0] - ref[j][0] - u * de, c.pts[i][1] - ref[j][1] - u * dn);
-        if (dj < d) d = dj, best = u < 0.5 ? j : j + 1;
+      double d = 1e300, sBest = 0;
+      const OdrRoad* on = nullptr;
+      for (const Xml* px : pieces[k]) {
+        const OdrRoad& r = *evaluated[px];
+        // dense samples of the reference line (every 5 cm, and its end)
+        std::vector<std::array<double, 3>> ref;
+        std::vector<double> ss;
+        for (int j = 0;; ++j) {
+          const double s = std::min(0.05 * j, r.length);
+          ref.push_back(at(r, s, 0));
+          ss.push_back(s);
+          if (s >= r.length) break;
+        }
+        for (std::size_t j = 0; j + 1 < ref.size(); ++j) {
+          const double de = ref[j + 1][0] - ref[j][0], dn = ref[j + 1][1] - ref[j][1], L2 = de * de + dn * dn;
+          const double u = L2 > 0 ? std::clamp(((c.pts[i][0] - ref[j][0]) * de + (c.pts[i][1] - ref[j][1]) * dn) / L2, 0.0, 1.0) : 0.0;
+          const double dj = std::hypot(c.pts[i][0] - ref[j][0] - u * de, c.pts[i][1] - ref[j][1] - u * dn);
+          if (dj < d) d = dj, sBest = u < 0.5 ? ss[j] : ss[j + 1], on = &r;
+        }
       }
+      if (d > 0.05) continue;  // cut away: inside a junction
+      ++onPiece;
       EXPECT_LE(d, 0.0101) << "road " << k << " point " << i;  // the writer's tolerance
-      // the height and cross slope there: the border's height is z + tilt x half width
-      EXPECT_NEAR(ref[best][2], c.z[i], 0.015) << "road " << k << " point " << i;
-      const double s = ss[best];
-      const auto left = at(r, s, border(r, s, 1));
-      const auto right = at(r, s, border(r, s, -1));
+      const OdrRoad& r = *on;
+      const auto mid = at(r, sBest, 0);
+      EXPECT_NEAR(mid[2], c.z[i], 0.015) << "road " << k << " point " << i;
+      const auto left = at(r, sBest, border(r, sBest, 1));
+      const auto right = at(r, sBest, border(r, sBest, -1));
       EXPECT_NEAR(std::hypot(left[0] - right[0], left[1] - right[1]), 2 * c.halfWidth, 0.01) << "road " << k;
-      EXPECT_NEAR(left[2] - ref[best][2], c.tilt[i] * c.halfWidth, 0.012) << "road " << k << " point " << i;
+      EXPECT_NEAR(left[2] - mid[2], c.tilt[i] * c.halfWidth, 0.012) << "road " << k << " point " << i;
     }
+    // each road meets one junction, which takes some of it but at most 2 x its radius (7.3 m
+    // here: 1.2 x (3.5 + 1.75) + 1) and the snap to the 2 m centreline points
+    EXPECT_LT(onPiece, c.pts.size()) << "road " << k;
+    EXPECT_GE(onPiece + 10, c.pts.size()) << "road " << k;
   }
 }
 
