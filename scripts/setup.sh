@@ -16,6 +16,8 @@ PACKAGES=(
   clang libclang-rt-14-dev
   libopenmpi-dev openmpi-bin
   libopenscenegraph-dev openscenegraph
+  # netconvert (SUMO) reads the OPENDRIVE output in its tests, an OpenDRIVE reader independent of ours
+  sumo
 )
 # Node.js and npm run the Khronos glTF-Validator. Debian's nodejs + npm are installed only when
 # no node/npm is on the PATH (a NodeSource nodejs already ships npm and conflicts with Debian's).

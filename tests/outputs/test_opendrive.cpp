@@ -16,6 +16,7 @@
 #include <cmath>
 #include <numbers>
 #include <fstream>
+#include <cstdlib>
 #include <cstring>
 #include <map>
 #include <optional>
@@ -887,6 +888,60 @@ void expectJoined(const JunctionCheck& j, const std::string& what) {
   EXPECT_EQ(j.connections, 2 * j.connecting) << what;
 }
 
+// ---- an independent reader: SUMO's netconvert (Debian package sumo) ----------------------------
+
+// The .xodr read by netconvert into a SUMO network (empty Xml when netconvert is not installed;
+// `error` says why it failed). The Debian package has no type map, so the test gives its own:
+// driving lanes, one way each (OpenDRIVE's lanes 1 and -1 are two edges).
+Xml sumoNetwork(const fs::path& xodr, std::string& error) {
+  if (std::system("command -v netconvert >/dev/null 2>&1") != 0) return {};
+  const fs::path dir = xodr.parent_path();
+  std::ofstream(dir / "driving.typ.xml") << "<types>\n  <type id=\"driving\" priority=\"1\" speed=\"13.89\" oneway=\"true\"/>\n</types>\n";
+  const fs::path net = dir / (xodr.stem().string() + ".net.xml"), log = dir / "netconvert.log";
+  const std::string cmd = "netconvert --no-warnings -t '" + (dir / "driving.typ.xml").string() + "' --opendrive-files '" + xodr.string() + "' -o '" +
+                          net.string() + "' >'" + log.string() + "' 2>&1";
+  if (std::system(cmd.c_str()) != 0) {
+    error = "netconvert failed: " + test::readFile(log);
+    return {};
+  }
+  return XmlReader(test::readFile(net)).document();
+}
+
+// SUMO builds one node per OpenDRIVE junction (its id), with the incoming roads' lanes, and one
+// movement per connecting road lane: n incoming road ends give n x (n - 1) movements (no
+// U-turns).
+void expectSumoJunctions(const Xml& doc, const Xml& net, const std::string& what) {
+  std::map<std::string, std::size_t> incoming;  // OpenDRIVE junction id -> incoming road ends
+  // incoming road ends of each junction: the distinct (incoming road, contact) pairs
+  for (const Xml* j : doc.all("junction")) {
+    std::set<std::string> roadsIn;
+    for (const Xml* c : j->all("connection")) roadsIn.insert(c->str("incomingRoad") + ":" + c->child("laneLink")->str("from"));
+    incoming[j->str("id")] = roadsIn.size();
+  }
+  std::map<std::string, const Xml*> nodes;
+  for (const Xml* n : net.all("junction")) nodes[n->str("id")] = n;
+  std::map<std::string, std::size_t> movements;
+  for (const Xml* c : net.all("connection")) {
+    const std::string via = c->str("via"), from = c->str("from");
+    if (from.empty() || from[0] == ':' || via.size() < 2 || via[0] != ':') continue;
+    movements[via.substr(1, via.rfind('_', via.rfind('_') - 1) - 1)]++;
+  }
+  ASSERT_FALSE(incoming.empty()) << what;
+  for (const auto& [id, n] : incoming) {
+    const auto it = nodes.find(id);
+    if (it == nodes.end()) {
+      ADD_FAILURE() << what << ": SUMO has no node for junction " << id;
+      continue;
+    }
+    std::istringstream lanes(it->second->str("incLanes"));
+    std::size_t inc = 0;
+    for (std::string l; lanes >> l;) ++inc;
+    EXPECT_EQ(inc, n) << what << ": junction " << id << " incoming lanes in SUMO";
+    EXPECT_EQ(movements[id], n * (n - 1)) << what << ": junction " << id << " movements in SUMO";
+  }
+  std::cout << what << ": SUMO netconvert read " << incoming.size() << " junctions, " << net.all("edge").size() << " edges\n";
+}
+
 void expectMatchesMesh(const Built& b, const std::string& what) {
   ASSERT_TRUE(b.error.empty()) << what << ": " << b.error;
   ASSERT_FALSE(b.roads.empty()) << what;
@@ -1062,12 +1117,9 @@ TEST(OpenDrive, WithoutRoadsIsACheckError) {
   EXPECT_FALSE(fs::exists(d.parent_path() / "out" / "roads.xodr"));
 }
 
-// The writer alone on a made-up network: a curved road A, B continuing it end to end, C ending on
-// A's side, D crossing B. A and B are linked (lanes too); the T (C on A) and the X (D across B)
-// are junctions whose connecting roads join their incoming roads; the reference lines of the
-// pieces pass within the tolerance of every centreline point left, heights and the cross slope
-// are the profile's.
-TEST(OpenDrive, WriterFollowsTheCentrelinesAndLinksContinuations) {
+// A made-up network: a curved road A (a 40 m radius arc, rising, tilted), B straight on from A's
+// end, C ending on A's side (a T), D crossing B (an X).
+RoadNetworkData madeUpNetwork() {
   RoadNetworkData net;
   auto road = [](std::uint32_t f, const std::string& cls, double hw, auto&& fn, double len) {
     RoadCentreline r;
@@ -1102,6 +1154,16 @@ TEST(OpenDrive, WriterFollowsTheCentrelinesAndLinksContinuations) {
     return std::array<double, 4>{ex + 15 * std::cos(sweep) - 10 * std::sin(sweep) + u * std::sin(sweep),
                                  ey + 15 * std::sin(sweep) + 10 * std::cos(sweep) - u * std::cos(sweep), zEnd, 0.0};
   }, 20));
+  return net;
+}
+
+// The writer alone on a made-up network: a curved road A, B continuing it end to end, C ending on
+// A's side, D crossing B. A and B are linked (lanes too); the T (C on A) and the X (D across B)
+// are junctions whose connecting roads join their incoming roads; the reference lines of the
+// pieces pass within the tolerance of every centreline point left, heights and the cross slope
+// are the profile's.
+TEST(OpenDrive, WriterFollowsTheCentrelinesAndLinksContinuations) {
+  const RoadNetworkData net = madeUpNetwork();
   LocalFrame frame;
   frame.crs = Crs::fromUser("EPSG:3946");
   frame.origin = {1840000, 5170000, 0};
@@ -1220,6 +1282,30 @@ TEST(OpenDrive, WriterFollowsTheCentrelinesAndLinksContinuations) {
     EXPECT_LT(onPiece, c.pts.size()) << "road " << k;
     EXPECT_GE(onPiece + 10, c.pts.size()) << "road " << k;
   }
+}
+
+// An independent reader: SUMO's netconvert (Debian package sumo; skipped when it is not
+// installed) reads the made-up network and the synthetic region, and builds every junction with
+// all its movements.
+TEST(OpenDrive, SumoReadsTheJunctions) {
+  if (std::system("command -v netconvert >/dev/null 2>&1") != 0) GTEST_SKIP() << "netconvert (Debian package sumo) is not installed";
+  LocalFrame frame;
+  frame.crs = Crs::fromUser("EPSG:3946");
+  frame.origin = {1840000, 5170000, 0};
+  const fs::path file = test::scratchDir("opendrive_sumo") / "net.xodr";
+  OpenDriveOptions o;
+  o.name = "net";
+  (void)writeOpenDrive(madeUpNetwork(), frame, file, o);
+  std::string error;
+  const Xml net = sumoNetwork(file, error);
+  ASSERT_TRUE(error.empty()) << error;
+  expectSumoJunctions(XmlReader(test::readFile(file)).document(), net, "made-up network");
+
+  const Built& b = synthetic();
+  ASSERT_TRUE(b.error.empty()) << b.error;
+  const Xml region = sumoNetwork(b.out / "roads.xodr", error);
+  ASSERT_TRUE(error.empty()) << error;
+  expectSumoJunctions(b.doc, region, "synthetic region");
 }
 
 // The shipped example is a valid description (its data is made by `theatergen synth`).
