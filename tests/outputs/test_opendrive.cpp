@@ -1058,6 +1058,9 @@ TEST(OpenDrive, JunctionsJoinTheirRoads) {
   EXPECT_NE(note.find(" " + std::to_string(j.connecting) + " connecting roads"), std::string::npos) << note;
   EXPECT_EQ(note.find("without a <junction>"), std::string::npos) << note;
   EXPECT_GE(j.junctions, 3u) << note;  // the town's crossings and T junctions
+  // one junction per meeting place (none of the region's are within another's radius)
+  EXPECT_NE(note.find(" " + std::to_string(j.junctions) + " junctions (" + std::to_string(j.junctions) + " meeting places"), std::string::npos)
+      << note;
 }
 
 TEST(OpenDrive, ReferenceLinesBordersAndHeightsOnTheRoadMesh) {
@@ -1075,6 +1078,10 @@ TEST(OpenDrive, DelftRoadsOnTheRoadMesh) {
   ASSERT_TRUE(b.error.empty()) << b.error;
   for (const auto& e : schemaOrderErrors(b.doc)) ADD_FAILURE() << e;
   expectMatchesMesh(b, "Delft");
+  const JunctionCheck j = checkJunctions(b.doc, b.roads);
+  expectJoined(j, "Delft");
+  EXPECT_GE(j.junctions, 1u);
+  EXPECT_EQ(b.report.outputs[0].note.find("without a <junction>"), std::string::npos) << b.report.outputs[0].note;
 }
 
 // OPENDRIVE of data without roads: a check error at the output's data, and build writes nothing.
