@@ -762,6 +762,9 @@ const Built& synthetic() {
 struct JunctionCheck {
   std::size_t junctions = 0, connecting = 0, connections = 0, incoming = 0;
   double maxPosition = 0, maxHeading = 0, maxHeight = 0, maxSlope = 0;  // at the connecting roads' ends
+  // metres: the smallest distance of an incoming road's end (its centre and lane borders) from the
+  // surface of the other roads (not connecting roads); negative inside one
+  double minClearance = 1e300;
 };
 
 // The elevation slope at s (of the record whose s is the largest not beyond it).
@@ -855,6 +858,39 @@ JunctionCheck checkJunctions(const Xml& doc, const std::vector<OdrRoad>& roads) 
     }
     EXPECT_EQ(pairs.size(), arms.size() * (arms.size() - 1) / 2) << "junction " << jid;
   }
+  // the incoming roads end at the junction's border, outside the other roads' surfaces
+  struct Sampled {
+    const OdrRoad* road;
+    std::vector<std::array<double, 3>> pts;  // x, y, half width
+  };
+  std::vector<Sampled> others;
+  for (const OdrRoad& r : roads) {
+    if (r.junction != "-1") continue;
+    Sampled q{&r, {}};
+    for (double s = 0;; s = std::min(s + 0.5, r.length)) {
+      const Pose p = pose(r, s);
+      q.pts.push_back({p.x, p.y, std::max(border(r, s, 1), -border(r, s, -1))});
+      if (s >= r.length) break;
+    }
+    others.push_back(std::move(q));
+  }
+  for (const auto& [id, atEnd] : incomingEnds) {
+    const OdrRoad& r = *byId.at(id);
+    const double s = atEnd ? r.length : 0.0;
+    for (double t : {0.0, border(r, s, 1), border(r, s, -1)}) {
+      const auto q = at(r, s, t);
+      for (const Sampled& o : others) {
+        if (o.road == &r) continue;
+        for (std::size_t i = 0; i + 1 < o.pts.size(); ++i) {
+          const auto& a = o.pts[i];
+          const auto& b = o.pts[i + 1];
+          const double de = b[0] - a[0], dn = b[1] - a[1], L2 = de * de + dn * dn;
+          const double u = L2 > 0 ? std::clamp(((q[0] - a[0]) * de + (q[1] - a[1]) * dn) / L2, 0.0, 1.0) : 0.0;
+          out.minClearance = std::min(out.minClearance, std::hypot(q[0] - a[0] - u * de, q[1] - a[1] - u * dn) - (a[2] + u * (b[2] - a[2])));
+        }
+      }
+    }
+  }
   // every road end that links to a junction is one of its incoming roads; connecting roads are
   // all in a junction's connections
   for (const OdrRoad& r : roads) {
@@ -876,7 +912,7 @@ JunctionCheck checkJunctions(const Xml& doc, const std::vector<OdrRoad>& roads) 
 std::ostream& operator<<(std::ostream& o, const JunctionCheck& j) {
   return o << j.junctions << " junctions, " << j.incoming << " incoming road ends, " << j.connecting << " connecting roads, " << j.connections
            << " connections; at the contacts: position " << j.maxPosition << " m, heading " << j.maxHeading << " rad, elevation "
-           << j.maxHeight << " m, slope " << j.maxSlope;
+           << j.maxHeight << " m, slope " << j.maxSlope << "; incoming road ends at least " << j.minClearance << " m off the other roads";
 }
 
 void expectJoined(const JunctionCheck& j, const std::string& what) {
@@ -885,6 +921,7 @@ void expectJoined(const JunctionCheck& j, const std::string& what) {
   EXPECT_LE(j.maxHeading, 1e-3) << what;
   EXPECT_LE(j.maxHeight, 1e-3) << what;
   EXPECT_LE(j.maxSlope, 1e-3) << what;
+  EXPECT_GE(j.minClearance, 0.0) << what << ": an incoming road ends inside another road";
   EXPECT_EQ(j.connections, 2 * j.connecting) << what;
 }
 
