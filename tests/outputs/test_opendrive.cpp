@@ -1119,6 +1119,10 @@ TEST(OpenDrive, DelftRoadsOnTheRoadMesh) {
   expectJoined(j, "Delft");
   EXPECT_GE(j.junctions, 1u);
   EXPECT_EQ(b.report.outputs[0].note.find("without a <junction>"), std::string::npos) << b.report.outputs[0].note;
+  std::string error;
+  const Xml net = sumoNetwork(b.out / "delft.xodr", error);  // empty without netconvert
+  ASSERT_TRUE(error.empty()) << error;
+  if (!net.name.empty()) expectSumoJunctions(b.doc, net, "Delft");
 }
 
 // OPENDRIVE of data without roads: a check error at the output's data, and build writes nothing.
