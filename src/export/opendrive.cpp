@@ -1,8 +1,10 @@
 // ASAM OpenDRIVE 1.6 writer (export/opendrive.hpp): paramPoly3 reference lines, cubic elevation,
 // superelevation and lane width records fitted to the centrelines of addRoadsToMesh with error
-// control; elements in the order of the OpenDRIVE 1.6 XML schema (opendrive_16_core.xsd /
-// opendrive_16_road.xsd / opendrive_16_lane.xsd: header, road; within a road link, type,
-// planView, elevationProfile, lateralProfile, lanes, userData).
+// control, the roads cut at junctions and joined by connecting roads (planned in
+// export/opendrive_junctions.cpp; 1.6.0 section 10); elements in the order of the OpenDRIVE 1.6
+// XML schema (opendrive_16_core.xsd / opendrive_16_road.xsd / opendrive_16_lane.xsd /
+// opendrive_16_junction.xsd: header, road, junction; within a road link, type, planView,
+// elevationProfile, lateralProfile, lanes, userData; within a junction connection, laneLink).
 #include "export/opendrive.hpp"
 
 #include <algorithm>

@@ -59,7 +59,7 @@ struct OpenDriveReport {
   std::filesystem::path file;
   std::size_t roads = 0, geometries = 0, elevations = 0, superelevations = 0, widths = 0;
   std::size_t links = 0;           // road-to-road predecessor / successor pairs written
-  std::size_t meetings = 0;        // places where roads meet but a link (before merging close ones)
+  std::size_t meetings = 0;        // places where roads meet other than a link (before merging close ones)
   std::size_t junctions = 0, connectingRoads = 0, connections = 0;  // written (roads counts connecting roads too)
   // Meeting places where no junction could be written (fewer than two roads left there).
   std::size_t unlinkedMeetings = 0;

@@ -235,8 +235,6 @@ NetworkPlan planNetwork(const std::vector<const RoadCentreline*>& roads, double 
     const RoadCentreline& r = *roads[k];
     const auto& s = r.s;
     const std::size_t n = s.size();
-    std::vector<Interval> v = cuts[k];
-    // merged cuts of one group (a road meeting one junction twice) are one interval
     double from = 0;
     std::optional<std::size_t> fromGroup;
     auto piece = [&](double lo, double hi, std::optional<std::size_t> g0, std::optional<std::size_t> g1) {
@@ -258,9 +256,9 @@ NetworkPlan planNetwork(const std::vector<const RoadCentreline*>& roads, double 
       if (i1 == n - 1) last[k] = plan.pieces.size();
       plan.pieces.push_back(p);
     };
-    for (const Interval& x : v) {
+    for (const Interval& x : cuts[k]) {
       const std::size_t g = root(uf, x.group);
-      if (fromGroup && *fromGroup == g) {
+      if (fromGroup && *fromGroup == g) {  // a road meeting one junction twice: one cut
         from = std::max(from, x.hi);
         continue;
       }
