@@ -44,18 +44,46 @@ std::size_t root(std::vector<std::size_t>& uf, std::size_t a) {
   return a;
 }
 
-// 1.2 x the sum of the two largest half widths of the roads touching, + 1 m.
+// Unit direction of road r at s (its polyline segment there).
+P2 directionAt(const RoadCentreline& r, double s) {
+  const auto it = std::upper_bound(r.s.begin(), r.s.end(), s);
+  const std::size_t i = std::min<std::size_t>(it == r.s.begin() ? 0 : static_cast<std::size_t>(it - r.s.begin()) - 1, r.s.size() - 2);
+  const double de = r.pts[i + 1][0] - r.pts[i][0], dn = r.pts[i + 1][1] - r.pts[i][1], L = std::hypot(de, dn);
+  return L > 0 ? P2{de / L, dn / L} : P2{1, 0};
+}
+
+// 1.2 x the sum of the two largest half widths of the roads touching, + 1 m; more where two
+// roads meet at an acute angle, so that each road's corners clear the other road: where road A
+// meets road B's side at the angle theta (15 degrees at least) hwB / sin(theta) + hwA / tan(theta)
+// + 1 m along A; where both end, at the angle phi between them, max(hwA, hwB) / tan(phi / 2) + 1 m.
 double radiusOf(const std::vector<const RoadCentreline*>& roads, const std::vector<Touch>& t) {
-  double h1 = 0, h2 = 0;
+  constexpr double minAngle = 15.0 * kPi / 180.0;
+  double h1 = 0, h2 = 0, angular = 0;
+  auto atEndOf = [&](const Touch& x) { return x.s <= 1e-6 || x.s >= roads[x.road]->s.back() - 1e-6; };
   std::vector<std::size_t> seen;
   for (const Touch& x : t) {
+    const RoadCentreline& A = *roads[x.road];
+    for (const Touch& y : t) {
+      if (y.road == x.road) continue;
+      const RoadCentreline& B = *roads[y.road];
+      const P2 a = directionAt(A, x.s), b = directionAt(B, y.s);
+      if (!atEndOf(y)) {
+        const double sn = std::max(std::fabs(a[0] * b[1] - a[1] * b[0]), std::sin(minAngle));
+        angular = std::max(angular, B.halfWidth / sn + A.halfWidth * std::sqrt(std::max(0.0, 1 - sn * sn)) / sn + 1.0);
+      } else if (atEndOf(x)) {
+        // both away from the meeting place
+        const double sa = x.s <= 1e-6 ? 1.0 : -1.0, sb = y.s <= 1e-6 ? 1.0 : -1.0;
+        const double phi = std::max(std::acos(std::clamp(sa * sb * (a[0] * b[0] + a[1] * b[1]), -1.0, 1.0)), minAngle);
+        angular = std::max(angular, std::max(A.halfWidth, B.halfWidth) / std::tan(phi / 2) + 1.0);
+      }
+    }
     if (std::find(seen.begin(), seen.end(), x.road) != seen.end()) continue;
     seen.push_back(x.road);
-    const double h = roads[x.road]->halfWidth;
+    const double h = A.halfWidth;
     if (h > h1) h2 = h1, h1 = h;
     else if (h > h2) h2 = h;
   }
-  return 1.2 * (h1 + h2) + 1.0;
+  return std::max(1.2 * (h1 + h2) + 1.0, angular);
 }
 
 P2 pointAt(const RoadCentreline& r, double s) {
@@ -109,7 +137,7 @@ void endMeetings(const std::vector<const RoadCentreline*>& roads, double linkDis
     events.push_back(e);
   }
   // Ends on another road's side (T junctions): an end meeting no other end, within both half
-  // widths of another centreline.
+  // widths of another centreline (within them of its end: the two ends meet).
   for (std::size_t a = 0; a < ends.size(); ++a) {
     if (degree[a] != 0) continue;
     const End& A = ends[a];
@@ -117,8 +145,11 @@ void endMeetings(const std::vector<const RoadCentreline*>& roads, double linkDis
       if (k == A.road) continue;
       double sAt = 0;
       const double d = distToPolyline(roads[k]->pts, A.at, sAt);
-      if (d <= roads[k]->halfWidth + roads[A.road]->halfWidth) {
-        events.push_back({pointAt(*roads[k], sAt), {{A.road, sOf(A)}, {k, sAt}}, 0.0});
+      const double reach = roads[k]->halfWidth + roads[A.road]->halfWidth;
+      if (d <= reach) {
+        // near the other road's end: the two ends meet (a gap, a bend), no T
+        const double len = roads[k]->s.back(), sT = sAt <= reach ? 0.0 : sAt >= len - reach ? len : sAt;
+        events.push_back({pointAt(*roads[k], sAt), {{A.road, sOf(A)}, {k, sT}}, 0.0});
         break;
       }
     }

@@ -103,10 +103,12 @@ struct NetworkPlan {
 // Finds where roads meet and plans the cut: two ends within `linkDistance` facing each other
 // are linked road to road; three or more ends, two ends at an angle (over 30 degrees), an end
 // within both half widths of another road's centreline (T) and two crossing centrelines (X) are
-// meeting places. Meeting places closer than their radii plus `minPiece` are one junction; a
-// junction's radius is 1.2 x (the two largest half widths of its roads) + 1 m; each road is cut
-// that far either side of its meeting points (at the centreline point at or beyond it). Pieces
-// shorter than minPiece are dropped.
+// meeting places. Meeting places within the larger one's radius, or leaving less than
+// `minPiece` of road between their cuts, are one junction; a junction's radius is 1.2 x (the two
+// largest half widths of its roads) + 1 m, more where two roads meet at an acute angle (so that
+// each road's corners clear the other road: opendrive_junctions.cpp radiusOf); each road is cut that far
+// either side of its meeting points (at the centreline point at or beyond it). Pieces shorter
+// than 1 m next to a junction are dropped.
 NetworkPlan planNetwork(const std::vector<const RoadCentreline*>& roads, double linkDistance, double minPiece = 4.0);
 
 // The end of an incoming road at a junction, as written: position, heading into the junction,

@@ -1332,6 +1332,42 @@ TEST(OpenDrive, WriterFollowsTheCentrelinesAndLinksContinuations) {
   }
 }
 
+// A road ending at 25 degrees on another's side: the junction's radius grows with the angle, so
+// the incoming roads still end outside each other (a radius from the widths alone, 8.2 m here,
+// would leave the side road's corner about 1.2 m inside the other road).
+TEST(OpenDrive, AcuteJunctionClearsTheOtherRoad) {
+  auto straight = [](std::uint32_t f, std::array<double, 2> a, std::array<double, 2> b) {
+    RoadCentreline r;
+    r.feature = f;
+    r.roadClass = "primary";
+    r.halfWidth = 3.0;
+    const double L = std::hypot(b[0] - a[0], b[1] - a[1]);
+    const int n = static_cast<int>(L / 2);
+    for (int i = 0; i <= n; ++i) {
+      const double u = static_cast<double>(i) / n;
+      r.pts.push_back({a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1])});
+      r.s.push_back(u * L);
+      r.z.push_back(50 + 0.01 * u * L);
+      r.tilt.push_back(0.0);
+    }
+    return r;
+  };
+  const double ang = 25 * std::numbers::pi / 180;
+  RoadNetworkData net;
+  net.roads.push_back(straight(0, {0, 0}, {80, 0}));
+  net.roads.push_back(straight(1, {40 - 50 * std::cos(ang), -1 - 50 * std::sin(ang)}, {40, -1}));
+  LocalFrame frame;
+  const fs::path file = test::scratchDir("opendrive_acute") / "acute.xodr";
+  OpenDriveOptions o;
+  o.name = "acute";
+  const OpenDriveReport rep = writeOpenDrive(net, frame, file, o);
+  EXPECT_EQ(rep.junctions, 1u);
+  EXPECT_EQ(rep.connectingRoads, 3u);
+  const Xml doc = XmlReader(test::readFile(file)).document();
+  for (const auto& e : schemaOrderErrors(doc)) ADD_FAILURE() << e;
+  expectJoined(checkJunctions(doc, roadsOf(doc)), "acute T");
+}
+
 // An independent reader: SUMO's netconvert (Debian package sumo; skipped when it is not
 // installed) reads the made-up network and the synthetic region, and builds every junction with
 // all its movements.
