@@ -104,9 +104,10 @@ OutputReport writeOpenDriveOutput(const OutputContext& c) {
   rep.maxError = std::max(r.maxPlanError, r.maxHeightError);
   rep.note = std::to_string(r.roads - r.connectingRoads) + " roads and " + std::to_string(r.connectingRoads) + " connecting roads (" +
              std::to_string(static_cast<long>(std::lround(r.length))) + " m), " + std::to_string(r.junctions) + " junctions (" +
-             std::to_string(r.meetings) + " meeting places, " + std::to_string(r.connections) + " connections), " + std::to_string(r.links) + " road links, " + std::to_string(r.geometries) +
-             " paramPoly3, " + std::to_string(r.elevations) + " elevation records; reference line within " + std::to_string(r.maxPlanError) +
-             " m of the centrelines, elevation within " + std::to_string(r.maxHeightError) + " m";
+             std::to_string(r.meetings) + " meeting places, " + std::to_string(r.connections) + " connections), " + std::to_string(r.links) +
+             " road links, " + std::to_string(r.geometries) + " paramPoly3, " + std::to_string(r.elevations) +
+             " elevation records; reference line within " + std::to_string(r.maxPlanError) + " m of the centrelines, elevation within " +
+             std::to_string(r.maxHeightError) + " m";
   if (r.unlinkedMeetings > 0) {
     rep.note += "; " + std::to_string(r.unlinkedMeetings) + " places where roads meet without a <junction>";
     c.diags.warning(c.decl.pointer, {},

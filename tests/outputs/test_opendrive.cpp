@@ -820,7 +820,8 @@ JunctionCheck checkJunctions(const Xml& doc, const std::vector<OdrRoad>& roads) 
       }
       const bool incAtEnd = back->contact == "end";
       const std::optional<OdrLink>& toJ = incAtEnd ? inc.successor : inc.predecessor;
-      EXPECT_TRUE(toJ && toJ->type == "junction" && toJ->id == jid) << "road " << inc.id << "'s " << back->contact << " does not link to junction " << jid;
+      EXPECT_TRUE(toJ && toJ->type == "junction" && toJ->id == jid)
+          << "road " << inc.id << "'s " << back->contact << " does not link to junction " << jid;
       arms.insert({inc.id, incAtEnd});
       incomingEnds.insert({inc.id, incAtEnd});
       ends[con.id].push_back({inc.id, incAtEnd});
