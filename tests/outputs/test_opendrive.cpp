@@ -581,6 +581,7 @@ struct Comparison {
   // connecting roads (inside junctions): their centre's height against the mesh surface
   std::size_t connecting = 0, connectingChecked = 0, connectingOutside = 0;
   double maxConnectingHeight = 0;
+  std::string worstConnecting;
 };
 
 Comparison compare(const std::vector<OdrRoad>& roads, const std::array<double, 3>& offset, const RoadMesh& mesh) {
@@ -632,7 +633,10 @@ Comparison compare(const std::vector<OdrRoad>& roads, const std::array<double, 3
           continue;
         }
         ++c.connectingChecked;
-        c.maxConnectingHeight = std::max(c.maxConnectingHeight, std::fabs(z - p[2] - offset[2]));
+        if (std::fabs(z - p[2] - offset[2]) > c.maxConnectingHeight) {
+          c.maxConnectingHeight = std::fabs(z - p[2] - offset[2]);
+          c.worstConnecting = "road " + r.id + " s " + std::to_string(s) + " of " + std::to_string(r.length);
+        }
       }
       continue;
     }
@@ -989,7 +993,8 @@ void expectMatchesMesh(const Built& b, const std::string& what) {
             << c.borderSkipped << "), max " << c.maxBorder << " m, mean " << c.meanBorder << " m (worst: " << c.worst << "); heights checked "
             << c.heightChecked << " (skipped " << c.heightSkipped << ", outside the mesh " << c.heightOutside << "), max " << c.maxHeight
             << " m; linear-p readers differ by at most " << c.maxLinearShift << " m; " << c.connecting << " connecting roads: centre heights checked "
-            << c.connectingChecked << " (outside the mesh " << c.connectingOutside << "), max " << c.maxConnectingHeight << " m\n";
+            << c.connectingChecked << " (outside the mesh " << c.connectingOutside << "), max " << c.maxConnectingHeight << " m ("
+            << c.worstConnecting << ")\n";
   EXPECT_LE(c.maxBorder, 0.05) << what << ": " << c.worst;
   EXPECT_LE(c.maxHeight, 0.05) << what;
   EXPECT_LE(c.maxLinearShift, 0.05) << what;
