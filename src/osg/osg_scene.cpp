@@ -21,6 +21,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
@@ -64,7 +65,9 @@ std::vector<char> readHeader(std::fstream& f, const fs::path& path) {
 // process's working folder. So the images keep their full scratch paths (the .attr files go
 // beside them) and the palette's names are cut to the file name here: texture palette records
 // (opcode 64, 216 bytes, the name in 200 bytes from byte 4) come before the first push (10).
-void patchTexturePalette(const fs::path& path) {
+// The names are cut to 200 bytes in the record: a name that was cut is matched to the texture
+// file (of `textures`, full paths) it starts.
+void patchTexturePalette(const fs::path& path, const std::vector<std::string>& textures) {
   std::fstream f(path, std::ios::in | std::ios::out | std::ios::binary);
   std::vector<char> rec(4);
   std::streamoff at = 0;
@@ -76,7 +79,9 @@ void patchTexturePalette(const fs::path& path) {
       std::vector<char> name(200);
       f.read(name.data(), 200);
       const std::string full(name.data(), strnlen(name.data(), 200));
-      const std::string file = fs::path(full).filename().string();
+      std::string file = fs::path(full).filename().string();
+      for (const std::string& t : textures)
+        if (t.size() > full.size() && t.compare(0, full.size(), full) == 0) file = fs::path(t).filename().string();
       std::fill(name.begin(), name.end(), '\0');
       std::copy_n(file.begin(), std::min<std::size_t>(file.size(), 199), name.begin());
       f.seekp(at + 4);
@@ -211,7 +216,8 @@ osgDB::ReaderWriter& fltPlugin(const std::string& what) {
 // file made in the scratch folder next to `path`, each committed to its name: the paths, `path`
 // first.
 std::vector<fs::path> writeAndCommit(const osg::Node& root, const fs::path& path, const ScratchFolder& scratch,
-                                     const std::optional<FltGeoreference>& georef, Publish publish, const std::string& what) {
+                                     const std::optional<FltGeoreference>& georef, Publish publish, const std::string& what,
+                                     const std::vector<std::string>& textures = {}) {
   const fs::path file = fs::absolute(scratch.dir / path.filename());
   // tempDir first: a quoted value last leaves an empty token the plugin warns about. No
   // stripTextureFilePath (see patchTexturePalette).
@@ -219,7 +225,7 @@ std::vector<fs::path> writeAndCommit(const osg::Node& root, const fs::path& path
   osg::ref_ptr<osgDB::Options> o = new osgDB::Options(opts);
   const osgDB::ReaderWriter::WriteResult r = fltPlugin(what).writeNode(root, file.string(), o.get());
   if (!r.success()) throw Error("cannot write " + what + ": OpenSceneGraph: " + (r.message().empty() ? "write failed" : r.message()));
-  patchTexturePalette(file);
+  patchTexturePalette(file, textures);
   if (georef) patchFltHeader(file, *georef);
   std::vector<fs::path> made = {file};
   for (const auto& e : fs::directory_iterator(scratch.dir))
@@ -260,13 +266,44 @@ OpenFlightReport writeOpenFlight(const Model& model, const fs::path& path, const
   osg::ref_ptr<osg::Group> root = sceneOf(model, safeName(path.stem().string()), textureOf, files);
   OpenFlightReport rep;
   rep.file = path;
-  rep.files = writeAndCommit(*root, path, scratch, options.georef, options.publish, what);
+  std::vector<std::string> textureNames;
+  for (const auto& f : files) textureNames.push_back(f.path.string());
+  rep.files = writeAndCommit(*root, path, scratch, options.georef, options.publish, what, textureNames);
   for (const auto& m : model.meshes) {
     rep.triangles += m.triangleCount();
     rep.vertices += m.vertexCount();
   }
   return rep;
 }
+
+namespace {
+
+// The LOD node of `p` and, below it, its children's (FltExportVisitor writes one LOD record per
+// child of an osg::LOD, each with that child's range and the node's centre).
+osg::ref_ptr<osg::LOD> lodOf(const FltPage& p, const std::string& what) {
+  if (!(p.range > 0)) throw Error("cannot write " + what + ": page '" + p.name + "' has no switch-in range");
+  if (p.children.empty() == (p.split > 0)) throw Error("cannot write " + what + ": page '" + p.name + "' has a split distance without children or children without one");
+  if (p.file.empty() && p.children.empty()) throw Error("cannot write " + what + ": page '" + p.name + "' has neither a file nor children");
+  osg::ref_ptr<osg::LOD> lod = new osg::LOD;
+  lod->setName(safeName(p.name));
+  lod->setCenterMode(osg::LOD::USER_DEFINED_CENTER);
+  lod->setCenter(osg::Vec3(static_cast<float>(p.centre[0]), static_cast<float>(p.centre[1]), static_cast<float>(p.centre[2])));
+  if (!p.file.empty()) {
+    osg::ref_ptr<osg::ProxyNode> proxy = new osg::ProxyNode;
+    proxy->setFileName(0, p.file);
+    proxy->setName(safeName(fs::path(p.file).stem().string()));
+    lod->addChild(proxy.get(), static_cast<float>(p.split), static_cast<float>(p.range));
+  }
+  if (!p.children.empty()) {
+    osg::ref_ptr<osg::Group> g = new osg::Group;
+    g->setName(safeName(p.name + "_children"));
+    for (const FltPage& c : p.children) g->addChild(lodOf(c, what).get());
+    lod->addChild(g.get(), 0.0f, static_cast<float>(p.split));
+  }
+  return lod;
+}
+
+}  // namespace
 
 OpenFlightReport writeOpenFlightMaster(const std::vector<FltPage>& pages, const fs::path& path, const std::optional<FltGeoreference>& georef,
                                        Publish publish) {
@@ -276,18 +313,7 @@ OpenFlightReport writeOpenFlightMaster(const std::vector<FltPage>& pages, const 
   const ScratchFolder scratch = scratchFor(path);
   osg::ref_ptr<osg::Group> root = new osg::Group;
   root->setName(safeName(path.stem().string()));
-  for (const FltPage& p : pages) {
-    if (!(p.range > 0)) throw Error("cannot write " + what + ": page '" + p.file + "' has no switch-in range");
-    osg::ref_ptr<osg::ProxyNode> proxy = new osg::ProxyNode;
-    proxy->setFileName(0, p.file);
-    proxy->setName(safeName(fs::path(p.file).stem().string()));
-    osg::ref_ptr<osg::LOD> lod = new osg::LOD;
-    lod->setName(safeName(p.name));
-    lod->setCenterMode(osg::LOD::USER_DEFINED_CENTER);
-    lod->setCenter(osg::Vec3(static_cast<float>(p.centre[0]), static_cast<float>(p.centre[1]), static_cast<float>(p.centre[2])));
-    lod->addChild(proxy.get(), 0.0f, static_cast<float>(p.range));
-    root->addChild(lod.get());
-  }
+  for (const FltPage& p : pages) root->addChild(lodOf(p, what).get());
   OpenFlightReport rep;
   rep.file = path;
   rep.files = writeAndCommit(*root, path, scratch, georef, publish, what);
@@ -302,10 +328,24 @@ struct TriangleCount {
   void operator()(const osg::Vec3&, const osg::Vec3&, const osg::Vec3&, bool) { ++n; }
 };
 
+struct TerrainTriangles {
+  double area = 0;
+  std::vector<std::array<double, 9>>* keep = nullptr;
+  void operator()(const osg::Vec3& a, const osg::Vec3& b, const osg::Vec3& c) {
+    area += 0.5 * std::abs((double(b.x()) - a.x()) * (double(c.y()) - a.y()) - (double(c.x()) - a.x()) * (double(b.y()) - a.y()));
+    if (keep) keep->push_back({a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), c.x(), c.y(), c.z()});
+  }
+  void operator()(const osg::Vec3& a, const osg::Vec3& b, const osg::Vec3& c, bool) { (*this)(a, b, c); }
+};
+
 class SummaryVisitor : public osg::NodeVisitor {
  public:
-  SummaryVisitor() : osg::NodeVisitor(TRAVERSE_ALL_CHILDREN) {}
+  explicit SummaryVisitor(const OsgView& view)
+      : osg::NodeVisitor(view.eye ? TRAVERSE_ACTIVE_CHILDREN : TRAVERSE_ALL_CHILDREN), view_(view) {}
   OsgSceneSummary s;
+  // the eye's distance, for osg::LOD::traverse (the base class's is 0)
+  float getDistanceToViewPoint(const osg::Vec3& pos, bool) const override { return distance(pos); }
+  float getDistanceToEyePoint(const osg::Vec3& pos, bool) const override { return distance(pos); }
   void apply(osg::Node& node) override {
     state(node.getStateSet());
     traverse(node);
@@ -313,13 +353,27 @@ class SummaryVisitor : public osg::NodeVisitor {
   void apply(osg::Group& node) override {
     s.names.push_back(node.getName());
     state(node.getStateSet());
+    const bool was = terrain_;
+    terrain_ = terrain_ || node.getName() == "terrain";
     traverse(node);
+    terrain_ = was;
   }
   void apply(osg::LOD& node) override {
     s.names.push_back(node.getName());
-    s.lods.emplace_back(node.getNumRanges() > 0 ? double(node.getMaxRange(0)) : 0.0, node.getNumChildren());
+    OsgLod l;
+    l.name = node.getName();
+    l.centre = {node.getCenter().x(), node.getCenter().y(), node.getCenter().z()};
+    if (node.getNumRanges() > 0) {
+      l.minRange = node.getMinRange(0);
+      l.maxRange = node.getMaxRange(0);
+    }
+    l.depth = depth_;
+    for (unsigned i = 0; i < node.getNumChildren(); ++i) namesBelow(*node.getChild(i), l.children);
+    s.lods.push_back(std::move(l));
     state(node.getStateSet());
+    ++depth_;
     traverse(node);
+    --depth_;
   }
   void apply(osg::Geode& node) override {
     s.names.push_back(node.getName());
@@ -330,10 +384,35 @@ class SummaryVisitor : public osg::NodeVisitor {
       osg::TriangleFunctor<TriangleCount> tf;
       d->accept(tf);
       s.triangles += tf.n;
+      if (terrain_) {
+        osg::TriangleFunctor<TerrainTriangles> tt;
+        tt.keep = view_.terrainTriangles ? &s.terrainTriangles : nullptr;
+        d->accept(tt);
+        s.terrainArea += tt.area;
+      }
     }
   }
 
  private:
+  const OsgView& view_;
+  bool terrain_ = false;
+  int depth_ = 0;
+  // The names of the nodes below an LOD node: through the unnamed groups and the "LOD child<i>"
+  // groups OSG's OpenFlight reader puts there (an external reference is an unnamed group holding
+  // the file's root group, named after the file).
+  static void namesBelow(const osg::Node& n, std::vector<std::string>& out) {
+    const osg::Group* g = n.asGroup();
+    if (g && (n.getName().empty() || n.getName().rfind("LOD child", 0) == 0)) {
+      for (unsigned j = 0; j < g->getNumChildren(); ++j) namesBelow(*g->getChild(j), out);
+      return;
+    }
+    out.push_back(n.getName());
+  }
+  [[nodiscard]] float distance(const osg::Vec3& pos) const {
+    if (!view_.eye) return 0.0f;
+    const auto& e = *view_.eye;
+    return static_cast<float>(std::hypot(double(pos.x()) - e[0], double(pos.y()) - e[1], double(pos.z()) - e[2]));
+  }
   // every texture unit: OSG's COLLADA reader puts the diffuse texture on unit 1
   void state(const osg::StateSet* ss) {
     if (!ss) return;
@@ -342,17 +421,20 @@ class SummaryVisitor : public osg::NodeVisitor {
       if (!t || !t->getImage()) continue;
       const osg::Image* img = t->getImage();
       s.textures.push_back(fs::path(img->getFileName()).filename().string());
-      if (img->data() && img->s() > 0 && img->t() > 0) ++s.texturesLoaded;
+      if (img->data() && img->s() > 0 && img->t() > 0) {
+        ++s.texturesLoaded;
+        s.texturePixels += std::size_t(img->s()) * std::size_t(img->t());
+      }
     }
   }
 };
 
 }  // namespace
 
-OsgSceneSummary readOsgScene(const fs::path& path) {
+OsgSceneSummary readOsgScene(const fs::path& path, const OsgView& view) {
   osg::ref_ptr<osg::Node> node = osgDB::readRefNodeFile(path.string());
   if (!node) throw Error("OpenSceneGraph cannot read '" + path.string() + "'");
-  SummaryVisitor v;
+  SummaryVisitor v(view);
   node->accept(v);
   osg::ComputeBoundsVisitor cb;
   node->accept(cb);

@@ -61,21 +61,36 @@ struct OpenFlightReport {
 // OSG plugin (naming the Debian package) or a failed write.
 OpenFlightReport writeOpenFlight(const Model& model, const std::filesystem::path& path, const OpenFlightOptions& options);
 
-// One page of a paged OpenFlight database (the OPENFLIGHT output with "tiles"): in the master
-// file, an LOD record (switch-in `range`, switch-out 0, centre `centre`) holding an External
-// Reference record to the page's own file, so a simulator pages the file in when the eye comes
-// within `range` metres of the centre.
+// A node of a paged OpenFlight database (the OPENFLIGHT output with "tiles"): in the master file,
+// an LOD record (centre `centre`) holding an External Reference record to the page's own file,
+// so a simulator pages the file in when the eye comes within `range` metres of the centre. A
+// node with children (a coarser level's page) has two LOD records with that centre: its own file
+// from `split` to `range` (switch-out `split`, switch-in `range`), and from 0 to `split` a group
+// of its children's LOD records, which draw the area instead of it closer in.
 struct FltPage {
-  std::string file;                // the page's file name, in the master's folder
-  std::string name;                // the LOD node's name
+  std::string file;                // the page's file name, in the master's folder (empty: children only)
+  std::string name;                // the LOD records' name (the children's group: name + "_children")
   std::array<double, 3> centre{};  // database coordinates, metres
   double range = 0;                // switch-in distance, metres (> 0)
+  double split = 0;                // with children: the distance within which they replace it (0 < split)
+  std::vector<FltPage> children;   // the finer level's pages over the same ground
 };
 
-// Writes the master file of a paged database: a group named after the file holding one LOD node
-// per page; no geometry. The pages are written with writeOpenFlight. Throws tg::Error as it.
+// Writes the master file of a paged database: a group named after the file holding the LOD
+// records of `pages` (the roots), recursively; no geometry. The pages are written with
+// writeOpenFlight. Throws tg::Error as it, or for a page without range or a split without children.
 OpenFlightReport writeOpenFlightMaster(const std::vector<FltPage>& pages, const std::filesystem::path& path,
                                        const std::optional<FltGeoreference>& georef, Publish publish);
+
+// An LOD node as OpenSceneGraph reads it (OSG's OpenFlight reader makes one osg::LOD per LOD
+// record, holding one group that holds the record's children).
+struct OsgLod {
+  std::string name;
+  std::array<double, 3> centre{};
+  double minRange = 0, maxRange = 0;  // the first child's: switch-out, switch-in (metres)
+  int depth = 0;                      // LOD nodes above it
+  std::vector<std::string> children;  // names of the nodes below its group (external references: the file's stem)
+};
 
 // A model file as OpenSceneGraph reads it back (any format it has a plugin for: .flt, .dae,
 // .obj, ...).
@@ -86,13 +101,26 @@ struct OsgSceneSummary {
   std::vector<std::string> names;  // names of every group and geode, depth first
   std::vector<std::string> textures;         // file names of the texture images referenced
   std::size_t texturesLoaded = 0;  // of those, how many the reader found and loaded
-  // LOD nodes: switch-in range (metres) and how many children each holds (an OpenFlight
-  // reader loads external references as children)
-  std::vector<std::pair<double, std::size_t>> lods;
+  std::size_t texturePixels = 0;   // width x height of the loaded ones, summed
+  std::vector<OsgLod> lods;        // depth first
+  // Triangles under groups named "terrain": their area seen from above (x, y), square metres,
+  // and with OsgView::terrainTriangles their corners (x, y, z three times).
+  double terrainArea = 0;
+  std::vector<std::array<double, 9>> terrainTriangles;
 };
+
+// What of a scene readOsgScene looks at.
+struct OsgView {
+  // Unset: every child of every LOD node. Set: the children an LOD node draws from this eye
+  // point (database coordinates; OSG's own selection: distance from the eye to the node's centre
+  // in [min, max) of the child's range), as a simulator's view from there.
+  std::optional<std::array<double, 3>> eye;
+  bool terrainTriangles = false;  // collect OsgSceneSummary::terrainTriangles
+};
+
 // Throws tg::Error when OSG cannot read `path`. External references (paged OpenFlight) are read
 // with it.
-OsgSceneSummary readOsgScene(const std::filesystem::path& path);
+OsgSceneSummary readOsgScene(const std::filesystem::path& path, const OsgView& view = {});
 
 // Reads the georeference fields of an OpenFlight header (as writeOpenFlight patched them).
 // Throws tg::Error when `path` does not start with a 16.1 header record.

@@ -4,11 +4,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <unordered_map>
 
 #include "core/diagnostics.hpp"
 #include "data/image_ops.hpp"
+#include "meshoptimizer.h"
 
 namespace tg {
 
@@ -29,27 +31,38 @@ struct Box {
 };
 
 // The page of a point: clamped into the grid, so what lies outside the terrain's box goes to
-// the nearest border page.
+// the nearest border page; `shift` levels up, the page of 2^shift x 2^shift pages holding it.
 struct Grid {
   Box box;
   int cols = 1, rows = 1;
+  int shift = 0;
+  [[nodiscard]] int levelCols() const { return ((cols - 1) >> shift) + 1; }
+  [[nodiscard]] int levelRows() const { return ((rows - 1) >> shift) + 1; }
   [[nodiscard]] std::size_t pageOf(double x, double y) const {
     const double w = (box.xmax - box.xmin) / cols, h = (box.ymax - box.ymin) / rows;
     const int c = w > 0 ? std::clamp(static_cast<int>(std::floor((x - box.xmin) / w)), 0, cols - 1) : 0;
     const int r = h > 0 ? std::clamp(static_cast<int>(std::floor((box.ymax - y) / h)), 0, rows - 1) : 0;
-    return static_cast<std::size_t>(r) * static_cast<std::size_t>(cols) + static_cast<std::size_t>(c);
+    return static_cast<std::size_t>(r >> shift) * static_cast<std::size_t>(levelCols()) + static_cast<std::size_t>(c >> shift);
   }
 };
 
-// The page of each triangle of `m`: its centroid's, or for a building its feature's box centre.
-std::vector<std::size_t> trianglePages(const Mesh& m, const Grid& g) {
+constexpr std::size_t kLeftOut = std::numeric_limits<std::size_t>::max();
+
+// The page of each triangle of `m`: its centroid's, or for a building its feature's box centre
+// (kLeftOut for a building whose box diagonal is below minBuilding; each counted in leftOut).
+std::vector<std::size_t> trianglePages(const Mesh& m, const Grid& g, double minBuilding, std::vector<std::size_t>& leftOut) {
   const auto& p = m.positions;
   std::vector<std::size_t> page(m.triangleCount());
   if (m.role == MeshRole::Buildings && m.featureIds.size() == m.vertexCount()) {
     std::unordered_map<std::uint32_t, Box> boxes;
     for (std::size_t v = 0; v < m.vertexCount(); ++v) boxes[m.featureIds[v]].add(p[3 * v], p[3 * v + 1]);
     std::unordered_map<std::uint32_t, std::size_t> of;
-    for (const auto& [id, b] : boxes) of[id] = g.pageOf(0.5 * (b.xmin + b.xmax), 0.5 * (b.ymin + b.ymax));
+    for (const auto& [id, b] : boxes) {
+      const std::size_t k = g.pageOf(0.5 * (b.xmin + b.xmax), 0.5 * (b.ymin + b.ymax));
+      const bool keep = std::hypot(b.xmax - b.xmin, b.ymax - b.ymin) >= minBuilding;
+      if (!keep) ++leftOut[k];
+      of[id] = keep ? k : kLeftOut;
+    }
     for (std::size_t t = 0; t < page.size(); ++t) page[t] = of.at(m.featureIds[m.indices[3 * t]]);
     return page;
   }
@@ -119,13 +132,138 @@ Mesh subMesh(const Mesh& m, const std::vector<std::size_t>& tris, const std::vec
   return out;
 }
 
-}  // namespace
+// The largest vertical distance between the triangles `tri` (into m's vertices, a subset of
+// them) and each vertex of m's triangles: the coarse triangle under each vertex found through a
+// bucket grid (the one it is deepest inside, so a vertex on an edge takes either side); infinity
+// when a vertex has no triangle around it.
+double verticalError(const Mesh& m, const std::vector<std::uint32_t>& tri) {
+  const auto& p = m.positions;
+  Box b;
+  for (const std::uint32_t v : m.indices) b.add(p[3 * std::size_t(v)], p[3 * std::size_t(v) + 1]);
+  const std::size_t nt = tri.size() / 3;
+  if (nt == 0 || !b.valid()) return std::numeric_limits<double>::infinity();
+  const int nb = std::clamp(static_cast<int>(std::sqrt(double(nt) / 2.0)), 1, 1024);
+  const double cw = std::max(b.xmax - b.xmin, 1e-9) / nb, ch = std::max(b.ymax - b.ymin, 1e-9) / nb;
+  const auto cell = [&](double v, double lo, double size) { return std::clamp(static_cast<int>(std::floor((v - lo) / size)), 0, nb - 1); };
+  std::vector<std::vector<std::uint32_t>> buckets(std::size_t(nb) * std::size_t(nb));
+  for (std::size_t t = 0; t < nt; ++t) {
+    Box tb;
+    for (int k = 0; k < 3; ++k) tb.add(p[3 * std::size_t(tri[3 * t + std::size_t(k)])], p[3 * std::size_t(tri[3 * t + std::size_t(k)]) + 1]);
+    for (int r = cell(tb.ymin, b.ymin, ch); r <= cell(tb.ymax, b.ymin, ch); ++r)
+      for (int c = cell(tb.xmin, b.xmin, cw); c <= cell(tb.xmax, b.xmin, cw); ++c)
+        buckets[std::size_t(r) * std::size_t(nb) + std::size_t(c)].push_back(static_cast<std::uint32_t>(t));
+  }
+  std::vector<char> seen(m.vertexCount(), 0);
+  double worst = 0;
+  for (const std::uint32_t v : m.indices) {
+    if (seen[v]) continue;
+    seen[v] = 1;
+    const double x = p[3 * std::size_t(v)], y = p[3 * std::size_t(v) + 1], z = p[3 * std::size_t(v) + 2];
+    double best = -std::numeric_limits<double>::infinity(), zAt = z;
+    for (const std::uint32_t t : buckets[std::size_t(cell(y, b.ymin, ch)) * std::size_t(nb) + std::size_t(cell(x, b.xmin, cw))]) {
+      const float* a = &p[3 * std::size_t(tri[3 * std::size_t(t)])];
+      const float* q = &p[3 * std::size_t(tri[3 * std::size_t(t) + 1])];
+      const float* r = &p[3 * std::size_t(tri[3 * std::size_t(t) + 2])];
+      const double d = (double(q[1]) - r[1]) * (double(a[0]) - r[0]) + (double(r[0]) - q[0]) * (double(a[1]) - r[1]);
+      if (std::abs(d) < 1e-12) continue;
+      const double l0 = ((double(q[1]) - r[1]) * (x - r[0]) + (double(r[0]) - q[0]) * (y - r[1])) / d;
+      const double l1 = ((double(r[1]) - a[1]) * (x - r[0]) + (double(a[0]) - r[0]) * (y - r[1])) / d;
+      const double l2 = 1.0 - l0 - l1;
+      const double inside = std::min({l0, l1, l2});
+      if (inside > best) {
+        best = inside;
+        zAt = l0 * a[2] + l1 * q[2] + l2 * r[2];
+      }
+    }
+    if (best < -1e-3) return std::numeric_limits<double>::infinity();
+    worst = std::max(worst, std::abs(zAt - z));
+  }
+  return worst;
+}
 
-std::vector<ModelPage> pageModel(const Model& model, int cols, int rows) {
+// `m` (a page's terrain) simplified within maxError metres vertically (verticalError), border
+// locked; its texture scaled down by `factor` per side. `measured`: the error it has.
+Mesh simplifyTerrain(const Mesh& m, double maxError, int factor, double& measured) {
+  measured = 0;
+  Mesh out = m;
+  const std::size_t nv = m.vertexCount();
+  if (m.indices.size() > 6 && maxError > 0) {
+    const float scale = meshopt_simplifyScale(m.positions.data(), nv, 3 * sizeof(float));
+    double target = maxError;
+    for (int attempt = 0; attempt < 8 && scale > 0; ++attempt, target *= 0.5) {
+      std::vector<std::uint32_t> idx(m.indices.size());
+      idx.resize(meshopt_simplify(idx.data(), m.indices.data(), m.indices.size(), m.positions.data(), nv, 3 * sizeof(float), 0,
+                                  static_cast<float>(target / scale), meshopt_SimplifyLockBorder, nullptr));
+      const double e = verticalError(m, idx);
+      if (e <= maxError) {
+        Mesh s = m;
+        s.indices = std::move(idx);
+        std::vector<std::size_t> all(s.triangleCount());
+        for (std::size_t t = 0; t < all.size(); ++t) all[t] = t;
+        out = subMesh(s, all, {});
+        measured = e;
+        break;
+      }
+    }
+  }
+  if (out.texture && factor > 1) {
+    const Image& img = *out.texture;
+    const int size = std::max(1, (std::max(img.grid.width, img.grid.height) + factor - 1) / factor);
+    auto small = std::make_shared<Image>(downsampleToFit(img, size));
+    small->encoding = img.encoding;
+    small->encodingQuality = img.encodingQuality;
+    out.texture = small;
+  }
+  return out;
+}
+
+// The pages of `g` (its level: g.shift) with their boxes, frames and shares of the meshes `use`
+// keeps (buildings below minBuilding left out), empty pages dropped.
+std::vector<ModelPage> cut(const Model& model, const Grid& g, double minBuilding, const std::function<bool(const Mesh&)>& use,
+                           const std::function<Mesh(const Mesh&, ModelPage&)>& finish) {
+  const int lc = g.levelCols(), lr = g.levelRows();
+  const std::size_t n = std::size_t(lc) * std::size_t(lr);
+  std::vector<ModelPage> pages(n);
+  const double w = (g.box.xmax - g.box.xmin) / g.cols, h = (g.box.ymax - g.box.ymin) / g.rows;
+  for (std::size_t k = 0; k < n; ++k) {
+    ModelPage& p = pages[k];
+    p.column = static_cast<int>(k % std::size_t(lc));
+    p.row = static_cast<int>(k / std::size_t(lc));
+    const int c0 = p.column << g.shift, c1 = std::min((p.column + 1) << g.shift, g.cols);
+    const int r0 = p.row << g.shift, r1 = std::min((p.row + 1) << g.shift, g.rows);
+    p.xmin = g.box.xmin + w * c0;
+    p.xmax = c1 == g.cols ? g.box.xmax : g.box.xmin + w * c1;
+    p.ymax = g.box.ymax - h * r0;
+    p.ymin = r1 == g.rows ? g.box.ymin : g.box.ymax - h * r1;
+    p.model.frame = model.frame;
+    const auto lo = model.frame.toMap(p.xmin, p.ymin, 0), hi = model.frame.toMap(p.xmax, p.ymax, 0);
+    p.model.frame.extent = Extent{lo[0], lo[1], hi[0], hi[1]};
+  }
+  std::vector<std::size_t> leftOut(n, 0);
+  for (const Mesh& m : model.meshes) {
+    if (!use(m)) continue;
+    std::vector<std::vector<std::size_t>> tris(n), segs(n);
+    const std::vector<std::size_t> tp = trianglePages(m, g, minBuilding, leftOut);
+    for (std::size_t t = 0; t < tp.size(); ++t)
+      if (tp[t] != kLeftOut) tris[tp[t]].push_back(t);
+    for (std::size_t s = 0; 2 * s + 1 < m.lines.size(); ++s) {
+      const std::size_t a = m.lines[2 * s], b = m.lines[2 * s + 1];
+      segs[g.pageOf(0.5 * (m.positions[3 * a] + m.positions[3 * b]), 0.5 * (m.positions[3 * a + 1] + m.positions[3 * b + 1]))].push_back(s);
+    }
+    for (std::size_t k = 0; k < n; ++k)
+      if (!tris[k].empty() || !segs[k].empty()) pages[k].model.meshes.push_back(finish(subMesh(m, tris[k], segs[k]), pages[k]));
+  }
+  for (std::size_t k = 0; k < n; ++k) pages[k].buildingsLeftOut = leftOut[k];
+  std::erase_if(pages, [](const ModelPage& p) { return p.model.meshes.empty(); });
+  return pages;
+}
+
+Grid gridOf(const Model& model, int cols, int rows, int shift) {
   if (cols < 1 || rows < 1) throw Error("a paged model needs at least 1 x 1 pages");
   Grid g;
   g.cols = cols;
   g.rows = rows;
+  g.shift = shift;
   for (const bool terrainOnly : {true, false}) {
     for (const Mesh& m : model.meshes)
       if (!terrainOnly || m.role == MeshRole::Terrain)
@@ -133,34 +271,27 @@ std::vector<ModelPage> pageModel(const Model& model, int cols, int rows) {
     if (g.box.valid()) break;
   }
   if (!g.box.valid()) throw Error("cannot page a model without vertices");
-  const std::size_t n = std::size_t(cols) * std::size_t(rows);
-  std::vector<ModelPage> pages(n);
-  const double w = (g.box.xmax - g.box.xmin) / cols, h = (g.box.ymax - g.box.ymin) / rows;
-  for (std::size_t k = 0; k < n; ++k) {
-    ModelPage& p = pages[k];
-    p.column = static_cast<int>(k % std::size_t(cols));
-    p.row = static_cast<int>(k / std::size_t(cols));
-    p.xmin = g.box.xmin + w * p.column;
-    p.xmax = p.column + 1 == cols ? g.box.xmax : g.box.xmin + w * (p.column + 1);
-    p.ymax = g.box.ymax - h * p.row;
-    p.ymin = p.row + 1 == rows ? g.box.ymin : g.box.ymax - h * (p.row + 1);
-    p.model.frame = model.frame;
-    const auto lo = model.frame.toMap(p.xmin, p.ymin, 0), hi = model.frame.toMap(p.xmax, p.ymax, 0);
-    p.model.frame.extent = Extent{lo[0], lo[1], hi[0], hi[1]};
-  }
-  for (const Mesh& m : model.meshes) {
-    std::vector<std::vector<std::size_t>> tris(n), segs(n);
-    const std::vector<std::size_t> tp = trianglePages(m, g);
-    for (std::size_t t = 0; t < tp.size(); ++t) tris[tp[t]].push_back(t);
-    for (std::size_t s = 0; 2 * s + 1 < m.lines.size(); ++s) {
-      const std::size_t a = m.lines[2 * s], b = m.lines[2 * s + 1];
-      segs[g.pageOf(0.5 * (m.positions[3 * a] + m.positions[3 * b]), 0.5 * (m.positions[3 * a + 1] + m.positions[3 * b + 1]))].push_back(s);
-    }
-    for (std::size_t k = 0; k < n; ++k)
-      if (!tris[k].empty() || !segs[k].empty()) pages[k].model.meshes.push_back(subMesh(m, tris[k], segs[k]));
-  }
-  std::erase_if(pages, [](const ModelPage& p) { return p.model.meshes.empty(); });
-  return pages;
+  return g;
+}
+
+}  // namespace
+
+std::vector<ModelPage> pageModel(const Model& model, int cols, int rows) {
+  return cut(model, gridOf(model, cols, rows, 0), 0.0, [](const Mesh&) { return true; }, [](const Mesh& m, ModelPage&) { return m; });
+}
+
+std::vector<ModelPage> coarsePages(const Model& model, int cols, int rows, int shift, double maxError, double minBuilding) {
+  if (shift < 1) throw Error("a coarser level is at least one level above the pages");
+  const int factor = 1 << std::min(shift, 30);
+  const auto use = [](const Mesh& m) { return m.role == MeshRole::Terrain || m.role == MeshRole::Buildings; };
+  const auto finish = [&](const Mesh& m, ModelPage& p) {
+    if (m.role != MeshRole::Terrain) return m;
+    double e = 0;
+    Mesh s = simplifyTerrain(m, maxError, factor, e);
+    p.error = std::max(p.error, e);
+    return s;
+  };
+  return cut(model, gridOf(model, cols, rows, shift), minBuilding, use, finish);
 }
 
 }  // namespace tg
