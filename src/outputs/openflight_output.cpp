@@ -11,6 +11,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <map>
@@ -153,6 +154,12 @@ FltGeoreference fltGeoreference(const LocalFrame& f, const GlobePlacement& p) {
   return g;
 }
 
+std::string fixed(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", v);
+  return b;
+}
+
 // The lowest and highest height of a page's vertices.
 std::array<double, 2> heights(const Model& m) {
   double z0 = std::numeric_limits<double>::infinity(), z1 = -z0;
@@ -225,11 +232,11 @@ OpenFlightReport writePaged(const OutputContext& c, const Model& model, int cols
       nodes[std::size_t(k)][{p.column, p.row}] = e;
     }
     if (n > 1)
-      note += std::string(note.empty() ? "" : "; ") + "level " + std::to_string(k) + ": " + std::to_string(levels[std::size_t(k)].size()) +
-              " pages, " + std::to_string(triangles) + " triangles" +
-              (k < n - 1 ? ", terrain within " + std::to_string(error) + " m (bound " + std::to_string(levelError * split(k)) + " m), " +
-                               std::to_string(leftOut) + " small buildings left out"
-                         : "");
+      note += std::string(note.empty() ? "Levels of detail: " : "; ") + std::to_string(k) + ": " +
+              std::to_string(levels[std::size_t(k)].size()) + " pages, " + std::to_string(triangles) + " triangles" +
+              (k < n - 1 ? ", terrain within " + fixed(error) + " m (bound " + fixed(levelError * split(k)) + " m, replaced within " +
+                               fixed(split(k)) + " m), " + std::to_string(leftOut) + " small buildings left out"
+                         : std::string(". "));
     levels[std::size_t(k)].clear();  // the pages' meshes are in their files now
   }
   // the tree: a node's children are the next level's 2 x 2 pages over its ground
@@ -299,7 +306,7 @@ OutputReport writeOpenflightOutput(const OutputContext& c) {
   const OpenFlightReport r = tiles.empty() ? writeOpenFlight(model, c.file, o)
                                            : writePaged(c, model, static_cast<int>(tiles[0]),
                                                         static_cast<int>(tiles.size() > 1 ? tiles[1] : tiles[0]), o, placement, levelNote);
-  if (!levelNote.empty()) rep.note += std::string(rep.note.empty() ? "" : "; ") + levelNote;
+  rep.note += levelNote;
   rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tw).count();
   rep.triangles = r.triangles;
   rep.vertices = r.vertices;
