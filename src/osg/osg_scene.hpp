@@ -97,7 +97,8 @@ struct OsgLod {
 struct OsgSceneSummary {
   std::size_t triangles = 0;       // triangles of every drawable, strips, fans and quads decomposed
   std::array<double, 6> box{};     // xmin, ymin, zmin, xmax, ymax, zmax in the file's own axes
-                                   // (after the transforms the reader put above the geometry)
+                                   // (after the transforms the reader put above the geometry;
+                                   // of every LOD child, whatever OsgView::eye)
   std::vector<std::string> names;  // names of every group and geode, depth first
   std::vector<std::string> textures;         // file names of the texture images referenced
   std::size_t texturesLoaded = 0;  // of those, how many the reader found and loaded

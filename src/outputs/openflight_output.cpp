@@ -233,7 +233,8 @@ OpenFlightReport writePaged(const OutputContext& c, const Model& model, int cols
     }
     if (n > 1)
       note += std::string(note.empty() ? "Levels of detail: " : "; ") + std::to_string(k) + ": " +
-              std::to_string(levels[std::size_t(k)].size()) + " pages, " + std::to_string(triangles) + " triangles" +
+              std::to_string(levels[std::size_t(k)].size()) + (levels[std::size_t(k)].size() == 1 ? " page, " : " pages, ") +
+              std::to_string(triangles) + " triangles" +
               (k < n - 1 ? ", terrain within " + fixed(error) + " m (bound " + fixed(levelError * split(k)) + " m, replaced within " +
                                fixed(split(k)) + " m), " + std::to_string(leftOut) + " small buildings left out"
                          : std::string(". "));
