@@ -108,7 +108,8 @@ const Built& built() {
     const fs::path d = description("all", json::array({output("GLTF", "theater.glb"), output("OBJ", "theater.obj"),
                                                        output("OPENFLIGHT", "theater.flt"), output("COLLADA", "theater.dae"),
                                                        output("OPENFLIGHT", "paged/theater.flt", {{"tiles", {3, 2}}}),
-                                                       output("OPENFLIGHT", "lod/theater.flt", {{"tiles", {4, 4}}, {"level_error", 0.01}})}));
+                                                       output("OPENFLIGHT", "lod/theater.flt", {{"tiles", {4, 4}}, {"level_error", 0.01}}),
+                                                       output("OPENFLIGHT", "flat/theater.flt", {{"tiles", {2, 2}}, {"levels", 1}})}));
     r.out = d.parent_path() / "out";
     Diagnostics diags;
     App app;
@@ -389,6 +390,24 @@ TEST(ModelFormats, PagedOpenFlightHasCoarserLevelsOfDetailDrawnOneAtATime) {
   EXPECT_EQ(buildings, 0u) << "with a 1 cm per metre error, the coarsest page is far enough to leave the town out";
 }
 
+// "levels": 1 is the pages alone: one LOD node per page, in range within 4 x its own diagonal,
+// no coarser page file.
+TEST(ModelFormats, PagedOpenFlightOfOneLevelIsThePagesAlone) {
+  const Built& b = built();
+  const fs::path master = b.out / "flat" / "theater.flt";
+  expectLikeTheGlb(master, "one-level paged OpenFlight");
+  const OsgSceneSummary s = readOsgScene(master);
+  ASSERT_EQ(s.lods.size(), 4u);
+  for (const OsgLod& l : s.lods) {
+    EXPECT_EQ(l.depth, 0) << l.name;
+    EXPECT_EQ(l.minRange, 0.0) << l.name;
+    EXPECT_GT(l.maxRange, 4 * std::hypot(290.0, 290.0)) << l.name;  // pages of about 300 x 300 m, and their heights
+    EXPECT_LT(l.maxRange, 4 * std::hypot(300.0, 300.0, 300.0)) << l.name;
+    ASSERT_EQ(l.children.size(), 1u) << l.name;
+  }
+  for (const auto& e : fs::directory_iterator(master.parent_path())) EXPECT_NE(e.path().filename().string().rfind("theater_L", 0), 0u) << e.path();
+}
+
 TEST(ModelFormats, ColladaHasTheGlbsTrianglesBoxGroupsAndTextures) {
   const Built& b = built();
   expectLikeTheGlb(b.out / "theater.dae", "COLLADA");
@@ -399,7 +418,7 @@ TEST(ModelFormats, ColladaHasTheGlbsTrianglesBoxGroupsAndTextures) {
 
 TEST(ModelFormats, TheReportCountsWhatWasWritten) {
   const Built& b = built();
-  ASSERT_EQ(b.report.outputs.size(), 6u);
+  ASSERT_EQ(b.report.outputs.size(), 7u);
   for (const auto& o : b.report.outputs) {
     EXPECT_EQ(o.triangles, b.glb.triangles) << o.format;
     EXPECT_GT(o.bytes, 0u) << o.format;
