@@ -52,7 +52,8 @@ OutputSignature openflightSignature() {
       "OpenFlight 16.1 database (.flt, through OpenSceneGraph) for simulators: x=east y=north z=up metres around an origin, groups terrain, "
       "buildings, roads, texture files beside it; origin latitude/longitude, extent corners, delta to map coordinates, UTM zone and "
       "ellipsoid in the header; the CRS in <name>.prj and <name>.<ext>.geo.json. With \"tiles\": a paged database (a master file of "
-      "LOD nodes with external references to one file per page)";
+      "LOD nodes with external references to one file per page, a quadtree of levels of detail from one coarse page down to the "
+      "tiles)";
   s.extensions = {".flt"};
   s.constraints.push_back(option("tiles", OptionType::IntegerList,
                                  "write a paged database: the model cut into [columns, rows] pages <name>_<col>_<row>.flt (whole triangles, "
@@ -88,8 +89,8 @@ OutputSignature openflightSignature() {
       const int most = levelCount(static_cast<int>(t.front()), static_cast<int>(t.back()));
       if (levels > most)
         d.error(pointer + "/levels", id,
-                std::to_string(levels) + " levels over " + std::to_string(t.front()) + " x " + std::to_string(t.back()) + " pages: the " +
-                    std::to_string(most) + "th is already one page of the whole theater",
+                std::to_string(levels) + " levels over " + std::to_string(t.front()) + " x " + std::to_string(t.back()) + " pages: " +
+                    std::to_string(most) + " already reach one page of the whole theater",
                 "give at most " + std::to_string(most) + " (or 0)");
     }
     if (a.has("level_error") && !(a.number("level_error") > 0))
