@@ -133,9 +133,11 @@ Mesh subMesh(const Mesh& m, const std::vector<std::size_t>& tris, const std::vec
 }
 
 // The largest vertical distance between the triangles `tri` (into m's vertices, a subset of
-// them) and each vertex of m's triangles: the coarse triangle under each vertex found through a
-// bucket grid (the one it is deepest inside, so a vertex on an edge takes either side); infinity
-// when a vertex has no triangle around it.
+// them) and m's triangles over the ground both cover: both are linear on each piece of their
+// overlay, so the largest is at a vertex of m (the coarse triangle under it found through a
+// bucket grid, the one it is deepest inside, so a vertex on an edge takes either side; the
+// vertices of `tri` are m's, at distance 0) or where an edge of m crosses an edge of `tri`.
+// Infinity when a vertex has no triangle around it.
 double verticalError(const Mesh& m, const std::vector<std::uint32_t>& tri) {
   const auto& p = m.positions;
   Box b;
@@ -178,6 +180,29 @@ double verticalError(const Mesh& m, const std::vector<std::uint32_t>& tri) {
     if (best < -1e-3) return std::numeric_limits<double>::infinity();
     worst = std::max(worst, std::abs(zAt - z));
   }
+  // where an edge of m crosses an edge of `tri`: both surfaces are linear along both edges there
+  const auto at = [&](std::uint32_t v, int d) { return double(p[3 * std::size_t(v) + std::size_t(d)]); };
+  for (std::size_t t = 0; 3 * t + 2 < m.indices.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t va = m.indices[3 * t + std::size_t(k)], vb = m.indices[3 * t + std::size_t((k + 1) % 3)];
+      if (va > vb) continue;  // an edge two triangles share, once (a border edge of the other orientation is taken by its own triangle)
+      const double ax = at(va, 0), ay = at(va, 1), ex = at(vb, 0) - ax, ey = at(vb, 1) - ay;
+      const int c0 = cell(std::min(ax, ax + ex), b.xmin, cw), c1 = cell(std::max(ax, ax + ex), b.xmin, cw);
+      const int r0 = cell(std::min(ay, ay + ey), b.ymin, ch), r1 = cell(std::max(ay, ay + ey), b.ymin, ch);
+      for (int r = r0; r <= r1; ++r)
+        for (int c = c0; c <= c1; ++c)
+          for (const std::uint32_t u : buckets[std::size_t(r) * std::size_t(nb) + std::size_t(c)])
+            for (int j = 0; j < 3; ++j) {
+              const std::uint32_t q0 = tri[3 * std::size_t(u) + std::size_t(j)], q1 = tri[3 * std::size_t(u) + std::size_t((j + 1) % 3)];
+              const double qx = at(q0, 0), qy = at(q0, 1), fx = at(q1, 0) - qx, fy = at(q1, 1) - qy;
+              const double den = ex * fy - ey * fx;
+              if (std::abs(den) < 1e-12) continue;
+              const double sa = ((qx - ax) * fy - (qy - ay) * fx) / den, sq = ((qx - ax) * ey - (qy - ay) * ex) / den;
+              if (sa <= 0 || sa >= 1 || sq <= 0 || sq >= 1) continue;
+              const double zf = at(va, 2) + sa * (at(vb, 2) - at(va, 2)), zg = at(q0, 2) + sq * (at(q1, 2) - at(q0, 2));
+              worst = std::max(worst, std::abs(zf - zg));
+            }
+    }
   return worst;
 }
 

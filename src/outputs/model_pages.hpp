@@ -30,7 +30,7 @@ struct ModelPage {
   double xmin = 0, ymin = 0, xmax = 0, ymax = 0;
   Model model;  // the model's frame (extent: the page's) and the page's share of every mesh
   // Coarser levels: the largest vertical distance (metres) between the page's simplified terrain
-  // and each vertex of the full-resolution terrain triangles it stands for (0 for full pages).
+  // and the full-resolution terrain triangles it stands for (0 for full pages).
   double error = 0;
   std::size_t buildingsLeftOut = 0;  // coarser levels: buildings too small for the level
 };
@@ -42,10 +42,12 @@ std::vector<ModelPage> pageModel(const Model& model, int cols, int rows);
 //  - of each terrain mesh, the triangles pages (c * 2^shift .. c * 2^shift + 2^shift - 1,
 //    the same for rows) hold, simplified by meshoptimizer's edge-collapse simplifier with the
 //    border locked (the boundary of those triangles kept vertex for vertex: a coarse page covers
-//    exactly the ground of its finer pages), to within `maxError` metres vertically of every
-//    vertex of the triangles it stands for (the simplifier's own error is a 3D quadric distance:
-//    its target is halved until the vertical distance measured afterwards is within maxError;
-//    a mesh that cannot meet it stays unsimplified). Kept vertices keep their normals and uvs.
+//    exactly the ground of its finer pages), to within `maxError` metres vertically of the
+//    triangles it stands for, everywhere (measured afterwards at their vertices and where their
+//    edges cross the simplified ones: both surfaces are linear between those points; the
+//    simplifier's own error is a 3D quadric distance, so its target is halved until the measure
+//    is within maxError; a mesh that cannot meet it stays unsimplified). Kept vertices keep their
+//    normals and uvs.
 //  - each building (a feature of a Buildings mesh) whose footprint diagonal (of its box, metres)
 //    is at least `minBuilding`, whole, as pageModel places it;
 //  - nothing of the other meshes (roads, lines: the finest pages draw them).
