@@ -197,8 +197,12 @@ OpenFlightReport writePaged(const OutputContext& c, const Model& model, int cols
   const double given = c.constraints.number("page_range");
   const double base = given > 0 ? given : 4.0 * diagonal;
   const auto split = [&](int k) { return base * std::ldexp(1.0, n - 2 - k); };  // k = -1: the roots' range
-  for (int k = n - 2; k >= 0; --k)
+  std::vector<double> seconds(static_cast<std::size_t>(n), 0.0);  // making each coarser level's pages
+  for (int k = n - 2; k >= 0; --k) {
+    const auto t0 = std::chrono::steady_clock::now();
     levels[std::size_t(k)] = coarsePages(model, cols, rows, n - 1 - k, levelError * split(k), kBuildingErrors * levelError * split(k));
+    seconds[std::size_t(k)] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
   const fs::path dir = c.file.parent_path();
   const std::string stem = c.file.stem().string();
   OpenFlightReport rep;
@@ -237,7 +241,8 @@ OpenFlightReport writePaged(const OutputContext& c, const Model& model, int cols
               std::to_string(levels[std::size_t(k)].size()) + (levels[std::size_t(k)].size() == 1 ? " page, " : " pages, ") +
               std::to_string(triangles) + " triangles" +
               (k < n - 1 ? ", terrain within " + fixed(error) + " m (bound " + fixed(levelError * split(k)) + " m, replaced within " +
-                               fixed(split(k)) + " m), " + std::to_string(leftOut) + " small buildings left out"
+                               fixed(split(k)) + " m), " + std::to_string(leftOut) + " small buildings left out, made in " +
+                               fixed(seconds[std::size_t(k)]) + " s"
                          : std::string(". "));
     levels[std::size_t(k)].clear();  // the pages' meshes are in their files now
   }
