@@ -38,6 +38,11 @@ add_executable(bench_query bench_query.cpp)
 target_link_libraries(bench_query PRIVATE tg_query tg_io tg_synth)
 tg_target(bench_query)
 
+# theatergen serve (issue 13): single-query HTTP latency p50/p99 and throughput (docs/queries.md).
+add_executable(bench_serve bench_serve.cpp)
+target_link_libraries(bench_serve PRIVATE tg_serve tg_synth Threads::Threads)
+tg_target(bench_serve)
+
 # fogleman/hmm for bench_terrain --hmm (README, "Adaptive mesher vs greedy insertion"): not part
 # of the build unless TG_HMM_SRC names a checkout's src/ folder (its triangulator and heightmap
 # sources, unchanged); needs glm (Debian libglm-dev) and stb_image.h (libstb-dev).

@@ -53,15 +53,7 @@ int main(int argc, char** argv) {
   const int size = argc > 2 ? std::atoi(argv[2]) : 2000;
   const std::size_t pairs = argc > 3 ? std::strtoull(argv[3], nullptr, 10) : 1000000;
   fs::create_directories(work);
-  RegionOptions o;
-  ElevationRaster r;
-  r.crs = Crs::fromUser(o.crs);
-  r.grid.width = r.grid.height = size;
-  r.grid.x0 = o.x0;
-  r.grid.y0 = o.y0 + size;
-  r.z.resize(r.grid.cells());
-  for (int row = 0; row < size; ++row)
-    for (int c = 0; c < size; ++c) r.z[std::size_t(row) * std::size_t(size) + std::size_t(c)] = float(regionHeight(o, r.grid.cellX(c), r.grid.cellY(row)));
+  const ElevationRaster r = regionDem({}, size, size);  // the south-west size x size cells of 1 m
   const fs::path dem = work / ("query_dem_" + std::to_string(size) + ".tif");
   writeElevationGeoTiff(r, dem);
   const Clock prep;

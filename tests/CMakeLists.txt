@@ -43,6 +43,7 @@ add_subdirectory(terrain)
 add_subdirectory(export)
 add_subdirectory(outputs)
 add_subdirectory(query)
+add_subdirectory(serve)
 add_subdirectory(synth)
 add_subdirectory(cli)
 

@@ -17,6 +17,7 @@
 #include "cli/progress.hpp"
 #include "core/atomic_file.hpp"
 #include "core/strings.hpp"
+#include "serve/server.hpp"
 #include "scene/schema.hpp"
 #include "synth/region.hpp"
 
@@ -95,8 +96,9 @@ std::string helpFooter(const App& app) {
 // Every option of every subcommand, and the subcommands (set when given).
 struct Command {
   CLI::App *check = nullptr, *build = nullptr, *graph = nullptr, *ops = nullptr, *synth = nullptr, *schema = nullptr,
-           *docs = nullptr, *view = nullptr, *query = nullptr;
-  QueryRequest queryRequest;
+           *docs = nullptr, *view = nullptr, *query = nullptr, *serve = nullptr;
+  QueryRequest queryRequest, serveRequest;
+  serve::ServeOptions serveOptions;
   std::vector<std::string> pluginDirsGiven;  // read before parsing (pluginArgs); declared so CLI11 accepts it
   std::string file, outDir, graphFormat = "text", opName, schemaOut, docsOut = "docs";
   std::vector<std::string> vars;
@@ -207,20 +209,29 @@ void addOthers(CLI::App& cli, Command& c) {
   auto* query = c.query = cli.add_subcommand("query", "Ask a theater's full-resolution terrain: height at a point, line of sight, viewshed (JSON on stdout)");
   QueryRequest& q = c.queryRequest;
   query->add_option("FILE", q.description, "the theater's description (.json)")->required();
-  query->add_option("KIND", q.kind, "height, los or viewshed")->required()->check(CLI::IsMember({"height", "los", "viewshed"}));
+  query->add_option("KIND", q.params.kind, "height, los or viewshed")->required()->check(CLI::IsMember({"height", "los", "viewshed"}));
   query->add_option("-o,--output", q.outDir, "the built output folder: its build cache answers without reading the DEM again");
   query->add_option("--terrain", q.terrain, "elevation data id (default: the description's only one)");
   query->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
-  query->add_option("--at", q.at, "X,Y in the terrain's CRS (height, viewshed)")->delimiter(',');
-  query->add_option("--from", q.from, "X,Y,Z: the line's first point (los)")->delimiter(',');
-  query->add_option("--to", q.to, "X,Y,Z: its last point (los)")->delimiter(',');
-  query->add_flag("--above-ground", q.aboveGround, "los: Z are metres above the surface");
-  query->add_flag("--curvature", q.curvature, "allow for the Earth's curvature and refraction");
-  query->add_option("--refraction", q.refraction, "refraction coefficient with --curvature")->capture_default_str()->check(CLI::Range(0.0, 1.0));
-  query->add_option("--radius", q.radius, "viewshed radius, metres");
-  query->add_option("--observer-height", q.observerHeight, "viewshed: eye height above the surface, metres")->capture_default_str();
-  query->add_option("--target-height", q.targetHeight, "viewshed: target height above the surface, metres")->capture_default_str();
+  query->add_option("--at", q.params.at, "X,Y in the terrain's CRS (height, viewshed)")->delimiter(',');
+  query->add_option("--from", q.params.from, "X,Y,Z: the line's first point (los)")->delimiter(',');
+  query->add_option("--to", q.params.to, "X,Y,Z: its last point (los)")->delimiter(',');
+  query->add_flag("--above-ground", q.params.aboveGround, "los: Z are metres above the surface");
+  query->add_flag("--curvature", q.params.curvature, "allow for the Earth's curvature and refraction");
+  query->add_option("--refraction", q.params.refraction, "refraction coefficient with --curvature")->capture_default_str()->check(CLI::Range(0.0, 1.0));
+  query->add_option("--radius", q.params.radius, "viewshed radius, metres");
+  query->add_option("--observer-height", q.params.observerHeight, "viewshed: eye height above the surface, metres")->capture_default_str();
+  query->add_option("--target-height", q.params.targetHeight, "viewshed: target height above the surface, metres")->capture_default_str();
   query->add_option("--out", q.out, "viewshed: GeoTIFF to write (255 visible, 0 hidden or out of range)");
+
+  auto* srv = c.serve = cli.add_subcommand("serve", "Serve a theater's queries (height, los, viewshed) as JSON over HTTP on 127.0.0.1, with an OpenAPI document and its output folder's files");
+  srv->add_option("FILE", c.serveRequest.description, "the theater's description (.json)")->required();
+  srv->add_option("-o,--output", c.serveRequest.outDir, "the built output folder: its build cache gives the terrain, its files are served under /files/");
+  srv->add_option("--terrain", c.serveRequest.terrain, "elevation data id (default: the description's only one)");
+  srv->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
+  srv->add_option("--port", c.serveOptions.port, "TCP port (0: any free port; the URL printed says which)")->capture_default_str();
+  srv->add_option("--host", c.serveOptions.host, "address to listen on (keep the loopback unless you mean to share it)")->capture_default_str();
+  srv->add_option("--threads", c.serveOptions.threads, "workers: connections served at once")->capture_default_str()->check(CLI::Range(1, 256));
 
   auto* view = c.view = cli.add_subcommand("view", "Serve an output folder (tileset.json, quantized-mesh layer.json or GLB files) on 127.0.0.1 with a CesiumJS globe page");
   view->add_option("PATH", c.viewPath, "output folder, tileset.json, layer.json or .glb")->required();
@@ -309,6 +320,24 @@ int runSynth(Command& c) {
   return 0;
 }
 
+// theatergen serve: the terrain loaded once, then served until SIGINT / SIGTERM (exit 0).
+int runServe(const App& app, Command& c) {
+  Diagnostics d;
+  c.serveRequest.vars = parseVars(c.vars);
+  std::string id;
+  const auto raster = loadTerrain(app, c.serveRequest, d, id);
+  printDiagnostics(d);
+  const query::TerrainSurface surface(*raster);
+  c.serveOptions.files = c.serveRequest.outDir;
+  serve::Server server(id, surface, c.serveOptions);
+  const int port = server.bind();
+  std::cout << "serving the terrain '" << id << "' at http://" << c.serveOptions.host << ":" << port << "/ (OpenAPI: /openapi.json; Ctrl-C to stop)"
+            << std::endl;
+  server.runUntilSignal();
+  if (!gQuiet) std::cout << "stopped" << std::endl;
+  return 0;
+}
+
 // Runs the subcommand given.
 int run(App& app, Command& c, const Cluster& cluster) {
   app.setAllowExec(c.allowExec);
@@ -325,6 +354,7 @@ int run(App& app, Command& c, const Cluster& cluster) {
     return 0;
   }
   if (*c.graph) return runGraph(app, c);
+  if (*c.serve) return runServe(app, c);
   if (*c.query) {
     Diagnostics d;
     c.queryRequest.vars = parseVars(c.vars);

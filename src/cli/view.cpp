@@ -1,7 +1,5 @@
 #include "cli/view.hpp"
 
-#include <httplib.h>
-
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
@@ -10,6 +8,7 @@
 #include "core/diagnostics.hpp"
 #include "geo/crs.hpp"
 #include "geo/globe_placement.hpp"
+#include "serve/http_files.hpp"
 
 namespace tg {
 namespace fs = std::filesystem;
@@ -174,17 +173,7 @@ void serveView(const ViewOptions& options) {
                 "run scripts/setup.sh (npm ci in tools/), or pass --cesium DIR (the package's Build/Cesium) or set THEATERGEN_CESIUM");
 
   httplib::Server server;
-  // Debian's httplib is built with brotli and compresses "text/*", "application/javascript" and
-  // "application/json" on the fly, which takes ~20 s for the 5.8 MB Cesium.js on this machine:
-  // types with a charset parameter are served as they are (and are equally valid).
-  server.set_file_extension_and_mimetype_mapping("js", "application/javascript; charset=utf-8");
-  server.set_file_extension_and_mimetype_mapping("mjs", "application/javascript; charset=utf-8");
-  server.set_file_extension_and_mimetype_mapping("json", "application/json; charset=utf-8");
-  server.set_file_extension_and_mimetype_mapping("glb", "model/gltf-binary");
-  server.set_file_extension_and_mimetype_mapping("gltf", "model/gltf+json");
-  server.set_file_extension_and_mimetype_mapping("b3dm", "application/octet-stream");
-  server.set_file_extension_and_mimetype_mapping("subtree", "application/octet-stream");
-  server.set_file_extension_and_mimetype_mapping("terrain", "application/vnd.quantized-mesh");
+  serve::setTheaterMimeTypes(server);
   server.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(viewPageHtml(), "text/html; charset=utf-8"); });
   const fs::path path = options.path;
   server.Get("/scene.json", [path](const httplib::Request&, httplib::Response& res) {
@@ -196,47 +185,19 @@ void serveView(const ViewOptions& options) {
     }
   });
   server.Get("/favicon.ico", [](const httplib::Request&, httplib::Response& res) { res.status = 204; });
-  if (!server.set_mount_point("/data", root.string()) || !server.set_mount_point("/cesium", cesium.string()))
-    throw Error("cannot serve '" + root.string() + "'");
   // Only regular files inside the served folder: no symbolic link out of it (a link to
   // /etc/passwd in the folder is answered 403, not served).
-  server.set_pre_routing_handler([served = fs::weakly_canonical(fs::absolute(root))](const httplib::Request& req, httplib::Response& res) {
-    if (req.path.rfind("/data/", 0) != 0) return httplib::Server::HandlerResponse::Unhandled;
-    std::error_code err;
-    const fs::path file = fs::weakly_canonical(served / fs::path(req.path.substr(6)).relative_path(), err);
-    const auto [a, b] = std::mismatch(served.begin(), served.end(), file.begin(), file.end());
-    if (err || a != served.end() || (fs::exists(file, err) && !fs::is_regular_file(file, err))) {
-      res.status = 403;
-      res.set_content("outside the served folder, or not a regular file", "text/plain");
-      return httplib::Server::HandlerResponse::Handled;
-    }
-    return httplib::Server::HandlerResponse::Unhandled;
-  });
-  // SO_REUSEADDR without httplib's default SO_REUSEPORT: a second `view` on a port in use fails
-  // instead of sharing the requests with the first.
-  server.set_socket_options([](socket_t sock) {
-    int yes = 1;
-    ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
-  });
+  serve::mountFolder(server, "/data", root);
+  if (!server.set_mount_point("/cesium", cesium.string())) throw Error("cannot serve '" + cesium.string() + "'");
   // No caching by the browser: a rebuilt theater shows on reload.
   // quantized-mesh tiles are stored gzip-compressed (tiles/quantized_mesh.hpp): sent with
   // Content-Encoding: gzip, as a terrain server does, so the browser inflates them.
   server.set_post_routing_handler([served = fs::absolute(root)](const httplib::Request& req, httplib::Response& res) {
     res.set_header("Cache-Control", "no-store");
-    const std::string& p = req.path;
-    if (res.status == 200 && p.rfind("/data/", 0) == 0 && p.size() > 8 && p.compare(p.size() - 8, 8, ".terrain") == 0) {
-      std::ifstream in(served / fs::path(p.substr(6)).relative_path(), std::ios::binary);
-      unsigned char magic[2] = {0, 0};
-      in.read(reinterpret_cast<char*>(magic), 2);
-      if (in && magic[0] == 0x1f && magic[1] == 0x8b) res.set_header("Content-Encoding", "gzip");
-    }
+    serve::fileEncoding(served, "/data", req, res);
   });
 
-  int port = options.port;
-  if (port == 0) port = server.bind_to_any_port(options.host);
-  else if (!server.bind_to_port(options.host, port)) port = -1;
-  if (port <= 0)
-    throw Error("cannot listen on " + options.host + ":" + std::to_string(options.port), "choose another --port, or --port 0 for any free one");
+  const int port = serve::bindTo(server, options.host, options.port);
   if (options.onListening) options.onListening("http://" + options.host + ":" + std::to_string(port) + "/");
   if (!server.listen_after_bind()) throw Error("the view server stopped unexpectedly");
 }

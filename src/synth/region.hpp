@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <string>
 
+#include "data/raster.hpp"
+
 namespace tg {
 
 struct RegionOptions {
@@ -41,6 +43,12 @@ RegionFiles generateRegion(const RegionOptions& options, const std::filesystem::
 
 // The DEM height (metres) at a map point, as generated (for tests that need the analytic truth).
 double regionHeight(const RegionOptions& options, double x, double y);
+
+// The region's DEM computed in memory (regionHeight at the cell centres), on the grid dem.tif
+// has: ceil(width / resolution) x ceil(height / resolution) cells from (x0, y0 + rows * resolution);
+// with cols and rows > 0, only that window of it from its south-west corner (x0, y0). For tests
+// and benches that need the terrain without writing and reading a file.
+ElevationRaster regionDem(const RegionOptions& options, int cols = 0, int rows = 0);
 
 // Where the generator put its flat features (map coordinates), for tests and examples.
 struct RegionLayout {

@@ -21,20 +21,7 @@ using query::Sight;
 using query::TerrainSurface;
 
 // The synthetic region's DEM, n x n cells of 1 m from its south-west corner (computed, not read).
-ElevationRaster synthetic(int n) {
-  RegionOptions o;
-  ElevationRaster r;
-  r.crs = Crs::fromUser(o.crs);
-  r.grid.width = r.grid.height = n;
-  r.grid.x0 = o.x0;
-  r.grid.y0 = o.y0 + n;
-  r.grid.dx = 1;
-  r.grid.dy = -1;
-  r.z.resize(r.grid.cells());
-  for (int row = 0; row < n; ++row)
-    for (int c = 0; c < n; ++c) r.z[std::size_t(row) * std::size_t(n) + std::size_t(c)] = float(regionHeight(o, r.grid.cellX(c), r.grid.cellY(row)));
-  return r;
-}
+ElevationRaster synthetic(int n) { return regionDem({}, n, n); }
 
 struct Agreement {
   int visible = 0, blocked = 0, disagree = 0, farObstruction = 0;

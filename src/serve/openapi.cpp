@@ -1,0 +1,134 @@
+// The OpenAPI 3.0 document of `theatergen serve` (serve/server.hpp), from the endpoint table.
+#include <string>
+
+#include "serve/endpoints.hpp"
+#include "serve/server.hpp"
+
+namespace tg::serve {
+
+namespace {
+
+Json numbers(int n) { return {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", n}, {"maxItems", n}}; }
+
+Json schemaOf(const Param& p) {
+  Json s;
+  switch (p.type) {
+    case ParamType::Point2: s = numbers(2); break;
+    case ParamType::Point3: s = numbers(3); break;
+    case ParamType::Points3: s = {{"type", "array"}, {"items", numbers(3)}}; break;
+    case ParamType::Number: s = {{"type", "number"}}; break;
+    case ParamType::Bool: s = {{"type", "boolean"}}; break;
+    case ParamType::Format: s = {{"type", "string"}, {"enum", {"json", "tiff"}}}; break;
+  }
+  if (!p.byDefault.is_null()) s["default"] = p.byDefault;
+  s["description"] = p.description;
+  return s;
+}
+
+Json ref(const std::string& name) { return {{"$ref", "#/components/schemas/" + name}}; }
+
+// The answers' schemas (query/answers.hpp).
+Json schemas() {
+  const Json point = numbers(3);
+  const Json common = {{"terrain", {{"type", "string"}, {"description", "elevation data id"}}},
+                       {"crs", {{"type", "string"}}},
+                       {"query", {{"type", "string"}}}};
+  const Json curvature = {{"description", "false, or the refraction coefficient used"}, {"oneOf", {{{"type", "boolean"}}, {{"type", "number"}}}}};
+  const Json obstruction = {{"type", "object"},
+                            {"description", "the first point where the line goes under the surface (absent when visible)"},
+                            {"properties",
+                             {{"point", point},
+                              {"distance", {{"type", "number"}, {"description", "horizontal metres from 'from'"}}},
+                              {"blocked_by", {{"type", "string"}, {"enum", {"terrain"}}}}}}};
+  Json sight = {{"from", point}, {"to", point}, {"visible", {{"type", "boolean"}}}, {"length", {{"type", "number"}, {"description", "3D metres"}}}, {"obstruction", obstruction}};
+  Json height = common, los = common, batch = common, viewshed = common;
+  height["at"] = numbers(2);
+  height["height"] = {{"type", "number"}, {"nullable", true}, {"description", "metres; null over NoData (with 'why')"}};
+  height["why"] = {{"type", "string"}};
+  los.update(sight);
+  los["curvature"] = curvature;
+  batch["count"] = {{"type", "integer"}};
+  batch["curvature"] = curvature;
+  batch["results"] = {{"type", "array"}, {"items", {{"type", "object"}, {"properties", sight}}}};
+  viewshed["at"] = numbers(2);
+  for (const char* k : {"radius", "observer_height", "target_height"}) viewshed[k] = {{"type", "number"}};
+  viewshed["curvature"] = curvature;
+  viewshed["visible_cells"] = {{"type", "integer"}};
+  viewshed["tested_cells"] = {{"type", "integer"}};
+  viewshed["geotiff_base64"] = {{"type", "string"}, {"format", "byte"}, {"description", "one-band GeoTIFF on the terrain's grid: 255 visible, 0 not"}};
+  const auto object = [](const Json& props) { return Json{{"type", "object"}, {"properties", props}}; };
+  return {{"height", object(height)},
+          {"los", object(los)},
+          {"los_batch", object(batch)},
+          {"viewshed", object(viewshed)},
+          {"Error", object({{"error", {{"type", "string"}, {"description", "what is wrong"}}}, {"hint", {{"type", "string"}, {"description", "what would be right"}}}})}};
+}
+
+Json responses(const Endpoint& e) {
+  Json ok = {{"description", "the answer"}, {"content", {{"application/json", {{"schema", ref(e.kind)}}}}}};
+  if (e.kind == "viewshed") ok["content"]["image/tiff"] = {{"schema", {{"type", "string"}, {"format", "binary"}}}};
+  const Json error = {{"content", {{"application/json", {{"schema", ref("Error")}}}}}};
+  Json bad = error, missing = error;
+  bad["description"] = "a bad request: invalid JSON, an unknown parameter, a missing or non-finite coordinate, a point outside the terrain, a request over a limit";
+  missing["description"] = "no such path";
+  return {{"200", ok}, {"400", bad}, {"404", missing}};
+}
+
+Json operation(const Endpoint& e, bool post) {
+  Json op = {{"summary", e.summary}, {"operationId", std::string(post ? "post" : "get") + "_" + e.kind}, {"responses", responses(e)}};
+  if (post) {
+    Json props = Json::object(), required = Json::array();
+    for (const auto& p : e.params) {
+      props[p.name] = schemaOf(p);
+      if (p.required) required.push_back(p.name);
+    }
+    const Json schema = {{"type", "object"}, {"additionalProperties", false}, {"properties", props}, {"required", required}};
+    op["requestBody"] = {{"required", true}, {"content", {{"application/json", {{"schema", schema}}}}}};
+    return op;
+  }
+  Json params = Json::array();
+  for (const auto& p : e.params) {
+    Json s = schemaOf(p);
+    Json q = {{"name", p.name}, {"in", "query"}, {"required", p.required}, {"description", p.description}, {"schema", s}};
+    if (s["type"] == "array") q["style"] = "form", q["explode"] = false;  // at=X,Y
+    params.push_back(q);
+  }
+  op["parameters"] = params;
+  return op;
+}
+
+}  // namespace
+
+Json openApi(const ServeOptions& o) {
+  Json paths = Json::object();
+  for (const auto& e : endpoints()) {
+    Json item = Json::object();
+    if (e.get) item["get"] = operation(e, false);
+    item["post"] = operation(e, true);
+    paths[e.path] = item;
+  }
+  const Json text = {{"200", {{"description", "the document"}, {"content", {{"application/json", {{"schema", {{"type", "object"}}}}}}}}}};
+  paths["/openapi.json"] = {{"get", {{"summary", "This document"}, {"operationId", "openapi"}, {"responses", text}}}};
+  paths["/files/{path}"] = {
+      {"get",
+       {{"summary", "A file of the built output folder (tiles, tileset.json, GLB), with CORS"},
+        {"operationId", "files"},
+        {"parameters", {{{"name", "path"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}}}}}},
+        {"responses",
+         {{"200", {{"description", "the file"}}},
+          {"403", {{"description", "outside the folder (\"..\", a symbolic link out of it) or not a regular file"}}},
+          {"404", {{"description", "no such file"}}}}}}}};
+  const std::string limits = "Limits: bodies up to " + std::to_string(o.maxBody) + " bytes; at most " + std::to_string(o.limits.maxBatch) +
+                             " lines per batch; viewsheds of at most " + std::to_string(static_cast<long long>(o.limits.maxViewshedCells)) + " cells; " +
+                             std::to_string(o.threads) + " requests at once; " + std::to_string(o.keepAliveRequests) + " requests per kept-alive connection.";
+  return {{"openapi", "3.0.3"},
+          {"info",
+           {{"title", "theatergen serve"},
+            {"version", "1"},
+            {"description", "Simulation queries over a theater's full-resolution terrain (docs/queries.md). Coordinates are the terrain's CRS, metres. " + limits}}},
+          {"servers", {{{"url", "/"}}}},
+          {"paths", paths},
+          {"components", {{"schemas", schemas()}}}};
+}
+
+}  // namespace tg::serve

@@ -1,0 +1,228 @@
+// `theatergen serve` (serve/server.hpp).
+#include "serve/server.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "core/diagnostics.hpp"
+#include "core/strings.hpp"
+#include "io/writers.hpp"
+#include "serve/endpoints.hpp"
+#include "serve/http_files.hpp"
+
+namespace tg::serve {
+namespace fs = std::filesystem;
+
+namespace {
+
+// JSON without on-the-fly compression (Debian's httplib brotli-compresses "application/json").
+constexpr const char* kJson = "application/json; charset=utf-8";
+
+void sendError(httplib::Response& res, int status, const std::string& error, const std::string& hint) {
+  res.status = status;
+  Json j = {{"error", error}};
+  if (!hint.empty()) j["hint"] = hint;
+  res.set_content(j.dump(), kJson);
+}
+
+std::string base64(const std::string& in) {
+  static const char* digits = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((in.size() + 2) / 3 * 4);
+  for (std::size_t i = 0; i < in.size(); i += 3) {
+    const std::size_t n = std::min<std::size_t>(3, in.size() - i);
+    std::uint32_t v = std::uint32_t(std::uint8_t(in[i])) << 16;
+    if (n > 1) v |= std::uint32_t(std::uint8_t(in[i + 1])) << 8;
+    if (n > 2) v |= std::uint32_t(std::uint8_t(in[i + 2]));
+    for (std::size_t k = 0; k < 4; ++k) out += k <= n ? digits[(v >> (18 - 6 * k)) & 63] : '=';
+  }
+  return out;
+}
+
+// The viewshed's GeoTIFF bytes (written by io's writer to a temporary file).
+std::string geotiff(const Image& image) {
+  static std::atomic<unsigned> counter{0};
+  const fs::path file = fs::temp_directory_path() / ("theatergen-serve-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".tif");
+  writeImage(image, file);
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  std::error_code ec;
+  fs::remove(file, ec);
+  fs::remove(fs::path(file.string() + ".aux.xml"), ec);
+  return std::move(bytes).str();
+}
+
+std::vector<std::string> paths() {
+  std::vector<std::string> p = {"/openapi.json", "/files/"};
+  for (const auto& e : endpoints()) p.push_back(e.path);
+  return p;
+}
+
+}  // namespace
+
+struct Server::Impl {
+  std::string id;
+  const query::TerrainSurface& surface;
+  ServeOptions options;
+  httplib::Server http;
+  std::atomic<bool> stopRequested{false}, running{false};
+
+  Impl(std::string terrainId, const query::TerrainSurface& s, ServeOptions o) : id(std::move(terrainId)), surface(s), options(std::move(o)) {}
+
+  void answer(const Endpoint& e, const httplib::Request& req, httplib::Response& res, bool post) const;
+  void routes();
+};
+
+void Server::Impl::answer(const Endpoint& e, const httplib::Request& req, httplib::Response& res, bool post) const {
+  try {
+    Json o;
+    if (post) {
+      if (!req.params.empty()) throw Error("a POST takes its parameters in the JSON body, not the query string", "POST {\"at\": [X, Y]} or GET ?at=X,Y");
+      try {
+        o = Json::parse(req.body);
+      } catch (const Json::parse_error& x) {
+        throw Error(std::string("the body is not valid JSON: ") + x.what(), "send a JSON object of the parameters (NaN and Infinity are not JSON)");
+      } catch (const Json::out_of_range& x) {
+        throw Error(std::string("the body holds a number that is not finite: ") + x.what(), "give finite coordinates in metres");
+      }
+    } else {
+      o = fromQueryString(e, {req.params.begin(), req.params.end()});
+    }
+    std::vector<std::vector<double>> from, to;
+    const query::QueryParams q = readParams(e, o, &from, &to);
+    const query::Terrain terrain{id, surface};
+    if (e.kind == "los_batch") {
+      res.set_content(query::losBatch(terrain, from, to, q, options.limits).dump(), kJson);
+      return;
+    }
+    query::Answer a = query::answer(terrain, q, options.limits, 1);
+    if (a.viewshed) {
+      const std::string bytes = geotiff(*a.viewshed);
+      if (o.value("format", std::string("json")) == "tiff") {
+        res.set_header("X-Visible-Cells", std::to_string(a.json["visible_cells"].get<std::size_t>()));
+        res.set_header("X-Tested-Cells", std::to_string(a.json["tested_cells"].get<std::size_t>()));
+        res.set_content(bytes, "image/tiff");
+        return;
+      }
+      a.json["geotiff_base64"] = base64(bytes);
+    }
+    res.set_content(a.json.dump(), kJson);
+  } catch (const Error& x) {
+    const auto& items = x.diagnostics().items();
+    sendError(res, 400, items.empty() ? x.what() : items.front().message, items.empty() ? "" : items.front().hint);
+  } catch (const std::exception& x) {
+    sendError(res, 500, std::string("internal error: ") + x.what(), "");
+  }
+}
+
+void Server::Impl::routes() {
+  for (const auto& e : endpoints()) {
+    if (e.get) http.Get(e.path, [this, &e](const httplib::Request& req, httplib::Response& res) { answer(e, req, res, false); });
+    http.Post(e.path, [this, &e](const httplib::Request& req, httplib::Response& res) { answer(e, req, res, true); });
+  }
+  http.Get("/openapi.json", [doc = openApi(options).dump(1)](const httplib::Request&, httplib::Response& res) { res.set_content(doc, kJson); });
+  http.Get("/", [](const httplib::Request&, httplib::Response& res) {
+    res.set_content(Json{{"service", "theatergen serve"}, {"openapi", "/openapi.json"}, {"endpoints", paths()}}.dump(1), kJson);
+  });
+  // CORS preflight: a browser asks before POSTing JSON from another origin.
+  http.Options(".*", [](const httplib::Request&, httplib::Response& res) {
+    res.status = 204;
+    res.set_header("Access-Control-Allow-Methods", "GET, POST, OPTIONS");
+    res.set_header("Access-Control-Allow-Headers", "Content-Type");
+    res.set_header("Access-Control-Max-Age", "600");
+  });
+  if (!options.files.empty())
+    mountFolder(http, "/files", options.files, Json{{"error", "outside the served folder, or not a regular file"}}.dump(), kJson);
+  http.set_error_handler(httplib::Server::HandlerWithResponse([limits = options.limits, maxBody = options.maxBody](const httplib::Request& req, httplib::Response& res) {
+    if (res.status == 413)
+      sendError(res, 400, "the request body (" + req.get_header_value("Content-Length") + " bytes) is over the limit of " + std::to_string(maxBody) + " bytes",
+                "split a batch: at most " + std::to_string(limits.maxBatch) + " lines, in bodies under the limit");
+    else if (res.body.empty() && res.status == 404)
+      sendError(res, 404, "no " + req.method + " " + req.path + " here", didYouMean(req.path, paths()) + " (the API is described at /openapi.json)");
+    else if (res.body.empty()) sendError(res, res.status, "HTTP " + std::to_string(res.status), "the API is described at /openapi.json");
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+  http.set_post_routing_handler([files = options.files](const httplib::Request& req, httplib::Response& res) {
+    res.set_header("Access-Control-Allow-Origin", "*");
+    if (!files.empty()) fileEncoding(files, "/files", req, res);
+  });
+}
+
+Server::Server(std::string terrainId, const query::TerrainSurface& surface, ServeOptions options)
+    : impl_(std::make_unique<Impl>(std::move(terrainId), surface, std::move(options))) {
+  const ServeOptions& o = impl_->options;
+  httplib::Server& h = impl_->http;
+  setTheaterMimeTypes(h);
+  h.new_task_queue = [n = std::size_t(std::max(1, o.threads))] { return new httplib::ThreadPool(n); };
+  h.set_payload_max_length(o.maxBody);
+  h.set_tcp_nodelay(true);  // no Nagle delay behind a response's header and body writes
+  h.set_keep_alive_max_count(std::size_t(std::max(1, o.keepAliveRequests)));
+  h.set_keep_alive_timeout(o.keepAliveSeconds);
+  h.set_read_timeout(o.timeoutSeconds, 0);
+  h.set_write_timeout(o.timeoutSeconds, 0);
+  impl_->routes();
+}
+
+Server::~Server() = default;
+
+int Server::bind() { return bindTo(impl_->http, impl_->options.host, impl_->options.port); }
+
+void Server::run() {
+  impl_->running = true;
+  if (!impl_->stopRequested) impl_->http.listen_after_bind();
+  impl_->running = false;
+}
+
+void Server::stop() {
+  impl_->stopRequested = true;
+  impl_->http.stop();
+}
+
+namespace {
+int gSignalPipe[2] = {-1, -1};
+extern "C" void onStopSignal(int) {
+  const char c = 1;
+  if (::write(gSignalPipe[1], &c, 1) < 0) {
+  }
+}
+}  // namespace
+
+void Server::runUntilSignal() {
+  if (::pipe2(gSignalPipe, O_CLOEXEC) != 0) throw Error("cannot create the signal pipe");
+  struct sigaction sa {}, oldInt{}, oldTerm{};
+  sa.sa_handler = onStopSignal;
+  sigemptyset(&sa.sa_mask);
+  ::sigaction(SIGINT, &sa, &oldInt);
+  ::sigaction(SIGTERM, &sa, &oldTerm);
+  std::thread watcher([this] {
+    char c = 0;
+    while (::read(gSignalPipe[0], &c, 1) < 0 && errno == EINTR) {
+    }
+    if (c != 1) return;  // run() ended by itself
+    // stop() until run() has returned: a signal between bind() and listening is not lost
+    do {
+      stop();
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    } while (impl_->running);
+  });
+  run();
+  const char wake = 0;
+  if (::write(gSignalPipe[1], &wake, 1) < 0) {
+  }
+  watcher.join();
+  ::sigaction(SIGINT, &oldInt, nullptr);
+  ::sigaction(SIGTERM, &oldTerm, nullptr);
+  ::close(gSignalPipe[0]);
+  ::close(gSignalPipe[1]);
+}
+
+}  // namespace tg::serve

@@ -1,0 +1,55 @@
+#pragma once
+// `theatergen serve`: the local simulation service (issue 13, the paper's §5 "Simulation as a
+// Service"). The queries of `theatergen query` over HTTP with the same JSON answers
+// (query/answers.hpp), an OpenAPI 3 document at /openapi.json, and the built output folder's
+// files under /files/ with CORS, so a client can draw what it asks about (docs/queries.md).
+//
+// Bounded: a request body limit, capped work per request (lines per batch, viewshed cells, one
+// thread each), a fixed pool of workers, keep-alive limits and socket timeouts (ServeOptions).
+// The HTTP server is cpp-httplib (Debian libcpp-httplib-dev); it stays in this layer.
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "query/answers.hpp"
+
+namespace tg::serve {
+
+struct ServeOptions {
+  std::string host = "127.0.0.1";   // loopback only by default
+  int port = 8080;                  // 0: any free port (bind() says which)
+  std::filesystem::path files;      // output folder served under /files/; empty: none
+  int threads = 8;                  // workers: requests (connections) served at once
+  std::size_t maxBody = 2u << 20;   // bytes of a request body
+  int keepAliveRequests = 100;      // requests on one connection before it is closed
+  int keepAliveSeconds = 2;         // idle time before a kept-alive connection is closed
+  int timeoutSeconds = 5;           // socket read and write timeouts
+  query::QueryLimits limits{4e6, 10000, ""};  // viewshed cells, lines per batch; parameters named as in JSON
+};
+
+class Server {
+ public:
+  // The terrain must outlive the server.
+  Server(std::string terrainId, const query::TerrainSurface& surface, ServeOptions options);
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  // Binds host:port; returns the port. Throws tg::Error when it cannot.
+  int bind();
+  // Serves until stop(); returns once the requests in flight are answered.
+  void run();
+  // Serves until SIGINT or SIGTERM (or stop()), then stops as stop() does.
+  void runUntilSignal();
+  // Stops accepting connections; thread-safe, and safe before run().
+  void stop();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// The OpenAPI 3.0 document of every endpoint, parameter and answer.
+Json openApi(const ServeOptions& options);
+
+}  // namespace tg::serve

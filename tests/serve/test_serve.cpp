@@ -1,0 +1,272 @@
+// `theatergen serve` in-process (src/serve, issue 13): over the synthetic region's terrain, the
+// answers equal the library's (height, ~1,000 sight lines single and batch, the viewshed file),
+// the OpenAPI document lists every endpoint, files carry CORS and stay inside the folder, each
+// malformed request is a 400 with a message while the server keeps serving, and 10,000 requests
+// from 32 clients give no error and bounded memory.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <random>
+
+#include "io/writers.hpp"
+#include "query/answers.hpp"
+#include "serve/endpoints.hpp"
+#include "serve_helpers.hpp"
+#include "support/support.hpp"
+#include "synth/region.hpp"
+
+namespace tg::test {
+namespace {
+
+namespace fs = std::filesystem;
+using query::Point3;
+using query::TerrainSurface;
+
+constexpr int kCells = 600;
+
+const TerrainSurface& surface() {
+  static const TerrainSurface s(regionDem({}, kCells, kCells));
+  return s;
+}
+
+std::string pointText(double x, double y) { return std::to_string(x) + "," + std::to_string(y); }
+
+// Random points over the terrain (inside the cell centres' span).
+struct Points {
+  std::mt19937_64 rng{13};
+  std::uniform_real_distribution<double> u{0.5 + 1e-6, kCells - 0.5 - 1e-6};
+  Point3 next(double above) {
+    const GridGeometry& g = surface().raster().grid;
+    const double x = g.x0 + u(rng), y = g.y0 - u(rng);
+    return {x, y, *surface().height(x, y) + above};
+  }
+};
+
+Json parsed(const httplib::Result& r) {
+  EXPECT_TRUE(r) << "no answer";
+  if (!r) return {};
+  return Json::parse(r->body, nullptr, false);
+}
+
+void expectSameSight(const Json& j, const query::Sight& s, const std::string& what) {
+  ASSERT_EQ(j.at("visible").get<bool>(), s.visible) << what;
+  EXPECT_DOUBLE_EQ(j.at("length").get<double>(), s.length) << what;
+  if (!s.visible) {
+    const Json& p = j.at("obstruction").at("point");
+    EXPECT_DOUBLE_EQ(p[0].get<double>(), s.obstruction.x) << what;
+    EXPECT_DOUBLE_EQ(p[1].get<double>(), s.obstruction.y) << what;
+    EXPECT_DOUBLE_EQ(j.at("obstruction").at("distance").get<double>(), s.distance) << what;
+    EXPECT_EQ(j.at("obstruction").at("blocked_by"), "terrain");
+  }
+}
+
+TEST(Serve, HeightAndLineOfSightEqualTheLibrarys) {
+  RunningServer srv(surface(), {});
+  auto c = srv.client();
+  Points pts;
+  for (int i = 0; i < 200; ++i) {  // height: GET and POST
+    const Point3 p = pts.next(0);
+    const Json g = parsed(c.Get("/height?at=" + pointText(p.x, p.y)));
+    ASSERT_TRUE(g.contains("height")) << g.dump();
+    const double expected = *surface().height(std::stod(std::to_string(p.x)), std::stod(std::to_string(p.y)));
+    EXPECT_DOUBLE_EQ(g["height"].get<double>(), expected);
+    const Json post = parsed(c.Post("/height", Json{{"at", {p.x, p.y}}}.dump(), "application/json"));
+    EXPECT_DOUBLE_EQ(post.at("height").get<double>(), *surface().height(p.x, p.y));
+    EXPECT_EQ(post.at("terrain"), "Dem");
+  }
+  // 1,000 random sight lines 0..20 m above the surface: the batch and single requests
+  std::vector<std::vector<double>> from, to;
+  std::vector<Point3> a, b;
+  std::uniform_real_distribution<double> uh(0, 20);
+  for (int i = 0; i < 1000; ++i) {
+    a.push_back(pts.next(uh(pts.rng)));
+    b.push_back(pts.next(uh(pts.rng)));
+    from.push_back({a.back().x, a.back().y, a.back().z});
+    to.push_back({b.back().x, b.back().y, b.back().z});
+  }
+  std::vector<query::Sight> expected(a.size());
+  surface().lineOfSight(a, b, expected, {}, 1);
+  const Json batch = parsed(c.Post("/los/batch", Json{{"from", from}, {"to", to}}.dump(), "application/json"));
+  ASSERT_EQ(batch.at("count"), 1000) << batch.dump().substr(0, 300);
+  int visible = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    expectSameSight(batch["results"][i], expected[i], "batch line " + std::to_string(i));
+    const Json one = parsed(c.Post("/los", Json{{"from", from[i]}, {"to", to[i]}}.dump(), "application/json"));
+    expectSameSight(one, expected[i], "single line " + std::to_string(i));
+    visible += expected[i].visible;
+  }
+  EXPECT_GT(visible, 50) << "both outcomes are common";
+  EXPECT_LT(visible, 950);
+  // GET, above the ground, with curvature: the library's answer for the same line
+  query::SightOptions so;
+  so.curvature = true;
+  const Point3 p = pts.next(0), q = pts.next(0);
+  const Json g = parsed(c.Get("/los?from=" + pointText(p.x, p.y) + ",2&to=" + pointText(q.x, q.y) + ",3&above_ground=true&curvature=true"));
+  const double px = std::stod(std::to_string(p.x)), py = std::stod(std::to_string(p.y)), qx = std::stod(std::to_string(q.x)), qy = std::stod(std::to_string(q.y));
+  expectSameSight(g, surface().lineOfSight({px, py, *surface().height(px, py) + 2}, {qx, qy, *surface().height(qx, qy) + 3}, so), "GET line");
+  EXPECT_DOUBLE_EQ(g.at("curvature").get<double>(), 0.13);
+}
+
+TEST(Serve, ViewshedFileIsTheLibrarys) {
+  RunningServer srv(surface(), {});
+  auto c = srv.client();
+  const GridGeometry& g = surface().raster().grid;
+  const double x = g.x0 + 300.5, y = g.y0 - 280.5;
+  const std::string body = Json{{"at", {x, y}}, {"radius", 250}, {"observer_height", 10}, {"target_height", 2}, {"format", "tiff"}}.dump();
+  const auto tiff = c.Post("/viewshed", body, "application/json");
+  ASSERT_TRUE(tiff);
+  ASSERT_EQ(tiff->status, 200) << tiff->body;
+  EXPECT_EQ(tiff->get_header_value("Content-Type"), "image/tiff");
+  // the library's viewshed, through the same answer and writer
+  query::QueryParams q;
+  q.kind = "viewshed";
+  q.at = {x, y};
+  q.radius = 250;
+  q.observerHeight = 10;
+  q.targetHeight = 2;
+  const query::Answer a = query::answer({"Dem", surface()}, q);
+  const fs::path file = scratchDir("serve_viewshed") / "library.tif";
+  writeImage(*a.viewshed, file);
+  EXPECT_EQ(tiff->body, readFile(file)) << "the same GeoTIFF bytes";
+  EXPECT_EQ(tiff->get_header_value("X-Visible-Cells"), std::to_string(a.json["visible_cells"].get<std::size_t>()));
+  EXPECT_GT(a.json["visible_cells"].get<std::size_t>(), 1000u);
+  EXPECT_LT(a.json["visible_cells"], a.json["tested_cells"]);
+  // GET, JSON: the summary and the same file in base64
+  const Json j = parsed(c.Get("/viewshed?at=" + pointText(x, y) + "&radius=250&observer_height=10&target_height=2"));
+  EXPECT_EQ(j.at("visible_cells"), a.json["visible_cells"]);
+  EXPECT_EQ(j.at("tested_cells"), a.json["tested_cells"]);
+  EXPECT_EQ(base64Decode(j.at("geotiff_base64").get<std::string>()), readFile(file));
+}
+
+TEST(Serve, OpenApiDocumentListsEveryEndpointAndParameter) {
+  RunningServer srv(surface(), {});
+  auto c = srv.client();
+  const Json doc = parsed(c.Get("/openapi.json"));
+  ASSERT_TRUE(doc.is_object());
+  EXPECT_EQ(doc.at("openapi").get<std::string>().substr(0, 2), "3.");
+  for (const char* p : {"/height", "/los", "/los/batch", "/viewshed", "/openapi.json", "/files/{path}"}) EXPECT_TRUE(doc["paths"].contains(p)) << p;
+  EXPECT_FALSE(doc["paths"]["/los/batch"].contains("get")) << "a batch is POST only";
+  for (const auto& e : serve::endpoints()) {
+    const Json& post = doc["paths"][e.path]["post"]["requestBody"]["content"]["application/json"]["schema"];
+    for (const auto& p : e.params) EXPECT_TRUE(post["properties"].contains(p.name)) << e.path << " " << p.name;
+    EXPECT_TRUE(doc["paths"][e.path]["post"]["responses"].contains("400")) << e.path;
+    const std::string ref = doc["paths"][e.path]["post"]["responses"]["200"]["content"]["application/json"]["schema"]["$ref"];
+    EXPECT_TRUE(doc["components"]["schemas"].contains(ref.substr(ref.rfind('/') + 1))) << ref;
+    if (e.get) {
+      EXPECT_EQ(doc["paths"][e.path]["get"]["parameters"].size(), e.params.size()) << e.path;
+    }
+  }
+}
+
+TEST(Serve, FilesCarryCorsAndStayInsideTheFolder) {
+  const fs::path dir = scratchDir("serve_files");
+  fs::create_directories(dir / "out" / "tiles");
+  std::ofstream(dir / "out" / "tiles" / "0_0.glb") << "glTF tile";
+  std::ofstream(dir / "secret.txt") << "not to be served";
+  fs::create_symlink(dir / "secret.txt", dir / "out" / "link.txt");
+  RunningServer srv(surface(), dir / "out");
+  auto c = srv.client();
+  const auto tile = c.Get("/files/tiles/0_0.glb");
+  ASSERT_TRUE(tile);
+  EXPECT_EQ(tile->status, 200);
+  EXPECT_EQ(tile->body, "glTF tile");
+  EXPECT_EQ(tile->get_header_value("Access-Control-Allow-Origin"), "*");
+  EXPECT_EQ(tile->get_header_value("Content-Type"), "model/gltf-binary");
+  EXPECT_EQ(c.Get("/height?at=1840100,5170100")->get_header_value("Access-Control-Allow-Origin"), "*") << "answers too";
+  const auto link = c.Get("/files/link.txt");
+  ASSERT_TRUE(link);
+  EXPECT_EQ(link->status, 403) << "a symbolic link out of the folder";
+  EXPECT_EQ(link->body.find("not to be served"), std::string::npos);
+  for (const char* path : {"/files/../secret.txt", "/files/tiles/../../secret.txt", "/files/%2e%2e/secret.txt", "/files/tiles"}) {
+    const std::string r = rawRequest(srv.port, std::string("GET ") + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+    EXPECT_EQ(r.rfind("HTTP/1.1 200", 0), std::string::npos) << path << ": " << r.substr(0, 80);
+    EXPECT_EQ(r.find("not to be served"), std::string::npos) << path;
+  }
+  const auto pre = c.Options("/los");
+  ASSERT_TRUE(pre);
+  EXPECT_EQ(pre->status, 204);
+  EXPECT_NE(pre->get_header_value("Access-Control-Allow-Methods").find("POST"), std::string::npos);
+}
+
+TEST(Serve, MalformedRequestsGetA400WithAMessageAndTheServerKeepsServing) {
+  RunningServer srv(surface(), {});
+  auto c = srv.client();
+  const auto expect400 = [&](const httplib::Result& r, const std::string& needle, const std::string& what) {
+    ASSERT_TRUE(r) << what;
+    EXPECT_EQ(r->status, 400) << what << ": " << r->body;
+    const Json j = Json::parse(r->body, nullptr, false);
+    ASSERT_TRUE(j.is_object()) << what << ": " << r->body;
+    EXPECT_NE(j.value("error", std::string()).find(needle), std::string::npos) << what << ": " << r->body;
+    EXPECT_FALSE(j.value("hint", std::string()).empty()) << what << ": " << r->body;
+    const auto ok = c.Get("/height?at=1840100,5170100");  // still serving
+    ASSERT_TRUE(ok) << "after " << what;
+    EXPECT_EQ(ok->status, 200) << "after " << what;
+  };
+  const std::string json = "application/json";
+  expect400(c.Post("/los", "{\"from\": [1840100, 5170100, 2], ", json), "not valid JSON", "truncated JSON");
+  expect400(c.Post("/height", "{\"at\": [NaN, 5170100]}", json), "not valid JSON", "NaN in JSON");
+  expect400(c.Post("/height", "[1840100, 5170100]", json), "not an object", "an array body");
+  expect400(c.Get("/height?at=nan,5170100"), "not finite", "NaN in a query string");
+  expect400(c.Post("/height", "{\"at\": [1e999, 5170100]}", json), "not finite", "an infinite coordinate");
+  expect400(c.Get("/height?at=1840100"), "needs 2 numbers", "one number");
+  expect400(c.Get("/height?at=1840100,abc"), "not a number", "a word");
+  expect400(c.Get("/height?at=1940100,5170100"), "outside the terrain", "outside the theater");
+  expect400(c.Post("/los", Json{{"from", {1840100, 5170100, 2}}, {"to", {1840100, 4170100, 2}}}.dump(), json), "outside the terrain", "los outside");
+  expect400(c.Get("/viewshed?at=1840300,5170300&radius=1e6"), "cells", "a huge radius");
+  expect400(c.Get("/height?at=1840100,5170100&curvatur=true"), "unknown parameter 'curvatur'", "an unknown parameter");
+  {
+    const auto r = c.Get("/los?from=1840100,5170100,2&to=1840200,5170200,2&curvatur=true");
+    EXPECT_NE(r->body.find("did you mean 'curvature'"), std::string::npos) << r->body;
+  }
+  expect400(c.Get("/los?from=1840100,5170100,2"), "needs 'to'", "a missing point");
+  expect400(c.Post("/los", Json{{"from", {1840100, 5170100, "2"}}, {"to", {1840200, 5170200, 2}}}.dump(), json), "not a number", "a string coordinate");
+  std::vector<std::vector<double>> many(10001, {1840100, 5170100, 2});
+  expect400(c.Post("/los/batch", Json{{"from", many}, {"to", many}}.dump(), json), "more than 10000", "a batch over the cap");
+  expect400(c.Post("/viewshed", Json{{"at", {1840300, 5170300}}, {"radius", 10}, {"format", "png"}}.dump(), json), "not \"json\" or \"tiff\"", "a bad format");
+  // a body over the limit: answered from its Content-Length, before it is read
+  const std::string big = rawRequest(srv.port, "POST /los/batch HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100000000\r\nConnection: close\r\n\r\n{");
+  EXPECT_EQ(big.rfind("HTTP/1.1 400", 0), 0u) << big.substr(0, 200);
+  EXPECT_NE(big.find("over the limit"), std::string::npos) << big;
+  // unknown paths: 404 with a hint
+  const auto missing = c.Get("/heigth?at=1,2");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  EXPECT_NE(missing->body.find("did you mean '/height'"), std::string::npos) << missing->body;
+  EXPECT_EQ(c.Get("/height?at=1840100,5170100")->status, 200);
+}
+
+TEST(Serve, TenThousandRequestsFrom32ClientsWithoutErrorsOrMemoryGrowth) {
+  RunningServer srv(surface(), {});
+  std::atomic<int> errors{0}, answered{0};
+  const auto load = [&](int total) {
+    std::vector<std::thread> clients;
+    for (int t = 0; t < 32; ++t)
+      clients.emplace_back([&, t] {
+        auto c = srv.client();
+        Points pts;
+        pts.rng.seed(std::uint64_t(t));
+        for (int i = t; i < total; i += 32) {
+          const Point3 a = pts.next(2), b = pts.next(2);
+          const auto r = i % 2 ? c.Get("/height?at=" + pointText(a.x, a.y))
+                               : c.Post("/los", Json{{"from", {a.x, a.y, a.z}}, {"to", {b.x, b.y, b.z}}}.dump(), "application/json");
+          if (!r || r->status != 200) ++errors;
+          else ++answered;
+        }
+      });
+    for (auto& th : clients) th.join();
+  };
+  load(2000);  // warm-up: threads, connections, allocator arenas
+  const long before = rssKb();
+  load(10000);
+  const long after = rssKb();
+  EXPECT_EQ(errors, 0);
+  EXPECT_EQ(answered, 12000);
+  std::cout << "RSS before " << before << " kB, after 10,000 requests " << after << " kB (" << (after - before) << " kB)\n";
+  EXPECT_LT(after - before, 8 * 1024) << "kB of growth over 10,000 requests";
+}
+
+}  // namespace
+}  // namespace tg::test
