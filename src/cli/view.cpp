@@ -188,6 +188,9 @@ void serveView(const ViewOptions& options) {
   // Only regular files inside the served folder: no symbolic link out of it (a link to
   // /etc/passwd in the folder is answered 403, not served).
   serve::mountFolder(server, "/data", root);
+  server.set_pre_routing_handler([served = fs::weakly_canonical(fs::absolute(root))](const httplib::Request& req, httplib::Response& res) {
+    return serve::refuseOutside(served, "/data", req, res) ? httplib::Server::HandlerResponse::Handled : httplib::Server::HandlerResponse::Unhandled;
+  });
   if (!server.set_mount_point("/cesium", cesium.string())) throw Error("cannot serve '" + cesium.string() + "'");
   // No caching by the browser: a rebuilt theater shows on reload.
   // quantized-mesh tiles are stored gzip-compressed (tiles/quantized_mesh.hpp): sent with

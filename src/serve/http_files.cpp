@@ -29,15 +29,17 @@ fs::path fileInside(const fs::path& served, const std::string& prefix, const std
   return file;
 }
 
-void mountFolder(httplib::Server& server, const std::string& prefix, const fs::path& folder, const std::string& refused, const std::string& type) {
+void mountFolder(httplib::Server& server, const std::string& prefix, const fs::path& folder) {
   if (!server.set_mount_point(prefix, folder.string())) throw Error("cannot serve '" + folder.string() + "'", "give an existing folder");
+}
+
+bool refuseOutside(const fs::path& served, const std::string& prefix, const httplib::Request& req, httplib::Response& res, const std::string& refused,
+                   const std::string& type) {
   const std::string under = prefix + "/";
-  server.set_pre_routing_handler([served = fs::weakly_canonical(fs::absolute(folder)), under, refused, type](const httplib::Request& req, httplib::Response& res) {
-    if (req.path.rfind(under, 0) != 0 || !fileInside(served, under, req.path).empty()) return httplib::Server::HandlerResponse::Unhandled;
-    res.status = 403;
-    res.set_content(refused, type);
-    return httplib::Server::HandlerResponse::Handled;
-  });
+  if (req.path.rfind(under, 0) != 0 || !fileInside(served, under, req.path).empty()) return false;
+  res.status = 403;
+  res.set_content(refused, type);
+  return true;
 }
 
 void fileEncoding(const fs::path& folder, const std::string& prefix, const httplib::Request& req, httplib::Response& res) {

@@ -19,11 +19,13 @@ void setTheaterMimeTypes(httplib::Server& server);
 // link) or exists and is not a regular file.
 std::filesystem::path fileInside(const std::filesystem::path& served, const std::string& prefix, const std::string& urlPath);
 
-// Mounts `folder` at `prefix` ("/data") and installs the pre-routing handler that answers 403
-// (with `refused` as the body, of `type`) for any path under the prefix that fileInside refuses.
-// Throws tg::Error when the folder cannot be mounted.
-void mountFolder(httplib::Server& server, const std::string& prefix, const std::filesystem::path& folder,
-                 const std::string& refused = "outside the served folder, or not a regular file", const std::string& type = "text/plain");
+// Mounts `folder` at `prefix` ("/data"). Throws tg::Error when the folder cannot be mounted.
+void mountFolder(httplib::Server& server, const std::string& prefix, const std::filesystem::path& folder);
+
+// For the pre-routing handler: answers 403 (with `refused` as the body, of `type`) and returns
+// true for a path under `prefix` that fileInside refuses in `served` (absolute, canonical).
+bool refuseOutside(const std::filesystem::path& served, const std::string& prefix, const httplib::Request& req, httplib::Response& res,
+                   const std::string& refused = "outside the served folder, or not a regular file", const std::string& type = "text/plain");
 
 // For a served file's response: "Content-Encoding: gzip" on a gzip-compressed quantized-mesh
 // .terrain tile (tiles/quantized_mesh.hpp stores them compressed), as a terrain server does.

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -140,11 +141,25 @@ void Server::Impl::routes() {
     res.set_header("Access-Control-Allow-Headers", "Content-Type");
     res.set_header("Access-Control-Max-Age", "600");
   });
-  if (!options.files.empty())
-    mountFolder(http, "/files", options.files, Json{{"error", "outside the served folder, or not a regular file"}}.dump(), kJson);
-  http.set_error_handler(httplib::Server::HandlerWithResponse([limits = options.limits, maxBody = options.maxBody](const httplib::Request& req, httplib::Response& res) {
-    if (res.status == 413)
+  if (!options.files.empty()) mountFolder(http, "/files", options.files);
+  // Before a body is read: one announced over the limit is refused at once (httplib would read
+  // and discard it first), and files outside the folder are refused.
+  http.set_pre_routing_handler([maxBody = options.maxBody, maxBatch = options.limits.maxBatch,
+                                served = options.files.empty() ? fs::path() : fs::weakly_canonical(fs::absolute(options.files))](const httplib::Request& req,
+                                                                                                                            httplib::Response& res) {
+    if (std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10) > maxBody) {
       sendError(res, 400, "the request body (" + req.get_header_value("Content-Length") + " bytes) is over the limit of " + std::to_string(maxBody) + " bytes",
+                "split a batch: at most " + std::to_string(maxBatch) + " lines, in bodies under the limit");
+      if (req.get_header_value("Connection") != "close") res.set_header("Connection", "close");  // the body is not read
+      return httplib::Server::HandlerResponse::Handled;
+    }
+    if (!served.empty() && refuseOutside(served, "/files", req, res, Json{{"error", "outside the served folder, or not a regular file"}}.dump(), kJson))
+      return httplib::Server::HandlerResponse::Handled;
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
+  http.set_error_handler(httplib::Server::HandlerWithResponse([limits = options.limits, maxBody = options.maxBody](const httplib::Request& req, httplib::Response& res) {
+    if (res.status == 413)  // a chunked body over the limit
+      sendError(res, 400, "the request body is over the limit of " + std::to_string(maxBody) + " bytes",
                 "split a batch: at most " + std::to_string(limits.maxBatch) + " lines, in bodies under the limit");
     else if (res.body.empty() && res.status == 404)
       sendError(res, 404, "no " + req.method + " " + req.path + " here", didYouMean(req.path, paths()) + " (the API is described at /openapi.json)");

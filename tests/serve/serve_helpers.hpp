@@ -25,7 +25,8 @@ struct RunningServer {
   [[nodiscard]] httplib::Client client() const;
 };
 
-// Sends `request` as it is on a new connection and returns the whole response (until close).
+// Sends `request` as it is on a new connection and returns the whole response (until the server
+// closes: send "Connection: close").
 std::string rawRequest(int port, const std::string& request);
 
 std::string base64Decode(const std::string& in);
