@@ -5,6 +5,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -161,6 +162,8 @@ void Server::Impl::routes() {
     if (res.status == 413)  // a chunked body over the limit
       sendError(res, 400, "the request body is over the limit of " + std::to_string(maxBody) + " bytes",
                 "split a batch: at most " + std::to_string(limits.maxBatch) + " lines, in bodies under the limit");
+    else if (res.body.empty() && res.status == 404 && std::any_of(endpoints().begin(), endpoints().end(), [&](const Endpoint& e) { return e.path == req.path; }))
+      sendError(res, 405, req.path + " does not answer " + req.method, "POST a JSON object of its parameters (the API is described at /openapi.json)");
     else if (res.body.empty() && res.status == 404)
       sendError(res, 404, "no " + req.method + " " + req.path + " here", didYouMean(req.path, paths()) + " (the API is described at /openapi.json)");
     else if (res.body.empty()) sendError(res, res.status, "HTTP " + std::to_string(res.status), "the API is described at /openapi.json");

@@ -235,6 +235,10 @@ TEST(Serve, MalformedRequestsGetA400WithAMessageAndTheServerKeepsServing) {
   ASSERT_TRUE(missing);
   EXPECT_EQ(missing->status, 404);
   EXPECT_NE(missing->body.find("did you mean '/height'"), std::string::npos) << missing->body;
+  const auto wrongMethod = c.Get("/los/batch");
+  ASSERT_TRUE(wrongMethod);
+  EXPECT_EQ(wrongMethod->status, 405);
+  EXPECT_NE(wrongMethod->body.find("POST a JSON object"), std::string::npos) << wrongMethod->body;
   EXPECT_EQ(c.Get("/height?at=1840100,5170100")->status, 200);
 }
 

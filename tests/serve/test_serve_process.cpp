@@ -55,11 +55,7 @@ std::string firstLine(int fd) {
 
 TEST(Serve, SubprocessAnswersABuiltTheaterAndStopsOnSigtermWithExitCode0) {
   const fs::path dir = scratchDir("serve_process");
-  RegionOptions o;
-  o.width = o.height = 400;
-  o.resolution = 2;
-  o.ortho = false;
-  o.lasDensity = 0;
+  const RegionOptions o{.width = 400, .height = 400, .resolution = 2, .ortho = false, .lasDensity = 0};  // 400 m at 2 m, DEM and vectors
   generateRegion(o, dir / "region");
   const Json desc = {
       {"Sources", {{{"id", "Dem"}, {"type", "localAccess"}, {"path", (dir / "region" / "dem.tif").string()}, {"format", "GTiff"}, {"crs", "EPSG:3946"}}}},
