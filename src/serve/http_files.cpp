@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <fstream>
+#include <memory>
 
 #include "core/diagnostics.hpp"
 
@@ -53,14 +54,20 @@ void fileEncoding(const fs::path& folder, const std::string& prefix, const httpl
 }
 
 int bindTo(httplib::Server& server, const std::string& host, int port) {
-  server.set_socket_options([](socket_t sock) {
+  auto listening = std::make_shared<socket_t>(INVALID_SOCKET);
+  server.set_socket_options([listening](socket_t sock) {
     int yes = 1;
     ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
+    *listening = sock;
   });
   int bound = port;
   if (port == 0) bound = server.bind_to_any_port(host);
   else if (!server.bind_to_port(host, port)) bound = -1;
   if (bound <= 0) throw Error("cannot listen on " + host + ":" + std::to_string(port), "choose another --port, or --port 0 for any free one");
+  // httplib listens with a backlog of 5: 32 clients connecting at once overflowed it, and a
+  // dropped handshake costs a client 1 s and sometimes its request. Listening again sets the
+  // backlog (Linux).
+  if (*listening != INVALID_SOCKET) ::listen(*listening, SOMAXCONN);
   return bound;
 }
 

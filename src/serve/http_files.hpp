@@ -32,8 +32,9 @@ bool refuseOutside(const std::filesystem::path& served, const std::string& prefi
 void fileEncoding(const std::filesystem::path& folder, const std::string& prefix, const httplib::Request& req, httplib::Response& res);
 
 // Binds the server to host:port (0: any free port) with SO_REUSEADDR and without httplib's default
-// SO_REUSEPORT (a second server on a port in use fails instead of sharing its requests). Returns
-// the port; throws tg::Error when it cannot be bound.
+// SO_REUSEPORT (a second server on a port in use fails instead of sharing its requests), and a
+// listen backlog of SOMAXCONN instead of httplib's 5. Returns the port; throws tg::Error when it
+// cannot be bound.
 int bindTo(httplib::Server& server, const std::string& host, int port);
 
 }  // namespace tg::serve

@@ -6,7 +6,9 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <mutex>
 #include <fstream>
 #include <numbers>
 #include <random>
@@ -245,6 +247,8 @@ TEST(Serve, MalformedRequestsGetA400WithAMessageAndTheServerKeepsServing) {
 TEST(Serve, TenThousandRequestsFrom32ClientsWithoutErrorsOrMemoryGrowth) {
   RunningServer srv(surface(), {});
   std::atomic<int> errors{0}, answered{0};
+  std::mutex m;
+  std::string firstError;
   const auto load = [&](int total) {
     std::vector<std::thread> clients;
     for (int t = 0; t < 32; ++t)
@@ -254,10 +258,17 @@ TEST(Serve, TenThousandRequestsFrom32ClientsWithoutErrorsOrMemoryGrowth) {
         pts.rng.seed(std::uint64_t(t));
         for (int i = t; i < total; i += 32) {
           const Point3 a = pts.next(2), b = pts.next(2);
+          const auto t0 = std::chrono::steady_clock::now();
           const auto r = i % 2 ? c.Get("/height?at=" + pointText(a.x, a.y))
                                : c.Post("/los", Json{{"from", {a.x, a.y, a.z}}, {"to", {b.x, b.y, b.z}}}.dump(), "application/json");
-          if (!r || r->status != 200) ++errors;
-          else ++answered;
+          if (r && r->status == 200) {
+            ++answered;
+            continue;
+          }
+          const std::lock_guard<std::mutex> lock(m);
+          ++errors;
+          firstError = (r ? "HTTP " + std::to_string(r->status) + " " + r->body : httplib::to_string(r.error())) + " after " +
+                       std::to_string(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) + " s, request " + std::to_string(i);
         }
       });
     for (auto& th : clients) th.join();
@@ -266,7 +277,7 @@ TEST(Serve, TenThousandRequestsFrom32ClientsWithoutErrorsOrMemoryGrowth) {
   const long before = rssKb();
   load(10000);
   const long after = rssKb();
-  EXPECT_EQ(errors, 0);
+  EXPECT_EQ(errors, 0) << firstError;
   EXPECT_EQ(answered, 12000);
   std::cout << "RSS before " << before << " kB, after 10,000 requests " << after << " kB (" << (after - before) << " kB)\n";
   EXPECT_LT(after - before, 8 * 1024) << "kB of growth over 10,000 requests";
