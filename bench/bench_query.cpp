@@ -1,9 +1,10 @@
 // bench_query: the simulation queries of issue 13 (query/terrain_query.hpp) on the synthetic
 // region at 1 m (2 km x 2 km by default, the example theater's size): line-of-sight throughput
 // for lines of about 1 km between points 2 m above the ground (batch API, 1 and 2 threads),
-// the brute-force reference's speed for scale, and a viewshed next to gdal_viewshed (GDAL's
+// the brute-force reference's speed for scale, ground distance over ~1 km (the draped straight
+// path, the shortest path under 30 degrees), and a viewshed next to gdal_viewshed (GDAL's
 // approximation) from the same observer in the same run: time, CPU, agreement.
-//   bench_query [WORKDIR] [SIZE_M] [PAIRS]     e.g. bench_query bench-work 2000 1000000
+//   bench_query [WORKDIR] [SIZE_M] [PAIRS] [PATHS]     e.g. bench_query bench-work 2000 1000000 40
 #include <sys/resource.h>
 
 #include <chrono>
@@ -19,6 +20,7 @@
 
 #include "io/sources.hpp"
 #include "io/writers.hpp"
+#include "query/distance.hpp"
 #include "query/terrain_query.hpp"
 #include "synth/region.hpp"
 
@@ -52,6 +54,7 @@ int main(int argc, char** argv) {
   const fs::path work = fs::absolute(argc > 1 ? argv[1] : "bench-work");
   const int size = argc > 2 ? std::atoi(argv[2]) : 2000;
   const std::size_t pairs = argc > 3 ? std::strtoull(argv[3], nullptr, 10) : 1000000;
+  const std::size_t paths = argc > 4 ? std::strtoull(argv[4], nullptr, 10) : 40;
   fs::create_directories(work);
   const ElevationRaster r = regionDem({}, size, size);  // the south-west size x size cells of 1 m
   const fs::path dem = work / ("query_dem_" + std::to_string(size) + ".tif");
@@ -93,6 +96,23 @@ int main(int argc, char** argv) {
     for (std::size_t i = 0; i < n; ++i) disagree += s.lineOfSightBruteForce(from[i], to[i]).visible != out[i].visible;
     std::printf("| brute-force reference, ~1 km | 1 | %zu | %.3f | %.3f | %.0f | %.0f | (%zu disagree) |\n", n, c.wall(), c.cpu(), double(n) / c.wall(),
                 double(n) / c.cpu(), disagree);
+  }
+  {  // ground distance over the same ~1 km pairs, one thread
+    const std::size_t n = std::min(pairs, paths), drapes = std::min<std::size_t>(pairs, 10000);
+    Clock c;
+    double length = 0;
+    for (std::size_t i = 0; i < drapes; ++i) length += query::drape(s, from[i].x, from[i].y, to[i].x, to[i].y).length;
+    std::printf("| draped straight path, ~1 km | 1 | %zu | %.3f | %.3f | %.0f | %.0f | (mean %.0f m) |\n", drapes, c.wall(), c.cpu(), double(drapes) / c.wall(),
+                double(drapes) / c.cpu(), length / double(drapes));
+    c = Clock{};
+    std::size_t reachable = 0, searched = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const query::GroundPath p = query::shortestPath(s, from[i].x, from[i].y, to[i].x, to[i].y);
+      reachable += p.reachable;
+      searched += p.searchedCells;
+    }
+    std::printf("| shortest path under 30 degrees, ~1 km | 1 | %zu | %.3f | %.3f | %.2f | %.2f | (%zu reachable, mean %.0f cells searched) |\n", n, c.wall(), c.cpu(),
+                double(n) / c.wall(), double(n) / c.cpu(), reachable, double(searched) / double(std::max<std::size_t>(n, 1)));
   }
 
   // viewshed from the centre, 10 m eye, 2 m targets, radius 0.45 x size

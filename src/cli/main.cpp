@@ -206,23 +206,25 @@ void addOthers(CLI::App& cli, Command& c) {
   c.docs = cli.add_subcommand("docs", "Write docs/operations.md from the operation declarations");
   c.docs->add_option("-o,--output", c.docsOut, "folder")->capture_default_str();
 
-  auto* query = c.query = cli.add_subcommand("query", "Ask a theater's full-resolution terrain: height at a point, line of sight, viewshed (JSON on stdout)");
+  auto* query = c.query = cli.add_subcommand("query", "Ask a theater's full-resolution terrain: height at a point, line of sight, viewshed, ground distance (JSON on stdout)");
   QueryRequest& q = c.queryRequest;
   query->add_option("FILE", q.description, "the theater's description (.json)")->required();
-  query->add_option("KIND", q.params.kind, "height, los or viewshed")->required()->check(CLI::IsMember({"height", "los", "viewshed"}));
+  query->add_option("KIND", q.params.kind, "height, los, viewshed or distance")->required()->check(CLI::IsMember({"height", "los", "viewshed", "distance"}));
   query->add_option("-o,--output", q.outDir, "the built output folder: its build cache answers without reading the DEM again");
   query->add_option("--terrain", q.terrain, "elevation data id (default: the description's only one)");
   query->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
   query->add_option("--at", q.params.at, "X,Y in the terrain's CRS (height, viewshed)")->delimiter(',');
-  query->add_option("--from", q.params.from, "X,Y,Z: the line's first point (los)")->delimiter(',');
-  query->add_option("--to", q.params.to, "X,Y,Z: its last point (los)")->delimiter(',');
+  query->add_option("--from", q.params.from, "X,Y,Z: the line's first point (los); X,Y: the path's (distance)")->delimiter(',');
+  query->add_option("--to", q.params.to, "X,Y,Z: its last point (los); X,Y (distance)")->delimiter(',');
+  query->add_option("--crs", q.params.crs, "the CRS of the points (EPSG:4326 lon,lat, a PROJ string; default: the terrain's)");
+  query->add_option("--max-slope", q.params.maxSlope, "distance: steepest slope the shortest path may take, degrees")->capture_default_str();
   query->add_flag("--above-ground", q.params.aboveGround, "los: Z are metres above the surface");
   query->add_flag("--curvature", q.params.curvature, "allow for the Earth's curvature and refraction");
   query->add_option("--refraction", q.params.refraction, "refraction coefficient with --curvature")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   query->add_option("--radius", q.params.radius, "viewshed radius, metres");
   query->add_option("--observer-height", q.params.observerHeight, "viewshed: eye height above the surface, metres")->capture_default_str();
   query->add_option("--target-height", q.params.targetHeight, "viewshed: target height above the surface, metres")->capture_default_str();
-  query->add_option("--out", q.out, "viewshed: GeoTIFF to write (255 visible, 0 hidden or out of range)");
+  query->add_option("--out", q.out, "viewshed: GeoTIFF to write (255 visible, 0 hidden or out of range); distance: the path's GeoJSON");
 
   auto* srv = c.serve = cli.add_subcommand("serve", "Serve a theater's queries (height, los, viewshed) as JSON over HTTP on 127.0.0.1, with an OpenAPI document and its output folder's files");
   srv->add_option("FILE", c.serveRequest.description, "the theater's description (.json)")->required();

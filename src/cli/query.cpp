@@ -1,6 +1,7 @@
 // `theatergen query` (cli/query.hpp).
 #include "cli/query.hpp"
 
+#include "core/atomic_file.hpp"
 #include "io/writers.hpp"
 #include "query/terrain_query.hpp"
 
@@ -31,6 +32,13 @@ Json runQuery(const App& app, const QueryRequest& q, Diagnostics& diags) {
   query::Answer a = query::answer({id, surface}, q.params, {}, 0);
   if (a.viewshed) {
     writeImage(*a.viewshed, q.out);
+    a.json["file"] = q.out;
+  }
+  if (a.json.contains("path") && !q.out.empty()) {
+    AtomicFile f(q.out);
+    f.stream() << a.json["path"].dump(1) << "\n";
+    f.commit();
+    a.json.erase("path");
     a.json["file"] = q.out;
   }
   return a.json;

@@ -18,7 +18,7 @@ struct QueryRequest {
   std::string outDir;             // output folder whose build cache to use; empty = none
   Variables vars;
   query::QueryParams params;      // kind, points and options
-  std::string out;                // viewshed: GeoTIFF to write (255 visible, 0 not)
+  std::string out;                // viewshed: GeoTIFF to write (255 visible, 0 not); distance: the path's GeoJSON
 };
 
 // The theater's elevation data (request.terrain, or the only one), evaluated through the build

@@ -7,6 +7,8 @@
 #include <numbers>
 
 #include "core/diagnostics.hpp"
+#include "geo/crs.hpp"
+#include "query/distance.hpp"
 
 namespace tg::query {
 
@@ -129,10 +131,95 @@ Answer viewshedAnswer(const Terrain& t, const QueryParams& q, const QueryLimits&
   return {std::move(json), std::move(img)};
 }
 
+// An option as the request names it: "--max-slope" on the command line, "max_slope" in JSON.
+std::string optionName(const QueryLimits& limits, std::string name) {
+  if (limits.optionPrefix != "--") std::replace(name.begin(), name.end(), '-', '_');
+  return limits.optionPrefix + name;
+}
+
+// The maximum slope of a distance query: finite, 0 < s < 90 degrees.
+void checkSlope(const QueryParams& q, const QueryLimits& limits) {
+  const std::string opt = optionName(limits, "max-slope");
+  if (!(q.maxSlope > 0 && q.maxSlope < 90)) throw Error(opt + " " + num(q.maxSlope) + " is not between 0 and 90 degrees (both excluded)", "e.g. " + opt + " 30");
+}
+
+Json lengthsJson(const PathLengths& l) {
+  return {{"length", l.length}, {"horizontal", l.horizontal}, {"climb", l.climb}, {"descent", l.descent}};
+}
+
+Answer distanceAnswer(const Terrain& t, const QueryParams& q, const QueryLimits& limits, Json json) {
+  const Point3 a = checkedPoint(t, q.from, 2, "from", limits), b = checkedPoint(t, q.to, 2, "to", limits);
+  checkSlope(q, limits);
+  const Drape d = drape(t.surface, a.x, a.y, b.x, b.y);
+  PathOptions po;
+  po.maxSlopeDegrees = q.maxSlope;
+  po.maxCells = limits.maxPathCells;
+  po.blocked = t.blocked;
+  const GroundPath p = shortestPath(t.surface, a.x, a.y, b.x, b.y, po);
+  const auto surfacePoint = [&](const Point3& pt) {
+    const auto h = t.surface.height(pt.x, pt.y);
+    return Json::array({pt.x, pt.y, h ? Json(*h) : Json()});
+  };
+  json["from"] = surfacePoint(a);
+  json["to"] = surfacePoint(b);
+  json["max_slope"] = q.maxSlope;
+  json["straight"] = lengthsJson(d);
+  json["straight"]["gaps"] = d.gaps;
+  json["straight"]["gap_length"] = d.gapLength;
+  json["straight"]["steepest"] = d.steepest;
+  Json shortest = {{"reachable", p.reachable}, {"searched_cells", p.searchedCells}, {"box_cells", p.boxCells}};
+  if (p.reachable) {
+    shortest.update(lengthsJson(p));
+    shortest["vertices"] = p.vertices.size();
+    Json coords = Json::array();
+    for (const Point3& v : p.vertices) coords.push_back(point(v));
+    Json props = lengthsJson(p);
+    props["crs"] = t.surface.raster().crs.name();
+    props["max_slope"] = q.maxSlope;
+    json["path"] = {{"type", "Feature"}, {"properties", props}, {"geometry", {{"type", "LineString"}, {"coordinates", std::move(coords)}}}};
+  } else {
+    shortest["why"] = p.why;
+  }
+  json["shortest"] = std::move(shortest);
+  return {std::move(json), std::nullopt};
+}
+
+// A point given in `crs` moved to the terrain's CRS (its X,Y; Z kept). Throws Error when PROJ
+// cannot transform it.
+void toTerrainCrs(const Transformer& tr, std::vector<double>& p, const std::string& name, const std::string& crs, const QueryLimits& limits) {
+  if (p.size() < 2) return;  // checkedPoint names what is missing
+  const double x = p[0], y = p[1];
+  if (!std::isfinite(x) || !std::isfinite(y)) return;  // and what is not finite
+  const auto out = tr.transform(x, y, 0.0);
+  if (!std::isfinite(out[0]) || !std::isfinite(out[1]))
+    throw Error(limits.optionPrefix + name + " (" + num(x) + ", " + num(y) + ") in " + crs + " does not transform to the terrain's CRS",
+                "give X,Y in " + crs + " in GIS order (longitude, latitude for a geographic CRS)");
+  p[0] = out[0];
+  p[1] = out[1];
+}
+
+// The transformation from the query's CRS to the terrain's; nullopt when the query has none.
+std::optional<Transformer> transformerOf(const Terrain& t, const QueryParams& q, const QueryLimits& limits) {
+  if (q.crs.empty()) return std::nullopt;
+  const auto crs = Crs::tryFromUser(q.crs);
+  if (!crs) throw Error(limits.optionPrefix + "crs '" + q.crs + "' is not a CRS PROJ knows", "e.g. EPSG:4326 (longitude, latitude) or a PROJ string");
+  return Transformer(*crs, t.surface.raster().crs);
+}
+
 }  // namespace
 
-Answer answer(const Terrain& t, const QueryParams& q, const QueryLimits& limits, int threads) {
-  Json json = {{"terrain", t.id}, {"crs", t.surface.raster().crs.name()}, {"query", q.kind}};
+Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& limits, int threads) {
+  Json json = {{"terrain", t.id}, {"crs", t.surface.raster().crs.name()}, {"query", given.kind}};
+  QueryParams q = given;
+  if (const auto tr = transformerOf(t, q, limits)) {
+    Json input = {{"crs", q.crs}};
+    for (auto [p, name] : {std::pair{&q.at, "at"}, std::pair{&q.from, "from"}, std::pair{&q.to, "to"}})
+      if (!p->empty()) {
+        input[name] = *p;
+        toTerrainCrs(*tr, *p, name, q.crs, limits);
+      }
+    json["input"] = std::move(input);
+  }
   checkRefraction(q, limits);
   if (q.kind == "height") {
     const Point3 p = checkedPoint(t, q.at, 2, "at", limits);
@@ -149,7 +236,8 @@ Answer answer(const Terrain& t, const QueryParams& q, const QueryLimits& limits,
     return {std::move(json), std::nullopt};
   }
   if (q.kind == "viewshed") return viewshedAnswer(t, q, limits, threads, std::move(json));
-  throw Error("unknown query '" + q.kind + "'", "height, los or viewshed");
+  if (q.kind == "distance") return distanceAnswer(t, q, limits, std::move(json));
+  throw Error("unknown query '" + q.kind + "'", "height, los, viewshed or distance");
 }
 
 Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::span<const std::vector<double>> to, const QueryParams& q,
@@ -161,9 +249,15 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
     throw Error("the batch has " + std::to_string(from.size()) + " lines, more than " + std::to_string(limits.maxBatch),
                 "split it into batches of at most " + std::to_string(limits.maxBatch));
   std::vector<Point3> a(from.size()), b(from.size());
+  const auto tr = transformerOf(t, q, limits);
   for (std::size_t i = 0; i < from.size(); ++i) {
     try {
-      std::tie(a[i], b[i]) = endPoints(t, from[i], to[i], q.aboveGround, limits);
+      std::vector<double> f = from[i], e = to[i];
+      if (tr) {
+        toTerrainCrs(*tr, f, "from", q.crs, limits);
+        toTerrainCrs(*tr, e, "to", q.crs, limits);
+      }
+      std::tie(a[i], b[i]) = endPoints(t, f, e, q.aboveGround, limits);
     } catch (const Error& e) {
       const Diagnostic& d = e.diagnostics().items().front();
       throw Error("line " + std::to_string(i) + ": " + d.message, d.hint);

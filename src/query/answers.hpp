@@ -1,8 +1,9 @@
 #pragma once
-// The JSON answers of the simulation queries (height, line of sight, viewshed), shared by
+// The JSON answers of the simulation queries (height, line of sight, viewshed, distance), shared by
 // `theatergen query` (cli/query.cpp) and `theatergen serve` (serve/server.cpp): the same
 // checks, the same errors (tg::Error with a hint) and the same answer shapes (docs/queries.md).
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
@@ -16,12 +17,16 @@ namespace tg::query {
 
 // One query's parameters, as the command line and the HTTP service read them.
 struct QueryParams {
-  std::string kind;                  // height | los | viewshed
-  std::vector<double> at, from, to;  // X,Y (height, viewshed) and X,Y,Z (los), in the terrain's CRS
+  std::string kind;                  // height | los | viewshed | distance
+  std::vector<double> at, from, to;  // X,Y (height, viewshed, distance) and X,Y,Z (los), in the terrain's CRS or `crs`
+  // The CRS of the points (EPSG code, PROJ string, WKT; empty: the terrain's): their X,Y are
+  // transformed to the terrain's CRS (GIS order: x = longitude or easting), Z kept as it is.
+  std::string crs;
   bool aboveGround = false;          // los: Z are metres above the surface
   bool curvature = false;
   double refraction = 0.13;
   double radius = 0, observerHeight = 1.8, targetHeight = 0;  // viewshed, metres
+  double maxSlope = 30;              // distance: degrees, 0 < s < 90
 };
 
 // What a request may cost, and how its parameters are named in errors.
@@ -29,12 +34,15 @@ struct QueryLimits {
   double maxViewshedCells = 1e8;      // cells of the viewshed's disc (pi r^2 / cell^2)
   std::size_t maxBatch = 10000;       // sight lines of one batch
   std::string optionPrefix = "--";    // "--at needs 2 numbers" on the command line, "at ..." over HTTP
+  std::size_t maxPathCells = 4'000'000;  // cells of a shortest path's search box (query/distance.hpp)
 };
 
-// The terrain a theater answers with: its data id and surface.
+// The terrain a theater answers with: its data id, surface and the cells no path may cross
+// (empty, or one flag per raster cell: query/distance.hpp; nothing fills it yet).
 struct Terrain {
   std::string id;
   const TerrainSurface& surface;
+  std::span<const std::uint8_t> blocked = {};
 };
 
 struct Answer {
@@ -43,7 +51,10 @@ struct Answer {
 };
 
 // Answers one query. Throws tg::Error (message and hint) for a bad request: a point without its
-// 2 or 3 finite numbers, outside the terrain's cell centres, a viewshed radius over the cell cap.
+// 2 or 3 finite numbers, outside the terrain's cell centres, a viewshed radius over the cell cap,
+// a slope not in 0..90, a shortest path's box over the cap, a CRS PROJ does not know. With
+// params.crs the answer's points are the terrain's CRS and "input" echoes them as given.
+// A distance answer's "path" is a GeoJSON Feature (LineString of [x, y, z], terrain's CRS).
 // The viewshed runs on one thread (the service bounds its concurrency with its own workers).
 Answer answer(const Terrain& terrain, const QueryParams& params, const QueryLimits& limits = {}, int threads = 1);
 

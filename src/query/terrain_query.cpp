@@ -77,18 +77,32 @@ std::optional<double> TerrainSurface::height(double x, double y) const {
   const double u = (x - g.x0) / g.dx - 0.5, v = (y - g.y0) / g.dy - 0.5;  // in cell centres
   if (!(u >= 0 && v >= 0 && u <= g.width - 1 && v <= g.height - 1)) return std::nullopt;
   const int c = std::min(int(u), g.width - 2), r = std::min(int(v), g.height - 2);
-  const double fu = u - c, fv = v - r;
+  const auto p = plane(c, r, u - c, v - r);
+  if (!p) return std::nullopt;
+  return p->at(u - c, v - r);
+}
+
+std::optional<Plane> TerrainSurface::plane(int c, int r, double fu, double fv) const {
   const float z[4] = {raster_.at(c, r), raster_.at(c + 1, r), raster_.at(c, r + 1), raster_.at(c + 1, r + 1)};
   // corners in block space: a (0,0), b (1,0), d (0,1), e (1,1); barycentric within each triangle
   static constexpr double kU[4] = {0, 1, 0, 1}, kV[4] = {0, 0, 1, 1};
-  std::optional<double> out;
+  std::optional<Plane> out;
   terrain_detail::triangulateBlock(z[0], z[1], z[2], z[3], [&](int i, int j, int k) {
     if (out) return;
     const double x1 = kU[j] - kU[i], y1 = kV[j] - kV[i], x2 = kU[k] - kU[i], y2 = kV[k] - kV[i];
     const double det = x1 * y2 - x2 * y1, px = fu - kU[i], py = fv - kV[i];
     const double s = (px * y2 - x2 * py) / det, t = (x1 * py - px * y1) / det;
     if (s < -1e-12 || t < -1e-12 || s + t > 1 + 1e-12) return;
-    out = (double(z[i]) + s * (double(z[j]) - z[i]) + t * (double(z[k]) - z[i])) * scale_;
+    // z = zi + s (zj - zi) + t (zk - zi), s and t linear in (fu, fv)
+    const double dj = (double(z[j]) - z[i]) * scale_, dk = (double(z[k]) - z[i]) * scale_;
+    const double su = y2 / det, sv = -x2 / det, tu = -y1 / det, tv = x1 / det;  // ds/dfu, ds/dfv, dt/dfu, dt/dfv
+    Plane p;
+    p.gu = su * dj + tu * dk;
+    p.gv = sv * dj + tv * dk;
+    p.z0 = double(z[i]) * scale_;
+    p.u0 = kU[i];
+    p.v0 = kV[i];
+    out = p;
   });
   return out;
 }

@@ -24,6 +24,14 @@ struct Point3 {
   double x = 0, y = 0, z = 0;
 };
 
+// The plane of one surface triangle in its block's own space: z = z0 + gu (fu - u0) + gv (fv - v0)
+// metres at (fu, fv) in 0..1 across the block of centres (c, r) .. (c + 1, r + 1), (u0, v0) one of
+// the triangle's corners (so that its corners give the raster's values exactly).
+struct Plane {
+  double z0 = 0, u0 = 0, v0 = 0, gu = 0, gv = 0;
+  [[nodiscard]] double at(double fu, double fv) const { return z0 + gu * (fu - u0) + gv * (fv - v0); }
+};
+
 struct SightOptions {
   // Earth curvature and atmospheric refraction: heights at a horizontal distance d from the
   // first point drop by (1 - refraction) d^2 / (2 R), R = 6,371,000 m. Off: a flat Earth (the
@@ -50,6 +58,10 @@ class TerrainSurface {
 
   // The surface height at (x, y) in metres; nullopt outside the cell centres' span or over NoData.
   [[nodiscard]] std::optional<double> height(double x, double y) const;
+
+  // The plane of the triangle of block (c, r) (0 <= c < width - 1, 0 <= r < height - 1) under the
+  // block-space point (fu, fv); nullopt over NoData.
+  [[nodiscard]] std::optional<Plane> plane(int c, int r, double fu, double fv) const;
 
   // Whether the straight line from `from` to `to` stays on or above the surface (a point of the
   // line more than 1e-6 m below the surface blocks it; the end points themselves never do).

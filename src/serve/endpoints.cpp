@@ -14,6 +14,7 @@ namespace {
 
 Param curvature() { return {"curvature", ParamType::Bool, false, "allow for the Earth's curvature and refraction", false}; }
 Param refraction() { return {"refraction", ParamType::Number, false, "refraction coefficient 0..1 with curvature", 0.13}; }
+Param crs() { return {"crs", ParamType::Text, false, "the CRS of the points (EPSG:4326 as longitude,latitude, a PROJ string); default: the terrain's", nullptr}; }
 Param aboveGround() { return {"above_ground", ParamType::Bool, false, "read the Z of from and to as metres above the surface", false}; }
 
 std::vector<std::string> names(const Endpoint& e) {
@@ -54,7 +55,8 @@ Json readValue(const Param& p, const std::string& text) {
       if (text == "true" || text == "1" || text.empty()) return true;
       if (text == "false" || text == "0") return false;
       throw Error(p.name + ": '" + text + "' is not a boolean", "true or false");
-    case ParamType::Format: return text;
+    case ParamType::Format:
+    case ParamType::Text: return text;
     case ParamType::Points3: break;
   }
   throw Error(p.name + " cannot be given in a query string", "POST a JSON body");
@@ -84,22 +86,27 @@ std::vector<std::vector<double>> points(const Param& p, const Json& v) {
 const std::vector<Endpoint>& endpoints() {
   static const std::vector<Endpoint> table = {
       {"/height", "height", true, "The surface height at a point",
-       {{"at", ParamType::Point2, true, "X,Y in the terrain's CRS", nullptr}}},
+       {{"at", ParamType::Point2, true, "X,Y in the terrain's CRS", nullptr}, crs()}},
       {"/los", "los", true, "Line of sight between two points",
        {{"from", ParamType::Point3, true, "X,Y,Z: the line's first point", nullptr},
         {"to", ParamType::Point3, true, "X,Y,Z: its last point", nullptr},
-        aboveGround(), curvature(), refraction()}},
+        aboveGround(), curvature(), refraction(), crs()}},
       {"/los/batch", "los_batch", false, "Many lines of sight at once (POST only)",
        {{"from", ParamType::Points3, true, "the lines' first points, [[X,Y,Z], ...]", nullptr},
         {"to", ParamType::Points3, true, "their last points, as many", nullptr},
-        aboveGround(), curvature(), refraction()}},
+        aboveGround(), curvature(), refraction(), crs()}},
       {"/viewshed", "viewshed", true, "Visible cells from an observer within a radius",
        {{"at", ParamType::Point2, true, "X,Y of the observer", nullptr},
         {"radius", ParamType::Number, true, "metres", nullptr},
         {"observer_height", ParamType::Number, false, "eye height above the surface, metres", 1.8},
         {"target_height", ParamType::Number, false, "target height above the surface at each cell, metres", 0.0},
         curvature(), refraction(),
-        {"format", ParamType::Format, false, "json: the summary with the GeoTIFF in base64; tiff: the GeoTIFF itself", "json"}}},
+        {"format", ParamType::Format, false, "json: the summary with the GeoTIFF in base64; tiff: the GeoTIFF itself", "json"}, crs()}},
+      {"/distance", "distance", true, "Ground distance: the straight path draped on the terrain and the shortest path under a maximum slope",
+       {{"from", ParamType::Point2, true, "X,Y: the path's first point", nullptr},
+        {"to", ParamType::Point2, true, "X,Y: its last point", nullptr},
+        {"max_slope", ParamType::Number, false, "steepest slope the shortest path may take, degrees (0 < s < 90)", 30.0},
+        crs()}},
   };
   return table;
 }
@@ -138,6 +145,11 @@ query::QueryParams readParams(const Endpoint& e, const Json& o, std::vector<std:
     else if (key == "radius") q.radius = number();
     else if (key == "observer_height") q.observerHeight = number();
     else if (key == "target_height") q.targetHeight = number();
+    else if (key == "max_slope") q.maxSlope = number();
+    else if (key == "crs") {
+      if (!v.is_string()) throw Error("crs is " + std::string(v.type_name()) + " " + v.dump() + ", not a string", "e.g. \"crs\": \"EPSG:4326\"");
+      q.crs = v.get<std::string>();
+    }
     else if (key == "format" && !(v.is_string() && (v == "json" || v == "tiff")))
       throw Error("format is " + v.dump() + ", not \"json\" or \"tiff\"", "json: the summary with the file in base64; tiff: the file");
   }

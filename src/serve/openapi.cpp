@@ -19,6 +19,7 @@ Json schemaOf(const Param& p) {
     case ParamType::Number: s = {{"type", "number"}}; break;
     case ParamType::Bool: s = {{"type", "boolean"}}; break;
     case ParamType::Format: s = {{"type", "string"}, {"enum", {"json", "tiff"}}}; break;
+    case ParamType::Text: s = {{"type", "string"}}; break;
   }
   if (!p.byDefault.is_null()) s["default"] = p.byDefault;
   s["description"] = p.description;
@@ -41,7 +42,21 @@ Json schemas() {
                               {"distance", {{"type", "number"}, {"description", "horizontal metres from 'from'"}}},
                               {"blocked_by", {{"type", "string"}, {"enum", {"terrain"}}}}}}};
   Json sight = {{"from", point}, {"to", point}, {"visible", {{"type", "boolean"}}}, {"length", {{"type", "number"}, {"description", "3D metres"}}}, {"obstruction", obstruction}};
-  Json height = common, los = common, batch = common, viewshed = common;
+  Json height = common, los = common, batch = common, viewshed = common, distance = common;
+  const Json input = {{"type", "object"}, {"description", "with crs: the points as given, in that CRS (the answer's own are the terrain's)"}};
+  for (Json* j : {&height, &los, &viewshed, &distance}) (*j)["input"] = input;
+  const Json metres = {{"type", "number"}, {"description", "metres"}};
+  const Json lengths = {{"length", metres}, {"horizontal", metres}, {"climb", metres}, {"descent", metres}};
+  Json straight = lengths, shortest = lengths;
+  straight["gaps"] = {{"type", "integer"}, {"description", "parts over NoData"}};
+  straight["gap_length"] = metres;
+  straight["steepest"] = {{"type", "number"}, {"description", "degrees: its steepest part"}};
+  shortest["reachable"] = {{"type", "boolean"}};
+  shortest["why"] = {{"type", "string"}, {"description", "when not reachable"}};
+  for (const char* k : {"vertices", "searched_cells", "box_cells"}) shortest[k] = {{"type", "integer"}};
+  distance["from"] = point;
+  distance["to"] = point;
+  distance["max_slope"] = {{"type", "number"}};
   height["at"] = numbers(2);
   height["height"] = {{"type", "number"}, {"nullable", true}, {"description", "metres; null over NoData (with 'why')"}};
   height["why"] = {{"type", "string"}};
@@ -57,10 +72,14 @@ Json schemas() {
   viewshed["tested_cells"] = {{"type", "integer"}};
   viewshed["geotiff_base64"] = {{"type", "string"}, {"format", "byte"}, {"description", "one-band GeoTIFF on the terrain's grid: 255 visible, 0 not"}};
   const auto object = [](const Json& props) { return Json{{"type", "object"}, {"properties", props}}; };
+  distance["straight"] = object(straight);
+  distance["shortest"] = object(shortest);
+  distance["path"] = {{"type", "object"}, {"description", "GeoJSON Feature: the shortest path's LineString of [x, y, z] in the terrain's CRS (absent when not reachable)"}};
   return {{"height", object(height)},
           {"los", object(los)},
           {"los_batch", object(batch)},
           {"viewshed", object(viewshed)},
+          {"distance", object(distance)},
           {"Error", object({{"error", {{"type", "string"}, {"description", "what is wrong"}}}, {"hint", {{"type", "string"}, {"description", "what would be right"}}}})}};
 }
 

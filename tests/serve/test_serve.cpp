@@ -13,6 +13,7 @@
 #include <numbers>
 #include <random>
 
+#include "geo/crs.hpp"
 #include "io/writers.hpp"
 #include "query/answers.hpp"
 #include "serve/endpoints.hpp"
@@ -149,7 +150,7 @@ TEST(Serve, OpenApiDocumentListsEveryEndpointAndParameter) {
   const Json doc = parsed(c.Get("/openapi.json"));
   ASSERT_TRUE(doc.is_object());
   EXPECT_EQ(doc.at("openapi").get<std::string>().substr(0, 2), "3.");
-  for (const char* p : {"/height", "/los", "/los/batch", "/viewshed", "/openapi.json", "/files/{path}"}) EXPECT_TRUE(doc["paths"].contains(p)) << p;
+  for (const char* p : {"/height", "/los", "/los/batch", "/viewshed", "/distance", "/openapi.json", "/files/{path}"}) EXPECT_TRUE(doc["paths"].contains(p)) << p;
   EXPECT_FALSE(doc["paths"]["/los/batch"].contains("get")) << "a batch is POST only";
   for (const auto& e : serve::endpoints()) {
     const Json& post = doc["paths"][e.path]["post"]["requestBody"]["content"]["application/json"]["schema"];
@@ -281,6 +282,50 @@ TEST(Serve, TenThousandRequestsFrom32ClientsWithoutErrorsOrMemoryGrowth) {
   EXPECT_EQ(answered, 12000);
   std::cout << "RSS before " << before << " kB, after 10,000 requests " << after << " kB (" << (after - before) << " kB)\n";
   EXPECT_LT(after - before, 8 * 1024) << "kB of growth over 10,000 requests";
+}
+
+TEST(Serve, DistanceIsTheLibrarys) {
+  RunningServer srv(surface(), {});
+  auto c = srv.client();
+  const GridGeometry& g = surface().raster().grid;
+  const double ax = g.x0 + 100.25, ay = g.y0 - 120.5, bx = g.x0 + 260.75, by = g.y0 - 200.25;  // exact in 6 decimals
+  query::QueryParams q;
+  q.kind = "distance";
+  q.from = {ax, ay};
+  q.to = {bx, by};
+  q.maxSlope = 20;
+  const query::QueryLimits limits{4e6, 10000, ""};
+  const Json lib = query::answer({"Dem", surface()}, q, limits).json;
+  ASSERT_TRUE(lib.at("shortest").at("reachable").get<bool>()) << lib.at("shortest").dump();
+  const Json get = parsed(c.Get("/distance?from=" + pointText(ax, ay) + "&to=" + pointText(bx, by) + "&max_slope=20"));
+  EXPECT_EQ(get, lib) << get.dump().substr(0, 400);
+  const Json post = parsed(c.Post("/distance", Json{{"from", {ax, ay}}, {"to", {bx, by}}, {"max_slope", 20}}.dump(), "application/json"));
+  EXPECT_EQ(post, lib);
+  // the OpenAPI document lists it with its parameters, GET and POST
+  const Json doc = parsed(c.Get("/openapi.json"));
+  const Json& item = doc.at("paths").at("/distance");
+  ASSERT_TRUE(item.contains("get") && item.contains("post"));
+  const Json& props = item.at("post").at("requestBody").at("content").at("application/json").at("schema").at("properties");
+  for (const char* k : {"from", "to", "max_slope", "crs"}) EXPECT_TRUE(props.contains(k)) << k;
+  EXPECT_TRUE(doc.at("components").at("schemas").contains("distance"));
+  // bad requests: their 400s, named as over HTTP
+  const std::string to = "&to=" + pointText(bx, by);
+  for (const auto& [query, says] : {std::pair<std::string, std::string>{"from=nan,1" + to, "not finite"},
+                                    {"from=" + pointText(ax, ay + 5000) + to, "outside the terrain"},
+                                    {"from=" + pointText(ax, ay) + to + "&max_slope=90", "max_slope 90 is not between 0 and 90"},
+                                    {"from=" + pointText(ax, ay) + to + "&max_slope=0", "max_slope 0"},
+                                    {"from=" + pointText(ax, ay) + to + "&crs=EPSG:999999", "crs 'EPSG:999999'"}}) {
+    const auto r = c.Get("/distance?" + query);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << query;
+    EXPECT_NE(r->body.find(says), std::string::npos) << query << ": " << r->body;
+  }
+  // points in lon/lat: the same answer's lengths
+  const Transformer toLonLat(surface().raster().crs, Crs::fromUser("EPSG:4326"));
+  const auto la = toLonLat.transform(ax, ay), lb = toLonLat.transform(bx, by);
+  const Json ll = parsed(c.Post("/distance", Json{{"from", {la[0], la[1]}}, {"to", {lb[0], lb[1]}}, {"max_slope", 20}, {"crs", "EPSG:4326"}}.dump(), "application/json"));
+  EXPECT_NEAR(ll.at("straight").at("length").get<double>(), lib.at("straight").at("length").get<double>(), 1e-6);
+  EXPECT_EQ(ll.at("input").at("crs"), "EPSG:4326");
 }
 
 }  // namespace
