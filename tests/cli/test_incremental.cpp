@@ -2,10 +2,12 @@
 // a changed argument, a changed source file and a damaged cache entry each recompute.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <fstream>
 #include <map>
 
 #include "cli/app.hpp"
+#include "geo/crs.hpp"
 #include "graph/node_cache.hpp"
 #include "support/support.hpp"
 #include "synth/region.hpp"
@@ -320,6 +322,22 @@ TEST(Query, CliAnswersHeightLineOfSightAndViewshedOfABuiltTheater) {
   EXPECT_TRUE(fs::exists(vs));
   EXPECT_GT(v.at("tested_cells").get<int>(), 17000);
   EXPECT_EQ(v.at("visible_cells"), v.at("tested_cells"));
+  // the height at the same centre asked in lon/lat (GIS order), and a ground distance with its GeoJSON file
+  const auto ll = tg::Transformer(tg::Crs::fromUser("EPSG:3946"), tg::Crs::fromUser("EPSG:4326")).transform(x, y);
+  char at[96];
+  std::snprintf(at, sizeof at, "%.12f,%.12f", ll[0], ll[1]);
+  ASSERT_EQ(query({"height", "--at", at, "--crs", "EPSG:4326"}), 0) << out;
+  EXPECT_NEAR(Json::parse(out).at("height").get<double>(), h.at("height").get<double>(), 1e-6);
+  const fs::path path = f.dir / "path.geojson";
+  ASSERT_EQ(query({"distance", "--from", "1840050,5170050", "--to", "1840350,5170250", "--max-slope", "25", "--out", path.string()}), 0) << out;
+  const Json d = Json::parse(out);
+  EXPECT_GE(d.at("straight").at("length").get<double>(), std::hypot(300.0, 200.0));
+  EXPECT_EQ(d.at("file"), path.string());
+  const Json gj = Json::parse(readFile(path));
+  EXPECT_EQ(gj.at("geometry").at("type"), "LineString");
+  EXPECT_EQ(gj.at("geometry").at("coordinates").size(), d.at("shortest").at("vertices").get<std::size_t>());
+  EXPECT_EQ(query({"distance", "--from", "1840050,5170050", "--to", "1840350,5170250", "--max-slope", "90"}), 1);
+  EXPECT_NE(out.find("--max-slope 90 is not between 0 and 90"), std::string::npos) << out;
   // bad requests
   EXPECT_EQ(query({"height", "--at", "1840200"}), 1);
   EXPECT_NE(out.find("--at needs 2 numbers"), std::string::npos) << out;
