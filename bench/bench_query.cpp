@@ -104,15 +104,22 @@ int main(int argc, char** argv) {
     for (std::size_t i = 0; i < drapes; ++i) length += query::drape(s, from[i].x, from[i].y, to[i].x, to[i].y).length;
     std::printf("| draped straight path, ~1 km | 1 | %zu | %.3f | %.3f | %.0f | %.0f | (mean %.0f m) |\n", drapes, c.wall(), c.cpu(), double(drapes) / c.wall(),
                 double(drapes) / c.cpu(), length / double(drapes));
-    c = Clock{};
-    std::size_t reachable = 0, searched = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const query::GroundPath p = query::shortestPath(s, from[i].x, from[i].y, to[i].x, to[i].y);
-      reachable += p.reachable;
-      searched += p.searchedCells;
+    for (double limit : {30.0, 10.0}) {
+      c = Clock{};
+      std::size_t reachable = 0, searched = 0;
+      double ratio = 0;  // shortest / draped straight
+      query::PathOptions po;
+      po.maxSlopeDegrees = limit;
+      for (std::size_t i = 0; i < n; ++i) {
+        const query::GroundPath p = query::shortestPath(s, from[i].x, from[i].y, to[i].x, to[i].y, po);
+        reachable += p.reachable;
+        searched += p.searchedCells;
+        if (p.reachable) ratio += p.length / query::drape(s, from[i].x, from[i].y, to[i].x, to[i].y).length;
+      }
+      std::printf("| shortest path under %.0f degrees, ~1 km | 1 | %zu | %.3f | %.3f | %.2f | %.2f | (%zu reachable, mean %.0f cells searched, %.3f x the straight) |\n", limit,
+                  n, c.wall(), c.cpu(), double(n) / c.wall(), double(n) / c.cpu(), reachable, double(searched) / double(std::max<std::size_t>(n, 1)),
+                  reachable ? ratio / double(reachable) : 0.0);
     }
-    std::printf("| shortest path under 30 degrees, ~1 km | 1 | %zu | %.3f | %.3f | %.2f | %.2f | (%zu reachable, mean %.0f cells searched) |\n", n, c.wall(), c.cpu(),
-                double(n) / c.wall(), double(n) / c.cpu(), reachable, double(searched) / double(std::max<std::size_t>(n, 1)));
   }
 
   // viewshed from the centre, 10 m eye, 2 m targets, radius 0.45 x size

@@ -30,7 +30,8 @@ void walk(const TerrainSurface& s, double ax, double ay, double bx, double by, F
   const GridGeometry& g = s.raster().grid;
   const double u0 = (ax - g.x0) / g.dx - 0.5, v0 = (ay - g.y0) / g.dy - 0.5;
   const double du = (bx - ax) / g.dx, dv = (by - ay) / g.dy;
-  std::vector<double> cuts{0.0, 1.0};
+  thread_local std::vector<double> cuts;  // reused: a search walks millions of short moves (f never walks again)
+  cuts.assign({0.0, 1.0});
   const auto lines = [&](double p, double d) {  // t where p + t d crosses a multiple of 1/2
     if (d == 0) return;
     const double lo = std::min(p, p + d), hi = std::max(p, p + d);
