@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -85,6 +86,12 @@ void walk(const TerrainSurface& s, double ax, double ay, double bx, double by, F
   }
 }
 
+std::string degrees(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g degrees", v);
+  return buf;
+}
+
 void add(PathLengths& l, double h, double dz) {
   l.length += std::hypot(h, dz);
   l.horizontal += h;
@@ -136,7 +143,7 @@ Drape drape(const TerrainSurface& s, double ax, double ay, double bx, double by)
 
 GroundPath shortestPath(const TerrainSurface& s, double ax, double ay, double bx, double by, const PathOptions& o) {
   if (!(o.maxSlopeDegrees > 0 && o.maxSlopeDegrees < 90))
-    throw Error("the maximum slope " + std::to_string(o.maxSlopeDegrees) + " degrees is not between 0 and 90", "e.g. 30");
+    throw Error("the maximum slope " + degrees(o.maxSlopeDegrees) + " is not between 0 and 90", "e.g. 30");
   const ElevationRaster& raster = s.raster();
   const GridGeometry& g = raster.grid;
   if (!o.blocked.empty() && o.blocked.size() != g.cells())
@@ -231,7 +238,7 @@ GroundPath shortestPath(const TerrainSurface& s, double ax, double ay, double bx
     if (i == start || std::find(targetCorners, targetCorners + 4, i) != targetCorners + 4) relax(i, target);
   }
   if (!closed[target]) {
-    out.why = "no path within the maximum slope of " + std::to_string(o.maxSlopeDegrees) + " degrees avoiding NoData" +
+    out.why = "no path within the maximum slope of " + degrees(o.maxSlopeDegrees) + " avoiding NoData" +
               (o.blocked.empty() ? "" : " and the obstacles") + " in the search box (" + std::to_string(out.searchedCells) + " cells searched)";
     return out;
   }
