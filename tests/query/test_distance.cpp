@@ -194,6 +194,16 @@ TEST(QueryDistance, AnObstacleMaskForcesADetour) {
       EXPECT_GE(row, 39.5) << "through the fence's footprint";
     }
   }
+  // one blocked cell on the straight line of a (20, 10) displacement: round it on knight moves,
+  // shorter than any 8-connected path could be (10 sqrt 2 + 10 = 24.14 m)
+  std::vector<std::uint8_t> one(g.cells(), 0);
+  one[std::size_t(25) * 64 + 30] = 1;
+  query::PathOptions o1;
+  o1.blocked = one;
+  const GroundPath knight = query::shortestPath(s, g.cellX(20), g.cellY(20), g.cellX(40), g.cellY(30), o1);
+  expectSoundPath(s, knight, 30, "knight");
+  EXPECT_GT(knight.length, std::hypot(20.0, 10.0) + 1e-6) << "not straight through the blocked cell";
+  EXPECT_LT(knight.length, 23.0) << "16-connected moves";
   for (int r = 40; r < 64; ++r) mask[std::size_t(r) * 64 + 30] = 1;
   const GroundPath none = query::shortestPath(s, ax, ay, bx, by, o);
   EXPECT_FALSE(none.reachable);
