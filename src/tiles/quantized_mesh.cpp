@@ -304,16 +304,20 @@ TileMesh meshTile(const Lattice& L, int n, double bound) {
 }
 
 // The tile's bytes (uncompressed): header, vertices, indices, edges, extensions 1 and 2.
-std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int level, int tx, int ty, double waterLevel) {
+std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int level, int tx, int ty, double quantum, double waterLevel) {
   const int n = L.n;
   const std::size_t vc = tm.us.size();
   const std::vector<int>&us = tm.us, &vs = tm.vs, &is = tm.is, &js = tm.js;
   const std::vector<float>& hs = tm.hs;
   const std::vector<std::uint32_t>& tris = tm.tris;
-  const float minH = tm.minH, maxH = tm.maxH;
-  const double dmin = minH, drange = double(maxH) - double(minH);
+  // heights on the level's grid of multiples of `quantum`: minHeight the multiple at or below the
+  // lowest vertex, maxHeight 32767 quanta above (both exact in float32, quantumOf sees to it)
+  const double dmin = std::floor(double(tm.minH) / quantum) * quantum, dmax = dmin + kQuant * quantum;
+  const auto minH = float(dmin), maxH = float(dmax);
+  if (double(minH) != dmin || double(maxH) != dmax || double(tm.maxH) > dmax)
+    throw Error("quantized-mesh: a tile's heights do not fit its level's height quantum (internal)");
   std::vector<int> hq(vc);
-  for (std::size_t k = 0; k < vc; ++k) hq[k] = drange > 0 ? int(std::lround((double(hs[k]) - dmin) / drange * kQuant)) : 0;
+  for (std::size_t k = 0; k < vc; ++k) hq[k] = std::clamp(int(std::lround((double(hs[k]) - dmin) / quantum)), 0, kQuant);
   // decoded positions (what a reader gets), ECEF
   const double deg = tileDegrees(level);
   const double west = -180.0 + tx * deg, south = -90.0 + ty * deg;
@@ -321,7 +325,8 @@ std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int l
   std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   for (std::size_t k = 0; k < vc; ++k) {
     const double lon = west + double(us[k]) / kQuant * deg, lat = south + double(vs[k]) / kQuant * deg;
-    const double h = dmin + double(hq[k]) / kQuant * drange;
+    const double t = double(hq[k]) / kQuant;  // as CesiumJS decodes it (Math.lerp)
+    const double h = (1.0 - t) * dmin + t * dmax;
     ecef[k] = geodeticToEcef(lon, lat, h);
     for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], ecef[k][c]), hi[c] = std::max(hi[c], ecef[k][c]);
   }
@@ -330,7 +335,7 @@ std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int l
   double radius = 0;
   for (const auto& p : ecef) radius = std::max(radius, std::hypot(p[0] - sc[0], p[1] - sc[1], p[2] - sc[2]));
   radius += 0.001;
-  const auto centre = geodeticToEcef(west + deg / 2, south + deg / 2, 0.5 * (dmin + maxH));
+  const auto centre = geodeticToEcef(west + deg / 2, south + deg / 2, 0.5 * (double(tm.minH) + double(tm.maxH)));
   const auto mid = geodeticToEcef(west + deg / 2, south + deg / 2, 0.0);
   std::array<double, 3> dir = {mid[0] / kWgs84A, mid[1] / kWgs84A, mid[2] / kWgs84B};
   {
@@ -427,7 +432,7 @@ std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int l
 }
 
 // One tile: sampled, meshed, encoded, written.
-TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, double bound, Transformer& t) {
+TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, double bound, double quantum, Transformer& t) {
   TileResult res;
   const int n = w.n;
   const Lattice L = w.sample(level, tx, ty, stride, t);
@@ -443,7 +448,7 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   res.measured = tm.measured;
   res.minH = dataMin;
   res.maxH = dataMax;
-  const std::vector<std::uint8_t> b = encodeTile(tm, L, level, tx, ty, w.o.waterLevel);
+  const std::vector<std::uint8_t> b = encodeTile(tm, L, level, tx, ty, quantum, w.o.waterLevel);
   const std::vector<std::uint8_t> out = w.o.gzip ? gzipBytes(b) : b;
   const fs::path file = w.folder / std::to_string(level) / std::to_string(tx) / (std::to_string(ty) + ".terrain");
   AtomicFile f(file, Publish::InPlace);
@@ -455,6 +460,32 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   return res;
 }
 
+// The height range of a tile's lattice (0..n), metres: what its mesh's vertices can reach.
+std::pair<float, float> rangeOf(const Writer& w, int level, int tx, int ty, int stride, Transformer& t) {
+  const Lattice L = w.sample(level, tx, ty, stride, t);
+  float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+  for (int j = 0; j <= w.n; ++j)
+    for (int i = 0; i <= w.n; ++i) lo = std::min(lo, L.h[L.at(i, j)]), hi = std::max(hi, L.h[L.at(i, j)]);
+  return {lo, hi};
+}
+
+// The height quantum of a level whose tiles span `ranges`: the smallest power of two (metres, at
+// least 2^-20) with every range [lo, hi] within floor(lo / q) q + 32767 q, and every multiple of q
+// those header floats can take exact in float32 (|lo / q| + 32767 < 2^24).
+double quantumOf(const std::vector<std::pair<float, float>>& ranges) {
+  double widest = 0;
+  for (const auto& [lo, hi] : ranges) widest = std::max(widest, double(hi) - double(lo));
+  int e = -20;
+  while (e < 40 && std::ldexp(double(kQuant), e) < widest) ++e;
+  for (;; ++e) {
+    const double q = std::ldexp(1.0, e);
+    const bool fits = std::all_of(ranges.begin(), ranges.end(), [q](const std::pair<float, float>& r) {
+      const double k = std::floor(double(r.first) / q);
+      return double(r.second) <= (k + kQuant) * q && std::fabs(k) + kQuant < 16777216.0;
+    });
+    if (fits || e >= 40) return q;
+  }
+}
 
 }  // namespace
 
@@ -516,19 +547,38 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
     lv.level = l;
     tileRange(l, w.extent, lv.x0, lv.y0, lv.x1, lv.y1);
     lv.stride = w.strideOf(l);
-    lv.bound = w.boundOf(l, deepest);
     for (int y = lv.y0; y <= lv.y1; ++y)
       for (int x = lv.x0; x <= lv.x1; ++x) jobs.push_back({l, x, y});
   }
-  std::vector<TileResult> results(jobs.size());
   std::mutex progressMutex;
   TileProgress progress;
-  progress.total = jobs.size();
+  progress.total = 2 * jobs.size();
+  // first pass: every tile's height range, for its level's height quantum
+  std::vector<std::pair<float, float>> ranges(jobs.size());
+  parallelFor<ThreadGeo>(jobs.size(), o.threads, [&](std::size_t k, ThreadGeo& geo) {
+    if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
+    const Job& j = jobs[k];
+    ranges[k] = rangeOf(w, j.level, j.x, j.y, rep.levels[std::size_t(j.level)].stride, *geo.dem);
+    std::lock_guard<std::mutex> lock(progressMutex);
+    ++progress.done;
+    progress.level = j.level;
+    if (o.progress) o.progress(progress);
+  });
+  for (auto& lv : rep.levels) {
+    std::vector<std::pair<float, float>> mine;
+    for (std::size_t k = 0; k < jobs.size(); ++k)
+      if (jobs[k].level == lv.level) mine.push_back(ranges[k]);
+    lv.quantum = quantumOf(mine);
+    const double bound = w.boundOf(lv.level, deepest);
+    lv.meshBound = std::max(0.0, bound - lv.quantum / 2);
+    lv.bound = lv.meshBound > 0 ? bound : lv.quantum / 2;
+  }
+  std::vector<TileResult> results(jobs.size());
   parallelFor<ThreadGeo>(jobs.size(), o.threads, [&](std::size_t k, ThreadGeo& geo) {
     if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
     const Job& j = jobs[k];
     const QuantizedMeshLevel& lv = rep.levels[std::size_t(j.level)];
-    results[k] = writeTile(w, j.level, j.x, j.y, lv.stride, lv.bound, *geo.dem);
+    results[k] = writeTile(w, j.level, j.x, j.y, lv.stride, lv.meshBound, lv.quantum, *geo.dem);
     std::lock_guard<std::mutex> lock(progressMutex);
     ++progress.done;
     progress.level = j.level;
@@ -578,7 +628,8 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
   for (const auto& lv : rep.levels) {
     available.push_back(Json::array({{{"startX", lv.x0}, {"startY", lv.y0}, {"endX", lv.x1}, {"endY", lv.y1}}}));
     levels.push_back({{"level", lv.level}, {"tiles", lv.tiles}, {"triangles", lv.triangles}, {"dem_stride", lv.stride},
-                      {"bound_m", lv.bound}, {"measured_error_m", lv.measured}});
+                      {"bound_m", lv.bound}, {"mesh_bound_m", lv.meshBound}, {"height_quantum_m", lv.quantum},
+                      {"measured_error_m", lv.measured}});
   }
   Json extras = {{"heights", "WGS 84 ellipsoidal heights, metres (EPSG:4979)"},
                  {"crs", dem.crs().definition()},

@@ -19,6 +19,12 @@
 // meshed by the error-bounded mesher (terrain/heightfield.hpp triangulateAdaptive), which
 // simplifies a raster's sides as 1D polylines of their own samples: neighbouring tiles keep the
 // same border vertices (no crack, no T-junction), and quantize them to the same u / v.
+//
+// Heights: one quantum q per level, a power of two in metres, the smallest with every tile's
+// lattice range [lo, hi] within minHeight + 32767 q, minHeight = floor(lo / q) q (and both header
+// floats exact in float32); maxHeight = minHeight + 32767 q. A sample two tiles share quantizes to
+// the same multiple of q and decodes to the same height (to CesiumJS's lerp rounding, ~1e-12 m).
+// The mesher's bound is the level's less q / 2, so the decoded mesh stays within the level's bound.
 #include <array>
 #include <cstdint>
 #include <filesystem>
@@ -65,7 +71,9 @@ struct QuantizedMeshLevel {
   std::size_t tiles = 0, triangles = 0, vertices = 0;
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // the tiles written: x0..x1 x y0..y1 (TMS)
   int stride = 1;                      // every stride-th DEM cell sampled
-  double bound = 0;                    // the meshes' bound, metres
+  double bound = 0;                    // the meshes' bound (the mesher's and the quantization's), metres
+  double meshBound = 0;                // the mesher's bound against the lattice: bound - quantum / 2 (at least 0)
+  double quantum = 0;                  // the height quantum of the level's tiles, metres (a power of two)
   double measured = 0;                 // the largest measured error of its meshes against their lattices, metres
 };
 

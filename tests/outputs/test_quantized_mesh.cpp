@@ -91,7 +91,11 @@ struct Tile {
   std::vector<std::uint8_t> water;      // extension 2
   bool ok = false;
   std::string why;
-  [[nodiscard]] double height(std::size_t k) const { return minH + double(h[k]) / 32767.0 * (maxH - minH); }
+  // as CesiumJS decodes it (QuantizedMeshTerrainData: Math.lerp(minimumHeight, maximumHeight, h / 32767))
+  [[nodiscard]] double height(std::size_t k) const {
+    const double t = double(h[k]) / 32767.0;
+    return (1.0 - t) * minH + t * maxH;
+  }
 };
 
 Tile decode(const std::vector<std::uint8_t>& b) {
@@ -294,9 +298,16 @@ std::size_t expectWellFormed(const Layer& layer) {
       lo = std::min(lo, t.height(k));
       hi = std::max(hi, t.height(k));
     }
-    // header heights: the vertices' own range, exactly
-    EXPECT_NEAR(lo, t.minH, 1e-9) << name;
-    EXPECT_NEAR(hi, t.maxH, 1e-9 + 1e-7 * std::fabs(t.maxH)) << name;
+    // header heights: the level's quantum q (a power of two) apart 32767 times, minHeight the
+    // multiple of q at or below the lowest vertex, maxHeight at or above the highest
+    const double hq = (t.maxH - t.minH) / 32767.0;
+    int exponent = 0;
+    EXPECT_EQ(std::frexp(hq, &exponent), 0.5) << name << " quantum " << hq;
+    EXPECT_EQ(hq, layer.layer["theatergen"]["levels"][std::size_t(key[0])]["height_quantum_m"].get<double>()) << name;
+    EXPECT_EQ(std::fmod(t.minH, hq), 0.0) << name;
+    EXPECT_GE(lo, t.minH - 1e-9) << name;
+    EXPECT_LE(lo, t.minH + hq + 1e-9) << name;  // the lowest vertex rounded up to the next multiple at most
+    EXPECT_LE(hi, t.maxH + 1e-9) << name;
     // indices valid, triangles counter-clockwise in (u, v), every vertex used
     std::vector<char> used(n, 0);
     for (std::size_t k = 0; k < t.indices.size(); k += 3) {
@@ -382,8 +393,10 @@ HeightCounts expectHeightsOfTheDem(const Layer& layer, const fs::path& demFile, 
     const json& lv = extras["levels"][std::size_t(level)];
     const int s = lv["dem_stride"].get<int>();
     const double declared = lv["measured_error_m"].get<double>();
-    EXPECT_LE(declared, lv["bound_m"].get<double>() + 1e-6);
-    const double quantum = (t.maxH - t.minH) / 32767.0;
+    const double quantum = lv["height_quantum_m"].get<double>();
+    // the mesher's bound leaves room for the quantization: mesh + quantum / 2 within the level's bound
+    EXPECT_LE(declared, lv["mesh_bound_m"].get<double>() + 1e-6);
+    EXPECT_LE(lv["mesh_bound_m"].get<double>() + quantum / 2, lv["bound_m"].get<double>() + 1e-9);
     const double deg = 180.0 / std::ldexp(1.0, level), west = -180 + key[1] * deg, south = -90 + key[2] * deg;
     const double step = 180.0 / (double(N) * std::ldexp(1.0, level));
     const auto demAt = [&](long long gi, long long gj) {
@@ -454,7 +467,7 @@ TEST(QuantizedMesh, HeightsAgreeWithTheDemWithinTheLevelsError) {
 
 // Every same-level pair of neighbours of `layer` shares its edge vertices; returns the pairs.
 std::size_t expectSharedEdges(const Layer& layer) {
-  std::size_t pairs = 0, shared = 0;
+  std::size_t pairs = 0, shared = 0, bitIdentical = 0;
   double worst = 0;
   for (const auto& [key, t] : layer.tiles)
     for (int dir = 0; dir < 2; ++dir) {  // 0: the tile to the east, 1: the tile to the north
@@ -474,15 +487,18 @@ std::size_t expectSharedEdges(const Layer& layer) {
         if (f == along.end()) continue;
         const double dh = std::fabs(t.height(k) - o.height(f->second));
         worst = std::max(worst, dh);
-        // the same sample, quantized on each tile's own height range
-        EXPECT_LE(dh, (t.maxH - t.minH) / 65534.0 + (o.maxH - o.minH) / 65534.0 + 1e-6);
+        // the same sample, the same multiple of the level's quantum: decoded as CesiumJS does (in
+        // double from the float32 header), the same height but for the lerp's rounding
+        EXPECT_LE(dh, 1e-9) << key[0] << "/" << key[1] << "/" << key[2] << " dir " << dir;
+        bitIdentical += t.height(k) == o.height(f->second);
         EXPECT_EQ(t.normals[2 * k], o.normals[2 * f->second]);
         EXPECT_EQ(t.normals[2 * k + 1], o.normals[2 * f->second + 1]);
         ++shared;
       }
       ++pairs;
     }
-  std::printf("[ qmesh ] %zu neighbour pairs, %zu shared edge vertices, largest height difference %.5f m (quantization)\n", pairs, shared, worst);
+  std::printf("[ qmesh ] %zu neighbour pairs, %zu shared edge vertices (%zu bit-identical), largest height difference %.3g m\n", pairs,
+              shared, bitIdentical, worst);
   return pairs;
 }
 
@@ -699,8 +715,14 @@ TEST(QuantizedMesh, CompoundCrsHeightsGoThroughTheGeoid) {
     if (key[0] != L.layer["maxzoom"].get<int>() || t.minH < 1) continue;  // tiles on the DEM alone (no sample at 0)
     const auto f = flat.tiles.find(key);
     ASSERT_NE(f, flat.tiles.end());
-    lo = std::min(lo, t.maxH - f->second.maxH);
-    hi = std::max(hi, t.maxH - f->second.maxH);
+    const auto highest = [](const Tile& a) {
+      double m = -1e300;
+      for (std::size_t k = 0; k < a.h.size(); ++k) m = std::max(m, a.height(k));
+      return m;
+    };
+    const double raised = highest(t) - highest(f->second);
+    lo = std::min(lo, raised);
+    hi = std::max(hi, raised);
     ++compared;
   }
   ASSERT_GT(compared, 5u);
