@@ -487,6 +487,35 @@ double quantumOf(const std::vector<std::pair<float, float>>& ranges) {
   }
 }
 
+struct Job {
+  int level, x, y;
+};
+
+// The first pass: every tile's lattice height range (jobs of `levels`), and from them each level's
+// height quantum and bounds (the mesher's: the level's less half the quantum).
+void quantizeLevels(const Writer& w, std::vector<QuantizedMeshLevel>& levels, const std::vector<Job>& jobs, int deepest,
+                    TileProgress& progress, std::mutex& progressMutex) {
+  std::vector<std::pair<float, float>> ranges(jobs.size());
+  parallelFor<ThreadGeo>(jobs.size(), w.o.threads, [&](std::size_t k, ThreadGeo& geo) {
+    if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
+    const Job& j = jobs[k];
+    ranges[k] = rangeOf(w, j.level, j.x, j.y, levels[std::size_t(j.level)].stride, *geo.dem);
+    std::lock_guard<std::mutex> lock(progressMutex);
+    ++progress.done;
+    progress.level = j.level;
+    if (w.o.progress) w.o.progress(progress);
+  });
+  for (auto& lv : levels) {
+    std::vector<std::pair<float, float>> mine;
+    for (std::size_t k = 0; k < jobs.size(); ++k)
+      if (jobs[k].level == lv.level) mine.push_back(ranges[k]);
+    lv.quantum = quantumOf(mine);
+    const double bound = w.boundOf(lv.level, deepest);
+    lv.meshBound = std::max(0.0, bound - lv.quantum / 2);
+    lv.bound = lv.meshBound > 0 ? bound : lv.quantum / 2;
+  }
+}
+
 }  // namespace
 
 std::vector<std::uint8_t> gzipBytes(const std::vector<std::uint8_t>& bytes) {
@@ -537,9 +566,6 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
   fs::create_directories(folder);
 
   // the terrain, every level (independent tiles: any order)
-  struct Job {
-    int level, x, y;
-  };
   std::vector<Job> jobs;
   rep.levels.resize(std::size_t(deepest) + 1);
   for (int l = 0; l <= deepest; ++l) {
@@ -553,26 +579,7 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
   std::mutex progressMutex;
   TileProgress progress;
   progress.total = 2 * jobs.size();
-  // first pass: every tile's height range, for its level's height quantum
-  std::vector<std::pair<float, float>> ranges(jobs.size());
-  parallelFor<ThreadGeo>(jobs.size(), o.threads, [&](std::size_t k, ThreadGeo& geo) {
-    if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
-    const Job& j = jobs[k];
-    ranges[k] = rangeOf(w, j.level, j.x, j.y, rep.levels[std::size_t(j.level)].stride, *geo.dem);
-    std::lock_guard<std::mutex> lock(progressMutex);
-    ++progress.done;
-    progress.level = j.level;
-    if (o.progress) o.progress(progress);
-  });
-  for (auto& lv : rep.levels) {
-    std::vector<std::pair<float, float>> mine;
-    for (std::size_t k = 0; k < jobs.size(); ++k)
-      if (jobs[k].level == lv.level) mine.push_back(ranges[k]);
-    lv.quantum = quantumOf(mine);
-    const double bound = w.boundOf(lv.level, deepest);
-    lv.meshBound = std::max(0.0, bound - lv.quantum / 2);
-    lv.bound = lv.meshBound > 0 ? bound : lv.quantum / 2;
-  }
+  quantizeLevels(w, rep.levels, jobs, deepest, progress, progressMutex);
   std::vector<TileResult> results(jobs.size());
   parallelFor<ThreadGeo>(jobs.size(), o.threads, [&](std::size_t k, ThreadGeo& geo) {
     if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
