@@ -471,7 +471,8 @@ std::pair<float, float> rangeOf(const Writer& w, int level, int tx, int ty, int 
 
 // The height quantum of a level whose tiles span `ranges`: the smallest power of two (metres, at
 // least 2^-20) with every range [lo, hi] within floor(lo / q) q + 32767 q, and every multiple of q
-// those header floats can take exact in float32 (|lo / q| + 32767 < 2^24).
+// the tile's header floats can take exact in float32 (|floor(lo / q)| + 2 * 32767 < 2^24: the
+// header's minimum is the multiple at or below the lowest vertex, up to 32767 above floor(lo / q)).
 double quantumOf(const std::vector<std::pair<float, float>>& ranges) {
   double widest = 0;
   for (const auto& [lo, hi] : ranges) widest = std::max(widest, double(hi) - double(lo));
@@ -481,7 +482,7 @@ double quantumOf(const std::vector<std::pair<float, float>>& ranges) {
     const double q = std::ldexp(1.0, e);
     const bool fits = std::all_of(ranges.begin(), ranges.end(), [q](const std::pair<float, float>& r) {
       const double k = std::floor(double(r.first) / q);
-      return double(r.second) <= (k + kQuant) * q && std::fabs(k) + kQuant < 16777216.0;
+      return double(r.second) <= (k + kQuant) * q && std::fabs(k) + 2.0 * kQuant < 16777216.0;
     });
     if (fits || e >= 40) return q;
   }
