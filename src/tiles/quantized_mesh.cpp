@@ -80,7 +80,8 @@ struct Writer {
     return std::max(o.maxError, kCesiumLevelZeroError / std::ldexp(1.0, level));
   }
 
-  Lattice sample(int level, int tx, int ty, int stride, Transformer& t) const {
+  // A tile's lattice positions, heights 0 and no data.
+  [[nodiscard]] Lattice positions(int level, int tx, int ty) const {
     Lattice L;
     L.n = n;
     L.side = n + 3;
@@ -90,15 +91,24 @@ struct Writer {
     L.lon.resize(count);
     L.lat.resize(count);
     const double step = latticeStep(level, n);
-    const double margin = 2 * step;
-    std::vector<std::size_t> inside;
-    std::vector<double> xs, ys, zs;
     for (int j = -1; j <= n + 1; ++j)
       for (int i = -1; i <= n + 1; ++i) {
         const long long gi = static_cast<long long>(tx) * n + i, gj = static_cast<long long>(ty) * n + j;
         const std::size_t k = L.at(i, j);
         L.lon[k] = -180.0 + double(gi) * step;
         L.lat[k] = std::clamp(-90.0 + double(gj) * step, -90.0, 90.0);
+      }
+    return L;
+  }
+
+  Lattice sample(int level, int tx, int ty, int stride, Transformer& t) const {
+    Lattice L = positions(level, tx, ty);
+    const double margin = 2 * latticeStep(level, n);
+    std::vector<std::size_t> inside;
+    std::vector<double> xs, ys, zs;
+    for (int j = -1; j <= n + 1; ++j)
+      for (int i = -1; i <= n + 1; ++i) {
+        const std::size_t k = L.at(i, j);
         if (L.lon[k] >= extent[0] - margin && L.lon[k] <= extent[2] + margin && L.lat[k] >= extent[1] - margin &&
             L.lat[k] <= extent[3] + margin) {
           inside.push_back(k);
@@ -431,11 +441,25 @@ std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int l
   return b;
 }
 
-// One tile: sampled, meshed, encoded, written.
-TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, double bound, double quantum, Transformer& t) {
+// A tile's sampled heights (Lattice::h, z), kept from the first pass for the second.
+struct SampledHeights {
+  std::vector<float> h, z;
+};
+
+// One tile: sampled (or `cached`), meshed, encoded, written.
+TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, double bound, double quantum, Transformer& t,
+                     SampledHeights& cached) {
   TileResult res;
   const int n = w.n;
-  const Lattice L = w.sample(level, tx, ty, stride, t);
+  Lattice L;
+  if (!cached.h.empty()) {  // the first pass's samples
+    L = w.positions(level, tx, ty);
+    L.h = std::move(cached.h);
+    L.z = std::move(cached.z);
+    cached = {};
+  } else {
+    L = w.sample(level, tx, ty, stride, t);
+  }
   float dataMin = std::numeric_limits<float>::infinity(), dataMax = -dataMin;  // over the samples with data
   for (int j = 0; j <= n; ++j)
     for (int i = 0; i <= n; ++i)
@@ -460,12 +484,14 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   return res;
 }
 
-// The height range of a tile's lattice (0..n), metres: what its mesh's vertices can reach.
-std::pair<float, float> rangeOf(const Writer& w, int level, int tx, int ty, int stride, Transformer& t) {
-  const Lattice L = w.sample(level, tx, ty, stride, t);
+// The height range of a tile's lattice (0..n), metres: what its mesh's vertices can reach; its
+// samples into `keep` when set.
+std::pair<float, float> rangeOf(const Writer& w, int level, int tx, int ty, int stride, Transformer& t, SampledHeights* keep) {
+  Lattice L = w.sample(level, tx, ty, stride, t);
   float lo = std::numeric_limits<float>::infinity(), hi = -lo;
   for (int j = 0; j <= w.n; ++j)
     for (int i = 0; i <= w.n; ++i) lo = std::min(lo, L.h[L.at(i, j)]), hi = std::max(hi, L.h[L.at(i, j)]);
+  if (keep) keep->h = std::move(L.h), keep->z = std::move(L.z);
   return {lo, hi};
 }
 
@@ -493,14 +519,18 @@ struct Job {
 };
 
 // The first pass: every tile's lattice height range (jobs of `levels`), and from them each level's
-// height quantum and bounds (the mesher's: the level's less half the quantum).
+// height quantum and bounds (the mesher's: the level's less half the quantum). The samples go to
+// `cache` (one per job) when they fit in kCacheBytes; otherwise the second pass samples again.
+constexpr double kCacheBytes = 256.0 * 1024 * 1024;
 void quantizeLevels(const Writer& w, std::vector<QuantizedMeshLevel>& levels, const std::vector<Job>& jobs, int deepest,
-                    TileProgress& progress, std::mutex& progressMutex) {
+                    TileProgress& progress, std::mutex& progressMutex, std::vector<SampledHeights>& cache) {
+  const double side = w.n + 3;
+  cache.assign(double(jobs.size()) * side * side * 2 * sizeof(float) <= kCacheBytes ? jobs.size() : 0, {});
   std::vector<std::pair<float, float>> ranges(jobs.size());
   parallelFor<ThreadGeo>(jobs.size(), w.o.threads, [&](std::size_t k, ThreadGeo& geo) {
     if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
     const Job& j = jobs[k];
-    ranges[k] = rangeOf(w, j.level, j.x, j.y, levels[std::size_t(j.level)].stride, *geo.dem);
+    ranges[k] = rangeOf(w, j.level, j.x, j.y, levels[std::size_t(j.level)].stride, *geo.dem, cache.empty() ? nullptr : &cache[k]);
     std::lock_guard<std::mutex> lock(progressMutex);
     ++progress.done;
     progress.level = j.level;
@@ -580,13 +610,16 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
   std::mutex progressMutex;
   TileProgress progress;
   progress.total = 2 * jobs.size();
-  quantizeLevels(w, rep.levels, jobs, deepest, progress, progressMutex);
+  std::vector<SampledHeights> cache;
+  quantizeLevels(w, rep.levels, jobs, deepest, progress, progressMutex, cache);
   std::vector<TileResult> results(jobs.size());
   parallelFor<ThreadGeo>(jobs.size(), o.threads, [&](std::size_t k, ThreadGeo& geo) {
     if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
     const Job& j = jobs[k];
     const QuantizedMeshLevel& lv = rep.levels[std::size_t(j.level)];
-    results[k] = writeTile(w, j.level, j.x, j.y, lv.stride, lv.meshBound, lv.quantum, *geo.dem);
+    SampledHeights none;
+    results[k] = writeTile(w, j.level, j.x, j.y, lv.stride, lv.meshBound, lv.quantum, *geo.dem,
+                           cache.empty() ? none : cache[k]);
     std::lock_guard<std::mutex> lock(progressMutex);
     ++progress.done;
     progress.level = j.level;
