@@ -80,7 +80,8 @@ struct Writer {
     return std::max(o.maxError, kCesiumLevelZeroError / std::ldexp(1.0, level));
   }
 
-  Lattice sample(int level, int tx, int ty, int stride, Transformer& t) const {
+  // A tile's lattice positions, heights 0 and no data.
+  [[nodiscard]] Lattice positions(int level, int tx, int ty) const {
     Lattice L;
     L.n = n;
     L.side = n + 3;
@@ -90,15 +91,24 @@ struct Writer {
     L.lon.resize(count);
     L.lat.resize(count);
     const double step = latticeStep(level, n);
-    const double margin = 2 * step;
-    std::vector<std::size_t> inside;
-    std::vector<double> xs, ys, zs;
     for (int j = -1; j <= n + 1; ++j)
       for (int i = -1; i <= n + 1; ++i) {
         const long long gi = static_cast<long long>(tx) * n + i, gj = static_cast<long long>(ty) * n + j;
         const std::size_t k = L.at(i, j);
         L.lon[k] = -180.0 + double(gi) * step;
         L.lat[k] = std::clamp(-90.0 + double(gj) * step, -90.0, 90.0);
+      }
+    return L;
+  }
+
+  Lattice sample(int level, int tx, int ty, int stride, Transformer& t) const {
+    Lattice L = positions(level, tx, ty);
+    const double margin = 2 * latticeStep(level, n);
+    std::vector<std::size_t> inside;
+    std::vector<double> xs, ys, zs;
+    for (int j = -1; j <= n + 1; ++j)
+      for (int i = -1; i <= n + 1; ++i) {
+        const std::size_t k = L.at(i, j);
         if (L.lon[k] >= extent[0] - margin && L.lon[k] <= extent[2] + margin && L.lat[k] >= extent[1] - margin &&
             L.lat[k] <= extent[3] + margin) {
           inside.push_back(k);
@@ -304,16 +314,20 @@ TileMesh meshTile(const Lattice& L, int n, double bound) {
 }
 
 // The tile's bytes (uncompressed): header, vertices, indices, edges, extensions 1 and 2.
-std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int level, int tx, int ty, double waterLevel) {
+std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int level, int tx, int ty, double quantum, double waterLevel) {
   const int n = L.n;
   const std::size_t vc = tm.us.size();
   const std::vector<int>&us = tm.us, &vs = tm.vs, &is = tm.is, &js = tm.js;
   const std::vector<float>& hs = tm.hs;
   const std::vector<std::uint32_t>& tris = tm.tris;
-  const float minH = tm.minH, maxH = tm.maxH;
-  const double dmin = minH, drange = double(maxH) - double(minH);
+  // heights on the level's grid of multiples of `quantum`: minHeight the multiple at or below the
+  // lowest vertex, maxHeight 32767 quanta above (both exact in float32, quantumOf sees to it)
+  const double dmin = std::floor(double(tm.minH) / quantum) * quantum, dmax = dmin + kQuant * quantum;
+  const auto minH = float(dmin), maxH = float(dmax);
+  if (double(minH) != dmin || double(maxH) != dmax || double(tm.maxH) > dmax)
+    throw Error("quantized-mesh: a tile's heights do not fit its level's height quantum (internal)");
   std::vector<int> hq(vc);
-  for (std::size_t k = 0; k < vc; ++k) hq[k] = drange > 0 ? int(std::lround((double(hs[k]) - dmin) / drange * kQuant)) : 0;
+  for (std::size_t k = 0; k < vc; ++k) hq[k] = std::clamp(int(std::lround((double(hs[k]) - dmin) / quantum)), 0, kQuant);
   // decoded positions (what a reader gets), ECEF
   const double deg = tileDegrees(level);
   const double west = -180.0 + tx * deg, south = -90.0 + ty * deg;
@@ -321,7 +335,8 @@ std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int l
   std::array<double, 3> lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   for (std::size_t k = 0; k < vc; ++k) {
     const double lon = west + double(us[k]) / kQuant * deg, lat = south + double(vs[k]) / kQuant * deg;
-    const double h = dmin + double(hq[k]) / kQuant * drange;
+    const double t = double(hq[k]) / kQuant;  // as CesiumJS decodes it (Math.lerp)
+    const double h = (1.0 - t) * dmin + t * dmax;
     ecef[k] = geodeticToEcef(lon, lat, h);
     for (int c = 0; c < 3; ++c) lo[c] = std::min(lo[c], ecef[k][c]), hi[c] = std::max(hi[c], ecef[k][c]);
   }
@@ -330,7 +345,7 @@ std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int l
   double radius = 0;
   for (const auto& p : ecef) radius = std::max(radius, std::hypot(p[0] - sc[0], p[1] - sc[1], p[2] - sc[2]));
   radius += 0.001;
-  const auto centre = geodeticToEcef(west + deg / 2, south + deg / 2, 0.5 * (dmin + maxH));
+  const auto centre = geodeticToEcef(west + deg / 2, south + deg / 2, 0.5 * (double(tm.minH) + double(tm.maxH)));
   const auto mid = geodeticToEcef(west + deg / 2, south + deg / 2, 0.0);
   std::array<double, 3> dir = {mid[0] / kWgs84A, mid[1] / kWgs84A, mid[2] / kWgs84B};
   {
@@ -426,11 +441,25 @@ std::vector<std::uint8_t> encodeTile(const TileMesh& tm, const Lattice& L, int l
   return b;
 }
 
-// One tile: sampled, meshed, encoded, written.
-TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, double bound, Transformer& t) {
+// A tile's sampled heights (Lattice::h, z), kept from the first pass for the second.
+struct SampledHeights {
+  std::vector<float> h, z;
+};
+
+// One tile: sampled (or `cached`), meshed, encoded, written.
+TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, double bound, double quantum, Transformer& t,
+                     SampledHeights& cached) {
   TileResult res;
   const int n = w.n;
-  const Lattice L = w.sample(level, tx, ty, stride, t);
+  Lattice L;
+  if (!cached.h.empty()) {  // the first pass's samples
+    L = w.positions(level, tx, ty);
+    L.h = std::move(cached.h);
+    L.z = std::move(cached.z);
+    cached = {};
+  } else {
+    L = w.sample(level, tx, ty, stride, t);
+  }
   float dataMin = std::numeric_limits<float>::infinity(), dataMax = -dataMin;  // over the samples with data
   for (int j = 0; j <= n; ++j)
     for (int i = 0; i <= n; ++i)
@@ -443,7 +472,7 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   res.measured = tm.measured;
   res.minH = dataMin;
   res.maxH = dataMax;
-  const std::vector<std::uint8_t> b = encodeTile(tm, L, level, tx, ty, w.o.waterLevel);
+  const std::vector<std::uint8_t> b = encodeTile(tm, L, level, tx, ty, quantum, w.o.waterLevel);
   const std::vector<std::uint8_t> out = w.o.gzip ? gzipBytes(b) : b;
   const fs::path file = w.folder / std::to_string(level) / std::to_string(tx) / (std::to_string(ty) + ".terrain");
   AtomicFile f(file, Publish::InPlace);
@@ -455,6 +484,68 @@ TileResult writeTile(const Writer& w, int level, int tx, int ty, int stride, dou
   return res;
 }
 
+// The height range of a tile's lattice (0..n), metres: what its mesh's vertices can reach; its
+// samples into `keep` when set.
+std::pair<float, float> rangeOf(const Writer& w, int level, int tx, int ty, int stride, Transformer& t, SampledHeights* keep) {
+  Lattice L = w.sample(level, tx, ty, stride, t);
+  float lo = std::numeric_limits<float>::infinity(), hi = -lo;
+  for (int j = 0; j <= w.n; ++j)
+    for (int i = 0; i <= w.n; ++i) lo = std::min(lo, L.h[L.at(i, j)]), hi = std::max(hi, L.h[L.at(i, j)]);
+  if (keep) keep->h = std::move(L.h), keep->z = std::move(L.z);
+  return {lo, hi};
+}
+
+// The height quantum of a level whose tiles span `ranges`: the smallest power of two (metres, at
+// least 2^-20) with every range [lo, hi] within floor(lo / q) q + 32767 q, and every multiple of q
+// the tile's header floats can take exact in float32 (|floor(lo / q)| + 2 * 32767 < 2^24: the
+// header's minimum is the multiple at or below the lowest vertex, up to 32767 above floor(lo / q)).
+double quantumOf(const std::vector<std::pair<float, float>>& ranges) {
+  double widest = 0;
+  for (const auto& [lo, hi] : ranges) widest = std::max(widest, double(hi) - double(lo));
+  int e = -20;
+  while (e < 40 && std::ldexp(double(kQuant), e) < widest) ++e;
+  for (;; ++e) {
+    const double q = std::ldexp(1.0, e);
+    const bool fits = std::all_of(ranges.begin(), ranges.end(), [q](const std::pair<float, float>& r) {
+      const double k = std::floor(double(r.first) / q);
+      return double(r.second) <= (k + kQuant) * q && std::fabs(k) + 2.0 * kQuant < 16777216.0;
+    });
+    if (fits || e >= 40) return q;
+  }
+}
+
+struct Job {
+  int level, x, y;
+};
+
+// The first pass: every tile's lattice height range (jobs of `levels`), and from them each level's
+// height quantum and bounds (the mesher's: the level's less half the quantum). The samples go to
+// `cache` (one per job) when they fit in kCacheBytes; otherwise the second pass samples again.
+constexpr double kCacheBytes = 256.0 * 1024 * 1024;
+void quantizeLevels(const Writer& w, std::vector<QuantizedMeshLevel>& levels, const std::vector<Job>& jobs, int deepest,
+                    TileProgress& progress, std::mutex& progressMutex, std::vector<SampledHeights>& cache) {
+  const double side = w.n + 3;
+  cache.assign(double(jobs.size()) * side * side * 2 * sizeof(float) <= kCacheBytes ? jobs.size() : 0, {});
+  std::vector<std::pair<float, float>> ranges(jobs.size());
+  parallelFor<ThreadGeo>(jobs.size(), w.o.threads, [&](std::size_t k, ThreadGeo& geo) {
+    if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
+    const Job& j = jobs[k];
+    ranges[k] = rangeOf(w, j.level, j.x, j.y, levels[std::size_t(j.level)].stride, *geo.dem, cache.empty() ? nullptr : &cache[k]);
+    std::lock_guard<std::mutex> lock(progressMutex);
+    ++progress.done;
+    progress.level = j.level;
+    if (w.o.progress) w.o.progress(progress);
+  });
+  for (auto& lv : levels) {
+    std::vector<std::pair<float, float>> mine;
+    for (std::size_t k = 0; k < jobs.size(); ++k)
+      if (jobs[k].level == lv.level) mine.push_back(ranges[k]);
+    lv.quantum = quantumOf(mine);
+    const double bound = w.boundOf(lv.level, deepest);
+    lv.meshBound = std::max(0.0, bound - lv.quantum / 2);
+    lv.bound = lv.meshBound > 0 ? bound : lv.quantum / 2;
+  }
+}
 
 }  // namespace
 
@@ -506,9 +597,6 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
   fs::create_directories(folder);
 
   // the terrain, every level (independent tiles: any order)
-  struct Job {
-    int level, x, y;
-  };
   std::vector<Job> jobs;
   rep.levels.resize(std::size_t(deepest) + 1);
   for (int l = 0; l <= deepest; ++l) {
@@ -516,19 +604,22 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
     lv.level = l;
     tileRange(l, w.extent, lv.x0, lv.y0, lv.x1, lv.y1);
     lv.stride = w.strideOf(l);
-    lv.bound = w.boundOf(l, deepest);
     for (int y = lv.y0; y <= lv.y1; ++y)
       for (int x = lv.x0; x <= lv.x1; ++x) jobs.push_back({l, x, y});
   }
-  std::vector<TileResult> results(jobs.size());
   std::mutex progressMutex;
   TileProgress progress;
-  progress.total = jobs.size();
+  progress.total = 2 * jobs.size();
+  std::vector<SampledHeights> cache;
+  quantizeLevels(w, rep.levels, jobs, deepest, progress, progressMutex, cache);
+  std::vector<TileResult> results(jobs.size());
   parallelFor<ThreadGeo>(jobs.size(), o.threads, [&](std::size_t k, ThreadGeo& geo) {
     if (!geo.dem) geo.dem = std::make_unique<Transformer>(w.toGeo.clone());
     const Job& j = jobs[k];
     const QuantizedMeshLevel& lv = rep.levels[std::size_t(j.level)];
-    results[k] = writeTile(w, j.level, j.x, j.y, lv.stride, lv.bound, *geo.dem);
+    SampledHeights none;
+    results[k] = writeTile(w, j.level, j.x, j.y, lv.stride, lv.meshBound, lv.quantum, *geo.dem,
+                           cache.empty() ? none : cache[k]);
     std::lock_guard<std::mutex> lock(progressMutex);
     ++progress.done;
     progress.level = j.level;
@@ -578,7 +669,8 @@ QuantizedMeshReport writeQuantizedMesh(const HeightSampler& dem, const Quantized
   for (const auto& lv : rep.levels) {
     available.push_back(Json::array({{{"startX", lv.x0}, {"startY", lv.y0}, {"endX", lv.x1}, {"endY", lv.y1}}}));
     levels.push_back({{"level", lv.level}, {"tiles", lv.tiles}, {"triangles", lv.triangles}, {"dem_stride", lv.stride},
-                      {"bound_m", lv.bound}, {"measured_error_m", lv.measured}});
+                      {"bound_m", lv.bound}, {"mesh_bound_m", lv.meshBound}, {"height_quantum_m", lv.quantum},
+                      {"measured_error_m", lv.measured}});
   }
   Json extras = {{"heights", "WGS 84 ellipsoidal heights, metres (EPSG:4979)"},
                  {"crs", dem.crs().definition()},
