@@ -7,9 +7,25 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstddef>
 #include <fstream>
 
 #include "synth/region.hpp"
+
+#if defined(__SANITIZE_ADDRESS__)
+#define TG_LIVE_HEAP 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define TG_LIVE_HEAP 1
+#endif
+#endif
+#ifndef TG_LIVE_HEAP
+#define TG_LIVE_HEAP 0
+#endif
+#if TG_LIVE_HEAP
+// The ASan runtime's interface (sanitizer/allocator_interface.h, which GCC 12 does not install).
+extern "C" std::size_t __sanitizer_get_current_allocated_bytes();
+#endif
 
 namespace tg::test {
 
@@ -77,12 +93,18 @@ std::string base64Decode(const std::string& in) {
   return out;
 }
 
-long rssKb() {
+long memoryKb() {
+#if TG_LIVE_HEAP
+  return static_cast<long>(__sanitizer_get_current_allocated_bytes() / 1024);
+#else
   std::ifstream in("/proc/self/status");
   std::string line;
   while (std::getline(in, line))
     if (line.rfind("VmRSS:", 0) == 0) return std::stol(line.substr(6));
   return -1;
+#endif
 }
+
+const char* memoryMeasure() { return TG_LIVE_HEAP ? "live heap (ASan)" : "VmRSS"; }
 
 }  // namespace tg::test

@@ -31,7 +31,10 @@ std::string rawRequest(int port, const std::string& request);
 
 std::string base64Decode(const std::string& in);
 
-// VmRSS of this process, kB.
-long rssKb();
+// The memory this process holds, kB: VmRSS; under AddressSanitizer the heap bytes still
+// allocated (freed blocks stay in ASan's quarantine, up to 256 MiB, and keep VmRSS growing).
+long memoryKb();
+// What memoryKb measures ("VmRSS" or "live heap (ASan)").
+const char* memoryMeasure();
 
 }  // namespace tg::test

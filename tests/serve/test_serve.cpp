@@ -275,12 +275,12 @@ TEST(Serve, TenThousandRequestsFrom32ClientsWithoutErrorsOrMemoryGrowth) {
     for (auto& th : clients) th.join();
   };
   load(2000);  // warm-up: threads, connections, allocator arenas
-  const long before = rssKb();
+  const long before = memoryKb();
   load(10000);
-  const long after = rssKb();
+  const long after = memoryKb();
   EXPECT_EQ(errors, 0) << firstError;
   EXPECT_EQ(answered, 12000);
-  std::cout << "RSS before " << before << " kB, after 10,000 requests " << after << " kB (" << (after - before) << " kB)\n";
+  std::cout << memoryMeasure() << " before " << before << " kB, after 10,000 requests " << after << " kB (" << (after - before) << " kB)\n";
   EXPECT_LT(after - before, 8 * 1024) << "kB of growth over 10,000 requests";
 }
 
