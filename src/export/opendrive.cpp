@@ -119,20 +119,23 @@ std::vector<Piece> fitScalar(const std::vector<double>& xs, const std::vector<do
   return out;
 }
 
-double distToPolyline(const std::vector<P2>& l, const P2& q, double& sAt) {
-  double best = 1e300, acc = 0;
-  sAt = 0;
+NearestPoint nearestOnPolyline(const std::vector<P2>& l, const P2& q) {
+  NearestPoint best;
+  double acc = 0;
   for (std::size_t i = 0; i + 1 < l.size(); ++i) {
     const double de = l[i + 1][0] - l[i][0], dn = l[i + 1][1] - l[i][1], L2 = de * de + dn * dn;
     const double u = L2 > 0 ? std::clamp(((q[0] - l[i][0]) * de + (q[1] - l[i][1]) * dn) / L2, 0.0, 1.0) : 0.0;
     const double d = std::hypot(q[0] - l[i][0] - u * de, q[1] - l[i][1] - u * dn);
-    if (d < best) {
-      best = d;
-      sAt = acc + u * std::sqrt(L2);
-    }
+    if (d < best.dist) best = {d, u, acc + u * std::sqrt(L2), i};
     acc += std::sqrt(L2);
   }
   return best;
+}
+
+double distToPolyline(const std::vector<P2>& l, const P2& q, double& sAt) {
+  const NearestPoint n = nearestOnPolyline(l, q);
+  sAt = n.s;
+  return n.dist;
 }
 
 }  // namespace odr

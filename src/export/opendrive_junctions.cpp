@@ -386,20 +386,16 @@ double roadSurfaceHeight(const std::vector<const RoadCentreline*>& roads, const 
   int coverPriority = 0;
   bool covered = false;
   for (const RoadCentreline* r : roads) {
-    double best = 1e300, z = 0;
-    for (std::size_t i = 0; i + 1 < r->pts.size(); ++i) {
-      const P2& a = r->pts[i];
-      const P2& b = r->pts[i + 1];
-      const double de = b[0] - a[0], dn = b[1] - a[1], L2 = de * de + dn * dn;
-      const double t = L2 > 0 ? std::clamp(((q[0] - a[0]) * de + (q[1] - a[1]) * dn) / L2, 0.0, 1.0) : 0.0;
-      const double d = std::hypot(q[0] - a[0] - t * de, q[1] - a[1] - t * dn);
-      if (d >= best) continue;
-      best = d;
-      const double L = std::sqrt(L2);
-      const double offset = L > 0 ? (de * (q[1] - a[1]) - dn * (q[0] - a[0])) / L : 0.0;
-      const double tilt = r->tilt[i] + t * (r->tilt[i + 1] - r->tilt[i]);
-      z = r->z[i] + t * (r->z[i + 1] - r->z[i]) + tilt * std::clamp(offset, -r->halfWidth, r->halfWidth);
-    }
+    const NearestPoint n = nearestOnPolyline(r->pts, q);
+    if (n.dist >= 1e300) continue;
+    const double best = n.dist, t = n.t;
+    const std::size_t i = n.segment;
+    const P2& a = r->pts[i];
+    const P2& b = r->pts[i + 1];
+    const double de = b[0] - a[0], dn = b[1] - a[1], L = std::sqrt(de * de + dn * dn);
+    const double offset = L > 0 ? (de * (q[1] - a[1]) - dn * (q[0] - a[0])) / L : 0.0;
+    const double tilt = r->tilt[i] + t * (r->tilt[i + 1] - r->tilt[i]);
+    const double z = r->z[i] + t * (r->z[i + 1] - r->z[i]) + tilt * std::clamp(offset, -r->halfWidth, r->halfWidth);
     if (best < nearDist) nearDist = best, nearZ = z;
     if (best <= r->halfWidth && (!covered || r->priority > coverPriority || (r->priority == coverPriority && best < coverDist))) {
       covered = true;

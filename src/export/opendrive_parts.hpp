@@ -60,6 +60,15 @@ struct Piece {
 std::vector<Piece> fitScalar(const std::vector<double>& xs, const std::vector<double>& v, double tol, double& maxErr,
                              const double* slope0 = nullptr, const double* slope1 = nullptr);
 
+// The point of the polyline l nearest to q: its distance, the segment it lies on (l[segment] to
+// l[segment + 1]), its fraction t of that segment and its arc length s from l's start. An empty
+// or one-point polyline: distance 1e300.
+struct NearestPoint {
+  double dist = 1e300, t = 0, s = 0;
+  std::size_t segment = 0;
+};
+NearestPoint nearestOnPolyline(const std::vector<P2>& l, const P2& q);
+
 // Distance from q to the polyline l, and the arc length sAt of the nearest point.
 double distToPolyline(const std::vector<P2>& l, const P2& q, double& sAt);
 
