@@ -12,6 +12,7 @@
 #include <charconv>
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <ctime>
 #include <optional>
 
@@ -285,7 +286,13 @@ void writeHeader(std::string& x, const std::vector<const RoadCentreline*>& roads
 
   std::string date = options.date;
   if (date.empty()) {
-    const std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+    // SOURCE_DATE_EPOCH (reproducible-builds.org): a fixed time makes rebuilds byte-identical.
+    std::time_t now = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+    if (const char* epoch = std::getenv("SOURCE_DATE_EPOCH")) {
+      char* end = nullptr;
+      const long long v = std::strtoll(epoch, &end, 10);
+      if (end != epoch && *end == '\0' && v >= 0) now = static_cast<std::time_t>(v);
+    }
     std::tm utc{};
     gmtime_r(&now, &utc);
     std::array<char, 32> buf{};

@@ -47,7 +47,7 @@ namespace tg {
 
 struct OpenDriveOptions {
   std::string name;                // <header name>
-  std::string date;                // <header date>, ISO 8601; empty = now (UTC)
+  std::string date;                // <header date>, ISO 8601; empty = SOURCE_DATE_EPOCH if set, else now (UTC)
   double planTolerance = 0.01;     // metres: reference line vs the centreline points (> 0)
   double heightTolerance = 0.01;   // metres: elevation, superelevation x half width, lane width (> 0)
   double maxGeometry = 200.0;      // metres: longest paramPoly3 (its p is only close to arc length)

@@ -1405,3 +1405,20 @@ TEST(OpenDrive, ExampleChecks) {
   (void)app.check(test::sourceDir() / "examples" / "opendrive.json", {}, diags, false);
   EXPECT_FALSE(diags.hasErrors()) << diags.format();
 }
+
+// SOURCE_DATE_EPOCH fixes the header date, so two writes of the same network are byte-identical.
+TEST(OpenDrive, SourceDateEpochMakesRewritesByteIdentical) {
+  LocalFrame frame;
+  frame.crs = Crs::fromUser("EPSG:3946");
+  frame.origin = {1840000, 5170000, 0};
+  const fs::path dir = test::scratchDir("opendrive_epoch");
+  OpenDriveOptions o;
+  o.name = "net";
+  ::setenv("SOURCE_DATE_EPOCH", "1700000000", 1);
+  (void)writeOpenDrive(madeUpNetwork(), frame, dir / "a.xodr", o);
+  (void)writeOpenDrive(madeUpNetwork(), frame, dir / "b.xodr", o);
+  ::unsetenv("SOURCE_DATE_EPOCH");
+  const std::string a = test::readFile(dir / "a.xodr");
+  EXPECT_NE(a.find("date=\"2023-11-14T22:13:20Z\""), std::string::npos);
+  EXPECT_EQ(a, test::readFile(dir / "b.xodr"));
+}
