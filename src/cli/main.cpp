@@ -1,4 +1,4 @@
-// theatergen command line: check, build, graph, ops, synth, schema, docs.
+// theatergen command line: check, build, graph, ops, synth, schema, docs, view, query, serve.
 #include <CLI/CLI.hpp>
 
 #include <cmath>
