@@ -206,6 +206,34 @@ std::optional<Transformer> transformerOf(const Terrain& t, const QueryParams& q,
   return Transformer(*crs, t.surface.raster().crs);
 }
 
+// The answer's points again in the asked CRS (X,Y transformed back; Z kept: a height in the
+// terrain's vertical datum), under "in_asked_crs": at, from, to, the obstruction and the path's
+// vertices. A point PROJ cannot transform back is null.
+void addAskedCrs(Json& json, const Transformer& back, const std::string& crs) {
+  const auto moved = [&](const Json& p) {
+    if (!p.is_array() || p.size() < 2 || !p[0].is_number() || !p[1].is_number()) return Json();
+    const auto out = back.transform(p[0].get<double>(), p[1].get<double>(), 0.0);
+    if (!std::isfinite(out[0]) || !std::isfinite(out[1])) return Json();
+    Json q = p;
+    q[0] = out[0];
+    q[1] = out[1];
+    return q;
+  };
+  Json asked = {{"crs", crs}};
+  for (const char* key : {"at", "from", "to"})
+    if (json.contains(key)) asked[key] = moved(json[key]);
+  if (json.contains("obstruction")) asked["obstruction"] = moved(json["obstruction"]["point"]);
+  if (json.contains("path")) {
+    Json coords = Json::array();
+    for (const Json& v : json["path"]["geometry"]["coordinates"]) coords.push_back(moved(v));
+    asked["path"] = std::move(coords);
+  }
+  json["in_asked_crs"] = std::move(asked);
+}
+
+// The transformation back from the terrain's CRS to the asked one.
+Transformer backTo(const Terrain& t, const QueryParams& q) { return Transformer(t.surface.raster().crs, *Crs::tryFromUser(q.crs)); }
+
 }  // namespace
 
 Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& limits, int threads) {
@@ -227,16 +255,22 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
     json["at"] = q.at;
     json["height"] = h ? Json(*h) : Json();
     if (!h) json["why"] = "over NoData";
+    if (!q.crs.empty()) addAskedCrs(json, backTo(t, q), q.crs);
     return {std::move(json), std::nullopt};
   }
   if (q.kind == "los") {
     const auto [a, b] = endPoints(t, q.from, q.to, q.aboveGround, limits);
     sightJson(json, a, b, t.surface.lineOfSight(a, b, sightOf(q)));
     json["curvature"] = curvatureJson(q);
+    if (!q.crs.empty()) addAskedCrs(json, backTo(t, q), q.crs);
     return {std::move(json), std::nullopt};
   }
   if (q.kind == "viewshed") return viewshedAnswer(t, q, limits, threads, std::move(json));
-  if (q.kind == "distance") return distanceAnswer(t, q, limits, std::move(json));
+  if (q.kind == "distance") {
+    Answer a = distanceAnswer(t, q, limits, std::move(json));
+    if (!q.crs.empty()) addAskedCrs(a.json, backTo(t, q), q.crs);
+    return a;
+  }
   throw Error("unknown query '" + q.kind + "'", "height, los, viewshed or distance");
 }
 
@@ -266,9 +300,11 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
   std::vector<Sight> sights(from.size());
   t.surface.lineOfSight(a, b, sights, sightOf(q), 1);
   Json results = Json::array();
+  const std::optional<Transformer> back = tr ? std::optional<Transformer>(backTo(t, q)) : std::nullopt;
   for (std::size_t i = 0; i < sights.size(); ++i) {
     Json r = Json::object();
     sightJson(r, a[i], b[i], sights[i]);
+    if (back) addAskedCrs(r, *back, q.crs);
     results.push_back(std::move(r));
   }
   return {{"terrain", t.id}, {"crs", t.surface.raster().crs.name()}, {"query", "los_batch"}, {"count", sights.size()},

@@ -53,7 +53,9 @@ struct Answer {
 // Answers one query. Throws tg::Error (message and hint) for a bad request: a point without its
 // 2 or 3 finite numbers, outside the terrain's cell centres, a viewshed radius over the cell cap,
 // a slope not in 0..90, a shortest path's box over the cap, a CRS PROJ does not know. With
-// params.crs the answer's points are the terrain's CRS and "input" echoes them as given.
+// params.crs the answer's points are the terrain's CRS, "input" echoes them as given and
+// "in_asked_crs" gives the answer's points (at, from, to, obstruction, path) back in that CRS
+// (X,Y transformed; Z kept, a height in the terrain's vertical datum).
 // A distance answer's "path" is a GeoJSON Feature (LineString of [x, y, z], terrain's CRS).
 // The viewshed runs on one thread (the service bounds its concurrency with its own workers).
 Answer answer(const Terrain& terrain, const QueryParams& params, const QueryLimits& limits = {}, int threads = 1);

@@ -44,7 +44,10 @@ Json schemas() {
   Json sight = {{"from", point}, {"to", point}, {"visible", {{"type", "boolean"}}}, {"length", {{"type", "number"}, {"description", "3D metres"}}}, {"obstruction", obstruction}};
   Json height = common, los = common, batch = common, viewshed = common, distance = common;
   const Json input = {{"type", "object"}, {"description", "with crs: the points as given, in that CRS (the answer's own are the terrain's)"}};
+  const Json asked = {{"type", "object"},
+                      {"description", "with crs: the answer's points (at, from, to, obstruction, path) back in that CRS; Z kept (the terrain's vertical datum)"}};
   for (Json* j : {&height, &los, &viewshed, &distance}) (*j)["input"] = input;
+  for (Json* j : {&height, &los, &distance}) (*j)["in_asked_crs"] = asked;
   const Json metres = {{"type", "number"}, {"description", "metres"}};
   const Json lengths = {{"length", metres}, {"horizontal", metres}, {"climb", metres}, {"descent", metres}};
   Json straight = lengths, shortest = lengths;

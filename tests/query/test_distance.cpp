@@ -287,5 +287,71 @@ TEST(QueryDistance, PointsInLonLatAnswerTheirCell) {
   EXPECT_THROW((void)query::answer(t, q), Error);
 }
 
+// Answers to points given in lon/lat give their points back in lon/lat too ("in_asked_crs"): the
+// end points round-trip to the input, the obstruction and the path are the terrain-CRS points
+// transformed, Z kept.
+TEST(QueryDistance, AnswersGiveTheirPointsBackInTheAskedCrs) {
+  const TerrainSurface s(regionDem({}, 200, 200));
+  const ElevationRaster& r = s.raster();
+  const Transformer toLonLat(r.crs, Crs::fromUser("EPSG:4326"));
+  const query::Terrain t{"Dem", s};
+  const auto expectLonLatOf = [&](const Json& asked, const Json& local, const std::string& what) {
+    ASSERT_TRUE(asked.is_array()) << what;
+    const auto ll = toLonLat.transform(local[0].get<double>(), local[1].get<double>());
+    EXPECT_NEAR(asked[0].get<double>(), ll[0], 1e-9) << what;
+    EXPECT_NEAR(asked[1].get<double>(), ll[1], 1e-9) << what;
+    if (local.size() > 2) {
+      EXPECT_EQ(asked[2], local[2]) << what;
+    }
+  };
+  // a sight line 0.5 m above the ground, blocked somewhere on the rough region
+  int blocked = 0;
+  for (int k = 0; k < 40 && blocked == 0; ++k) {
+    const auto a = toLonLat.transform(r.grid.cellX(5 + k), r.grid.cellY(10));
+    const auto b = toLonLat.transform(r.grid.cellX(190 - k), r.grid.cellY(185));
+    query::QueryParams q;
+    q.kind = "los";
+    q.crs = "EPSG:4326";
+    q.aboveGround = true;
+    q.from = {a[0], a[1], 0.5};
+    q.to = {b[0], b[1], 0.5};
+    const Json j = query::answer(t, q).json;
+    const Json& asked = j.at("in_asked_crs");
+    EXPECT_EQ(asked.at("crs"), "EPSG:4326");
+    EXPECT_NEAR(asked.at("from")[0].get<double>(), a[0], 1e-9);
+    EXPECT_NEAR(asked.at("from")[1].get<double>(), a[1], 1e-9);
+    expectLonLatOf(asked.at("to"), j.at("to"), "to");
+    if (!j.at("visible").get<bool>()) {
+      ++blocked;
+      expectLonLatOf(asked.at("obstruction"), j.at("obstruction").at("point"), "obstruction");
+    } else {
+      EXPECT_FALSE(asked.contains("obstruction"));
+    }
+  }
+  EXPECT_EQ(blocked, 1) << "no blocked line found to check the obstruction";
+  // the batch: each result has its own
+  const auto a = toLonLat.transform(r.grid.cellX(20), r.grid.cellY(20)), b = toLonLat.transform(r.grid.cellX(60), r.grid.cellY(70));
+  query::QueryParams bq;
+  bq.crs = "EPSG:4326";
+  const std::vector<std::vector<double>> from{{a[0], a[1], 2000}}, to{{b[0], b[1], 2000}};
+  const Json batch = query::losBatch(t, from, to, bq);
+  expectLonLatOf(batch.at("results")[0].at("in_asked_crs").at("to"), batch.at("results")[0].at("to"), "batch to");
+  // the distance path, vertex by vertex
+  query::QueryParams d;
+  d.kind = "distance";
+  d.crs = "EPSG:4326";
+  d.from = {a[0], a[1]};
+  d.to = {b[0], b[1]};
+  const Json dj = query::answer(t, d).json;
+  const Json& coords = dj.at("path").at("geometry").at("coordinates");
+  ASSERT_EQ(dj.at("in_asked_crs").at("path").size(), coords.size());
+  for (std::size_t i = 0; i < coords.size(); i += 7) expectLonLatOf(dj.at("in_asked_crs").at("path")[i], coords[i], "path vertex");
+  // no --crs: no in_asked_crs
+  d.crs.clear();
+  d.from = {r.grid.cellX(20), r.grid.cellY(20)};
+  d.to = {r.grid.cellX(60), r.grid.cellY(70)};
+  EXPECT_FALSE(query::answer(t, d).json.contains("in_asked_crs"));
+}
+
 }  // namespace
 }  // namespace tg::test

@@ -326,6 +326,10 @@ TEST(Serve, DistanceIsTheLibrarys) {
   const Json ll = parsed(c.Post("/distance", Json{{"from", {la[0], la[1]}}, {"to", {lb[0], lb[1]}}, {"max_slope", 20}, {"crs", "EPSG:4326"}}.dump(), "application/json"));
   EXPECT_NEAR(ll.at("straight").at("length").get<double>(), lib.at("straight").at("length").get<double>(), 1e-6);
   EXPECT_EQ(ll.at("input").at("crs"), "EPSG:4326");
+  // and the answer's points back in lon/lat: the start is the point given
+  EXPECT_NEAR(ll.at("in_asked_crs").at("from")[0].get<double>(), la[0], 1e-9);
+  EXPECT_NEAR(ll.at("in_asked_crs").at("from")[1].get<double>(), la[1], 1e-9);
+  EXPECT_EQ(ll.at("in_asked_crs").at("path").size(), ll.at("path").at("geometry").at("coordinates").size());
 }
 
 }  // namespace
