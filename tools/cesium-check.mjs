@@ -16,6 +16,10 @@
 // reports its properties (picked) and where (pickedAt). --click-world "X,Y,Z[;...]" does the same
 // at the pixels where these ECEF points (metres, EPSG:4978) are drawn, tried before --click.
 // --backdrop off: the page without base layer, sky box and atmosphere (its "?backdrop=off").
+// --los "X,Y,Z;X,Y,Z" (ECEF metres): the line-of-sight tool switched on (a page served with
+// `view --description`), a click where each point is drawn, then the page's answer (report.los:
+// lines, errors) and the line's pixels in a screenshot after it (report.losPixels: red, green,
+// yellow counts; --los-screenshot FILE saves it).
 //
 // TARGET may also be a folder or layer.json of quantized-mesh terrain: the page then uses
 // CesiumTerrainProvider with its image pyramid, and waits for the globe's tiles as well.
@@ -44,6 +48,7 @@ import { fileURLToPath } from "node:url";
 const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
 const opt = { timeout: 90000, width: 640, height: 480, chromium: "/usr/bin/chromium", screenshot: "", theatergen: "", click: "", "click-world": "",
+              los: "", "los-screenshot": "",
               backdrop: "on", range: 1 };
 let target = "";
 for (let i = 0; i < args.length; i++) {
@@ -247,6 +252,44 @@ try {
       await page.waitForTimeout(50);
       report.picked = await page.evaluate(() => window.theatergenView.picked);
       if (report.picked) { report.pickedAt = [x, y]; break; }
+    }
+  }
+  if (opt.los) {
+    const on = await page.evaluate(() => { if (window.theatergenLos) window.theatergenLos(true); return window.theatergenView.los && window.theatergenView.los.enabled; });
+    if (!on) report.pageErrors.push("--los: the page has no line-of-sight tool (serve it with `theatergen view --description FILE`)");
+    else {
+      const points = opt.los.split(";");
+      for (let i = 0; i < points.length; i++) {
+        const [X, Y, Z] = points[i].split(",").map(Number);
+        const px = await page.evaluate(([a, b, c]) => {
+          const p = Cesium.SceneTransforms.worldToWindowCoordinates(window.theatergenViewer.scene, new Cesium.Cartesian3(a, b, c));
+          return p ? [p.x, p.y] : null;
+        }, [X, Y, Z]);
+        if (!px) { report.pageErrors.push(`--los ${points[i]}: not on screen`); break; }
+        await page.mouse.click(px[0], px[1]);
+        await page.waitForTimeout(100);
+        if (i % 2 === 1) {  // a pair: its line drawn before the next pair's clicks (lines in order)
+          try {
+            await page.waitForFunction(n => { const l = window.theatergenView.los; return l.lines.length >= n || l.errors.length > 0; }, (i + 1) / 2,
+                                       { timeout: 20000, polling: 100 });
+          } catch {
+            report.pageErrors.push(`--los: no line of sight drawn within 20 s after click ${i + 1}`);
+            break;
+          }
+        }
+      }
+      report.los = await page.evaluate(() => window.theatergenView.los);
+      await page.waitForTimeout(500);  // a few frames with the line
+      const shot = await page.screenshot({ type: "png" });
+      if (opt["los-screenshot"]) fs.writeFileSync(opt["los-screenshot"], shot);
+      const img = decodePng(shot), counts = { red: 0, green: 0, yellow: 0 };
+      for (let i = 0; i < img.width * img.height; i++) {
+        const r = img.pixels[i * img.bpp], g = img.pixels[i * img.bpp + 1], b = img.pixels[i * img.bpp + 2];
+        if (r > 200 && g < 70 && b < 70) counts.red++;
+        else if (g > 200 && r < 70 && b < 70) counts.green++;
+        else if (r > 200 && g > 200 && b < 70) counts.yellow++;
+      }
+      report.losPixels = counts;
     }
   }
 } catch (e) {

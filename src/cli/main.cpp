@@ -109,7 +109,7 @@ struct Command {
   std::string synthDir;
   double heightM = 0;
   ViewOptions viewOptions;
-  std::string viewPath, viewCesium;
+  std::string viewPath, viewCesium, viewDescription, viewTerrain;
 };
 
 // "8G", "512M", "64k", "1000000" (bytes), "0" (no limit): binary multiples; nullopt when not a size.
@@ -239,6 +239,9 @@ void addOthers(CLI::App& cli, Command& c) {
   view->add_option("PATH", c.viewPath, "output folder, tileset.json, layer.json or .glb")->required();
   view->add_option("--port", c.viewOptions.port, "TCP port (0: any free port; the URL printed says which)")->capture_default_str();
   view->add_option("--host", c.viewOptions.host, "address to listen on (keep the loopback unless you mean to share it)")->capture_default_str();
+  view->add_option("--description", c.viewDescription, "the theater's description (.json): adds the line-of-sight tool, answered from its terrain (the output folder's build cache, as `serve`)");
+  view->add_option("--terrain", c.viewTerrain, "with --description: elevation data id (default: the description's only one)");
+  view->add_option("--var", c.vars, "with --description: set a ${NAME} variable: NAME=VALUE (repeatable)");
   view->add_option("--cesium", c.viewCesium, "CesiumJS Build/Cesium folder (default: tools/node_modules/cesium/Build/Cesium, $THEATERGEN_CESIUM)");
 }
 
@@ -352,6 +355,21 @@ int run(App& app, Command& c, const Cluster& cluster) {
     c.viewOptions.onListening = [path](const std::string& url) {
       std::cout << "serving " << fs::absolute(path).lexically_normal().string() << " at " << url << " (Ctrl-C to stop)" << std::endl;
     };
+    std::shared_ptr<const ElevationRaster> raster;
+    std::optional<query::TerrainSurface> surface;
+    if (!c.viewDescription.empty()) {  // the line-of-sight tool's terrain, loaded as `serve` does
+      QueryRequest r;
+      r.description = c.viewDescription;
+      r.terrain = c.viewTerrain;
+      std::error_code ec;
+      r.outDir = (fs::is_directory(c.viewPath, ec) ? fs::path(c.viewPath) : fs::path(c.viewPath).parent_path()).string();
+      r.vars = parseVars(c.vars);
+      Diagnostics d;
+      raster = loadTerrain(app, r, d, c.viewOptions.terrainId);
+      printDiagnostics(d);
+      surface.emplace(*raster);
+      c.viewOptions.surface = &*surface;
+    }
     serveView(c.viewOptions);
     return 0;
   }

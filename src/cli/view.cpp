@@ -9,6 +9,7 @@
 #include "geo/crs.hpp"
 #include "geo/globe_placement.hpp"
 #include "serve/http_files.hpp"
+#include "serve/server.hpp"
 
 namespace tg {
 namespace fs = std::filesystem;
@@ -67,7 +68,12 @@ Json modelEntry(const fs::path& file, const std::string& url) {
           {"origin", {{"lon", p.longitude}, {"lat", p.latitude}, {"height", p.height}}},
           {"operation", {{"name", p.operation.name}, {"accuracy", p.operation.accuracyText()}}},
           {"matrix", matrixJson(p.frameToEcef)},
-          {"enu", matrixJson(p.enuToEcef)}};
+          {"enu", matrixJson(p.enuToEcef)},
+          {"frame",
+           {{"crs", extras.value("crs", crs.definition())},
+            {"origin", {origin[0], origin[1], origin[2]}},
+            {"unit", extras.value("unit_metres", 1.0)},
+            {"vunit", extras.value("vertical_unit_metres", 1.0)}}}};
 }
 
 std::string urlOf(const fs::path& root, const fs::path& file) {
@@ -176,9 +182,12 @@ void serveView(const ViewOptions& options) {
   serve::setTheaterMimeTypes(server);
   server.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(viewPageHtml(), "text/html; charset=utf-8"); });
   const fs::path path = options.path;
-  server.Get("/scene.json", [path](const httplib::Request&, httplib::Response& res) {
+  const Json query = options.surface ? Json{{"terrain", options.terrainId}, {"crs", options.surface->raster().crs.name()}, {"los", "/los"}} : Json();
+  server.Get("/scene.json", [path, query](const httplib::Request&, httplib::Response& res) {
     try {
-      res.set_content(viewScene(path).dump(1), "application/json; charset=utf-8");
+      Json scene = viewScene(path);
+      if (!query.is_null()) scene["query"] = query;
+      res.set_content(scene.dump(1), "application/json; charset=utf-8");
     } catch (const std::exception& e) {
       res.status = 500;
       res.set_content(Json{{"error", e.what()}}.dump(), "application/json");
@@ -188,6 +197,10 @@ void serveView(const ViewOptions& options) {
   // Only regular files inside the served folder: no symbolic link out of it (a link to
   // /etc/passwd in the folder is answered 403, not served).
   serve::mountFolder(server, "/data", root);
+  if (options.surface) {  // the line-of-sight tool: serve's query endpoints, with its body and batch bounds
+    server.set_payload_max_length(2u << 20);
+    serve::mountQueries(server, options.terrainId, *options.surface, query::QueryLimits{4e6, 10000, ""});
+  }
   server.set_pre_routing_handler([served = fs::weakly_canonical(fs::absolute(root))](const httplib::Request& req, httplib::Response& res) {
     return serve::refuseOutside(served, "/data", req, res) ? httplib::Server::HandlerResponse::Handled : httplib::Server::HandlerResponse::Unhandled;
   });

@@ -10,12 +10,16 @@
 //        /scene.json    what to show, generated on each request (viewScene below)
 //        /data/...      the served folder
 //        /cesium/...    CesiumJS (npm `cesium`, Build/Cesium)
+//        /los, /height, ... with a terrain (`view --description FILE`): the query endpoints of
+//                       `theatergen serve` (serve/server.hpp mountQueries), for the page's
+//                       line-of-sight tool (docs/view.md)
 // The page exposes its state as window.theatergenView (read by tools/cesium-check.mjs).
 #include <filesystem>
 #include <functional>
 #include <string>
 
 #include "core/options.hpp"
+#include "query/terrain_query.hpp"
 
 namespace tg {
 
@@ -24,6 +28,10 @@ struct ViewOptions {
   std::string host = "127.0.0.1";    // loopback only by default
   int port = 8000;                   // 0: any free port (the URL printed says which)
   std::filesystem::path cesiumDir;   // Build/Cesium of the npm package; empty: findCesium()
+  // The terrain the page's line-of-sight tool asks (the full-resolution DEM of the description,
+  // as `theatergen query` loads it); null: no tool. Must outlive serveView.
+  const query::TerrainSurface* surface = nullptr;
+  std::string terrainId;
   // Called once listening, with the page URL (the CLI prints it).
   std::function<void(const std::string& url)> onListening;
 };
@@ -32,7 +40,9 @@ struct ViewOptions {
 //   { "root": folder, "tilesets": [{ "url": "/data/tileset.json" }],
 //     "models": [{ "url": "/data/x.glb", "name", "crs", "origin": {lon, lat, height},
 //                  "matrix": 16 numbers (column-major, local frame -> ECEF, geo/globe_placement.hpp
-//                  frameToEcef), "enu": 16 numbers (ENU at the origin -> ECEF) }] }
+//                  frameToEcef), "enu": 16 numbers (ENU at the origin -> ECEF),
+//                  "frame": { "crs", "origin": [x, y, z] (CRS units), "unit", "vunit" (metres per
+//                  unit): local (e, n, u) = ((x - ox) unit, (y - oy) unit, (z - oz) vunit) } }] }
 //   "terrain": { "url": folder of a quantized-mesh layer.json, "imagery": its image pyramid's TMS
 //                folder (when it has one), "extent": [w, s, e, n] degrees, "minHeight", "maxHeight" }
 // A folder: its tileset.json if there is one, else its quantized-mesh layer.json, else every

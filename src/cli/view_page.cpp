@@ -21,12 +21,16 @@ constexpr const char kViewPage[] = R"HTML(<!DOCTYPE html>
           background: rgba(30, 30, 30, 0.85); color: #eee; font: 12px sans-serif; border-radius: 4px; display: none; }
   #info table { border-collapse: collapse; } #info td { padding: 1px 6px; border-bottom: 1px solid #444; }
   #status { position: absolute; bottom: 8px; left: 8px; color: #ccc; font: 12px sans-serif; }
+  #lostool { position: absolute; top: 8px; right: 8px; display: none; padding: 4px 10px; font: 12px sans-serif;
+             background: rgba(30, 30, 30, 0.85); color: #eee; border: 1px solid #666; border-radius: 4px; cursor: pointer; }
+  #lostool.on { background: #2a6; color: #fff; }
 </style>
 </head>
 <body>
 <div id="viewer"></div>
 <div id="info"></div>
 <div id="status">loading...</div>
+<button id="lostool" title="click two points of the theater: the sight line between eyes above the ground">Line of sight</button>
 <script>
 "use strict";
 // State read by tools/cesium-check.mjs (the headless-Chromium harness).
@@ -118,8 +122,69 @@ function showProperties(props) {
   info.innerHTML = html + "</table>";
   info.style.display = "block";
 }
-// Click: the attributes of a building (EXT_structural_metadata through EXT_mesh_features).
+// The line-of-sight tool (with `theatergen view --description FILE`): two clicks on the theater
+// give two points; the page asks the server's /los (the full-resolution DEM, as `theatergen
+// query los`) for a sight line between eyes `?eye=` metres (1.8) above the ground there, and draws
+// it green (visible) or red with the obstruction marked yellow. Clicked points go back to the map
+// CRS through the inverse of the placement the theater is drawn with (scene.json's model "matrix"
+// and "frame", or the tileset's root transform and extras), and the answer's points, asked in that
+// CRS, come back the same way, so the line sits where the theater is drawn.
+const los = tg.los = { available: false, enabled: false, clicks: [], lines: [], errors: [] };
+const eye = Number(new URLSearchParams(location.search).get("eye") || 1.8);
+let losFrame = null;  // { crs, origin, unit, vunit, matrix (frame -> ECEF), inverse }
+let losLines = null;  // the drawn lines (kept out of tg.los, which is plain data)
+const losButton = document.getElementById("lostool");
+window.theatergenLos = on => {
+  los.enabled = on && los.available;
+  los.clicks = [];
+  losButton.classList.toggle("on", los.enabled);
+  status(los.enabled ? "line of sight: click the first point" : "");
+};
+losButton.addEventListener("click", () => window.theatergenLos(!los.enabled));
+function toMap(ecef) {
+  const l = Cesium.Matrix4.multiplyByPoint(losFrame.inverse, ecef, new Cesium.Cartesian3());
+  return [l.x / losFrame.unit + losFrame.origin[0], l.y / losFrame.unit + losFrame.origin[1], l.z / losFrame.vunit + losFrame.origin[2]];
+}
+function toEcef(p) {
+  const l = new Cesium.Cartesian3((p[0] - losFrame.origin[0]) * losFrame.unit, (p[1] - losFrame.origin[1]) * losFrame.unit,
+                                  (p[2] - losFrame.origin[2]) * losFrame.vunit);
+  return Cesium.Matrix4.multiplyByPoint(losFrame.matrix, l, new Cesium.Cartesian3());
+}
+async function losClick(position) {
+  const ecef = scene.pickPositionSupported ? scene.pickPosition(position) : undefined;
+  if (!ecef) { status("line of sight: that is not on the theater"); return; }
+  los.clicks.push(toMap(ecef));
+  if (los.clicks.length < 2) { status("line of sight: click the second point"); return; }
+  const [a, b] = los.clicks;
+  los.clicks = [];
+  const body = { from: [a[0], a[1], eye], to: [b[0], b[1], eye], above_ground: true, crs: losFrame.crs };
+  try {
+    const res = await fetch(tg.scene.query.los, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
+    const j = await res.json();
+    if (!res.ok) throw new Error(j.error + (j.hint ? " (" + j.hint + ")" : ""));
+    const p = j.in_asked_crs;
+    const line = { visible: j.visible, length: j.length, from: p.from, to: p.to, obstruction: p.obstruction || null,
+                   distance: j.obstruction ? j.obstruction.distance : null, color: j.visible ? "green" : "red" };
+    // a PolylineCollection: drawn at once (polyline entities wait for geometry workers)
+    if (!losLines) losLines = scene.primitives.add(new Cesium.PolylineCollection());
+    losLines.add({ positions: [toEcef(p.from), toEcef(p.to)], width: 4,
+                        material: Cesium.Material.fromType("Color", { color: j.visible ? Cesium.Color.LIME : Cesium.Color.RED }) });
+    if (p.obstruction)
+      viewer.entities.add({ position: toEcef(p.obstruction), point: { pixelSize: 12, color: Cesium.Color.YELLOW, outlineColor: Cesium.Color.BLACK,
+                                                                         outlineWidth: 2, disableDepthTestDistance: Number.POSITIVE_INFINITY } });
+    los.lines.push(line);
+    status("line of sight: " + (j.visible ? "visible" : "blocked by the " + j.obstruction.blocked_by + " at " + j.obstruction.distance.toFixed(1) + " m") +
+           ", " + j.length.toFixed(1) + " m");
+  } catch (e) {
+    los.errors.push(String(e && e.message || e));
+    status("line of sight: " + String(e && e.message || e));
+  }
+}
+
+// Click: the attributes of a building (EXT_structural_metadata through EXT_mesh_features), or a
+// point of the line-of-sight tool.
 new Cesium.ScreenSpaceEventHandler(scene.canvas).setInputAction(click => {
+  if (los.enabled) { losClick(click.position); return; }
   const f = scene.pick(click.position);
   if (f && typeof f.getPropertyIds === "function") {
     const props = {};
@@ -149,6 +214,11 @@ async function main() {
       pending.push(new Promise(resolve => tileset.allTilesLoaded.addEventListener(() => resolve())));
       scene.primitives.add(tileset);
       tilesets.push(tileset);
+      const x = tileset.extras;
+      if (!losFrame && x && x.crs && x.origin) {  // content in the root's frame: (x - origin) metres, y-up turned z-up
+        const matrix = Cesium.Matrix4.clone(tileset.root.computedTransform);
+        losFrame = { crs: String(x.crs), origin: x.origin, unit: 1, vunit: 1, matrix, inverse: Cesium.Matrix4.inverse(matrix, new Cesium.Matrix4()) };
+      }
       spheres.push(tileset.boundingSphere);
     } catch (e) {
       tg.failures.push({ url: t.url, message: "tileset: " + String(e && e.message || e) });
@@ -163,6 +233,11 @@ async function main() {
                                                        upAxis: Cesium.Axis.Y, forwardAxis: Cesium.Axis.X });
       model.errorEvent.addEventListener(e => tg.failures.push({ url: m.url, message: String(e && e.message || e) }));
       scene.primitives.add(model);
+      if (!losFrame && m.frame) {
+        const matrix = Cesium.Matrix4.fromArray(m.matrix);
+        losFrame = { crs: m.frame.crs, origin: m.frame.origin, unit: m.frame.unit, vunit: m.frame.vunit, matrix,
+                     inverse: Cesium.Matrix4.inverse(matrix, new Cesium.Matrix4()) };
+      }
       pending.push(new Promise(resolve => model.readyEvent.addEventListener(() => { spheres.push(model.boundingSphere); resolve(); })));
     } catch (e) {
       tg.failures.push({ url: m.url, message: "model: " + String(e && e.message || e) });
@@ -199,6 +274,8 @@ async function main() {
       tg.failures.push({ url: t.url, message: "terrain: " + String(e && e.message || e) });
     }
   }
+  los.available = Boolean(desc.query && losFrame);
+  if (los.available) losButton.style.display = "block";
   tg.ready = true;
   tg.times.created = performance.now();
   // Frame everything once the first bounding volumes are known (models know theirs when ready).

@@ -694,6 +694,7 @@ Json assetExtras(const LocalFrame& f, const Extent& bbox, const GltfOptions& opt
   }
   extras["origin"] = {f.origin[0], f.origin[1], f.origin[2]};
   extras["unit_metres"] = f.unit;
+  if (f.vunit != 1.0) extras["vertical_unit_metres"] = f.vunit;  // heights in feet, say
   extras["bbox"] = {bbox.xmin, bbox.ymin, bbox.xmax, bbox.ymax};
   extras["axes"] = "x=east, y=up, z=-north (metres)";
   extras["generator"] = "theatergen";

@@ -80,11 +80,15 @@ struct Server::Impl {
 
   Impl(std::string terrainId, const query::TerrainSurface& s, ServeOptions o) : id(std::move(terrainId)), surface(s), options(std::move(o)) {}
 
-  void answer(const Endpoint& e, const httplib::Request& req, httplib::Response& res, bool post) const;
   void routes();
 };
 
-void Server::Impl::answer(const Endpoint& e, const httplib::Request& req, httplib::Response& res, bool post) const {
+namespace {
+
+// One request to endpoint `e`: its parameters read (GET query string or POST JSON body), the query
+// answered; a bad request is a 400 with the message and hint of tg::Error.
+void answerRequest(const Endpoint& e, const query::Terrain& terrain, const query::QueryLimits& limits, const httplib::Request& req,
+                   httplib::Response& res, bool post) {
   try {
     Json o;
     if (post) {
@@ -101,12 +105,11 @@ void Server::Impl::answer(const Endpoint& e, const httplib::Request& req, httpli
     }
     std::vector<std::vector<double>> from, to;
     const query::QueryParams q = readParams(e, o, &from, &to);
-    const query::Terrain terrain{id, surface};
     if (e.kind == "los_batch") {
-      res.set_content(query::losBatch(terrain, from, to, q, options.limits).dump(), kJson);
+      res.set_content(query::losBatch(terrain, from, to, q, limits).dump(), kJson);
       return;
     }
-    query::Answer a = query::answer(terrain, q, options.limits, 1);
+    query::Answer a = query::answer(terrain, q, limits, 1);
     if (a.viewshed) {
       const std::string bytes = geotiff(*a.viewshed);
       if (o.value("format", std::string("json")) == "tiff") {
@@ -126,11 +129,22 @@ void Server::Impl::answer(const Endpoint& e, const httplib::Request& req, httpli
   }
 }
 
-void Server::Impl::routes() {
+}  // namespace
+
+void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits) {
   for (const auto& e : endpoints()) {
-    if (e.get) http.Get(e.path, [this, &e](const httplib::Request& req, httplib::Response& res) { answer(e, req, res, false); });
-    http.Post(e.path, [this, &e](const httplib::Request& req, httplib::Response& res) { answer(e, req, res, true); });
+    const auto handler = [&e, terrainId, &surface, limits](bool post) {
+      return [&e, terrainId, &surface, limits, post](const httplib::Request& req, httplib::Response& res) {
+        answerRequest(e, query::Terrain{terrainId, surface}, limits, req, res, post);
+      };
+    };
+    if (e.get) http.Get(e.path, handler(false));
+    http.Post(e.path, handler(true));
   }
+}
+
+void Server::Impl::routes() {
+  mountQueries(http, id, surface, options.limits);
   http.Get("/openapi.json", [doc = openApi(options).dump(1)](const httplib::Request&, httplib::Response& res) { res.set_content(doc, kJson); });
   http.Get("/", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(Json{{"service", "theatergen serve"}, {"openapi", "/openapi.json"}, {"endpoints", paths()}}.dump(1), kJson);

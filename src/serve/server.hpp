@@ -13,6 +13,10 @@
 
 #include "query/answers.hpp"
 
+namespace httplib {
+class Server;
+}
+
 namespace tg::serve {
 
 struct ServeOptions {
@@ -48,6 +52,12 @@ class Server {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The query endpoints alone (/height, /los, /los/batch, /viewshed, /distance: GET and POST, the
+// same answers and 400s as `serve`) on another command's HTTP server: `theatergen view` mounts them
+// for its line-of-sight tool. Without serve's bounds on bodies and workers: the caller sets its own.
+// The surface must outlive the server.
+void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits);
 
 // The OpenAPI 3.0 document of every endpoint, parameter and answer.
 Json openApi(const ServeOptions& options);

@@ -11,6 +11,7 @@
 #include <map>
 
 #include "cli/app.hpp"
+#include "cli/query.hpp"
 #include "cli/view.hpp"
 #include "export/gltf.hpp"
 #include "geo/crs.hpp"
@@ -450,4 +451,104 @@ TEST(View, ChromiumShowsUnlitTerrainInTheImageColours) {
     for (std::size_t k = 0; k < 3; ++k)
       EXPECT_NEAR(mean[k].get<double>(), colour[k], 4.0) << file << ": unlit, the texture's own colour, got " << mean.dump() << "\n" << describe(r);
   }
+}
+
+namespace {
+
+// The lowest clearance (metres) of the sight line a -> b (z absolute) over the surface, sampled
+// every metre: > 0 visible with that margin, < 0 blocked that deeply.
+double clearance(const query::TerrainSurface& s, const query::Point3& a, const query::Point3& b) {
+  const double len = std::hypot(b.x - a.x, b.y - a.y);
+  double low = 1e300;
+  for (double d = 1; d < len - 1; d += 1) {
+    const double t = d / len;
+    if (const auto h = s.height(a.x + t * (b.x - a.x), a.y + t * (b.y - a.y))) low = std::min(low, a.z + t * (b.z - a.z) - *h);
+  }
+  return low;
+}
+
+}  // namespace
+
+// The page's line-of-sight tool (`view --description`): two clicks where two terrain points are
+// drawn give the server's answer for eyes 1.8 m above them, drawn green (visible) or red with a
+// yellow obstruction mark. The clicked points come back to the map CRS through the inverse of the
+// page's placement (within 3 m: a pixel at this range), and a clearly blocked and a clearly
+// visible pair come out as the library says.
+TEST(View, ChromiumLineOfSightToolDrawsTheServersAnswer) {
+  TG_REQUIRE_CESIUM();
+  const fs::path dir = tg::test::scratchDir("view_los");
+  const fs::path glb = buildSmallTheater(dir);
+  App app;
+  Diagnostics d;
+  QueryRequest req;
+  req.description = (dir / "theater.json").string();
+  req.outDir = (dir / "out").string();
+  std::string id;
+  const query::TerrainSurface s(*loadTerrain(app, req, d, id));
+  const Json scene = viewScene(glb);
+  const Json& m = scene["models"][0];
+  const Json origin = m["frame"]["origin"];
+  ASSERT_EQ(m["frame"]["crs"], "EPSG:3946");
+  const auto ecef = [&](double x, double y, double z) {
+    const double e = x - origin[0].get<double>(), n = y - origin[1].get<double>(), u = z - origin[2].get<double>();
+    std::string out;
+    for (int i = 0; i < 3; ++i)
+      out += (i ? "," : "") + std::to_string(m["matrix"][i].get<double>() * e + m["matrix"][4 + i].get<double>() * n +
+                                              m["matrix"][8 + i].get<double>() * u + m["matrix"][12 + i].get<double>());
+    return out;
+  };
+  // one clearly blocked and one clearly visible pair of points 1.8 m above the ground, in the
+  // middle of the theater (away from its buildings' roofs: the click lands on what is drawn)
+  struct Pair { query::Point3 a, b; bool found = false; } blocked, visible;
+  std::vector<query::Point3> eyes;
+  for (double y = 5170100; y <= 5170400; y += 50)
+    for (double x = 1840100; x <= 1840400; x += 50)
+      if (const auto h = s.height(x, y)) eyes.push_back({x, y, *h + 1.8});
+  double lowest = 1e300, highest = -1e300;
+  for (std::size_t i = 0; i < eyes.size(); ++i)
+    for (std::size_t k = i + 1; k < eyes.size(); ++k) {
+      const query::Point3 &a = eyes[i], &b = eyes[k];
+      if (std::hypot(b.x - a.x, b.y - a.y) < 150) continue;
+      const double c = clearance(s, a, b);
+      if (c < lowest) lowest = c, blocked = {a, b, c < -3};        // the most deeply blocked pair
+      if (c > highest) highest = c, visible = {a, b, c > 1};       // the pair with the widest margin
+    }
+  ASSERT_TRUE(blocked.found && visible.found) << "the test region has no clear pair of each kind: clearances " << lowest << " .. " << highest;
+  tg::test::CesiumCheckOptions o;
+  o.backdrop = false;
+  o.viewArgs = {"--description", req.description};
+  o.los = ecef(blocked.a.x, blocked.a.y, blocked.a.z - 1.8) + ";" + ecef(blocked.b.x, blocked.b.y, blocked.b.z - 1.8) + ";" +
+          ecef(visible.a.x, visible.a.y, visible.a.z - 1.8) + ";" + ecef(visible.b.x, visible.b.y, visible.b.z - 1.8);
+  o.screenshot = dir / "before.png";
+  o.losScreenshot = dir / "lines.png";
+  const auto r = tg::test::cesiumCheck(glb, o);
+  ASSERT_TRUE(r.ran) << r.output;
+  EXPECT_TRUE(r.report["pageErrors"].empty()) << describe(r);
+  const Json& los = r.report["los"];
+  ASSERT_TRUE(los.is_object()) << describe(r);
+  EXPECT_TRUE(los["errors"].empty()) << describe(r);
+  ASSERT_EQ(los["lines"].size(), 2u) << describe(r);
+  const Json& red = los["lines"][0];
+  const Json& green = los["lines"][1];
+  EXPECT_FALSE(red["visible"].get<bool>()) << describe(r);
+  EXPECT_EQ(red["color"], "red");
+  EXPECT_TRUE(green["visible"].get<bool>()) << describe(r);
+  EXPECT_EQ(green["color"], "green");
+  // the points the page asked for: where the clicks were, in the map CRS, the eyes above them
+  for (const auto& [line, pair] : {std::pair{&red, &blocked}, std::pair{&green, &visible}}) {
+    EXPECT_NEAR((*line)["from"][0].get<double>(), pair->a.x, 3.0) << describe(r);
+    EXPECT_NEAR((*line)["from"][1].get<double>(), pair->a.y, 3.0);
+    EXPECT_NEAR((*line)["to"][0].get<double>(), pair->b.x, 3.0);
+    EXPECT_NEAR((*line)["to"][1].get<double>(), pair->b.y, 3.0);
+    EXPECT_NEAR((*line)["from"][2].get<double>(), *s.height((*line)["from"][0].get<double>(), (*line)["from"][1].get<double>()) + 1.8, 1e-6);
+  }
+  // the obstruction is on the blocked line, between its ends
+  ASSERT_TRUE(red["obstruction"].is_array()) << describe(r);
+  EXPECT_GT(red["distance"].get<double>(), 0.0);
+  EXPECT_LT(red["distance"].get<double>(), red["length"].get<double>());
+  // drawn: red and green line pixels, the yellow mark
+  const Json& px = r.report["losPixels"];
+  EXPECT_GT(px["red"].get<int>(), 20) << describe(r);
+  EXPECT_GT(px["green"].get<int>(), 20) << describe(r);
+  EXPECT_GT(px["yellow"].get<int>(), 5) << describe(r);
 }

@@ -52,7 +52,7 @@ struct Server {
   }
 };
 
-bool startServer(Server& s, const fs::path& target) {
+bool startServer(Server& s, const fs::path& target, const std::vector<std::string>& more) {
   int p[2];
   if (pipe(p) != 0) return false;
   s.pid = fork();
@@ -61,8 +61,12 @@ bool startServer(Server& s, const fs::path& target) {
     dup2(p[1], 2);
     close(p[0]);
     close(p[1]);
-    const std::string exe = theatergenExe().string(), t = target.string();
-    execl(exe.c_str(), exe.c_str(), "view", t.c_str(), "--port", "0", static_cast<char*>(nullptr));
+    std::vector<std::string> args = {theatergenExe().string(), "view", target.string(), "--port", "0"};
+    args.insert(args.end(), more.begin(), more.end());
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
     _exit(127);
   }
   close(p[1]);
@@ -106,7 +110,7 @@ std::string cesiumUnavailable() {
 CesiumCheck cesiumCheck(const fs::path& target, const CesiumCheckOptions& options) {
   CesiumCheck r;
   Server server;
-  if (!startServer(server, target)) {
+  if (!startServer(server, target, options.viewArgs)) {
     r.output = "cannot start theatergen view";
     return r;
   }
@@ -122,6 +126,8 @@ CesiumCheck cesiumCheck(const fs::path& target, const CesiumCheckOptions& option
   if (!options.click.empty()) argv.insert(argv.end(), {"--click", options.click});
   if (!options.clickWorld.empty()) argv.insert(argv.end(), {"--click-world", options.clickWorld});
   if (!options.backdrop) argv.insert(argv.end(), {"--backdrop", "off"});
+  if (!options.los.empty()) argv.insert(argv.end(), {"--los", options.los});
+  if (!options.losScreenshot.empty()) argv.insert(argv.end(), {"--los-screenshot", options.losScreenshot.string()});
   if (options.range > 0) argv.insert(argv.end(), {"--range", std::to_string(options.range)});
   std::string out;
   r.exitCode = run(argv, &out);

@@ -45,6 +45,10 @@ struct CesiumCheckOptions {
   std::string clickWorld;            // "X,Y,Z[;...]" ECEF metres: click where these are drawn (first)
   bool backdrop = true;              // false: the page's "?backdrop=off" (no base layer, sky box, atmosphere;
                                      // faster in software WebGL)
+  std::vector<std::string> viewArgs; // more arguments of `theatergen view` (e.g. --description FILE)
+  std::string los;                   // "X,Y,Z;X,Y,Z" ECEF metres: the line-of-sight tool's two clicks
+                                     // (report "los", "losPixels"; tools/cesium-check.mjs --los)
+  std::filesystem::path losScreenshot;  // where to save the PNG with the lines drawn (empty: not saved)
   double range = 0;                  // > 0: once loaded, the camera moved to `range` times its distance
                                      // along its view (0.1 close, 4 far), then settled again
 };
