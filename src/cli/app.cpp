@@ -349,7 +349,9 @@ DataValue App::evaluate(const fs::path& file, const std::string& id, const Varia
     eval.setCache(&*cache);
   }
   if (chosen) *chosen = target;
-  return eval.get(target);
+  DataValue value = eval.get(target);
+  diags.append(eval.diagnostics());  // the operations' warnings and notes (e.g. fuseElevation's filled share)
+  return value;
 }
 
 App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const Variables& vars, Diagnostics& diags,
