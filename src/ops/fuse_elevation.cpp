@@ -82,12 +82,14 @@ OperationDef fuseElevationOperation() {
                "give the fill rasters a CRS PROJ can transform to the input's");
     }
     for (std::size_t k = 0; k < ids.size(); ++k) {
-      if (r.transforms[k].empty()) continue;
-      if (r.transformAccuracy[k] < 0 || r.transformAccuracy[k] > cellSizeMetres(*base)[0])
-        ctx.diags.warning(ctx.node.pointer + "/args/fill_from/" + std::to_string(k), ctx.node.id,
-                          "'" + ids[k] + "' is carried onto the input's grid by '" + r.transforms[k] + "', accuracy " +
-                              (r.transformAccuracy[k] < 0 ? std::string("unknown") : metres(r.transformAccuracy[k])) +
-                              ": coarser than a cell");
+      // Unknown accuracy is what PROJ gives for conversions (a projection alone): exact, no warning.
+      const bool coarse = r.transformAccuracy[k] >= 0 && r.transformAccuracy[k] > cellSizeMetres(*base)[0];
+      if (r.transforms[k].empty() || !(r.transformBallpark[k] || coarse)) continue;
+      ctx.diags.warning(ctx.node.pointer + "/args/fill_from/" + std::to_string(k), ctx.node.id,
+                        "'" + ids[k] + "' is carried onto the input's grid by '" + r.transforms[k] + "', accuracy " +
+                            (r.transformBallpark[k] ? std::string("ballpark (datum shift ignored)") : metres(r.transformAccuracy[k])) +
+                            ": coarser than a cell of the input",
+                        "check that the two rasters' CRSs are what they should be, or install the PROJ grids they need");
     }
     std::string bySource;
     for (std::size_t k = 0; k < ids.size(); ++k)

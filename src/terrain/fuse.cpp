@@ -180,12 +180,13 @@ void distanceTransform(int width, int height, double hx, double hy, const std::v
 }
 
 std::vector<float> resampleOnto(const ElevationRaster& base, const ElevationRaster& source, FuseResampling resampling,
-                                std::string* operation, double* accuracy) {
+                                std::string* operation, double* accuracy, bool* ballpark) {
   const GridGeometry& g = base.grid;
   const double scale = (source.verticalUnit > 0 ? source.verticalUnit : 1.0) / (base.verticalUnit > 0 ? base.verticalUnit : 1.0);
   std::vector<float> out(g.cells(), kNaN);
   if (operation) operation->clear();
   if (accuracy) *accuracy = 0.0;
+  if (ballpark) *ballpark = false;
   const bool same = base.crs.empty() || source.crs.empty() || base.crs.equivalentTo(source.crs);
   if (same) {
     for (int r = 0; r < g.height; ++r)
@@ -195,7 +196,8 @@ std::vector<float> resampleOnto(const ElevationRaster& base, const ElevationRast
   }
   const Transformer tr = Transformer::best(base.crs, source.crs, false, g.extent());
   if (operation) *operation = tr.operation().name;
-  if (accuracy) *accuracy = tr.operation().ballpark ? -1.0 : tr.operation().accuracy;
+  if (accuracy) *accuracy = tr.operation().accuracy;
+  if (ballpark) *ballpark = tr.operation().ballpark;
   std::vector<double> xs, ys;
   cellCentresIn(base, tr, xs, ys);
   for (std::size_t i = 0; i < out.size(); ++i)
@@ -215,9 +217,11 @@ FuseResult fuseElevation(const ElevationRaster& base, const std::vector<const El
   for (const ElevationRaster* s : fill) {
     std::string op;
     double acc = 0;
-    values.push_back(resampleOnto(base, *s, o.resampling, &op, &acc));
+    bool rough = false;
+    values.push_back(resampleOnto(base, *s, o.resampling, &op, &acc, &rough));
     res.transforms.push_back(op);
     res.transformAccuracy.push_back(acc);
+    res.transformBallpark.push_back(rough);
   }
   std::vector<int> chosen(n, -1);
   res.heights.grid = res.sources.grid = g;

@@ -51,6 +51,7 @@ struct FuseResult {
   std::size_t noDataCells = 0;              // cells no source has data for
   std::vector<std::string> transforms;      // per fill source: the PROJ operation used ("" = same CRS)
   std::vector<double> transformAccuracy;    // per fill source: metres, < 0 unknown (0 for the same CRS)
+  std::vector<bool> transformBallpark;      // per fill source: PROJ's operation is a ballpark one
   // Share of the grid's cells that were NoData in the base and now hold a filled height.
   [[nodiscard]] double filledShare() const {
     std::size_t f = 0;
@@ -61,10 +62,11 @@ struct FuseResult {
 
 // The base's cells centres' heights in `source` (resampled as above; NaN where it has no data,
 // where PROJ cannot carry a point, and outside it). Throws tg::Error when PROJ has no operation
-// between the two CRSs. *operation / *accuracy (when given) receive the PROJ operation's name
-// ("" for the same CRS) and accuracy in metres (< 0 unknown).
+// between the two CRSs. *operation / *accuracy / *ballpark (when given) receive the PROJ
+// operation's name ("" for the same CRS), accuracy in metres (< 0 unknown, as PROJ gives for
+// conversions such as a UTM projection, which are exact) and whether it is a ballpark one.
 std::vector<float> resampleOnto(const ElevationRaster& base, const ElevationRaster& source, FuseResampling resampling,
-                                std::string* operation = nullptr, double* accuracy = nullptr);
+                                std::string* operation = nullptr, double* accuracy = nullptr, bool* ballpark = nullptr);
 
 // Fills `base` from `fill` (highest priority first); distances in metres through cellSizeMetres.
 // Throws tg::Error (resampleOnto).
