@@ -59,6 +59,70 @@ TEST(FuseElevation, DistanceTransformMatchesBruteForce) {
   }
 }
 
+ElevationRaster flat(int w, int h, double x0, double y0, double cell, float z) {
+  ElevationRaster r;
+  r.grid = {w, h, x0, y0, cell, -cell};
+  r.crs = Crs::fromUser("EPSG:3946");
+  r.z.assign(static_cast<std::size_t>(w) * h, z);
+  return r;
+}
+
+TEST(FuseElevation, PriorityUnitsBlendAndResampling) {
+  // Base 20 x 10 cells of 1 m, NoData in its east half; fill 1 (feet) covers the north half,
+  // fill 2 everything.
+  ElevationRaster base = flat(20, 10, 0, 10, 1, 10.0f);
+  for (int r = 0; r < 10; ++r)
+    for (int c = 10; c < 20; ++c) base.z[static_cast<std::size_t>(r) * 20 + c] = NAN;
+  ElevationRaster feet = flat(40, 10, 0, 10, 0.5, 100.0f);  // rows of 0.5 m: y 10 .. 5
+  feet.verticalUnit = 0.3048;
+  const ElevationRaster low = flat(30, 30, -5, 15, 1, 50.0f);
+  FuseOptions o;
+  FuseResult r = fuseElevation(base, {&feet, &low}, o);
+  ASSERT_EQ(r.cellsPerSource.size(), 3u);
+  EXPECT_EQ(r.cellsPerSource[0], 100u);
+  EXPECT_EQ(r.cellsPerSource[1], 50u);
+  EXPECT_EQ(r.cellsPerSource[2], 50u);
+  EXPECT_EQ(r.noDataCells, 0u);
+  EXPECT_DOUBLE_EQ(r.filledShare(), 0.5);
+  EXPECT_FLOAT_EQ(r.heights.at(3, 7), 10.0f);
+  EXPECT_FLOAT_EQ(r.heights.at(15, 2), 30.48f);  // 100 ft
+  EXPECT_FLOAT_EQ(r.heights.at(15, 8), 50.0f);
+  EXPECT_EQ(r.sources.at(3, 7), 0.0f);
+  EXPECT_EQ(r.sources.at(15, 2), 1.0f);
+  EXPECT_EQ(r.sources.at(15, 8), 2.0f);
+  // Blending over 3 m: the base's cells 1, 2 m from the filled half mix 1/3, 2/3 of themselves
+  // with the source filling next to them (feet in the north, fill 2 in the south); fill 1's
+  // cells next to fill 2's region mix with it; fill 2 is unchanged.
+  o.blendMetres = 3;
+  r = fuseElevation(base, {&feet, &low}, o);
+  EXPECT_NEAR(r.heights.at(9, 1), 10.0 / 3 + 30.48 * 2 / 3, 1e-4);
+  EXPECT_NEAR(r.heights.at(8, 1), 10.0 * 2 / 3 + 30.48 / 3, 1e-4);
+  EXPECT_FLOAT_EQ(r.heights.at(6, 1), 10.0f);
+  EXPECT_NEAR(r.heights.at(9, 8), 10.0 / 3 + 50.0 * 2 / 3, 1e-4);
+  EXPECT_NEAR(r.heights.at(15, 4), 30.48 / 3 + 50.0 * 2 / 3, 1e-4);
+  EXPECT_FLOAT_EQ(r.heights.at(15, 5), 50.0f);
+  EXPECT_EQ(r.sources.at(9, 1), 0.0f);  // ids unchanged by blending
+  EXPECT_EQ(r.sources.at(15, 4), 1.0f);
+  EXPECT_THROW(fuseElevation(base, {&low}, FuseOptions{-1.0, FuseResampling::Bilinear}), Error);
+
+  // Resampling a plane from a coarser, shifted grid: bilinear is exact inside, nearest is the
+  // cell under the point; next to a hole bilinear falls back to that cell.
+  ElevationRaster plane = flat(8, 6, -0.3, 10.4, 2.5, 0.0f);
+  for (int rr = 0; rr < 6; ++rr)
+    for (int c = 0; c < 8; ++c)
+      plane.z[static_cast<std::size_t>(rr) * 8 + c] = static_cast<float>(3 * plane.grid.cellX(c) - 2 * plane.grid.cellY(rr));
+  const auto bil = resampleOnto(base, plane, FuseResampling::Bilinear);
+  const auto near = resampleOnto(base, plane, FuseResampling::Nearest);
+  const double x = base.grid.cellX(7), y = base.grid.cellY(4);
+  EXPECT_NEAR(bil[4 * 20 + 7], 3 * x - 2 * y, 1e-4);
+  const int pc = static_cast<int>((x + 0.3) / 2.5), pr = static_cast<int>((10.4 - y) / 2.5);
+  EXPECT_FLOAT_EQ(near[4 * 20 + 7], plane.at(pc, pr));
+  ASSERT_EQ(pc, 3);  // the four centres around the point: columns 2, 3, rows 1, 2
+  ASSERT_EQ(pr, 1);
+  plane.z[static_cast<std::size_t>(pr + 1) * 8 + pc - 1] = NAN;
+  EXPECT_FLOAT_EQ(resampleOnto(base, plane, FuseResampling::Bilinear)[4 * 20 + 7], plane.at(pc, pr));
+}
+
 std::string num(double v) {
   char b[64];
   std::snprintf(b, sizeof b, "%.12f", v);
