@@ -70,6 +70,9 @@ OperationDef fuseElevationOperation() {
       held.push_back(ctx.data<ElevationRaster>(id, "fill_from data", DataKind::Elevation));
       fill.push_back(held.back().get());
     }
+    if (ids.empty())
+      ctx.diags.warning(ctx.node.pointer + "/args/fill_from", ctx.node.id, "fill_from is empty: the input is given unchanged",
+                        "list the elevation data to fill its NoData from");
     FuseOptions o;
     o.blendMetres = ctx.args.number("blend");
     o.resampling = ctx.args.string("resampling") == "nearest" ? FuseResampling::Nearest : FuseResampling::Bilinear;
