@@ -241,7 +241,7 @@ struct Reader {
   Mesh mesh() {
     Mesh m;
     m.name = str();
-    m.role = static_cast<MeshRole>(u8(3));
+    m.role = static_cast<MeshRole>(u8(static_cast<std::uint8_t>(MeshRole::Water)));
     m.positions = vec<float>(), m.normals = vec<float>(), m.uvs = vec<float>();
     m.indices = vec<std::uint32_t>(), m.lines = vec<std::uint32_t>(), m.featureIds = vec<std::uint32_t>();
     if (u8(1)) m.texture = image();
@@ -360,7 +360,7 @@ DataValue decodeValue(const char* data, std::size_t size) {
       m->terrain.settings.name = r.str();
       m->steps.resize(r.count(17));
       for (auto& st : m->steps) {
-        st.kind = static_cast<ModelStep::Kind>(r.u8(static_cast<std::uint8_t>(ModelStep::Kind::Conformed)));
+        st.kind = static_cast<ModelStep::Kind>(r.u8(static_cast<std::uint8_t>(ModelStep::Kind::Water)));
         st.id = r.str();
         st.operation = r.str();
       }

@@ -25,7 +25,7 @@ struct PropertyTable {
 };
 
 // What a mesh represents, so later steps (flattening, tiling, draping) can find their part.
-enum class MeshRole { Terrain, Buildings, Roads, Other };
+enum class MeshRole { Terrain, Buildings, Roads, Other, Water };  // Water: addWaterToMesh's surfaces
 
 struct Mesh {
   std::string name;
@@ -94,6 +94,7 @@ struct ModelStep {
     Texture,    // an image was draped on the terrain (textureMesh)
     Flattened,  // the ground was flattened under buildings and re-meshed (flattenTerrain)
     Conformed,  // the ground was cut and filled to roads and re-meshed (conformTerrainToRoads)
+    Water,      // water was carved into the ground, re-meshed, and its surface added (addWaterToMesh)
   };
   Kind kind = Kind::Meshed;
   std::string id;         // the data id the step made

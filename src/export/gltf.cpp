@@ -614,6 +614,17 @@ class GltfBuilder {
       }
       return buildingsIndex_;
     }
+    if (mesh.role == MeshRole::Water) {  // opaque (alphaMode OPAQUE): see docs/landscape.md, "Water"
+      if (waterIndex_ < 0) {
+        Json mat = plainMaterial();
+        mat["name"] = "water";
+        mat["pbrMetallicRoughness"]["baseColorFactor"] = {0.12, 0.35, 0.55, 1.0};
+        mat["pbrMetallicRoughness"]["roughnessFactor"] = 0.15;
+        materials_.push_back(std::move(mat));
+        waterIndex_ = static_cast<int>(materials_.size() - 1);
+      }
+      return waterIndex_;
+    }
     if (plainIndex_ < 0) {
       materials_.push_back(plainMaterial());
       plainIndex_ = static_cast<int>(materials_.size() - 1);
@@ -676,6 +687,7 @@ class GltfBuilder {
   Layout layout_;
   std::deque<std::vector<std::uint8_t>> encoded_;  // image bytes, alive (and in place) until streamed
   int plainIndex_ = -1, buildingsIndex_ = -1, linesMaterial_ = -1;
+  int waterIndex_ = -1;
   MetadataWriter metadata_;
   gltfz::MeshoptStreams streams_;                          // compressed data, until flushStreams
   std::vector<std::pair<std::size_t, std::size_t>> streamOf_;  // accessor -> its stream

@@ -16,6 +16,7 @@ std::string groupName(MeshRole role) {
     case MeshRole::Terrain: return "terrain";
     case MeshRole::Buildings: return "buildings";
     case MeshRole::Roads: return "roads";
+    case MeshRole::Water: return "water";
     case MeshRole::Other: break;
   }
   return "other";
@@ -33,6 +34,7 @@ std::string safeName(const std::string& name) {
 Rgb roleColour(MeshRole role) {
   if (role == MeshRole::Buildings) return {0.8f, 0.8f, 0.78f};
   if (role == MeshRole::Roads) return {0.35f, 0.35f, 0.35f};
+  if (role == MeshRole::Water) return {0.12f, 0.35f, 0.55f};
   return {};
 }
 

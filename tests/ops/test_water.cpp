@@ -1,0 +1,342 @@
+// addWaterToMesh end to end on a small synthetic slope (200 x 160 m, 1 m cells): a lake on the
+// hillside, a river digitised downstream (west, downhill) crossing a road, and a stream digitised
+// uphill. Properties checked on the written GLB (and the 3D Tiles of the same model):
+//   the lake's surface is flat within 1 cm; the river's surface never rises downstream (ordered
+//   by the projection of its vertices on its centreline, 1 mm for float rounding);
+//   the terrain is at or below the water (1 cm) at every vertex, edge midpoint and centroid of
+//   every water triangle; at every shore vertex (a vertex on a boundary edge of the water mesh)
+//   the terrain is within 1 cm of the water: no gap;
+//   no road vertex lies under a water triangle (roads are not flooded);
+//   the uphill stream is a warning naming it; the Khronos validator reports no error; the leaf
+//   tiles together hold every water triangle of the GLB.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "cli/app.hpp"
+#include "io/writers.hpp"
+#include "support/support.hpp"
+
+namespace fs = std::filesystem;
+using namespace tg;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kX0 = 500000, kY0 = 5200000;  // south-west corner, EPSG:32632
+constexpr int kW = 200, kH = 160;
+
+double groundAt(double x, double y) {  // local metres from the south-west corner
+  return 100.0 + 0.05 * x + 0.02 * y + 0.6 * std::sin(x / 7.0) * std::cos(y / 9.0);
+}
+
+struct V3 { double e, n, u; };
+struct MeshData {
+  std::vector<V3> v;
+  std::vector<std::uint32_t> idx;
+  std::vector<std::uint32_t> fid;
+};
+
+std::map<std::string, MeshData> readMeshes(const fs::path& file) {
+  const test::Gltf g = test::readGltf(file);
+  const auto& ex = g.json.at("asset").at("extras");
+  const double ox = ex.at("origin")[0], oy = ex.at("origin")[1], oz = ex.at("origin")[2];
+  std::map<std::string, MeshData> out;
+  for (const auto& node : g.json.at("nodes")) {
+    if (!node.contains("mesh")) continue;
+    const int m = node.at("mesh");
+    const auto pos = g.positions(m);
+    const auto idx = g.indices(m);
+    auto& md = out[node.value("name", std::string())];
+    for (std::size_t i = 0; i + 2 < pos.size(); i += 3) md.v.push_back({pos[i] + ox - kX0, -pos[i + 2] + oy - kY0, pos[i + 1] + oz});
+    for (double x : idx) md.idx.push_back(std::uint32_t(x));
+    const auto& attrs = g.json.at("meshes")[std::size_t(m)].at("primitives")[0].at("attributes");
+    if (attrs.contains("_FEATURE_ID_0"))
+      for (double f : g.accessor(attrs.at("_FEATURE_ID_0").get<int>())) md.fid.push_back(std::uint32_t(f));
+  }
+  return out;
+}
+
+// z of a mesh at (e, n) by brute-force point-in-triangle over a bucket grid; NaN outside.
+class Surface {
+ public:
+  explicit Surface(const MeshData& m) : m_(m) {
+    buckets_.resize(std::size_t(kW / 4 + 2) * std::size_t(kH / 4 + 2));
+    for (std::uint32_t t = 0; t + 2 < m.idx.size(); t += 3) {
+      const V3 &a = m.v[m.idx[t]], &b = m.v[m.idx[t + 1]], &c = m.v[m.idx[t + 2]];
+      for (int j = bj(std::min({a.n, b.n, c.n})); j <= bj(std::max({a.n, b.n, c.n})); ++j)
+        for (int i = bi(std::min({a.e, b.e, c.e})); i <= bi(std::max({a.e, b.e, c.e})); ++i)
+          buckets_[std::size_t(j) * std::size_t(kW / 4 + 2) + std::size_t(i)].push_back(t);
+    }
+  }
+  [[nodiscard]] double at(double e, double n, double tol = 1e-7) const {
+    for (std::uint32_t t : buckets_[std::size_t(bj(n)) * std::size_t(kW / 4 + 2) + std::size_t(bi(e))]) {
+      const V3 &a = m_.v[m_.idx[t]], &b = m_.v[m_.idx[t + 1]], &c = m_.v[m_.idx[t + 2]];
+      const double det = (b.e - a.e) * (c.n - a.n) - (c.e - a.e) * (b.n - a.n);
+      if (std::fabs(det) < 1e-12) continue;
+      const double l1 = ((e - a.e) * (c.n - a.n) - (c.e - a.e) * (n - a.n)) / det;
+      const double l2 = ((b.e - a.e) * (n - a.n) - (e - a.e) * (b.n - a.n)) / det;
+      if (l1 >= -tol && l2 >= -tol && l1 + l2 <= 1 + tol) return a.u + l1 * (b.u - a.u) + l2 * (c.u - a.u);
+    }
+    return std::nan("");
+  }
+
+ private:
+  [[nodiscard]] static int bi(double e) { return std::clamp(int(e / 4) + 1, 0, kW / 4 + 1); }
+  [[nodiscard]] static int bj(double n) { return std::clamp(int(n / 4) + 1, 0, kH / 4 + 1); }
+  const MeshData& m_;
+  std::vector<std::vector<std::uint32_t>> buckets_;
+};
+
+using Line = std::vector<std::array<double, 2>>;
+const Line kRiver = {{195, 82}, {150, 78}, {100, 84}, {50, 76}, {5, 80}};  // downstream = west = downhill
+const Line kUphill = {{20, 25}, {100, 28}, {180, 24}};                     // digitised uphill (east)
+const Line kRoad = {{100, 0}, {100, 160}};
+
+double arcOf(const Line& l, double x, double y) {
+  double best = 1e300, s = 0, at = 0;
+  for (std::size_t k = 0; k + 1 < l.size(); ++k) {
+    const double dx = l[k + 1][0] - l[k][0], dy = l[k + 1][1] - l[k][1], L = std::hypot(dx, dy);
+    const double t = std::clamp(((x - l[k][0]) * dx + (y - l[k][1]) * dy) / (L * L), 0.0, 1.0);
+    const double d = std::hypot(x - l[k][0] - t * dx, y - l[k][1] - t * dy);
+    if (d < best) best = d, at = s + t * L;
+    s += L;
+  }
+  return at;
+}
+
+Feature lineFeature(std::int64_t fid, const Line& l, std::vector<AttributeValue> attrs) {
+  Feature f;
+  f.fid = fid;
+  f.geometry.type = Geometry::Type::Line;
+  f.geometry.lines.emplace_back();
+  for (const auto& p : l) f.geometry.lines.back().push_back({kX0 + p[0], kY0 + p[1]});
+  f.attributes = std::move(attrs);
+  return f;
+}
+
+struct Inputs {
+  fs::path dir;
+};
+
+const Inputs& inputs() {
+  static const Inputs in = [] {
+    Inputs r;
+    r.dir = test::scratchDir("water");
+    ElevationRaster dem;
+    dem.grid = {kW, kH, kX0, kY0 + kH, 1.0, -1.0};
+    dem.crs = Crs::fromUser("EPSG:32632");
+    dem.z.resize(dem.grid.cells());
+    for (int row = 0; row < kH; ++row)
+      for (int c = 0; c < kW; ++c) dem.z[std::size_t(row) * kW + std::size_t(c)] = float(groundAt(c + 0.5, kH - row - 0.5));
+    writeElevationGeoTiff(dem, r.dir / "dem.tif");
+
+    FeatureSet water;
+    water.layer = "water";
+    water.crs = dem.crs;
+    water.fields = {{Field::Type::String, "name"}, {Field::Type::String, "waterway"}, {Field::Type::String, "natural"}};
+    Feature lake;
+    lake.fid = 1;
+    lake.geometry.type = Geometry::Type::Polygon;
+    lake.geometry.polygons.emplace_back();
+    lake.geometry.polygons[0].rings.emplace_back();
+    for (int k = 0; k < 10; ++k) {
+      const double a = 2 * M_PI * k / 10;
+      lake.geometry.polygons[0].rings[0].push_back({kX0 + 55 + 18 * std::cos(a), kY0 + 128 + 14 * std::sin(a)});
+    }
+    lake.attributes = {std::string("Hill Pond"), AttributeValue(), std::string("water")};
+    water.features.push_back(lake);
+    water.features.push_back(lineFeature(2, kRiver, {std::string("Test River"), std::string("river"), AttributeValue()}));
+    water.features.push_back(lineFeature(3, kUphill, {std::string("Uphill Brook"), std::string("stream"), AttributeValue()}));
+    writeFeatures(water, r.dir / "water.geojson");
+
+    FeatureSet roads;
+    roads.layer = "roads";
+    roads.crs = dem.crs;
+    roads.fields = {{Field::Type::String, "highway"}};
+    roads.features.push_back(lineFeature(10, kRoad, {std::string("residential")}));
+    writeFeatures(roads, r.dir / "roads.geojson");
+    return r;
+  }();
+  return in;
+}
+
+fs::path writeDescription(const fs::path& out, const json& meshArgs, bool tiles) {
+  const Inputs& in = inputs();
+  json outputs = json::array({{{"format", "GLTF"}, {"data", {"Water"}}, {"file", "water.glb"}}});
+  if (tiles) outputs.push_back({{"format", "3DTILES"}, {"data", {"Water"}}, {"file", "tiles/tileset.json"}, {"constraints", {{"compress", false}}}});
+  json d;
+  d["Sources"] = json::array({{{"id", "Dem"}, {"type", "localAccess"}, {"path", (in.dir / "dem.tif").string()}, {"format", "GTiff"}, {"crs", "EPSG:32632"}},
+                              {{"id", "W"}, {"type", "localAccess"}, {"path", (in.dir / "water.geojson").string()}, {"format", "GeoJSON"}, {"crs", "EPSG:32632"}},
+                              {{"id", "R"}, {"type", "localAccess"}, {"path", (in.dir / "roads.geojson").string()}, {"format", "GeoJSON"}, {"crs", "EPSG:32632"}}});
+  d["Populate"] = json::array({{{"source", "Dem"}, {"id", "Height"}}, {{"source", "W"}, {"id", "WaterFeatures"}}, {{"source", "R"}, {"id", "Roads"}}});
+  json water = {{"operation", "addWaterToMesh"}, {"id", "Water"}, {"args", {{"features", "WaterFeatures"}}}};
+  json conform = {{"operation", "conformTerrainToRoads"}, {"id", "Conformed"}, {"args", {{"ditch_depth", 0}}}};
+  conform["then"] = json::array({water});
+  json roads = {{"operation", "addRoadsToMesh"}, {"id", "WithRoads"}, {"args", {{"features", "Roads"}}}};
+  roads["then"] = json::array({conform});
+  json mesh = {{"operation", "HeightMapToMesh"}, {"input", "Height"}, {"id", "Terrain"}, {"args", meshArgs}};
+  mesh["then"] = json::array({roads});
+  d["Build"] = json::array({mesh});
+  d["Outputs"] = outputs;
+  fs::create_directories(out);
+  std::ofstream(out / "water.json") << d.dump(2);
+  return out / "water.json";
+}
+
+struct Measured {
+  double lakeSpread = 0, riverRise = 0, aboveWater = -1e300, shoreGap = 0;
+  std::size_t lakeVertices = 0, riverVertices = 0, samples = 0, shoreVertices = 0, floodedRoadVertices = 0, roadVertices = 0;
+};
+
+Measured measure(const std::map<std::string, MeshData>& meshes) {
+  Measured m;
+  const MeshData& terrain = meshes.at("Water");
+  const MeshData& water = meshes.at("Water_water");
+  const MeshData& road = meshes.at("WithRoads");
+  const Surface ts(terrain), ws(water);
+  // lake (row 0): flat; river (row 1): never rising downstream
+  double lo = 1e300, hi = -1e300;
+  std::vector<std::pair<double, double>> river;
+  for (std::size_t v = 0; v < water.v.size(); ++v) {
+    if (water.fid[v] == 0) lo = std::min(lo, water.v[v].u), hi = std::max(hi, water.v[v].u), ++m.lakeVertices;
+    if (water.fid[v] == 1) river.emplace_back(arcOf(kRiver, water.v[v].e, water.v[v].n), water.v[v].u);
+  }
+  m.lakeSpread = hi - lo;
+  std::sort(river.begin(), river.end());
+  double lowest = 1e300;
+  for (const auto& [s, z] : river) {
+    m.riverRise = std::max(m.riverRise, z - lowest);
+    lowest = std::min(lowest, z);
+  }
+  m.riverVertices = river.size();
+  // terrain under the water
+  const auto sample = [&](double e, double n, double wz) {
+    const double t = ts.at(e, n);
+    if (std::isnan(t)) return;
+    m.aboveWater = std::max(m.aboveWater, t - wz);
+    ++m.samples;
+  };
+  std::map<std::pair<std::uint32_t, std::uint32_t>, int> edges;
+  for (std::size_t t = 0; t + 2 < water.idx.size(); t += 3) {
+    const V3 &a = water.v[water.idx[t]], &b = water.v[water.idx[t + 1]], &c = water.v[water.idx[t + 2]];
+    for (const V3* p : {&a, &b, &c}) sample(p->e, p->n, p->u);
+    sample((a.e + b.e + c.e) / 3, (a.n + b.n + c.n) / 3, (a.u + b.u + c.u) / 3);
+    for (auto [p, q] : {std::pair{&a, &b}, std::pair{&b, &c}, std::pair{&c, &a}}) sample((p->e + q->e) / 2, (p->n + q->n) / 2, (p->u + q->u) / 2);
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t i = water.idx[t + std::size_t(k)], j = water.idx[t + std::size_t((k + 1) % 3)];
+      ++edges[{std::min(i, j), std::max(i, j)}];
+    }
+  }
+  std::set<std::uint32_t> shore;
+  for (const auto& [e, uses] : edges)
+    if (uses == 1) shore.insert(e.first), shore.insert(e.second);
+  for (std::uint32_t v : shore) {
+    const double t = ts.at(water.v[v].e, water.v[v].n);
+    if (std::isnan(t)) continue;
+    m.shoreGap = std::max(m.shoreGap, water.v[v].u - t);  // water above the terrain at its edge
+    ++m.shoreVertices;
+  }
+  for (const V3& p : road.v) {
+    ++m.roadVertices;
+    const double w = ws.at(p.e, p.n, 1e-9);
+    if (!std::isnan(w)) ++m.floodedRoadVertices;
+  }
+  return m;
+}
+
+}  // namespace
+
+class WaterE2E : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(WaterE2E, LakeFlatRiverDownhillNoGapRoadsDry) {
+  const json meshArgs = GetParam() == "grid" ? json{{"mode", "grid"}} : json{{"mode", "adaptive"}, {"max_error", 0.3}};
+  const fs::path out = inputs().dir / ("out_" + GetParam());
+  const bool tiles = GetParam() == "adaptive";
+  App app;
+  Diagnostics diags;
+  const auto report = app.build(writeDescription(out, meshArgs, tiles), out, {}, diags);
+  ASSERT_EQ(report.outputs.size(), tiles ? 2u : 1u);
+  // the uphill stream is named in a warning, the river is not
+  std::size_t uphill = 0;
+  for (const auto& d : diags.items())
+    if (d.message.find("uphill") != std::string::npos) {
+      EXPECT_NE(d.message.find("Uphill Brook"), std::string::npos) << d.message;
+      EXPECT_EQ(d.message.find("Test River"), std::string::npos) << d.message;
+      ++uphill;
+    }
+  EXPECT_EQ(uphill, 1u);
+
+  const auto meshes = readMeshes(out / "water.glb");
+  ASSERT_TRUE(meshes.count("Water_water"));
+  const Measured m = measure(meshes);
+  std::printf("[%s] lake: %zu vertices, spread %.4f m; river: %zu vertices, max rise %.5f m; terrain above water %.4f m (%zu samples); "
+              "shore: %zu vertices, max gap %.4f m; road vertices under water %zu of %zu\n",
+              GetParam().c_str(), m.lakeVertices, m.lakeSpread, m.riverVertices, m.riverRise, m.aboveWater, m.samples, m.shoreVertices,
+              m.shoreGap, m.floodedRoadVertices, m.roadVertices);
+  EXPECT_GT(m.lakeVertices, 500u);
+  EXPECT_LE(m.lakeSpread, 0.01);
+  EXPECT_GT(m.riverVertices, 1000u);
+  EXPECT_LE(m.riverRise, 0.001);
+  EXPECT_GT(m.samples, 10000u);
+  EXPECT_LE(m.aboveWater, 0.01);
+  EXPECT_GT(m.shoreVertices, 200u);
+  EXPECT_LE(m.shoreGap, 0.01);
+  EXPECT_GT(m.roadVertices, 100u);
+  EXPECT_EQ(m.floodedRoadVertices, 0u);
+  // the lake was carved: its surface is below the original ground somewhere (the hillside) and the bed 1 m below it
+  const Surface ts(meshes.at("Water"));
+  const MeshData& water = meshes.at("Water_water");
+  double deepest = 0;
+  for (std::size_t v = 0; v < water.v.size(); ++v)
+    if (water.fid[v] == 0) deepest = std::max(deepest, water.v[v].u - ts.at(water.v[v].e, water.v[v].n));
+  EXPECT_NEAR(deepest, 1.0, 0.02);
+
+  const auto rep = test::validateGltf(out / "water.glb");
+  EXPECT_EQ(rep.errors, 0) << rep.json.dump().substr(0, 2000);
+  if (tiles) {
+    std::size_t tiled = 0;
+    for (const auto& leaf : test::readLeafContents(out / "tiles" / "tileset.json"))
+      for (const auto& [name, mesh] : leaf.meshes)
+        if (name.find("water") != std::string::npos) tiled += mesh.idx.size() / 3;
+    EXPECT_EQ(tiled, water.idx.size() / 3);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Modes, WaterE2E, ::testing::Values("grid", "adaptive"));
+
+// The model's metadata: name and class per water, through EXT_structural_metadata.
+TEST(Water, MetadataNamesAndClasses) {
+  const fs::path out = inputs().dir / "out_grid";
+  if (!fs::exists(out / "water.glb")) GTEST_SKIP() << "runs after WaterE2E";
+  const test::Gltf g = test::readGltf(out / "water.glb");
+  const auto& schema = g.json.at("extensions").at("EXT_structural_metadata").at("schema");
+  ASSERT_TRUE(schema.at("classes").contains("water")) << schema.dump();
+  const auto& props = schema.at("classes").at("water").at("properties");
+  for (const char* p : {"name", "class", "kind", "level_m", "width_m", "depth_m"}) EXPECT_TRUE(props.contains(p)) << p;
+  bool material = false;
+  for (const auto& mat : g.json.at("materials"))
+    if (mat.value("name", "") == "water") material = mat.value("alphaMode", "OPAQUE") == "OPAQUE";
+  EXPECT_TRUE(material);
+}
+
+// A model without a terrain recipe is refused with the operation's name.
+TEST(Water, NeedsATerrain) {
+  const Inputs& in = inputs();
+  const fs::path out = in.dir / "bad";
+  fs::create_directories(out);
+  json d;
+  d["Sources"] = json::array({{{"id", "W"}, {"type", "localAccess"}, {"path", (in.dir / "water.geojson").string()}, {"format", "GeoJSON"}, {"crs", "EPSG:32632"}}});
+  d["Populate"] = json::array({{{"source", "W"}, {"id", "WaterFeatures"}}});
+  d["Build"] = json::array({{{"operation", "addWaterToMesh"}, {"input", "WaterFeatures"}, {"id", "Water"}, {"args", {{"features", "WaterFeatures"}}}}});
+  d["Outputs"] = json::array({{{"format", "GLTF"}, {"data", {"Water"}}, {"file", "w.glb"}}});
+  std::ofstream(out / "bad.json") << d.dump(2);
+  App app;
+  Diagnostics diags;
+  (void)app.check(out / "bad.json", {}, diags, false);
+  EXPECT_TRUE(diags.hasErrors());
+}
