@@ -298,6 +298,16 @@ TEST_P(WaterE2E, LakeFlatRiverDownhillNoGapRoadsDry) {
 
   const auto rep = test::validateGltf(out / "water.glb");
   EXPECT_EQ(rep.errors, 0) << rep.json.dump().substr(0, 2000);
+  // the metadata: name and class per water (EXT_structural_metadata), the opaque water material
+  const test::Gltf g = test::readGltf(out / "water.glb");
+  const auto& schema = g.json.at("extensions").at("EXT_structural_metadata").at("schema");
+  ASSERT_TRUE(schema.at("classes").contains("water")) << schema.dump();
+  const auto& props = schema.at("classes").at("water").at("properties");
+  for (const char* p : {"name", "class", "kind", "level_m", "width_m", "depth_m"}) EXPECT_TRUE(props.contains(p)) << p;
+  bool material = false;
+  for (const auto& mat : g.json.at("materials"))
+    if (mat.value("name", "") == "water") material = mat.value("alphaMode", "OPAQUE") == "OPAQUE";
+  EXPECT_TRUE(material);
   if (tiles) {
     std::size_t tiled = 0;
     for (const auto& leaf : test::readLeafContents(out / "tiles" / "tileset.json"))
@@ -308,21 +318,6 @@ TEST_P(WaterE2E, LakeFlatRiverDownhillNoGapRoadsDry) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Modes, WaterE2E, ::testing::Values("grid", "adaptive"));
-
-// The model's metadata: name and class per water, through EXT_structural_metadata.
-TEST(Water, MetadataNamesAndClasses) {
-  const fs::path out = inputs().dir / "out_grid";
-  if (!fs::exists(out / "water.glb")) GTEST_SKIP() << "runs after WaterE2E";
-  const test::Gltf g = test::readGltf(out / "water.glb");
-  const auto& schema = g.json.at("extensions").at("EXT_structural_metadata").at("schema");
-  ASSERT_TRUE(schema.at("classes").contains("water")) << schema.dump();
-  const auto& props = schema.at("classes").at("water").at("properties");
-  for (const char* p : {"name", "class", "kind", "level_m", "width_m", "depth_m"}) EXPECT_TRUE(props.contains(p)) << p;
-  bool material = false;
-  for (const auto& mat : g.json.at("materials"))
-    if (mat.value("name", "") == "water") material = mat.value("alphaMode", "OPAQUE") == "OPAQUE";
-  EXPECT_TRUE(material);
-}
 
 // A model without a terrain recipe is refused with the operation's name.
 TEST(Water, NeedsATerrain) {
@@ -337,6 +332,11 @@ TEST(Water, NeedsATerrain) {
   std::ofstream(out / "bad.json") << d.dump(2);
   App app;
   Diagnostics diags;
-  (void)app.check(out / "bad.json", {}, diags, false);
-  EXPECT_TRUE(diags.hasErrors());
+  bool refused = false;
+  try {
+    (void)app.build(out / "bad.json", out, {}, diags);
+  } catch (const Error& e) {
+    refused = std::string(e.what()).find("addWaterToMesh") != std::string::npos || diags.hasErrors();
+  }
+  EXPECT_TRUE(refused || diags.hasErrors()) << diags.format();
 }
