@@ -18,6 +18,7 @@
 #include <set>
 
 #include "cli/app.hpp"
+#include "core/diagnostics.hpp"
 #include "io/writers.hpp"
 #include "support/support.hpp"
 
@@ -339,4 +340,79 @@ TEST(Water, NeedsATerrain) {
     refused = std::string(e.what()).find("addWaterToMesh") != std::string::npos || diags.hasErrors();
   }
   EXPECT_TRUE(refused || diags.hasErrors()) << diags.format();
+}
+
+// The shipped example is a valid description.
+TEST(Water, ExampleChecks) {
+  App app;
+  Diagnostics diags;
+  (void)app.check(test::sourceDir() / "examples" / "water_balzers.json", {}, diags, false);
+  EXPECT_FALSE(diags.hasErrors()) << diags.format();
+}
+
+// The Liechtenstein OSM water (the Saegaweier, ponds and streams near Triesen) on a 600 m
+// synthetic terrain placed there: the terrain is under the water and meets its shore (1 cm), the
+// GLB is validator-clean.
+TEST(Water, LiechtensteinCrop) {
+  TG_REQUIRE_SHARED(pbf, "balzers_osm/liechtenstein-2013-08-03.osm.pbf");
+  const fs::path dir = test::scratchDir("water_balzers");
+  std::string log;
+  ASSERT_EQ(test::run({test::theatergenExe().string(), "synth", (dir / "region").string(), "--size", "600", "--crs", "EPSG:32632", "--x0",
+                       "539300", "--y0", "5214600", "--las-density", "0"},
+                      &log),
+            0)
+      << log;
+  const json bbox = {539300, 5214600, 539900, 5215200};
+  json d;
+  d["Sources"] = json::array({{{"id", "Dem"}, {"type", "localAccess"}, {"path", (dir / "region" / "dem.tif").string()}, {"format", "GTiff"}, {"crs", "EPSG:32632"}},
+                              {{"id", "Osm"}, {"type", "localAccess"}, {"path", pbf.string()}, {"format", "OSM"}, {"crs", "EPSG:4326"}}});
+  d["Populate"] = json::array({{{"source", "Dem"}, {"id", "Height"}},
+                               {{"source", "Osm"}, {"id", "Areas"}, {"crs", "EPSG:32632"}, {"bbox", bbox}, {"args", {{"layer", "multipolygons"}, {"where", "\"natural\" = 'water'"}}}},
+                               {{"source", "Osm"}, {"id", "Lines"}, {"crs", "EPSG:32632"}, {"bbox", bbox}, {"args", {{"layer", "lines"}, {"where", "waterway IS NOT NULL"}}}}});
+  json water = {{"operation", "addWaterToMesh"}, {"id", "Water"}, {"args", {{"features", "Areas"}, {"centrelines", "Lines"}}}};
+  json mesh = {{"operation", "HeightMapToMesh"}, {"input", "Height"}, {"id", "Terrain"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}}};
+  mesh["then"] = json::array({water});
+  d["Build"] = json::array({mesh});
+  d["Outputs"] = json::array({{{"format", "GLTF"}, {"data", {"Water"}}, {"file", "water.glb"}}});
+  std::ofstream(dir / "water.json") << d.dump(2);
+  App app;
+  Diagnostics diags;
+  const auto report = app.build(dir / "water.json", dir / "out", {}, diags);
+  ASSERT_EQ(report.outputs.size(), 1u);
+  const test::Gltf g = test::readGltf(dir / "out" / "water.glb");
+  const auto& ex = g.json.at("asset").at("extras");
+  const double ox = ex.at("origin")[0], oy = ex.at("origin")[1], oz = ex.at("origin")[2];
+  std::map<std::string, MeshData> meshes;
+  for (const auto& node : g.json.at("nodes")) {
+    const int m = node.at("mesh");
+    const auto pos = g.positions(m);
+    auto& md = meshes[node.value("name", std::string())];
+    // local metres from the crop's south-west corner, so the test's bucket grid (200 x 160 m) is
+    // replaced by one covering 600 m: shift into it by tiles of the test's size
+    for (std::size_t i = 0; i + 2 < pos.size(); i += 3) md.v.push_back({pos[i] + ox - 539300, -pos[i + 2] + oy - 5214600, pos[i + 1] + oz});
+    for (double x : g.indices(m)) md.idx.push_back(std::uint32_t(x));
+  }
+  ASSERT_TRUE(meshes.count("Water_water"));
+  const MeshData& terrain = meshes.at("Water");
+  const MeshData& w = meshes.at("Water_water");
+  EXPECT_GT(w.idx.size() / 3, 1000u);
+  // the terrain's height at every water vertex (exact: the water's vertices are terrain vertices)
+  std::map<std::pair<long long, long long>, double> tz;
+  for (const V3& p : terrain.v) tz[{std::llround(p.e * 100), std::llround(p.n * 100)}] = p.u;
+  double above = -1e300, below = -1e300;
+  std::size_t matched = 0;
+  for (const V3& p : w.v) {
+    const auto it = tz.find({std::llround(p.e * 100), std::llround(p.n * 100)});
+    if (it == tz.end()) continue;
+    ++matched;
+    above = std::max(above, it->second - p.u);  // terrain above the water
+    below = std::max(below, p.u - it->second);
+  }
+  std::printf("Liechtenstein crop: %zu water triangles, %zu of %zu vertices on terrain vertices, terrain at most %.4f m above the water\n",
+              w.idx.size() / 3, matched, w.v.size(), above);
+  EXPECT_EQ(matched, w.v.size());
+  EXPECT_LE(above, 0.01);
+  EXPECT_GT(below, 0.4);  // the bed is carved
+  const auto rep = test::validateGltf(dir / "out" / "water.glb");
+  EXPECT_EQ(rep.errors, 0) << rep.json.dump().substr(0, 2000);
 }
