@@ -6,4 +6,5 @@ tg_library(tg_ops
   flatten_terrain.cpp rederive.cpp
   roads.cpp road_surface.cpp conform_roads.cpp road_extract.cpp
   fuse_elevation.cpp
+  add_water.cpp
   PUBLIC_DEPS tg_graph tg_terrain tg_geom)

@@ -12,6 +12,7 @@ void registerAllOperations(OperationRegistry& registry) {
   registry.add(conformTerrainToRoadsOperation());
   registry.add(extractRoadsFromLidarOperation());
   registry.add(fuseElevationOperation());
+  registry.add(addWaterToMeshOperation());
 }
 
 }  // namespace tg

@@ -16,5 +16,6 @@ OperationDef addRoadsToMeshOperation();
 OperationDef conformTerrainToRoadsOperation();
 OperationDef extractRoadsFromLidarOperation();
 OperationDef fuseElevationOperation();
+OperationDef addWaterToMeshOperation();
 
 }  // namespace tg
