@@ -1,4 +1,5 @@
 #include "data/codec.hpp"
+#include "data/instances.hpp"
 
 #include <cstdint>
 #include <cstring>
@@ -86,22 +87,37 @@ struct Writer {
       for (const auto& a : f.attributes) attribute(a);
     }
   }
+  void table(const PropertyTable* t) {
+    pod(static_cast<std::uint8_t>(t != nullptr));
+    if (!t) return;
+    str(t->name);
+    fields(t->fields);
+    u64(t->rows.size());
+    for (const auto& row : t->rows) {
+      u64(row.size());
+      for (const auto& a : row) attribute(a);
+    }
+  }
+  void instances(const InstanceSet& set) {
+    str(set.name);
+    u64(set.prototypes.size());
+    for (const InstancePrototype& p : set.prototypes) {
+      str(p.name);
+      for (const auto* parts : {&p.fine, &p.coarse}) {
+        u64(parts->size());
+        for (const InstancePart& part : *parts) mesh(part.mesh), pod(part.color);
+      }
+    }
+    vec(set.instances);
+    table(set.table.get());
+  }
   void mesh(const Mesh& m) {
     str(m.name);
     pod(static_cast<std::uint8_t>(m.role));
     vec(m.positions), vec(m.normals), vec(m.uvs), vec(m.indices), vec(m.lines), vec(m.featureIds);
     pod(static_cast<std::uint8_t>(m.texture != nullptr));
     if (m.texture) image(*m.texture);
-    pod(static_cast<std::uint8_t>(m.table != nullptr));
-    if (m.table) {
-      str(m.table->name);
-      fields(m.table->fields);
-      u64(m.table->rows.size());
-      for (const auto& row : m.table->rows) {
-        u64(row.size());
-        for (const auto& a : row) attribute(a);
-      }
-    }
+    table(m.table.get());
     pod(static_cast<std::uint8_t>(m.roadNetwork != nullptr));
     if (m.roadNetwork) {
       pod(m.roadNetwork->spacing);
@@ -238,6 +254,35 @@ struct Reader {
     }
     return fs;
   }
+  std::shared_ptr<PropertyTable> table() {
+    if (!u8(1)) return nullptr;
+    auto t = std::make_shared<PropertyTable>();
+    t->name = str();
+    t->fields = fields();
+    t->rows.resize(count(8));
+    for (auto& row : t->rows) {
+      row.resize(count(1));
+      for (auto& a : row) a = attribute();
+    }
+    return t;
+  }
+  std::shared_ptr<InstanceSet> instances() {
+    auto set = std::make_shared<InstanceSet>();
+    set->name = str();
+    set->prototypes.resize(count(8 * 3));
+    for (InstancePrototype& p : set->prototypes) {
+      p.name = str();
+      for (auto* parts : {&p.fine, &p.coarse}) {
+        parts->resize(count(16));
+        for (InstancePart& part : *parts) part.mesh = mesh(), part.color = pod<std::array<float, 4>>();
+      }
+    }
+    set->instances = vec<Instance>();
+    for (const Instance& i : set->instances)
+      if (i.prototype >= set->prototypes.size()) bad("instance prototype");
+    set->table = table();
+    return set;
+  }
   Mesh mesh() {
     Mesh m;
     m.name = str();
@@ -245,17 +290,7 @@ struct Reader {
     m.positions = vec<float>(), m.normals = vec<float>(), m.uvs = vec<float>();
     m.indices = vec<std::uint32_t>(), m.lines = vec<std::uint32_t>(), m.featureIds = vec<std::uint32_t>();
     if (u8(1)) m.texture = image();
-    if (u8(1)) {
-      auto t = std::make_shared<PropertyTable>();
-      t->name = str();
-      t->fields = fields();
-      t->rows.resize(count(8));
-      for (auto& row : t->rows) {
-        row.resize(count(1));
-        for (auto& a : row) a = attribute();
-      }
-      m.table = std::move(t);
-    }
+    m.table = table();
     if (u8(1)) {
       auto net = std::make_shared<RoadNetworkData>();
       net->spacing = pod<double>();
@@ -316,6 +351,8 @@ void encodeValue(const DataValue& value, std::string& out) {
       w.str(st.id);
       w.str(st.operation);
     }
+    w.u64(m.instances.size());
+    for (const auto& set : m.instances) w.instances(*set);
   } else {
     throw std::invalid_argument("encodeValue: no data");
   }
@@ -364,6 +401,8 @@ DataValue decodeValue(const char* data, std::size_t size) {
         st.id = r.str();
         st.operation = r.str();
       }
+      m->instances.resize(r.count(8));
+      for (auto& set : m->instances) set = r.instances();
       v = std::shared_ptr<const Model>(std::move(m));
       break;
     }

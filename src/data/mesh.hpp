@@ -100,9 +100,14 @@ struct ModelStep {
   std::string operation;  // the operation's name as declared (for messages)
 };
 
+struct InstanceSet;  // data/instances.hpp
+
 struct Model {
   LocalFrame frame;
   std::vector<Mesh> meshes;
+  // Sets of instanced prototypes (trees...) placed in this frame, e.g. by addVegetation
+  // (data/instances.hpp). Shared and immutable: copying a model shares them.
+  std::vector<std::shared_ptr<const InstanceSet>> instances;
   TerrainInfo terrain;
   std::vector<ModelStep> steps;
   [[nodiscard]] std::size_t triangleCount() const {

@@ -30,7 +30,10 @@
 #include "core/atomic_file.hpp"
 #include "core/diagnostics.hpp"
 #include "data/image_ops.hpp"
+#include "data/instances.hpp"
 #include "export/gltf_compress.hpp"
+#include "export/gltf_instances.hpp"
+#include "export/gltf_sink.hpp"
 #include "export/image_encode.hpp"
 
 #ifndef TG_VERSION
@@ -40,59 +43,10 @@
 namespace tg {
 namespace {
 
+using gltfsink::Sink;
 using gltfz::kFloat;
 constexpr int kUint16 = gltfz::kUnsignedShort, kUint32 = gltfz::kUnsignedInt;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
-
-// Where the bytes go: raw (GLB BIN chunk) or base64 (data: URI of a .gltf).
-class Sink {
- public:
-  Sink(std::ostream& out, bool base64) : out_(out), base64_(base64) {}
-  void write(const void* data, std::size_t n) {
-    if (!base64_) {
-      out_.write(static_cast<const char*>(data), static_cast<std::streamsize>(n));
-      return;
-    }
-    const auto* p = static_cast<const std::uint8_t*>(data);
-    std::size_t i = 0;
-    while (pending_ > 0 && pending_ < 3 && i < n) tail_[pending_++] = p[i++];
-    if (pending_ == 3) { encode(tail_.data(), 3); pending_ = 0; }
-    const std::size_t whole = (n - i) / 3 * 3;
-    encode(p + i, whole);
-    i += whole;
-    while (i < n) tail_[pending_++] = p[i++];
-  }
-  void finish() {
-    if (!base64_ || pending_ == 0) return;
-    static const char* tbl = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    const std::uint32_t v = (std::uint32_t{tail_[0]} << 16) | (pending_ > 1 ? std::uint32_t{tail_[1]} << 8 : 0u);
-    char o[4] = {tbl[(v >> 18) & 63], tbl[(v >> 12) & 63], pending_ > 1 ? tbl[(v >> 6) & 63] : '=', '='};
-    out_.write(o, 4);
-    pending_ = 0;
-  }
-
- private:
-  void encode(const std::uint8_t* p, std::size_t n) {  // n multiple of 3
-    static const char* tbl = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    std::size_t i = 0;
-    while (i < n) {
-      const std::size_t m = std::min<std::size_t>(n - i, 3 * 16384);
-      buf_.resize(m / 3 * 4);
-      char* o = buf_.data();
-      for (std::size_t k = 0; k < m; k += 3, o += 4) {
-        const std::uint32_t v = (std::uint32_t{p[i + k]} << 16) | (std::uint32_t{p[i + k + 1]} << 8) | p[i + k + 2];
-        o[0] = tbl[(v >> 18) & 63]; o[1] = tbl[(v >> 12) & 63]; o[2] = tbl[(v >> 6) & 63]; o[3] = tbl[v & 63];
-      }
-      out_.write(buf_.data(), static_cast<std::streamsize>(buf_.size()));
-      i += m;
-    }
-  }
-  std::ostream& out_;
-  bool base64_;
-  std::array<std::uint8_t, 3> tail_{};
-  std::size_t pending_ = 0;
-  std::vector<char> buf_;
-};
 
 // The binary payload as a list of views, each produced on demand into the sink.
 struct View {
@@ -336,6 +290,33 @@ class GltfBuilder {
     addNode(meshLabel(mesh, mi), std::move(primitives));
   }
 
+  // One node per prototype of `set` that has instances (export/gltf_instances.hpp): its parts at
+  // `detail` as FLOAT primitives (one material per colour), EXT_mesh_gpu_instancing and
+  // EXT_instance_features naming the set's property table.
+  void addInstances(const InstanceSet& set, InstanceDetail detail) {
+    const int table = set.table ? metadata_.add(*set.table, layout_) : -1;
+    for (gltfi::PrototypeInstances& p : gltfi::groupInstances(set, detail)) {
+      Json primitives = Json::array();
+      for (const InstancePart* part : p.parts) {
+        const Json attributes = {{"POSITION", positions(part->mesh)}, {"NORMAL", normals(part->mesh)}};
+        primitives.push_back({{"attributes", attributes}, {"indices", indexAccessor(part->mesh.indices, part->mesh.vertexCount())},
+                              {"material", colorMaterial(part->color)}, {"mode", 4}});
+      }
+      addNode(p.name, std::move(primitives));
+      Json attributes = Json::object();
+      for (gltfi::InstanceAttribute& a : p.attributes) {
+        const auto* b = &instanceData_.emplace_back(std::move(a.values));
+        const int view = layout_.add(b->size() * 4, 0, [b](Sink& sk) { sk.write(b->data(), b->size() * 4); });
+        attributes[a.semantic] = accessor(view, kFloat, p.count, a.type);
+      }
+      Json fid = {{"featureCount", p.count}, {"attribute", 0}};
+      if (table >= 0) fid["propertyTable"] = table;
+      nodes_.back()["extensions"] = {{"EXT_mesh_gpu_instancing", {{"attributes", attributes}}},
+                                     {"EXT_instance_features", {{"featureIds", Json::array({fid})}}}};
+      anyInstances_ = true;
+    }
+  }
+
   // The whole document, with `extras` as asset.extras and the buffer (a placeholder uri for .gltf).
   Json document(const Json& extras) {
     flushStreams();
@@ -385,7 +366,8 @@ class GltfBuilder {
   void declareExtensions(Json& gltf, bool structural) const {
     Json used = Json::array(), required = Json::array();
     if (anyFeatureIds_) used.push_back("EXT_mesh_features");
-    if (anyFeatureIds_ && structural) used.push_back("EXT_structural_metadata");
+    if (anyInstances_) used.insert(used.end(), {"EXT_mesh_gpu_instancing", "EXT_instance_features"});
+    if ((anyFeatureIds_ || anyInstances_) && structural) used.push_back("EXT_structural_metadata");
     if (anyUnlit_) used.push_back("KHR_materials_unlit");  // not required: the PBR fallback (metallic 0, roughness 1) is close
     if (anyQuantized_) required.push_back("KHR_mesh_quantization");
     if (layout_.fallbackSize > 0) required.push_back("EXT_meshopt_compression");
@@ -579,6 +561,16 @@ class GltfBuilder {
     return static_cast<int>(images_.size() - 1);
   }
 
+  // The material of an instanced part's colour (one per colour).
+  int colorMaterial(const std::array<float, 4>& c) {
+    if (const auto it = colorMaterials_.find(c); it != colorMaterials_.end()) return it->second;
+    Json mat = plainMaterial();
+    mat["name"] = "instances_" + std::to_string(colorMaterials_.size());
+    mat["pbrMetallicRoughness"]["baseColorFactor"] = {c[0], c[1], c[2], c[3]};
+    materials_.push_back(std::move(mat));
+    return colorMaterials_[c] = static_cast<int>(materials_.size() - 1);
+  }
+
   // The mesh's material: its texture (encoded here), the buildings' light grey, or the default.
   int materialOf(const Mesh& mesh, std::size_t mi) {
     if (mesh.texture && !mesh.uvs.empty()) {
@@ -673,13 +665,15 @@ class GltfBuilder {
   Json accessors_ = Json::array(), meshes_ = Json::array(), nodes_ = Json::array(), materials_ = Json::array();
   Json images_ = Json::array(), textures_ = Json::array(), sceneNodes_ = Json::array();
   std::map<const Image*, int> textureMaterials_;  // image -> its material
+  std::map<std::array<float, 4>, int> colorMaterials_;  // colour of instanced parts -> its material
+  std::deque<std::vector<float>> instanceData_;          // instance attributes, alive until streamed
   Layout layout_;
   std::deque<std::vector<std::uint8_t>> encoded_;  // image bytes, alive (and in place) until streamed
   int plainIndex_ = -1, buildingsIndex_ = -1, linesMaterial_ = -1;
   MetadataWriter metadata_;
   gltfz::MeshoptStreams streams_;                          // compressed data, until flushStreams
   std::vector<std::pair<std::size_t, std::size_t>> streamOf_;  // accessor -> its stream
-  bool anyFeatureIds_ = false, anyUnlit_ = false, anyQuantized_ = false, anyWebp_ = false;
+  bool anyFeatureIds_ = false, anyInstances_ = false, anyUnlit_ = false, anyQuantized_ = false, anyWebp_ = false;
   Extent bbox_;
 };
 
@@ -756,6 +750,7 @@ void writeGltf(const Model& model, const std::filesystem::path& path, const Gltf
   const double step = !options.compress ? 0.0 : options.positionStep > 0 ? options.positionStep : gltfz::modelPositionStep(model);
   GltfBuilder builder(path, options, encoding, step);
   for (std::size_t mi = 0; mi < model.meshes.size(); ++mi) builder.addMesh(model.meshes[mi], mi, model.frame);
+  for (const auto& set : model.instances) builder.addInstances(*gltfi::checkedInstances(*set, path), options.instanceDetail);
   const Json gltf = builder.document(assetExtras(model.frame, builder.bbox(), options));
   AtomicFile file(path, options.publish);
   if (options.binary)

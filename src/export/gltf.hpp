@@ -55,6 +55,14 @@
 // lossless) and referenced through EXT_texture_webp; with webpFallback the JPEG (PNG when the
 // image has alpha) is embedded too as the texture's source and the extension is used, not
 // required; without, the texture has no source and EXT_texture_webp is required.
+// Instances (Model::instances, data/instances.hpp): one node per prototype that has instances,
+// named after the prototype, whose mesh holds the prototype's parts at GltfOptions::instanceDetail
+// (FLOAT positions and normals also with compression, one material per part colour), with
+// EXT_mesh_gpu_instancing (TRANSLATION in the glTF axes, ROTATION a unit quaternion about y = up,
+// SCALE with x, y, z = the prototype's east, up, north, all FLOAT) and EXT_instance_features (the
+// instancing attribute _FEATURE_ID_0, FLOAT: the instance's row in the set's property table of
+// EXT_structural_metadata, written as the meshes' tables are). Both extensions are used, not
+// required (a viewer without them draws one copy at the origin).
 // Writes atomically: the file appears only when complete. Throws tg::Error (naming the file and
 // the mesh) for an empty model, a mesh without triangles, out-of-range indices, non-finite
 // positions or mismatched normal/uv counts: no invalid glTF is ever written.
@@ -63,6 +71,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/options.hpp"
+#include "data/instances.hpp"
 #include "data/mesh.hpp"
 
 namespace tg {
@@ -94,6 +103,8 @@ struct GltfOptions {
   // When the file takes its name (core/atomic_file.hpp): outputs of a build use WithBuild (a
   // single GLB, the GLBs of a split) or InPlace (tiles).
   Publish publish = Publish::Now;
+  // Which version of the Model::instances prototypes is drawn (data/instances.hpp).
+  InstanceDetail instanceDetail = InstanceDetail::Fine;
 };
 
 void writeGltf(const Model& model, const std::filesystem::path& path, const GltfOptions& options = {});
