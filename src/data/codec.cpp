@@ -270,9 +270,9 @@ struct Reader {
     auto set = std::make_shared<InstanceSet>();
     set->name = str();
     set->prototypes.resize(count(8 * 3));
-    for (InstancePrototype& p : set->prototypes) {
-      p.name = str();
-      for (auto* parts : {&p.fine, &p.coarse}) {
+    for (InstancePrototype& proto : set->prototypes) {
+      proto.name = str();
+      for (auto* parts : {&proto.fine, &proto.coarse}) {
         parts->resize(count(16));
         for (InstancePart& part : *parts) part.mesh = mesh(), part.color = pod<std::array<float, 4>>();
       }

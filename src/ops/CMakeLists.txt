@@ -5,4 +5,5 @@ tg_library(tg_ops
   pointcloud_to_dem.cpp
   flatten_terrain.cpp rederive.cpp
   roads.cpp road_surface.cpp conform_roads.cpp road_extract.cpp
+  add_vegetation.cpp vegetation_classes.cpp vegetation_models.cpp vegetation_place.cpp
   PUBLIC_DEPS tg_graph tg_terrain tg_geom)

@@ -1,6 +1,7 @@
 // The single-file model outputs' input phases (outputs/scene_input.hpp), shared by GLTF, OBJ,
 // OPENFLIGHT and COLLADA.
 #include "outputs/scene_input.hpp"
+#include "data/instances.hpp"
 
 #include <algorithm>
 #include <utility>
@@ -178,6 +179,11 @@ std::shared_ptr<const Model> mergeModels(const OutputContext& c, const Listed& l
         mesh.positions[v + 2] = static_cast<float>(mesh.positions[v + 2] + dz);
       }
       merged.meshes.push_back(std::move(mesh));
+    }
+    for (const auto& set : m.instances) {  // instanced trees... moved to the first model's frame as the meshes are
+      auto moved = std::make_shared<InstanceSet>(*set);
+      for (Instance& in : moved->instances) in.position = {in.position[0] + dx, in.position[1] + dy, in.position[2] + dz};
+      merged.instances.push_back(std::move(moved));
     }
     merged.frame.extent.expand(m.frame.extent);
   }

@@ -78,8 +78,9 @@ void setCommon(const OutputContext& c, TiledInput& in) {
   common.identity = c.identity;
   // Buildings, roads and other non-terrain meshes of the model.
   const Model* overlay = nullptr;
-  if (in.model && std::any_of(in.model->meshes.begin(), in.model->meshes.end(),
-                              [](const Mesh& m) { return m.role != MeshRole::Terrain && !m.indices.empty(); }))
+  if (in.model && (std::any_of(in.model->meshes.begin(), in.model->meshes.end(),
+                               [](const Mesh& m) { return m.role != MeshRole::Terrain && !m.indices.empty(); }) ||
+                   !in.model->instances.empty()))
     overlay = in.model.get();
   // (in another CRS than the tiles', e.g. a degree DEM's UTM zone: the tiler reprojects them)
   common.overlay = overlay;

@@ -26,6 +26,11 @@ struct OperationSignature {
   // What its output holds that outputs may need (OutputSignature::needs), e.g. "roads": the road
   // network of addRoadsToMesh. Operations taking such a model as positional input keep it.
   std::vector<std::string> provides;
+  // What the operation refuses beyond each option's own checks (e.g. rows of an Object table),
+  // decidable from the description alone: `check` reports it as `build` would refuse it. Gets the
+  // validated arguments (defaults filled) and the pointer of the block's "args"; appends errors
+  // to `diags`. May be empty.
+  std::function<void(const Args& args, const std::string& pointer, const std::string& id, Diagnostics& diags)> checkArgs;
 };
 
 struct OutputSignature {

@@ -427,7 +427,11 @@ class Validator {
       // Arguments.
       if (sig) {
         const std::string ap = keyPtr(p, T, "args");
-        validateOptions(o.args, sig->options, ap, "operation " + sig->name, o.id, d_);
+        Diagnostics local;
+        const Json given = validateOptions(o.args, sig->options, ap, "operation " + sig->name, o.id, local);
+        const bool valid = !local.hasErrors();
+        d_.append(local);
+        if (valid && sig->checkArgs) sig->checkArgs(Args(given), ap, o.id, d_);
         if (o.args.is_object()) dataRefArgs(o, *sig, ap, position);
       }
       if (!o.id.empty() && data_.count(o.id) && data_[o.id].pointer == p)

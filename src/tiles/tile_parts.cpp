@@ -1,6 +1,8 @@
 // The pieces of tiled outputs (tiles/tile_parts.hpp).
 #include "tiles/tile_parts.hpp"
 
+#include "data/instances.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -139,6 +141,18 @@ std::shared_ptr<const Model> overlayInFrame(const Model* overlay, const LocalFra
       const auto q = frame.toLocal(p[0], p[1], p[2]);
       for (int c = 0; c < 3; ++c) m.positions[3 * v + std::size_t(c)] = static_cast<float>(q[std::size_t(c)]);
     }
+  }
+  for (auto& set : out->instances) {  // instanced trees: their positions as the vertices
+    auto moved = std::make_shared<InstanceSet>(*set);
+    for (Instance& in : moved->instances) {
+      auto p = from.toMap(in.position[0], in.position[1], in.position[2]);
+      if (t && !t->transform(&p[0], &p[1], nullptr, 1)) {
+        ++failed;
+        continue;
+      }
+      in.position = frame.toLocal(p[0], p[1], p[2]);
+    }
+    set = std::move(moved);
   }
   if (failed)
     throw Error(std::to_string(failed) + " vertices of the buildings and roads cannot be taken from " + from.crs.name() + " to the tiles' " +

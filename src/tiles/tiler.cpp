@@ -30,6 +30,7 @@
 #include "core/parallel.hpp"
 #include "export/gltf.hpp"
 #include "terrain/drape.hpp"
+#include "tiles/tile_instances.hpp"
 #include "tiles/tile_parts.hpp"
 #include "tiles/tile_records.hpp"
 #include "tiles/tileset_writer.hpp"
@@ -92,6 +93,18 @@ bool hasNoData(const std::vector<float>& z) {
 }
 
 long long keyOf(TileId id) { return static_cast<long long>(id.y) * (1ll << 31) + id.x; }
+
+// The content box grows by every instance: from just below its base to its top (SCALE up is its
+// height), its crown (at most half a unit wide each side: vegetation_models.hpp) around it.
+void addInstanceBox(Box& box, const InstanceSet& set) {
+  for (const Instance& in : set.instances) {
+    const double r = 0.5 * std::max(in.scale[0], in.scale[1]);
+    const double lo[3] = {in.position[0] - r, in.position[1] - r, in.position[2] - 0.1 * in.scale[2]};
+    const double hi[3] = {in.position[0] + r, in.position[1] + r, in.position[2] + in.scale[2]};
+    box.add(lo);
+    box.add(hi);
+  }
+}
 
 Quadtree planQuadtree(const HeightSampler& dem, const LocalFrame& frame, const TilesetOptions& options) {
   Quadtree q;
@@ -226,6 +239,7 @@ class Tiler {
     for (int l = 0; l <= q.D; ++l) keys.push_back(keyInGrid(dem, frame, [&q, l](double x, double y) { return q.tileKey(l, x, y); }));
     levelled_ = distributeByLevel(
         *options.overlay, q.D, [&keys](int l, double x, double y) { return keys[std::size_t(l)](x, y); }, [&q](int l) { return q.side(l); });
+    instances_ = TileInstances(*options.overlay, q.D, [&keys](int l, double x, double y) { return keys[std::size_t(l)](x, y); });
   }
 
   // Every level, leaves first, each on the worker threads; seconds per level (root first).
@@ -333,6 +347,13 @@ class Tiler {
       // the coarser terrain may rise over a road: the road is laid on it
       if (l < q_.D) liftRoads(features, ground, kRoadClearance, &own);
     }
+    // instances (trees) of the tile's level on its own terrain (tile_instances.hpp: leaves and the level above)
+    std::vector<std::shared_ptr<const InstanceSet>> instanced;
+    if (!meshes.empty() && instances_.has(l, keyOf(id))) {
+      const TerrainHeights own(meshes.front());
+      instanced = instances_.extract(l, keyOf(id), [&](double* p) { enuHeld->toEnu(p, 1); }, [&own](double x, double y, double) { return own.at(x, y); });
+      for (const auto& set : instanced) addInstanceBox(rec.box, *set);
+    }
     for (Mesh& m : features) {
       rec.box.add(m);
       rec.overlayTriangles += m.triangleCount();
@@ -342,7 +363,9 @@ class Tiler {
     if (!meshes.empty()) {
       Model out;
       out.meshes = std::move(meshes);
+      out.instances = std::move(instanced);
       GltfOptions go = options_.gltf;
+      go.instanceDetail = l == q_.D ? InstanceDetail::Fine : InstanceDetail::Coarse;
       go.extras["frame"] = "ENU of the tileset root (tileset.json root.transform); glTF y-up";
       go.extras["tile"] = {{"level", l}, {"x", id.x}, {"y", implicitY(l, id.y)}};  // as in its name
       go.publish = Publish::InPlace;  // tiles resume piece by piece: replaced as they are made
@@ -617,6 +640,7 @@ class Tiler {
   const std::string settings_;
   OverlayParts overlay_;         // leaves: overlay meshes that are neither buildings nor roads
   LevelledFeatures levelled_;    // every level: buildings and roads
+  TileInstances instances_;      // the leaves and the level above: instanced trees
   std::vector<LevelRecords> records_;
   std::vector<std::map<std::pair<int, int>, bool>> noData_;  // per level: tile -> may hold NoData
   std::atomic<std::size_t> noDataRecorded_{0};
