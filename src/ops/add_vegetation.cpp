@@ -17,6 +17,7 @@
 //   - the instance stands at the height of the terrain mesh under it (TerrainSampler: exact on
 //     the mesh), turned by a seeded yaw, scaled to its height (crown width x 0.85..1.15).
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -36,6 +37,12 @@ using namespace opsupport;
 
 constexpr double kMinArea = 1.0;  // square metres: smaller stands are skipped
 constexpr double kMaxTreeHeight = 150.0;
+
+std::string num(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.10g", v);
+  return b;
+}
 
 bool isConiferName(const std::string& s) {
   static const std::vector<std::string> words = {"pine", "cedar", "yew", "fir", "spruce", "larch", "cypress", "juniper", "sequoia",
@@ -105,7 +112,7 @@ class VegetationRun {
       const AttributeValue& a = f.attributes[static_cast<std::size_t>(field)];
       if (const auto* s = std::get_if<std::string>(&a); s && !s->empty()) return *s;
       if (const auto n = std::get_if<std::int64_t>(&a)) return std::to_string(*n);
-      if (const auto d = std::get_if<double>(&a)) return Json(*d).dump();
+      if (const auto d = std::get_if<double>(&a)) return num(*d);
     }
     if (tag && tagsField_ >= 0)
       if (const auto* t = std::get_if<std::string>(&f.attributes[static_cast<std::size_t>(tagsField_)]))
@@ -315,7 +322,7 @@ void VegetationRun::addFeature(const LocalFeature& lf) {
     }
     if (dn > most) {
       warn_.add("absurd density (capped)", label + ": density_attribute '" + o_.densityAttribute + "' is " + dv + " stems/ha, more than fit " +
-                Json(o_.minSpacing).dump() + " m apart: " + Json(most).dump() + " placed", "lower the density or min_spacing");
+                num(o_.minSpacing) + " m apart: " + num(most) + " placed", "lower the density or min_spacing");
       density = most;
     } else if (std::isfinite(dn)) {
       density = dn;
@@ -326,7 +333,7 @@ void VegetationRun::addFeature(const LocalFeature& lf) {
   const veg::Placement placed = veg::placeStems(lf.polygons, area, density, o_.minSpacing, rng.next());
   if (placed.points.size() < placed.wanted * 0.95)
     warn_.add("stand too small for its stems", label + ": " + std::to_string(placed.points.size()) + " of " + std::to_string(placed.wanted) +
-              " stems fit " + Json(o_.minSpacing).dump() + " m apart", "lower min_spacing or the density");
+              " stems fit " + num(o_.minSpacing) + " m apart", "lower min_spacing or the density");
   for (const auto& p : placed.points) {
     if (blocked(p[0], p[1], o_.clearance)) {
       ++stats_.excluded;

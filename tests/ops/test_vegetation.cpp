@@ -358,7 +358,23 @@ TEST(VegetationE2E, TauntonTreesOnTheDtm) {
   for (const auto& node : g.json["nodes"])
     if (node.contains("extensions") && node["extensions"].contains("EXT_mesh_gpu_instancing"))
       instances += g.json["accessors"][node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]["TRANSLATION"].get<int>()]["count"].get<std::size_t>();
-  std::cout << "taunton: " << instances << " trees, validator errors " << rep.errors << "\n";
+  // every tree on the terrain mesh of the GLB (mesh 0, glTF axes: x east, y up, z = -north) within 5 cm
+  const auto pos = g.positions(0, 0), idx = g.indices(0, 0);
+  Mesh terrain;
+  for (std::size_t v = 0; v + 2 < pos.size(); v += 3) terrain.positions.insert(terrain.positions.end(), {float(pos[v]), float(-pos[v + 2]), float(pos[v + 1])});
+  for (double i : idx) terrain.indices.push_back(static_cast<std::uint32_t>(i));
+  double worst = 0;
+  for (const auto& node : g.json["nodes"]) {
+    if (!node.contains("extensions") || !node["extensions"].contains("EXT_mesh_gpu_instancing")) continue;
+    const auto t = g.accessor(node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]["TRANSLATION"]);
+    for (std::size_t k = 0; k + 2 < t.size(); k += 3) {
+      const double z = meshHeight(terrain, t[k], -t[k + 2]);
+      ASSERT_FALSE(std::isnan(z));
+      worst = std::max(worst, std::abs(z - t[k + 1]));
+    }
+  }
+  EXPECT_LT(worst, 0.05);
+  std::cout << "taunton: " << instances << " trees, validator errors " << rep.errors << ", largest distance to the terrain " << worst << " m\n";
   EXPECT_GE(instances, 30u);
   EXPECT_LE(instances, 52u);
 }
