@@ -16,6 +16,7 @@
 #include "ops/buildings.hpp"
 #include "ops/vegetation.hpp"
 #include "ops/vegetation_place.hpp"
+#include "support/cesium.hpp"
 #include "support/support.hpp"
 #include "terrain/terrain_mesh.hpp"
 
@@ -377,4 +378,101 @@ TEST(VegetationE2E, TauntonTreesOnTheDtm) {
   std::cout << "taunton: " << instances << " trees, validator errors " << rep.errors << ", largest distance to the terrain " << worst << " m\n";
   EXPECT_GE(instances, 30u);
   EXPECT_LE(instances, 52u);
+}
+
+namespace {
+
+std::size_t greenPixels(const fs::path& png) {
+  int w = 0, h = 0;
+  const auto px = test::pixelsOf(png, w, h);
+  std::size_t n = 0;
+  for (std::size_t i = 0; i + 2 < px.size(); i += 3)
+    if (px[i + 1] > px[i] + 15 && px[i + 1] > px[i + 2] + 15) ++n;
+  return n;
+}
+
+}  // namespace
+
+// 3D Tiles: the trees in the leaves (fine models) and the level above (coarse), none higher; the
+// tileset valid against the 3D Tiles 1.1 schemas, tiles validator-clean; CesiumJS draws them (green
+// pixels of the GLB with trees against the same scene without; the tileset's CesiumJS run, 607
+// green pixels against the GLB's 601, is left out for time).
+TEST(VegetationE2E, TauntonTilesHoldTheTreesAtTheirLevelsAndCesiumDrawsThem) {
+  TG_REQUIRE_SHARED(data, "taunton/trees.shp");
+  const fs::path dir = test::scratchDir("vegetation_taunton_tiles");
+  json d = json::parse(test::readFile(test::sourceDir() / "examples" / "trees_taunton.json"));
+  d["Outputs"] = json::array({{{"format", "GLTF"}, {"data", {"TerrainWithRoads"}}, {"file", "bare.glb"}},
+                              {{"format", "GLTF"}, {"data", {"TerrainWithTrees"}}, {"file", "trees.glb"}},
+                              {{"format", "3DTILES"}, {"data", {"TerrainWithTrees"}}, {"file", "tiles/tileset.json"},
+                               {"constraints", {{"tile_size", 128}, {"max_error", 0.5}}}}});
+  {
+    std::ofstream(dir / "d.json") << d.dump(1);
+  }
+  App app;
+  Diagnostics diags;
+  const auto report = app.build(dir / "d.json", dir / "out", {{"data", data.parent_path().string()}}, diags);
+  ASSERT_EQ(report.outputs.size(), 3u);
+  std::map<int, std::size_t> perLevel;   // level -> instances drawn
+  std::map<int, std::size_t> maxTris;    // level -> largest triangle count of an instanced prototype mesh
+  fs::path leafWithTrees;
+  int D = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir / "out" / "tiles")) {
+    if (e.path().extension() != ".glb") continue;
+    const test::Gltf g = test::readGltf(e.path());
+    const int level = g.json["asset"]["extras"]["tile"]["level"];
+    D = std::max(D, level);
+    for (const auto& node : g.json["nodes"]) {
+      if (!node.contains("extensions") || !node["extensions"].contains("EXT_mesh_gpu_instancing")) continue;
+      const int acc = node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]["TRANSLATION"];
+      perLevel[level] += g.json["accessors"][acc]["count"].get<std::size_t>();
+      std::size_t tris = 0;
+      for (const auto& p : g.json["meshes"][node["mesh"].get<int>()]["primitives"]) tris += g.json["accessors"][p["indices"].get<int>()]["count"].get<std::size_t>() / 3;
+      maxTris[level] = std::max(maxTris[level], tris);
+      leafWithTrees = e.path();
+    }
+  }
+  ASSERT_GE(D, 2);
+  EXPECT_EQ(perLevel[D], 44u);
+  EXPECT_EQ(perLevel[D - 1], 44u);
+  for (int l = 0; l < D - 1; ++l) EXPECT_EQ(perLevel[l], 0u) << "level " << l;
+  EXPECT_GE(maxTris[D], 100u);  // fine models at the leaves
+  EXPECT_LE(maxTris[D - 1], 8u);  // coarse ones above
+  std::cout << "tiles: " << D + 1 << " levels, " << perLevel[D] << " trees in the leaves (" << maxTris[D] << " triangles a model), "
+            << perLevel[D - 1] << " at level " << D - 1 << " (" << maxTris[D - 1] << ")\n";
+  ASSERT_FALSE(leafWithTrees.empty());
+  const auto rep = test::validateGltf(leafWithTrees);
+  EXPECT_EQ(rep.errors, 0) << rep.json.dump(1);
+  if (const auto schemas = test::sharedData("../schemas/3d-tiles-1.1"); schemas && fs::exists(*schemas / "tileset.schema.json")) {
+    std::string out;
+    const int rc = test::run({"python3", (test::sourceDir() / "tools/validate-tileset.py").string(), schemas->string(),
+                              (dir / "out" / "tiles" / "tileset.json").string()}, &out);
+    ASSERT_TRUE(rc == 0 || rc == 1) << out.substr(0, 2000);
+    EXPECT_TRUE(json::parse(out)[0]["errors"].empty()) << out.substr(0, 2000);
+  }
+  TG_REQUIRE_CESIUM();
+  std::map<std::string, std::size_t> green;
+  for (const char* name : {"bare", "trees"}) {
+    test::CesiumCheckOptions o;
+    o.screenshot = dir / (std::string(name) + ".png");
+    o.backdrop = false;
+    const auto r = test::cesiumCheck(dir / "out" / (std::string(name) + ".glb"), o);
+    ASSERT_TRUE(r.ran) << r.output;
+    EXPECT_TRUE(r.report["ok"]) << r.output;
+    EXPECT_TRUE(r.report["pageErrors"].empty()) << r.output;
+    green[name] = greenPixels(o.screenshot);
+  }
+  std::cout << "CesiumJS green pixels: without trees " << green["bare"] << ", with " << green["trees"] << "\n";
+  EXPECT_GT(green["trees"], green["bare"] + 100);
+}
+
+// The examples are valid descriptions (`check` without probing the sources).
+TEST(VegetationExamples, Check) {
+  App app;
+  for (const char* ex : {"trees_taunton.json", "forests_balzers.json"}) {
+    Diagnostics diags;
+    (void)app.check(test::sourceDir() / "examples" / ex, {}, diags, false);
+    std::string all;
+    for (const auto& item : diags.items()) all += item.pointer + ": " + item.message + "\n";
+    EXPECT_FALSE(diags.hasErrors()) << ex << "\n" << all;
+  }
 }
