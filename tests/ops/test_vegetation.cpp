@@ -11,6 +11,7 @@
 #include <numbers>
 
 #include "cli/app.hpp"
+#include "data/codec.hpp"
 #include "data/instances.hpp"
 #include "export/gltf.hpp"
 #include "ops/buildings.hpp"
@@ -475,4 +476,28 @@ TEST(VegetationExamples, Check) {
     for (const auto& item : diags.items()) all += item.pointer + ": " + item.message + "\n";
     EXPECT_FALSE(diags.hasErrors()) << ex << "\n" << all;
   }
+}
+
+// The node cache keeps the instances (data/codec.cpp): a model decodes to the same trees.
+TEST(Vegetation, CacheCodecKeepsTheInstances) {
+  const Planting r = plant(VegetationOptions{});
+  std::string bytes;
+  encodeValue(DataValue(std::shared_ptr<const Model>(r.model)), bytes);
+  const DataValue back = decodeValue(bytes.data(), bytes.size());
+  const auto m = std::get<std::shared_ptr<const Model>>(back);
+  ASSERT_EQ(m->instances.size(), 1u);
+  const InstanceSet& a = *r.model->instances[0];
+  const InstanceSet& b = *m->instances[0];
+  ASSERT_EQ(a.instances.size(), b.instances.size());
+  ASSERT_EQ(b.prototypes.size(), 3u);
+  EXPECT_EQ(b.prototypes[1].fine[1].mesh.indices, a.prototypes[1].fine[1].mesh.indices);
+  EXPECT_EQ(b.prototypes[1].fine[1].color, a.prototypes[1].fine[1].color);
+  for (std::size_t i = 0; i < a.instances.size(); ++i) {
+    ASSERT_EQ(a.instances[i].position, b.instances[i].position);
+    ASSERT_EQ(a.instances[i].row, b.instances[i].row);
+  }
+  EXPECT_EQ(b.table->rows, a.table->rows);
+  std::string again;
+  encodeValue(back, again);
+  EXPECT_EQ(again, bytes);
 }
