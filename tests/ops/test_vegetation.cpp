@@ -279,6 +279,16 @@ TEST(Vegetation, GlbInstancesAreValidAndDecodeToThePlacedTrees) {
       const auto& at = node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"];
       const auto t = g.accessor(at["TRANSLATION"]), s = g.accessor(at["SCALE"]), fid = g.accessor(at["_FEATURE_ID_0"]);
       const auto q = g.accessor(at["ROTATION"]);
+      // EXT_mesh_gpu_instancing: the types the specification allows (FLOAT here), one count for all
+      const json& acc = g.json["accessors"];
+      EXPECT_EQ(acc[at["TRANSLATION"].get<int>()]["type"], "VEC3");
+      EXPECT_EQ(acc[at["SCALE"].get<int>()]["type"], "VEC3");
+      EXPECT_EQ(acc[at["ROTATION"].get<int>()]["type"], "VEC4");
+      EXPECT_EQ(acc[at["_FEATURE_ID_0"].get<int>()]["type"], "SCALAR");
+      for (const char* a : {"TRANSLATION", "ROTATION", "SCALE", "_FEATURE_ID_0"}) {
+        EXPECT_EQ(acc[at[a].get<int>()]["componentType"], 5126) << a;
+        EXPECT_EQ(acc[at[a].get<int>()]["count"], acc[at["TRANSLATION"].get<int>()]["count"]) << a;
+      }
       ASSERT_EQ(t.size(), fid.size() * 3);
       EXPECT_EQ(node["extensions"]["EXT_instance_features"]["featureIds"][0]["attribute"], 0);
       for (std::size_t k = 0; k < fid.size(); ++k) {
