@@ -30,10 +30,10 @@ Scene paperScene() {
 
 Catalog paperCatalog() {
   Catalog c;
-  OperationSignature h{"HeightMapToMesh", {}, "mesh", "", {DataKind::Elevation}, DataKind::Model, {enumOption("mode", {"grid", "adaptive"}, "m").def("grid")}, {}};
+  OperationSignature h{"HeightMapToMesh", {}, "mesh", "", {DataKind::Elevation}, DataKind::Model, {enumOption("mode", {"grid", "adaptive"}, "m").def("grid")}, {}, {}};
   OperationSignature b{"addBuildingsToMesh", {}, "buildings", "", {DataKind::Model}, DataKind::Model,
-                       {option("features", OptionType::DataRef, "footprints").req().kind("features")}, {}};
-  OperationSignature f{"flatten", {}, "flatten", "", {DataKind::Model}, DataKind::Model, {}, {}};
+                       {option("features", OptionType::DataRef, "footprints").req().kind("features")}, {}, {}};
+  OperationSignature f{"flatten", {}, "flatten", "", {DataKind::Model}, DataKind::Model, {}, {}, {}};
   c.operations = {h, b, f};
   return c;
 }
