@@ -7,4 +7,5 @@ tg_library(tg_ops
   roads.cpp road_surface.cpp conform_roads.cpp road_extract.cpp
   fuse_elevation.cpp
   add_water.cpp
+  add_vegetation.cpp vegetation_classes.cpp vegetation_models.cpp vegetation_place.cpp
   PUBLIC_DEPS tg_graph tg_terrain tg_geom)

@@ -13,6 +13,7 @@ void registerAllOperations(OperationRegistry& registry) {
   registry.add(extractRoadsFromLidarOperation());
   registry.add(fuseElevationOperation());
   registry.add(addWaterToMeshOperation());
+  registry.add(addVegetationOperation());
 }
 
 }  // namespace tg

@@ -17,5 +17,6 @@ OperationDef conformTerrainToRoadsOperation();
 OperationDef extractRoadsFromLidarOperation();
 OperationDef fuseElevationOperation();
 OperationDef addWaterToMeshOperation();
+OperationDef addVegetationOperation();
 
 }  // namespace tg
