@@ -212,6 +212,7 @@ void addOthers(CLI::App& cli, Command& c) {
   query->add_option("KIND", q.params.kind, "height, los, viewshed or distance")->required()->check(CLI::IsMember({"height", "los", "viewshed", "distance"}));
   query->add_option("-o,--output", q.outDir, "the built output folder: its build cache answers without reading the DEM again");
   query->add_option("--terrain", q.terrain, "elevation data id (default: the description's only one)");
+  query->add_option("--landcover", q.landcover, "height: also the land cover class and properties at the point, from this model (made by addLandCover)");
   query->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
   query->add_option("--at", q.params.at, "X,Y in the terrain's CRS (height, viewshed)")->delimiter(',');
   query->add_option("--from", q.params.from, "X,Y,Z: the line's first point (los); X,Y: the path's (distance)")->delimiter(',');

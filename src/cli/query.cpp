@@ -29,7 +29,27 @@ Json runQuery(const App& app, const QueryRequest& q, Diagnostics& diags) {
   std::string id;
   const auto raster = loadTerrain(app, q, diags, id);
   const query::TerrainSurface surface(*raster);
-  query::Answer a = query::answer({id, surface}, q.params, {}, 0);
+  query::Terrain terrain{id, surface};
+  std::shared_ptr<const Model> covered;
+  if (!q.landcover.empty()) {
+    App::BuildOptions options;
+    if (!q.outDir.empty()) {
+      options.incremental = true;
+      options.cacheDir = fs::path(q.outDir) / ".theatergen-cache";
+    }
+    std::string modelId;
+    const DataValue value = app.evaluate(q.description, q.landcover, q.vars, diags, options, &modelId);
+    const auto* model = std::get_if<std::shared_ptr<const Model>>(&value);
+    if (!model || !*model || !(*model)->landCover)
+      throw Error("data '" + q.landcover + "' is not a model with land cover", "name the data made by addLandCover with --landcover");
+    if (!(*model)->frame.crs.empty() && !raster->crs.empty() && !(*model)->frame.crs.equivalentTo(raster->crs))
+      throw Error("the land cover of '" + q.landcover + "' is in another CRS than terrain '" + id + "'",
+                  "give --terrain the elevation data the land-covered model was meshed from");
+    covered = *model;
+    terrain.landCover = covered->landCover.get();
+    terrain.landCoverFrame = covered->frame;
+  }
+  query::Answer a = query::answer(terrain, q.params, {}, 0);
   if (a.viewshed) {
     writeImage(*a.viewshed, q.out);
     a.json["file"] = q.out;

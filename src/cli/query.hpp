@@ -15,6 +15,7 @@ namespace tg {
 struct QueryRequest {
   std::string description;        // the theater's description file
   std::string terrain;            // elevation data id; empty = the only one
+  std::string landcover;          // model data id made by addLandCover: height answers carry its class; empty = none
   std::string outDir;             // output folder whose build cache to use; empty = none
   Variables vars;
   query::QueryParams params;      // kind, points and options

@@ -24,6 +24,18 @@ struct PropertyTable {
   std::vector<std::vector<AttributeValue>> rows;  // rows[featureId][field]
 };
 
+// Land cover draped on a terrain mesh as a class raster (ops/add_landcover.cpp; terrain/landcover.hpp;
+// docs/landscape.md "Land cover"): one class index per texel, 0 = no class, k >= 1 = row k of
+// `table` (row 0 is the "none" row, so the texel value is the row). The grid is in the local
+// metres of the model's frame (x0 = east of the left edge, y0 = north of the top edge, dy < 0),
+// so a vertex (east, north) is at pixel ((east - x0) / dx, (north - y0) / dy). Writers carry it
+// as an EXT_structural_metadata property texture (glTF).
+struct LandCoverRaster {
+  GridGeometry grid;                          // local metres of the frame, north-up
+  std::vector<std::uint8_t> classes;          // row-major, row 0 = north; grid.cells() values
+  std::shared_ptr<const PropertyTable> table; // field 0 "class" (its name), then the class table's properties
+};
+
 // What a mesh represents, so later steps (flattening, tiling, draping) can find their part.
 enum class MeshRole { Terrain, Buildings, Roads, Other };
 
@@ -43,6 +55,11 @@ struct Mesh {
   // frame (data/road_network.hpp; null for every other mesh). Writers that move a mesh into
   // another frame do not move it: read it from the model that holds the mesh.
   std::shared_ptr<const RoadNetworkData> roadNetwork;
+  // Terrain meshes with land cover (addLandCover): the class raster cropped to this mesh and one
+  // u,v pair per vertex into it (0..1 across the crop, v = 0 at its north edge; made by
+  // terrain/landcover.hpp drapeLandCover). Both empty otherwise.
+  std::shared_ptr<const LandCoverRaster> landCover;
+  std::vector<float> landCoverUvs;
 
   [[nodiscard]] std::size_t vertexCount() const { return positions.size() / 3; }
   [[nodiscard]] std::size_t triangleCount() const { return indices.size() / 3; }
@@ -94,6 +111,7 @@ struct ModelStep {
     Texture,    // an image was draped on the terrain (textureMesh)
     Flattened,  // the ground was flattened under buildings and re-meshed (flattenTerrain)
     Conformed,  // the ground was cut and filled to roads and re-meshed (conformTerrainToRoads)
+    LandCover,  // a land cover class raster was draped on the terrain (addLandCover)
   };
   Kind kind = Kind::Meshed;
   std::string id;         // the data id the step made
@@ -105,6 +123,9 @@ struct Model {
   std::vector<Mesh> meshes;
   TerrainInfo terrain;
   std::vector<ModelStep> steps;
+  // The whole land cover class raster (addLandCover; null without), in the local metres of `frame`;
+  // its terrain meshes carry their crops. Tiled outputs crop it for each tile.
+  std::shared_ptr<const LandCoverRaster> landCover;
   [[nodiscard]] std::size_t triangleCount() const {
     std::size_t n = 0;
     for (const auto& m : meshes) n += m.triangleCount();

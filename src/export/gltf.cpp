@@ -31,6 +31,7 @@
 #include "core/diagnostics.hpp"
 #include "data/image_ops.hpp"
 #include "export/gltf_compress.hpp"
+#include "export/gltf_metadata.hpp"
 #include "export/image_encode.hpp"
 
 #ifndef TG_VERSION
@@ -43,6 +44,13 @@ namespace {
 using gltfz::kFloat;
 constexpr int kUint16 = gltfz::kUnsignedShort, kUint32 = gltfz::kUnsignedInt;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
+using gltfmeta::MetadataWriter;
+
+// A terrain mesh carrying land cover (data/mesh.hpp): written as a property texture.
+bool hasLandCover(const Mesh& m) {
+  return m.landCover && m.landCover->table && !m.indices.empty() && m.landCoverUvs.size() == 2 * m.vertexCount() &&
+         m.landCover->classes.size() == m.landCover->grid.cells() && m.landCover->grid.cells() > 0;
+}
 
 // Where the bytes go: raw (GLB BIN chunk) or base64 (data: URI of a .gltf).
 class Sink {
@@ -143,123 +151,6 @@ struct Layout {
   [[nodiscard]] std::size_t paddedSize() const { return (size + endAlign - 1) / endAlign * endAlign; }
 };
 
-// A metadata identifier (class or property id): ^[a-zA-Z_][a-zA-Z0-9_]*$, unique in `taken`.
-std::string metadataId(const std::string& name, std::set<std::string>& taken) {
-  std::string id;
-  for (char ch : name) {
-    const auto u = static_cast<unsigned char>(ch);
-    id.push_back(std::isalnum(u) && u < 128 ? ch : '_');
-  }
-  if (id.empty() || std::isdigit(static_cast<unsigned char>(id[0]))) id.insert(id.begin(), '_');
-  std::string unique = id;
-  for (int k = 1; taken.count(unique); ++k) unique = id + "_" + std::to_string(k);
-  taken.insert(unique);
-  return unique;
-}
-
-template <class T> void appendBytes(std::vector<std::uint8_t>& out, T v) {
-  const auto* b = reinterpret_cast<const std::uint8_t*>(&v);
-  out.insert(out.end(), b, b + sizeof(T));  // little-endian, as is every target
-}
-
-// EXT_structural_metadata: one class and one property table per mesh table (3D Metadata
-// Specification, "Binary Table Format": little-endian arrays, strings as UTF-8 bytes plus
-// count + 1 UINT32 offsets; buffer views 8-byte aligned). Integers: INT32 when every value fits,
-// else INT64; reals: FLOAT64; missing values (and non-finite reals, empty strings) are the
-// property's noData (INT32/INT64 minimum, the lowest double, ""); a string column with no
-// value at all is left out of the table (its class property stays, with its noData).
-struct MetadataWriter {
-  Json classes = Json::object();
-  Json tables = Json::array();
-  std::set<std::string> classIds;
-  std::deque<std::vector<std::uint8_t>> blobs;  // alive until streamed
-
-  int add(const PropertyTable& t, Layout& layout) {
-    const std::string classId = metadataId(t.name.empty() ? "feature" : t.name, classIds);
-    Json props = Json::object(), columns = Json::object();
-    std::set<std::string> propIds;
-    const std::size_t n = t.rows.size();
-    auto view = [&](std::vector<std::uint8_t> bytes) {
-      blobs.push_back(std::move(bytes));
-      const auto* b = &blobs.back();
-      return layout.add(b->size(), 0, [b](Sink& s) { s.write(b->data(), b->size()); }, 8);
-    };
-    for (std::size_t fi = 0; fi < t.fields.size(); ++fi) {
-      const Field& field = t.fields[fi];
-      const std::string pid = metadataId(field.name, propIds);
-      Json def = {{"name", field.name}};
-      Json col = Json::object();
-      auto cell = [&](std::size_t r) -> const AttributeValue& {
-        static const AttributeValue none;
-        return fi < t.rows[r].size() ? t.rows[r][fi] : none;
-      };
-      bool missing = false;
-      std::vector<std::uint8_t> bytes;
-      if (field.type == Field::Type::Integer) {
-        bool fits32 = true;
-        for (std::size_t r = 0; r < n; ++r) {
-          const auto* v = std::get_if<std::int64_t>(&cell(r));
-          if (!v) missing = true;
-          else if (*v <= std::numeric_limits<std::int32_t>::min() || *v > std::numeric_limits<std::int32_t>::max()) fits32 = false;
-        }
-        def["type"] = "SCALAR";
-        def["componentType"] = fits32 ? "INT32" : "INT64";
-        for (std::size_t r = 0; r < n; ++r) {
-          const auto* v = std::get_if<std::int64_t>(&cell(r));
-          if (fits32) appendBytes<std::int32_t>(bytes, v ? static_cast<std::int32_t>(*v) : std::numeric_limits<std::int32_t>::min());
-          else appendBytes<std::int64_t>(bytes, v ? *v : std::numeric_limits<std::int64_t>::min());
-        }
-        if (missing) {
-          if (fits32) def["noData"] = std::numeric_limits<std::int32_t>::min();
-          else def["noData"] = std::numeric_limits<std::int64_t>::min();
-        }
-      } else if (field.type == Field::Type::Real) {
-        def["type"] = "SCALAR";
-        def["componentType"] = "FLOAT64";
-        for (std::size_t r = 0; r < n; ++r) {
-          const AttributeValue& a = cell(r);
-          double v = std::numeric_limits<double>::lowest();
-          if (const auto* d = std::get_if<double>(&a)) v = *d;
-          else if (const auto* i = std::get_if<std::int64_t>(&a)) v = static_cast<double>(*i);
-          if (!std::isfinite(v) || v == std::numeric_limits<double>::lowest()) {
-            v = std::numeric_limits<double>::lowest();
-            missing = true;
-          }
-          appendBytes<double>(bytes, v);
-        }
-        if (missing) def["noData"] = std::numeric_limits<double>::lowest();
-      } else {
-        def["type"] = "STRING";
-        std::vector<std::uint8_t> offsets;
-        for (std::size_t r = 0; r < n; ++r) {
-          const AttributeValue& a = cell(r);
-          std::string v;
-          if (const auto* str = std::get_if<std::string>(&a)) v = *str;
-          else if (const auto* i = std::get_if<std::int64_t>(&a)) v = std::to_string(*i);
-          else if (const auto* d = std::get_if<double>(&a)) { if (std::isfinite(*d)) v = Json(*d).dump(); }
-          if (v.empty()) missing = true;
-          appendBytes<std::uint32_t>(offsets, static_cast<std::uint32_t>(bytes.size()));
-          bytes.insert(bytes.end(), v.begin(), v.end());
-        }
-        appendBytes<std::uint32_t>(offsets, static_cast<std::uint32_t>(bytes.size()));
-        if (missing) def["noData"] = "";
-        if (bytes.empty()) {  // every value missing: the column is omitted (glTF has no empty buffer views)
-          props[pid] = std::move(def);
-          continue;
-        }
-        col["stringOffsets"] = view(std::move(offsets));
-        col["stringOffsetType"] = "UINT32";
-      }
-      col["values"] = view(std::move(bytes));
-      props[pid] = std::move(def);
-      columns[pid] = std::move(col);
-    }
-    classes[classId] = {{"name", t.name}, {"properties", std::move(props)}};
-    tables.push_back({{"name", t.name}, {"class", classId}, {"count", n}, {"properties", std::move(columns)}});
-    return static_cast<int>(tables.size() - 1);
-  }
-};
-
 // Converts `count` items in blocks of 64k through `fn(first, n, out)` and writes them.
 template <class T>
 void streamConverted(Sink& sink, std::size_t count, std::size_t perItem,
@@ -328,6 +219,11 @@ class GltfBuilder {
       const int view = layout_.add(nv * 8, kArrayBuffer, [uv, nv](Sink& s) { s.write(uv, nv * 8); });
       attributes["TEXCOORD_0"] = accessor(view, kFloat, nv, "VEC2");
     }
+    if (hasLandCover(mesh)) {  // the next texture coordinate set after the orthophoto's
+      const float* uv = mesh.landCoverUvs.data();
+      const int view = layout_.add(nv * 8, kArrayBuffer, [uv, nv](Sink& s) { s.write(uv, nv * 8); });
+      attributes[mesh.uvs.empty() ? "TEXCOORD_0" : "TEXCOORD_1"] = accessor(view, kFloat, nv, "VEC2");
+    }
     const int indices = indexAccessor(mesh.indices, nv);
     const int material = materialOf(mesh, mi);
     if (!mesh.featureIds.empty()) attributes["_FEATURE_ID_0"] = featureIds(mesh);
@@ -346,12 +242,13 @@ class GltfBuilder {
                  {"meshes", meshes_},
                  {"materials", materials_},
                  {"accessors", accessors_}};
-    const bool structural = !metadata_.tables.empty();
+    const bool structural = !metadata_.empty();
     declareExtensions(gltf, structural);
     if (structural) {
-      gltf["extensions"]["EXT_structural_metadata"] = {
-          {"schema", {{"id", "theatergen"}, {"classes", std::move(metadata_.classes)}}},
-          {"propertyTables", std::move(metadata_.tables)}};
+      Json ext = {{"schema", metadata_.schema()}};
+      if (!metadata_.tables.empty()) ext["propertyTables"] = std::move(metadata_.tables);
+      if (!metadata_.propertyTextures.empty()) ext["propertyTextures"] = std::move(metadata_.propertyTextures);
+      gltf["extensions"]["EXT_structural_metadata"] = std::move(ext);
       layout_.endAlign = 8;  // EXT_structural_metadata: BIN (and JSON) chunks padded to 8 bytes
     }
     gltf["bufferViews"] = bufferViews();
@@ -361,6 +258,8 @@ class GltfBuilder {
       // LINEAR magnification, LINEAR_MIPMAP_LINEAR minification: a terrain seen at a grazing
       // angle or from afar samples the mipmaps the viewer builds (no shimmering, no aliasing).
       gltf["samplers"] = Json::array({{{"magFilter", 9729}, {"minFilter", 9987}, {"wrapS", 33071}, {"wrapT", 33071}}});
+      // sampler 1, NEAREST: land cover class textures (a class index is not interpolated)
+      if (!landCoverTextures_.empty()) gltf["samplers"].push_back({{"magFilter", 9728}, {"minFilter", 9728}, {"wrapS", 33071}, {"wrapT", 33071}});
     }
     // With 8-byte padding the padding is part of the buffer (so the BIN chunk is not "too big").
     const std::size_t bufferLength = structural ? layout_.paddedSize() : layout_.size;
@@ -385,7 +284,7 @@ class GltfBuilder {
   void declareExtensions(Json& gltf, bool structural) const {
     Json used = Json::array(), required = Json::array();
     if (anyFeatureIds_) used.push_back("EXT_mesh_features");
-    if (anyFeatureIds_ && structural) used.push_back("EXT_structural_metadata");
+    if ((anyFeatureIds_ && structural) || !landCoverTextures_.empty()) used.push_back("EXT_structural_metadata");
     if (anyUnlit_) used.push_back("KHR_materials_unlit");  // not required: the PBR fallback (metallic 0, roughness 1) is close
     if (anyQuantized_) required.push_back("KHR_mesh_quantization");
     if (layout_.fallbackSize > 0) required.push_back("EXT_meshopt_compression");
@@ -416,7 +315,26 @@ class GltfBuilder {
   Json trianglePrimitive(const Mesh& mesh, const Json& attributes, int indices, int material) {
     Json primitive = {{"attributes", attributes}, {"indices", indices}, {"material", material}, {"mode", 4}};
     if (!mesh.featureIds.empty()) primitive["extensions"] = featureExtension(mesh);
+    if (hasLandCover(mesh)) primitive["extensions"]["EXT_structural_metadata"]["propertyTextures"] = {landCoverTexture(mesh)};
     return primitive;
+  }
+
+  // The property texture of the mesh's land cover (its PNG, NEAREST sampler 1, the class table once per table).
+  int landCoverTexture(const Mesh& mesh) {
+    if (auto it = landCoverTextures_.find(mesh.landCover.get()); it != landCoverTextures_.end()) return it->second;
+    const auto lc = metadata_.addLandCover(*mesh.landCover, metadataView());
+    const int img = image(gltfmeta::landCoverPng(*mesh.landCover), "image/png", meshLabel(mesh, 0) + "_landcover");
+    textures_.push_back({{"sampler", 1}, {"source", img}});
+    const int pt = metadata_.addPropertyTexture(lc.texelClass, static_cast<int>(textures_.size() - 1), mesh.uvs.empty() ? 0 : 1);
+    landCoverTextures_[mesh.landCover.get()] = pt;
+    return pt;
+  }
+
+  // Metadata bytes as 8-byte aligned buffer views (the bytes stay in the metadata writer).
+  gltfmeta::ViewFn metadataView() {
+    return [this](const std::vector<std::uint8_t>& b) {
+      return layout_.add(b.size(), 0, [&b](Sink& s) { s.write(b.data(), b.size()); }, 8);
+    };
   }
 
   // A mesh quantized (export/gltf_compress.hpp): its data appended to the file's streams (encoded
@@ -640,7 +558,7 @@ class GltfBuilder {
   Json featureExtension(const Mesh& mesh) {
     const std::set<std::uint32_t> distinct(mesh.featureIds.begin(), mesh.featureIds.end());
     Json fidDef = {{"featureCount", distinct.size()}, {"attribute", 0}};
-    if (mesh.table) fidDef["propertyTable"] = metadata_.add(*mesh.table, layout_);
+    if (mesh.table) fidDef["propertyTable"] = metadata_.add(*mesh.table, metadataView());
     anyFeatureIds_ = true;
     return {{"EXT_mesh_features", {{"featureIds", Json::array({fidDef})}}}};
   }
@@ -673,6 +591,7 @@ class GltfBuilder {
   Json accessors_ = Json::array(), meshes_ = Json::array(), nodes_ = Json::array(), materials_ = Json::array();
   Json images_ = Json::array(), textures_ = Json::array(), sceneNodes_ = Json::array();
   std::map<const Image*, int> textureMaterials_;  // image -> its material
+  std::map<const LandCoverRaster*, int> landCoverTextures_;  // class raster -> its property texture
   Layout layout_;
   std::deque<std::vector<std::uint8_t>> encoded_;  // image bytes, alive (and in place) until streamed
   int plainIndex_ = -1, buildingsIndex_ = -1, linesMaterial_ = -1;

@@ -169,15 +169,15 @@ void octahedralNormals(const Mesh& m, const Order& o, QuantizedMesh& out) {
   out.quantized = true;
 }
 
-// TEXCOORD_0: UNSIGNED_SHORT normalized when every uv is in [0, 1], else FLOAT.
-void texcoords(const Mesh& m, const Order& o, QuantizedMesh& out) {
+// TEXCOORD_n (`semantic`) from `uvs`: UNSIGNED_SHORT normalized when every uv is in [0, 1], else FLOAT.
+void texcoords(const Mesh& m, const std::vector<float>& uvs, const char* semantic, const Order& o, QuantizedMesh& out) {
   const std::size_t nv = m.vertexCount();
-  const bool unit = std::all_of(m.uvs.begin(), m.uvs.end(), [](float t) { return t >= 0.0f && t <= 1.0f; });
-  Attribute a = unit ? attribute("TEXCOORD_0", nv, 4, {{"componentType", kUnsignedShort}, {"normalized", true}, {"type", "VEC2"}})
-                     : attribute("TEXCOORD_0", nv, 8, {{"componentType", kFloat}, {"type", "VEC2"}});
+  const bool unit = std::all_of(uvs.begin(), uvs.end(), [](float t) { return t >= 0.0f && t <= 1.0f; });
+  Attribute a = unit ? attribute(semantic, nv, 4, {{"componentType", kUnsignedShort}, {"normalized", true}, {"type", "VEC2"}})
+                     : attribute(semantic, nv, 8, {{"componentType", kFloat}, {"type", "VEC2"}});
   for (std::size_t n = 0; n < nv; ++n)
     for (std::size_t k = 0; k < 2; ++k) {
-      const float t = m.uvs[2 * o.old[n] + k];
+      const float t = uvs[2 * o.old[n] + k];
       if (unit) put(a, 4 * n + 2 * k, static_cast<std::uint16_t>(std::lround(static_cast<double>(t) * 65535.0)));
       else put(a, 8 * n + 4 * k, t);
     }
@@ -225,7 +225,10 @@ QuantizedMesh quantizeMesh(const Mesh& mesh, double step) {
   if (!quantizedPositions(mesh, o, step, out)) floatPositions(mesh, o, step, out);
   if (!mesh.indices.empty()) {  // a lines-only mesh has POSITION alone
     if (!mesh.normals.empty()) octahedralNormals(mesh, o, out);
-    if (!mesh.uvs.empty()) texcoords(mesh, o, out);
+    if (!mesh.uvs.empty()) texcoords(mesh, mesh.uvs, "TEXCOORD_0", o, out);
+    // land cover (data/mesh.hpp): the next texture coordinate set after the orthophoto's
+    if (mesh.landCover && mesh.landCoverUvs.size() == 2 * mesh.vertexCount())
+      texcoords(mesh, mesh.landCoverUvs, mesh.uvs.empty() ? "TEXCOORD_0" : "TEXCOORD_1", o, out);
     if (!mesh.featureIds.empty()) featureIds(mesh, o, out);
   }
   out.indexType = out.vertexCount < 65536 ? kUnsignedShort : kUnsignedInt;

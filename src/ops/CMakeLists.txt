@@ -5,4 +5,6 @@ tg_library(tg_ops
   pointcloud_to_dem.cpp
   flatten_terrain.cpp rederive.cpp
   roads.cpp road_surface.cpp conform_roads.cpp road_extract.cpp
-  PUBLIC_DEPS tg_graph tg_terrain tg_geom)
+  add_landcover.cpp
+  PUBLIC_DEPS tg_graph tg_terrain tg_geom
+  PRIVATE_DEPS tg_io)

@@ -83,6 +83,11 @@ void setCommon(const OutputContext& c, TiledInput& in) {
     overlay = in.model.get();
   // (in another CRS than the tiles', e.g. a degree DEM's UTM zone: the tiler reprojects them)
   common.overlay = overlay;
+  // Land cover (addLandCover): every tile drapes its crop of the terrain's class raster.
+  if (in.model && in.model->landCover) {
+    common.landCover = in.model->landCover;
+    common.landCoverFrame = in.model->frame;
+  }
   common.drape.maxSize = static_cast<int>(c.constraints.integer("texture_max_size"));
   common.drape.format = c.constraints.string("texture_format");
   common.drape.quality = static_cast<int>(c.constraints.integer("texture_quality"));

@@ -227,6 +227,7 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
     json["at"] = q.at;
     json["height"] = h ? Json(*h) : Json();
     if (!h) json["why"] = "over NoData";
+    if (t.landCover) json["landcover"] = landCoverJson(*t.landCover, t.landCoverFrame, p.x, p.y);
     return {std::move(json), std::nullopt};
   }
   if (q.kind == "los") {
@@ -273,6 +274,25 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
   }
   return {{"terrain", t.id}, {"crs", t.surface.raster().crs.name()}, {"query", "los_batch"}, {"count", sights.size()},
           {"curvature", curvatureJson(q)}, {"results", std::move(results)}};
+}
+
+Json landCoverJson(const LandCoverRaster& r, const LocalFrame& frame, double x, double y) {
+  const auto l = frame.toLocal(x, y, 0.0);
+  const double c = std::floor((l[0] - r.grid.x0) / r.grid.dx), row = std::floor((l[1] - r.grid.y0) / r.grid.dy);
+  std::size_t k = 0;
+  if (c >= 0 && row >= 0 && c < r.grid.width && row < r.grid.height)
+    k = r.classes[static_cast<std::size_t>(row) * static_cast<std::size_t>(r.grid.width) + static_cast<std::size_t>(c)];
+  Json out = {{"value", k}};
+  if (!r.table || k >= r.table->rows.size()) return out;
+  for (std::size_t f = 0; f < r.table->fields.size() && f < r.table->rows[k].size(); ++f) {
+    const AttributeValue& v = r.table->rows[k][f];
+    Json jv;
+    if (const auto* i = std::get_if<std::int64_t>(&v)) jv = *i;
+    else if (const auto* d = std::get_if<double>(&v)) jv = *d;
+    else if (const auto* s = std::get_if<std::string>(&v)) jv = *s;
+    out[r.table->fields[f].name] = std::move(jv);
+  }
+  return out;
 }
 
 }  // namespace tg::query

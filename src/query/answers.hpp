@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/options.hpp"
+#include "data/mesh.hpp"
 #include "data/raster.hpp"
 #include "query/terrain_query.hpp"
 
@@ -43,6 +44,11 @@ struct Terrain {
   std::string id;
   const TerrainSurface& surface;
   std::span<const std::uint8_t> blocked = {};
+  // Land cover (addLandCover's Model::landCover, in the local metres of `landCoverFrame`, which
+  // must be in the terrain's CRS): height answers carry "landcover" (the class and its
+  // properties at the point). Null: none.
+  const LandCoverRaster* landCover = nullptr;
+  LocalFrame landCoverFrame = {};
 };
 
 struct Answer {
@@ -63,5 +69,9 @@ Answer answer(const Terrain& terrain, const QueryParams& params, const QueryLimi
 // from, to, visible, length, obstruction ] }. Throws tg::Error as `answer`, naming the pair.
 Json losBatch(const Terrain& terrain, std::span<const std::vector<double>> from, std::span<const std::vector<double>> to,
               const QueryParams& options, const QueryLimits& limits = {});
+
+// The land cover at map point (x, y) of `frame`'s CRS: {"value": class index (0 = none),
+// "class": its name, then the class table's properties (null where the class gives none)}.
+Json landCoverJson(const LandCoverRaster& raster, const LocalFrame& frame, double x, double y);
 
 }  // namespace tg::query

@@ -12,6 +12,7 @@
 #include "core/diagnostics.hpp"
 #include "data/image_ops.hpp"
 #include "geo/crs.hpp"
+#include "terrain/landcover.hpp"
 
 namespace tg {
 
@@ -331,6 +332,10 @@ std::shared_ptr<Model> drapeImage(const Model& model, const Image& image, const 
     tex.encodingQuality = options.quality;
     stats.crops.push_back({in.mesh.name, c0, r0, cw, chh, tex.grid.width, tex.grid.height});
     in.mesh.texture = std::make_shared<const Image>(std::move(tex));
+    if (mesh.landCover) {  // land cover (addLandCover before textureMesh): re-draped on the parts' new vertices
+      drapeLandCover(in.mesh, mesh.landCover);
+      drapeLandCover(outside.mesh, mesh.landCover);
+    }
     out->meshes.push_back(std::move(in.mesh));
     if (outside.mesh.triangleCount() > 0) out->meshes.push_back(std::move(outside.mesh));
   }

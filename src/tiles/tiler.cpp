@@ -30,6 +30,7 @@
 #include "core/parallel.hpp"
 #include "export/gltf.hpp"
 #include "terrain/drape.hpp"
+#include "terrain/landcover.hpp"
 #include "tiles/tile_parts.hpp"
 #include "tiles/tile_records.hpp"
 #include "tiles/tileset_writer.hpp"
@@ -136,6 +137,9 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                        {"compress", {options.gltf.compress, options.gltf.webpFallback}},
                        {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
                        {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 8}};
+  if (options.landCover)  // only then: the key of every build without land cover is unchanged
+    settingsJson["landcover"] = {options.landCover->grid.width, options.landCover->grid.height, options.landCover->grid.x0,
+                                 options.landCover->grid.y0, options.landCover->grid.dx, hashBytes(std::string(options.landCover->classes.begin(), options.landCover->classes.end()))};
   return hashBytes(settingsJson.dump());
 }
 
@@ -217,6 +221,7 @@ class Tiler {
         records_(std::size_t(q.D) + 1), optimistic_(options.shards <= 1) {
     for (int l = 0; l <= q.D; ++l)
       for (const TileId& id : q.tiles[std::size_t(l)]) records_[std::size_t(l)][{id.x, id.y}] = TileRecord{};
+    landCover_ = landCoverInFrame(options, frame);
     if (!options.overlay) return;
     // buildings and roads at every level from their own down; the other overlay meshes at the leaves
     // (the overlay is in the frame: overlayInFrame; a geographic DEM's tiles are found in degrees)
@@ -476,6 +481,10 @@ class Tiler {
         // the tile lies off the image: it stays untextured
       }
     }
+    if (landCover_ && !tile.meshes.empty()) {  // the tile's crop of the class raster; the skirt shares it
+      drapeLandCover(tile.meshes.front(), landCover_);
+      for (std::size_t k = 1; k < tile.meshes.size(); ++k) drapeLandCover(tile.meshes[k], tile.meshes.front().landCover);
+    }
     std::vector<Mesh> meshes = std::move(tile.meshes);
     const std::vector<std::uint32_t> from = hungFrom(meshes);
     toEnu(meshes, frame_, enu);
@@ -558,6 +567,23 @@ class Tiler {
 
   static constexpr std::uint32_t kNoVertex = 0xffffffffu;
 
+  // The land cover raster with its grid moved into the tiles' frame (same CRS; else none).
+  static std::shared_ptr<const LandCoverRaster> landCoverInFrame(const TilesetOptions& o, const LocalFrame& frame) {
+    if (!o.landCover) return nullptr;
+    const LocalFrame& from = o.landCoverFrame;
+    if (!from.crs.empty() && !frame.crs.empty() && !from.crs.equivalentTo(frame.crs)) return nullptr;
+    const auto m = from.toMap(o.landCover->grid.x0, o.landCover->grid.y0, 0.0);
+    const auto l = frame.toLocal(m[0], m[1], 0.0);
+    const double k = frame.unit / from.unit;
+    if (l[0] == o.landCover->grid.x0 && l[1] == o.landCover->grid.y0 && k == 1.0) return o.landCover;
+    auto r = std::make_shared<LandCoverRaster>(*o.landCover);
+    r->grid.x0 = l[0];
+    r->grid.y0 = l[1];
+    r->grid.dx *= k;
+    r->grid.dy *= k;
+    return r;
+  }
+
   // Per vertex of the "skirt" mesh of `meshes` (in the frame, before ENU: a skirt vertex has the
   // horizontal position of the border vertex it hangs from, bit for bit), that vertex in the
   // first mesh, the terrain as draped (draping renumbers the terrain's vertices). Empty without
@@ -613,6 +639,7 @@ class Tiler {
   const fs::path& folder_;
   const Quadtree& q_;
   const LocalFrame& frame_;
+  std::shared_ptr<const LandCoverRaster> landCover_;  // options_.landCover in frame_ (null: none)
   const EnuFrame& enuRoot_;
   const std::string settings_;
   OverlayParts overlay_;         // leaves: overlay meshes that are neither buildings nor roads

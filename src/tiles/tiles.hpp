@@ -46,6 +46,11 @@ struct TilingCommon {
   int threads = 0;                       // 0 = std::thread::hardware_concurrency()
   const Model* overlay = nullptr;        // non-terrain meshes (buildings...) to distribute over tiles
   std::shared_ptr<const Image> image;    // draped on every tile's terrain when set
+  // Land cover (addLandCover) draped on every tile's terrain when set: each tile carries its crop
+  // of the class raster (terrain/landcover.hpp). The raster's grid is in the local metres of
+  // `landCoverFrame` (the model's frame); a frame in another CRS than the tiles' drops it.
+  std::shared_ptr<const LandCoverRaster> landCover;
+  LocalFrame landCoverFrame;
   DrapeOptions drape;
   std::function<void(const TileProgress&)> progress;  // called after each tile (from worker threads, serialised)
   GltfOptions gltf;                      // every GLB (texture encoding; extras merged into asset.extras)

@@ -4,3 +4,4 @@ tg_test(test_buildings SOURCES test_buildings.cpp DEPS tg_app tg_geom tg_terrain
 tg_test(test_flatten SOURCES test_flatten.cpp DEPS tg_app tg_io tg_synth)
 tg_test(test_pointcloud_dem SOURCES test_pointcloud_dem.cpp DEPS tg_app tg_io tg_synth tg_terrain)
 tg_test(test_roads SOURCES test_roads.cpp DEPS tg_app tg_io tg_synth tg_ops)
+tg_test(test_landcover SOURCES test_landcover.cpp DEPS tg_app tg_io PROJ::proj)

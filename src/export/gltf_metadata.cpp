@@ -1,0 +1,157 @@
+// EXT_structural_metadata for the glTF writer (see gltf_metadata.hpp).
+#include "export/gltf_metadata.hpp"
+
+#include <cctype>
+#include <cmath>
+#include <limits>
+
+#include "export/image_encode.hpp"
+
+namespace tg::gltfmeta {
+
+// A metadata identifier (class or property id): ^[a-zA-Z_][a-zA-Z0-9_]*$, unique in `taken`.
+std::string metadataId(const std::string& name, std::set<std::string>& taken) {
+  std::string id;
+  for (char ch : name) {
+    const auto u = static_cast<unsigned char>(ch);
+    id.push_back(std::isalnum(u) && u < 128 ? ch : '_');
+  }
+  if (id.empty() || std::isdigit(static_cast<unsigned char>(id[0]))) id.insert(id.begin(), '_');
+  std::string unique = id;
+  for (int k = 1; taken.count(unique); ++k) unique = id + "_" + std::to_string(k);
+  taken.insert(unique);
+  return unique;
+}
+
+template <class T> void appendBytes(std::vector<std::uint8_t>& out, T v) {
+  const auto* b = reinterpret_cast<const std::uint8_t*>(&v);
+  out.insert(out.end(), b, b + sizeof(T));  // little-endian, as is every target
+}
+
+int MetadataWriter::add(const PropertyTable& t, const ViewFn& addView) {
+  const std::string classId = metadataId(t.name.empty() ? "feature" : t.name, classIds);
+  Json props = Json::object(), columns = Json::object();
+  std::set<std::string> propIds;
+  const std::size_t n = t.rows.size();
+  auto view = [&](std::vector<std::uint8_t> bytes) {
+    blobs.push_back(std::move(bytes));
+    return addView(blobs.back());
+  };
+  for (std::size_t fi = 0; fi < t.fields.size(); ++fi) {
+    const Field& field = t.fields[fi];
+    const std::string pid = metadataId(field.name, propIds);
+    Json def = {{"name", field.name}};
+    Json col = Json::object();
+    auto cell = [&](std::size_t r) -> const AttributeValue& {
+      static const AttributeValue none;
+      return fi < t.rows[r].size() ? t.rows[r][fi] : none;
+    };
+    bool missing = false;
+    std::vector<std::uint8_t> bytes;
+    if (field.type == Field::Type::Integer) {
+      bool fits32 = true;
+      for (std::size_t r = 0; r < n; ++r) {
+        const auto* v = std::get_if<std::int64_t>(&cell(r));
+        if (!v) missing = true;
+        else if (*v <= std::numeric_limits<std::int32_t>::min() || *v > std::numeric_limits<std::int32_t>::max()) fits32 = false;
+      }
+      def["type"] = "SCALAR";
+      def["componentType"] = fits32 ? "INT32" : "INT64";
+      for (std::size_t r = 0; r < n; ++r) {
+        const auto* v = std::get_if<std::int64_t>(&cell(r));
+        if (fits32) appendBytes<std::int32_t>(bytes, v ? static_cast<std::int32_t>(*v) : std::numeric_limits<std::int32_t>::min());
+        else appendBytes<std::int64_t>(bytes, v ? *v : std::numeric_limits<std::int64_t>::min());
+      }
+      if (missing) {
+        if (fits32) def["noData"] = std::numeric_limits<std::int32_t>::min();
+        else def["noData"] = std::numeric_limits<std::int64_t>::min();
+      }
+    } else if (field.type == Field::Type::Real) {
+      def["type"] = "SCALAR";
+      def["componentType"] = "FLOAT64";
+      for (std::size_t r = 0; r < n; ++r) {
+        const AttributeValue& a = cell(r);
+        double v = std::numeric_limits<double>::lowest();
+        if (const auto* d = std::get_if<double>(&a)) v = *d;
+        else if (const auto* i = std::get_if<std::int64_t>(&a)) v = static_cast<double>(*i);
+        if (!std::isfinite(v) || v == std::numeric_limits<double>::lowest()) {
+          v = std::numeric_limits<double>::lowest();
+          missing = true;
+        }
+        appendBytes<double>(bytes, v);
+      }
+      if (missing) def["noData"] = std::numeric_limits<double>::lowest();
+    } else {
+      def["type"] = "STRING";
+      std::vector<std::uint8_t> offsets;
+      for (std::size_t r = 0; r < n; ++r) {
+        const AttributeValue& a = cell(r);
+        std::string v;
+        if (const auto* str = std::get_if<std::string>(&a)) v = *str;
+        else if (const auto* i = std::get_if<std::int64_t>(&a)) v = std::to_string(*i);
+        else if (const auto* d = std::get_if<double>(&a)) { if (std::isfinite(*d)) v = Json(*d).dump(); }
+        if (v.empty()) missing = true;
+        appendBytes<std::uint32_t>(offsets, static_cast<std::uint32_t>(bytes.size()));
+        bytes.insert(bytes.end(), v.begin(), v.end());
+      }
+      appendBytes<std::uint32_t>(offsets, static_cast<std::uint32_t>(bytes.size()));
+      if (missing) def["noData"] = "";
+      if (bytes.empty()) {  // every value missing: the column is omitted (glTF has no empty buffer views)
+        props[pid] = std::move(def);
+        continue;
+      }
+      col["stringOffsets"] = view(std::move(offsets));
+      col["stringOffsetType"] = "UINT32";
+    }
+    col["values"] = view(std::move(bytes));
+    props[pid] = std::move(def);
+    columns[pid] = std::move(col);
+  }
+  classes[classId] = {{"name", t.name}, {"properties", std::move(props)}};
+  tables.push_back({{"name", t.name}, {"class", classId}, {"count", n}, {"properties", std::move(columns)}});
+  return static_cast<int>(tables.size() - 1);
+}
+
+Json MetadataWriter::schema() {
+  Json s = {{"id", "theatergen"}, {"classes", std::move(classes)}};
+  if (!enums.empty()) s["enums"] = std::move(enums);
+  return s;
+}
+
+LandCoverTexture MetadataWriter::addLandCover(const LandCoverRaster& raster, const ViewFn& addView) {
+  const PropertyTable& t = *raster.table;
+  if (const auto it = landCoverClasses_.find(&t); it != landCoverClasses_.end()) return it->second;
+  const std::string enumId = metadataId("landcover_class", classIds);
+  Json values = Json::array();
+  for (std::size_t r = 0; r < t.rows.size(); ++r) {
+    const auto* name = t.rows[r].empty() ? nullptr : std::get_if<std::string>(&t.rows[r][0]);
+    values.push_back({{"name", name ? *name : "class_" + std::to_string(r)}, {"value", r}});
+  }
+  enums[enumId] = {{"name", "land cover class"}, {"valueType", "UINT8"}, {"values", std::move(values)}};
+  const std::string texelId = metadataId("landcover_texel", classIds);
+  classes[texelId] = {{"name", "land cover texel"},
+                      {"description", "the land cover class of the ground under each texel; its properties are row <class value> "
+                                      "of the property table '" + t.name + "'"},
+                      {"properties", {{"class", {{"name", "class"}, {"type", "ENUM"}, {"enumType", enumId}, {"required", true}}}}}};
+  LandCoverTexture out;
+  out.texelClass = texelId;
+  out.propertyTable = add(t, addView);
+  landCoverClasses_[&t] = out;
+  return out;
+}
+
+int MetadataWriter::addPropertyTexture(const std::string& texelClass, int textureIndex, int texCoord) {
+  propertyTextures.push_back({{"class", texelClass},
+                              {"properties", {{"class", {{"index", textureIndex}, {"texCoord", texCoord}, {"channels", {0}}}}}}});
+  return static_cast<int>(propertyTextures.size() - 1);
+}
+
+std::vector<std::uint8_t> landCoverPng(const LandCoverRaster& raster) {
+  Image img;
+  img.grid = raster.grid;
+  img.channels = 1;
+  img.pixels = raster.classes;
+  return encodePng(img);
+}
+
+}  // namespace tg::gltfmeta

@@ -1,0 +1,56 @@
+// Draping a land cover class raster on a terrain mesh (paper 1.2, 1.3; see landcover.hpp).
+#include "terrain/landcover.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace tg {
+
+std::uint8_t landCoverClassAt(const LandCoverRaster& r, double east, double north) {
+  const double c = std::floor((east - r.grid.x0) / r.grid.dx), rr = std::floor((north - r.grid.y0) / r.grid.dy);
+  if (!(c >= 0 && rr >= 0 && c < r.grid.width && rr < r.grid.height)) return 0;
+  return r.classes[static_cast<std::size_t>(rr) * static_cast<std::size_t>(r.grid.width) + static_cast<std::size_t>(c)];
+}
+
+void drapeLandCover(Mesh& mesh, const std::shared_ptr<const LandCoverRaster>& source) {
+  mesh.landCover.reset();
+  mesh.landCoverUvs.clear();
+  const std::size_t nv = mesh.vertexCount();
+  if (!source || nv == 0) return;
+  const GridGeometry& g = source->grid;
+  double cmin = 1e300, cmax = -1e300, rmin = 1e300, rmax = -1e300;
+  for (std::size_t v = 0; v < nv; ++v) {
+    const double c = (mesh.positions[3 * v] - g.x0) / g.dx, r = (mesh.positions[3 * v + 1] - g.y0) / g.dy;
+    cmin = std::min(cmin, c); cmax = std::max(cmax, c);
+    rmin = std::min(rmin, r); rmax = std::max(rmax, r);
+  }
+  if (!(cmax >= 0 && rmax >= 0 && cmin <= g.width && rmin <= g.height)) return;
+  const int c0 = std::clamp(static_cast<int>(std::floor(cmin)) - 1, 0, g.width - 1);
+  const int c1 = std::clamp(static_cast<int>(std::ceil(cmax)) + 1, c0 + 1, g.width);
+  const int r0 = std::clamp(static_cast<int>(std::floor(rmin)) - 1, 0, g.height - 1);
+  const int r1 = std::clamp(static_cast<int>(std::ceil(rmax)) + 1, r0 + 1, g.height);
+  std::shared_ptr<const LandCoverRaster> crop = source;
+  if (c0 != 0 || r0 != 0 || c1 != g.width || r1 != g.height) {
+    auto out = std::make_shared<LandCoverRaster>();
+    out->table = source->table;
+    out->grid = g;
+    out->grid.width = c1 - c0;
+    out->grid.height = r1 - r0;
+    out->grid.x0 = g.x0 + c0 * g.dx;
+    out->grid.y0 = g.y0 + r0 * g.dy;
+    out->classes.resize(out->grid.cells());
+    for (int r = r0; r < r1; ++r)
+      std::copy_n(source->classes.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(r) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(c0)),
+                  c1 - c0, out->classes.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(r - r0) * static_cast<std::size_t>(c1 - c0)));
+    crop = std::move(out);
+  }
+  const GridGeometry& cg = crop->grid;
+  mesh.landCoverUvs.resize(2 * nv);
+  for (std::size_t v = 0; v < nv; ++v) {
+    mesh.landCoverUvs[2 * v] = static_cast<float>((mesh.positions[3 * v] - cg.x0) / (cg.dx * cg.width));
+    mesh.landCoverUvs[2 * v + 1] = static_cast<float>((mesh.positions[3 * v + 1] - cg.y0) / (cg.dy * cg.height));
+  }
+  mesh.landCover = std::move(crop);
+}
+
+}  // namespace tg

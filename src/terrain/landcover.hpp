@@ -1,0 +1,26 @@
+#pragma once
+// Draping a land cover class raster on a terrain mesh (paper section 1.2 "surface elements" that
+// cover large parts of the terrain, 1.3 metadata such as soil quality and vegetation density;
+// docs/landscape.md "Land cover"). The raster is in the local metres of the mesh's frame
+// (data/mesh.hpp LandCoverRaster), so the texture coordinates are the vertices' own ground
+// positions through the raster's grid: no CRS transformation, as for an orthophoto draped in
+// the frame's CRS (terrain/drape.hpp). The mesh's crop is its footprint plus one texel on each
+// side, clamped to the raster; ground outside the raster samples its edge texels (class 0 there
+// unless a polygon reaches the edge).
+#include <cstdint>
+#include <memory>
+
+#include "data/mesh.hpp"
+
+namespace tg {
+
+// Sets mesh.landCover to the crop of `source` under the mesh's vertices and mesh.landCoverUvs to
+// their texture coordinates in it (u = 0..1 west to east, v = 0..1 north to south). `source` may
+// itself be a crop (re-draping a mesh cut from a draped one). A mesh without vertices, or whose
+// footprint misses the raster entirely, gets neither.
+void drapeLandCover(Mesh& mesh, const std::shared_ptr<const LandCoverRaster>& source);
+
+// The class index of the texel under local (east, north), 0 outside the raster.
+std::uint8_t landCoverClassAt(const LandCoverRaster& raster, double east, double north);
+
+}  // namespace tg

@@ -1,0 +1,388 @@
+// Land cover (addLandCover, paper 1.2 / 1.3): polygons with a class become a class raster draped
+// on the terrain, written as an EXT_structural_metadata property texture. Every check reads the
+// written GLB back: the class at a sample point is found through the point's own texture
+// coordinates (interpolated in the terrain triangle under it), the texel of the decoded PNG,
+// the enum, and the property table's binary columns.
+#include <gtest/gtest.h>
+#include <proj.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <set>
+
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wold-style-cast"
+#pragma GCC diagnostic ignored "-Wcast-align"
+#pragma GCC diagnostic ignored "-Wshadow"
+#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
+#pragma GCC diagnostic ignored "-Wnull-dereference"
+#define STB_IMAGE_IMPLEMENTATION
+#define STBI_ONLY_PNG
+#include <stb/stb_image.h>
+#pragma GCC diagnostic pop
+
+#include "cli/app.hpp"
+#include "io/writers.hpp"
+#include "support/implicit.hpp"
+#include "support/support.hpp"
+
+namespace fs = std::filesystem;
+using namespace tg;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kX0 = 500000, kY0 = 5200000;  // south-west corner of the test area (EPSG:32632)
+
+void writeDem(const fs::path& path, double size = 200, double cell = 2) {
+  ElevationRaster r;
+  r.grid.width = r.grid.height = static_cast<int>(size / cell);
+  r.grid.x0 = kX0;
+  r.grid.y0 = kY0 + size;
+  r.grid.dx = cell;
+  r.grid.dy = -cell;
+  r.crs = Crs::fromUser("EPSG:32632");
+  r.z.resize(r.grid.cells());
+  for (int row = 0; row < r.grid.height; ++row)
+    for (int c = 0; c < r.grid.width; ++c)
+      r.z[static_cast<std::size_t>(row) * static_cast<std::size_t>(r.grid.width) + static_cast<std::size_t>(c)] =
+          static_cast<float>(400.0 + 3.0 * std::sin(c * 0.1) + 0.05 * row);
+  writeElevationGeoTiff(r, path);
+}
+
+// A polygon feature from local (metres from the SW corner) rings.
+Feature poly(std::int64_t fid, const std::string& cls, std::vector<std::vector<std::array<double, 2>>> rings) {
+  Feature f;
+  f.fid = fid;
+  f.geometry.type = Geometry::Type::Polygon;
+  Polygon p;
+  for (const auto& r : rings) {
+    Ring ring;
+    for (const auto& q : r) ring.push_back({kX0 + q[0], kY0 + q[1]});
+    p.rings.push_back(std::move(ring));
+  }
+  f.geometry.polygons.push_back(std::move(p));
+  f.attributes = {cls};
+  return f;
+}
+std::vector<std::array<double, 2>> box(double x0, double y0, double x1, double y1) { return {{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}; }
+
+// The test polygons: forest (priority 1) under meadow (priority 2) in an overlap; a vineyard with
+// a hole; a self-intersecting bow tie (scrub); grass and wood overlapping without priorities;
+// two polygons of a class missing from the table.
+void writePolygons(const fs::path& path) {
+  FeatureSet fs;
+  fs.layer = "cover";
+  fs.crs = Crs::fromUser("EPSG:32632");
+  fs.fields = {{Field::Type::String, "landuse"}};
+  fs.features.push_back(poly(1, "forest", {box(10, 10, 80, 80)}));
+  fs.features.push_back(poly(2, "meadow", {box(60, 60, 120, 120)}));
+  fs.features.push_back(poly(3, "vineyard", {box(130, 10, 190, 70), box(150, 30, 170, 50)}));
+  fs.features.push_back(poly(4, "scrub", {{{10, 130}, {50, 170}, {50, 130}, {10, 170}}}));  // bow tie
+  fs.features.push_back(poly(5, "grass", {box(130, 130, 170, 170)}));
+  fs.features.push_back(poly(6, "wood", {box(150, 150, 190, 190)}));
+  fs.features.push_back(poly(7, "ufo_base", {box(90, 10, 100, 20)}));
+  fs.features.push_back(poly(8, "ufo_base", {box(90, 30, 100, 40)}));
+  writeFeatures(fs, path);
+}
+
+json classTable() {
+  return {{"forest", {{"priority", 1}, {"soil", "loam"}, {"trafficability", 0.3}, {"vegetation_density", 0.9}}},
+          {"meadow", {{"priority", 2}, {"soil", "loam"}, {"trafficability", 0.8}, {"vegetation_density", 0.2}}},
+          {"vineyard", {{"soil", "gravel"}, {"trafficability", 0.5}, {"rows", true}}},
+          {"scrub", {{"soil", "sand"}, {"trafficability", 0.4}}},
+          {"grass", {{"trafficability", 0.9}}},
+          {"wood", {{"trafficability", 0.2}}}};
+}
+
+fs::path describe(const fs::path& dir, const json& outputs, const json& extraArgs = json::object()) {
+  writeDem(dir / "dem.tif");
+  writePolygons(dir / "cover.gpkg");
+  json args = {{"features", "Cover"}, {"classes", classTable()}, {"texel_size", 1.0}};
+  for (auto it = extraArgs.begin(); it != extraArgs.end(); ++it) args[it.key()] = it.value();
+  const json d = {
+      {"Sources", json::array({{{"id", "H"}, {"type", "localAccess"}, {"path", (dir / "dem.tif").string()}, {"format", "GTiff"}},
+                               {{"id", "V"}, {"type", "localAccess"}, {"path", (dir / "cover.gpkg").string()}, {"format", "GPKG"}}})},
+      {"Populate", json::array({{{"source", "H"}, {"id", "DEM"}}, {{"source", "V"}, {"id", "Cover"}}})},
+      {"Build", json::array({{{"operation", "HeightMapToMesh"}, {"input", "DEM"}, {"id", "Terrain"}},
+                             {{"operation", "addLandCover"}, {"input", "Terrain"}, {"id", "Covered"}, {"args", args}}})},
+      {"Outputs", outputs}};
+  const fs::path p = dir / "theater.json";
+  std::ofstream(p) << d.dump(2);
+  return p;
+}
+
+App::BuildReport buildOk(const fs::path& desc, Diagnostics& d) {
+  App app;
+  try {
+    return app.build(desc, desc.parent_path(), {}, d);
+  } catch (const Error& e) {
+    ADD_FAILURE() << e.what();
+    return {};
+  }
+}
+
+// The land cover of a GLB read back: the terrain's positions (east, north from the origin),
+// triangles and class uvs, the decoded class PNG, the enum names and the property table.
+struct Cover {
+  std::vector<double> pos, uv, idx;
+  int w = 0, h = 0;
+  std::vector<unsigned char> px;
+  std::map<int, std::string> names;
+  json table, klass;
+  tg::test::Gltf g;
+
+  // The class value at (east, north) metres from the SW corner, through the uvs; -1 off the mesh.
+  [[nodiscard]] int classAt(double e, double n, double originE, double originN) const {
+    const double x = kX0 + e - originE, y = kY0 + n - originN;
+    for (std::size_t t = 0; t + 2 < idx.size(); t += 3) {
+      std::array<std::size_t, 3> v{};
+      for (std::size_t k = 0; k < 3; ++k) v[k] = static_cast<std::size_t>(idx[t + k]);
+      auto X = [&](std::size_t i) { return pos[3 * i]; };
+      auto Y = [&](std::size_t i) { return -pos[3 * i + 2]; };
+      const double d = (Y(v[1]) - Y(v[2])) * (X(v[0]) - X(v[2])) + (X(v[2]) - X(v[1])) * (Y(v[0]) - Y(v[2]));
+      if (std::fabs(d) < 1e-12) continue;
+      const double a = ((Y(v[1]) - Y(v[2])) * (x - X(v[2])) + (X(v[2]) - X(v[1])) * (y - Y(v[2]))) / d;
+      const double b = ((Y(v[2]) - Y(v[0])) * (x - X(v[2])) + (X(v[0]) - X(v[2])) * (y - Y(v[2]))) / d;
+      const double c = 1 - a - b;
+      if (a < -1e-9 || b < -1e-9 || c < -1e-9) continue;
+      const double u = a * uv[2 * v[0]] + b * uv[2 * v[1]] + c * uv[2 * v[2]];
+      const double vv = a * uv[2 * v[0] + 1] + b * uv[2 * v[1] + 1] + c * uv[2 * v[2] + 1];
+      const int col = std::clamp(static_cast<int>(std::floor(u * w)), 0, w - 1);
+      const int row = std::clamp(static_cast<int>(std::floor(vv * h)), 0, h - 1);
+      return px[static_cast<std::size_t>(row) * static_cast<std::size_t>(w) + static_cast<std::size_t>(col)];
+    }
+    return -1;
+  }
+  // A FLOAT64 or STRING column of the property table at row `r`.
+  [[nodiscard]] double number(const std::string& prop, int r) const {
+    const auto& col = table["properties"][prop];
+    const auto& bv = g.json["bufferViews"][col["values"].get<std::size_t>()];
+    double v = 0;
+    std::memcpy(&v, g.bin.data() + bv.value("byteOffset", 0u) + 8 * static_cast<std::size_t>(r), 8);
+    return v;
+  }
+  [[nodiscard]] std::string text(const std::string& prop, int r) const {
+    const auto& col = table["properties"][prop];
+    const auto& vals = g.json["bufferViews"][col["values"].get<std::size_t>()];
+    const auto& offs = g.json["bufferViews"][col["stringOffsets"].get<std::size_t>()];
+    std::uint32_t o[2];
+    std::memcpy(o, g.bin.data() + offs.value("byteOffset", 0u) + 4 * static_cast<std::size_t>(r), 8);
+    return std::string(reinterpret_cast<const char*>(g.bin.data() + vals.value("byteOffset", 0u) + o[0]), o[1] - o[0]);
+  }
+};
+
+Cover readCover(const fs::path& glb) {
+  Cover c;
+  c.g = tg::test::readGltf(glb);
+  if (!c.g.json.contains("extensions") || !c.g.json["extensions"].contains("EXT_structural_metadata")) return c;
+  const json& j = c.g.json;
+  const auto& ext = j.at("extensions").at("EXT_structural_metadata");
+  for (std::size_t mi = 0; mi < j["meshes"].size(); ++mi) {
+    const auto& prim = j["meshes"][mi]["primitives"][0];
+    if (!prim.contains("extensions") || !prim["extensions"].contains("EXT_structural_metadata")) continue;
+    const int ptIndex = prim["extensions"]["EXT_structural_metadata"]["propertyTextures"][0];
+    const auto& pt = ext["propertyTextures"][static_cast<std::size_t>(ptIndex)];
+    const auto& prop = pt["properties"]["class"];
+    const int texCoord = prop.value("texCoord", 0);
+    c.uv = c.g.accessor(prim["attributes"]["TEXCOORD_" + std::to_string(texCoord)].get<int>());
+    c.pos = c.g.positions(static_cast<int>(mi));
+    c.idx = c.g.indices(static_cast<int>(mi));
+    const auto& tex = j["textures"][prop["index"].get<std::size_t>()];
+    const auto& sampler = j["samplers"][tex["sampler"].get<std::size_t>()];
+    EXPECT_EQ(sampler["magFilter"], 9728);  // NEAREST
+    EXPECT_EQ(sampler["minFilter"], 9728);
+    const auto& im = j["images"][tex["source"].get<std::size_t>()];
+    EXPECT_EQ(im["mimeType"], "image/png");
+    const auto& bv = j["bufferViews"][im["bufferView"].get<std::size_t>()];
+    int n = 0;
+    unsigned char* data = stbi_load_from_memory(c.g.bin.data() + bv.value("byteOffset", 0u), bv["byteLength"].get<int>(), &c.w, &c.h, &n, 1);
+    EXPECT_TRUE(data);
+    if (data) {
+      c.px.assign(data, data + static_cast<std::size_t>(c.w) * static_cast<std::size_t>(c.h));
+      stbi_image_free(data);
+    }
+    c.klass = ext["schema"]["classes"][pt["class"].get<std::string>()];
+    const auto& en = ext["schema"]["enums"][c.klass["properties"]["class"]["enumType"].get<std::string>()];
+    EXPECT_EQ(en["valueType"], "UINT8");
+    for (const auto& v : en["values"]) c.names[v["value"].get<int>()] = v["name"];
+    for (const auto& t : ext["propertyTables"])
+      if (t["name"] == "landcover") c.table = t;
+    break;
+  }
+  return c;
+}
+
+std::string allMessages(const Diagnostics& d) {
+  std::string s;
+  for (const auto& i : d.items()) s += i.message + "\n";
+  return s;
+}
+
+}  // namespace
+
+TEST(LandCover, ClassesAndPropertiesReadBackFromTheGlbPropertyTexture) {
+  const fs::path dir = tg::test::scratchDir("landcover_glb");
+  const fs::path desc = describe(dir, json::array({{{"format", "GLTF"}, {"data", json::array({"Covered"})}, {"file", "out.glb"}}}));
+  Diagnostics d;
+  buildOk(desc, d);
+  const fs::path glb = dir / "out.glb";
+  ASSERT_TRUE(fs::exists(glb)) << d.format();
+  const auto rep = tg::test::validateGltf(glb);
+  EXPECT_EQ(rep.errors, 0) << rep.json.dump(1).substr(0, 3000);
+
+  const Cover c = readCover(glb);
+  ASSERT_FALSE(c.px.empty());
+  ASSERT_FALSE(c.table.is_null());
+  const auto& ex = c.g.json["asset"]["extras"];
+  const double oE = ex["origin"][0], oN = ex["origin"][1];
+  struct Sample { double e, n; std::string cls; double trafficability; std::string soil; };
+  const std::vector<Sample> samples = {
+      {30, 30, "forest", 0.3, "loam"},   {70, 20, "forest", 0.3, "loam"},     {100, 100, "meadow", 0.8, "loam"},
+      {70, 70, "meadow", 0.8, "loam"},   // overlap: meadow's priority 2 beats forest's 1
+      {140, 20, "vineyard", 0.5, "gravel"}, {180, 60, "vineyard", 0.5, "gravel"},
+      {160, 40, "none", 0, ""},          // the vineyard's hole
+      {20, 150, "scrub", 0.4, "sand"},   {45, 150, "scrub", 0.4, "sand"},  // both wings of the repaired bow tie
+      {135, 140, "grass", 0.9, ""},      {185, 185, "wood", 0.2, ""},
+      {95, 15, "none", 0, ""},           // the class missing from the table is left out
+      {190, 110, "none", 0, ""},
+  };
+  for (const auto& s : samples) {
+    const int k = c.classAt(s.e, s.n, oE, oN);
+    ASSERT_GE(k, 0) << "no terrain under " << s.e << "," << s.n;
+    EXPECT_EQ(c.names.at(k), s.cls) << "at " << s.e << "," << s.n;
+    EXPECT_EQ(c.text("class", k), s.cls);
+    if (s.cls != "none") {
+      EXPECT_DOUBLE_EQ(c.number("trafficability", k), s.trafficability) << s.cls;
+      if (!s.soil.empty()) EXPECT_EQ(c.text("soil", k), s.soil) << s.cls;
+    }
+  }
+  // every property of the table is a column, typed
+  EXPECT_EQ(c.g.json["extensions"]["EXT_structural_metadata"]["schema"]["classes"]["landcover"]["properties"]["rows"]["componentType"], "INT32");
+
+  const std::string msgs = allMessages(d);
+  EXPECT_NE(msgs.find("class 'ufo_base' of 2 polygon(s) is not in the class table"), std::string::npos) << msgs;
+  EXPECT_NE(msgs.find("(class 'scrub') is invalid"), std::string::npos) << msgs;
+  EXPECT_NE(msgs.find("classes 'grass' and 'wood' overlap on 400 texels"), std::string::npos) << msgs;
+  EXPECT_EQ(msgs.find("'forest' and 'meadow'"), std::string::npos) << "priorities decide that overlap:\n" << msgs;
+}
+
+TEST(LandCover, KeptUnderAnOrthophotoAndWithCompression) {
+  const fs::path dir = tg::test::scratchDir("landcover_compressed");
+  const fs::path desc = describe(dir, json::array({{{"format", "GLTF"}, {"data", json::array({"Covered"})}, {"file", "out.glb"},
+                                                     {"constraints", {{"compress", true}}}}}));
+  Diagnostics d;
+  buildOk(desc, d);
+  const fs::path glb = dir / "out.glb";
+  ASSERT_TRUE(fs::exists(glb)) << d.format();
+  EXPECT_EQ(tg::test::validateGltf(glb).errors, 0);
+  const Cover c = readCover(glb);
+  const auto& ex = c.g.json["asset"]["extras"];
+  EXPECT_EQ(c.names.at(c.classAt(70, 70, ex["origin"][0], ex["origin"][1])), "meadow");
+  EXPECT_EQ(c.names.at(c.classAt(30, 30, ex["origin"][0], ex["origin"][1])), "forest");
+}
+
+TEST(LandCover, BadClassTableIsAnErrorNamingTheKey) {
+  const fs::path dir = tg::test::scratchDir("landcover_bad_table");
+  json table = classTable();
+  table["grass"]["trafficability"] = "good";  // a string where the other classes give numbers
+  const fs::path desc = describe(dir, json::array({{{"format", "GLTF"}, {"data", json::array({"Covered"})}, {"file", "out.glb"}}}),
+                                 {{"classes", table}});
+  App app;
+  Diagnostics d;
+  try {
+    app.build(desc, dir, {}, d);
+    FAIL() << "built with a mistyped property";
+  } catch (const Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("/args/classes/grass/trafficability"), std::string::npos) << what;
+    EXPECT_NE(what.find("property 'trafficability' of class 'grass'"), std::string::npos) << what;
+  }
+}
+
+namespace {
+
+// The class the test polygons give a point (metres from the SW corner), or "" within 1.5 m of a
+// border (a texel there may go either way) or in the bow tie's box.
+std::string expectedClass(double e, double n) {
+  struct B { double x0, y0, x1, y1; };
+  auto in = [&](B b) { return e > b.x0 && e < b.x1 && n > b.y0 && n < b.y1; };
+  auto near = [&](B b) {
+    const bool inX = e > b.x0 - 1.5 && e < b.x1 + 1.5, inY = n > b.y0 - 1.5 && n < b.y1 + 1.5;
+    return (inX && inY) && (std::fabs(e - b.x0) < 1.5 || std::fabs(e - b.x1) < 1.5 || std::fabs(n - b.y0) < 1.5 || std::fabs(n - b.y1) < 1.5);
+  };
+  const B forest{10, 10, 80, 80}, meadow{60, 60, 120, 120}, vine{130, 10, 190, 70}, hole{150, 30, 170, 50}, scrub{8, 128, 52, 172},
+      grass{130, 130, 170, 170}, wood{150, 150, 190, 190};
+  for (const B& b : {forest, meadow, vine, hole, grass, wood})
+    if (near(b)) return "";
+  if (in(scrub)) return "";
+  if (in(meadow)) return "meadow";
+  if (in(forest)) return "forest";
+  if (in(vine)) return in(hole) ? "none" : "vineyard";
+  if (in(wood)) return "wood";
+  if (in(grass)) return "grass";
+  return "none";
+}
+
+}  // namespace
+
+TEST(LandCover, EveryTileCarriesItsCropOfTheClassRaster) {
+  const fs::path dir = tg::test::scratchDir("landcover_tiles");
+  const fs::path desc = describe(dir, json::array({{{"format", "3DTILES"}, {"data", json::array({"Covered"})}, {"file", "tiles"},
+                                                     {"constraints", {{"tile_size", 64}, {"max_error", 0.2}}}}}));
+  Diagnostics d;
+  buildOk(desc, d);
+  const fs::path tileset = dir / "tiles" / "tileset.json";
+  ASSERT_TRUE(fs::exists(tileset)) << d.format();
+  std::ifstream tin(tileset);
+  const json ts = tg::test::explicitTileset(json::parse(tin), tileset.parent_path());
+  const json& transform = ts.at("root").at("transform");
+  PJ_CONTEXT* pc = proj_context_create();
+  PJ* raw = proj_create_crs_to_crs(pc, "EPSG:4978", "EPSG:32632", nullptr);
+  ASSERT_TRUE(raw);
+  PJ* pj = proj_normalize_for_visualization(pc, raw);
+  proj_destroy(raw);
+
+  std::size_t leaves = 0, checked = 0, agree = 0, validated = 0;
+  std::set<std::string> seen;
+  for (const auto& lc : tg::test::readLeafContents(tileset)) {
+    ++leaves;
+    const Cover c = readCover(lc.file);
+    ASSERT_FALSE(c.px.empty()) << lc.file << " has no land cover";
+    if (validated < 3) {  // a few tiles through the validator (each takes a while)
+      const auto rep = tg::test::validateGltf(lc.file);
+      EXPECT_EQ(rep.errors, 0) << lc.file << "\n" << rep.json.dump(1).substr(0, 3000);
+      ++validated;
+    }
+    for (std::size_t t = 0; t + 2 < c.idx.size(); t += 3) {
+      std::array<double, 3> p{};
+      double u = 0, v = 0;
+      for (std::size_t k = 0; k < 3; ++k) {
+        const auto i = static_cast<std::size_t>(c.idx[t + k]);
+        p[0] += c.pos[3 * i] / 3;
+        p[1] += -c.pos[3 * i + 2] / 3;
+        p[2] += c.pos[3 * i + 1] / 3;
+        u += c.uv[2 * i] / 3;
+        v += c.uv[2 * i + 1] / 3;
+      }
+      const auto ecef = tg::test::applyTransform(transform, p);
+      PJ_COORD q = proj_trans(pj, PJ_FWD, proj_coord(ecef[0], ecef[1], ecef[2], 0));
+      const std::string want = expectedClass(q.xy.x - kX0, q.xy.y - kY0);
+      if (want.empty()) continue;
+      const int col = std::clamp(static_cast<int>(std::floor(u * c.w)), 0, c.w - 1);
+      const int row = std::clamp(static_cast<int>(std::floor(v * c.h)), 0, c.h - 1);
+      const std::string got = c.names.at(c.px[static_cast<std::size_t>(row) * static_cast<std::size_t>(c.w) + static_cast<std::size_t>(col)]);
+      ++checked;
+      agree += got == want;
+      seen.insert(got);
+    }
+  }
+  proj_destroy(pj);
+  proj_context_destroy(pc);
+  EXPECT_GE(leaves, 9u);
+  EXPECT_GT(checked, 1000u);
+  EXPECT_EQ(agree, checked) << "triangle centroids whose tile texel is not the polygon's class";
+  EXPECT_EQ(seen, (std::set<std::string>{"none", "forest", "meadow", "vineyard", "grass", "wood"}));
+}
