@@ -197,7 +197,9 @@ struct Part {
 
 }  // namespace
 
-std::shared_ptr<Model> drapeImage(const Model& model, const Image& image, const DrapeOptions& options, DrapeStats* statsOut) {
+namespace {
+
+std::shared_ptr<Model> drapeOnTerrain(const Model& model, const Image& image, const DrapeOptions& options, DrapeStats* statsOut) {
   DrapeStats stats;
   if (!image.georeferenced)
     throw Error("the image is not georeferenced, so it cannot be placed on the terrain",
@@ -332,10 +334,6 @@ std::shared_ptr<Model> drapeImage(const Model& model, const Image& image, const 
     tex.encodingQuality = options.quality;
     stats.crops.push_back({in.mesh.name, c0, r0, cw, chh, tex.grid.width, tex.grid.height});
     in.mesh.texture = std::make_shared<const Image>(std::move(tex));
-    if (mesh.landCover) {  // land cover (addLandCover before textureMesh): re-draped on the parts' new vertices
-      drapeLandCover(in.mesh, mesh.landCover);
-      drapeLandCover(outside.mesh, mesh.landCover);
-    }
     out->meshes.push_back(std::move(in.mesh));
     if (outside.mesh.triangleCount() > 0) out->meshes.push_back(std::move(outside.mesh));
   }
@@ -349,6 +347,17 @@ std::shared_ptr<Model> drapeImage(const Model& model, const Image& image, const 
                 "acquire the image over the terrain's bbox, and check both CRSs");
   }
   if (statsOut) *statsOut = std::move(stats);
+  return out;
+}
+
+}  // namespace
+
+std::shared_ptr<Model> drapeImage(const Model& model, const Image& image, const DrapeOptions& options, DrapeStats* statsOut) {
+  std::shared_ptr<Model> out = drapeOnTerrain(model, image, options, statsOut);
+  // land cover (addLandCover before the image): re-draped on the terrain parts' new vertices
+  if (model.landCover)
+    for (Mesh& m : out->meshes)
+      if (m.role == MeshRole::Terrain && !m.indices.empty()) drapeLandCover(m, model.landCover);
   return out;
 }
 

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <iostream>
 #include <map>
 #include <set>
 
@@ -256,7 +257,9 @@ TEST(LandCover, ClassesAndPropertiesReadBackFromTheGlbPropertyTexture) {
     EXPECT_EQ(c.text("class", k), s.cls);
     if (s.cls != "none") {
       EXPECT_DOUBLE_EQ(c.number("trafficability", k), s.trafficability) << s.cls;
-      if (!s.soil.empty()) EXPECT_EQ(c.text("soil", k), s.soil) << s.cls;
+      if (!s.soil.empty()) {
+        EXPECT_EQ(c.text("soil", k), s.soil) << s.cls;
+      }
     }
   }
   // every property of the table is a column, typed
@@ -271,17 +274,47 @@ TEST(LandCover, ClassesAndPropertiesReadBackFromTheGlbPropertyTexture) {
 
 TEST(LandCover, KeptUnderAnOrthophotoAndWithCompression) {
   const fs::path dir = tg::test::scratchDir("landcover_compressed");
-  const fs::path desc = describe(dir, json::array({{{"format", "GLTF"}, {"data", json::array({"Covered"})}, {"file", "out.glb"},
-                                                     {"constraints", {{"compress", true}}}}}));
+  // an orthophoto over the western 120 m only: the terrain splits into a textured and an untextured part
+  Image img;
+  img.georeferenced = true;
+  img.crs = Crs::fromUser("EPSG:32632");
+  img.grid.width = 120;
+  img.grid.height = 200;
+  img.grid.x0 = kX0;
+  img.grid.y0 = kY0 + 200;
+  img.grid.dx = 1;
+  img.grid.dy = -1;
+  img.channels = 3;
+  img.pixels.assign(img.grid.cells() * 3, 120);
+  writeImage(img, dir / "ortho.tif");
+  json outputs = json::array({{{"format", "GLTF"}, {"data", json::array({"Covered", "Ortho"})}, {"file", "out.glb"},
+                               {"constraints", {{"compress", true}}}}});
+  const fs::path desc = describe(dir, outputs);
+  json d0 = json::parse(tg::test::readFile(desc));
+  d0["Sources"].push_back({{"id", "O"}, {"type", "localAccess"}, {"path", (dir / "ortho.tif").string()}, {"format", "GTiff"}});
+  d0["Populate"].push_back({{"source", "O"}, {"id", "Ortho"}});
+  std::ofstream(desc) << d0.dump(2);
   Diagnostics d;
   buildOk(desc, d);
   const fs::path glb = dir / "out.glb";
   ASSERT_TRUE(fs::exists(glb)) << d.format();
-  EXPECT_EQ(tg::test::validateGltf(glb).errors, 0);
-  const Cover c = readCover(glb);
-  const auto& ex = c.g.json["asset"]["extras"];
+  const auto rep = tg::test::validateGltf(glb);
+  EXPECT_EQ(rep.errors, 0) << rep.json.dump(1).substr(0, 3000);
+  const Cover c = readCover(glb);  // the first terrain mesh with land cover: the textured part
+  const auto& j = c.g.json;
+  std::vector<int> texCoords;
+  for (const auto& m : j["meshes"]) {
+    const auto& prim = m["primitives"][0];
+    if (!prim.contains("extensions") || !prim["extensions"].contains("EXT_structural_metadata")) continue;
+    const int pt = prim["extensions"]["EXT_structural_metadata"]["propertyTextures"][0];
+    texCoords.push_back(j["extensions"]["EXT_structural_metadata"]["propertyTextures"][static_cast<std::size_t>(pt)]["properties"]["class"]["texCoord"]);
+  }
+  EXPECT_EQ(texCoords, (std::vector<int>{1, 0})) << "textured part: TEXCOORD_1 beside the orthophoto's; untextured part: TEXCOORD_0";
+  EXPECT_TRUE(j["extensionsRequired"].dump().find("EXT_meshopt_compression") != std::string::npos);
+  const auto& ex = j["asset"]["extras"];
   EXPECT_EQ(c.names.at(c.classAt(70, 70, ex["origin"][0], ex["origin"][1])), "meadow");
   EXPECT_EQ(c.names.at(c.classAt(30, 30, ex["origin"][0], ex["origin"][1])), "forest");
+  EXPECT_EQ(c.names.at(c.classAt(100, 100, ex["origin"][0], ex["origin"][1])), "meadow");
 }
 
 TEST(LandCover, BadClassTableIsAnErrorNamingTheKey) {
@@ -330,7 +363,7 @@ std::string expectedClass(double e, double n) {
 
 TEST(LandCover, EveryTileCarriesItsCropOfTheClassRaster) {
   const fs::path dir = tg::test::scratchDir("landcover_tiles");
-  const fs::path desc = describe(dir, json::array({{{"format", "3DTILES"}, {"data", json::array({"Covered"})}, {"file", "tiles"},
+  const fs::path desc = describe(dir, json::array({{{"format", "3DTILES"}, {"data", json::array({"Covered"})}, {"file", "tiles/tileset.json"},
                                                      {"constraints", {{"tile_size", 64}, {"max_error", 0.2}}}}}));
   Diagnostics d;
   buildOk(desc, d);
@@ -356,33 +389,56 @@ TEST(LandCover, EveryTileCarriesItsCropOfTheClassRaster) {
       EXPECT_EQ(rep.errors, 0) << lc.file << "\n" << rep.json.dump(1).substr(0, 3000);
       ++validated;
     }
-    for (std::size_t t = 0; t + 2 < c.idx.size(); t += 3) {
-      std::array<double, 3> p{};
-      double u = 0, v = 0;
-      for (std::size_t k = 0; k < 3; ++k) {
-        const auto i = static_cast<std::size_t>(c.idx[t + k]);
-        p[0] += c.pos[3 * i] / 3;
-        p[1] += -c.pos[3 * i + 2] / 3;
-        p[2] += c.pos[3 * i + 1] / 3;
-        u += c.uv[2 * i] / 3;
-        v += c.uv[2 * i + 1] / 3;
-      }
-      const auto ecef = tg::test::applyTransform(transform, p);
-      PJ_COORD q = proj_trans(pj, PJ_FWD, proj_coord(ecef[0], ecef[1], ecef[2], 0));
-      const std::string want = expectedClass(q.xy.x - kX0, q.xy.y - kY0);
-      if (want.empty()) continue;
-      const int col = std::clamp(static_cast<int>(std::floor(u * c.w)), 0, c.w - 1);
-      const int row = std::clamp(static_cast<int>(std::floor(v * c.h)), 0, c.h - 1);
-      const std::string got = c.names.at(c.px[static_cast<std::size_t>(row) * static_cast<std::size_t>(c.w) + static_cast<std::size_t>(col)]);
-      ++checked;
-      agree += got == want;
-      seen.insert(got);
-    }
+    for (std::size_t t = 0; t + 2 < c.idx.size(); t += 3)
+      for (int i = 1; i < 8; ++i)  // points across the triangle at barycentric (i/8, j/8)
+        for (int j = 1; i + j < 8; ++j) {
+          const double w[3] = {i / 8.0, j / 8.0, 1.0 - (i + j) / 8.0};
+          std::array<double, 3> p{};
+          double u = 0, v = 0;
+          for (std::size_t k = 0; k < 3; ++k) {
+            const auto x = static_cast<std::size_t>(c.idx[t + k]);
+            p[0] += w[k] * c.pos[3 * x];
+            p[1] += w[k] * -c.pos[3 * x + 2];
+            p[2] += w[k] * c.pos[3 * x + 1];
+            u += w[k] * c.uv[2 * x];
+            v += w[k] * c.uv[2 * x + 1];
+          }
+          const auto ecef = tg::test::applyTransform(transform, p);
+          PJ_COORD q = proj_trans(pj, PJ_FWD, proj_coord(ecef[0], ecef[1], ecef[2], 0));
+          const std::string want = expectedClass(q.xy.x - kX0, q.xy.y - kY0);
+          if (want.empty()) continue;
+          const int col = std::clamp(static_cast<int>(std::floor(u * c.w)), 0, c.w - 1);
+          const int row = std::clamp(static_cast<int>(std::floor(v * c.h)), 0, c.h - 1);
+          const std::string got = c.names.at(c.px[static_cast<std::size_t>(row) * static_cast<std::size_t>(c.w) + static_cast<std::size_t>(col)]);
+          ++checked;
+          agree += got == want;
+          seen.insert(got);
+        }
   }
   proj_destroy(pj);
   proj_context_destroy(pc);
+  std::cout << "note: " << leaves << " leaf tiles, " << checked << " points checked against their tile's class texel\n";
   EXPECT_GE(leaves, 9u);
   EXPECT_GT(checked, 1000u);
   EXPECT_EQ(agree, checked) << "triangle centroids whose tile texel is not the polygon's class";
   EXPECT_EQ(seen, (std::set<std::string>{"none", "forest", "meadow", "vineyard", "grass", "wood"}));
+}
+
+TEST(LandCover, HeightQueryAnswersTheClassAndPropertiesAtThePoint) {
+  const fs::path dir = tg::test::scratchDir("landcover_query");
+  const fs::path desc = describe(dir, json::array({{{"format", "GLTF"}, {"data", json::array({"Covered"})}, {"file", "out.glb"}}}));
+  struct Q { double e, n; std::string cls; double trafficability; };
+  for (const Q& q : {Q{70, 70, "meadow", 0.8}, Q{30, 30, "forest", 0.3}, Q{160, 40, "none", 0}}) {
+    std::string out;
+    const std::string at = std::to_string(kX0 + q.e) + "," + std::to_string(kY0 + q.n);
+    const int rc = tg::test::run({tg::test::theatergenExe().string(), "query", desc.string(), "height", "--terrain", "DEM", "--landcover", "Covered",
+                                  "--at", at}, &out);
+    ASSERT_EQ(rc, 0) << out;
+    const json a = json::parse(out.substr(out.find('{')));
+    ASSERT_TRUE(a.contains("landcover")) << out;
+    EXPECT_EQ(a["landcover"]["class"], q.cls) << at;
+    EXPECT_TRUE(a["height"].is_number());
+    if (q.cls != "none") EXPECT_DOUBLE_EQ(a["landcover"]["trafficability"].get<double>(), q.trafficability);
+    else EXPECT_EQ(a["landcover"]["value"], 0);
+  }
 }
