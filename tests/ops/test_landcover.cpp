@@ -369,6 +369,15 @@ TEST(LandCover, EveryTileCarriesItsCropOfTheClassRaster) {
   buildOk(desc, d);
   const fs::path tileset = dir / "tiles" / "tileset.json";
   ASSERT_TRUE(fs::exists(tileset)) << d.format();
+  if (const auto schemas = tg::test::sharedData("../schemas/3d-tiles-1.1"); schemas && fs::exists(*schemas / "tileset.schema.json")) {
+    std::string out;
+    const int rc = tg::test::run({"python3", (tg::test::sourceDir() / "tools/validate-tileset.py").string(), schemas->string(), tileset.string()}, &out);
+    ASSERT_TRUE(rc == 0 || rc == 1) << out.substr(0, 2000);
+    const json report = json::parse(out);
+    EXPECT_TRUE(report.at(0).at("errors").empty()) << report.dump(1);
+  } else {
+    std::cout << "note: 3D Tiles 1.1 schemas not found beside the shared data: tileset.json not schema-checked\n";
+  }
   std::ifstream tin(tileset);
   const json ts = tg::test::explicitTileset(json::parse(tin), tileset.parent_path());
   const json& transform = ts.at("root").at("transform");
@@ -441,4 +450,26 @@ TEST(LandCover, HeightQueryAnswersTheClassAndPropertiesAtThePoint) {
     if (q.cls != "none") EXPECT_DOUBLE_EQ(a["landcover"]["trafficability"].get<double>(), q.trafficability);
     else EXPECT_EQ(a["landcover"]["value"], 0);
   }
+}
+
+// The shipped examples are valid descriptions; Delft (small) also builds, validator-clean, with
+// every BGT class of its table on the ground.
+TEST(LandCover, ExamplesCheckAndDelftBuilds) {
+  App app;
+  for (const char* ex : {"landcover_balzers.json", "landcover_delft.json"}) {
+    Diagnostics diags;
+    (void)app.check(tg::test::sourceDir() / "examples" / ex, {}, diags, false);
+    EXPECT_FALSE(diags.hasErrors()) << ex << "\n" << diags.format();
+  }
+  TG_REQUIRE_SHARED(delft, "delft/ahn3_cropped_1.las");
+  const fs::path out = tg::test::scratchDir("landcover_example_delft");
+  Diagnostics diags;
+  const auto report = app.build(tg::test::sourceDir() / "examples" / "landcover_delft.json", out, {{"data", delft.parent_path().string()}}, diags);
+  ASSERT_EQ(report.outputs.size(), 1u);
+  const auto rep = tg::test::validateGltf(report.outputs[0].file);
+  EXPECT_EQ(rep.errors, 0) << rep.json.dump().substr(0, 2000);
+  const Cover c = readCover(report.outputs[0].file);
+  std::set<int> values(c.px.begin(), c.px.end());
+  EXPECT_EQ(values.size(), 12u) << "none and the 11 BGT classes of the table";
+  EXPECT_EQ(c.names.size(), 12u);
 }
