@@ -14,6 +14,7 @@ void registerAllOperations(OperationRegistry& registry) {
   registry.add(fuseElevationOperation());
   registry.add(addWaterToMeshOperation());
   registry.add(addVegetationOperation());
+  registry.add(addLandCoverOperation());
 }
 
 }  // namespace tg

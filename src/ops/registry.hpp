@@ -18,5 +18,6 @@ OperationDef extractRoadsFromLidarOperation();
 OperationDef fuseElevationOperation();
 OperationDef addWaterToMeshOperation();
 OperationDef addVegetationOperation();
+OperationDef addLandCoverOperation();
 
 }  // namespace tg

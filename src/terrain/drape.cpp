@@ -12,6 +12,7 @@
 #include "core/diagnostics.hpp"
 #include "data/image_ops.hpp"
 #include "geo/crs.hpp"
+#include "terrain/landcover.hpp"
 
 namespace tg {
 
@@ -196,7 +197,9 @@ struct Part {
 
 }  // namespace
 
-std::shared_ptr<Model> drapeImage(const Model& model, const Image& image, const DrapeOptions& options, DrapeStats* statsOut) {
+namespace {
+
+std::shared_ptr<Model> drapeOnTerrain(const Model& model, const Image& image, const DrapeOptions& options, DrapeStats* statsOut) {
   DrapeStats stats;
   if (!image.georeferenced)
     throw Error("the image is not georeferenced, so it cannot be placed on the terrain",
@@ -344,6 +347,17 @@ std::shared_ptr<Model> drapeImage(const Model& model, const Image& image, const 
                 "acquire the image over the terrain's bbox, and check both CRSs");
   }
   if (statsOut) *statsOut = std::move(stats);
+  return out;
+}
+
+}  // namespace
+
+std::shared_ptr<Model> drapeImage(const Model& model, const Image& image, const DrapeOptions& options, DrapeStats* statsOut) {
+  std::shared_ptr<Model> out = drapeOnTerrain(model, image, options, statsOut);
+  // land cover (addLandCover before the image): re-draped on the terrain parts' new vertices
+  if (model.landCover)
+    for (Mesh& m : out->meshes)
+      if (m.role == MeshRole::Terrain && !m.indices.empty()) drapeLandCover(m, model.landCover);
   return out;
 }
 

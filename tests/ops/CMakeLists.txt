@@ -8,3 +8,4 @@ tg_test(test_fuse SOURCES test_fuse.cpp DEPS tg_app tg_io tg_terrain)
 tg_test(test_water SOURCES test_water.cpp DEPS tg_app tg_io)
 
 tg_test(test_vegetation SOURCES test_vegetation.cpp DEPS tg_app tg_ops tg_terrain)
+tg_test(test_landcover SOURCES test_landcover.cpp DEPS tg_app tg_io PROJ::proj)
