@@ -8,7 +8,6 @@ tg_library(tg_ops
   fuse_elevation.cpp
   add_water.cpp
   add_vegetation.cpp vegetation_classes.cpp vegetation_models.cpp vegetation_place.cpp
-  PUBLIC_DEPS tg_graph tg_terrain tg_geom)
   add_landcover.cpp
   PUBLIC_DEPS tg_graph tg_terrain tg_geom
   PRIVATE_DEPS tg_io)
