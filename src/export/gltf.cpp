@@ -190,7 +190,7 @@ class GltfBuilder {
   // `detail` as FLOAT primitives (one material per colour), EXT_mesh_gpu_instancing and
   // EXT_instance_features naming the set's property table.
   void addInstances(const InstanceSet& set, InstanceDetail detail) {
-    const int table = set.table ? metadata_.add(*set.table, layout_) : -1;
+    const int table = set.table ? metadata_.add(*set.table, metadataView()) : -1;
     for (gltfi::PrototypeInstances& p : gltfi::groupInstances(set, detail)) {
       Json primitives = Json::array();
       for (const InstancePart* part : p.parts) {
