@@ -154,8 +154,28 @@ ElevationWindows openWindows(const Scene& scene, const DataGraph& graph, const s
   return w;
 }
 
+// The CRS a local source's data are in (the file's own, or the block's), for crs_accuracy.
+std::string effectiveSourceCrs(const SourceDecl& s) {
+  if (s.type != SourceDecl::Type::Local) return s.crs;
+  try {
+    return probeSource(s).crs;
+  } catch (const std::exception&) {
+    return s.crs;
+  }
+}
+
 // Which nodes were rebuilt or reused: every node the outputs depend on, in declaration order.
-std::vector<App::NodeReport> nodeReports(const Scene& scene, const DataGraph& graph, const Evaluator& eval, NodeCache* cache,
+// A decision's report: the chosen candidate and every candidate's value and measures; null for other nodes.
+Json decisionJson(Evaluator& eval, const std::string& id) {
+  const Evaluator::Decision* d = eval.decision(id);
+  if (!d) return nullptr;
+  Json j{{"chosen", d->chosen}, {"criterion", d->criterion}, {"goal", d->goal}, {"candidates", Json::array()}};
+  for (const auto& [c, v] : d->values)
+    j["candidates"].push_back({{"id", c}, {"value", std::isnan(v) ? Json("unknown") : Json(v)}, {"measures", eval.quality(c)}});
+  return j;
+}
+
+std::vector<App::NodeReport> nodeReports(const Scene& scene, const DataGraph& graph, Evaluator& eval, NodeCache* cache,
                                          const std::vector<Evaluator::Timing>& timings) {
   std::set<std::string> needed;
   for (const auto& out : scene.outputs)
@@ -169,6 +189,13 @@ std::vector<App::NodeReport> nodeReports(const Scene& scene, const DataGraph& gr
     App::NodeReport nr;
     nr.id = n.id;
     if (cache) nr.key = cache->key(n.id);
+    if (auto why = eval.skipped(n.id)) {
+      nr.status = "skipped";
+      nr.reason = *why;
+      nodes.push_back(nr);
+      continue;
+    }
+    nr.decision = decisionJson(eval, n.id);
     const auto t = std::find_if(timings.begin(), timings.end(), [&](const auto& x) { return x.id == n.id; });
     const auto& reused = eval.reused();
     if (t != timings.end()) {
@@ -182,6 +209,8 @@ std::vector<App::NodeReport> nodeReports(const Scene& scene, const DataGraph& gr
     } else {
       nr.status = "not needed";
     }
+    if (!nr.decision.is_null()) nr.status = "decided";
+    if (nr.status != "not needed") nr.quality = eval.quality(n.id);
     nodes.push_back(nr);
   }
   return nodes;
@@ -349,7 +378,47 @@ DataValue App::evaluate(const fs::path& file, const std::string& id, const Varia
     eval.setCache(&*cache);
   }
   if (chosen) *chosen = target;
+  eval.setSourceCrs(effectiveSourceCrs);
   return eval.get(target);
+}
+
+Json App::measure(const fs::path& file, const Variables& vars, Diagnostics& diags, const BuildOptions& options) const {
+  Diagnostics checkDiags;
+  const Scene scene = checkScene(file, vars, checkDiags, true, true);
+  if (checkDiags.hasErrors()) throw Error(checkDiags);
+  diags.append(checkDiags);
+  const DataGraph graph = DataGraph::fromScene(scene, catalog_);
+  Evaluator eval(
+      graph, ops_, [remote = options.remote, &diags](const AcquisitionDecl& a, const SourceDecl& s) { return acquire(a, s, remote, diags); },
+      [&scene, policy = loadExecPolicy(allowExec_)](const DataNode& n, const std::vector<DataValue>& in) { return runProcess(n, in, scene, policy); });
+  eval.setSourceCrs(effectiveSourceCrs);
+  MemoryBudget budget(graph, ops_, estimateAcquisition, options.maxMemory);
+  if (options.maxMemory > 0) eval.setMemoryBudget(&budget);
+  std::optional<NodeCache> cache;
+  if (options.incremental && !options.cacheDir.empty()) {
+    std::vector<fs::path> pluginFiles;
+    for (const auto& p : plugins_) pluginFiles.push_back(p.file);
+    cache.emplace(options.cacheDir, graph, codeIdentity(pluginFiles));
+    eval.setCache(&*cache);
+  }
+  Json out{{"nodes", Json::array()}};
+  for (const auto& n : graph.nodes()) {
+    if (n.kind == DataKind::Image || n.kind == DataKind::Model || n.origin == DataNode::Origin::Process) continue;
+    Json j{{"id", n.id}};
+    if (auto why = eval.skipped(n.id)) {
+      j["status"] = "skipped";
+      j["reason"] = *why;
+    } else {
+      const Json& q = eval.quality(n.id);
+      if (q.is_null()) continue;  // an image or a model after all
+      j["status"] = "measured";
+      j["quality"] = q;
+      if (Json d = decisionJson(eval, n.id); !d.is_null()) j["decision"] = d;
+    }
+    out["nodes"].push_back(j);
+  }
+  diags.append(eval.diagnostics());
+  return out;
 }
 
 App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const Variables& vars, Diagnostics& diags,
@@ -367,6 +436,7 @@ App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const 
       [&scene, policy](const DataNode& n, const std::vector<DataValue>& in) { return runProcess(n, in, scene, policy); });
   MemoryBudget budget(graph, ops_, estimateAcquisition, options.maxMemory);
   if (options.maxMemory > 0) eval.setMemoryBudget(&budget);
+  eval.setSourceCrs(effectiveSourceCrs);
   const fs::path base = outDir.empty() ? scene.baseDir : outDir;
 
   BuildReport report;
@@ -388,7 +458,24 @@ App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const 
       for (const auto& out : scene.outputs) {
         const OutputSignature* sig = catalog_.findOutput(out.format);
         if (options.shards > 1 && (!sig || sig->format != "3DTILES")) continue;  // a share: its tiles only
-        report.outputs.push_back(writeOutput(job, out));
+        std::string why;
+        if (!eval.condition(out.when, out.pointer + "/when", out.file.string(), &why)) {
+          report.skipped.push_back({base / out.file, out.pointer, why});
+          continue;
+        }
+        OutputDecl kept = out;  // the data that are not skipped
+        kept.data.clear();
+        std::vector<std::string> dropped;
+        for (const auto& id : out.data) {
+          if (auto w = eval.skipped(id)) dropped.push_back("'" + id + "' is skipped: " + *w);
+          else kept.data.push_back(id);
+        }
+        if (kept.data.empty()) {
+          report.skipped.push_back({base / out.file, out.pointer, join(dropped, "; ")});
+          continue;
+        }
+        for (const auto& d : dropped) diags.warning(out.pointer + "/data", out.file.string(), "written without " + d);
+        report.outputs.push_back(writeOutput(job, kept));
       }
       batch.publish();
     } catch (Error& e) {
@@ -425,7 +512,14 @@ Json App::BuildReport::toJson() const {
   j["peak_rss_mib"] = static_cast<double>(peakRssKiB) / 1024.0;
   for (const auto& t : timings) j["steps"].push_back({{"id", t.id}, {"seconds", t.seconds}});
   j["cache_dir"] = cacheDir.string();
-  for (const auto& n : nodes) j["nodes"].push_back({{"id", n.id}, {"status", n.status}, {"read", n.read}, {"seconds", n.seconds}, {"key", n.key}});
+  for (const auto& n : nodes) {
+    Json nj{{"id", n.id}, {"status", n.status}, {"read", n.read}, {"seconds", n.seconds}, {"key", n.key}, {"quality", n.quality}};
+    if (!n.reason.empty()) nj["reason"] = n.reason;
+    if (!n.decision.is_null()) nj["decision"] = n.decision;
+    j["nodes"].push_back(nj);
+  }
+  j["skipped_outputs"] = Json::array();
+  for (const auto& sk : skipped) j["skipped_outputs"].push_back({{"file", sk.file.string()}, {"pointer", sk.pointer}, {"reason", sk.reason}});
   for (const auto& o : outputs)
     j["outputs"].push_back({{"file", o.file.string()}, {"format", o.format}, {"triangles", o.triangles}, {"vertices", o.vertices},
                             {"bytes", o.bytes}, {"max_error_m", o.maxError}, {"seconds", o.seconds}, {"note", o.note},
@@ -433,10 +527,41 @@ Json App::BuildReport::toJson() const {
   return j;
 }
 
+namespace {
+// One line of measures: "resolution 2, nodata_share 0.0008, ..., vs T: rmse 1.02 ...".
+std::string qualityText(const Json& q) {
+  std::vector<std::string> parts;
+  for (const auto& [k, v] : q.items()) {
+    if (k == "kind") continue;
+    if (k == "vs") {
+      for (const auto& [t, m] : v.items()) {
+        std::string s = "vs " + t + ":";
+        for (const auto& [mk, mv] : m.items()) s += " " + mk + " " + mv.dump();
+        parts.push_back(s);
+      }
+    } else {
+      parts.push_back(k + " " + v.dump());
+    }
+  }
+  return join(parts, ", ");
+}
+}  // namespace
+
 std::string App::BuildReport::toText() const {
   std::ostringstream o;
   o.setf(std::ios::fixed);
   o.precision(3);
+  for (const auto& n : nodes) {
+    if (n.status == "skipped") o << "  skipped " << n.id << ": " << n.reason << "\n";
+    if (n.decision.is_object()) {
+      o << "  chose " << n.decision.value("chosen", std::string()) << " as " << n.id << " (" << n.decision.value("goal", std::string()) << " "
+        << n.decision.value("criterion", std::string()) << "):";
+      for (const auto& c : n.decision["candidates"]) o << " " << c.value("id", std::string()) << " = " << c["value"].dump();
+      o << "\n";
+    }
+    if (n.quality.is_object()) o << "  quality " << n.id << ": " << qualityText(n.quality) << "\n";
+  }
+  for (const auto& sk : skipped) o << "  skipped " << sk.file.string() << ": " << sk.reason << "\n";
   if (cacheDir.empty()) {
     for (const auto& t : timings) o << "  step " << t.id << ": " << t.seconds << " s\n";
   } else {

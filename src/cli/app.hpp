@@ -57,11 +57,20 @@ class App {
     bool read = false;      // reused: its value was read from the cache
     std::string key;        // its cache key (graph/node_cache.hpp; entry <cacheDir>/nodes/<key>.tgc)
     double seconds = 0.0;   // rebuilt: computing time
+    std::string reason;     // "skipped": why (its condition, or the skipped data it is made from)
+    Json quality;           // its quality measures (graph/quality.hpp); null when it has none or was not needed
+    Json decision;          // a `choose` node: {chosen, criterion, goal, candidates: [{id, value, measures}]}
+  };
+  // An output not written because its condition is false or every data it lists is skipped.
+  struct SkippedOutput {
+    std::filesystem::path file;
+    std::string pointer, reason;
   };
   struct BuildReport {
     std::vector<OutputReport> outputs;
     std::vector<Evaluator::Timing> timings;
     std::vector<NodeReport> nodes;       // every node the outputs depend on, in declaration order
+    std::vector<SkippedOutput> skipped;  // outputs not written (conditions, docs/language.md)
     std::filesystem::path cacheDir;      // empty when the build cache was off
     double seconds = 0.0;
     long peakRssKiB = 0;
@@ -104,6 +113,11 @@ class App {
   // *chosen to the id evaluated. Throws tg::Error like build.
   DataValue evaluate(const std::filesystem::path& file, const std::string& id, const Variables& vars, Diagnostics& diags,
                      const BuildOptions& options, std::string* chosen = nullptr) const;
+
+  // `theatergen graph --quality`: checks the description and measures every data that has
+  // quality measures (not images or models), through the build cache of `options` when
+  // incremental: {"nodes": [{id, status ("measured" or "skipped"), reason, quality, decision}]}.
+  Json measure(const std::filesystem::path& file, const Variables& vars, Diagnostics& diags, const BuildOptions& options) const;
 
   // Text for `theatergen ops [NAME]` and docs/operations.md, generated from the declarations.
   [[nodiscard]] std::string operationsHelp(const std::string& name = {}) const;

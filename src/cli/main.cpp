@@ -102,7 +102,7 @@ struct Command {
   std::vector<std::string> pluginDirsGiven;  // read before parsing (pluginArgs); declared so CLI11 accepts it
   std::string file, outDir, graphFormat = "text", opName, schemaOut, docsOut = "docs";
   std::vector<std::string> vars;
-  bool noProbe = false, allowExec = false, noBuildCache = false, noProgress = false;
+  bool noProbe = false, allowExec = false, noBuildCache = false, noProgress = false, graphQuality = false;
   std::string reportFile, cacheDir, buildCacheDir, maxMemory, shard;
   App::BuildOptions buildOptions;
   RegionOptions region;
@@ -183,6 +183,10 @@ void addOthers(CLI::App& cli, Command& c) {
   c.graph->add_option("FILE", c.file, "description file (.json)")->required();
   c.graph->add_option("--format", c.graphFormat, "text (tree per output) or dot (Graphviz)")->check(CLI::IsMember({"text", "dot"}));
   c.graph->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
+  c.graph->add_flag("--quality", c.graphQuality,
+                    "read the data and print the quality measures of every elevation, feature set and point cloud, the choices of "
+                    "choose blocks and what conditions skip (docs/language.md \"Quality measures\")");
+  c.graph->add_option("--cache-dir", c.buildCacheDir, "with --quality: read and store data and measures in this incremental-build cache");
 
   c.ops = cli.add_subcommand("ops", "List operations and their arguments");
   c.ops->add_option("NAME", c.opName, "one operation");
@@ -306,7 +310,27 @@ int runGraph(const App& app, const Command& c) {
     return 1;
   }
   const DataGraph g = DataGraph::fromScene(scene, app.catalog());
-  std::cout << (c.graphFormat == "dot" ? g.toDot() : g.toText());
+  if (!c.graphQuality) {
+    std::cout << (c.graphFormat == "dot" ? g.toDot() : g.toText());
+    return 0;
+  }
+  App::BuildOptions o;
+  o.incremental = !c.buildCacheDir.empty();
+  o.cacheDir = c.buildCacheDir;
+  Diagnostics qd;
+  try {
+    const Json q = app.measure(c.file, parseVars(c.vars), qd, o);
+    printDiagnostics(qd);
+    for (const auto& n : q["nodes"]) {
+      std::cout << n["id"].get<std::string>() << ": ";
+      if (n["status"] == "skipped") std::cout << "skipped: " << n["reason"].get<std::string>() << "\n";
+      else std::cout << n["quality"].dump() << "\n";
+      if (n.contains("decision")) std::cout << "  decision: " << n["decision"].dump() << "\n";
+    }
+  } catch (const Error& e) {
+    printDiagnostics(e.diagnostics());
+    return 1;
+  }
   return 0;
 }
 

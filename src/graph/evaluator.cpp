@@ -35,6 +35,15 @@ Error locate(const Error& e, const DataNode& n) {
 }
 }  // namespace
 
+void Evaluator::setCache(NodeCache* cache) {
+  nodeCache_ = cache;
+  if (cache)
+    cache->setDecider([this](const std::string& id) {
+      const Decision* d = decision(id);
+      return d ? d->chosen : std::string();
+    });
+}
+
 std::optional<TerrainInfo> Evaluator::plannedTerrain(const std::string& id) const {
   const DataNode* n = graph_.find(id);
   if (!n || n->origin != DataNode::Origin::Operation) return std::nullopt;
@@ -54,6 +63,26 @@ DataValue Evaluator::get(const std::string& id) {
     std::vector<std::string>& v;
     ~Pop() { v.pop_back(); }
   } pop{inProgress_};
+
+  const OperationDef* opDef = node->origin == DataNode::Origin::Operation ? ops_.find(node->operation) : nullptr;
+  if (opDef && !opDef->signature.criterionArg.empty()) {
+    // A decision (`choose`): the chosen candidate's value, never cached under its own key (the
+    // candidate's entry is the value; its key is what depends on the decision).
+    DataValue chosen;
+    try {
+      if (auto why = skipped(id)) throw Error("'" + id + "' is skipped: " + *why, "an output should not list data that is skipped");
+      const Decision* d = decision(id);
+      if (!d || d->chosen.empty()) throw Error("no candidate to choose from");
+      chosen = get(d->chosen);
+    } catch (const Error& e) {
+      throw locate(e, *node);
+    }
+    cache_[id] = chosen;
+    return chosen;
+  }
+  if (auto why = skipped(id))
+    throw Error(Diagnostic{Severity::Error, {}, node->pointer, id, "'" + id + "' is skipped: " + *why,
+                           "an output or operation should not use data that is skipped"});
 
   DataValue value;
   std::string cacheKey;

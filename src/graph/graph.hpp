@@ -132,7 +132,7 @@ class Evaluator {
   // up and returns the stored value without evaluating its inputs; computed values are stored.
   // A damaged entry is a warning and the node is recomputed; failing to store is a warning.
   // The cache must outlive the evaluator; null (the default) disables it.
-  void setCache(NodeCache* cache) { nodeCache_ = cache; }
+  void setCache(NodeCache* cache);
   [[nodiscard]] NodeCache* cache() const { return nodeCache_; }
   // Memory limit (graph/memory.hpp): before a node is computed or read from the cache, and before
   // its inputs are, the estimate of what the build would then hold is checked against the budget's
@@ -141,6 +141,36 @@ class Evaluator {
   void setMemoryBudget(MemoryBudget* budget) { budget_ = budget; }
   // Ids of the nodes whose value came from the cache (in the order they were read).
   [[nodiscard]] const std::vector<std::string>& reused() const { return reused_; }
+  // Whether data `id` has been evaluated (or read from the cache) in this evaluator.
+  [[nodiscard]] bool evaluated(const std::string& id) const { return cache_.count(id) > 0; }
+
+  // Quality measures (graph/quality.hpp, graph/decisions.cpp): the measures of data `id`,
+  // evaluating it (and the data marked "trusted" it is compared with) when not done yet;
+  // memoised; null for images and models. `sourceCrs` tells the effective CRS of a source (the
+  // file's own, io/source_crs.hpp) for the crs_accuracy of reprojecting acquisitions; without
+  // one, only the CRS written in the source block is known.
+  void setSourceCrs(std::function<std::string(const SourceDecl&)> sourceCrs) { sourceCrs_ = std::move(sourceCrs); }
+  const Json& quality(const std::string& id);
+  // One measure ("nodata_share", "rmse_vs:T"...); NaN when not available.
+  double measure(const std::string& id, const std::string& measure);
+  // The data ids marked "trusted" (their Populate block or its source), in declaration order.
+  [[nodiscard]] std::vector<std::string> trustedIds() const;
+
+  // Decisions (`choose`: an operation whose signature has a criterionArg): the candidates (its
+  // positional inputs that are not skipped), each with the criterion's value, and the one
+  // chosen (the least, or with "goal": "maximise" the greatest; NaN never wins unless every
+  // value is NaN; ties: the first). Null when `id` is no decision. Memoised.
+  struct Decision {
+    std::string chosen;
+    std::string criterion, goal;
+    std::vector<std::pair<std::string, double>> values;  // candidate -> criterion value
+  };
+  const Decision* decision(const std::string& id);
+  // Conditions ("when", scene/expr.hpp): why data `id` is skipped (its condition is false, or a
+  // data it is made from is skipped), nullopt when it is not. Memoised.
+  std::optional<std::string> skipped(const std::string& id);
+  // Evaluates a condition of the block at `pointer` (`id` for messages); "" = true.
+  bool condition(const std::string& when, const std::string& pointer, const std::string& id, std::string* why = nullptr);
 
  private:
   const DataGraph& graph_;
@@ -154,6 +184,11 @@ class Evaluator {
   NodeCache* nodeCache_ = nullptr;
   MemoryBudget* budget_ = nullptr;
   std::vector<std::string> reused_;
+  std::function<std::string(const SourceDecl&)> sourceCrs_;
+  std::map<std::string, Json> quality_;
+  std::map<std::string, Decision> decisions_;
+  std::map<std::string, std::optional<std::string>> skipped_;
+  std::vector<std::string> measuring_;
 };
 
 template <class T> std::shared_ptr<const T> OpContext::input(std::size_t i) const {

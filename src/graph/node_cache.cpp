@@ -155,6 +155,11 @@ std::string NodeCache::key(const std::string& id) {
     ~Pop() { v.pop_back(); }
   } pop{computing_};
 
+  if (decider_)
+    if (const std::string chosen = decider_(id); !chosen.empty()) {
+      const std::string k = key(chosen);
+      return keys_[id] = Hasher().add("theatergen-decision-v1").add(code_).add(id).add(chosen).add(k).hex();
+    }
   Hasher h;
   h.add("theatergen-node-v1").add(code_).add(node->id).addU64(static_cast<std::uint64_t>(node->origin)).add(node->operation);
   h.add(node->args.dump()).addU64(static_cast<std::uint64_t>(node->kind));
@@ -188,6 +193,23 @@ std::string NodeCache::key(const std::string& id) {
   if (node->origin == DataNode::Origin::Process && node->declaration)
     h.add(node->declaration->process).add(node->declaration->result).add(node->declaration->format);
   return keys_[id] = h.hex();
+}
+
+std::optional<Json> NodeCache::loadQuality(const std::string& key) const {
+  std::string text;
+  if (!readWhole(dir_ / "nodes" / (key + ".quality.json"), text)) return std::nullopt;
+  try {
+    Json j = Json::parse(text);
+    if (j.is_object() && j.value("format", std::string()) == "theatergen-quality-v1" && j.contains("measures")) return j["measures"];
+  } catch (const std::exception&) {
+  }
+  return std::nullopt;
+}
+
+void NodeCache::storeQuality(const std::string& key, const Json& measures) {
+  std::error_code ec;
+  fs::create_directories(dir_ / "nodes", ec);
+  writeAtomically(dir_ / "nodes" / (key + ".quality.json"), Json{{"format", "theatergen-quality-v1"}, {"measures", measures}}.dump() + "\n");
 }
 
 fs::path NodeCache::entryPath(const std::string& key) const { return dir_ / "nodes" / (key + ".tgc"); }

@@ -24,6 +24,7 @@
 // output key, the written file's size and XXH3-128, and its report; an output is up to date when
 // the key matches and the file on disk has that size and hash.
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -71,6 +72,18 @@ class NodeCache {
 
   void saveIndex();
 
+  // The quality measures of a node (graph/quality.hpp) under `key` (the node's key with what
+  // else they depend on: graph/decisions.cpp), <dir>/nodes/<key>.quality.json, so that a
+  // rebuild reports them, and decides, without reading the node. nullopt when absent or bad.
+  std::optional<Json> loadQuality(const std::string& key) const;
+  void storeQuality(const std::string& key, const Json& measures);  // throws tg::Error
+
+  // Decisions (`choose`, graph/decisions.cpp): `decider(id)` gives the candidate a decision node
+  // chose ("" for every other node). A decision's key is then that of its chosen candidate (with
+  // its own id), not of its criterion: changing a criterion or a condition rebuilds only what
+  // the changed outcome reaches.
+  void setDecider(std::function<std::string(const std::string& id)> decider) { decider_ = std::move(decider); }
+
   [[nodiscard]] std::filesystem::path entryPath(const std::string& key) const;
 
  private:
@@ -89,6 +102,7 @@ class NodeCache {
   };
   std::map<std::string, FileStamp> index_;
   bool indexDirty_ = false;
+  std::function<std::string(const std::string&)> decider_;
 };
 
 // Identity of the running code for cache keys: path, size and mtime of /proc/self/exe plus

@@ -4,5 +4,5 @@ tg_library(tg_ops
   texture_mesh.cpp
   pointcloud_to_dem.cpp
   flatten_terrain.cpp rederive.cpp
-  roads.cpp road_surface.cpp conform_roads.cpp road_extract.cpp
+  roads.cpp road_surface.cpp conform_roads.cpp road_extract.cpp choose.cpp
   PUBLIC_DEPS tg_graph tg_terrain tg_geom)

@@ -11,6 +11,7 @@ void registerAllOperations(OperationRegistry& registry) {
   registry.add(addRoadsToMeshOperation());
   registry.add(conformTerrainToRoadsOperation());
   registry.add(extractRoadsFromLidarOperation());
+  registry.add(chooseOperation());
 }
 
 }  // namespace tg

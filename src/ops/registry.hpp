@@ -15,5 +15,6 @@ OperationDef pointCloudToDemOperation();
 OperationDef addRoadsToMeshOperation();
 OperationDef conformTerrainToRoadsOperation();
 OperationDef extractRoadsFromLidarOperation();
+OperationDef chooseOperation();
 
 }  // namespace tg

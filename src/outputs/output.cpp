@@ -52,6 +52,15 @@ Json OutputContext::lineage() const {
     chain.push_back(id);
     for (const auto& a : graph.ancestors(id)) chain.push_back(a);
     out[id] = {{"lineage", chain}, {"source_files", files}};
+    // The quality measures of every measurable data it is made from (graph/quality.hpp).
+    Json quality = Json::object();
+    for (const auto& a : chain) {
+      const DataNode* an = graph.find(a.get<std::string>());
+      if (!an || an->kind == DataKind::Image || an->kind == DataKind::Model) continue;
+      const Json& m = eval.quality(an->id);
+      if (!m.is_null()) quality[an->id] = m;
+    }
+    if (!quality.empty()) out[id]["quality"] = quality;
   }
   return out;
 }

@@ -78,7 +78,9 @@ struct OutputContext {
   // Fails with the E block's pointer + `where` (e.g. "/data/1"), a data id, a message and a hint.
   [[noreturn]] void fail(const std::string& where, const std::string& id, const std::string& message, const std::string& hint) const;
   // {id: {lineage: [id, ancestors nearest first...], source_files: [...]}} for every listed data id
-  // (source files as portablePath: no absolute path of this machine goes into a file).
+  // (source files as portablePath: no absolute path of this machine goes into a file), and
+  // "quality": {id: measures} of every elevation, feature set or point cloud in the lineage
+  // (graph/quality.hpp; evaluated, or read from the build cache's quality records).
   [[nodiscard]] Json lineage() const;
   // `p` as written into outputs: relative to the output file's folder when it lies inside it,
   // else its file name alone; URLs and relative paths as they are.

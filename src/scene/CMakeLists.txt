@@ -1,3 +1,3 @@
 tg_library(tg_scene
-  SOURCES parse.cpp validate.cpp catalog.cpp schema.cpp
+  SOURCES parse.cpp validate.cpp catalog.cpp schema.cpp expr.cpp
   PUBLIC_DEPS tg_core tg_geo)

@@ -26,6 +26,11 @@ struct OperationSignature {
   // What its output holds that outputs may need (OutputSignature::needs), e.g. "roads": the road
   // network of addRoadsToMesh. Operations taking such a model as positional input keep it.
   std::vector<std::string> provides;
+  // The output is of the kind its positional inputs share (`choose`): check infers it so.
+  bool outputKindOfInputs = false;
+  // The name of a String argument holding a criterion (scene/expr.hpp) over the quality
+  // measures of the positional inputs, which `check` parses and types (`choose`). Empty: none.
+  std::string criterionArg = {};
 };
 
 struct OutputSignature {

@@ -29,6 +29,7 @@ inline const std::vector<Key>& sourceKeys() {
       {"url", {}, "geoserver: service URL"},
       {"protocol", {}, "geoserver: WMS, WFS, WCS or WPS"},
       {"args", {}, "free-form extra arguments"},
+      {"trusted", {}, "true: its acquisitions are references that rmse_vs:<id> and the other *_vs measures compare with"},
   };
   return v;
 }
@@ -40,6 +41,7 @@ inline const std::vector<Key>& acquisitionKeys() {
       {"bbox", {}, "[xmin, ymin, xmax, ymax] in crs (or the source's CRS)"},
       {"crs", {}, "CRS of bbox and of the acquired data; empty = the source's"},
       {"args", {}, "acquisition arguments"},
+      {"trusted", {}, "true: a reference that rmse_vs:<id> and the other *_vs measures compare with"},
   };
   return v;
 }
@@ -54,6 +56,7 @@ inline const std::vector<Key>& operationKeys() {
       {"format", {}, "process: format of the result file"},
       {"args", {}, "operation arguments"},
       {"then", {}, "nested operations taking this block's data as first input"},
+      {"when", {}, "condition over variables and quality measures; false: the block (and what only it feeds) is skipped"},
   };
   return v;
 }
@@ -64,6 +67,7 @@ inline const std::vector<Key>& outputKeys() {
       {"data", {}, "data id or array of data ids to export"},
       {"file", {"filename"}, "output file, relative to the output folder"},
       {"constraints", {}, "format constraints"},
+      {"when", {}, "condition over variables and quality measures; false: the output is not written"},
   };
   return v;
 }

@@ -388,6 +388,17 @@ class Parser {
     return out;
   }
 
+  bool flag(const KeyMap& k, const std::string& name, const std::string& ptr, const std::string& id) {
+    auto it = k.find(name);
+    if (it == k.end() || it->second.second->is_null()) return false;
+    const Json& v = *it->second.second;
+    if (!v.is_boolean()) {
+      d_.error(ptr + "/" + pointerSegment(it->second.first), id, "'" + it->second.first + "' must be true or false, got " + jsonTypeName(v));
+      return false;
+    }
+    return v.get<bool>();
+  }
+
   Json object(const KeyMap& k, const std::string& name, const std::string& ptr, const std::string& id) {
     auto it = k.find(name);
     if (it == k.end() || it->second.second->is_null()) return Json::object();
@@ -422,6 +433,7 @@ class Parser {
     s.url = str(k, "url", ptr, id);
     s.protocol = str(k, "protocol", ptr, id);
     s.args = object(k, "args", ptr, id);
+    s.trusted = flag(k, "trusted", ptr, id);
     const bool looksRemote = path.rfind("http://", 0) == 0 || path.rfind("https://", 0) == 0;
     if (type.empty()) {
       s.type = (!s.url.empty() || !s.protocol.empty() || looksRemote) ? SourceDecl::Type::Geoserver
@@ -468,6 +480,7 @@ class Parser {
     a.source = str(k, "source", ptr, id);
     a.crs = str(k, "crs", ptr, id);
     a.args = object(k, "args", ptr, id);
+    a.trusted = flag(k, "trusted", ptr, id);
     if (auto it = k.find("bbox"); it != k.end() && !it->second.second->is_null()) {
       const Json& v = *it->second.second;
       const std::string bp = ptr + "/" + it->second.first;
@@ -501,6 +514,7 @@ class Parser {
     o.result = result.empty() ? std::string{} : resolve(result).string();
     o.format = str(k, "format", ptr, id);
     o.args = object(k, "args", ptr, id);
+    o.when = str(k, "when", ptr, id);
     const std::size_t self = scene_.operations.size();
     scene_.operations.push_back(std::move(o));
     if (auto it = k.find("then"); it != k.end()) {
@@ -534,6 +548,7 @@ class Parser {
     o.data = ids(k, "data", ptr, label);
     o.file = str(k, "file", ptr, label);
     o.constraints = object(k, "constraints", ptr, label);
+    o.when = str(k, "when", ptr, label);
     scene_.outputs.push_back(std::move(o));
   }
 

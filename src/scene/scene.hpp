@@ -29,6 +29,7 @@ struct SourceDecl {
   Json args = Json::object();
   std::string pointer;         // "/Sources/0"
   std::string overrideCrs;     // "override_crs" as written: forced over the file's own; empty = none
+  bool trusted = false;        // "trusted": true: every acquisition of it is a reference for rmse_vs & co
 };
 
 struct AcquisitionDecl {
@@ -38,6 +39,7 @@ struct AcquisitionDecl {
   std::string crs;                            // empty = the source's CRS
   Json args = Json::object();
   std::string pointer;                        // "/Populate/0"
+  bool trusted = false;                       // "trusted": true (or its source's): a reference for rmse_vs & co
 };
 
 struct OperationDecl {
@@ -50,6 +52,7 @@ struct OperationDecl {
   Json args = Json::object();
   std::string parent;               // id of the enclosing block for nested `then` operations
   std::string pointer;              // "/Build/0/then/1"
+  std::string when = {};            // condition (scene/expr.hpp); empty = always (a skipped block skips its `then` blocks)
   [[nodiscard]] bool external() const { return !process.empty(); }
 };
 
@@ -59,6 +62,7 @@ struct OutputDecl {
   std::filesystem::path file;       // resolved against the output folder
   Json constraints = Json::object();
   std::string pointer;              // "/Outputs/0"
+  std::string when = {};            // condition (scene/expr.hpp); empty = always
 };
 
 struct Scene {

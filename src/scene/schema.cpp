@@ -4,6 +4,7 @@
 
 #include "core/options.hpp"
 #include "core/strings.hpp"
+#include "scene/expr.hpp"
 #include "scene/keys.hpp"
 
 namespace tg {
@@ -35,6 +36,19 @@ Json requireKey(const std::vector<Key>& table, const std::string& canonical) {
   Json any = Json::array();
   for (const auto& s : sp) any.push_back(Json{{"required", Json::array({s})}});
   return Json{{"anyOf", any}};
+}
+
+// A condition (scene/expr.hpp): a non-empty string, its grammar and measures in the description.
+Json conditionSchema() {
+  std::string measures;
+  for (const auto& m : measureDefs()) {
+    const std::string name = m.parameter ? m.name + ":<" + (m.parameterIsData ? "trusted id" : "name") + ">" : m.name;
+    if (measures.find(" " + name + ",") == std::string::npos) measures += " " + name + ",";
+  }
+  measures.pop_back();
+  return Json{{"type", "string"}, {"minLength", 1},
+              {"$comment", "comparisons (< <= > >= == !=), and/or/not, + - * /, numbers, 'strings', variables, quality(ID).MEASURE; "
+                           "measures:" + measures + " (docs/language.md, Conditions and choices)"}};
 }
 
 Json idList() {
@@ -101,7 +115,8 @@ Json sourceSchema() {
   Json s = {{"type", "object"},
             {"properties", keyProperties(T, {{"type", Json{{"enum", types}}},
                                              {"protocol", Json{{"enum", protocolNames}}},
-                                             {"args", Json{{"type", "object"}}}})},
+                                             {"args", Json{{"type", "object"}}},
+                                             {"trusted", Json{{"type", "boolean"}}}})},
             {"additionalProperties", false},
             {"required", Json::array({"id"})}};
   Json geo = Json::array();
@@ -122,7 +137,8 @@ Json acquisitionSchema(const Catalog& c) {
   Json s = {{"type", "object"},
             {"properties", keyProperties(T, {{"bbox", Json{{"type", "array"}, {"items", {{"type", "number"}}},
                                                            {"minItems", 4}, {"maxItems", 4}}},
-                                             {"args", args}})},
+                                             {"args", args},
+                                             {"trusted", Json{{"type", "boolean"}}}})},
             {"additionalProperties", false},
             {"allOf", Json::array({requireKey(T, "source"), requireKey(T, "id")})}};
   return s;
@@ -136,7 +152,8 @@ Json operationSchema(const Catalog& c) {
             {"properties", keyProperties(T, {{"operation", Json{{"enum", opNames}}},
                                              {"input", idList()},
                                              {"args", Json{{"type", "object"}}},
-                                             {"then", Json{{"type", "array"}, {"items", {{"$ref", "#/$defs/operation"}}}}}})},
+                                             {"then", Json{{"type", "array"}, {"items", {{"$ref", "#/$defs/operation"}}}}},
+                                             {"when", conditionSchema()}})},
             {"additionalProperties", false}};
   Json allOf = Json::array({requireKey(T, "id"),
                             Json{{"oneOf", Json::array({requireKey(T, "operation"), requireKey(T, "process")})}}});
@@ -158,7 +175,8 @@ Json outputSchema(const Catalog& c) {
   Json s = {{"type", "object"},
             {"properties", keyProperties(T, {{"format", Json{{"enum", formats}}},
                                              {"data", idList()},
-                                             {"constraints", Json{{"type", "object"}}}})},
+                                             {"constraints", Json{{"type", "object"}}},
+                                             {"when", conditionSchema()}})},
             {"additionalProperties", false}};
   Json allOf = Json::array({requireKey(T, "format"), requireKey(T, "data"), requireKey(T, "file")});
   for (const auto& o : c.outputs) {

@@ -11,6 +11,7 @@
 
 #include "core/strings.hpp"
 #include "geo/crs.hpp"
+#include "scene/expr.hpp"
 #include "scene/keys.hpp"
 #include "scene/parse.hpp"
 
@@ -102,6 +103,7 @@ class Validator {
     acquisitions();
     operations();
     outputs();
+    conditions();
   }
 
  private:
@@ -430,9 +432,89 @@ class Validator {
         validateOptions(o.args, sig->options, ap, "operation " + sig->name, o.id, d_);
         if (o.args.is_object()) dataRefArgs(o, *sig, ap, position);
       }
-      if (!o.id.empty() && data_.count(o.id) && data_[o.id].pointer == p)
+      if (!o.id.empty() && data_.count(o.id) && data_[o.id].pointer == p) {
         data_[o.id].kind = sig ? sig->output : DataKind::Any;
+        if (sig && sig->outputKindOfInputs) data_[o.id].kind = sharedKind(o.inputs);
+      }
     }
+  }
+
+  // The kind every id of `ids` has (Any when they differ or one is unknown).
+  DataKind sharedKind(const std::vector<std::string>& ids) const {
+    std::optional<DataKind> k;
+    for (const auto& id : ids) {
+      const auto it = data_.find(id);
+      const DataKind x = it == data_.end() ? DataKind::Any : it->second.kind;
+      if (k && *k != x) return DataKind::Any;
+      k = x;
+    }
+    return k.value_or(DataKind::Any);
+  }
+
+  // One condition or criterion (scene/expr.hpp): syntax, names, types, data declared before
+  // the block at `position` (every data for outputs: SIZE_MAX).
+  void expression(const std::string& text, const std::string& ptr, const std::string& id, std::size_t position,
+                  std::optional<DataKind> candidateKind, ExprType want) {
+    std::string err;
+    std::size_t at = 0;
+    const Expr e = parseExpr(text, &err, &at);
+    const char* what = candidateKind ? "criterion" : "condition";
+    if (!e) {
+      d_.error(ptr, id, std::string(what) + " syntax error at column " + std::to_string(at + 1) + " of \"" + text + "\": " + err,
+               "the grammar is in docs/language.md, \"Conditions\"");
+      return;
+    }
+    ExprScope scope;
+    scope.variables = &s_.variables;
+    scope.candidateKind = candidateKind;
+    scope.data = [this, position](const std::string& ref, std::string* later) -> std::optional<DataKind> {
+      const auto it = data_.find(ref);
+      if (it == data_.end()) return std::nullopt;
+      if (it->second.position >= position) {
+        *later = it->second.pointer;
+        return std::nullopt;
+      }
+      return it->second.kind;
+    };
+    scope.trusted = [this](const std::string& ref) {
+      for (const auto& a : s_.acquisitions)
+        if (a.id == ref) {
+          if (a.trusted) return true;
+          for (const auto& src : s_.sources)
+            if (src.id == a.source && src.trusted) return true;
+        }
+      return false;
+    };
+    const auto t = checkExpr(e, text, scope, ptr, id, d_);
+    if (t && *t != want)
+      d_.error(ptr, id, std::string(what) + " \"" + text + "\" is a " + toString(*t) + ", not a " + toString(want),
+               candidateKind ? "give a number to minimise or maximise, e.g. nodata_share or rmse_vs:Trusted"
+                             : "give a comparison, e.g. quality(Dem).nodata_share < 0.05 and detail == \"high\"");
+  }
+
+  void conditions() {
+    const std::size_t n = s_.acquisitions.size();
+    for (std::size_t j = 0; j < s_.operations.size(); ++j) {
+      const auto& o = s_.operations[j];
+      if (!o.when.empty()) expression(o.when, keyPtr(o.pointer, scene_keys::operationKeys(), "when"), o.id, n + j, std::nullopt, ExprType::Bool);
+      const OperationSignature* sig = o.operation.empty() ? nullptr : c_.findOperation(o.operation);
+      if (sig && !sig->criterionArg.empty() && o.inputs.size() < 2)
+        d_.error(keyPtr(o.pointer, scene_keys::operationKeys(), "input"), o.id,
+                 "operation " + sig->name + " chooses among its inputs, and has " + std::to_string(o.inputs.size()),
+                 "give two or more candidate data ids in \"input\": [\"A\", \"B\"]");
+      if (!sig || sig->criterionArg.empty() || !o.args.is_object() || !o.args.contains(sig->criterionArg) || !o.args[sig->criterionArg].is_string())
+        continue;
+      DataKind k = sharedKind(o.inputs);
+      if (k == DataKind::Image || k == DataKind::Model)
+        d_.error(keyPtr(o.pointer, scene_keys::operationKeys(), "input"), o.id,
+                 "operation " + sig->name + ": its candidates are " + toString(k) + "s, which have no quality measures",
+                 "choose among elevation rasters, feature sets or point clouds");
+      expression(o.args[sig->criterionArg].get<std::string>(), keyPtr(o.pointer, scene_keys::operationKeys(), "args") + "/" + sig->criterionArg, o.id,
+                 n + j, k, ExprType::Number);
+    }
+    for (const auto& out : s_.outputs)
+      if (!out.when.empty())
+        expression(out.when, keyPtr(out.pointer, scene_keys::outputKeys(), "when"), out.file.string(), SIZE_MAX, std::nullopt, ExprType::Bool);
   }
 
   void dataRefArgs(const OperationDecl& o, const OperationSignature& sig, const std::string& ap, std::size_t position) {

@@ -24,3 +24,6 @@ add_dependencies(test_incremental theatergen)
 # theatergen view and the CesiumJS headless-Chromium harness (skipped without chromium / tools/node_modules).
 tg_test(test_view SOURCES test_view.cpp test_view_skirts.cpp DEPS tg_app tg_synth)
 add_dependencies(test_view theatergen)
+
+# Decisions (issue 15): quality measures, choose, conditions, incremental decisions; GDAL makes the copies.
+tg_test(test_decisions SOURCES test_decisions.cpp DEPS tg_app GDAL::GDAL)

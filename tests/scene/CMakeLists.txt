@@ -1,6 +1,6 @@
 # tests for src/scene: parsing, validation (tests/scene/invalid/*.json + *.expected), JSON Schema
 tg_test(test_scene
-  SOURCES test_scene.cpp test_catalog.cpp test_scene_fuzz.cpp fuzz_scene.cpp
+  SOURCES test_scene.cpp test_catalog.cpp test_scene_fuzz.cpp fuzz_scene.cpp test_expr.cpp
   DEPS tg_scene)
 target_compile_definitions(test_scene PRIVATE TG_SCENE_TESTS="${CMAKE_CURRENT_SOURCE_DIR}")
 
