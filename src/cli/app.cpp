@@ -185,7 +185,7 @@ std::vector<App::NodeReport> nodeReports(const Scene& scene, const DataGraph& gr
     }
   std::vector<App::NodeReport> nodes;
   for (const auto& n : graph.nodes()) {
-    if (!needed.count(n.id)) continue;
+    if (!needed.count(n.id) && !eval.evaluated(n.id)) continue;  // evaluated: e.g. trusted data compared with
     App::NodeReport nr;
     nr.id = n.id;
     if (cache) nr.key = cache->key(n.id);

@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "core/options.hpp"
 #include "data/value.hpp"
 #include "geo/crs.hpp"
 

@@ -52,7 +52,7 @@ struct OperationDecl {
   Json args = Json::object();
   std::string parent;               // id of the enclosing block for nested `then` operations
   std::string pointer;              // "/Build/0/then/1"
-  std::string when = {};            // condition (scene/expr.hpp); empty = always (a skipped block skips its `then` blocks)
+  std::string when = {};            // condition (scene/expr.hpp); empty = always; inherited by `then` blocks
   [[nodiscard]] bool external() const { return !process.empty(); }
 };
 

@@ -117,14 +117,13 @@ Copies makeCopies(const fs::path& dem, const std::string& name) {
   return c;
 }
 
-// Sources and acquisitions of the five copies (Original trusted), the bbox inside all of them.
+// Sources and acquisitions of the five copies, whole (Original trusted).
 Json baseDescription(const Copies& c) {
-  const Json bbox = {522400, 4937290, 522830, 4937720};
   Json j;
   for (const auto& [id, file] : std::vector<std::pair<std::string, fs::path>>{
            {"Original", c.original}, {"Holes", c.holes}, {"Noisy", c.noisy}, {"Shifted", c.shifted}, {"Coarse", c.coarse}}) {
     j["Sources"].push_back({{"id", "S" + id}, {"type", "localAccess"}, {"path", file.string()}, {"format", "GTiff"}});
-    Json a = {{"source", "S" + id}, {"id", id}, {"bbox", bbox}};
+    Json a = {{"source", "S" + id}, {"id", id}};
     if (id == "Original") a["trusted"] = true;
     j["Populate"].push_back(a);
   }

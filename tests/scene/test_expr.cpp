@@ -109,6 +109,6 @@ TEST(Expr, CheckRefusesUnknownNamesTypesAndLaterData) {
   EXPECT_NE(d.format().find("'H' is not marked trusted"), std::string::npos) << d.format();
   // and a sound condition passes
   d = check(R"([{ "operation": "HeightMapToMesh", "input": "H", "id": "T", "when": "quality(H).nodata_share < limit and detail == 'high'" }])",
-            R"([{ "format": "GLTF", "data": ["T"], "file": "a.glb", "when": "not (quality(H).resolution > 10)" }])");
+            R"j([{ "format": "GLTF", "data": ["T"], "file": "a.glb", "when": "not (quality(H).resolution > 10)" }])j");
   EXPECT_FALSE(d.hasErrors()) << d.format();
 }
