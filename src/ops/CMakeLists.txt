@@ -4,7 +4,7 @@ tg_library(tg_ops
   texture_mesh.cpp
   pointcloud_to_dem.cpp
   flatten_terrain.cpp rederive.cpp
-  roads.cpp road_surface.cpp conform_roads.cpp road_extract.cpp
+  roads.cpp road_surface.cpp conform_roads.cpp road_extract.cpp choose.cpp
   fuse_elevation.cpp
   add_water.cpp
   add_vegetation.cpp vegetation_classes.cpp vegetation_models.cpp vegetation_place.cpp

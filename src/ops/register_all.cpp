@@ -15,6 +15,7 @@ void registerAllOperations(OperationRegistry& registry) {
   registry.add(addWaterToMeshOperation());
   registry.add(addVegetationOperation());
   registry.add(addLandCoverOperation());
+  registry.add(chooseOperation());
 }
 
 }  // namespace tg

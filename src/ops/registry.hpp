@@ -19,5 +19,6 @@ OperationDef fuseElevationOperation();
 OperationDef addWaterToMeshOperation();
 OperationDef addVegetationOperation();
 OperationDef addLandCoverOperation();
+OperationDef chooseOperation();
 
 }  // namespace tg

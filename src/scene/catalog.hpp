@@ -31,6 +31,11 @@ struct OperationSignature {
   // validated arguments (defaults filled) and the pointer of the block's "args"; appends errors
   // to `diags`. May be empty.
   std::function<void(const Args& args, const std::string& pointer, const std::string& id, Diagnostics& diags)> checkArgs;
+  // The output is of the kind its positional inputs share (`choose`): check infers it so.
+  bool outputKindOfInputs = false;
+  // The name of a String argument holding a criterion (scene/expr.hpp) over the quality
+  // measures of the positional inputs, which `check` parses and types (`choose`). Empty: none.
+  std::string criterionArg = {};
 };
 
 struct OutputSignature {
