@@ -34,7 +34,9 @@
 
 // Bump when anything a plugin sees changes layout or meaning: OperationDef, OperationSignature,
 // OptionSpec, OpContext, DataValue and the data structs, this header.
-#define THEATERGEN_PLUGIN_API_VERSION 1
+// 2: Model gained instances and landCover, Mesh landCover and its UVs, MeshRole::Water, ModelStep
+// Water and LandCover, OperationSignature checkArgs, outputKindOfInputs and criterionArg.
+#define THEATERGEN_PLUGIN_API_VERSION 2
 
 namespace tg {
 
