@@ -54,12 +54,17 @@ struct ClassTable {
   std::map<std::string, std::size_t> index;  // name -> position
 };
 
-Error tableError(const OpContext& ctx, const std::string& sub, const std::string& message, const std::string& hint) {
-  return Error(Diagnostic{Severity::Error, {}, ctx.node.pointer + "/args/classes" + sub, ctx.node.id, message, hint});
+// Where the table's errors point: the block's "args" pointer and its id.
+struct TablePlace {
+  std::string args, id;
+};
+
+Error tableError(const TablePlace& ctx, const std::string& sub, const std::string& message, const std::string& hint) {
+  return Error(Diagnostic{Severity::Error, {}, ctx.args + "/classes" + sub, ctx.id, message, hint});
 }
 
-ClassTable parseClasses(const OpContext& ctx) {
-  const Json& j = ctx.args.json().at("classes");
+// Throws tg::Error for a table `build` refuses; `check` runs it too (checkArgs below).
+ClassTable parseClasses(const Json& j, const TablePlace& ctx) {
   if (!j.is_object() || j.empty())
     throw tableError(ctx, "", "the class table 'classes' is empty", "map each class to its properties, e.g. {\"forest\": {\"priority\": 2, \"trafficability\": 0.3}}");
   if (j.size() > 255)
@@ -323,11 +328,18 @@ OperationDef addLandCoverOperation() {
           .def("landuse,natural"),
       option("texel_size", OptionType::Number, "side of one class texel on the ground").def(2.0).range(0.01, 10000.0).unit("m"),
   };
+  s.checkArgs = [](const Args& args, const std::string& pointer, const std::string& id, Diagnostics& diags) {
+    try {
+      if (args.json().contains("classes")) (void)parseClasses(args.json().at("classes"), {pointer, id});
+    } catch (const Error& e) {
+      diags.append(e.diagnostics());
+    }
+  };
   def.run = [](OpContext& ctx) -> DataValue {
     const auto model = ctx.input<Model>(0);
     const auto ground = terrainMeshes(*model);
     if (ground.empty()) ctx.fail("the model has no terrain mesh to put land cover on", "give a model made by HeightMapToMesh (or derived from one)");
-    ClassTable t = parseClasses(ctx);
+    ClassTable t = parseClasses(ctx.args.json().at("classes"), {ctx.node.pointer + "/args", ctx.node.id});
     Counts n;
     for (const auto& id : ctx.args.strings("features"))
       collectPolygons(ctx, id, *ctx.data<FeatureSet>(id, "features", DataKind::Features), model->frame, t, n);

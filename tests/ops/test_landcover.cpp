@@ -333,6 +333,13 @@ TEST(LandCover, BadClassTableIsAnErrorNamingTheKey) {
     EXPECT_NE(what.find("/args/classes/grass/trafficability"), std::string::npos) << what;
     EXPECT_NE(what.find("property 'trafficability' of class 'grass'"), std::string::npos) << what;
   }
+  // `check` refuses the same table, at the same key (the operation's checkArgs)
+  Diagnostics c;
+  (void)app.check(desc, {}, c, false);
+  ASSERT_TRUE(c.hasErrors());
+  bool named = false;
+  for (const auto& item : c.items()) named = named || item.pointer.find("/args/classes/grass/trafficability") != std::string::npos;
+  EXPECT_TRUE(named) << "check did not name the key";
 }
 
 namespace {
