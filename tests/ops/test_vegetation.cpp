@@ -479,7 +479,7 @@ TEST(VegetationE2E, TauntonTilesHoldTheTreesAtTheirLevelsAndCesiumDrawsThem) {
 // The examples are valid descriptions (`check` without probing the sources).
 TEST(VegetationExamples, Check) {
   App app;
-  for (const char* ex : {"trees_taunton.json", "forests_balzers.json"}) {
+  for (const char* ex : {"trees_taunton.json", "forests_balzers.json", "landscape_balzers.json"}) {
     Diagnostics diags;
     (void)app.check(test::sourceDir() / "examples" / ex, {}, diags, false);
     std::string all;
