@@ -132,7 +132,7 @@ LandCoverTexture MetadataWriter::addLandCover(const LandCoverRaster& raster, con
   classes[texelId] = {{"name", "land cover texel"},
                       {"description", "the land cover class of the ground under each texel; its properties are row <class value> "
                                       "of the property table '" + t.name + "'"},
-                      {"properties", {{"class", {{"name", "class"}, {"type", "ENUM"}, {"enumType", enumId}, {"required", true}}}}}};
+                      {"properties", {{"landcover_class", {{"name", "class"}, {"type", "ENUM"}, {"enumType", enumId}, {"required", true}}}}}};
   LandCoverTexture out;
   out.texelClass = texelId;
   out.propertyTable = add(t, addView);
@@ -142,7 +142,7 @@ LandCoverTexture MetadataWriter::addLandCover(const LandCoverRaster& raster, con
 
 int MetadataWriter::addPropertyTexture(const std::string& texelClass, int textureIndex, int texCoord) {
   propertyTextures.push_back({{"class", texelClass},
-                              {"properties", {{"class", {{"index", textureIndex}, {"texCoord", texCoord}, {"channels", {0}}}}}}});
+                              {"properties", {{"landcover_class", {{"index", textureIndex}, {"texCoord", texCoord}, {"channels", {0}}}}}}});
   return static_cast<int>(propertyTextures.size() - 1);
 }
 

@@ -186,7 +186,7 @@ Cover readCover(const fs::path& glb) {
     if (!prim.contains("extensions") || !prim["extensions"].contains("EXT_structural_metadata")) continue;
     const int ptIndex = prim["extensions"]["EXT_structural_metadata"]["propertyTextures"][0];
     const auto& pt = ext["propertyTextures"][static_cast<std::size_t>(ptIndex)];
-    const auto& prop = pt["properties"]["class"];
+    const auto& prop = pt["properties"]["landcover_class"];
     const int texCoord = prop.value("texCoord", 0);
     c.uv = c.g.accessor(prim["attributes"]["TEXCOORD_" + std::to_string(texCoord)].get<int>());
     c.pos = c.g.positions(static_cast<int>(mi));
@@ -206,7 +206,7 @@ Cover readCover(const fs::path& glb) {
       stbi_image_free(data);
     }
     c.klass = ext["schema"]["classes"][pt["class"].get<std::string>()];
-    const auto& en = ext["schema"]["enums"][c.klass["properties"]["class"]["enumType"].get<std::string>()];
+    const auto& en = ext["schema"]["enums"][c.klass["properties"]["landcover_class"]["enumType"].get<std::string>()];
     EXPECT_EQ(en["valueType"], "UINT8");
     for (const auto& v : en["values"]) c.names[v["value"].get<int>()] = v["name"];
     for (const auto& t : ext["propertyTables"])
@@ -307,7 +307,7 @@ TEST(LandCover, KeptUnderAnOrthophotoAndWithCompression) {
     const auto& prim = m["primitives"][0];
     if (!prim.contains("extensions") || !prim["extensions"].contains("EXT_structural_metadata")) continue;
     const int pt = prim["extensions"]["EXT_structural_metadata"]["propertyTextures"][0];
-    texCoords.push_back(j["extensions"]["EXT_structural_metadata"]["propertyTextures"][static_cast<std::size_t>(pt)]["properties"]["class"]["texCoord"]);
+    texCoords.push_back(j["extensions"]["EXT_structural_metadata"]["propertyTextures"][static_cast<std::size_t>(pt)]["properties"]["landcover_class"]["texCoord"]);
   }
   EXPECT_EQ(texCoords, (std::vector<int>{1, 0})) << "textured part: TEXCOORD_1 beside the orthophoto's; untextured part: TEXCOORD_0";
   EXPECT_TRUE(j["extensionsRequired"].dump().find("EXT_meshopt_compression") != std::string::npos);
