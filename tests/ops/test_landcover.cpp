@@ -450,7 +450,9 @@ TEST(LandCover, HeightQueryAnswersTheClassAndPropertiesAtThePoint) {
     const int rc = tg::test::run({tg::test::theatergenExe().string(), "query", desc.string(), "height", "--terrain", "DEM", "--landcover", "Covered",
                                   "--at", at}, &out);
     ASSERT_EQ(rc, 0) << out;
-    const json a = json::parse(out.substr(out.find('{')));
+    // the answer is the JSON object on stdout; the build's warnings (stderr, merged here) come first
+    const std::size_t start = out.rfind("\n{") == std::string::npos ? 0 : out.rfind("\n{") + 1;
+    const json a = json::parse(out.substr(start));
     ASSERT_TRUE(a.contains("landcover")) << out;
     EXPECT_EQ(a["landcover"]["class"], q.cls) << at;
     EXPECT_TRUE(a["height"].is_number());
