@@ -132,7 +132,12 @@ LandCoverTexture MetadataWriter::addLandCover(const LandCoverRaster& raster, con
   classes[texelId] = {{"name", "land cover texel"},
                       {"description", "the land cover class of the ground under each texel; its properties are row <class value> "
                                       "of the property table '" + t.name + "'"},
-                      {"properties", {{"landcover_class", {{"name", "class"}, {"type", "ENUM"}, {"enumType", enumId}, {"required", true}}}}}};
+                      // SCALAR UINT8, not ENUM: CesiumJS cannot compile ENUM property textures into its
+                      // shaders (CesiumGS/cesium#11550); the enum still names the values
+                      {"properties", {{"landcover_class", {{"name", "class"},
+                                                           {"description", "the class value: row of the property table '" + t.name +
+                                                                               "', named by the enum '" + enumId + "' (0: none)"},
+                                                           {"type", "SCALAR"}, {"componentType", "UINT8"}, {"required", true}}}}}};
   LandCoverTexture out;
   out.texelClass = texelId;
   out.propertyTable = add(t, addView);

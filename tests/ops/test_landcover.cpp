@@ -206,7 +206,12 @@ Cover readCover(const fs::path& glb) {
       stbi_image_free(data);
     }
     c.klass = ext["schema"]["classes"][pt["class"].get<std::string>()];
-    const auto& en = ext["schema"]["enums"][c.klass["properties"]["landcover_class"]["enumType"].get<std::string>()];
+    // a UINT8 scalar (CesiumJS cannot draw ENUM property textures), its values named by the enum
+    EXPECT_EQ(c.klass["properties"]["landcover_class"]["type"], "SCALAR");
+    EXPECT_EQ(c.klass["properties"]["landcover_class"]["componentType"], "UINT8");
+    EXPECT_TRUE(ext["schema"].contains("enums") && ext["schema"]["enums"].size() == 1u);
+    if (!ext["schema"].contains("enums") || ext["schema"]["enums"].empty()) break;
+    const auto& en = ext["schema"]["enums"].begin().value();
     EXPECT_EQ(en["valueType"], "UINT8");
     for (const auto& v : en["values"]) c.names[v["value"].get<int>()] = v["name"];
     for (const auto& t : ext["propertyTables"])
