@@ -629,6 +629,9 @@ std::vector<OptionSpec> acquisitionOptions() {
                  "other rasters: elevation, vector layers: features)"),
       option("layer", OptionType::String, "vector layer to read; default: all layers (then field '_layer' names each feature's layer)"),
       option("where", OptionType::String, "attribute filter on vector features, in OGR SQL (e.g. \"building IS NOT NULL\")"),
+      option("clip", OptionType::Bool,
+             "vector features: cut geometries to the bbox (lines and polygons crossing it end at its edge); default: "
+             "features meeting the bbox are kept whole").def(false),
       option("band", OptionType::Integer, "raster band holding the heights (elevation)").def(1).range(1, std::nullopt),
       option("bands", OptionType::String,
              "comma-separated raster bands making the image channels, e.g. \"4,3,2\" (1 to 4 bands); "

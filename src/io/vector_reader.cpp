@@ -1,7 +1,9 @@
 // Vector acquisitions through OGR: all layers (or the one named in "layer"), attribute filter
 // ("where", OGR SQL), spatial filter by bbox (features intersecting it, OGR's own test in the
 // layer's CRS), geometries converted to tg::Geometry (multi-parts flattened, holes and Z kept,
-// curves linearised) and reprojected with tg::Transformer.
+// curves linearised) and reprojected with tg::Transformer; with "clip", geometries cut to the
+// bbox (GEOS through OGR's Intersection, in the layer's CRS, against the bbox's outline
+// densified and transformed there).
 #include <ogrsf_frmts.h>
 
 #include <algorithm>
@@ -108,6 +110,7 @@ struct LayerState {
   Converter conv;
   std::vector<int> fieldMap;  // layer field index -> output field index
   bool skip = false;          // the "where" filter does not apply to this layer
+  std::unique_ptr<OGRGeometry> clip;  // "clip": the bbox in the layer's CRS and axis order
 };
 
 // Why "where" fits no layer (the last layer that refused it), reported when it fits none.
@@ -215,8 +218,34 @@ Extent layerExtent(const LayerState& st, GDALDataset& ds, const ReadRequest& req
   return e;
 }
 
+// The bbox's outline (32 points per side) in the layer's CRS and axis order, as an OGR polygon.
+std::unique_ptr<OGRGeometry> clipPolygon(const LayerState& st, const ReadRequest& req, const Crs& target, const Crs& crs) {
+  const Extent& b = *req.bbox;
+  constexpr int kPerSide = 32;
+  std::vector<double> xs, ys;
+  for (int side = 0; side < 4; ++side)
+    for (int i = 0; i < kPerSide; ++i) {
+      const double t = static_cast<double>(i) / kPerSide;
+      const double x = side == 0 ? b.xmin + t * (b.xmax - b.xmin) : side == 1 ? b.xmax : side == 2 ? b.xmax - t * (b.xmax - b.xmin) : b.xmin;
+      const double y = side == 0 ? b.ymin : side == 1 ? b.ymin + t * (b.ymax - b.ymin) : side == 2 ? b.ymax : b.ymax - t * (b.ymax - b.ymin);
+      xs.push_back(x);
+      ys.push_back(y);
+    }
+  if (st.toTarget && !Transformer(target, crs).transform(xs.data(), ys.data(), nullptr, xs.size()))
+    fail(req, "\"clip\": bbox " + b.str() + " cannot be transformed to the CRS of layer '" + st.name + "'");
+  auto ring = std::make_unique<OGRLinearRing>();
+  for (std::size_t i = 0; i <= xs.size(); ++i) {
+    const std::size_t k = i % xs.size();
+    if (st.conv.swap) ring->addPoint(ys[k], xs[k]);
+    else ring->addPoint(xs[k], ys[k]);
+  }
+  auto poly = std::make_unique<OGRPolygon>();
+  poly->addRingDirectly(ring.release());
+  return poly;
+}
+
 // The bbox as the layer's spatial filter, in the layer's CRS and axis order (none without a bbox).
-void applySpatialFilter(const LayerState& st, const ReadRequest& req, const Crs& target, const Crs& crs) {
+void applySpatialFilter(LayerState& st, const ReadRequest& req, const Crs& target, const Crs& crs) {
   OGRLayer* l = st.layer;
   if (!req.bbox) {
     l->SetSpatialFilter(nullptr);
@@ -227,6 +256,7 @@ void applySpatialFilter(const LayerState& st, const ReadRequest& req, const Crs&
   if (!f.valid()) fail(req, "bbox " + req.bbox->str() + " cannot be transformed to the CRS of layer '" + st.name + "'");
   if (st.conv.swap) l->SetSpatialFilterRect(f.ymin, f.xmin, f.ymax, f.xmax);
   else l->SetSpatialFilterRect(f.xmin, f.ymin, f.xmax, f.ymax);
+  if (req.args.has("clip") && req.args.boolean("clip")) st.clip = clipPolygon(st, req, target, crs);
 }
 
 // Sets up every layer for reading (CRS, filters, reading reset), layer after layer. Returns the
@@ -297,7 +327,15 @@ class FeatureSink {
   void take(const LayerState& st, OGRFeature& f) {
     Feature feat;
     feat.fid = f.GetFID() == OGRNullFID ? static_cast<std::int64_t>(out_.features.size()) : f.GetFID();
-    for (int gi = 0; gi < f.GetGeomFieldCount(); ++gi) st.conv.add(f.GetGeomFieldRef(gi), feat.geometry);
+    bool any = false;
+    for (int gi = 0; gi < f.GetGeomFieldCount(); ++gi) {
+      const OGRGeometry* g = f.GetGeomFieldRef(gi);
+      any = any || (g && !g->IsEmpty());
+      addGeometry(st, g, feat);
+    }
+    if (feat.geometry.empty() && any && st.clip) {  // wholly outside the bbox once cut
+      return;
+    }
     if (feat.geometry.empty()) {  // no (or an empty, or an unparsable CSV) geometry: dropped, counted
       if (noGeometry_++ < 5) noGeometryFids_.push_back(feat.fid);
       return;
@@ -318,6 +356,38 @@ class FeatureSink {
     out_.features.push_back(std::move(feat));
   }
 
+  // The geometry (cut to the bbox with "clip"): a geometry GEOS cannot cut (invalid) is kept
+  // whole and counted; one wholly outside leaves nothing.
+  void addGeometry(const LayerState& st, const OGRGeometry* g, Feature& feat) {
+    if (!st.clip || !g || g->IsEmpty()) {
+      st.conv.add(g, feat.geometry);
+      return;
+    }
+    if (st.clip->Contains(g)) {
+      st.conv.add(g, feat.geometry);
+      return;
+    }
+    CPLPushErrorHandler(CPLQuietErrorHandler);
+    std::unique_ptr<OGRGeometry> cut(g->Intersection(st.clip.get()));
+    CPLPopErrorHandler();
+    if (!cut) {
+      if (unclipped_++ < 5) unclippedFids_.push_back(feat.fid);
+      st.conv.add(g, feat.geometry);
+      return;
+    }
+    ++clipped_;
+    // Keep only parts of the geometry's own dimension (a line touching the bbox's edge would
+    // leave a point; a polygon sharing an edge with it, a line).
+    Geometry part;
+    st.conv.add(cut.get(), part);
+    const int dim = g->getDimension();
+    if (dim >= 1) part.points.clear();
+    if (dim >= 2) part.lines.clear();
+    for (auto& p : part.points) feat.geometry.points.push_back(p);
+    for (auto& l : part.lines) feat.geometry.lines.push_back(std::move(l));
+    for (auto& p : part.polygons) feat.geometry.polygons.push_back(std::move(p));
+  }
+
   // The dropped features as warnings (Features.NoGeometry, Features.NotTransformable).
   void warnDropped() const {
     const std::size_t seen = out_.features.size() + noGeometry_ + untransformable_;
@@ -328,6 +398,14 @@ class FeatureSink {
                      " features have no geometry (or one that cannot be read) and were dropped (feature ids " + fids +
                      (noGeometry_ > noGeometryFids_.size() ? ", ..." : "") + ")",
            "check the file: a CSV needs a WKT column or X/Y columns GDAL recognises on every row");
+    }
+    if (unclipped_ > 0) {
+      std::string fids;
+      for (std::int64_t f : unclippedFids_) fids += (fids.empty() ? "" : ", ") + std::to_string(f);
+      warn(req_, "Features.NotClipped: " + std::to_string(unclipped_) + " of " + std::to_string(clipped_ + unclipped_) +
+                     " features crossing the bbox could not be cut to it (invalid geometries) and are kept whole (feature ids " + fids +
+                     (unclipped_ > unclippedFids_.size() ? ", ..." : "") + ")",
+           "repair them first (ogr2ogr -makevalid), or read without \"clip\"");
     }
     if (untransformable_ > 0)
       warn(req_, "Features.NotTransformable: " + std::to_string(untransformable_) + " of " + std::to_string(seen) +
@@ -340,8 +418,8 @@ class FeatureSink {
   const ReadRequest& req_;
   int layerField_;
   std::vector<double> xs_, ys_;
-  std::size_t noGeometry_ = 0, untransformable_ = 0;
-  std::vector<std::int64_t> noGeometryFids_;  // the first 5
+  std::size_t noGeometry_ = 0, untransformable_ = 0, clipped_ = 0, unclipped_ = 0;
+  std::vector<std::int64_t> noGeometryFids_, unclippedFids_;  // the first 5
 };
 
 // Feeds the features of the layers not skipped to `sink`, in the order the driver gives them.

@@ -271,6 +271,99 @@ TEST(VectorSources, GmlAndGeoPackageFixtures) {
   EXPECT_NE(err.find("did you mean 'footprints'"), std::string::npos) << err;
 }
 
+// Length of the part of segment a-b inside the box (Liang-Barsky), the test's own reference.
+double insideLength(const Point3& a, const Point3& b, const Extent& e) {
+  double t0 = 0, t1 = 1;
+  const double dx = b.x - a.x, dy = b.y - a.y;
+  const double p[4] = {-dx, dx, -dy, dy};
+  const double q[4] = {a.x - e.xmin, e.xmax - a.x, a.y - e.ymin, e.ymax - a.y};
+  for (int i = 0; i < 4; ++i) {
+    if (p[i] == 0) {
+      if (q[i] < 0) return 0;
+      continue;
+    }
+    const double t = q[i] / p[i];
+    if (p[i] < 0) t0 = std::max(t0, t);
+    else t1 = std::min(t1, t);
+  }
+  return t1 > t0 ? (t1 - t0) * std::hypot(dx, dy) : 0.0;
+}
+
+struct LineStats {
+  double length = 0, inside = 0, worstOutside = 0;
+  std::size_t crossing = 0;  // features with vertices on both sides of the box's edge
+};
+
+LineStats lineStats(const FeatureSet& fs, const Extent& box) {
+  LineStats st;
+  for (const auto& f : fs.features) {
+    bool in = false, out = false;
+    for (const auto& l : f.geometry.lines)
+      for (std::size_t i = 0; i < l.size(); ++i) {
+        const Point3& p = l[i];
+        const double d = std::max({box.xmin - p.x, p.x - box.xmax, box.ymin - p.y, p.y - box.ymax, 0.0});
+        st.worstOutside = std::max(st.worstOutside, d);
+        (d > 0 ? out : in) = true;
+        if (i > 0) {
+          st.length += std::hypot(p.x - l[i - 1].x, p.y - l[i - 1].y);
+          st.inside += insideLength(l[i - 1], p, box);
+        }
+      }
+    st.crossing += (in && out) ? 1 : 0;
+  }
+  return st;
+}
+
+// "clip": lines end at the bbox's edge. Native CRS (Taunton, EPSG:27700): exactly the part of each
+// road inside the box, measured against the test's own segment clipping; reprojected (Balzers OSM
+// in degrees read in UTM 32N): within a few mm of the box, the inside length within 0.1 %.
+TEST(VectorSources, ClipCutsLinesAndPolygonsToTheBbox) {
+  TG_REQUIRE_SHARED(r, "taunton/roads.shp");
+  const Extent box{321500, 129500, 322000, 130000};
+  const std::array<double, 4> bbox{box.xmin, box.ymin, box.xmax, box.ymax};
+  const auto roads = localSource("roads", r);
+  auto whole = readFs(roads, {}, bbox);
+  auto cut = readFs(roads, {{"clip", true}}, bbox);
+  const LineStats w = lineStats(*whole, box), c = lineStats(*cut, box);
+  EXPECT_GT(w.crossing, 3u) << "the box must cut some roads, or the test proves nothing";
+  EXPECT_EQ(c.crossing, 0u);
+  EXPECT_LT(c.worstOutside, 1e-9);
+  EXPECT_NEAR(c.length, w.inside, 1e-6 * w.inside);
+  EXPECT_LT(c.length, w.length - 1.0);
+  EXPECT_LE(cut->features.size(), whole->features.size());
+  for (const auto& f : cut->features) EXPECT_EQ(f.geometry.type, Geometry::Type::Line);
+
+  TG_REQUIRE_SHARED(osm, "balzers_osm/balzers_2013.osm");
+  const auto s = localSource("balzers", osm, {}, "OSM");
+  Transformer fwd(Crs::fromUser("EPSG:4326"), Crs::fromUser("EPSG:32632"));
+  const auto ctr = fwd.transform(9.50, 47.06);
+  const Extent ubox{ctr[0] - 400, ctr[1] - 300, ctr[0] + 400, ctr[1] + 300};
+  const std::array<double, 4> ub{ubox.xmin, ubox.ymin, ubox.xmax, ubox.ymax};
+  auto hw = readFs(s, {{"layer", "lines"}, {"where", "highway IS NOT NULL"}}, ub, "EPSG:32632");
+  auto hc = readFs(s, {{"layer", "lines"}, {"where", "highway IS NOT NULL"}, {"clip", true}}, ub, "EPSG:32632");
+  const LineStats hws = lineStats(*hw, ubox), hcs = lineStats(*hc, ubox);
+  EXPECT_GT(hws.crossing, 3u);
+  EXPECT_LT(hcs.worstOutside, 0.005);
+  EXPECT_NEAR(hcs.length, hws.inside, 1e-3 * hws.inside);
+  // Polygons: every ring vertex in the box; rings crossing the edge now follow it.
+  auto pc = readFs(s, {{"layer", "multipolygons"}, {"where", "building IS NOT NULL"}, {"clip", true}}, ub, "EPSG:32632");
+  ASSERT_GT(pc->features.size(), 10u);
+  double worst = 0;
+  std::size_t onEdge = 0;
+  for (const auto& f : pc->features) {
+    EXPECT_EQ(f.geometry.type, Geometry::Type::Polygon);
+    for (const auto& poly : f.geometry.polygons)
+      for (const auto& ring : poly.rings)
+        for (const auto& p : ring) {
+          worst = std::max({worst, ubox.xmin - p.x, p.x - ubox.xmax, ubox.ymin - p.y, p.y - ubox.ymax});
+          onEdge += std::min({std::abs(p.x - ubox.xmin), std::abs(p.x - ubox.xmax), std::abs(p.y - ubox.ymin),
+                              std::abs(p.y - ubox.ymax)}) < 0.01 ? 1 : 0;
+        }
+  }
+  EXPECT_LT(worst, 0.005);
+  EXPECT_GT(onEdge, 0u) << "some building must be cut by the box";
+}
+
 TEST(VectorSources, BadWhereAndLayerErrors) {
   TG_REQUIRE_SHARED(b, "taunton/buildings.shp");
   const auto s = localSource("buildings", b);
