@@ -416,3 +416,81 @@ TEST(Water, LiechtensteinCrop) {
   const auto rep = test::validateGltf(dir / "out" / "water.glb");
   EXPECT_EQ(rep.errors, 0) << rep.json.dump().substr(0, 2000);
 }
+
+// The Delft example: the BGT canals (waterdeel polygons) on the ground DEM gridded from the AHN3
+// LiDAR, beside the BGT buildings raised from the LiDAR. Each water body is flat within 1 cm,
+// every water vertex is a terrain vertex at or below the surface (1 cm), no building stands in
+// the water (no building vertex inside a water triangle), validator-clean.
+TEST(Water, DelftExample) {
+  TG_REQUIRE_SHARED(delft, "delft/water_bgt_waterdeel.geojson");
+  const fs::path dir = test::scratchDir("water_delft");
+  App app;
+  Diagnostics diags;
+  const auto report = app.build(test::sourceDir() / "examples" / "water_delft.json", dir, {{"data", delft.parent_path().string()}}, diags);
+  ASSERT_EQ(report.outputs.size(), 2u) << diags.format();
+  const test::Gltf g = test::readGltf(dir / "water_delft.glb");
+  const auto& ex = g.json.at("asset").at("extras");
+  const double ox = ex.at("origin")[0], oy = ex.at("origin")[1], oz = ex.at("origin")[2];
+  std::map<std::string, MeshData> meshes;
+  for (const auto& node : g.json.at("nodes")) {
+    const int m = node.at("mesh");
+    const auto pos = g.positions(m);
+    auto& md = meshes[node.value("name", std::string())];
+    for (std::size_t i = 0; i + 2 < pos.size(); i += 3) md.v.push_back({pos[i] + ox, -pos[i + 2] + oy, pos[i + 1] + oz});
+    for (double x : g.indices(m)) md.idx.push_back(std::uint32_t(x));
+    const auto& attrs = g.json.at("meshes")[std::size_t(m)].at("primitives")[0].at("attributes");
+    if (attrs.contains("_FEATURE_ID_0"))
+      for (double f : g.accessor(attrs.at("_FEATURE_ID_0").get<int>())) md.fid.push_back(std::uint32_t(f));
+  }
+  ASSERT_TRUE(meshes.count("TerrainWithWater_water") && meshes.count("TerrainWithBuildings") && meshes.count("TerrainWithWater"));
+  const MeshData& terrain = meshes.at("TerrainWithWater");
+  const MeshData& w = meshes.at("TerrainWithWater_water");
+  const MeshData& b = meshes.at("TerrainWithBuildings");
+  ASSERT_EQ(w.fid.size(), w.v.size());
+  EXPECT_GT(w.idx.size() / 3, 500u);
+  // flat per water body
+  std::map<std::uint32_t, std::pair<double, double>> range;
+  for (std::size_t i = 0; i < w.v.size(); ++i) {
+    auto [it, fresh] = range.try_emplace(w.fid[i], w.v[i].u, w.v[i].u);
+    it->second.first = std::min(it->second.first, w.v[i].u);
+    it->second.second = std::max(it->second.second, w.v[i].u);
+  }
+  EXPECT_GE(range.size(), 2u);
+  for (const auto& [fid, r] : range) {
+    EXPECT_LE(r.second - r.first, 0.01) << "water feature " << fid;
+    std::printf("Delft water feature %u at %.3f m\n", fid, r.first);
+  }
+  // on terrain vertices, terrain at or below the water
+  std::map<std::pair<long long, long long>, double> tz;
+  for (const V3& p : terrain.v) tz[{std::llround(p.e * 100), std::llround(p.n * 100)}] = p.u;
+  std::size_t matched = 0;
+  double above = -1e300;
+  for (const V3& p : w.v) {
+    const auto it = tz.find({std::llround(p.e * 100), std::llround(p.n * 100)});
+    if (it == tz.end()) continue;
+    ++matched;
+    above = std::max(above, it->second - p.u);
+  }
+  EXPECT_EQ(matched, w.v.size());
+  EXPECT_LE(above, 0.01);
+  // no building vertex strictly inside a water triangle (in plan)
+  std::size_t wet = 0;
+  for (std::size_t t = 0; t + 2 < w.idx.size(); t += 3) {
+    const V3 &p0 = w.v[w.idx[t]], &p1 = w.v[w.idx[t + 1]], &p2 = w.v[w.idx[t + 2]];
+    const double xmin = std::min({p0.e, p1.e, p2.e}), xmax = std::max({p0.e, p1.e, p2.e});
+    const double ymin = std::min({p0.n, p1.n, p2.n}), ymax = std::max({p0.n, p1.n, p2.n});
+    for (const V3& q : b.v) {
+      if (q.e <= xmin || q.e >= xmax || q.n <= ymin || q.n >= ymax) continue;
+      const double d0 = (p1.e - p0.e) * (q.n - p0.n) - (p1.n - p0.n) * (q.e - p0.e);
+      const double d1 = (p2.e - p1.e) * (q.n - p1.n) - (p2.n - p1.n) * (q.e - p1.e);
+      const double d2 = (p0.e - p2.e) * (q.n - p2.n) - (p0.n - p2.n) * (q.e - p2.e);
+      wet += ((d0 > 1e-6 && d1 > 1e-6 && d2 > 1e-6) || (d0 < -1e-6 && d1 < -1e-6 && d2 < -1e-6)) ? 1 : 0;
+    }
+  }
+  EXPECT_EQ(wet, 0u);
+  EXPECT_GT(b.idx.size() / 3, 1000u);
+  std::printf("Delft: %zu water triangles in %zu bodies, %zu building triangles, terrain at most %.4f m above the water\n", w.idx.size() / 3,
+              range.size(), b.idx.size() / 3, above);
+  const auto rep = test::validateGltf(dir / "water_delft.glb");
+  EXPECT_EQ(rep.errors, 0) << rep.json.dump().substr(0, 2000);
+}
