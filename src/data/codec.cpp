@@ -286,7 +286,7 @@ struct Reader {
   Mesh mesh() {
     Mesh m;
     m.name = str();
-    m.role = static_cast<MeshRole>(u8(static_cast<std::uint8_t>(MeshRole::Water)));
+    m.role = static_cast<MeshRole>(u8(static_cast<std::uint8_t>(MeshRole::Vegetation)));
     m.positions = vec<float>(), m.normals = vec<float>(), m.uvs = vec<float>();
     m.indices = vec<std::uint32_t>(), m.lines = vec<std::uint32_t>(), m.featureIds = vec<std::uint32_t>();
     if (u8(1)) m.texture = image();

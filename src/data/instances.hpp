@@ -54,4 +54,13 @@ inline const std::vector<InstancePart>& partsAt(const InstancePrototype& p, Inst
   return detail == InstanceDetail::Coarse && !p.coarse.empty() ? p.coarse : p.fine;
 }
 
+// The set drawn as plain geometry, for writers that have no instancing (OBJ, COLLADA,
+// OpenFlight): one mesh per prototype (its parts at `detail` merged), named
+// "<set name>_<prototype name>", role MeshRole::Vegetation, holding a transformed copy of the
+// prototype for every instance of it (yawed, scaled, moved to its position; normals turned with
+// it). Per vertex, the feature id is the instance's row in `set.table`, which every mesh shares.
+// Prototypes no instance uses give no mesh. Throws tg::Error when the copies would pass 2^32
+// vertices in one mesh.
+std::vector<Mesh> expandInstances(const InstanceSet& set, InstanceDetail detail);
+
 }  // namespace tg

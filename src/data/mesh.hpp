@@ -37,7 +37,9 @@ struct LandCoverRaster {
 };
 
 // What a mesh represents, so later steps (flattening, tiling, draping) can find their part.
-enum class MeshRole { Terrain, Buildings, Roads, Other, Water };  // Water: addWaterToMesh's surfaces
+// Water: addWaterToMesh's surfaces. Vegetation: instanced trees drawn as plain geometry by the
+// writers that have no instancing (data/instances.hpp expandInstances).
+enum class MeshRole { Terrain, Buildings, Roads, Other, Water, Vegetation };
 
 struct Mesh {
   std::string name;

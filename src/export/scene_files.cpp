@@ -17,6 +17,7 @@ std::string groupName(MeshRole role) {
     case MeshRole::Buildings: return "buildings";
     case MeshRole::Roads: return "roads";
     case MeshRole::Water: return "water";
+    case MeshRole::Vegetation: return "vegetation";
     case MeshRole::Other: break;
   }
   return "other";
@@ -35,6 +36,7 @@ Rgb roleColour(MeshRole role) {
   if (role == MeshRole::Buildings) return {0.8f, 0.8f, 0.78f};
   if (role == MeshRole::Roads) return {0.35f, 0.35f, 0.35f};
   if (role == MeshRole::Water) return {0.12f, 0.35f, 0.55f};
+  if (role == MeshRole::Vegetation) return {0.20f, 0.36f, 0.16f};
   return {};
 }
 

@@ -61,7 +61,7 @@ OutputReport writeSingleFile(const OutputContext& c) {
   OutputReport rep;
   rep.file = c.file;
   rep.format = c.signature.format;
-  const SceneInput in = prepareScene(c, rep, true);
+  const SceneInput in = prepareScene(c, rep, true, true);
   const Model& merged = *in.model;
   GltfOptions go;
   go.binary = toLower(c.decl.file.extension().string()) != ".gltf";
@@ -98,6 +98,9 @@ OutputReport writeSplit(const OutputContext& c, const std::vector<long long>& t)
   rep.recordable = false;  // the tiles resume themselves (records beside them)
   const TiledInput in = prepareTiled(c, false);
   rep.note = in.note;
+  if (in.model && !in.model->instances.empty())
+    c.diags.warning(c.decl.pointer + "/constraints/tiles", {}, c.what() + ": the instanced trees (addVegetation) are left out of the GLB split",
+                    "write the model as one GLTF file or as 3DTILES, which carry them");
   if (t.size() > 2) c.fail("/constraints/tiles", {}, tilesTakeTwo(t.size()), "give two numbers");
   GlbSplitOptions o;
   static_cast<TilingCommon&>(o) = in.common;

@@ -191,15 +191,56 @@ std::shared_ptr<const Model> mergeModels(const OutputContext& c, const Listed& l
 }
 
 
+// For formats without instancing or per-texel metadata: instances drawn as geometry (the
+// "instances" constraint: the coarse or fine prototypes, or none), land cover left out with a
+// warning. The model is copied only when it has either.
+std::shared_ptr<const Model> flattenForPlainFormat(const OutputContext& c, std::shared_ptr<const Model> model, OutputReport& rep) {
+  const bool landCover = std::any_of(model->meshes.begin(), model->meshes.end(), [](const Mesh& m) { return m.landCover != nullptr; });
+  if (model->instances.empty() && !landCover) return model;
+  auto out = std::make_shared<Model>(*model);
+  if (landCover) {
+    for (Mesh& m : out->meshes) {
+      m.landCover = nullptr;
+      m.landCoverUvs.clear();
+    }
+    c.diags.warning(c.decl.pointer, {}, c.what() + ": the land cover (addLandCover) is left out: " + c.signature.format + " has no per-texel metadata",
+                    "write it as GLTF or 3DTILES (EXT_structural_metadata property texture)");
+  }
+  const std::string how = c.constraints.string("instances");
+  std::size_t count = 0, triangles = 0;
+  for (const auto& set : model->instances) {
+    count += set->instances.size();
+    if (how == "none") continue;
+    for (Mesh& m : expandInstances(*set, how == "fine" ? InstanceDetail::Fine : InstanceDetail::Coarse)) {
+      triangles += m.triangleCount();
+      out->meshes.push_back(std::move(m));
+    }
+  }
+  out->instances.clear();
+  if (count == 0) return out;
+  if (how == "none")
+    rep.note += std::to_string(count) + " instances (trees) left out (\"instances\": \"none\"). ";
+  else
+    rep.note += std::to_string(count) + " instances (trees) drawn as geometry with their " + how + " models (" + std::to_string(triangles) + " triangles). ";
+  const auto maxTriangles = static_cast<std::size_t>(c.constraints.integer("max_triangles"));
+  if (maxTriangles > 0 && out->triangleCount() > maxTriangles)
+    c.diags.warning(c.decl.pointer + "/constraints/max_triangles", {},
+                    c.what() + ": the trees drawn as geometry (" + std::to_string(triangles) + " triangles) take the file to " +
+                        std::to_string(out->triangleCount()) + " triangles, over max_triangles " + std::to_string(maxTriangles),
+                    "set \"instances\" to \"coarse\" or \"none\", or raise max_triangles");
+  return out;
+}
+
 }  // namespace
 
-SceneInput prepareScene(const OutputContext& c, OutputReport& rep, bool lines) {
+SceneInput prepareScene(const OutputContext& c, OutputReport& rep, bool lines, bool instancing) {
   Listed l = readListed(c, lines);
   fitConstraints(c, l, rep);
   drapeListedImage(c, l, rep);
   drapeListedLines(c, l, rep);
   SceneInput s;
   s.model = mergeModels(c, l);
+  if (!instancing) s.model = flattenForPlainFormat(c, s.model, rep);
   s.models = std::move(l.models);
   return s;
 }
@@ -243,6 +284,10 @@ OutputSignature modelFormatSignature(const std::string& format) {
   s.format = format;
   s.constraints = sceneFitOptionSpecs();
   for (auto& o : textureOptionSpecs()) s.constraints.push_back(std::move(o));
+  s.constraints.push_back(enumOption("instances", {"coarse", "fine", "none"},
+                                     "instanced models (addVegetation's trees), which this format cannot instance: drawn as geometry, "
+                                     "each copy of the coarse (8 triangles) or fine (100-150 triangles) model, or left out")
+                              .def("coarse"));
   s.checkConstraints = [format](const Args& a, const std::string& pointer, const std::string& id, Diagnostics& d) {
     if (a.string("texture_format") == "webp")
       d.error(pointer + "/texture_format", id, "output " + format + " cannot hold WebP textures (its readers take PNG and JPEG)",

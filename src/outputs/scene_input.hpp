@@ -23,9 +23,12 @@ struct SceneInput {
 
 // The phases above. `lines`: feature sets listed in "data" are draped as lines on the first
 // terrain (needs the "line_lift" constraint); without, a feature set is refused naming /data/<i>.
+// Without `instancing` (formats that cannot instance: OBJ, OPENFLIGHT, COLLADA) the merged model's
+// instances are drawn as geometry (meshes of role Vegetation) as the "instances" constraint says
+// (modelFormatSignature declares it), and its land cover is left out with a warning.
 // Notes what it did in `rep.note`; fails (tg::Error with the block's pointer) on data the output
 // cannot take.
-SceneInput prepareScene(const OutputContext& c, OutputReport& rep, bool lines);
+SceneInput prepareScene(const OutputContext& c, OutputReport& rep, bool lines, bool instancing = false);
 
 // The constraints every single-file model format has: max_triangles and max_error.
 std::vector<OptionSpec> sceneFitOptionSpecs();
@@ -43,7 +46,7 @@ struct TextureEncoding {
 TextureEncoding textureEncoding(const Model& model, const Args& constraints, const Json& given, bool webp = true);
 
 // The signature the single-file model formats without WebP share (OBJ, OPENFLIGHT, COLLADA):
-// `format`, the fit and texture constraints, and a check that makes texture_format "webp" an
+// `format`, the fit and texture constraints, "instances", and a check that makes texture_format "webp" an
 // error at its pointer. The format adds its aliases, description, extensions and own constraints.
 OutputSignature modelFormatSignature(const std::string& format);
 

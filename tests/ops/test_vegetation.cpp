@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <numbers>
 
 #include "cli/app.hpp"
@@ -510,4 +511,100 @@ TEST(Vegetation, CacheCodecKeepsTheInstances) {
   std::string again;
   encodeValue(back, again);
   EXPECT_EQ(again, bytes);
+}
+
+// Formats without instancing draw the trees as geometry: every copy is its prototype turned by
+// the instance's yaw, scaled and moved to its position (checked through rotation-invariant radii
+// and the turn angle of each copied vertex, not by the same formula), with its row as feature id.
+TEST(Vegetation, ExpandedInstancesAreTheirPrototypesPlaced) {
+  const Planting r = plant(VegetationOptions{});
+  const InstanceSet& set = *r.model->instances[0];
+  ASSERT_GT(set.instances.size(), 1000u);
+  for (const InstanceDetail detail : {InstanceDetail::Coarse, InstanceDetail::Fine}) {
+    const std::vector<Mesh> meshes = expandInstances(set, detail);
+    std::map<std::string, const Mesh*> byName;
+    for (const Mesh& m : meshes) {
+      EXPECT_EQ(m.role, MeshRole::Vegetation);
+      EXPECT_EQ(m.featureIds.size(), m.vertexCount());
+      EXPECT_EQ(m.normals.size(), m.positions.size());
+      byName[m.name] = &m;
+    }
+    std::map<std::uint32_t, std::size_t> cursor;  // prototype -> next vertex in its mesh
+    double worstRadius = 0, worstTurn = 0, worstNormal = 0;
+    std::size_t turnsChecked = 0;
+    for (std::size_t k = 0; k < set.instances.size(); ++k) {
+      const Instance& in = set.instances[k];
+      const InstancePrototype& proto = set.prototypes[in.prototype];
+      const Mesh* m = byName.at(set.name + "_" + proto.name);
+      std::size_t& v = cursor[in.prototype];
+      for (const InstancePart& part : partsAt(proto, detail))
+        for (std::size_t j = 0; j < part.mesh.vertexCount(); ++j, ++v) {
+          ASSERT_LT(v, m->vertexCount());
+          const double px = part.mesh.positions[3 * j] * in.scale[0], py = part.mesh.positions[3 * j + 1] * in.scale[1];
+          const double qx = m->positions[3 * v] - in.position[0], qy = m->positions[3 * v + 1] - in.position[1];
+          worstRadius = std::max({worstRadius, std::abs(std::hypot(px, py) - std::hypot(qx, qy)),
+                                  std::abs(m->positions[3 * v + 2] - (in.position[2] + part.mesh.positions[3 * j + 2] * in.scale[2]))});
+          if (std::hypot(px, py) > 0.5) {
+            double turn = std::atan2(qy, qx) - std::atan2(py, px) - in.yaw;
+            turn = std::remainder(turn, 2 * std::numbers::pi);
+            worstTurn = std::max(worstTurn, std::abs(turn));
+            ++turnsChecked;
+          }
+          worstNormal = std::max(worstNormal, std::abs(std::hypot(m->normals[3 * v], m->normals[3 * v + 1], m->normals[3 * v + 2]) - 1.0));
+          EXPECT_EQ(m->featureIds[v], in.row);
+        }
+    }
+    for (const auto& [proto, used] : cursor) EXPECT_EQ(used, byName.at(set.name + "_" + set.prototypes[proto].name)->vertexCount());
+    EXPECT_LT(worstRadius, 2e-3);  // float positions ~150 m from the origin
+    EXPECT_GT(turnsChecked, 1000u);
+    EXPECT_LT(worstTurn, 1e-3);
+    EXPECT_LT(worstNormal, 1e-5);
+  }
+}
+
+// The Taunton trees written as OBJ and COLLADA: the trees are there as geometry (the coarse models
+// by default: the vegetation group holds every tree's 8 triangles), and "none" leaves them out.
+TEST(VegetationE2E, TauntonTreesAsGeometryInObjAndCollada) {
+  TG_REQUIRE_SHARED(data, "taunton/trees.shp");
+  const fs::path out = test::scratchDir("vegetation_obj");
+  json d = json::parse(std::ifstream(test::sourceDir() / "examples" / "trees_taunton.json"));
+  d["Outputs"] = json::array({{{"format", "OBJ"}, {"data", {"TerrainWithTrees"}}, {"file", "trees.obj"}},
+                              {{"format", "OBJ"}, {"data", {"TerrainWithTrees"}}, {"file", "bare.obj"}, {"constraints", {{"instances", "none"}}}},
+                              {{"format", "COLLADA"}, {"data", {"TerrainWithTrees"}}, {"file", "trees.dae"}},
+                              {{"format", "GLTF"}, {"data", {"TerrainWithTrees"}}, {"file", "trees.glb"}}});
+  std::ofstream(out / "trees.json") << d.dump(1);
+  App app;
+  Diagnostics diags;
+  const auto report = app.build(out / "trees.json", out / "out", {{"data", data.parent_path().string()}}, diags);
+  ASSERT_EQ(report.outputs.size(), 4u) << diags.format();
+  // instances in the GLB
+  const test::Gltf g = test::readGltf(out / "out" / "trees.glb");
+  std::size_t instances = 0;
+  for (const auto& node : g.json["nodes"])
+    if (node.contains("extensions") && node["extensions"].contains("EXT_mesh_gpu_instancing"))
+      instances += g.json["accessors"][node["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]["TRANSLATION"].get<int>()]["count"].get<std::size_t>();
+  ASSERT_GE(instances, 30u);
+  // faces per OBJ group
+  auto facesPerGroup = [](const fs::path& f) {
+    std::map<std::string, std::size_t> n;
+    std::ifstream in(f);
+    std::string line, group;
+    while (std::getline(in, line)) {
+      if (line.rfind("g ", 0) == 0) group = line.substr(2);
+      if (line.rfind("f ", 0) == 0) ++n[group];
+    }
+    return n;
+  };
+  const auto withTrees = facesPerGroup(out / "out" / "trees.obj");
+  const auto bare = facesPerGroup(out / "out" / "bare.obj");
+  std::size_t treeFaces = 0;
+  for (const auto& [name, n] : withTrees)
+    if (!bare.count(name)) treeFaces += n;
+  EXPECT_EQ(treeFaces, 8 * instances);  // the coarse models: 8 triangles each
+  EXPECT_GT(withTrees.size(), bare.size());
+  // COLLADA: as many triangles as the OBJ with trees
+  std::size_t objFaces = 0;
+  for (const auto& [name, n] : withTrees) objFaces += n;
+  EXPECT_EQ(report.outputs[2].triangles, objFaces);
+  EXPECT_NE(report.outputs[0].note.find("drawn as geometry"), std::string::npos) << report.outputs[0].note;
 }
