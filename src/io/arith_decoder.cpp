@@ -72,18 +72,6 @@ void BitModel::update() {
   untilUpdate_ = updateCycle_;
 }
 
-bool ArithDecoder::more() {
-  const unsigned char* data = nullptr;
-  const std::size_t n = refill_ ? refill_(data) : 0;
-  if (n == 0 || data == nullptr) {
-    ++overrun_;
-    return false;
-  }
-  cur_ = data;
-  end_ = data + n;
-  return true;
-}
-
 void ArithDecoder::init() {
   length_ = 0xffffffffu;
   value_ = 0;

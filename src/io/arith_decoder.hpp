@@ -9,15 +9,17 @@
 //  - the integer decompressor codes a correction to a prediction: the number k of significant
 //    bits of the correction (a symbol model per context), then its low bits (a model per k for
 //    k <= 8, higher bits raw).
-// Input comes from a byte window refilled on demand (or from one buffer, setInput); reads past
-// the end of the input yield zeros and are counted, so a damaged stream ends as an error
-// (overrun()) rather than a hang.
+// Input comes from one buffer (setInput: a whole chunk or layer); reads past its end yield zeros
+// and are counted, so a damaged stream ends as an error (overrun()) rather than a hang.
 #include <algorithm>
 #include <cstdint>
-#include <functional>
 #include <vector>
 
 namespace tg::io::laz {
+
+// The hot paths are forced inline into the item decoders (GCC/Clang): a call per symbol costs
+// as much as the symbol's arithmetic.
+#define TG_LAZ_INLINE [[gnu::always_inline]] inline
 
 inline constexpr std::uint32_t kLazMinLength = 1u << 24;  // renormalise below this interval length
 inline constexpr std::uint32_t kLazBitShift = 13;         // bit model probability precision
@@ -56,11 +58,7 @@ class BitModel {
 
 class ArithDecoder {
  public:
-  // `refill` fills the window with the next bytes and returns how many (0 at the end of the
-  // input). It is called only when the window is exhausted.
-  using Refill = std::function<std::size_t(const unsigned char*& data)>;
-  explicit ArithDecoder(Refill refill) : refill_(std::move(refill)) {}
-  // Without a refill: the input is what setInput gives (a layer of a layered chunk).
+  // The input is what setInput gives (a point-wise chunk, a layer of a layered chunk).
   ArithDecoder() = default;
 
   // The whole input (`n` bytes at `data`, kept by the caller); resets the overrun count.
@@ -85,16 +83,15 @@ class ArithDecoder {
  private:
   std::uint32_t readShort();
   unsigned char byte() {
-    if (cur_ == end_ && !more()) [[unlikely]] return 0;
-    return *cur_++;
+    if (cur_ < end_) [[likely]] return *cur_++;
+    ++overrun_;
+    return 0;
   }
-  bool more();
   void renorm() {
     do {
       value_ = (value_ << 8) | byte();
     } while ((length_ <<= 8) < kLazMinLength);
   }
-  Refill refill_;
   const unsigned char* cur_ = nullptr;
   const unsigned char* end_ = nullptr;
   std::uint64_t overrun_ = 0;
@@ -125,7 +122,7 @@ class IntegerDecompressor {
 
 // The hot paths, inline.
 
-inline std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
+TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
   const std::uint32_t x = m.bit0Prob_ * (length_ >> kLazBitShift);
   const std::uint32_t sym = value_ >= x ? 1u : 0u;
   if (sym == 0) {
@@ -140,7 +137,7 @@ inline std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
   return sym;
 }
 
-inline std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
+TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
   std::uint32_t sym = 0, x = 0, y = length_;
   if (m.tableSize_ != 0) {
     length_ >>= kLazSymShift;
@@ -175,25 +172,27 @@ inline std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
   return sym;
 }
 
-inline std::uint32_t ArithDecoder::readShort() {
+TG_LAZ_INLINE std::uint32_t ArithDecoder::readShort() {
   const std::uint32_t sym = value_ / (length_ >>= 16);
   value_ -= length_ * sym;
   if (length_ < kLazMinLength) renorm();
   return sym & 0xffffu;
 }
 
-inline std::uint32_t ArithDecoder::readBits(std::uint32_t bits) {
-  if (bits > 19) {
-    const std::uint32_t lower = readShort();
-    return (readBits(bits - 16) << 16) | lower;
+TG_LAZ_INLINE std::uint32_t ArithDecoder::readBits(std::uint32_t bits) {
+  std::uint32_t lower = 0, shift = 0;
+  if (bits > 19) {  // 16 low bits first (at most once: bits <= 32)
+    lower = readShort();
+    bits -= 16;
+    shift = 16;
   }
   const std::uint32_t sym = value_ / (length_ >>= bits);
   value_ -= length_ * sym;
   if (length_ < kLazMinLength) renorm();
-  return sym & ((1u << bits) - 1);
+  return ((sym & ((1u << bits) - 1)) << shift) | lower;
 }
 
-inline std::int32_t IntegerDecompressor::readCorrector(SymbolModel& bitsModel) {
+TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(SymbolModel& bitsModel) {
   k_ = dec_->decodeSymbol(bitsModel);
   if (k_ == 0) return static_cast<std::int32_t>(dec_->decodeBit(corrector0_));
   if (k_ >= 32) return corrMin_;
@@ -211,7 +210,7 @@ inline std::int32_t IntegerDecompressor::readCorrector(SymbolModel& bitsModel) {
   return static_cast<std::int32_t>(c - ((1u << k_) - 1));
 }
 
-inline std::int32_t IntegerDecompressor::decompress(std::int32_t prediction, std::uint32_t context) {
+TG_LAZ_INLINE std::int32_t IntegerDecompressor::decompress(std::int32_t prediction, std::uint32_t context) {
   SymbolModel& m = mBits_[context < contexts_ ? context : contexts_ - 1];
   const std::int32_t corr = readCorrector(m);
   // wrapping arithmetic in the corrector's range (modulo 2^32 for 32 bits)

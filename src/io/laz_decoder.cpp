@@ -12,7 +12,6 @@ namespace tg::io {
 namespace {
 
 constexpr std::uint32_t kVariableChunks = 0xffffffffu;
-constexpr std::size_t kWindow = 1u << 16;
 // A valid stream's decoder reads exactly the bytes the encoder wrote (it pads its end for
 // that); a few bytes of slack, then the stream is damaged.
 constexpr std::uint64_t kSlack = 4;
@@ -57,15 +56,7 @@ LazVlr parseLazVlr(const std::vector<unsigned char>& body, const std::string& na
 }
 
 LazPointReader::LazPointReader(LasBytes& bytes, const LasHeader& h, std::string name, const LazFields& fields)
-    : bytes_(bytes), h_(h), name_(std::move(name)), dec_([this](const unsigned char*& data) -> std::size_t {
-        if (pos_ >= end_) return 0;
-        const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(kWindow, end_ - pos_));
-        window_.resize(n);
-        if (!bytes_.read(pos_, window_.data(), n)) return 0;
-        pos_ += n;
-        data = window_.data();
-        return n;
-      }),
+    : bytes_(bytes), h_(h), name_(std::move(name)),
       fields_(fields) {
   if (h.laszip.empty())
     throw Error("'" + name_ + "' is marked compressed but has no LASzip VLR (\"laszip encoded\", record 22204)",
@@ -134,9 +125,12 @@ void LazPointReader::readChunkTable(std::uint64_t dataStart) {
     damaged("the chunk table (version " + std::to_string(head[0]) + ", " + std::to_string(head[1]) +
             " chunks) is impossible: at most " + std::to_string(maxChunks) + " chunks fit in the point data");
   const bool variable = vlr_.chunkSize == kVariableChunks;
-  pos_ = table + 8;
-  end_ = size;
-  dec_.resetInput();
+  // Two integer corrections per chunk, each at most 4 bytes and a symbol or two: 16 bytes a
+  // chunk bound a valid table (and what a damaged offset makes us read).
+  const std::uint64_t tableBytes = std::min<std::uint64_t>(size - table - 8, 16 * std::uint64_t{head[1]} + 64);
+  input_.resize(static_cast<std::size_t>(tableBytes));
+  if (!bytes_.read(table + 8, input_.data(), input_.size())) damaged("the chunk table is truncated");
+  dec_.setInput(input_.data(), input_.size());
   dec_.init();
   laz::IntegerDecompressor ic(dec_, 32, 2);
   std::uint32_t prevPoints = 0, prevBytes = 0;
@@ -184,9 +178,11 @@ void LazPointReader::startChunk() {
     items_.back()->init(first_.data() + off);
     off += it.size;
   }
-  pos_ = c.start + first_.size();
-  end_ = c.start + c.bytes;
-  dec_.resetInput();
+  // The chunk's stream, whole (the chunk table bounds it by the file size).
+  input_.resize(static_cast<std::size_t>(c.bytes - first_.size()));
+  if (!bytes_.read(c.start + first_.size(), input_.data(), input_.size()))
+    damaged(chunkName() + " is truncated (" + std::to_string(c.bytes) + " bytes at " + std::to_string(c.start) + ")");
+  dec_.setInput(input_.data(), input_.size());
   if (c.points > 1) dec_.init();
 }
 

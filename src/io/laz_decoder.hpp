@@ -48,9 +48,8 @@ struct LazVlr {
 LazVlr parseLazVlr(const std::vector<unsigned char>& body, const std::string& name);
 
 // Streams the point records of a LAZ file in the LAS record layout (h.recordLength bytes each),
-// chunk by chunk: memory is one decoder state and a 64 KiB input window (point-wise), or one
-// decoder state and the wanted layers of one chunk (layered: at most the chunk's bytes, which the
-// chunk table bounds by the file size).
+// chunk by chunk: memory is one decoder state and one chunk's compressed bytes (point-wise), or
+// the wanted layers of one chunk (layered); the chunk table bounds a chunk by the file size.
 class LazPointReader {
  public:
   // Reads the LASzip VLR (h.laszip) and the chunk table; throws tg::Error naming `name` for an
@@ -88,8 +87,7 @@ class LazPointReader {
   std::vector<Chunk> chunks_;
   std::size_t chunk_ = 0;         // the chunk being decoded (chunks_.size() at the end)
   std::uint64_t leftInChunk_ = 0; // points still to decode in it
-  std::uint64_t pos_ = 0, end_ = 0;  // input position and end of the current chunk's bytes
-  std::vector<unsigned char> window_;
+  std::vector<unsigned char> input_;  // the current chunk's stream (point-wise), or the chunk table
   laz::ArithDecoder dec_;
   std::vector<std::unique_ptr<laz::ItemDecoder>> items_;            // point-wise
   std::vector<std::unique_ptr<laz::LayeredItemDecoder>> layered_;   // layered

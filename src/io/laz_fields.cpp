@@ -106,7 +106,7 @@ bool GpsTimeDecoder::step() {
 
 RgbDecoder::RgbDecoder(ArithDecoder& d) : d_(&d), used_(128), diff_(6, SymbolModel(256)) {}
 
-std::uint32_t RgbDecoder::corr(int model, std::int32_t pred) {
+[[gnu::always_inline]] inline std::uint32_t RgbDecoder::corr(int model, std::int32_t pred) {
   const auto c = static_cast<std::int32_t>(d_->decodeSymbol(diff_[static_cast<std::size_t>(model)]));
   return static_cast<std::uint32_t>(c + pred) & 0xffu;
 }
