@@ -28,7 +28,7 @@ tg_target(bench_tiles)
 # file (format 8, layered): points per second per core, CPU seconds beside wall time, optionally
 # next to npm laz-perf in the same run, with the ratios (lazperf.js; docs/sources.md).
 add_executable(bench_laz bench_laz.cpp)
-target_link_libraries(bench_laz PRIVATE tg_io)
+target_link_libraries(bench_laz PRIVATE tg_io Threads::Threads)
 target_compile_definitions(bench_laz PRIVATE TG_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 tg_target(bench_laz)
 

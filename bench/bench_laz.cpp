@@ -1,7 +1,8 @@
 // bench_laz: LAZ decoding speed of theatergen's own LASzip decoder (io/laz_decoder.hpp) on one
 // core: decoded point records per second (every field; for layered LAZ also the fields a point
-// cloud keeps, the other layers skipped), and the full LAS reader path (records to a cloud) per
-// second, CPU seconds beside wall time.
+// cloud keeps, the other layers skipped), the same on 2 threads sharing the chunks (wall rate,
+// and CPU rate per core), and the full LAS reader path (records to a cloud) per second, CPU
+// seconds beside wall time.
 //
 //   bench_laz [--repeat N] [--lazperf node_modules/laz-perf] [file.laz ...]
 //
@@ -23,6 +24,7 @@
 #include <fstream>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/diagnostics.hpp"
@@ -113,6 +115,29 @@ void benchFile(const std::filesystem::path& file, int repeat, const std::string&
   };
   const Timing all = measure(repeat, [&] { return records({}); });
   print("records", name, all);
+  // The chunks shared among threads (chunk i to thread i mod T), each with its own file and
+  // reader: the chunk table gives every chunk's offset, so chunks decode independently.
+  for (const unsigned threads : {2u}) {
+    Timing t = measure(repeat, [&] {
+      std::vector<std::uint64_t> got(threads, 0);
+      std::vector<std::thread> pool;
+      for (unsigned k = 0; k < threads; ++k)
+        pool.emplace_back([&, k] {
+          tg::io::LasFileBytes own(file);
+          tg::io::LazPointReader r(own, h, file.string());
+          std::vector<std::size_t> mine;
+          for (std::size_t c = k; c < r.chunkCount(); c += threads) mine.push_back(c);
+          r.selectChunks(mine);
+          std::vector<unsigned char> b(std::size_t{1} << 21);
+          while (const std::size_t n = r.read(b.data(), b.size() / h.recordLength)) got[k] += n;
+        });
+      for (auto& th : pool) th.join();
+      std::uint64_t n = 0;
+      for (const auto g : got) n += g;
+      return n;
+    });
+    print(threads == 2 ? "2 threads" : "threads", name, t);
+  }
   if (h.pointFormat >= 6) {
     tg::io::LazFields cloud;  // what readLasPoints keeps
     cloud.flags = cloud.scanAngle = cloud.userData = cloud.pointSourceId = cloud.gpsTime = cloud.nir = cloud.extraBytes =

@@ -95,6 +95,8 @@ void readRecord(LasHeader& h, const std::string& user, std::uint16_t record, con
   } else if (user == "laszip encoded" && record == 22204) {
     h.compressed = true;
     h.laszip = body;
+  } else if (user == "copc" && record == 1) {
+    h.copcInfo = body;
   } else if (user == "LASF_Spec" && record == 4) {
     h.extraBytesDescribed = 0;
     for (std::size_t off = 0; off + 192 <= body.size(); off += 192) {  // one 192-byte descriptor per field
@@ -109,7 +111,8 @@ void readRecord(LasHeader& h, const std::string& user, std::uint16_t record, con
 // Only these records' bodies are read (bounded by the file size).
 bool wanted(const std::string& user, std::uint16_t record) {
   return (user == "LASF_Projection" && (record == 2112 || record == 34735)) ||
-         (user == "laszip encoded" && record == 22204) || (user == "LASF_Spec" && record == 4);
+         (user == "laszip encoded" && record == 22204) || (user == "LASF_Spec" && record == 4) ||
+         (user == "copc" && record == 1);
 }
 
 }  // namespace

@@ -80,6 +80,7 @@ struct LasHeader {
   double geotiffLinearUnit = 0;     // metres per x/y unit from ProjLinearUnitsGeoKey 3076 (0 = none/unknown)
   std::uint64_t extraBytesDescribed = 0;  // extra bytes named by the Extra Bytes VLR (LASF_Spec 4)
   std::vector<unsigned char> laszip;      // body of the LASzip VLR ("laszip encoded", 22204), LAZ only
+  std::vector<unsigned char> copcInfo;    // body of the COPC info VLR ("copc", 1), COPC only (io/copc.hpp)
   // The CRS text to try first: the WKT when it looks like one (more than 16 bytes), else the
   // GeoTIFF EPSG code; empty when the file has none.
   std::string crs;

@@ -5,11 +5,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <memory>
 #include <vector>
 
 #include "core/diagnostics.hpp"
 #include "io/gdal_util.hpp"
+#include "io/copc.hpp"
 #include "io/laz_decoder.hpp"
 
 namespace tg::io {
@@ -45,6 +47,40 @@ LazFields cloudFields() {
   LazFields f;
   f.flags = f.scanAngle = f.userData = f.pointSourceId = f.gpsTime = f.nir = f.extraBytes = f.wavePacket = false;
   return f;
+}
+
+// The points to decode from LAZ: all (every chunk), or of COPC with a rectangle in the file CRS
+// (the prefilter, or the bbox without a transform) those of the hierarchy nodes whose cubes
+// intersect it (the others are not decoded).
+std::uint64_t selectCopcChunks(LasBytes& bytes, const LasHeader& h, const LasReadOptions& o, const std::string& name,
+                               LazPointReader& laz, LasReadStats& st) {
+  std::optional<Extent> rect = o.prefilter;
+  if (!rect && o.bbox && (!o.transform || o.transform->isIdentity())) rect = o.bbox;
+  if (h.copcInfo.empty() || !rect) {
+    st.chunksDecoded += laz.chunkCount();
+    return h.pointCount;
+  }
+  const std::vector<CopcNode> nodes = readCopcHierarchy(bytes, parseCopcInfo(h.copcInfo, name), name);
+  std::map<std::uint64_t, std::size_t> byStart;
+  for (std::size_t c = 0; c < laz.chunkCount(); ++c) byStart[laz.chunkStart(c)] = c;
+  std::vector<std::size_t> chunks;
+  for (const CopcNode& n : nodes) {
+    const auto it = byStart.find(n.offset);
+    if (it == byStart.end())
+      throw Error("'" + name + "': COPC node " + n.key() + " at byte " + std::to_string(n.offset) +
+                      " is not the start of a chunk of the chunk table",
+                  "the COPC file is damaged; write it again");
+    if (!n.bounds.intersects(*rect)) continue;
+    chunks.push_back(it->second);
+  }
+  std::sort(chunks.begin(), chunks.end());
+  chunks.erase(std::unique(chunks.begin(), chunks.end()), chunks.end());
+  std::uint64_t points = 0;
+  for (const std::size_t c : chunks) points += laz.chunkPoints(c);
+  st.chunksDecoded += chunks.size();
+  st.chunksSkipped += laz.chunkCount() - chunks.size();
+  laz.selectChunks(std::move(chunks));
+  return points;
 }
 
 }  // namespace
@@ -130,7 +166,10 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
   // Never trust the count beyond what the bytes can hold (readLasHeader checked it too).
   const std::uint64_t fileSize = bytes.size();
   const std::uint64_t available = h.pointOffset <= fileSize ? (fileSize - h.pointOffset) / h.recordLength : 0;
-  const std::uint64_t count = laz ? h.pointCount : std::min(h.pointCount, available);
+  LasReadStats local;
+  LasReadStats& st = stats ? *stats : local;
+  std::uint64_t count = laz ? h.pointCount : std::min(h.pointCount, available);
+  if (laz) count = selectCopcChunks(bytes, h, o, name, *laz, st);
   const std::uint64_t thin = std::max<std::uint64_t>(1, o.thin);
   const bool rgb = lasFormatHasRgb(h.pointFormat);
 
@@ -144,8 +183,6 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
   std::vector<unsigned char> buf;
   std::vector<LasPoint> pts;
   std::vector<double> tx, ty;
-  LasReadStats local;
-  LasReadStats& st = stats ? *stats : local;
   std::uint64_t passed = 0;  // points that passed every filter before thinning
   for (std::uint64_t first = 0; first < count; first += chunk) {
     const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(chunk, count - first));

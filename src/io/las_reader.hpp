@@ -73,6 +73,8 @@ struct LasReadStats {
   std::uint64_t outside = 0;           // dropped by the bbox
   std::uint64_t thinned = 0;           // dropped by `thin`
   std::uint64_t failedTransform = 0;   // not transformable into the output CRS
+  std::uint64_t chunksSkipped = 0;     // COPC with a bbox: chunks (hierarchy nodes) outside it, not decoded
+  std::uint64_t chunksDecoded = 0;     // LAZ: chunks decoded
   std::array<std::uint64_t, 256> classes{};  // histogram of every record read, by class
 };
 

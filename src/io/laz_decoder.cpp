@@ -65,7 +65,6 @@ LazPointReader::LazPointReader(LasBytes& bytes, const LasHeader& h, std::string 
   checkItems();
   first_.resize(h.recordLength);
   if (h.pointCount > 0) readChunkTable(static_cast<std::uint64_t>(h.pointOffset) + 8);
-  chunk_ = 0;
 }
 
 // The compressor and items are read, and make up the header's records.
@@ -263,17 +262,39 @@ void LazPointReader::checkStreams() const {
             (vlr_.compressor == 3 ? " (a layer ran past its size)" : ""));
 }
 
+void LazPointReader::selectChunks(std::vector<std::size_t> chunks) {
+  for (const std::size_t c : chunks)
+    if (c >= chunks_.size())
+      throw Error("'" + name_ + "': chunk " + std::to_string(c) + " is asked for, the file has " + std::to_string(chunks_.size()),
+                  "an index (COPC hierarchy, tile list) does not match the file");
+  order_ = std::move(chunks);
+  next_ = 0;
+  leftInChunk_ = 0;
+  firstPending_ = false;
+  selected_ = true;
+}
+
+std::uint64_t LazPointReader::chunkPoints(std::size_t chunk) const { return chunk < chunks_.size() ? chunks_[chunk].points : 0; }
+std::uint64_t LazPointReader::chunkStart(std::size_t chunk) const { return chunk < chunks_.size() ? chunks_[chunk].start : 0; }
+
+// The next chunk to decode: the selection's next, or the file's next; false at the end.
+bool LazPointReader::nextChunk() {
+  if (selected_) {
+    if (next_ >= order_.size()) return false;
+    chunk_ = order_[next_++];
+  } else {
+    if (next_ >= chunks_.size()) return false;
+    chunk_ = next_++;
+  }
+  return true;
+}
+
 std::size_t LazPointReader::read(unsigned char* dst, std::size_t n) {
   std::size_t done = 0;
   const std::size_t rl = h_.recordLength;
   while (done < n) {
-    while (leftInChunk_ == 0 && chunk_ < chunks_.size()) {
-      if (chunks_[chunk_].points == 0) {
-        ++chunk_;
-        continue;
-      }
-      startChunk();
-    }
+    while (leftInChunk_ == 0 && nextChunk())
+      if (chunks_[chunk_].points > 0) startChunk();
     if (leftInChunk_ == 0) break;
     unsigned char* rec = dst + done * rl;
     if (firstPending_) {
@@ -283,10 +304,7 @@ std::size_t LazPointReader::read(unsigned char* dst, std::size_t n) {
       decode(rec);
     }
     ++done;
-    if (--leftInChunk_ == 0) {
-      checkStreams();
-      ++chunk_;
-    }
+    if (--leftInChunk_ == 0) checkStreams();
   }
   if (leftInChunk_ > 0) checkStreams();
   return done;

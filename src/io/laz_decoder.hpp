@@ -66,6 +66,13 @@ class LazPointReader {
   // runs past the chunk's (the layer's) bytes.
   std::size_t read(unsigned char* dst, std::size_t n);
   [[nodiscard]] std::size_t chunkCount() const { return chunks_.size(); }
+  // Points of chunk `chunk` and the file offset of its first byte (0 past the last chunk).
+  [[nodiscard]] std::uint64_t chunkPoints(std::size_t chunk) const;
+  [[nodiscard]] std::uint64_t chunkStart(std::size_t chunk) const;
+  // From now on, read() decodes only these chunks (indices < chunkCount(), in this order; the
+  // chunk being decoded is dropped): a COPC node list, or one thread's share of the chunks.
+  // Throws tg::Error naming the file for an index out of range.
+  void selectChunks(std::vector<std::size_t> chunks);
 
  private:
   struct Chunk {
@@ -73,6 +80,7 @@ class LazPointReader {
   };
   void checkItems() const;
   void readChunkTable(std::uint64_t dataStart);
+  bool nextChunk();
   void startChunk();
   void startLayeredChunk();
   void decode(unsigned char* rec);
@@ -85,7 +93,10 @@ class LazPointReader {
   std::string name_;
   LazVlr vlr_;
   std::vector<Chunk> chunks_;
-  std::size_t chunk_ = 0;         // the chunk being decoded (chunks_.size() at the end)
+  std::size_t chunk_ = 0;         // the chunk being decoded
+  std::size_t next_ = 0;          // the next chunk (of the file, or of order_ when selected_)
+  std::vector<std::size_t> order_;
+  bool selected_ = false;
   std::uint64_t leftInChunk_ = 0; // points still to decode in it
   std::vector<unsigned char> input_;  // the current chunk's stream (point-wise), or the chunk table
   laz::ArithDecoder dec_;
