@@ -42,6 +42,32 @@ void reserveCloud(PointCloud& pc, std::size_t n, bool rgb) {
   }
 }
 
+// What readLasPoints keeps of a record (decodeLasRecord's x, y, z, classification, intensity and
+// colour, without the other fields).
+struct CloudPoint {
+  double x, y, z;
+  std::uint16_t intensity, red, green, blue;
+  std::uint8_t classification;
+};
+
+CloudPoint decodeCloudPoint(const unsigned char* r, const LasHeader& h, bool rgb) {
+  CloudPoint p;
+  p.x = at<std::int32_t>(r, 0) * h.scale[0] + h.offset[0];
+  p.y = at<std::int32_t>(r, 4) * h.scale[1] + h.offset[1];
+  p.z = at<std::int32_t>(r, 8) * h.scale[2] + h.offset[2];
+  p.intensity = at<std::uint16_t>(r, 12);
+  const bool legacy = h.pointFormat <= 5;
+  p.classification = legacy ? r[15] & 0x1f : r[16];
+  p.red = p.green = p.blue = 0;
+  if (rgb) {
+    const std::size_t c = legacy ? (h.pointFormat == 2 ? 20 : 28) : 30;
+    p.red = at<std::uint16_t>(r, c);
+    p.green = at<std::uint16_t>(r, c + 2);
+    p.blue = at<std::uint16_t>(r, c + 4);
+  }
+  return p;
+}
+
 // The fields of a record that readLasPoints keeps: x, y, z, classification, intensity, RGB.
 LazFields cloudFields() {
   LazFields f;
@@ -181,7 +207,7 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
       std::min<std::uint64_t>({o.chunkPoints, (4u << 20) / h.recordLength, laz ? fileSize / h.recordLength : count}), 1,
       std::max<std::uint64_t>(count, 1)));  // LAZ: a batch never exceeds the file's bytes
   std::vector<unsigned char> buf;
-  std::vector<LasPoint> pts;
+  std::vector<CloudPoint> pts;
   std::vector<double> tx, ty;
   std::uint64_t passed = 0;  // points that passed every filter before thinning
   for (std::uint64_t first = 0; first < count; first += chunk) {
@@ -192,7 +218,7 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
                   "the file is truncated or unreadable");
     pts.clear();
     for (std::size_t i = 0; i < n; ++i) {
-      LasPoint p = decodeLasRecord(buf.data() + i * h.recordLength, h);
+      const CloudPoint p = decodeCloudPoint(buf.data() + i * h.recordLength, h, rgb);
       ++st.records;
       ++st.classes[p.classification];
       if (!o.keepClass[p.classification]) {
@@ -219,7 +245,7 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
         pts[i].y = ty[i];
       }
     }
-    for (const LasPoint& p : pts) {
+    for (const CloudPoint& p : pts) {
       if (!std::isfinite(p.x) || !std::isfinite(p.y)) {
         ++st.failedTransform;
         continue;

@@ -124,8 +124,11 @@ class RgbNir14 final : public Layered {
 };
 
 struct BytesState {
-  BytesState(std::size_t n, std::size_t decoded, const unsigned char* from) : models(decoded, SymbolModel(256)), last(from, from + n) {}
+  BytesState(std::size_t n, std::size_t decoded, const unsigned char* from) : models(decoded, SymbolModel(256)), last(from, from + n) {
+    for (auto& m : models) model.push_back(&m);
+  }
   std::deque<SymbolModel> models;  // one per decoded byte
+  std::vector<SymbolModel*> model;  // the same, for the loop
   std::vector<unsigned char> last;
 };
 
@@ -138,18 +141,24 @@ class Bytes14 final : public Layered {
     if (!wants_[0]) std::memset(item, 0, wants_.size());
     open(layer);
     decoded_.clear();
+    active_dec_.clear();
     for (std::size_t i = 0; i < active_.size(); ++i)
-      if (active_[i]) decoded_.push_back(i);
+      if (active_[i]) {
+        decoded_.push_back(i);
+        active_dec_.push_back(&dec_[i]);
+      }
     ch_.start(context, item, [this](const unsigned char* f) { return fresh(f); });
   }
 
   void read(unsigned char* item, std::uint32_t& context) override {
     BytesState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); });
-    for (std::size_t j = 0; j < decoded_.size(); ++j) {
-      const std::size_t i = decoded_[j];
-      s.last[i] = static_cast<unsigned char>(s.last[i] + dec_[i].decodeSymbol(s.models[j]));
-    }
-    std::memcpy(item, s.last.data(), s.last.size());
+    unsigned char* last = s.last.data();
+    SymbolModel* const* models = s.model.data();
+    ArithDecoder* const* dec = active_dec_.data();
+    const std::size_t* at = decoded_.data();
+    for (std::size_t j = 0, n = decoded_.size(); j < n; ++j)  // no deque indexing in the loop
+      last[at[j]] = static_cast<unsigned char>(last[at[j]] + dec[j]->decodeSymbol(*models[j]));
+    std::memcpy(item, last, s.last.size());
   }
 
  private:
@@ -157,6 +166,7 @@ class Bytes14 final : public Layered {
     return std::make_unique<BytesState>(wants_.size(), decoded_.size(), from);
   }
   std::vector<std::size_t> decoded_;  // the active layers
+  std::vector<ArithDecoder*> active_dec_;  // their decoders
   Channels<BytesState> ch_;
 };
 
