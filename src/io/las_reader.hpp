@@ -81,7 +81,9 @@ struct LasReadStats {
 // Reads the points of `h` (from readLasHeader on the same bytes) into a cloud whose crs is left
 // empty (the caller sets it) and whose verticalUnit is 1. `name` is used in errors. Throws
 // tg::Error for an unsupported or damaged LAZ (naming the chunk), an impossible scale (0 or not
-// finite) or a read failure.
+// finite) or a read failure. COPC (io/copc.hpp) with a rectangle in the file CRS (the prefilter,
+// or the bbox without a transform): only the chunks of the hierarchy nodes whose cubes intersect
+// it are decoded; a damaged hierarchy is a tg::Error naming the file and the page or node.
 PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptions& options, const std::string& name,
                          LasReadStats* stats = nullptr);
 
