@@ -124,9 +124,10 @@ void LazPointReader::readChunkTable(std::uint64_t dataStart) {
     damaged("the chunk table (version " + std::to_string(head[0]) + ", " + std::to_string(head[1]) +
             " chunks) is impossible: at most " + std::to_string(maxChunks) + " chunks fit in the point data");
   const bool variable = vlr_.chunkSize == kVariableChunks;
-  // Two integer corrections per chunk, each at most 4 bytes and a symbol or two: 16 bytes a
-  // chunk bound a valid table (and what a damaged offset makes us read).
-  const std::uint64_t tableBytes = std::min<std::uint64_t>(size - table - 8, 16 * std::uint64_t{head[1]} + 64);
+  // At most two 32-bit integer corrections per chunk, each a bit-count symbol, a corrector symbol
+  // and up to 24 raw bits (under 8 bytes even for improbable symbols): 32 bytes a chunk bound a
+  // valid table (and what a damaged offset makes us read).
+  const std::uint64_t tableBytes = std::min<std::uint64_t>(size - table - 8, 32 * std::uint64_t{head[1]} + 64);
   input_.resize(static_cast<std::size_t>(tableBytes));
   if (!bytes_.read(table + 8, input_.data(), input_.size())) damaged("the chunk table is truncated");
   dec_.setInput(input_.data(), input_.size());
