@@ -5,11 +5,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <memory>
 #include <vector>
 
 #include "core/diagnostics.hpp"
 #include "io/gdal_util.hpp"
+#include "io/copc.hpp"
 #include "io/laz_decoder.hpp"
 
 namespace tg::io {
@@ -40,11 +42,71 @@ void reserveCloud(PointCloud& pc, std::size_t n, bool rgb) {
   }
 }
 
+// What readLasPoints keeps of a record (decodeLasRecord's x, y, z, classification, intensity and
+// colour, without the other fields).
+struct CloudPoint {
+  double x, y, z;
+  std::uint16_t intensity, red, green, blue;
+  std::uint8_t classification;
+};
+
+CloudPoint decodeCloudPoint(const unsigned char* r, const LasHeader& h, bool rgb) {
+  CloudPoint p;
+  p.x = at<std::int32_t>(r, 0) * h.scale[0] + h.offset[0];
+  p.y = at<std::int32_t>(r, 4) * h.scale[1] + h.offset[1];
+  p.z = at<std::int32_t>(r, 8) * h.scale[2] + h.offset[2];
+  p.intensity = at<std::uint16_t>(r, 12);
+  const bool legacy = h.pointFormat <= 5;
+  p.classification = legacy ? r[15] & 0x1f : r[16];
+  p.red = p.green = p.blue = 0;
+  if (rgb) {
+    const std::size_t c = legacy ? (h.pointFormat == 2 ? 20 : 28) : 30;
+    p.red = at<std::uint16_t>(r, c);
+    p.green = at<std::uint16_t>(r, c + 2);
+    p.blue = at<std::uint16_t>(r, c + 4);
+  }
+  return p;
+}
+
 // The fields of a record that readLasPoints keeps: x, y, z, classification, intensity, RGB.
 LazFields cloudFields() {
   LazFields f;
   f.flags = f.scanAngle = f.userData = f.pointSourceId = f.gpsTime = f.nir = f.extraBytes = f.wavePacket = false;
   return f;
+}
+
+// The points to decode from LAZ: all (every chunk), or of COPC with a rectangle in the file CRS
+// (the prefilter, or the bbox without a transform) those of the hierarchy nodes whose cubes
+// intersect it (the others are not decoded).
+std::uint64_t selectCopcChunks(LasBytes& bytes, const LasHeader& h, const LasReadOptions& o, const std::string& name,
+                               LazPointReader& laz, LasReadStats& st) {
+  std::optional<Extent> rect = o.prefilter;
+  if (!rect && o.bbox && (!o.transform || o.transform->isIdentity())) rect = o.bbox;
+  if (h.copcInfo.empty() || !rect) {
+    st.chunksDecoded += laz.chunkCount();
+    return h.pointCount;
+  }
+  const std::vector<CopcNode> nodes = readCopcHierarchy(bytes, parseCopcInfo(h.copcInfo, name), name);
+  std::map<std::uint64_t, std::size_t> byStart;
+  for (std::size_t c = 0; c < laz.chunkCount(); ++c) byStart[laz.chunkStart(c)] = c;
+  std::vector<std::size_t> chunks;
+  for (const CopcNode& n : nodes) {
+    const auto it = byStart.find(n.offset);
+    if (it == byStart.end())
+      throw Error("'" + name + "': COPC node " + n.key() + " at byte " + std::to_string(n.offset) +
+                      " is not the start of a chunk of the chunk table",
+                  "the COPC file is damaged; write it again");
+    if (!n.bounds.intersects(*rect)) continue;
+    chunks.push_back(it->second);
+  }
+  std::sort(chunks.begin(), chunks.end());
+  chunks.erase(std::unique(chunks.begin(), chunks.end()), chunks.end());
+  std::uint64_t points = 0;
+  for (const std::size_t c : chunks) points += laz.chunkPoints(c);
+  st.chunksDecoded += chunks.size();
+  st.chunksSkipped += laz.chunkCount() - chunks.size();
+  laz.selectChunks(std::move(chunks));
+  return points;
 }
 
 }  // namespace
@@ -130,7 +192,10 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
   // Never trust the count beyond what the bytes can hold (readLasHeader checked it too).
   const std::uint64_t fileSize = bytes.size();
   const std::uint64_t available = h.pointOffset <= fileSize ? (fileSize - h.pointOffset) / h.recordLength : 0;
-  const std::uint64_t count = laz ? h.pointCount : std::min(h.pointCount, available);
+  LasReadStats local;
+  LasReadStats& st = stats ? *stats : local;
+  std::uint64_t count = laz ? h.pointCount : std::min(h.pointCount, available);
+  if (laz) count = selectCopcChunks(bytes, h, o, name, *laz, st);
   const std::uint64_t thin = std::max<std::uint64_t>(1, o.thin);
   const bool rgb = lasFormatHasRgb(h.pointFormat);
 
@@ -142,10 +207,8 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
       std::min<std::uint64_t>({o.chunkPoints, (4u << 20) / h.recordLength, laz ? fileSize / h.recordLength : count}), 1,
       std::max<std::uint64_t>(count, 1)));  // LAZ: a batch never exceeds the file's bytes
   std::vector<unsigned char> buf;
-  std::vector<LasPoint> pts;
+  std::vector<CloudPoint> pts;
   std::vector<double> tx, ty;
-  LasReadStats local;
-  LasReadStats& st = stats ? *stats : local;
   std::uint64_t passed = 0;  // points that passed every filter before thinning
   for (std::uint64_t first = 0; first < count; first += chunk) {
     const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(chunk, count - first));
@@ -155,7 +218,7 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
                   "the file is truncated or unreadable");
     pts.clear();
     for (std::size_t i = 0; i < n; ++i) {
-      LasPoint p = decodeLasRecord(buf.data() + i * h.recordLength, h);
+      const CloudPoint p = decodeCloudPoint(buf.data() + i * h.recordLength, h, rgb);
       ++st.records;
       ++st.classes[p.classification];
       if (!o.keepClass[p.classification]) {
@@ -182,7 +245,7 @@ PointCloud readLasPoints(LasBytes& bytes, const LasHeader& h, const LasReadOptio
         pts[i].y = ty[i];
       }
     }
-    for (const LasPoint& p : pts) {
+    for (const CloudPoint& p : pts) {
       if (!std::isfinite(p.x) || !std::isfinite(p.y)) {
         ++st.failedTransform;
         continue;

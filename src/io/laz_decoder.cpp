@@ -12,7 +12,6 @@ namespace tg::io {
 namespace {
 
 constexpr std::uint32_t kVariableChunks = 0xffffffffu;
-constexpr std::size_t kWindow = 1u << 16;
 // A valid stream's decoder reads exactly the bytes the encoder wrote (it pads its end for
 // that); a few bytes of slack, then the stream is damaged.
 constexpr std::uint64_t kSlack = 4;
@@ -57,15 +56,7 @@ LazVlr parseLazVlr(const std::vector<unsigned char>& body, const std::string& na
 }
 
 LazPointReader::LazPointReader(LasBytes& bytes, const LasHeader& h, std::string name, const LazFields& fields)
-    : bytes_(bytes), h_(h), name_(std::move(name)), dec_([this](const unsigned char*& data) -> std::size_t {
-        if (pos_ >= end_) return 0;
-        const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(kWindow, end_ - pos_));
-        window_.resize(n);
-        if (!bytes_.read(pos_, window_.data(), n)) return 0;
-        pos_ += n;
-        data = window_.data();
-        return n;
-      }),
+    : bytes_(bytes), h_(h), name_(std::move(name)),
       fields_(fields) {
   if (h.laszip.empty())
     throw Error("'" + name_ + "' is marked compressed but has no LASzip VLR (\"laszip encoded\", record 22204)",
@@ -74,7 +65,6 @@ LazPointReader::LazPointReader(LasBytes& bytes, const LasHeader& h, std::string 
   checkItems();
   first_.resize(h.recordLength);
   if (h.pointCount > 0) readChunkTable(static_cast<std::uint64_t>(h.pointOffset) + 8);
-  chunk_ = 0;
 }
 
 // The compressor and items are read, and make up the header's records.
@@ -134,9 +124,13 @@ void LazPointReader::readChunkTable(std::uint64_t dataStart) {
     damaged("the chunk table (version " + std::to_string(head[0]) + ", " + std::to_string(head[1]) +
             " chunks) is impossible: at most " + std::to_string(maxChunks) + " chunks fit in the point data");
   const bool variable = vlr_.chunkSize == kVariableChunks;
-  pos_ = table + 8;
-  end_ = size;
-  dec_.resetInput();
+  // At most two 32-bit integer corrections per chunk, each a bit-count symbol, a corrector symbol
+  // and up to 24 raw bits (under 8 bytes even for improbable symbols): 32 bytes a chunk bound a
+  // valid table (and what a damaged offset makes us read).
+  const std::uint64_t tableBytes = std::min<std::uint64_t>(size - table - 8, 32 * std::uint64_t{head[1]} + 64);
+  input_.resize(static_cast<std::size_t>(tableBytes));
+  if (!bytes_.read(table + 8, input_.data(), input_.size())) damaged("the chunk table is truncated");
+  dec_.setInput(input_.data(), input_.size());
   dec_.init();
   laz::IntegerDecompressor ic(dec_, 32, 2);
   std::uint32_t prevPoints = 0, prevBytes = 0;
@@ -184,9 +178,11 @@ void LazPointReader::startChunk() {
     items_.back()->init(first_.data() + off);
     off += it.size;
   }
-  pos_ = c.start + first_.size();
-  end_ = c.start + c.bytes;
-  dec_.resetInput();
+  // The chunk's stream, whole (the chunk table bounds it by the file size).
+  input_.resize(static_cast<std::size_t>(c.bytes - first_.size()));
+  if (!bytes_.read(c.start + first_.size(), input_.data(), input_.size()))
+    damaged(chunkName() + " is truncated (" + std::to_string(c.bytes) + " bytes at " + std::to_string(c.start) + ")");
+  dec_.setInput(input_.data(), input_.size());
   if (c.points > 1) dec_.init();
 }
 
@@ -267,17 +263,39 @@ void LazPointReader::checkStreams() const {
             (vlr_.compressor == 3 ? " (a layer ran past its size)" : ""));
 }
 
+void LazPointReader::selectChunks(std::vector<std::size_t> chunks) {
+  for (const std::size_t c : chunks)
+    if (c >= chunks_.size())
+      throw Error("'" + name_ + "': chunk " + std::to_string(c) + " is asked for, the file has " + std::to_string(chunks_.size()),
+                  "an index (COPC hierarchy, tile list) does not match the file");
+  order_ = std::move(chunks);
+  next_ = 0;
+  leftInChunk_ = 0;
+  firstPending_ = false;
+  selected_ = true;
+}
+
+std::uint64_t LazPointReader::chunkPoints(std::size_t chunk) const { return chunk < chunks_.size() ? chunks_[chunk].points : 0; }
+std::uint64_t LazPointReader::chunkStart(std::size_t chunk) const { return chunk < chunks_.size() ? chunks_[chunk].start : 0; }
+
+// The next chunk to decode: the selection's next, or the file's next; false at the end.
+bool LazPointReader::nextChunk() {
+  if (selected_) {
+    if (next_ >= order_.size()) return false;
+    chunk_ = order_[next_++];
+  } else {
+    if (next_ >= chunks_.size()) return false;
+    chunk_ = next_++;
+  }
+  return true;
+}
+
 std::size_t LazPointReader::read(unsigned char* dst, std::size_t n) {
   std::size_t done = 0;
   const std::size_t rl = h_.recordLength;
   while (done < n) {
-    while (leftInChunk_ == 0 && chunk_ < chunks_.size()) {
-      if (chunks_[chunk_].points == 0) {
-        ++chunk_;
-        continue;
-      }
-      startChunk();
-    }
+    while (leftInChunk_ == 0 && nextChunk())
+      if (chunks_[chunk_].points > 0) startChunk();
     if (leftInChunk_ == 0) break;
     unsigned char* rec = dst + done * rl;
     if (firstPending_) {
@@ -287,10 +305,7 @@ std::size_t LazPointReader::read(unsigned char* dst, std::size_t n) {
       decode(rec);
     }
     ++done;
-    if (--leftInChunk_ == 0) {
-      checkStreams();
-      ++chunk_;
-    }
+    if (--leftInChunk_ == 0) checkStreams();
   }
   if (leftInChunk_ > 0) checkStreams();
   return done;
