@@ -341,6 +341,36 @@ Diagnostic whatWasKept(const PublishBatch& batch, const Scene& scene, const Cata
 
 }  // namespace
 
+struct App::Evaluation {
+  Evaluation(const App& app, const Scene& scene, const DataGraph& graph, Diagnostics& diags, const BuildOptions& options)
+      : eval(
+            graph, app.ops_,
+            [remote = options.remote, &diags](const AcquisitionDecl& a, const SourceDecl& s) { return acquire(a, s, remote, diags); },
+            [&scene, policy = loadExecPolicy(app.allowExec_)](const DataNode& n, const std::vector<DataValue>& in) {
+              return runProcess(n, in, scene, policy);
+            }),
+        budget(graph, app.ops_, estimateAcquisition, options.maxMemory) {}
+  Evaluator eval;
+  MemoryBudget budget;
+  std::optional<NodeCache> cache;
+  std::string code;  // the code identity of the cache keys (empty without a cache)
+};
+
+std::unique_ptr<App::Evaluation> App::startEvaluation(const Scene& scene, const DataGraph& graph, Diagnostics& diags,
+                                                      const BuildOptions& options, const fs::path& cacheDir) const {
+  auto e = std::make_unique<Evaluation>(*this, scene, graph, diags, options);
+  if (options.maxMemory > 0) e->eval.setMemoryBudget(&e->budget);
+  e->eval.setSourceCrs(effectiveSourceCrs);
+  if (!cacheDir.empty()) {
+    std::vector<fs::path> pluginFiles;
+    for (const auto& p : plugins_) pluginFiles.push_back(p.file);
+    e->code = codeIdentity(pluginFiles);
+    e->cache.emplace(cacheDir, graph, e->code);
+    e->eval.setCache(&*e->cache);
+  }
+  return e;
+}
+
 DataValue App::evaluate(const fs::path& file, const std::string& id, const Variables& vars, Diagnostics& diags, const BuildOptions& options,
                         std::string* chosen) const {
   Diagnostics checkDiags;
@@ -365,20 +395,9 @@ DataValue App::evaluate(const fs::path& file, const std::string& id, const Varia
     target = elevations.front();
   }
   if (!graph.find(target)) throw Error("no data '" + target + "' in " + file.string(), "give one of the ids of its Populate or Build blocks");
-  Evaluator eval(
-      graph, ops_, [remote = options.remote, &diags](const AcquisitionDecl& a, const SourceDecl& s) { return acquire(a, s, remote, diags); },
-      [&scene, policy = loadExecPolicy(allowExec_)](const DataNode& n, const std::vector<DataValue>& in) { return runProcess(n, in, scene, policy); });
-  MemoryBudget budget(graph, ops_, estimateAcquisition, options.maxMemory);
-  if (options.maxMemory > 0) eval.setMemoryBudget(&budget);
-  std::optional<NodeCache> cache;
-  if (options.incremental && !options.cacheDir.empty()) {
-    std::vector<fs::path> pluginFiles;
-    for (const auto& p : plugins_) pluginFiles.push_back(p.file);
-    cache.emplace(options.cacheDir, graph, codeIdentity(pluginFiles));
-    eval.setCache(&*cache);
-  }
+  const auto session = startEvaluation(scene, graph, diags, options, options.incremental ? options.cacheDir : fs::path());
+  Evaluator& eval = session->eval;
   if (chosen) *chosen = target;
-  eval.setSourceCrs(effectiveSourceCrs);
   DataValue value = eval.get(target);
   diags.append(eval.diagnostics());  // the operations' warnings and notes (e.g. fuseElevation's filled share)
   return value;
@@ -390,19 +409,8 @@ Json App::measure(const fs::path& file, const Variables& vars, Diagnostics& diag
   if (checkDiags.hasErrors()) throw Error(checkDiags);
   diags.append(checkDiags);
   const DataGraph graph = DataGraph::fromScene(scene, catalog_);
-  Evaluator eval(
-      graph, ops_, [remote = options.remote, &diags](const AcquisitionDecl& a, const SourceDecl& s) { return acquire(a, s, remote, diags); },
-      [&scene, policy = loadExecPolicy(allowExec_)](const DataNode& n, const std::vector<DataValue>& in) { return runProcess(n, in, scene, policy); });
-  eval.setSourceCrs(effectiveSourceCrs);
-  MemoryBudget budget(graph, ops_, estimateAcquisition, options.maxMemory);
-  if (options.maxMemory > 0) eval.setMemoryBudget(&budget);
-  std::optional<NodeCache> cache;
-  if (options.incremental && !options.cacheDir.empty()) {
-    std::vector<fs::path> pluginFiles;
-    for (const auto& p : plugins_) pluginFiles.push_back(p.file);
-    cache.emplace(options.cacheDir, graph, codeIdentity(pluginFiles));
-    eval.setCache(&*cache);
-  }
+  const auto session = startEvaluation(scene, graph, diags, options, options.incremental ? options.cacheDir : fs::path());
+  Evaluator& eval = session->eval;
   Json out{{"nodes", Json::array()}};
   for (const auto& n : graph.nodes()) {
     if (n.kind == DataKind::Image || n.kind == DataKind::Model || n.origin == DataNode::Origin::Process) continue;
@@ -432,26 +440,13 @@ App::BuildReport App::build(const fs::path& file, const fs::path& outDir, const 
   diags.append(checkDiags);
 
   const DataGraph graph = DataGraph::fromScene(scene, catalog_);
-  const ExecPolicy policy = loadExecPolicy(allowExec_);
-  Evaluator eval(
-      graph, ops_, [remote = options.remote, &diags](const AcquisitionDecl& a, const SourceDecl& s) { return acquire(a, s, remote, diags); },
-      [&scene, policy](const DataNode& n, const std::vector<DataValue>& in) { return runProcess(n, in, scene, policy); });
-  MemoryBudget budget(graph, ops_, estimateAcquisition, options.maxMemory);
-  if (options.maxMemory > 0) eval.setMemoryBudget(&budget);
-  eval.setSourceCrs(effectiveSourceCrs);
   const fs::path base = outDir.empty() ? scene.baseDir : outDir;
-
   BuildReport report;
-  std::optional<NodeCache> cache;
-  std::string code;
-  if (options.incremental) {
-    std::vector<fs::path> pluginFiles;
-    for (const auto& p : plugins_) pluginFiles.push_back(p.file);
-    code = codeIdentity(pluginFiles);
-    report.cacheDir = options.cacheDir.empty() ? base / ".theatergen-cache" : options.cacheDir;
-    cache.emplace(report.cacheDir, graph, code);
-    eval.setCache(&*cache);
-  }
+  if (options.incremental) report.cacheDir = options.cacheDir.empty() ? base / ".theatergen-cache" : options.cacheDir;
+  const auto session = startEvaluation(scene, graph, diags, options, report.cacheDir);
+  Evaluator& eval = session->eval;
+  std::optional<NodeCache>& cache = session->cache;
+  const std::string& code = session->code;
   const OutputJob job{scene, graph, eval, diags, options, cache ? &*cache : nullptr, code, file, base};
   ParallelWarnings threadWarnings;
   {
@@ -530,12 +525,23 @@ Json App::BuildReport::toJson() const {
 }
 
 namespace {
-// One line of measures: "resolution 2, nodata_share 0.0008, ..., vs T: rmse 1.02 ...".
+// One line of measures: "resolution 2, nodata_share 0.0008, ..., vs T: rmse 1.02 ...". Of a
+// feature set's attribute shares only those an operation uses (used_attributes); the JSON
+// report keeps every field's.
 std::string qualityText(const Json& q) {
   std::vector<std::string> parts;
   for (const auto& [k, v] : q.items()) {
-    if (k == "kind") continue;
-    if (k == "vs") {
+    if (k == "kind" || k == "used_attributes") continue;
+    if (k == "attributes" && v.is_object()) {
+      const Json used = q.value("used_attributes", Json::array());
+      std::size_t shown = 0;
+      for (const auto& a : used)
+        if (a.is_string() && v.contains(a.get<std::string>())) {
+          parts.push_back("attribute_share:" + a.get<std::string>() + " " + v[a.get<std::string>()].dump());
+          ++shown;
+        }
+      if (v.size() > shown) parts.push_back(std::to_string(v.size() - shown) + " other field(s) in the JSON report");
+    } else if (k == "vs") {
       for (const auto& [t, m] : v.items()) {
         std::string s = "vs " + t + ":";
         for (const auto& [mk, mv] : m.items()) s += " " + mk + " " + mv.dump();

@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -138,6 +139,13 @@ class App {
     const std::filesystem::path& base;      // the output folder relative files resolve against
   };
   OutputReport writeOutput(const OutputJob& job, const OutputDecl& out) const;
+  // What evaluating the data of one checked description takes (build, evaluate, measure): its
+  // evaluator (acquisitions through io, processes under the exec policy, effective source
+  // CRSs), the memory budget of `options` and, when `cacheDir` is not empty, the build cache
+  // there (with `code`, the code identity of its keys). Defined in app.cpp.
+  struct Evaluation;
+  [[nodiscard]] std::unique_ptr<Evaluation> startEvaluation(const Scene& scene, const DataGraph& graph, Diagnostics& diags,
+                                                            const BuildOptions& options, const std::filesystem::path& cacheDir) const;
   OperationRegistry ops_;
   OutputRegistry outputs_;
   Catalog catalog_;

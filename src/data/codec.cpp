@@ -85,7 +85,9 @@ struct Writer {
       }
       u64(f.attributes.size());
       for (const auto& a : f.attributes) attribute(a);
+      pod(static_cast<std::uint8_t>(f.invalidAsRead));
     }
+    pod(static_cast<std::uint8_t>(fs.validityChecked));
   }
   void table(const PropertyTable* t) {
     pod(static_cast<std::uint8_t>(t != nullptr));
@@ -251,7 +253,9 @@ struct Reader {
       }
       f.attributes.resize(count(1));
       for (auto& a : f.attributes) a = attribute();
+      f.invalidAsRead = u8(1) != 0;
     }
+    fs->validityChecked = u8(1) != 0;
     return fs;
   }
   std::shared_ptr<PropertyTable> table() {

@@ -38,6 +38,10 @@ struct Feature {
   std::int64_t fid = 0;                   // identifier in the source layer
   Geometry geometry;
   std::vector<AttributeValue> attributes;  // parallel to FeatureSet::fields
+  // The geometry as read is not valid in the OGC simple-features sense (OGR IsValid, GEOS:
+  // self-intersecting rings, holes outside their shell...). Only set by readers that check
+  // (FeatureSet::validityChecked); the geometry is kept as it is (operations repair it).
+  bool invalidAsRead = false;
 };
 
 struct FeatureSet {
@@ -46,6 +50,7 @@ struct FeatureSet {
   std::vector<Field> fields;
   std::vector<Feature> features;
   Extent extent;
+  bool validityChecked = false;  // every feature's invalidAsRead was set by GEOS (io's OGR reader)
 
   [[nodiscard]] int fieldIndex(const std::string& name) const {
     for (std::size_t i = 0; i < fields.size(); ++i)

@@ -215,11 +215,27 @@ struct Transformer::Impl {
 
 namespace {
 
+// A conversion (a projection or its inverse, geographic to geocentric...), or a concatenation of
+// conversions only: exact by definition, though PROJ gives no accuracy (-1) for it.
+bool conversionOnly(PJ* op) {
+  const PJ_TYPE type = proj_get_type(op);
+  if (type == PJ_TYPE_CONVERSION) return true;
+  if (type != PJ_TYPE_CONCATENATED_OPERATION) return false;
+  const int n = proj_concatoperation_get_step_count(ctx(), op);
+  for (int i = 0; i < n; ++i) {
+    PjPtr step(proj_concatoperation_get_step(ctx(), op, i));
+    if (!step || !conversionOnly(step.get())) return false;
+  }
+  return n > 0;
+}
+
 OperationInfo infoOf(PJ* op) {
   OperationInfo info;
   if (const char* n = proj_get_name(op)) info.name = n;
   info.accuracy = proj_coordoperation_get_accuracy(ctx(), op);
   info.ballpark = proj_coordoperation_has_ballpark_transformation(ctx(), op) != 0;
+  info.conversion = !info.ballpark && conversionOnly(op);
+  if (info.conversion && info.accuracy < 0) info.accuracy = 0;  // exact
   return info;
 }
 

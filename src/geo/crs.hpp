@@ -64,11 +64,15 @@ class Crs {
 // The PROJ coordinate operation a Transformer applies.
 struct OperationInfo {
   std::string name;       // PROJ's name, e.g. "Inverse of Krovak East North (Greenwich) + S-JTSK to WGS 84 (5)"
-  double accuracy = -1;   // metres, as PROJ's database gives it; < 0: unknown
+  // metres, as PROJ's database gives it; < 0: unknown. 0 for a conversion (PROJ gives -1 there).
+  double accuracy = -1;
   bool ballpark = false;  // a ballpark transformation (datum shift ignored or heights passed through)
+  // PJ_TYPE_CONVERSION, or a concatenated operation of conversions only (a projection change on
+  // one datum, e.g. EPSG:4326 to EPSG:32632): exact, so `accuracy` is 0.
+  bool conversion = false;
   // "1 m", "unknown" or "ballpark"
   [[nodiscard]] std::string accuracyText() const;
-  // Worse than `metres` (or ballpark, or unknown for an operation that is not a mere conversion).
+  // Worse than `metres` (or ballpark, or of unknown accuracy; a conversion is exact).
   [[nodiscard]] bool worseThan(double metres) const { return ballpark || accuracy < 0 || accuracy > metres; }
 };
 

@@ -134,7 +134,10 @@ const Json& Evaluator::quality(const std::string& id) {
       if (t != id) h.add(t).add(nodeCache_->key(t));
     qualityKey = h.hex();
     if (!evaluated(id))
-      if (auto stored = nodeCache_->loadQuality(qualityKey)) return quality_[id] = *stored;
+      if (auto stored = nodeCache_->loadQuality(qualityKey)) {
+        addRepairs(id, *stored);
+        return quality_[id] = std::move(*stored);
+      }
   }
   const DataValue value = get(id);
   if (kindOf(value) == DataKind::Elevation)
@@ -152,7 +155,47 @@ const Json& Evaluator::quality(const std::string& id) {
       diags_.warning(node->pointer, id, std::string("could not store the quality of '") + id + "' in the build cache: " + e.what());
     }
   }
+  addRepairs(id, q);
   return quality_[id] = std::move(q);
+}
+
+namespace {
+std::string repairsKey(const std::string& nodeKey) { return Hasher().add("theatergen-repairs-v1").add(nodeKey).hex(); }
+}  // namespace
+
+void Evaluator::noteRepaired(const std::string& features, const std::string& by, std::size_t n) {
+  repairsBy_[by][features] = n;
+  if (nodeCache_) {
+    try {
+      nodeCache_->storeQuality(repairsKey(nodeCache_->key(by)), Json(repairsBy_[by]));
+    } catch (const std::exception& e) {
+      diags_.warning({}, by, std::string("could not store the repairs of '") + by + "' in the build cache: " + e.what());
+    }
+  }
+  if (auto it = quality_.find(features); it != quality_.end() && it->second.is_object()) addRepairs(features, it->second);
+}
+
+// "repaired" and "repaired_by" of feature set `features`: what the operations made from it
+// repaired, from this build or the build cache.
+void Evaluator::addRepairs(const std::string& features, Json& q) {
+  if (!q.is_object() || q.value("kind", std::string()) != "features") return;
+  std::size_t total = 0;
+  Json by = Json::object();
+  for (const auto& n : graph_.nodes()) {
+    if (n.origin != DataNode::Origin::Operation || std::find(n.parents.begin(), n.parents.end(), features) == n.parents.end()) continue;
+    std::optional<std::size_t> count;
+    if (auto it = repairsBy_.find(n.id); it != repairsBy_.end()) {
+      if (auto f = it->second.find(features); f != it->second.end()) count = f->second;
+    } else if (nodeCache_) {
+      if (auto stored = nodeCache_->loadQuality(repairsKey(nodeCache_->key(n.id))); stored && stored->contains(features))
+        count = (*stored)[features].get<std::size_t>();
+    }
+    if (!count) continue;
+    total += *count;
+    by[n.id] = *count;
+  }
+  q["repaired"] = total;
+  q["repaired_by"] = by;
 }
 
 double Evaluator::measure(const std::string& id, const std::string& m) { return qualityValue(quality(id), m); }

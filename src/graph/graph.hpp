@@ -153,6 +153,11 @@ class Evaluator {
   const Json& quality(const std::string& id);
   // One measure ("nodata_share", "rmse_vs:T"...); NaN when not available.
   double measure(const std::string& id, const std::string& measure);
+  // Repairs, a quality measure of feature sets: operation `by` repaired `n` invalid geometries of
+  // feature set `features` (GEOS MakeValid). Reported in the features' measures as "repaired"
+  // (the sum over the operations made from it) and "repaired_by" {by: n}; stored beside `by`'s
+  // build-cache entry, so a build that reuses `by` reports them too.
+  void noteRepaired(const std::string& features, const std::string& by, std::size_t n);
   // The data ids marked "trusted" (their Populate block or its source), in declaration order.
   [[nodiscard]] std::vector<std::string> trustedIds() const;
 
@@ -189,6 +194,8 @@ class Evaluator {
   std::map<std::string, Decision> decisions_;
   std::map<std::string, std::optional<std::string>> skipped_;
   std::vector<std::string> measuring_;
+  std::map<std::string, std::map<std::string, std::size_t>> repairsBy_;  // operation -> features -> repaired
+  void addRepairs(const std::string& features, Json& q);
 };
 
 template <class T> std::shared_ptr<const T> OpContext::input(std::size_t i) const {

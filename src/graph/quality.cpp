@@ -118,13 +118,14 @@ Json featureQuality(const FeatureSet& f, const QualityInputs& in) {
   std::size_t invalid = 0;
   std::vector<std::size_t> with(f.fields.size(), 0);
   for (const auto& feat : f.features) {
-    if (invalidGeometry(feat.geometry)) ++invalid;
+    if (feat.invalidAsRead || invalidGeometry(feat.geometry)) ++invalid;
     for (std::size_t k = 0; k < with.size() && k < feat.attributes.size(); ++k)
       if (hasValue(feat.attributes[k])) ++with[k];
   }
   j["count"] = n;
   j["invalid"] = invalid;
   j["invalid_share"] = n ? static_cast<double>(invalid) / static_cast<double>(n) : 0.0;
+  j["invalid_check"] = f.validityChecked ? "OGC validity (GEOS, as read) and structure" : "structure";
   j["attributes"] = Json::object();
   for (std::size_t k = 0; k < with.size(); ++k)
     j["attributes"][f.fields[k].name] = n ? static_cast<double>(with[k]) / static_cast<double>(n) : 0.0;

@@ -289,6 +289,20 @@ void copyAttributes(OGRFeature& f, const LayerState& st, const std::vector<Field
   }
 }
 
+// Whether every line or polygon geometry of `f` is valid in the OGC sense (OGR IsValid, through
+// GEOS): rings that do not self-intersect, holes inside their shell, lines of 2 points or more.
+// Points are always valid.
+bool geometryValid(OGRFeature& f) {
+  for (int gi = 0; gi < f.GetGeomFieldCount(); ++gi) {
+    const OGRGeometry* g = f.GetGeomFieldRef(gi);
+    if (!g || g->IsEmpty()) continue;
+    const OGRwkbGeometryType t = wkbFlatten(g->getGeometryType());
+    if (t == wkbPoint || t == wkbMultiPoint) continue;
+    if (!g->IsValid()) return false;
+  }
+  return true;
+}
+
 // Converts OGR features into the output set: geometry (reprojected), attributes, "_layer".
 class FeatureSink {
  public:
@@ -312,6 +326,7 @@ class FeatureSink {
     // touches the bbox in the target CRS.
     if (req_.bbox && st.toTarget && !env.intersects(*req_.bbox)) return;
     feat.geometry.type = geometryType(feat.geometry);
+    if (out_.validityChecked) feat.invalidAsRead = !geometryValid(f);
     copyAttributes(f, st, out_.fields, feat.attributes);
     if (layerField_ >= 0) feat.attributes[static_cast<std::size_t>(layerField_)] = st.name;
     out_.extent.expand(env);
@@ -387,6 +402,7 @@ FeatureSet readFeatures(OpenedSource& src, const ReadRequest& req) {
   requireOverlap(req, out.crs, layersExtent);
 
   cap.clear();
+  out.validityChecked = OGRGeometryFactory::haveGEOS();  // GDAL without GEOS: the structural checks of quality alone
   FeatureSink sink(out, req, layerField);
   readLayers(ds, states, sink);
   if (!cap.errors().empty() && out.features.empty())

@@ -123,6 +123,7 @@ class BuildingsRun {
   void addBuilding(const TerrainSampler& sampler, const Prepared& item);
   // The output model: the terrain plus the buildings mesh, or with a warning the terrain alone.
   [[nodiscard]] std::shared_ptr<Model> finish();
+  [[nodiscard]] std::size_t repaired() const { return repaired_; }
 
  private:
   // The footprint of `f` in local metres (rings as they are, reprojected when toFrame_).
@@ -160,6 +161,7 @@ class BuildingsRun {
   PointIndex roofPoints_;
   WarningSink warn_;
   std::size_t pastTerrain_ = 0, pastVertices_ = 0;  // built footprints with vertices over no terrain
+  std::size_t repaired_ = 0;                         // footprints repaired (GEOS MakeValid)
   std::vector<std::string> pastLabels_;              // the first 3
   std::shared_ptr<PropertyTable> table_;
   Mesh mesh_;
@@ -280,6 +282,7 @@ std::vector<Prepared> BuildingsRun::prepareFootprints(Bbox& all) {
                 "fix the geometry in the source (at least 3 distinct points and " + std::to_string(kMinArea) + " m² of area)");
       continue;
     }
+    if (clean.repaired) ++repaired_;
     if (clean.repaired)
       warn_.add("invalid footprint (repaired)", label + " has an invalid footprint" + (clean.problem.empty() ? std::string() : " (" + clean.problem + ")") +
                                                     ": repaired with GEOSMakeValid", "check the building's shape in the output");
@@ -486,7 +489,7 @@ std::shared_ptr<Model> BuildingsRun::finish() {
 
 std::shared_ptr<Model> addBuildings(const Model& terrain, const FeatureSet& footprints, const BuildingOptions& options,
                                     const PointCloud* cloud, const ElevationRaster* surface, Diagnostics& diags,
-                                    const std::string& pointer, const std::string& id) {
+                                    const std::string& pointer, const std::string& id, std::size_t* repaired) {
   BuildingsRun run(terrain, footprints, options, cloud, surface, diags, pointer, id);
   const std::vector<const Mesh*> ground = run.checkInputs();
   run.findHeightFields();
@@ -503,6 +506,7 @@ std::shared_ptr<Model> addBuildings(const Model& terrain, const FeatureSet& foot
 
   // Pass 2: ground, height, geometry.
   for (const Prepared& item : prepared) run.addBuilding(sampler, item);
+  if (repaired) *repaired = run.repaired();
   return run.finish();
 }
 
@@ -551,9 +555,11 @@ OperationDef addBuildingsToMeshOperation() {
     if (!features || !*features) ctx.fail("argument 'features' is required");
     const auto* cloud = std::get_if<std::shared_ptr<const PointCloud>>(&pv);
     const auto* surface = std::get_if<std::shared_ptr<const ElevationRaster>>(&sv);
-    return recordStep(addBuildings(*terrain, **features, buildingOptionsFromArgs(ctx.args), cloud ? cloud->get() : nullptr,
-                                   surface ? surface->get() : nullptr, ctx.diags, ctx.node.pointer, ctx.node.id),
-                      ctx, ModelStep::Kind::Buildings);
+    std::size_t repaired = 0;
+    auto model = addBuildings(*terrain, **features, buildingOptionsFromArgs(ctx.args), cloud ? cloud->get() : nullptr,
+                              surface ? surface->get() : nullptr, ctx.diags, ctx.node.pointer, ctx.node.id, &repaired);
+    ctx.eval.noteRepaired(ctx.args.string("features"), ctx.node.id, repaired);  // a quality measure of the footprints
+    return recordStep(std::move(model), ctx, ModelStep::Kind::Buildings);
   };
   return def;
 }

@@ -178,6 +178,7 @@ std::vector<LocalFeature> VegetationRun::localFeatures(const FeatureSet& fs, boo
                                 "fix the geometry in the source (at least 3 distinct points and 1 m² of area)");
         continue;
       }
+      if (clean.repaired && warnings) ++stats_.repaired;
       if (clean.repaired && warnings)
         warn_.add("invalid polygon (repaired)", label + " has an invalid polygon" + (clean.problem.empty() ? std::string() : " (" + clean.problem + ")") +
                                                     ": repaired with GEOSMakeValid", "check the stand's shape in the output");
@@ -413,7 +414,10 @@ OperationDef addVegetationOperation() {
       exclude.push_back(keep.back().get());
     }
     const VegetationOptions options = vegetationOptionsFromArgs(ctx.args, ctx.node.pointer + "/args", ctx.node.id);
-    return std::shared_ptr<const Model>(addVegetation(*model, *features, exclude, options, ctx.diags, ctx.node.pointer, ctx.node.id));
+    VegetationStats stats;
+    auto out = addVegetation(*model, *features, exclude, options, ctx.diags, ctx.node.pointer, ctx.node.id, &stats);
+    ctx.eval.noteRepaired(ctx.args.string("features"), ctx.node.id, stats.repaired);  // a quality measure of the stands
+    return std::shared_ptr<const Model>(std::move(out));
   };
   return def;
 }

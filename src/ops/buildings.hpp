@@ -30,9 +30,10 @@ BuildingOptions buildingOptionsFromArgs(const Args& args);
 // plus a roof triangulated with its holes, outward-facing, its base at the lowest terrain height
 // under the footprint, one feature id per source feature and a PropertyTable of the source
 // attributes. `cloud` / `surface` may be null. Invalid footprints are repaired or skipped with a
-// warning in `diags` naming the feature (at `pointer`, `id`).
+// warning in `diags` naming the feature (at `pointer`, `id`); `*repaired` (when not null) is set
+// to the number of footprints repaired (GEOS MakeValid).
 std::shared_ptr<Model> addBuildings(const Model& terrain, const FeatureSet& footprints, const BuildingOptions& options,
                                     const PointCloud* cloud, const ElevationRaster* surface, Diagnostics& diags,
-                                    const std::string& pointer, const std::string& id);
+                                    const std::string& pointer, const std::string& id, std::size_t* repaired = nullptr);
 
 }  // namespace tg

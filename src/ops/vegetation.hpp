@@ -59,6 +59,7 @@ struct VegetationStats {
   std::size_t stems = 0;          // from polygons
   std::size_t excluded = 0;       // candidates dropped: in a building, on a road, in an exclusion polygon
   std::size_t offTerrain = 0;     // candidates dropped: no terrain under them
+  std::size_t repaired = 0;       // stand polygons repaired (GEOS MakeValid)
 };
 
 // `model` with one InstanceSet (named `id`) added. `exclude`: polygon feature sets where nothing

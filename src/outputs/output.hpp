@@ -130,6 +130,7 @@ OutputFormatDef objOutput();         // obj_output.cpp: Wavefront OBJ + MTL + te
 OutputFormatDef openflightOutput();  // openflight_output.cpp: OpenFlight 16.1 (OpenSceneGraph)
 OutputFormatDef colladaOutput();     // collada_output.cpp: COLLADA 1.4.1
 OutputFormatDef quantizedMeshOutput();  // quantized_mesh_output.cpp: quantized-mesh-1.0 terrain + image pyramid
+OutputFormatDef geotiffOutput();    // geotiff_output.cpp: one elevation raster as a GeoTIFF
 OutputFormatDef opendriveOutput();   // opendrive_output.cpp: ASAM OpenDRIVE 1.6 road networks
 
 }  // namespace tg

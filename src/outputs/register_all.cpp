@@ -11,6 +11,7 @@ void registerAllOutputs(OutputRegistry& registry) {
   registry.add(colladaOutput());
   registry.add(quantizedMeshOutput());
   registry.add(opendriveOutput());
+  registry.add(geotiffOutput());
 }
 
 }  // namespace tg

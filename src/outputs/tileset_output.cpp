@@ -69,6 +69,7 @@ OutputReport writeTilesetOutput(const OutputContext& c) {
   if (o.tileSize > 0 && o.levels > 0) c.fail("/constraints", {}, kBothSizes, "drop one of them");  // check reports it too
   o.shard = c.shard;
   o.shards = c.shards;
+  o.tilesetExtras["theatergen"] = {{"description", c.portablePath(c.description)}, {"data", c.lineage()}};  // as GLTF's asset.extras
   if (c.shards > 1 && (c.identity.empty() || !o.resume))
     c.fail("/constraints", {}, "a share of a tileset (--shard) is finished by a build that reuses its tiles, which needs the build cache and \"resume\"",
            "drop --no-cache and \"resume\": false");

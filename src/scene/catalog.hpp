@@ -60,6 +60,9 @@ struct OutputSignature {
   // kinds are all known and none of them is it, at "/Outputs/i/data" (QUANTIZED_MESH without a
   // terrain model).
   DataKind needs = DataKind::Any;
+  // The most data ids "data" may list (0: any): `check` refuses more at "/Outputs/i/data"
+  // (GEOTIFF: one raster).
+  std::size_t maxData = 0;
   // What one of its listed data must hold (OperationSignature::provides), e.g. "roads" for
   // OPENDRIVE: `check` refuses the output at its "data" when no operation in the lineage of its
   // data (through positional inputs) provides it, and none is an external process (unknown

@@ -657,6 +657,9 @@ class Validator {
                "output " + sig.format + " holds " + can + "; '" + out.data[k] + "' is " + article(toString(*kind)) + toString(*kind),
                sig.needs == DataKind::Model ? "mesh it first with HeightMapToMesh and list that model" : "leave it out of \"data\"");
     }
+    if (sig.maxData > 0 && out.data.size() > sig.maxData)
+      d_.error(dp, label, "output " + sig.format + " writes " + std::to_string(sig.maxData) + " data, but \"data\" lists " +
+                              std::to_string(out.data.size()), "write one output per data");
     if (sig.needs != DataKind::Any && allKnown && !found)
       d_.error(dp, label, "output " + sig.format + " needs " + std::string(sig.needs == DataKind::Model ? "a terrain model" : toString(sig.needs)) +
                               " in \"data\", and none of the listed data is one",

@@ -710,6 +710,7 @@ TilesetReport writeTileset(const HeightSampler& dem, const TilesetOptions& optio
   layout.leafSizeMetres = q.N * q.cellMetres;
   layout.leafBound = options.maxError;
   layout.tiling = options.tiling;
+  layout.extras = options.tilesetExtras;
   std::shared_ptr<Transformer> toFrame;
   if (dem.crs().isGeographic()) toFrame = std::make_shared<Transformer>(dem.crs(), frame.crs);
   layout.samplePosition = [&q, toFrame](double col, double row) {

@@ -92,6 +92,9 @@ struct TilesetOptions : TilingCommon {
   int levels = 0;         // number of levels (root = level 0); 0 = as many as needed for tileCells
   double skirtDepth = 0;  // metres; 0 = automatic (4 x the level's error bound, at least one cell)
   bool resume = true;     // reuse complete tiles of an interrupted build with the same settings and identity
+  // Merged into tileset.json's "extras" (the 3DTILES output: "theatergen", the lineage and
+  // quality measures of its data, as in a GLTF output's asset.extras).
+  Json tilesetExtras;
 };
 
 struct TilesetReport {

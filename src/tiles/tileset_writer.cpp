@@ -109,6 +109,7 @@ void writeTilesetJson(const std::vector<LevelRecords>& records, const TilesetLay
                             {"leaf_size_m", layout.leafSizeMetres},
                             {"leaf_max_error_m", layout.leafBound},
                             {"tiling", implicit ? "implicit" : "explicit"}});
+  if (layout.extras.is_object()) tileset["extras"].update(layout.extras);
   report.implicit = implicit;
   report.tileset = folder / "tileset.json";
   writeJsonAtomic(report.tileset, tileset, 1, Publish::WithBuild);  // the entry point: with the build's other outputs

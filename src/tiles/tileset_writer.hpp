@@ -56,6 +56,7 @@ struct TilesetLayout {
   double leafSizeMetres = 0;
   double leafBound = 0;     // the leaves' error bound asked for, metres
   TilingMode tiling = TilingMode::Auto;
+  Json extras;              // merged into tileset.json's "extras" (TilesetOptions::tilesetExtras)
   // The position in the frame's CRS of a (fractional) sample position of the whole grid: col,
   // row (0.5, 0.5 = the centre of cell 0) -- for the implicit root box, which follows the grid.
   std::function<std::array<double, 2>(double col, double row)> samplePosition;

@@ -258,6 +258,13 @@ TEST(Decisions, AFalseConditionSkipsItsBranchAndItsOnlyOutput) {
   auto nodes = byId(report);
   EXPECT_EQ(nodes["HolesMesh"].status, "skipped");
   EXPECT_NE(report.toText().find("skipped HolesMesh: its condition"), std::string::npos) << report.toText();
+  // the report names the outputs not written, in text and JSON
+  EXPECT_NE(report.toText().find("skipped " + (c.dir / "out" / "holes.glb").string() + ": 'HolesMesh' is skipped"), std::string::npos)
+      << report.toText();
+  const Json skippedOutputs = report.toJson()["skipped_outputs"];
+  ASSERT_EQ(skippedOutputs.size(), 2u);
+  EXPECT_EQ(skippedOutputs[0]["pointer"], "/Outputs/0");
+  EXPECT_EQ(skippedOutputs[1]["pointer"], "/Outputs/2");
 
   // with --var detail=low the other branch is skipped too, and nothing is written
   fs::remove_all(c.dir / "out");
@@ -334,4 +341,134 @@ TEST(Decisions, ChangingACriterionOrAConditionRebuildsOnlyWhatTheDecisionReaches
   // back to the first decision: its entries are still there, nothing rebuilt
   r = buildJson(describe("nodata_share", "minimise", "1 < 2"), c.dir, "inc", true);
   EXPECT_TRUE(rebuilt(r).empty()) << testing::PrintToString(rebuilt(r));
+}
+
+// rmse_vs a trusted raster in another CRS: a copy gdalwarp reprojects to EPSG:4326 (bilinear,
+// exact transformation) is compared with the UTM original cell by cell through PROJ; and the
+// original acquired in EPSG:4326 ("crs" on its Populate: a pure conversion) has crs_accuracy 0.
+TEST(Decisions, RmseVsATrustedRasterInAnotherCrs) {
+  TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
+  const Copies c = makeCopies(dem, "decisions_reprojected");
+  std::string out;
+  const fs::path warped = c.dir / "warped_4326.tif";
+  const int rc = tg::test::run({"gdalwarp", "-q", "-overwrite", "-et", "0", "-t_srs", "EPSG:4326", "-r", "bilinear", "-srcnodata", "-9999",
+                                "-dstnodata", "-9999", c.original.string(), warped.string()},
+                               &out);
+  ASSERT_EQ(rc, 0) << out;
+  const Grid w = readDem(warped);
+  std::size_t warpedValid = 0;
+  for (double v : w.z) warpedValid += v != -9999;
+  Json j = baseDescription(c);
+  j["Sources"].push_back({{"id", "SWarped"}, {"type", "localAccess"}, {"path", warped.string()}, {"format", "GTiff"}});
+  j["Populate"].push_back({{"source", "SWarped"}, {"id", "Warped"}});
+  j["Populate"].push_back({{"source", "SOriginal"}, {"id", "OriginalLonLat"}, {"crs", "EPSG:4326"}});
+  j["Build"] = {choose("Closest", {"Noisy", "Warped"}, "rmse_vs:Original"), mesh("Closest", "T"), mesh("OriginalLonLat", "T2")};
+  j["Outputs"] = {gltf("T", "t.glb"), gltf("T2", "t2.glb")};
+  const auto report = buildJson(j, c.dir, "reprojected");
+  auto nodes = byId(report);
+  const Json& d = nodes["Closest"].decision;
+  ASSERT_TRUE(d.is_object()) << nodes["Closest"].status;
+  EXPECT_EQ(d["chosen"], "Warped");
+  const Json& q = nodes["Warped"].quality;
+  ASSERT_TRUE(q.is_object());
+  const Json& vs = q["vs"]["Original"];
+  const double share = vs["compared_share"].get<double>(), validShare = static_cast<double>(warpedValid) / static_cast<double>(w.z.size());
+  std::cout << "[ measure ] warped to EPSG:4326 (" << w.w << " x " << w.h << ") vs the UTM original: bias " << vs["bias"] << " m, rmse "
+            << vs["rmse"] << " m, max " << vs["max_diff"] << " m, compared share " << share << " of cells (" << validShare << " valid)\n";
+  // gdalwarp's bilinear value at a cell centre is the original's bilinear value there: only the
+  // cells next to NoData (where the comparison takes the nearest cell) differ
+  EXPECT_LT(std::abs(vs["bias"].get<double>()), 0.01);
+  EXPECT_LT(vs["rmse"].get<double>(), 0.1);
+  EXPECT_LT(vs["rmse"].get<double>(), 0.2 * candidateValue(d, "Noisy"));
+  EXPECT_NEAR(candidateValue(d, "Warped"), vs["rmse"].get<double>(), 1e-12);
+  // every valid cell of the copy whose centre falls inside the original's cell centres is compared
+  EXPECT_LE(share, validShare + 1e-12);
+  EXPECT_GT(share, validShare - 0.02);
+  EXPECT_GT(share, 0.4);
+  // a projection change on one datum is exact
+  const Json& ql = nodes["OriginalLonLat"].quality;
+  ASSERT_TRUE(ql.is_object()) << nodes["OriginalLonLat"].status;
+  EXPECT_EQ(ql["crs_accuracy"], 0.0) << ql.dump();
+  EXPECT_EQ(ql["crs_operation"], "Inverse of UTM zone 13N") << ql.dump();
+  EXPECT_LT(ql["vs"]["Original"]["rmse"].get<double>(), 0.5);
+}
+
+// Features' invalid geometries (GEOS validity as read, through OGR) and the repairs of the
+// operation using them (addBuildingsToMesh repairs with GEOS MakeValid), in the report; the text
+// report lists the share of the attributes an operation uses only.
+TEST(Decisions, FeaturesInvalidAndRepairedGeometries) {
+  TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
+  const fs::path dir = tg::test::scratchDir("decisions_invalid");
+  auto ring = [](std::vector<std::array<double, 2>> pts) {
+    Json r = Json::array();
+    for (const auto& p : pts) r.push_back({522391.0 + p[0], 4937733.0 - 456.0 + p[1]});
+    r.push_back(r.front());
+    return r;
+  };
+  auto feature = [](const Json& rings, double height, const std::string& name) {
+    return Json{{"type", "Feature"}, {"properties", {{"height", height}, {"name", name}}}, {"geometry", {{"type", "Polygon"}, {"coordinates", rings}}}};
+  };
+  Json fc = {{"type", "FeatureCollection"},
+             {"crs", {{"type", "name"}, {"properties", {{"name", "urn:ogc:def:crs:EPSG::32613"}}}}},
+             {"features",
+              {feature(Json::array({ring({{50, 50}, {70, 50}, {70, 70}, {50, 70}})}), 10, "square"),
+               feature(Json::array({ring({{100, 50}, {120, 70}, {120, 50}, {100, 70}})}), 12, "bowtie"),  // self-intersecting
+               feature(Json::array({ring({{150, 50}, {170, 50}, {170, 70}, {150, 70}}), ring({{160, 60}, {180, 60}, {180, 65}, {160, 65}})}), 8,
+                       "")}}};  // a hole crossing its shell
+  std::ofstream(dir / "buildings.geojson") << fc.dump();
+  Json j;
+  j["Sources"] = {{{"id", "SDem"}, {"type", "localAccess"}, {"path", dem}},
+                  {{"id", "SB"}, {"type", "localAccess"}, {"path", (dir / "buildings.geojson").string()}}};
+  j["Populate"] = {{{"source", "SDem"}, {"id", "Dem"}}, {{"source", "SB"}, {"id", "Buildings"}}};
+  j["Build"] = {mesh("Dem", "Terrain"),
+                {{"operation", "addBuildingsToMesh"}, {"input", "Terrain"}, {"id", "WithBuildings"},
+                 {"args", {{"features", "Buildings"}, {"height_attribute", "height"}}}}};
+  j["Outputs"] = {gltf("WithBuildings", "b.glb")};
+  for (bool incremental : {false, true, true}) {  // the second incremental build reuses every node
+    const auto report = buildJson(j, dir, "invalid", incremental);
+    const Json& q = byId(report)["Buildings"].quality;
+    ASSERT_TRUE(q.is_object()) << byId(report)["Buildings"].status;
+    EXPECT_EQ(q["count"], 3);
+    EXPECT_EQ(q["invalid"], 2) << q.dump();
+    EXPECT_NE(q["invalid_check"].get<std::string>().find("GEOS"), std::string::npos);
+    EXPECT_EQ(q["repaired"], 2) << q.dump();
+    EXPECT_EQ(q["repaired_by"]["WithBuildings"], 2) << q.dump();
+    EXPECT_NEAR(q["attributes"]["name"].get<double>(), 2.0 / 3.0, 1e-12);
+    const std::string text = report.toText();
+    EXPECT_NE(text.find("attribute_share:height 1"), std::string::npos) << text;
+    EXPECT_EQ(text.find("attribute_share:name"), std::string::npos) << text;
+    EXPECT_NE(text.find("1 other field(s) in the JSON report"), std::string::npos) << text;
+    EXPECT_NE(text.find("repaired 2"), std::string::npos) << text;
+  }
+}
+
+// A 3DTILES output carries the same quality measures in tileset.json's extras as a GLTF output
+// in its asset.extras, and stays valid against the 3D Tiles 1.1 schemas.
+TEST(Decisions, TilesetExtrasCarryTheQualityMeasures) {
+  TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
+  const Copies c = makeCopies(dem, "decisions_tileset");
+  Json j = baseDescription(c);
+  j["Build"] = {choose("Closest", {"Shifted", "Noisy"}, "rmse_vs:Original"), mesh("Closest", "T")};
+  j["Outputs"] = {gltf("T", "t.glb"), {{"format", "3DTILES"}, {"data", {"T"}}, {"file", "tiles/tileset.json"}, {"constraints", {{"levels", 2}}}}};
+  const auto report = buildJson(j, c.dir, "tileset");
+  ASSERT_EQ(report.outputs.size(), 2u);
+  const fs::path tileset = c.dir / "out" / "tiles" / "tileset.json";
+  const Json ts = Json::parse(std::ifstream(tileset));
+  const Json& data = ts["extras"]["theatergen"]["data"];
+  ASSERT_TRUE(data.contains("T")) << ts["extras"].dump();
+  const auto glb = tg::test::readGltf(c.dir / "out" / "t.glb");
+  const Json& fromGlb = glb.json["asset"]["extras"]["theatergen"]["data"]["T"];
+  EXPECT_EQ(data["T"]["quality"], fromGlb["quality"]);
+  EXPECT_EQ(data["T"]["lineage"], fromGlb["lineage"]);
+  EXPECT_TRUE(data["T"]["quality"]["Noisy"]["vs"]["Original"]["rmse"].is_number()) << data.dump();
+  EXPECT_EQ(data["T"]["quality"]["Noisy"]["crs_accuracy"], 0.0);
+  if (const auto schemas = tg::test::sharedData("../schemas/3d-tiles-1.1"); schemas && fs::exists(*schemas / "tileset.schema.json")) {
+    std::string out;
+    const int rc = tg::test::run({"python3", (tg::test::sourceDir() / "tools/validate-tileset.py").string(), schemas->string(), tileset.string()}, &out);
+    ASSERT_TRUE(rc == 0 || rc == 1) << out.substr(0, 2000);
+    const Json v = Json::parse(out);
+    EXPECT_TRUE(v.at(0).at("errors").empty()) << v.dump(1);
+  } else {
+    std::cout << "note: 3D Tiles 1.1 schemas not found beside the shared data: tileset.json not schema-checked\n";
+  }
 }

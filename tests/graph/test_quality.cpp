@@ -110,3 +110,30 @@ TEST(Quality, PointCloudDensityClassesAndCoverage) {
   EXPECT_DOUBLE_EQ(qualityValue(q, "class_share:6"), 0.25);
   EXPECT_EQ(q["classes"]["6"], 2500);
 }
+
+// crs_accuracy of a projection change on one datum is 0 m (PROJ gives -1 for conversions), a
+// datum shift's is PROJ's figure, a ballpark's "unknown".
+TEST(Quality, CrsAccuracyOfConversionsIsZeroAndOfBallparkUnknown) {
+  auto accuracyOf = [](const std::string& from, const std::string& to, Extent area = {}) {
+    QualityInputs in;
+    in.reprojection = Transformer::best(Crs::fromUser(from), Crs::fromUser(to), false, area).operation();
+    const Json q = measureQuality(DataValue(std::shared_ptr<const ElevationRaster>(ramp(4, 4, 2.0))), in);
+    return std::make_pair(q["crs_accuracy"], in.reprojection->name);
+  };
+  // WGS 84 to UTM 32N, Lambert-93 to its own geographic CRS (RGF93 v1): conversions
+  auto [utm, utmName] = accuracyOf("EPSG:4326", "EPSG:32632", Extent{8, 45, 9, 46});
+  EXPECT_EQ(utm, 0.0) << utmName;
+  EXPECT_EQ(utmName, "UTM zone 32N");
+  auto [l93, l93Name] = accuracyOf("EPSG:2154", "EPSG:4171", Extent{650000, 6860000, 660000, 6870000});
+  EXPECT_EQ(l93, 0.0) << l93Name;
+  EXPECT_EQ(l93Name, "Inverse of Lambert-93");
+  // Lambert-93 to WGS 84 goes through RGF93 v1 to WGS 84 (1), 1 m: not a mere conversion
+  auto [wgs, wgsName] = accuracyOf("EPSG:2154", "EPSG:4326", Extent{650000, 6860000, 660000, 6870000});
+  EXPECT_EQ(wgs, 1.0) << wgsName;
+  // an unknown datum: a ballpark offset, "unknown"
+  auto [bp, bpName] = accuracyOf("+proj=longlat +ellps=intl +no_defs +type=crs", "EPSG:4326");
+  EXPECT_EQ(bp, "unknown") << bpName;
+  const Transformer conv = Transformer::best(Crs::fromUser("EPSG:4326"), Crs::fromUser("EPSG:32632"), false, Extent{8, 45, 9, 46});
+  EXPECT_TRUE(conv.operation().conversion);
+  EXPECT_EQ(conv.operation().accuracyText(), "0 m");
+}

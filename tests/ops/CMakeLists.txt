@@ -4,7 +4,7 @@ tg_test(test_buildings SOURCES test_buildings.cpp DEPS tg_app tg_geom tg_terrain
 tg_test(test_flatten SOURCES test_flatten.cpp DEPS tg_app tg_io tg_synth)
 tg_test(test_pointcloud_dem SOURCES test_pointcloud_dem.cpp DEPS tg_app tg_io tg_synth tg_terrain)
 tg_test(test_roads SOURCES test_roads.cpp DEPS tg_app tg_io tg_synth tg_ops)
-tg_test(test_fuse SOURCES test_fuse.cpp DEPS tg_app tg_io tg_terrain)
+tg_test(test_fuse SOURCES test_fuse.cpp DEPS tg_app tg_io tg_terrain GDAL::GDAL)
 tg_test(test_water SOURCES test_water.cpp DEPS tg_app tg_io)
 
 tg_test(test_vegetation SOURCES test_vegetation.cpp DEPS tg_app tg_ops tg_terrain)

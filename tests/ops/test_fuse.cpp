@@ -8,6 +8,8 @@
 // naming the block, id and key of bad arguments.
 #include <gtest/gtest.h>
 
+#include <gdal.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -305,6 +307,62 @@ TEST(FuseElevation, KhlongToeiFilledFromAUtmRaster) {
   EXPECT_GT(moved, 100u);
   ASSERT_GT(pairs, 50u);
   EXPECT_LT(stepBlend, 0.5 * stepSharp);
+}
+
+// The source-id raster written by a GEOTIFF output and read back with GDAL: its grid is the DEM's
+// and at sample cells it holds 0 (the DEM has data), 1 (filled from the UTM raster) and NoData
+// (neither has data), as the evaluated raster says.
+TEST(FuseElevation, SourceIdRasterWrittenAsGeoTiff) {
+  TG_REQUIRE_SHARED(dem, "khlong_toei/dem_nasa_1arcsec.tif");
+  const Khlong k = makeKhlong(dem, "fuse_geotiff");
+  json d = json::parse(std::ifstream(k.description));
+  d["Outputs"] = {{{"format", "GEOTIFF"}, {"data", {"Sources"}}, {"file", "sources.tif"}}};
+  const fs::path desc = k.dir / "geotiff.json";
+  std::ofstream(desc) << d.dump(2);
+  App app;
+  Diagnostics diags;
+  const auto report = app.build(desc, k.dir / "out", {}, diags);
+  ASSERT_EQ(report.outputs.size(), 1u);
+  const ElevationRaster src = evaluate(k, "Sources", diags);
+  GDALAllRegister();
+  GDALDatasetH ds = GDALOpen((k.dir / "out" / "sources.tif").c_str(), GA_ReadOnly);
+  ASSERT_TRUE(ds);
+  const GridGeometry& g = k.base.grid;
+  EXPECT_EQ(GDALGetRasterXSize(ds), g.width);
+  EXPECT_EQ(GDALGetRasterYSize(ds), g.height);
+  double gt[6];
+  ASSERT_EQ(GDALGetGeoTransform(ds, gt), CE_None);
+  EXPECT_NEAR(gt[0], g.x0, 1e-9);
+  EXPECT_NEAR(gt[3], g.y0, 1e-9);
+  EXPECT_NEAR(gt[1], g.dx, 1e-12);
+  EXPECT_TRUE(Crs::fromUser(GDALGetProjectionRef(ds)).equivalentTo(k.base.crs));
+  GDALRasterBandH band = GDALGetRasterBand(ds, 1);
+  int hasNoData = 0;
+  const double nodata = GDALGetRasterNoDataValue(band, &hasNoData);
+  EXPECT_TRUE(hasNoData);
+  std::size_t counts[3] = {0, 0, 0}, checked = 0, wrong = 0;
+  for (int r = 0; r < g.height; r += 3)
+    for (int c = 0; c < g.width; c += 3) {
+      float v = 0;
+      ASSERT_EQ(GDALRasterIO(band, GF_Read, c, r, 1, 1, &v, 1, 1, GDT_Float32, 0, 0), CE_None);
+      const float want = src.at(c, r);
+      ++checked;
+      if (std::isnan(want)) {
+        wrong += v != nodata;
+        ++counts[2];
+      } else {
+        wrong += v != want;
+        ++counts[want == 0.0f ? 0 : 1];
+        if (k.base.valid(c, r)) wrong += v != 0.0f;  // the DEM's own cells come from it
+      }
+    }
+  GDALClose(ds);
+  std::cout << "[ measure ] sources.tif read back at " << checked << " cells: " << counts[0] << " from the DEM, " << counts[1]
+            << " filled, " << counts[2] << " NoData; disagreeing " << wrong << "\n";
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_GT(counts[0], 100u);
+  EXPECT_GT(counts[1], 100u);
+  EXPECT_GT(counts[2], 0u);
 }
 
 TEST(FuseElevation, CheckNamesBadArguments) {
