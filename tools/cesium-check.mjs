@@ -6,7 +6,7 @@
 //
 //   node tools/cesium-check.mjs TARGET [--screenshot out.png] [--timeout 90000] [--width 640]
 //        [--height 480] [--chromium /usr/bin/chromium] [--theatergen PATH] [--click X,Y] [--range F]
-//        [--backdrop on|off]
+//        [--backdrop on|off] [--landcover-colours on [--landcover-screenshot FILE]]
 //
 // TARGET: the page URL (http://127.0.0.1:PORT/), or a folder / tileset.json / .glb, in which case
 // this script starts `theatergen view TARGET --port 0` itself (--theatergen, $THEATERGEN, else
@@ -21,10 +21,17 @@
 // lines, errors) and the line's pixels in a screenshot after it (report.losPixels: red, green,
 // yellow counts; --los-screenshot FILE saves it).
 //
+// --landcover-colours on: after the screenshots, every model and tileset gets a CustomShader that
+// draws it unlit in the colour of its EXT_structural_metadata property `landcover_class` (the land
+// cover property texture: class k in PALETTE[k], 0 "none" as is); report.landcoverPixels[k] =
+// {count, meanX, meanY} of the pixels of colour k (k = 1..6) in one more screenshot (saved to
+// --landcover-screenshot FILE when given). Only for models with
+// land cover: the shader reads that property.
+//
 // TARGET may also be a folder or layer.json of quantized-mesh terrain: the page then uses
 // CesiumTerrainProvider with its image pyramid, and waits for the globe's tiles as well.
 //
-// Report: { ok, url, tilesets, models, tilesLoaded, settled, terrain: {tilesRequested, tilesLoaded,
+// Report: { ok, url, tilesets, models, tilesLoaded, settled, renderErrors, terrain: {tilesRequested, tilesLoaded,
 //           imagery} (quantized-mesh only), failures: [{url, message}],
 //           pageErrors: [...], consoleErrors: [...], nonBackgroundFraction, nonBackgroundMean,
 //           backdropFraction,
@@ -35,7 +42,9 @@
 // backdropFraction is the same measure on the
 // page as shown (the saved screenshot). Requests to any other origin than the page's are
 // aborted and listed in externalRequests: the page must work offline.
-// ok = settled && no failure && no page error && no base layer error && no external request &&
+// renderErrors: the console errors of CesiumJS's render loop ("An error occurred while rendering.
+// Rendering has stopped.", e.g. a shader that failed to compile).
+// ok = settled && no failure && no page error && no render error && no base layer error && no external request &&
 //      nonBackgroundFraction > 0.01.
 // Exit status: 0 ok, 1 not ok, 2 the check itself could not run (no browser, no page...).
 // WebGL is software (SwiftShader through ANGLE): no GPU needed.
@@ -49,7 +58,7 @@ const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
 const opt = { timeout: 90000, width: 640, height: 480, chromium: "/usr/bin/chromium", screenshot: "", theatergen: "", click: "", "click-world": "",
               los: "", "los-screenshot": "",
-              backdrop: "on", range: 1 };
+              backdrop: "on", range: 1, "landcover-colours": "off", "landcover-screenshot": "" };
 let target = "";
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
@@ -69,7 +78,7 @@ function fail(message) {
 // Waits until the view is still: every tileset reports tilesLoaded in 8 rendered frames in a row,
 // and for at least 1.5 s (CesiumJS defers the tiles at the edges of the view for a while after the
 // camera moved, foveatedTimeDelay, and loads them asynchronously: a view that looks loaded for one
-// frame may still refine). Marks the report timed out after 60 s.
+// frame may still refine). Marks the report timed out after 60 s (also when the scene stopped rendering).
 async function waitStable(page, report) {
   const still = await page.evaluate(() => new Promise(resolve => {
     const v = window.theatergenViewer;
@@ -90,6 +99,8 @@ async function waitStable(page, report) {
       }
     };
     s.postRender.addEventListener(check);
+    // a scene that stopped rendering (a render error) sends no postRender: give up after 60 s all the same
+    setTimeout(() => { s.postRender.removeEventListener(check); resolve(false); }, 60000);
   }));
   if (!still) report.timedOut = true;
 }
@@ -143,6 +154,24 @@ function nonBackground(png) {
   return { fraction: total ? n / total : 0, mean: n ? sum.map(s => Number((s / n).toFixed(1))) : null };
 }
 
+// Land cover class colours (--landcover-colours): class k drawn in PALETTE[k] (k >= 1, modulo 6).
+const PALETTE = [null, [255, 0, 0], [0, 255, 0], [0, 0, 255], [255, 255, 0], [255, 0, 255], [0, 255, 255]];
+function landcoverPixels(png) {
+  const out = PALETTE.map(() => ({ count: 0, meanX: 0, meanY: 0 }));
+  for (let i = 0; i < png.width * png.height; i++) {
+    const r = png.pixels[i * png.bpp], g = png.pixels[i * png.bpp + 1], b = png.pixels[i * png.bpp + 2];
+    for (let k = 1; k < PALETTE.length; k++) {
+      const [R, G, B] = PALETTE[k];
+      if (Math.abs(r - R) + Math.abs(g - G) + Math.abs(b - B) <= 30) {
+        out[k].count++; out[k].meanX += i % png.width; out[k].meanY += Math.floor(i / png.width);
+        break;
+      }
+    }
+  }
+  for (const o of out) if (o.count) { o.meanX = Number((o.meanX / o.count).toFixed(1)); o.meanY = Number((o.meanY / o.count).toFixed(1)); }
+  return out;
+}
+
 // ---- the server, when given a path -------------------------------------------------------------
 async function startView(p) {
   const exe = opt.theatergen || process.env.THEATERGEN || path.join(here, "..", "build", "release", "src", "cli", "theatergen");
@@ -179,7 +208,7 @@ try {
 }
 if (!fs.existsSync(opt.chromium)) { if (server) server.child.kill("SIGTERM"); fail(`no Chromium at ${opt.chromium} (apt-get install chromium)`); }
 
-const report = { ok: false, url, tilesets: 0, models: 0, tilesLoaded: 0, settled: false, failures: [], pageErrors: [], consoleErrors: [],
+const report = { ok: false, url, tilesets: 0, models: 0, tilesLoaded: 0, settled: false, failures: [], pageErrors: [], consoleErrors: [], renderErrors: [],
                  nonBackgroundFraction: 0, backdropFraction: 0, baseLayer: null, externalRequests: [],
                  screenshot: opt.screenshot || null, picked: null, seconds: 0, timedOut: false };
 let browser;
@@ -190,7 +219,11 @@ try {
   });
   const page = await browser.newPage({ viewport: { width: opt.width, height: opt.height } });
   page.on("pageerror", (e) => report.pageErrors.push(String(e.message || e)));
-  page.on("console", (m) => { if (m.type() === "error") report.consoleErrors.push(m.text()); });
+  page.on("console", (m) => {
+    if (m.type() !== "error") return;
+    report.consoleErrors.push(m.text());
+    if (/error occurred while rendering|failed to compile/i.test(m.text())) report.renderErrors.push(m.text());
+  });
   page.on("requestfailed", (r) => report.consoleErrors.push(`request failed: ${r.url()} ${r.failure() ? r.failure().errorText : ""}`));
   const origin = new URL(url).origin;
   await page.route("**/*", (route) => {
@@ -233,6 +266,31 @@ try {
   const theater = nonBackground(decodePng(barePng));
   report.nonBackgroundFraction = Number(theater.fraction.toFixed(4));
   report.nonBackgroundMean = theater.mean;
+  if (opt["landcover-colours"] === "on") {
+    await page.evaluate((palette) => {
+      const v = window.theatergenViewer, s = v.scene;
+      const lines = palette.slice(1).map((c, i) =>
+        `${i ? "else " : ""}if (k == ${i + 1}) material.diffuse = vec3(${c.map(x => (x / 255).toFixed(1)).join(", ")});`);
+      const shader = new Cesium.CustomShader({
+        lightingModel: Cesium.LightingModel.UNLIT,
+        fragmentShaderText: `void fragmentMain(FragmentInput fsInput, inout czm_modelMaterial material) {
+          int c = int(fsInput.metadata.landcover_class);
+          if (c > 0) { int k = 1 + (c - 1) - 6 * ((c - 1) / 6);
+            ${lines.join("\n            ")} }
+        }`,
+      });
+      for (let i = 0; i < s.primitives.length; i++) {
+        const p = s.primitives.get(i);
+        if ("customShader" in p) p.customShader = shader;
+      }
+    }, PALETTE);
+    await page.waitForTimeout(1000);  // the shaders rebuilt
+    await waitStable(page, report);
+    const shot = await page.screenshot({ type: "png" });
+    if (opt["landcover-screenshot"]) fs.writeFileSync(opt["landcover-screenshot"], shot);
+    report.landcoverPixels = landcoverPixels(decodePng(shot));
+  }
+
   const clicks = [];
   for (const w of (opt["click-world"] ? opt["click-world"].split(";") : [])) {
     const [X, Y, Z] = w.split(",").map(Number);
@@ -300,6 +358,7 @@ try {
 }
 report.seconds = (Date.now() - t0) / 1000;
 report.ok = report.settled && !report.timedOut && report.failures.length === 0 && report.pageErrors.length === 0 &&
+            report.renderErrors.length === 0 &&
             !(report.baseLayer && report.baseLayer.errors.length) && report.externalRequests.length === 0 && report.nonBackgroundFraction > 0.01;
 process.stdout.write(JSON.stringify(report) + "\n");
 process.exit(report.ok ? 0 : 1);

@@ -50,12 +50,6 @@ constexpr int kUint16 = gltfz::kUnsignedShort, kUint32 = gltfz::kUnsignedInt;
 constexpr int kArrayBuffer = 34962, kElementArrayBuffer = 34963;
 using gltfmeta::MetadataWriter;
 
-// A terrain mesh carrying land cover (data/mesh.hpp): written as a property texture.
-bool hasLandCover(const Mesh& m) {
-  return m.landCover && m.landCover->table && !m.indices.empty() && m.landCoverUvs.size() == 2 * m.vertexCount() &&
-         m.landCover->classes.size() == m.landCover->grid.cells() && m.landCover->grid.cells() > 0;
-}
-
 // The binary payload as a list of views, each produced on demand into the sink.
 struct View {
   std::size_t offset = 0, length = 0;  // in buffer 0 (the GLB BIN chunk)
@@ -149,8 +143,10 @@ enum class TextureEncoding { Png, Jpeg, Webp };
 class GltfBuilder {
  public:
   // `step`: the position grid of compressed geometry (0 without compression).
-  GltfBuilder(const std::filesystem::path& path, const GltfOptions& options, TextureEncoding encoding, double step)
-      : path_(path), options_(options), encoding_(encoding), step_(step) {}
+  // `landCover`: the file's land cover (gltf_metadata.hpp), per mesh of the model.
+  GltfBuilder(const std::filesystem::path& path, const GltfOptions& options, TextureEncoding encoding, double step,
+              const gltfmeta::FileLandCover& landCover)
+      : path_(path), options_(options), encoding_(encoding), step_(step), lc_(landCover) {}
 
   // One mesh: positions (east, north, up -> east, up, -north), then either a lines-only mesh
   // or normals, uvs, indices, its material, feature ids and its lines.
@@ -173,15 +169,15 @@ class GltfBuilder {
       const int view = layout_.add(nv * 8, kArrayBuffer, [uv, nv](Sink& s) { s.write(uv, nv * 8); });
       attributes["TEXCOORD_0"] = accessor(view, kFloat, nv, "VEC2");
     }
-    if (hasLandCover(mesh)) {  // the next texture coordinate set after the orthophoto's
-      const float* uv = mesh.landCoverUvs.data();
+    if (lc_.raster[mi]) {  // the file's land cover set (after the orthophoto's when a land cover mesh has one)
+      const float* uv = lc_.uvsOf(mesh, mi).data();
       const int view = layout_.add(nv * 8, kArrayBuffer, [uv, nv](Sink& s) { s.write(uv, nv * 8); });
-      attributes[mesh.uvs.empty() ? "TEXCOORD_0" : "TEXCOORD_1"] = accessor(view, kFloat, nv, "VEC2");
+      attributes[lc_.set == 0 ? "TEXCOORD_0" : "TEXCOORD_1"] = accessor(view, kFloat, nv, "VEC2");
     }
     const int indices = indexAccessor(mesh.indices, nv);
     const int material = materialOf(mesh, mi);
     if (!mesh.featureIds.empty()) attributes["_FEATURE_ID_0"] = featureIds(mesh);
-    Json primitives = Json::array({trianglePrimitive(mesh, attributes, indices, material)});
+    Json primitives = Json::array({trianglePrimitive(mesh, mi, attributes, indices, material)});
     if (!mesh.lines.empty()) primitives.push_back(linePrimitive(indexAccessor(mesh.lines, nv), attributes));
     addNode(meshLabel(mesh, mi), std::move(primitives));
   }
@@ -215,6 +211,7 @@ class GltfBuilder {
 
   // The whole document, with `extras` as asset.extras and the buffer (a placeholder uri for .gltf).
   Json document(const Json& extras) {
+    fillTexcoords();
     flushStreams();
     Json gltf = {{"asset", {{"version", "2.0"}, {"generator", std::string("theatergen ") + TG_VERSION}, {"extras", extras}}},
                  {"scene", 0},
@@ -294,22 +291,73 @@ class GltfBuilder {
   }
 
   // The triangle primitive, with its feature ids' extensions (their property table goes to the buffer here).
-  Json trianglePrimitive(const Mesh& mesh, const Json& attributes, int indices, int material) {
+  Json trianglePrimitive(const Mesh& mesh, std::size_t mi, const Json& attributes, int indices, int material) {
     Json primitive = {{"attributes", attributes}, {"indices", indices}, {"material", material}, {"mode", 4}};
     if (!mesh.featureIds.empty()) primitive["extensions"] = featureExtension(mesh);
-    if (hasLandCover(mesh)) primitive["extensions"]["EXT_structural_metadata"]["propertyTextures"] = {landCoverTexture(mesh)};
+    if (lc_.raster[mi]) primitive["extensions"]["EXT_structural_metadata"]["propertyTextures"] = {landCoverTexture(*lc_.raster[mi], mesh, mi)};
     return primitive;
   }
 
-  // The property texture of the mesh's land cover (its PNG, NEAREST sampler 1, the class table once per table).
-  int landCoverTexture(const Mesh& mesh) {
-    if (auto it = landCoverTextures_.find(mesh.landCover.get()); it != landCoverTextures_.end()) return it->second;
-    const auto lc = metadata_.addLandCover(*mesh.landCover, metadataView());
-    const int img = image(gltfmeta::landCoverPng(*mesh.landCover), "image/png", meshLabel(mesh, 0) + "_landcover");
+  // The property texture of a land cover raster (its PNG, NEAREST sampler 1, the class table once
+  // per table), read through the file's land cover set; one per raster.
+  int landCoverTexture(const LandCoverRaster& raster, const Mesh& mesh, std::size_t mi) {
+    if (auto it = landCoverTextures_.find(&raster); it != landCoverTextures_.end()) return it->second;
+    const auto lc = metadata_.addLandCover(raster, metadataView());
+    const int img = image(gltfmeta::landCoverPng(raster), "image/png", meshLabel(mesh, mi) + "_landcover");
     textures_.push_back({{"sampler", 1}, {"source", img}});
-    const int pt = metadata_.addPropertyTexture(lc.texelClass, static_cast<int>(textures_.size() - 1), mesh.uvs.empty() ? 0 : 1);
-    landCoverTextures_[mesh.landCover.get()] = pt;
+    const int pt = metadata_.addPropertyTexture(lc.texelClass, static_cast<int>(textures_.size() - 1), lc_.set);
+    landCoverTextures_[&raster] = pt;
     return pt;
+  }
+
+  // With land cover, every primitive of the file gets the texture coordinate sets 0..set its
+  // property texture reads (gltf_metadata.hpp FileLandCover: CesiumJS compiles it into the shader
+  // of every primitive, CesiumGS/cesium#11977): those it lacks (roads, water, buildings, trees, an
+  // untextured terrain's TEXCOORD_0 before its land cover's TEXCOORD_1) as zeros, every such
+  // accessor in one shared block as long as the largest primitive: FLOAT, or with compression
+  // UNSIGNED_SHORT normalized in the meshopt streams (a few bytes). Not as accessors without a
+  // buffer view (zeros by glTF 2.0 3.6.2.4, no bytes at all): CesiumJS 1.140 fails to draw a VEC2
+  // attribute of constant value ("value.slice is not a function"). Those primitives do not list the
+  // property texture: by the specification no engine reads land cover from them.
+  void fillTexcoords() {
+    if (landCoverTextures_.empty() || lc_.set < 0) return;
+    std::vector<std::pair<Json*, std::string>> missing;  // attributes, semantic
+    std::size_t top = 0;
+    for (auto& mesh : meshes_)
+      for (auto& p : mesh["primitives"])
+        for (int k = 0; k <= lc_.set; ++k) {
+          Json& attributes = p["attributes"];
+          const std::string semantic = "TEXCOORD_" + std::to_string(k);
+          if (attributes.contains(semantic)) continue;
+          missing.emplace_back(&attributes, semantic);
+          top = std::max(top, accessors_[attributes["POSITION"].get<std::size_t>()]["count"].get<std::size_t>());
+        }
+    if (missing.empty()) return;
+    std::map<std::size_t, int> byCount;  // vertex count -> its accessor
+    std::function<int(std::size_t)> make;
+    if (options_.compress) {
+      gltfz::Attribute a;
+      a.semantic = "TEXCOORD_0";
+      a.bytes.assign(top * 4, 0);
+      a.count = top;
+      a.stride = 4;
+      const auto at = streams_.add(std::move(a));
+      anyQuantized_ = true;
+      make = [this, at](std::size_t n) {
+        return streamAccessor(at, {{"componentType", gltfz::kUnsignedShort}, {"normalized", true}, {"count", n}, {"type", "VEC2"}});
+      };
+    } else {
+      const int view = layout_.add(top * 8, kArrayBuffer, [top](Sink& s) {
+        streamConverted<float>(s, top, 2, [](std::size_t, std::size_t n, float* o) { std::fill(o, o + 2 * n, 0.0f); });
+      }, 4, 8);  // byteStride: the view is shared by accessors
+      make = [this, view](std::size_t n) { return accessor(view, kFloat, n, "VEC2"); };
+    }
+    for (auto& [attributes, semantic] : missing) {
+      const std::size_t n = accessors_[(*attributes)["POSITION"].get<std::size_t>()]["count"].get<std::size_t>();
+      auto it = byCount.find(n);
+      if (it == byCount.end()) it = byCount.emplace(n, make(n)).first;
+      (*attributes)[semantic] = it->second;
+    }
   }
 
   // Metadata bytes as 8-byte aligned buffer views (the bytes stay in the metadata writer).
@@ -322,7 +370,7 @@ class GltfBuilder {
   // A mesh quantized (export/gltf_compress.hpp): its data appended to the file's streams (encoded
   // by flushStreams), its accessors and node (with the dequantization).
   void addCompressedMesh(const Mesh& mesh, std::size_t mi) {
-    gltfz::QuantizedMesh q = gltfz::quantizeMesh(mesh, step_);
+    gltfz::QuantizedMesh q = gltfz::quantizeMesh(mesh, step_, lc_.raster[mi] ? &lc_.uvsOf(mesh, mi) : nullptr, lc_.set);
     anyQuantized_ = anyQuantized_ || q.quantized;
     Json attributes = Json::object();
     for (auto& a : q.attributes) {
@@ -338,7 +386,7 @@ class GltfBuilder {
     Json primitives = Json::array();
     if (!q.triangles.empty()) {
       const int tri = indices(q.triangles, true);
-      primitives.push_back(trianglePrimitive(mesh, attributes, tri, materialOf(mesh, mi)));
+      primitives.push_back(trianglePrimitive(mesh, mi, attributes, tri, materialOf(mesh, mi)));
     }
     if (!q.lines.empty()) primitives.push_back(linePrimitive(indices(q.lines, false), attributes));
     addNode(meshLabel(mesh, mi), std::move(primitives), &q);
@@ -591,6 +639,7 @@ class GltfBuilder {
   const GltfOptions& options_;
   const TextureEncoding encoding_;
   const double step_;
+  const gltfmeta::FileLandCover& lc_;
   Json accessors_ = Json::array(), meshes_ = Json::array(), nodes_ = Json::array(), materials_ = Json::array();
   Json images_ = Json::array(), textures_ = Json::array(), sceneNodes_ = Json::array();
   std::map<const Image*, int> textureMaterials_;  // image -> its material
@@ -680,7 +729,8 @@ void writeGltf(const Model& model, const std::filesystem::path& path, const Gltf
   if (encoding == TextureEncoding::Png && format != "png")
     throw Error("cannot write glTF '" + path.string() + "': unknown textureFormat '" + format + "'", "use \"png\", \"jpeg\" or \"webp\"");
   const double step = !options.compress ? 0.0 : options.positionStep > 0 ? options.positionStep : gltfz::modelPositionStep(model);
-  GltfBuilder builder(path, options, encoding, step);
+  const gltfmeta::FileLandCover landCover = gltfmeta::fileLandCover(model.meshes);
+  GltfBuilder builder(path, options, encoding, step, landCover);
   for (std::size_t mi = 0; mi < model.meshes.size(); ++mi) builder.addMesh(model.meshes[mi], mi, model.frame);
   for (const auto& set : model.instances) builder.addInstances(*gltfi::checkedInstances(*set, path), options.instanceDetail);
   const Json gltf = builder.document(assetExtras(model.frame, builder.bbox(), options));

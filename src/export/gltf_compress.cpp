@@ -217,7 +217,7 @@ std::uint32_t featureIdSlot(std::uint32_t id, int type) {
   return bits;
 }
 
-QuantizedMesh quantizeMesh(const Mesh& mesh, double step) {
+QuantizedMesh quantizeMesh(const Mesh& mesh, double step, const std::vector<float>* landCoverUvs, int landCoverSet) {
   if (!(step > 0)) throw Error("glTF compression needs a position step > 0, got " + std::to_string(step));
   Order o = reorder(mesh);
   QuantizedMesh out;
@@ -226,9 +226,9 @@ QuantizedMesh quantizeMesh(const Mesh& mesh, double step) {
   if (!mesh.indices.empty()) {  // a lines-only mesh has POSITION alone
     if (!mesh.normals.empty()) octahedralNormals(mesh, o, out);
     if (!mesh.uvs.empty()) texcoords(mesh, mesh.uvs, "TEXCOORD_0", o, out);
-    // land cover (data/mesh.hpp): the next texture coordinate set after the orthophoto's
-    if (mesh.landCover && mesh.landCoverUvs.size() == 2 * mesh.vertexCount())
-      texcoords(mesh, mesh.landCoverUvs, mesh.uvs.empty() ? "TEXCOORD_0" : "TEXCOORD_1", o, out);
+    // land cover (data/mesh.hpp): the file's land cover set, after the orthophoto's
+    if (landCoverUvs && landCoverUvs->size() == 2 * mesh.vertexCount())
+      texcoords(mesh, *landCoverUvs, landCoverSet == 0 ? "TEXCOORD_0" : "TEXCOORD_1", o, out);
     if (!mesh.featureIds.empty()) featureIds(mesh, o, out);
   }
   out.indexType = out.vertexCount < 65536 ? kUnsignedShort : kUnsignedInt;

@@ -79,8 +79,9 @@ struct QuantizedMesh {
 
 // The mesh with POSITION on the grid of `step` metres (> 0) whose origin is the mesh's frame
 // origin: SHORT, or FLOAT values on the grid when the mesh spans more than 65535 steps. Throws
-// tg::Error for a step <= 0.
-QuantizedMesh quantizeMesh(const Mesh& mesh, double step);
+// tg::Error for a step <= 0. `landCoverUvs` (one pair per vertex; null: none) are written as
+// TEXCOORD_<landCoverSet> (the file's land cover set: gltf_metadata.hpp FileLandCover).
+QuantizedMesh quantizeMesh(const Mesh& mesh, double step, const std::vector<float>* landCoverUvs = nullptr, int landCoverSet = 0);
 
 // The compressed views of a file: the meshes' attributes and indices appended to one stream per
 // kind (layout, filter, index size), each stream one meshopt-encoded buffer view: a tile's terrain

@@ -1,6 +1,7 @@
 // EXT_structural_metadata for the glTF writer (see gltf_metadata.hpp).
 #include "export/gltf_metadata.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <limits>
@@ -149,6 +150,91 @@ int MetadataWriter::addPropertyTexture(const std::string& texelClass, int textur
   propertyTextures.push_back({{"class", texelClass},
                               {"properties", {{"landcover_class", {{"index", textureIndex}, {"texCoord", texCoord}, {"channels", {0}}}}}}});
   return static_cast<int>(propertyTextures.size() - 1);
+}
+
+bool hasLandCover(const Mesh& m) {
+  return m.landCover && m.landCover->table && !m.indices.empty() && m.landCoverUvs.size() == 2 * m.vertexCount() &&
+         m.landCover->classes.size() == m.landCover->grid.cells() && m.landCover->grid.cells() > 0;
+}
+
+namespace {
+
+// The texel offset of grid b's origin in grid a's texels, when the two grids share their texels
+// (same dx, dy, origins a whole number of texels apart); false otherwise.
+bool texelOffset(const GridGeometry& a, const GridGeometry& b, long& dc, long& dr) {
+  if (a.dx != b.dx || a.dy != b.dy) return false;
+  const double c = (b.x0 - a.x0) / a.dx, r = (b.y0 - a.y0) / a.dy;
+  dc = std::lround(c);
+  dr = std::lround(r);
+  return std::fabs(c - double(dc)) < 1e-6 && std::fabs(r - double(dr)) < 1e-6;
+}
+
+}  // namespace
+
+FileLandCover fileLandCover(const std::vector<Mesh>& meshes) {
+  FileLandCover out;
+  out.raster.resize(meshes.size());
+  out.uvs.resize(meshes.size());
+  // groups of meshes whose rasters share a table and texels: (first mesh, its members)
+  std::vector<std::vector<std::size_t>> groups;
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    const Mesh& m = meshes[i];
+    if (!hasLandCover(m)) continue;
+    out.raster[i] = m.landCover;
+    if (!m.uvs.empty()) out.set = 1;
+    else if (out.set < 0) out.set = 0;
+    long dc = 0, dr = 0;
+    auto g = std::find_if(groups.begin(), groups.end(), [&](const std::vector<std::size_t>& gr) {
+      const LandCoverRaster& first = *meshes[gr.front()].landCover;
+      return first.table == m.landCover->table && texelOffset(first.grid, m.landCover->grid, dc, dr);
+    });
+    if (g == groups.end()) groups.push_back({i});
+    else g->push_back(i);
+  }
+  for (const auto& gr : groups) {
+    std::set<const LandCoverRaster*> distinct;
+    for (std::size_t i : gr) distinct.insert(meshes[i].landCover.get());
+    if (distinct.size() < 2) continue;
+    // the union of the crops, in texels of the first one's grid
+    const GridGeometry& g0 = meshes[gr.front()].landCover->grid;
+    long c0 = 0, r0 = 0, c1 = g0.width, r1 = g0.height;
+    for (const LandCoverRaster* r : distinct) {
+      long dc = 0, dr = 0;
+      texelOffset(g0, r->grid, dc, dr);
+      c0 = std::min(c0, dc), r0 = std::min(r0, dr);
+      c1 = std::max(c1, dc + r->grid.width), r1 = std::max(r1, dr + r->grid.height);
+    }
+    auto merged = std::make_shared<LandCoverRaster>();
+    merged->table = meshes[gr.front()].landCover->table;
+    merged->grid = g0;
+    merged->grid.width = int(c1 - c0);
+    merged->grid.height = int(r1 - r0);
+    merged->grid.x0 = g0.x0 + double(c0) * g0.dx;
+    merged->grid.y0 = g0.y0 + double(r0) * g0.dy;
+    merged->classes.assign(merged->grid.cells(), 0);
+    const auto W = std::size_t(merged->grid.width);
+    for (const LandCoverRaster* r : distinct) {
+      long dc = 0, dr = 0;
+      texelOffset(merged->grid, r->grid, dc, dr);
+      const auto w = std::size_t(r->grid.width);
+      for (std::size_t row = 0; row < std::size_t(r->grid.height); ++row)
+        std::copy_n(r->classes.begin() + std::ptrdiff_t(row * w), w, merged->classes.begin() + std::ptrdiff_t((std::size_t(dr) + row) * W + std::size_t(dc)));
+    }
+    for (std::size_t i : gr) {
+      const Mesh& m = meshes[i];
+      const GridGeometry& g = m.landCover->grid;
+      long dc = 0, dr = 0;
+      texelOffset(merged->grid, g, dc, dr);
+      std::vector<float>& uv = out.uvs[i];
+      uv.resize(m.landCoverUvs.size());
+      for (std::size_t v = 0; v + 1 < uv.size(); v += 2) {
+        uv[v] = float((double(m.landCoverUvs[v]) * g.width + double(dc)) / merged->grid.width);
+        uv[v + 1] = float((double(m.landCoverUvs[v + 1]) * g.height + double(dr)) / merged->grid.height);
+      }
+      out.raster[i] = merged;
+    }
+  }
+  return out;
 }
 
 std::vector<std::uint8_t> landCoverPng(const LandCoverRaster& raster) {

@@ -8,6 +8,7 @@
 #include <deque>
 #include <functional>
 #include <map>
+#include <memory>
 #include <set>
 #include <string>
 #include <vector>
@@ -53,6 +54,26 @@ struct MetadataWriter {
  private:
   std::map<const PropertyTable*, LandCoverTexture> landCoverClasses_;
 };
+
+// True for a terrain mesh carrying land cover (data/mesh.hpp) that can be written: a class table,
+// a raster with its classes and one uv pair per vertex, triangles.
+bool hasLandCover(const Mesh& m);
+
+// The land cover of one glTF file. CesiumJS (1.140; CesiumGS/cesium#11977) compiles every
+// property texture of a glTF into the shader of every primitive, whatever the primitive lists:
+// each primitive needs the texture coordinate set every property texture reads, and two property
+// textures of one class declare the same shader field twice. So a file has one texture
+// coordinate set for land cover, `set` (1 when a land cover mesh also has an orthophoto's
+// TEXCOORD_0, else 0), and the crops of one class raster its meshes carry (a terrain cut by the
+// orthophoto's border, each part with its own crop) are merged into one raster (aligned texels:
+// exact), the meshes' uvs remapped into it. Per mesh `raster` (null: no land cover) and `uvs`.
+struct FileLandCover {
+  int set = -1;  // -1: no land cover in the file
+  std::vector<std::shared_ptr<const LandCoverRaster>> raster;
+  std::vector<std::vector<float>> uvs;  // empty: the mesh's own landCoverUvs
+  [[nodiscard]] const std::vector<float>& uvsOf(const Mesh& m, std::size_t i) const { return uvs[i].empty() ? m.landCoverUvs : uvs[i]; }
+};
+FileLandCover fileLandCover(const std::vector<Mesh>& meshes);
 
 // The class raster as a single-channel 8-bit PNG (lossless: a texel's value is its class).
 std::vector<std::uint8_t> landCoverPng(const LandCoverRaster& raster);

@@ -129,6 +129,8 @@ CesiumCheck cesiumCheck(const fs::path& target, const CesiumCheckOptions& option
   if (!options.los.empty()) argv.insert(argv.end(), {"--los", options.los});
   if (!options.losScreenshot.empty()) argv.insert(argv.end(), {"--los-screenshot", options.losScreenshot.string()});
   if (options.range > 0) argv.insert(argv.end(), {"--range", std::to_string(options.range)});
+  if (options.landcoverColours) argv.insert(argv.end(), {"--landcover-colours", "on"});
+  if (!options.landcoverScreenshot.empty()) argv.insert(argv.end(), {"--landcover-screenshot", options.landcoverScreenshot.string()});
   std::string out;
   r.exitCode = run(argv, &out);
   r.output = out;

@@ -12,7 +12,8 @@
 // of the screenshot's pixels that are neither the black sky nor the bare globe, measured with the
 // backdrop hidden), backdropFraction (the same on the page as shown), baseLayer {layers, ready,
 // tilesLoaded, errors}, externalRequests (aborted: the page must need no network), screenshot,
-// picked / pickedAt (with `click`), seconds, timedOut, pageTimes.
+// picked / pickedAt (with `click`), seconds, timedOut, pageTimes, renderErrors (CesiumJS stopped
+// rendering: a shader that failed to compile...; ok is false then), landcoverPixels.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -51,6 +52,10 @@ struct CesiumCheckOptions {
   std::filesystem::path losScreenshot;  // where to save the PNG with the lines drawn (empty: not saved)
   double range = 0;                  // > 0: once loaded, the camera moved to `range` times its distance
                                      // along its view (0.1 close, 4 far), then settled again
+  bool landcoverColours = false;     // after the screenshot, every model and tileset drawn unlit in the colour
+                                     // of its land cover class (metadata landcover_class) in one more (report
+                                     // "landcoverPixels"; tools/cesium-check.mjs --landcover-colours)
+  std::filesystem::path landcoverScreenshot;  // where to save that one (empty: not saved)
 };
 
 // `target`: an output folder (its tileset.json, else its GLB files), a tileset .json or a .glb.
