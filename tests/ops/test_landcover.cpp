@@ -175,8 +175,10 @@ struct Cover {
   }
 };
 
-Cover readCover(const fs::path& glb) {
+// `nth`: which mesh with land cover (0: the first).
+Cover readCover(const fs::path& glb, std::size_t nth = 0) {
   Cover c;
+  std::size_t seen = 0;
   c.g = tg::test::readGltf(glb);
   if (!c.g.json.contains("extensions") || !c.g.json["extensions"].contains("EXT_structural_metadata")) return c;
   const json& j = c.g.json;
@@ -184,6 +186,7 @@ Cover readCover(const fs::path& glb) {
   for (std::size_t mi = 0; mi < j["meshes"].size(); ++mi) {
     const auto& prim = j["meshes"][mi]["primitives"][0];
     if (!prim.contains("extensions") || !prim["extensions"].contains("EXT_structural_metadata")) continue;
+    if (seen++ < nth) continue;
     const int ptIndex = prim["extensions"]["EXT_structural_metadata"]["propertyTextures"][0];
     const auto& pt = ext["propertyTextures"][static_cast<std::size_t>(ptIndex)];
     const auto& prop = pt["properties"]["landcover_class"];
@@ -314,12 +317,26 @@ TEST(LandCover, KeptUnderAnOrthophotoAndWithCompression) {
     const int pt = prim["extensions"]["EXT_structural_metadata"]["propertyTextures"][0];
     texCoords.push_back(j["extensions"]["EXT_structural_metadata"]["propertyTextures"][static_cast<std::size_t>(pt)]["properties"]["landcover_class"]["texCoord"]);
   }
-  EXPECT_EQ(texCoords, (std::vector<int>{1, 0})) << "textured part: TEXCOORD_1 beside the orthophoto's; untextured part: TEXCOORD_0";
+  // one land cover set and one property texture per file (CesiumJS compiles every property texture
+  // into every primitive: gltf_metadata.hpp FileLandCover): TEXCOORD_1 beside the orthophoto's on
+  // the textured part, and on the untextured part too (its TEXCOORD_0 zeros); the two parts' crops
+  // merged into one texture
+  EXPECT_EQ(texCoords, (std::vector<int>{1, 1}));
+  EXPECT_EQ(j["extensions"]["EXT_structural_metadata"]["propertyTextures"].size(), 1u);
+  for (const auto& m : j["meshes"])
+    for (const auto& prim : m["primitives"])
+      EXPECT_TRUE(prim["attributes"].contains("TEXCOORD_0") && prim["attributes"].contains("TEXCOORD_1")) << m.value("name", "");
   EXPECT_TRUE(j["extensionsRequired"].dump().find("EXT_meshopt_compression") != std::string::npos);
   const auto& ex = j["asset"]["extras"];
   EXPECT_EQ(c.names.at(c.classAt(70, 70, ex["origin"][0], ex["origin"][1])), "meadow");
   EXPECT_EQ(c.names.at(c.classAt(30, 30, ex["origin"][0], ex["origin"][1])), "forest");
   EXPECT_EQ(c.names.at(c.classAt(100, 100, ex["origin"][0], ex["origin"][1])), "meadow");
+  // the untextured part (east of the orthophoto) reads the merged texture through its remapped uvs
+  const Cover east = readCover(glb, 1);
+  ASSERT_FALSE(east.pos.empty());
+  EXPECT_EQ(east.names.at(east.classAt(140, 20, ex["origin"][0], ex["origin"][1])), "vineyard");
+  EXPECT_EQ(east.names.at(east.classAt(160, 40, ex["origin"][0], ex["origin"][1])), "none");  // its hole
+  EXPECT_EQ(east.names.at(east.classAt(140, 140, ex["origin"][0], ex["origin"][1])), "grass");
 }
 
 TEST(LandCover, BadClassTableIsAnErrorNamingTheKey) {
