@@ -2,6 +2,7 @@
 #include "terrain/landcover.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace tg {
@@ -51,6 +52,33 @@ void drapeLandCover(Mesh& mesh, const std::shared_ptr<const LandCoverRaster>& so
     mesh.landCoverUvs[2 * v + 1] = static_cast<float>((mesh.positions[3 * v + 1] - cg.y0) / (cg.dy * cg.height));
   }
   mesh.landCover = std::move(crop);
+}
+
+std::shared_ptr<const LandCoverRaster> downsampleLandCover(const std::shared_ptr<const LandCoverRaster>& source, int factor) {
+  if (!source || factor <= 1) return source;
+  const GridGeometry& g = source->grid;
+  auto out = std::make_shared<LandCoverRaster>();
+  out->table = source->table;
+  out->grid = g;
+  out->grid.width = (g.width + factor - 1) / factor;
+  out->grid.height = (g.height + factor - 1) / factor;
+  out->grid.dx = g.dx * factor;
+  out->grid.dy = g.dy * factor;
+  out->classes.assign(out->grid.cells(), 0);
+  std::array<int, 256> count{};
+  for (int r = 0; r < out->grid.height; ++r)
+    for (int c = 0; c < out->grid.width; ++c) {
+      count.fill(0);
+      for (int y = r * factor; y < std::min(g.height, (r + 1) * factor); ++y)
+        for (int x = c * factor; x < std::min(g.width, (c + 1) * factor); ++x)
+          ++count[source->classes[static_cast<std::size_t>(y) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(x)]];
+      int best = 0;
+      for (int k = 1; k < 256; ++k)
+        if (count[static_cast<std::size_t>(k)] > count[static_cast<std::size_t>(best)] || (best == 0 && count[static_cast<std::size_t>(k)] == count[0] && count[0] > 0))
+          best = k;
+      out->classes[static_cast<std::size_t>(r) * static_cast<std::size_t>(out->grid.width) + static_cast<std::size_t>(c)] = static_cast<std::uint8_t>(best);
+    }
+  return out;
 }
 
 }  // namespace tg

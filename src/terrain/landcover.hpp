@@ -20,6 +20,12 @@ namespace tg {
 // footprint misses the raster entirely, gets neither.
 void drapeLandCover(Mesh& mesh, const std::shared_ptr<const LandCoverRaster>& source);
 
+// The raster at `factor` times its texel size (factor >= 1; 1 gives `source` itself) for coarser
+// levels of detail: each texel takes the most frequent class of the factor x factor texels it
+// covers (ties: the smallest class value that is not 0, "none" only where nothing else is as
+// frequent), the grid's origin kept, the last row and column covering what is left.
+std::shared_ptr<const LandCoverRaster> downsampleLandCover(const std::shared_ptr<const LandCoverRaster>& source, int factor);
+
 // The class index of the texel under local (east, north), 0 outside the raster.
 std::uint8_t landCoverClassAt(const LandCoverRaster& raster, double east, double north);
 

@@ -152,7 +152,8 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                        {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 8}};
   if (options.landCover)  // only then: the key of every build without land cover is unchanged
     settingsJson["landcover"] = {options.landCover->grid.width, options.landCover->grid.height, options.landCover->grid.x0,
-                                 options.landCover->grid.y0, options.landCover->grid.dx, hashBytes(std::string(options.landCover->classes.begin(), options.landCover->classes.end()))};
+                                 options.landCover->grid.y0, options.landCover->grid.dx, hashBytes(std::string(options.landCover->classes.begin(), options.landCover->classes.end())),
+                                 "mode per level"};  // coarse levels downsampled (older tiles held full-resolution crops)
   return hashBytes(settingsJson.dump());
 }
 
@@ -235,6 +236,9 @@ class Tiler {
     for (int l = 0; l <= q.D; ++l)
       for (const TileId& id : q.tiles[std::size_t(l)]) records_[std::size_t(l)][{id.x, id.y}] = TileRecord{};
     landCover_ = landCoverInFrame(options, frame);
+    // land cover per level: 2^(D - l) times the texel at level l, so a tile's crop holds about as
+    // many texels at every level (the leaves' count) instead of its whole area at full resolution
+    for (int l = 0; l <= q.D && landCover_; ++l) landCoverLevels_.push_back(downsampleLandCover(landCover_, 1 << (q.D - l)));
     if (!options.overlay) return;
     // buildings and roads at every level from their own down; the other overlay meshes at the leaves
     // (the overlay is in the frame: overlayInFrame; a geographic DEM's tiles are found in degrees)
@@ -505,7 +509,7 @@ class Tiler {
       }
     }
     if (landCover_ && !tile.meshes.empty()) {  // the tile's crop of the class raster; the skirt shares it
-      drapeLandCover(tile.meshes.front(), landCover_);
+      drapeLandCover(tile.meshes.front(), landCoverLevels_[std::size_t(l)]);
       for (std::size_t k = 1; k < tile.meshes.size(); ++k) drapeLandCover(tile.meshes[k], tile.meshes.front().landCover);
     }
     std::vector<Mesh> meshes = std::move(tile.meshes);
@@ -663,6 +667,7 @@ class Tiler {
   const Quadtree& q_;
   const LocalFrame& frame_;
   std::shared_ptr<const LandCoverRaster> landCover_;  // options_.landCover in frame_ (null: none)
+  std::vector<std::shared_ptr<const LandCoverRaster>> landCoverLevels_;  // per level, downsampled (downsampleLandCover)
   const EnuFrame& enuRoot_;
   const std::string settings_;
   OverlayParts overlay_;         // leaves: overlay meshes that are neither buildings nor roads

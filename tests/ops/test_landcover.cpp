@@ -368,12 +368,14 @@ namespace {
 
 // The class the test polygons give a point (metres from the SW corner), or "" within 1.5 m of a
 // border (a texel there may go either way) or in the bow tie's box.
-std::string expectedClass(double e, double n) {
+// `margin`: metres from a polygon border within which nothing is expected ("").
+std::string expectedClass(double e, double n, double margin = 1.5) {
   struct B { double x0, y0, x1, y1; };
   auto in = [&](B b) { return e > b.x0 && e < b.x1 && n > b.y0 && n < b.y1; };
   auto near = [&](B b) {
-    const bool inX = e > b.x0 - 1.5 && e < b.x1 + 1.5, inY = n > b.y0 - 1.5 && n < b.y1 + 1.5;
-    return (inX && inY) && (std::fabs(e - b.x0) < 1.5 || std::fabs(e - b.x1) < 1.5 || std::fabs(n - b.y0) < 1.5 || std::fabs(n - b.y1) < 1.5);
+    const double m = margin;
+    const bool inX = e > b.x0 - m && e < b.x1 + m, inY = n > b.y0 - m && n < b.y1 + m;
+    return (inX && inY) && (std::fabs(e - b.x0) < m || std::fabs(e - b.x1) < m || std::fabs(n - b.y0) < m || std::fabs(n - b.y1) < m);
   };
   const B forest{10, 10, 80, 80}, meadow{60, 60, 120, 120}, vine{130, 10, 190, 70}, hole{150, 30, 170, 50}, scrub{8, 128, 52, 172},
       grass{130, 130, 170, 170}, wood{150, 150, 190, 190};
@@ -416,12 +418,27 @@ TEST(LandCover, EveryTileCarriesItsCropOfTheClassRaster) {
   PJ* pj = proj_normalize_for_visualization(pc, raw);
   proj_destroy(raw);
 
-  std::size_t leaves = 0, checked = 0, agree = 0, validated = 0;
+  std::size_t leaves = 0, checked = 0, agree = 0, validated = 0, coarseChecked = 0;
   std::set<std::string> seen;
-  for (const auto& lc : tg::test::readLeafContents(tileset)) {
-    ++leaves;
+  std::vector<fs::path> files;
+  int D = 0;
+  for (const auto& e : fs::recursive_directory_iterator(tileset.parent_path()))
+    if (e.path().extension() == ".glb") {
+      files.push_back(e.path());
+      D = std::max(D, tg::test::readGltf(e.path()).json["asset"]["extras"]["tile"]["level"].get<int>());
+    }
+  ASSERT_GE(D, 2);
+  std::map<int, int> largest;  // level -> largest side of its tiles' class textures, texels
+  for (const fs::path& file : files) {
+    struct { fs::path file; } lc{file};
     const Cover c = readCover(lc.file);
     ASSERT_FALSE(c.px.empty()) << lc.file << " has no land cover";
+    // the level's land cover is 2^(D - l) texels in one (mode): the texture of a 64 m leaf and of
+    // every coarser tile holds about 64 + 2 texels a side, not its whole area at 1 m
+    const int level = c.g.json["asset"]["extras"]["tile"]["level"];
+    const int s = 1 << (D - level);
+    largest[level] = std::max({largest[level], c.w, c.h});
+    if (level == D) ++leaves;
     if (validated < 3) {  // a few tiles through the validator (each takes a while)
       const auto rep = tg::test::validateGltf(lc.file);
       EXPECT_EQ(rep.errors, 0) << lc.file << "\n" << rep.json.dump(1).substr(0, 3000);
@@ -443,8 +460,10 @@ TEST(LandCover, EveryTileCarriesItsCropOfTheClassRaster) {
           }
           const auto ecef = tg::test::applyTransform(transform, p);
           PJ_COORD q = proj_trans(pj, PJ_FWD, proj_coord(ecef[0], ecef[1], ecef[2], 0));
-          const std::string want = expectedClass(q.xy.x - kX0, q.xy.y - kY0);
+          // away from borders by the level's texel (a block's mode) and a bit more
+          const std::string want = expectedClass(q.xy.x - kX0, q.xy.y - kY0, 1.5 * s + 0.5);
           if (want.empty()) continue;
+          if (level < D) ++coarseChecked;
           const int col = std::clamp(static_cast<int>(std::floor(u * c.w)), 0, c.w - 1);
           const int row = std::clamp(static_cast<int>(std::floor(v * c.h)), 0, c.h - 1);
           const std::string got = c.names.at(c.px[static_cast<std::size_t>(row) * static_cast<std::size_t>(c.w) + static_cast<std::size_t>(col)]);
@@ -455,7 +474,12 @@ TEST(LandCover, EveryTileCarriesItsCropOfTheClassRaster) {
   }
   proj_destroy(pj);
   proj_context_destroy(pc);
-  std::cout << "note: " << leaves << " leaf tiles, " << checked << " points checked against their tile's class texel\n";
+  std::cout << "note: " << leaves << " leaf tiles of " << files.size() << ", " << checked << " points (" << coarseChecked
+            << " in coarser tiles) checked against their tile's class texel; largest class texture side per level:";
+  for (const auto& [l, side] : largest) std::cout << " " << l << ": " << side;
+  std::cout << "\n";
+  for (const auto& [l, side] : largest) EXPECT_LE(side, 64 + 3) << "level " << l;
+  EXPECT_GT(coarseChecked, 100u);
   EXPECT_GE(leaves, 9u);
   EXPECT_GT(checked, 1000u);
   EXPECT_EQ(agree, checked) << "triangle centroids whose tile texel is not the polygon's class";
