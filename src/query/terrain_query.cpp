@@ -304,39 +304,4 @@ Sight TerrainSurface::lineOfSightBruteForce(const Point3& from, const Point3& to
   return answer(line, t <= 1.0, t, z);
 }
 
-Viewshed viewshed(const TerrainSurface& surface, double x, double y, const ViewshedOptions& options) {
-  const ElevationRaster& r = surface.raster();
-  const GridGeometry& g = r.grid;
-  const auto ground = surface.height(x, y);
-  if (!ground) throw Error("the observer (" + std::to_string(x) + ", " + std::to_string(y) + ") is not over the terrain",
-                           "give a point inside the raster's cell centres, over valid data");
-  const Point3 eye{x, y, *ground + options.observerHeight};
-  Viewshed v;
-  v.grid = g;
-  v.visible.assign(g.cells(), 0);
-  const double scale = r.verticalUnit > 0 ? r.verticalUnit : 1.0;
-  std::vector<std::size_t> visibleRows(std::size_t(g.height), 0), testedRows(std::size_t(g.height), 0);
-  parallelFor<NoState>(std::size_t(g.height), options.threads, [&](std::size_t row, NoState&) {
-    const double cy = g.cellY(double(row));
-    if (options.radius > 0 && std::fabs(cy - y) > options.radius) return;
-    for (int c = 0; c < g.width; ++c) {
-      const float h = r.at(c, int(row));
-      if (std::isnan(h)) continue;
-      const double cx = g.cellX(c);
-      if (options.radius > 0 && std::hypot(cx - x, cy - y) > options.radius) continue;
-      ++testedRows[row];
-      const Sight s = surface.lineOfSight(eye, {cx, cy, h * scale + options.targetHeight}, options.sight);
-      if (s.visible) {
-        v.visible[row * std::size_t(g.width) + std::size_t(c)] = 255;
-        ++visibleRows[row];
-      }
-    }
-  });
-  for (std::size_t k = 0; k < visibleRows.size(); ++k) {
-    v.visibleCells += visibleRows[k];
-    v.testedCells += testedRows[k];
-  }
-  return v;
-}
-
 }  // namespace tg::query

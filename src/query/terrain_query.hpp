@@ -101,13 +101,16 @@ struct ViewshedOptions {
 
 // Visible cells from an observer at (x, y): 255 where the point `targetHeight` above the
 // surface at the cell centre is in sight, 0 where not, and 0 outside the radius, at NoData
-// cells and outside the cell centres' span. Same grid as the terrain's raster. Every cell
-// tests its own sight line exactly (lineOfSight). Throws tg::Error when the observer is
-// off the surface.
+// cells and outside the cell centres' span. Same grid as the terrain's raster. Exact: every
+// cell's answer is that of its own sight line (lineOfSight), found by sharing horizons along rays
+// with a proven error bound; only the cells the bound cannot decide (near their horizon, after
+// NoData, at the raster's edge) trace their own line (query/viewshed.cpp). Throws tg::Error when
+// the observer is off the surface.
 struct Viewshed {
   GridGeometry grid;
   std::vector<std::uint8_t> visible;
   std::size_t visibleCells = 0, testedCells = 0;
+  std::size_t exactCells = 0;  // of the tested cells, those whose own line was traced
 };
 Viewshed viewshed(const TerrainSurface& surface, double x, double y, const ViewshedOptions& options);
 

@@ -212,5 +212,82 @@ TEST(Query, ViewshedAgreesWithPerCellSightLinesAndMostlyWithGdalViewshed) {
   EXPECT_LT(v.visibleCells, v.testedCells) << "and something hidden";
 }
 
+// Every cell of the viewshed against its own sight line (lineOfSight), in configurations that
+// stress the shared-horizon bound: low and high eyes, a target on the ground, curvature over a
+// coarse grid (where it matters), an observer off the cell centres near the raster's edge with a
+// radius past it, a NoData hole, a vertical unit, and no radius at all; 1 and 2 threads.
+TEST(Query, ViewshedIsEveryCellsOwnSightLine) {
+  struct Case {
+    const char* name;
+    double ox, oy, eye, target, radius;
+    bool curvature, hole;
+    double cell, unit;
+    int threads;
+  };
+  const Case cases[] = {
+      {"eye 10 m, target 2 m", 300.5, 300.5, 10, 2, 280, false, false, 1, 1, 1},
+      {"eye 1.8 m, target on the ground", 211.3, 377.9, 1.8, 0, 250, false, false, 1, 1, 2},
+      {"curvature at 25 m cells", 150.5, 150.5, 3, 1, 7000, true, false, 25, 1, 2},
+      {"near the edge, radius past it", 12.25, 590.75, 5, 1, 400, false, false, 1, 1, 1},
+      {"a NoData hole", 300.5, 300.5, 10, 2, 280, false, true, 1, 1, 2},
+      {"feet, no radius", 150.5, 450.5, 20, 3, 0, false, false, 1, 0.3048, 2},
+      {"eye on the ground", 400.5, 200.5, 0, 0.5, 200, false, false, 1, 1, 1},
+  };
+  for (const Case& k : cases) {
+    SCOPED_TRACE(k.name);
+    ElevationRaster r = synthetic(300);
+    if (k.cell != 1) {  // the same heights on a coarser grid: steeper, longer lines
+      r.grid.dx = k.cell;
+      r.grid.dy = -k.cell;
+      r.grid.y0 = 300 * k.cell;
+    } else {
+      r = synthetic(600);
+    }
+    if (k.unit != 1) {
+      r.verticalUnit = k.unit;
+      for (float& z : r.z) z = float(z / k.unit);
+    }
+    if (k.hole)
+      for (int row = 250; row < 262; ++row)
+        for (int c = 330; c < 345; ++c) r.z[std::size_t(row) * std::size_t(r.grid.width) + std::size_t(c)] = std::numeric_limits<float>::quiet_NaN();
+    const TerrainSurface s(r);
+    const GridGeometry& g = r.grid;
+    const double ox = g.x0 + k.ox * k.cell, oy = g.y0 + g.height * g.dy + k.oy * k.cell;  // from the south-west corner
+    query::ViewshedOptions o;
+    o.observerHeight = k.eye;
+    o.targetHeight = k.target;
+    o.radius = k.radius;
+    o.sight.curvature = k.curvature;
+    o.threads = k.threads;
+    const query::Viewshed v = query::viewshed(s, ox, oy, o);
+    const Point3 eye{ox, oy, *s.height(ox, oy) + k.eye};
+    const double scale = k.unit;
+    std::size_t tested = 0, visible = 0, wrong = 0;
+    for (int row = 0; row < g.height; ++row)
+      for (int c = 0; c < g.width; ++c) {
+        const float h = r.at(c, row);
+        const std::size_t i = std::size_t(row) * std::size_t(g.width) + std::size_t(c);
+        if (std::isnan(h) || (k.radius > 0 && std::hypot(g.cellX(c) - ox, g.cellY(row) - oy) > k.radius)) {
+          wrong += v.visible[i] != 0;
+          continue;
+        }
+        ++tested;
+        const bool own = s.lineOfSight(eye, {g.cellX(c), g.cellY(row), h * scale + k.target}, o.sight).visible;
+        visible += own;
+        if ((v.visible[i] == 255) != own && ++wrong <= 5) ADD_FAILURE() << "cell " << c << " " << row << ": own line " << own;
+      }
+    EXPECT_EQ(wrong, 0u);
+    EXPECT_EQ(v.testedCells, tested);
+    EXPECT_EQ(v.visibleCells, visible);
+    EXPECT_GT(visible, tested / 50) << "something in sight";
+    EXPECT_LT(visible, tested) << "something hidden";
+    std::printf("viewshed %s: %zu cells, %zu visible, %zu (%.1f %%) traced on their own line\n", k.name, tested, visible, v.exactCells,
+                100.0 * double(v.exactCells) / double(std::max<std::size_t>(tested, 1)));
+    if (k.target >= 1 && !k.hole) {
+      EXPECT_LT(v.exactCells, tested / 5) << "the shared horizons decide most cells";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace tg::test
