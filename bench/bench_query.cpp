@@ -16,6 +16,7 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "io/sources.hpp"
@@ -122,61 +123,66 @@ int main(int argc, char** argv) {
     }
   }
 
-  // viewshed from the centre, 10 m eye, 2 m targets, radius 0.45 x size
+  // viewsheds from the centre, radius 0.45 x size: a 10 m eye and 2 m targets, then a 1.8 m eye
+  // and targets on the ground (query's defaults)
   const double ox = g.cellX(size / 2), oy = g.cellY(size / 2), radius = 0.45 * size;
-  query::ViewshedOptions vo;
-  vo.observerHeight = 10;
-  vo.targetHeight = 2;
-  vo.radius = radius;
-  std::printf("\n| viewshed (radius %.0f m, eye 10 m, target 2 m) | threads | wall (s) | CPU (s) | visible cells | agreement with gdal_viewshed |\n", radius);
-  std::printf("| --- | ---: | ---: | ---: | ---: | ---: |\n");
-  query::Viewshed ours;
-  for (int threads : {1, 2}) {
-    vo.threads = threads;
-    const Clock c;
-    ours = query::viewshed(s, ox, oy, vo);
-    std::printf("| theatergen (exact: every cell's own sight line) | %d | %.3f | %.3f | %zu | |\n", threads, c.wall(), c.cpu(), ours.visibleCells);
+  for (const auto& [eyeH, targetH] : {std::pair{10.0, 2.0}, std::pair{1.8, 0.0}}) {
+    query::ViewshedOptions vo;
+    vo.observerHeight = eyeH;
+    vo.targetHeight = targetH;
+    vo.radius = radius;
+    std::printf("\n| viewshed (radius %.0f m, eye %g m, target %g m) | threads | wall (s) | CPU (s) | visible cells | agreement with gdal_viewshed |\n", radius,
+                eyeH, targetH);
+    std::printf("| --- | ---: | ---: | ---: | ---: | ---: |\n");
+    query::Viewshed ours;
+    for (int threads : {1, 2}) {
+      vo.threads = threads;
+      const Clock c;
+      ours = query::viewshed(s, ox, oy, vo);
+      std::printf("| theatergen (exact; %zu of %zu cells traced on their own line, %zu on its last %g m) | %d | %.3f | %.3f | %zu | |\n", ours.exactCells,
+                  ours.testedCells, ours.endCells, 8 * std::fabs(g.dx), threads, c.wall(), c.cpu(), ours.visibleCells);
+    }
+    const fs::path gv = work / "query_gdal_viewshed.tif";
+    char cmd[1024];
+    std::snprintf(cmd, sizeof cmd, "gdal_viewshed -q -ox %.3f -oy %.3f -oz %g -tz %g -md %.3f -cc 0 -vv 255 -iv 0 -ov 0 '%s' '%s'", ox, oy, eyeH, targetH,
+                  radius, dem.c_str(), gv.c_str());
+    const double childCpu0 = childCpuSeconds();
+    const auto t0 = std::chrono::steady_clock::now();
+    const int rc = std::system(cmd);
+    const double gWall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), gCpu = childCpuSeconds() - childCpu0;
+    if (rc != 0) {
+      std::printf("| gdal_viewshed | 1 | failed (%d) | | | |\n", rc);
+      return 0;
+    }
+    // read GDAL's result back through the project's own reader
+    SourceDecl src;
+    src.id = "g";
+    src.path = gv;
+    src.pointer = "/Sources/0";
+    AcquisitionDecl acq;
+    acq.source = "g";
+    acq.id = "v";
+    acq.args = {{"margin", 0}};
+    acq.pointer = "/Populate/0";
+    const auto value = acquire(acq, src);
+    const auto* gr = std::get_if<std::shared_ptr<const ElevationRaster>>(&value);
+    std::size_t agree = 0, both = 0, gVisible = 0;
+    if (gr && *gr) {
+      const int dc = int(std::lround(((*gr)->grid.x0 - g.x0) / g.dx)), dr = int(std::lround(((*gr)->grid.y0 - g.y0) / g.dy));
+      for (int row = 0; row < (*gr)->grid.height; ++row)
+        for (int c = 0; c < (*gr)->grid.width; ++c) {
+          const int oc = c + dc, orow = row + dr;
+          if (oc < 0 || orow < 0 || oc >= size || orow >= size) continue;
+          if (std::hypot(g.cellX(oc) - ox, g.cellY(orow) - oy) > radius - 1) continue;
+          ++both;
+          const bool theirs = (*gr)->at(c, row) > 127;
+          gVisible += theirs;
+          agree += theirs == (ours.visible[std::size_t(orow) * std::size_t(size) + std::size_t(oc)] == 255);
+        }
+    }
+    std::printf("| gdal_viewshed (GDAL 3.6, approximate) | 1 | %.3f | %.3f | %zu | %.4f (%zu of %zu cells) |\n", gWall, gCpu, gVisible,
+                both ? double(agree) / double(both) : 0.0, agree, both);
   }
-  const fs::path gv = work / "query_gdal_viewshed.tif";
-  char cmd[1024];
-  std::snprintf(cmd, sizeof cmd, "gdal_viewshed -q -ox %.3f -oy %.3f -oz 10 -tz 2 -md %.3f -cc 0 -vv 255 -iv 0 -ov 0 '%s' '%s'", ox, oy, radius,
-                dem.c_str(), gv.c_str());
-  const double childCpu0 = childCpuSeconds();
-  const auto t0 = std::chrono::steady_clock::now();
-  const int rc = std::system(cmd);
-  const double gWall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), gCpu = childCpuSeconds() - childCpu0;
-  if (rc != 0) {
-    std::printf("| gdal_viewshed | 1 | failed (%d) | | | |\n", rc);
-    return 0;
-  }
-  // read GDAL's result back through the project's own reader
-  SourceDecl src;
-  src.id = "g";
-  src.path = gv;
-  src.pointer = "/Sources/0";
-  AcquisitionDecl acq;
-  acq.source = "g";
-  acq.id = "v";
-  acq.args = {{"margin", 0}};
-  acq.pointer = "/Populate/0";
-  const auto value = acquire(acq, src);
-  const auto* gr = std::get_if<std::shared_ptr<const ElevationRaster>>(&value);
-  std::size_t agree = 0, both = 0, gVisible = 0;
-  if (gr && *gr) {
-    const int dc = int(std::lround(((*gr)->grid.x0 - g.x0) / g.dx)), dr = int(std::lround(((*gr)->grid.y0 - g.y0) / g.dy));
-    for (int row = 0; row < (*gr)->grid.height; ++row)
-      for (int c = 0; c < (*gr)->grid.width; ++c) {
-        const int oc = c + dc, orow = row + dr;
-        if (oc < 0 || orow < 0 || oc >= size || orow >= size) continue;
-        if (std::hypot(g.cellX(oc) - ox, g.cellY(orow) - oy) > radius - 1) continue;
-        ++both;
-        const bool theirs = (*gr)->at(c, row) > 127;
-        gVisible += theirs;
-        agree += theirs == (ours.visible[std::size_t(orow) * std::size_t(size) + std::size_t(oc)] == 255);
-      }
-  }
-  std::printf("| gdal_viewshed (GDAL 3.6, approximate) | 1 | %.3f | %.3f | %zu | %.4f (%zu of %zu cells) |\n", gWall, gCpu, gVisible,
-              both ? double(agree) / double(both) : 0.0, agree, both);
   std::printf("\n%u cores available (shared).\n", std::thread::hardware_concurrency());
   return 0;
 }

@@ -268,6 +268,37 @@ Sight TerrainSurface::lineOfSight(const Point3& from, const Point3& to, const Si
   return answer(line, t <= 1.0, t, z);
 }
 
+bool TerrainSurface::blockedAfter(const Point3& from, const Point3& to, double t0, const SightOptions& options) const {
+  // the blocks that part crosses, in order (and both side blocks where it passes a corner)
+  const Line line = makeLine<Line>(from, to, options, raster_.grid);
+  const int W = raster_.grid.width - 1, H = raster_.grid.height - 1;  // blocks
+  double t = std::numeric_limits<double>::infinity(), z = 0;
+  t0 = std::clamp(t0, 0.0, 1.0);
+  int c = int(std::floor(line.u0 + t0 * line.du)), r = int(std::floor(line.v0 + t0 * line.dv));
+  const int stepC = line.du > 0 ? 1 : -1, stepR = line.dv > 0 ? 1 : -1;
+  const auto visit = [&](int bc, int br) {
+    if (bc >= 0 && br >= 0 && bc < W && br < H) blockHit(line, bc, br, t0, t, z);
+  };
+  for (int guard = 0; guard < 4 * (W + H) + 8; ++guard) {
+    visit(c, r);
+    const double tU = line.du > 0 ? (c + 1 - line.u0) * line.invDu : line.du < 0 ? (c - line.u0) * line.invDu : 2.0;
+    const double tV = line.dv > 0 ? (r + 1 - line.v0) * line.invDv : line.dv < 0 ? (r - line.v0) * line.invDv : 2.0;
+    const double next = std::min(tU, tV);
+    if (next >= 1.0 || t <= 1.0) break;
+    if (std::fabs(tU - tV) <= 1e-12) {
+      visit(c + stepC, r);
+      visit(c, r + stepR);
+      c += stepC;
+      r += stepR;
+    } else if (tU < tV) {
+      c += stepC;
+    } else {
+      r += stepR;
+    }
+  }
+  return t <= 1.0;
+}
+
 void TerrainSurface::lineOfSight(std::span<const Point3> from, std::span<const Point3> to, std::span<Sight> out, const SightOptions& options,
                                  int threads) const {
   if (from.size() != to.size() || out.size() != from.size()) throw Error("lineOfSight: from, to and out differ in size");

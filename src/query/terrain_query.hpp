@@ -76,6 +76,11 @@ class TerrainSurface {
   // touches, without the pyramid: the reference the tests compare with. Slow.
   [[nodiscard]] Sight lineOfSightBruteForce(const Point3& from, const Point3& to, const SightOptions& options = {}) const;
 
+  // Whether the part of the line from `from` to `to` after the fraction t0 (0..1) is blocked,
+  // as lineOfSight would find it there (the viewshed's check of a line's last metres; a point
+  // before t0 in a block that part crosses may also be found: the whole line is then blocked).
+  [[nodiscard]] bool blockedAfter(const Point3& from, const Point3& to, double t0, const SightOptions& options = {}) const;
+
   [[nodiscard]] const ElevationRaster& raster() const { return raster_; }
 
  private:
@@ -111,6 +116,7 @@ struct Viewshed {
   std::vector<std::uint8_t> visible;
   std::size_t visibleCells = 0, testedCells = 0;
   std::size_t exactCells = 0;  // of the tested cells, those whose own line was traced
+  std::size_t endCells = 0;    // and those whose line was cleared by the bound but for its last metres, traced
 };
 Viewshed viewshed(const TerrainSurface& surface, double x, double y, const ViewshedOptions& options);
 

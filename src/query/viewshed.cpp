@@ -66,14 +66,17 @@ void rayDirection(int side, int k, int K, double& ex, double& ey) {
 
 // One end of a piece along a ray: its distance and the running bounds up to there.
 struct Sample {
-  double s;  // metres from the eye
-  double upper;  // >= the horizon slope over (0, s]
-  double lower;  // <= the horizon slope over [s0, s] (s0: 2 cells), -inf before s0
-  double gradient;  // >= the surface's gradient within one cell of the ray over (0, s]
+  double s;         // metres from the eye
+  double upper;     // >= the ray's horizon slope over (0, s]
+  double lower;     // <= the ray's horizon slope over [s0, s] (s0: 2 cells), -inf before s0
+  double gradient;  // >= the surface's gradient near the ray over (0, s]
+  // the same with each point's own gradient bound G times the largest offset w: >= the horizon
+  // of any line at most w sideways (per metre of distance) over (0, s], and <= it over [s0, s]
+  double upperFar, lowerFar;
 };
 
 struct Counts {
-  std::size_t visible = 0, tested = 0, exact = 0;
+  std::size_t visible = 0, tested = 0, exact = 0, ends = 0;
 };
 
 }  // namespace
@@ -146,11 +149,13 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
         for (int i = std::max(0, c - 1); i <= std::min(tw - 1, c + 1); ++i) m = std::max(m, tileU[std::size_t(j) * std::size_t(tw) + std::size_t(i)]);
       grad[std::size_t(r) * std::size_t(tw) + std::size_t(c)] = m;
     }
-  const double lateral = kTile * minCell;  // the sideways offset the bound covers
+  const double lateral = kTile * minCell;
+  constexpr double kNear = 8;  // cells of a line's end traced exactly when the bound cannot clear them  // the sideways offset the bound covers
 
   // The rays: a cell is at most D / 2K sideways of its ray's direction times its distance D.
   const int K = std::max(1, int(std::ceil(reach / (2 * minCell))));
   const std::size_t perSide = std::size_t(2 * K + 1), rays = 4 * perSide;
+  const double maxOff = 0.5 / K * (1 + 1e-6) + 1e-12;  // |u_cell - u_ray| <= the half angle between rays, <= 1 / 2K
   Counts own;
   const auto exactCell = [&](int c, int r, Counts& n) {
     const float h = ras.at(c, r);
@@ -184,14 +189,15 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
     smp.clear();
     const double du = ex / g.dx, dv = ey / g.dy;  // centre index per metre
     int bc = std::min(int(std::floor(u0)), W - 2), br = std::min(int(std::floor(v0)), H - 2);
-    double upper = options.observerHeight >= 0 ? -kInf : kInf, lower = -kInf, G = 0, sIn = 0;
+    double upper = options.observerHeight >= 0 ? -kInf : kInf, lower = -kInf, upperFar = upper, lowerFar = -kInf, G = 0, sIn = 0;
     const int stepC = du > 0 ? 1 : -1, stepR = dv > 0 ? 1 : -1;
     while (true) {
       if (bc < gc0 || bc > gc1 || br < gr0 || br > gr1) break;
       const double sU = du > 0 ? (bc + 1 - u0) / du : du < 0 ? (bc - u0) / du : kInf;
       const double sV = dv > 0 ? (br + 1 - v0) / dv : dv < 0 ? (br - v0) / dv : kInf;
       const double sOut = std::min({sU, sV, far});
-      G = std::max(G, double(grad[std::size_t((br - gr0) / kTile) * std::size_t(tw) + std::size_t((bc - gc0) / kTile)]));
+      const double localG = grad[std::size_t((br - gr0) / kTile) * std::size_t(tw) + std::size_t((bc - gc0) / kTile)];
+      G = std::max(G, localG);
       if (std::isinf(G)) break;  // NoData near: nothing after it is decided here
       const float za = ras.at(bc, br), zb = ras.at(bc + 1, br), zd = ras.at(bc, br + 1), ze = ras.at(bc + 1, br + 1);
       const bool ae = std::fabs(za - ze) <= std::fabs(zb - zd);  // the diagonal: a-e, else b-d (as the mesher)
@@ -201,10 +207,15 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
         const double fu = std::clamp(u0 + s * du - bc, 0.0, 1.0), fv = std::clamp(v0 + s * dv - br, 0.0, 1.0);
         const double h = ae ? (fu >= fv ? A + (B - A) * fu + (E - B) * fv : A + (E - D) * fu + (D - A) * fv)
                             : (fu + fv <= 1 ? A + (B - A) * fu + (D - A) * fv : E + (E - D) * (fu - 1) + (E - B) * (fv - 1));
-        upper = std::max(upper, (h - eye.z + 1e-9) / s - curve * sIn);
-        if (s >= s0) lower = std::max(lower, (h - eye.z - 1e-9) / s - curve * s);
+        const double up = (h - eye.z + 1e-9) / s - curve * sIn, low = (h - eye.z - 1e-9) / s - curve * s;
+        upper = std::max(upper, up);
+        upperFar = std::max(upperFar, up + localG * maxOff);
+        if (s >= s0) {
+          lower = std::max(lower, low);
+          lowerFar = std::max(lowerFar, low - localG * maxOff);
+        }
         sIn = s;
-        smp.push_back({s, upper, lower, G});
+        smp.push_back({s, upper, lower, G, upperFar, lowerFar});
       };
       // where the line crosses the block's diagonal: fu - fv = 0 (a-e) or fu + fv - 1 = 0 (b-d)
       const double p0 = ae ? (u0 - bc) - (v0 - br) : (u0 - bc) + (v0 - br) - 1, p1 = ae ? du - dv : du + dv;
@@ -245,13 +256,17 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
         while (p < smp.size() && smp[p].s < dist) ++p;
         while (p > 0 && smp[p - 1].s >= dist) --p;
         const double lx = dx / dist - ex, ly = dy / dist - ey, off = std::sqrt(lx * lx + ly * ly);  // |u_cell - u_ray|
-        if (p == smp.size() || dist * off > lateral) {
+        if (p == smp.size() || dist * off > lateral || off > maxOff) {
           exactCell(c, r, n);
           continue;
         }
         const double target = (h * scale + options.targetHeight - eye.z) / dist - curve * dist;
-        const double bound = smp[p].gradient * off;
-        if (smp[p].upper + bound <= target - 1e-12) {
+        // the cell's horizon is within G off of the ray's, G the largest gradient on the way (or
+        // each point's own: under the chord of that convex bound between offsets 0 and maxOff)
+        const Sample& sp = smp[p];
+        const double bound = sp.gradient * off;
+        const double horizon = std::min(sp.upper + bound, sp.upper + (sp.upperFar - sp.upper) * (off / maxOff));
+        if (horizon <= target - 1e-12) {
           ++n.tested;
           v.visible[std::size_t(r) * std::size_t(W) + std::size_t(c)] = 255;
           ++n.visible;
@@ -259,8 +274,24 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
         }
         std::size_t q = p;  // the last sample short of the cell
         while (q > 0 && smp[q - 1].s >= dist * (1 - 1e-12)) --q;
-        if (q > 0 && smp[q - 1].lower - bound - target > hiddenMargin) {
+        if (q > 0 && std::max(smp[q - 1].lower - smp[q - 1].gradient * off, smp[q - 1].lowerFar) - target > hiddenMargin) {
           ++n.tested;
+          continue;
+        }
+        // near its end a line to a low target grazes the surface: clear by the bound up to the
+        // farthest sample it can clear (a prefix: the bound only grows along the ray), at most
+        // kNear cells short of the cell, then its last part traced exactly
+        const auto clears = [&](const Sample& sq) {
+          return std::min(sq.upper + sq.gradient * off, sq.upper + (sq.upperFar - sq.upper) * (off / maxOff)) <= target - 1e-12;
+        };
+        while (q > 0 && !clears(smp[q - 1]) && smp[q - 1].s > dist - kNear * minCell) --q;
+        if (q > 0 && clears(smp[q - 1])) {
+          ++n.tested;
+          ++n.ends;
+          if (!surface.blockedAfter(eye, {g.cellX(c), g.cellY(r), h * scale + options.targetHeight}, smp[q - 1].s / dist, options.sight)) {
+            v.visible[std::size_t(r) * std::size_t(W) + std::size_t(c)] = 255;
+            ++n.visible;
+          }
           continue;
         }
         exactCell(c, r, n);
@@ -271,10 +302,12 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
     own.visible += n.visible;
     own.tested += n.tested;
     own.exact += n.exact;
+    own.ends += n.ends;
   }
   v.visibleCells = own.visible;
   v.testedCells = own.tested;
   v.exactCells = own.exact;
+  v.endCells = own.ends;
   return v;
 }
 

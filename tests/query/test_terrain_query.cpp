@@ -281,8 +281,9 @@ TEST(Query, ViewshedIsEveryCellsOwnSightLine) {
     EXPECT_EQ(v.visibleCells, visible);
     EXPECT_GT(visible, tested / 50) << "something in sight";
     EXPECT_LT(visible, tested) << "something hidden";
-    std::printf("viewshed %s: %zu cells, %zu visible, %zu (%.1f %%) traced on their own line\n", k.name, tested, visible, v.exactCells,
-                100.0 * double(v.exactCells) / double(std::max<std::size_t>(tested, 1)));
+    std::printf("viewshed %s: %zu cells, %zu visible, %zu (%.1f %%) traced on their own line, %zu (%.1f %%) on its last metres\n", k.name, tested,
+                visible, v.exactCells, 100.0 * double(v.exactCells) / double(std::max<std::size_t>(tested, 1)), v.endCells,
+                100.0 * double(v.endCells) / double(std::max<std::size_t>(tested, 1)));
     if (k.target >= 1 && !k.hole) {
       EXPECT_LT(v.exactCells, tested / 5) << "the shared horizons decide most cells";
     }
