@@ -221,7 +221,7 @@ void addOthers(CLI::App& cli, Command& c) {
   query->add_option("--at", q.params.at, "X,Y in the terrain's CRS (height, viewshed)")->delimiter(',');
   query->add_option("--from", q.params.from, "X,Y,Z: the line's first point (los); X,Y: the path's (distance)")->delimiter(',');
   query->add_option("--to", q.params.to, "X,Y,Z: its last point (los); X,Y (distance)")->delimiter(',');
-  query->add_option("--crs", q.params.crs, "the CRS of the points (EPSG:4326 lon,lat, a PROJ string; default: the terrain's)");
+  query->add_option("--crs", q.params.crs, "the CRS of the points (EPSG:4326 lon,lat, a PROJ string; default: the terrain's); with heights (EPSG:4979, a compound CRS) their Z too");
   query->add_option("--max-slope", q.params.maxSlope, "distance: steepest slope the shortest path may take, degrees")->capture_default_str();
   query->add_flag("--above-ground", q.params.aboveGround, "los: Z are metres above the surface");
   query->add_flag("--curvature", q.params.curvature, "allow for the Earth's curvature and refraction");

@@ -153,6 +153,8 @@ bool Crs::isProjected() const { return impl_ && impl_->type == PJ_TYPE_PROJECTED
 double Crs::linearUnitToMetre() const { return impl_ ? impl_->unitToMetre : 1.0; }
 std::string Crs::linearUnitName() const { return impl_ ? impl_->unitName : std::string{}; }
 std::string Crs::verticalName() const { return impl_ ? impl_->verticalName : std::string{}; }
+
+bool Crs::hasHeights() const { return impl_ && (!impl_->compoundWkt.empty() || impl_->type == PJ_TYPE_GEOGRAPHIC_3D_CRS); }
 std::string Crs::wktWithHeights() const {
   if (!impl_) return {};
   return impl_->compoundWkt.empty() ? impl_->wkt : impl_->compoundWkt;
@@ -209,7 +211,7 @@ struct Transformer::Impl {
   PjPtr pj;
   // how it was made, for clone() (PROJJSON does not round-trip every operation, e.g. geoid grids)
   Crs from, to;
-  bool vertical = false, best = false;
+  bool vertical = false, best = false, heights = false;
   Extent area;
 };
 
@@ -296,8 +298,62 @@ Transformer Transformer::best(const Crs& from, const Crs& to, bool heightsFromVe
   return t;
 }
 
+Transformer Transformer::heights(const Crs& from, const Crs& to) {
+  const auto named = [](const Crs& c) {  // with what its heights are
+    if (!c.verticalName().empty()) return c.name() + " + " + c.verticalName();
+    return c.impl() && c.impl()->type == PJ_TYPE_GEOGRAPHIC_3D_CRS ? c.name() + " (ellipsoidal heights)" : c.name();
+  };
+  if (!from.hasHeights() || !to.hasHeights())
+    throw Error("cannot transform heights between " + named(from) + " and " + named(to) + ": " + (from.hasHeights() ? to.name() : from.name()) +
+                    " has no vertical datum",
+                "a compound CRS (e.g. EPSG:32632+5773) or a 3D geographic one (EPSG:4979)");
+  const auto full = [](const Crs& c) { return c.impl()->compoundWkt.empty() ? c.wkt() : c.impl()->compoundWkt; };
+  PjPtr src(proj_create(ctx(), full(from).c_str())), dst(proj_create(ctx(), full(to).c_str()));
+  if (!src || !dst) throw Error("no transformation from " + named(from) + " to " + named(to) + ": " + lastError());
+  PJ_OPERATION_FACTORY_CONTEXT* f = proj_create_operation_factory_context(ctx(), nullptr);
+  if (!f) throw Error("no transformation from " + named(from) + " to " + named(to) + ": " + lastError());
+  proj_operation_factory_context_set_grid_availability_use(ctx(), f, PROJ_GRID_AVAILABILITY_IGNORED);
+  PJ_OBJ_LIST* list = proj_create_operations(ctx(), src.get(), dst.get(), f);
+  proj_operation_factory_context_destroy(f);
+  PjPtr op;
+  std::string missing;
+  for (int i = 0, n = list ? proj_list_get_count(list) : 0; i < n && !op; ++i) {
+    PjPtr cand(proj_list_get(ctx(), list, i));
+    if (!cand || infoOf(cand.get()).ballpark) continue;
+    for (int g = 0, ng = proj_coordoperation_get_grid_used_count(ctx(), cand.get()); g < ng; ++g) {
+      const char *shortName = nullptr, *fullName = nullptr, *package = nullptr, *url = nullptr;
+      int direct = 0, open = 0, available = 0;
+      if (proj_coordoperation_get_grid_used(ctx(), cand.get(), g, &shortName, &fullName, &package, &url, &direct, &open, &available) && !available) {
+        if (missing.empty() && shortName) missing = shortName;
+        cand.reset();
+        break;
+      }
+    }
+    if (cand && proj_coordoperation_is_instantiable(ctx(), cand.get())) op = std::move(cand);
+  }
+  if (list) proj_list_destroy(list);
+  if (!op && !missing.empty())
+    throw Error("the heights of " + named(from) + " to " + named(to) + " need PROJ's grid '" + missing + "', which is not installed",
+                "install it in PROJ's data directory (projsync --file " + missing + ", or PROJ_NETWORK=ON), or give a CRS without heights "
+                "(e.g. EPSG:4326) to keep Z as the terrain's heights");
+  if (!op)
+    throw Error("PROJ knows no transformation of heights from " + named(from) + " to " + named(to) + " (only a ballpark one, passing them through)",
+                "give a CRS without heights (e.g. EPSG:4326) to keep Z as the terrain's heights");
+  Transformer t;
+  t.impl_ = std::make_unique<Impl>();
+  t.op_ = infoOf(op.get());
+  t.impl_->from = from;
+  t.impl_->to = to;
+  t.impl_->vertical = true;
+  t.impl_->heights = true;
+  t.impl_->pj.reset(proj_normalize_for_visualization(ctx(), op.get()));
+  if (!t.impl_->pj) throw Error("cannot normalise transformation " + from.name() + " -> " + to.name() + ": " + lastError());
+  return t;
+}
+
 Transformer Transformer::clone() const {
   // the same inputs give the same operation (PROJ's choice is deterministic)
+  if (impl_ && impl_->heights) return heights(impl_->from, impl_->to);
   if (identity_ || !impl_->best) {
     Transformer t(impl_->from, impl_->to, impl_->vertical);
     return t;

@@ -35,10 +35,14 @@ class Crs {
   [[nodiscard]] std::string linearUnitName() const;
   [[nodiscard]] bool equivalentTo(const Crs& other) const;
   // A compound definition ("EPSG:3946+5773", a COMPOUNDCRS WKT) keeps its horizontal part for
-  // every planimetric use; its vertical part is only used to place heights on the globe (ECEF,
-  // see Transformer's `heightsFromVerticalCrs`). The vertical CRS's name ("EGM96 height"), empty
+  // every planimetric use; its vertical part is only used for heights: to place them on the
+  // globe (ECEF, see Transformer's `heightsFromVerticalCrs`) and to move them between datums
+  // (Transformer::heights, the queries' Z). The vertical CRS's name ("EGM96 height"), empty
   // when the definition has none: heights are then taken as ellipsoidal where it matters.
   [[nodiscard]] std::string verticalName() const;
+  // Whether the CRS says what its heights are: a compound CRS (a vertical part) or a 3D
+  // geographic CRS (EPSG:4979: ellipsoidal heights). Transformer::heights moves Z between two such.
+  [[nodiscard]] bool hasHeights() const;
   // WKT2:2019 of the whole compound CRS when there is a vertical part, else wkt(): what a file's
   // metadata should record so that its heights keep their datum.
   [[nodiscard]] std::string wktWithHeights() const;
@@ -87,6 +91,13 @@ class Transformer {
   // proj_create_crs_to_crs, which may switch operation from point to point), every point goes
   // through the same operation, reported by operation(). Throws tg::Error.
   static Transformer best(const Crs& from, const Crs& to, bool heightsFromVerticalCrs, const Extent& area);
+  // X, Y and Z between two CRSs that say what their heights are (Crs::hasHeights): e.g.
+  // ellipsoidal heights of EPSG:4979 to the EGM96 heights of EPSG:32632+5773 through PROJ's
+  // geoid grid. The first operation PROJ ranks that is not a ballpark one, with every grid it
+  // needs installed: throws tg::Error naming the grid when PROJ's data lacks it (Debian's
+  // proj-data ships egm96_15.gtx, not EGM2008 nor national geoids), and when PROJ knows only a
+  // ballpark (heights passed through) or no operation.
+  static Transformer heights(const Crs& from, const Crs& to);
   ~Transformer();
   Transformer(Transformer&&) noexcept;
   Transformer& operator=(Transformer&&) noexcept;

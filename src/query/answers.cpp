@@ -184,7 +184,7 @@ Answer distanceAnswer(const Terrain& t, const QueryParams& q, const QueryLimits&
   return {std::move(json), std::nullopt};
 }
 
-// A point given in `crs` moved to the terrain's CRS (its X,Y; Z kept). Throws Error when PROJ
+// A point given in `crs` moved to the terrain's CRS (its X,Y; Z by toTerrainZ). Throws Error when PROJ
 // cannot transform it.
 void toTerrainCrs(const Transformer& tr, std::vector<double>& p, const std::string& name, const std::string& crs, const QueryLimits& limits) {
   if (p.size() < 2) return;  // checkedPoint names what is missing
@@ -198,6 +198,42 @@ void toTerrainCrs(const Transformer& tr, std::vector<double>& p, const std::stri
   p[1] = out[1];
 }
 
+// A point's Z given in `crs` moved to the terrain's heights (X,Y still in `crs`). Throws Error
+// when PROJ cannot transform it.
+void toTerrainZ(const Transformer& tr, std::vector<double>& p, const std::string& name, const std::string& crs, const QueryLimits& limits) {
+  if (p.size() != 3 || !std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2])) return;  // checkedPoint names what is wrong
+  const auto out = tr.transform(p[0], p[1], p[2]);
+  if (!std::isfinite(out[2]))
+    throw Error(limits.optionPrefix + name + " (" + num(p[0]) + ", " + num(p[1]) + ", " + num(p[2]) + ") in " + crs + " has no height in the terrain's vertical datum",
+                "give a point inside the geoid grid's area");
+  p[2] = out[2];
+}
+
+// Heights between the asked CRS and the terrain's: transformed when both say what their heights
+// are (Crs::hasHeights: a compound or a 3D geographic CRS), with `note` saying how; when only
+// the asked CRS does, Z stay the terrain's heights and `note` says why. Empty when the asked
+// CRS has no heights (Z are the terrain's heights, as asked).
+struct Heights {
+  std::optional<Transformer> to, back;
+  std::string note;
+};
+
+Heights heightsOf(const Terrain& t, const QueryParams& q) {
+  Heights h;
+  if (q.crs.empty()) return h;
+  const auto asked = Crs::tryFromUser(q.crs);
+  const Crs& terrain = t.surface.raster().crs;
+  if (!asked || !asked->hasHeights()) return h;
+  if (!terrain.hasHeights()) {
+    h.note = "not transformed: the terrain's CRS (" + terrain.name() + ") has no vertical datum, so Z are the terrain's heights";
+    return h;
+  }
+  h.to = Transformer::heights(*asked, terrain);
+  h.back = Transformer::heights(terrain, *asked);
+  h.note = "transformed: " + h.to->operation().name;
+  return h;
+}
+
 // The transformation from the query's CRS to the terrain's; nullopt when the query has none.
 std::optional<Transformer> transformerOf(const Terrain& t, const QueryParams& q, const QueryLimits& limits) {
   if (q.crs.empty()) return std::nullopt;
@@ -206,10 +242,10 @@ std::optional<Transformer> transformerOf(const Terrain& t, const QueryParams& q,
   return Transformer(*crs, t.surface.raster().crs);
 }
 
-// The answer's points again in the asked CRS (X,Y transformed back; Z kept: a height in the
-// terrain's vertical datum), under "in_asked_crs": at, from, to, the obstruction and the path's
-// vertices. A point PROJ cannot transform back is null.
-void addAskedCrs(Json& json, const Transformer& back, const std::string& crs) {
+// The answer's points again in the asked CRS (X,Y transformed back; Z kept, a height in the
+// terrain's vertical datum, unless `heights` moves it to the asked CRS's), under "in_asked_crs":
+// at, from, to, the obstruction and the path's vertices. A point PROJ cannot transform back is null.
+void addAskedCrs(Json& json, const Transformer& back, const std::string& crs, const Transformer* heights = nullptr) {
   const auto moved = [&](const Json& p) {
     if (!p.is_array() || p.size() < 2 || !p[0].is_number() || !p[1].is_number()) return Json();
     const auto out = back.transform(p[0].get<double>(), p[1].get<double>(), 0.0);
@@ -217,6 +253,10 @@ void addAskedCrs(Json& json, const Transformer& back, const std::string& crs) {
     Json q = p;
     q[0] = out[0];
     q[1] = out[1];
+    if (heights && p.size() > 2 && p[2].is_number()) {
+      const auto z = heights->transform(p[0].get<double>(), p[1].get<double>(), p[2].get<double>());
+      q[2] = std::isfinite(z[2]) ? Json(z[2]) : Json();
+    }
     return q;
   };
   Json asked = {{"crs", crs}};
@@ -239,15 +279,20 @@ Transformer backTo(const Terrain& t, const QueryParams& q) { return Transformer(
 Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& limits, int threads) {
   Json json = {{"terrain", t.id}, {"crs", t.surface.raster().crs.name()}, {"query", given.kind}};
   QueryParams q = given;
+  Heights hz;
   if (const auto tr = transformerOf(t, q, limits)) {
+    hz = heightsOf(t, q);
     Json input = {{"crs", q.crs}};
     for (auto [p, name] : {std::pair{&q.at, "at"}, std::pair{&q.from, "from"}, std::pair{&q.to, "to"}})
       if (!p->empty()) {
         input[name] = *p;
+        if (hz.to && !q.aboveGround) toTerrainZ(*hz.to, *p, name, q.crs, limits);
         toTerrainCrs(*tr, *p, name, q.crs, limits);
       }
+    if (!hz.note.empty()) input["heights"] = hz.note;
     json["input"] = std::move(input);
   }
+  const Transformer* heightsBack = hz.back ? &*hz.back : nullptr;
   checkRefraction(q, limits);
   if (q.kind == "height") {
     const Point3 p = checkedPoint(t, q.at, 2, "at", limits);
@@ -255,7 +300,11 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
     json["at"] = q.at;
     json["height"] = h ? Json(*h) : Json();
     if (!h) json["why"] = "over NoData";
-    if (!q.crs.empty()) addAskedCrs(json, backTo(t, q), q.crs);
+    if (!q.crs.empty()) addAskedCrs(json, backTo(t, q), q.crs, heightsBack);
+    if (heightsBack && h) {
+      const auto z = heightsBack->transform(p.x, p.y, *h);
+      json["in_asked_crs"]["height"] = std::isfinite(z[2]) ? Json(z[2]) : Json();
+    }
     if (t.landCover) json["landcover"] = landCoverJson(*t.landCover, t.landCoverFrame, p.x, p.y);
     return {std::move(json), std::nullopt};
   }
@@ -263,13 +312,13 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
     const auto [a, b] = endPoints(t, q.from, q.to, q.aboveGround, limits);
     sightJson(json, a, b, t.surface.lineOfSight(a, b, sightOf(q)));
     json["curvature"] = curvatureJson(q);
-    if (!q.crs.empty()) addAskedCrs(json, backTo(t, q), q.crs);
+    if (!q.crs.empty()) addAskedCrs(json, backTo(t, q), q.crs, heightsBack);
     return {std::move(json), std::nullopt};
   }
   if (q.kind == "viewshed") return viewshedAnswer(t, q, limits, threads, std::move(json));
   if (q.kind == "distance") {
     Answer a = distanceAnswer(t, q, limits, std::move(json));
-    if (!q.crs.empty()) addAskedCrs(a.json, backTo(t, q), q.crs);
+    if (!q.crs.empty()) addAskedCrs(a.json, backTo(t, q), q.crs, heightsBack);
     return a;
   }
   throw Error("unknown query '" + q.kind + "'", "height, los, viewshed or distance");
@@ -285,9 +334,14 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
                 "split it into batches of at most " + std::to_string(limits.maxBatch));
   std::vector<Point3> a(from.size()), b(from.size());
   const auto tr = transformerOf(t, q, limits);
+  const Heights hz = tr ? heightsOf(t, q) : Heights{};
   for (std::size_t i = 0; i < from.size(); ++i) {
     try {
       std::vector<double> f = from[i], e = to[i];
+      if (hz.to && !q.aboveGround) {
+        toTerrainZ(*hz.to, f, "from", q.crs, limits);
+        toTerrainZ(*hz.to, e, "to", q.crs, limits);
+      }
       if (tr) {
         toTerrainCrs(*tr, f, "from", q.crs, limits);
         toTerrainCrs(*tr, e, "to", q.crs, limits);
@@ -305,11 +359,13 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
   for (std::size_t i = 0; i < sights.size(); ++i) {
     Json r = Json::object();
     sightJson(r, a[i], b[i], sights[i]);
-    if (back) addAskedCrs(r, *back, q.crs);
+    if (back) addAskedCrs(r, *back, q.crs, hz.back ? &*hz.back : nullptr);
     results.push_back(std::move(r));
   }
-  return {{"terrain", t.id}, {"crs", t.surface.raster().crs.name()}, {"query", "los_batch"}, {"count", sights.size()},
-          {"curvature", curvatureJson(q)}, {"results", std::move(results)}};
+  Json out = {{"terrain", t.id}, {"crs", t.surface.raster().crs.name()}, {"query", "los_batch"}, {"count", sights.size()},
+              {"curvature", curvatureJson(q)}, {"results", std::move(results)}};
+  if (!hz.note.empty()) out["heights"] = hz.note;
+  return out;
 }
 
 Json landCoverJson(const LandCoverRaster& r, const LocalFrame& frame, double x, double y) {

@@ -21,7 +21,10 @@ struct QueryParams {
   std::string kind;                  // height | los | viewshed | distance
   std::vector<double> at, from, to;  // X,Y (height, viewshed, distance) and X,Y,Z (los), in the terrain's CRS or `crs`
   // The CRS of the points (EPSG code, PROJ string, WKT; empty: the terrain's): their X,Y are
-  // transformed to the terrain's CRS (GIS order: x = longitude or easting), Z kept as it is.
+  // transformed to the terrain's CRS (GIS order: x = longitude or easting). Z too when both CRSs
+  // say what their heights are (a compound CRS such as EPSG:32632+5773, a 3D geographic one
+  // such as EPSG:4979, ellipsoidal): through PROJ (a geoid grid; an error names a missing one);
+  // otherwise Z is kept, a height in the terrain's vertical datum ("input"."heights" says which).
   std::string crs;
   bool aboveGround = false;          // los: Z are metres above the surface
   bool curvature = false;
@@ -61,7 +64,8 @@ struct Answer {
 // a slope not in 0..90, a shortest path's box over the cap, a CRS PROJ does not know. With
 // params.crs the answer's points are the terrain's CRS, "input" echoes them as given and
 // "in_asked_crs" gives the answer's points (at, from, to, obstruction, path) back in that CRS
-// (X,Y transformed; Z kept, a height in the terrain's vertical datum).
+// (X,Y transformed; Z in the asked CRS's heights when both CRSs have heights, with the height
+// answer's "height" too; otherwise kept, a height in the terrain's vertical datum).
 // A distance answer's "path" is a GeoJSON Feature (LineString of [x, y, z], terrain's CRS).
 // The viewshed runs on one thread (the service bounds its concurrency with its own workers).
 Answer answer(const Terrain& terrain, const QueryParams& params, const QueryLimits& limits = {}, int threads = 1);

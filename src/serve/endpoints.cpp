@@ -14,7 +14,7 @@ namespace {
 
 Param curvature() { return {"curvature", ParamType::Bool, false, "allow for the Earth's curvature and refraction", false}; }
 Param refraction() { return {"refraction", ParamType::Number, false, "refraction coefficient 0..1 with curvature", 0.13}; }
-Param crs() { return {"crs", ParamType::Text, false, "the CRS of the points (EPSG:4326 as longitude,latitude, a PROJ string); default: the terrain's", nullptr}; }
+Param crs() { return {"crs", ParamType::Text, false, "the CRS of the points (EPSG:4326 as longitude,latitude, a PROJ string); default: the terrain's; with heights (EPSG:4979, a compound CRS) their Z too", nullptr}; }
 Param aboveGround() { return {"above_ground", ParamType::Bool, false, "read the Z of from and to as metres above the surface", false}; }
 
 std::vector<std::string> names(const Endpoint& e) {

@@ -43,9 +43,9 @@ Json schemas() {
                               {"blocked_by", {{"type", "string"}, {"enum", {"terrain"}}}}}}};
   Json sight = {{"from", point}, {"to", point}, {"visible", {{"type", "boolean"}}}, {"length", {{"type", "number"}, {"description", "3D metres"}}}, {"obstruction", obstruction}};
   Json height = common, los = common, batch = common, viewshed = common, distance = common;
-  const Json input = {{"type", "object"}, {"description", "with crs: the points as given, in that CRS (the answer's own are the terrain's)"}};
+  const Json input = {{"type", "object"}, {"description", "with crs: the points as given, in that CRS (the answer's own are the terrain's); heights: whether their Z were moved between vertical datums"}};
   const Json asked = {{"type", "object"},
-                      {"description", "with crs: the answer's points (at, from, to, obstruction, path) back in that CRS; Z kept (the terrain's vertical datum)"}};
+                      {"description", "with crs: the answer's points (at, from, to, obstruction, path) back in that CRS; Z in its heights when it and the terrain's CRS both have a vertical datum (input.heights), else kept (the terrain's)"}};
   for (Json* j : {&height, &los, &viewshed, &distance}) (*j)["input"] = input;
   for (Json* j : {&height, &los, &distance}) (*j)["in_asked_crs"] = asked;
   const Json metres = {{"type", "number"}, {"description", "metres"}};
