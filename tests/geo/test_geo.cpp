@@ -98,3 +98,30 @@ TEST(Crs, CompoundHeightsArePlacedWithTheirGeoid) {
   const tg::EnuFrame fn(ngf, x, y, h);
   EXPECT_TRUE(fn.heightsApproximate()) << "PROJ passes heights through without the grid: say so";
 }
+
+// Transformer::heights: Z between CRSs that say what their heights are (issue 13's queries).
+TEST(Crs, HeightsMoveThroughTheGeoidOrNameTheMissingGrid) {
+  EXPECT_TRUE(tg::Crs::fromUser("EPSG:4979").hasHeights()) << "3D geographic: ellipsoidal heights";
+  EXPECT_TRUE(tg::Crs::fromUser("EPSG:32632+5773").hasHeights()) << "compound: EGM96 heights";
+  EXPECT_FALSE(tg::Crs::fromUser("EPSG:4326").hasHeights());
+  EXPECT_FALSE(tg::Crs::fromUser("EPSG:32632").hasHeights());
+  const tg::Crs egm96 = tg::Crs::fromUser("EPSG:32632+5773"), ellipsoidal = tg::Crs::fromUser("EPSG:4979");
+  const tg::Transformer down = tg::Transformer::heights(ellipsoidal, egm96), up = tg::Transformer::heights(egm96, ellipsoidal);
+  const auto p = down.transform(9.0, 48.0, 500.0);
+  EXPECT_NEAR(p[0], 500000.0, 1e-3) << "UTM 32N's central meridian";
+  const double n = 500.0 - p[2];  // EGM96 is about 48 m above the ellipsoid at 9 E, 48 N
+  EXPECT_GT(n, 45.0);
+  EXPECT_LT(n, 51.0);
+  const auto back = up.transform(p[0], p[1], p[2]);
+  EXPECT_NEAR(back[0], 9.0, 1e-9);
+  EXPECT_NEAR(back[2], 500.0, 1e-6);
+  const auto again = down.clone().transform(9.0, 48.0, 500.0);
+  EXPECT_DOUBLE_EQ(again[2], p[2]) << "a clone takes the same operation";
+  EXPECT_THROW((void)tg::Transformer::heights(ellipsoidal, tg::Crs::fromUser("EPSG:32632")), tg::Error) << "no vertical datum";
+  try {
+    (void)tg::Transformer::heights(ellipsoidal, tg::Crs::fromUser("EPSG:32632+3855"));
+    // (the grid is installed here: nothing to refuse)
+  } catch (const tg::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("us_nga_egm08_25.tif"), std::string::npos) << e.what();
+  }
+}

@@ -40,6 +40,16 @@ double undulation(double lon, double lat) {
   return n;
 }
 
+// Whether PROJ finds the grid (it opens it when it builds the step).
+bool gridInstalled(const std::string& grid) {
+  PJ_CONTEXT* ctx = proj_context_create();
+  PJ* p = proj_create(ctx, ("+proj=vgridshift +grids=" + grid).c_str());
+  const bool ok = p != nullptr;
+  if (p) proj_destroy(p);
+  proj_context_destroy(ctx);
+  return ok;
+}
+
 TEST(QueryHeights, EllipsoidalHeightsAreTheTerrainsPlusTheGeoidUndulation) {
   if (!std::isfinite(undulation(9, 48))) GTEST_SKIP() << "PROJ's egm96_15.gtx is not installed (Debian's proj-data ships it)";
   const query::TerrainSurface s(placed("EPSG:32632+5773"));  // WGS 84 / UTM 32N + EGM96 height
@@ -128,14 +138,16 @@ TEST(QueryHeights, WithoutAVerticalDatumOrItsGridZIsKeptOrRefused) {
     q.kind = "height";
     q.crs = "EPSG:4979";
     q.at = {ll[0], ll[1]};
-    if (std::isfinite(undulation(9, 48))) {
+    if (gridInstalled("us_nga_egm08_25.tif")) {
+      EXPECT_NO_THROW((void)query::answer(t, q)) << "the grid is installed here";
+    } else {
       try {
         (void)query::answer(t, q);
         ADD_FAILURE() << "EGM2008 heights without the grid";
       } catch (const Error& e) {
         const std::string m = std::string(e.what()) + " / " + e.diagnostics().items().front().hint;
         std::printf("%s\n", m.c_str());
-        EXPECT_NE(m.find("egm08"), std::string::npos) << m;
+        EXPECT_NE(m.find("us_nga_egm08_25.tif"), std::string::npos) << m;
         EXPECT_NE(m.find("not installed"), std::string::npos) << m;
       }
     }

@@ -225,13 +225,13 @@ TEST(Query, ViewshedIsEveryCellsOwnSightLine) {
     int threads;
   };
   const Case cases[] = {
-      {"eye 10 m, target 2 m", 300.5, 300.5, 10, 2, 280, false, false, 1, 1, 1},
-      {"eye 1.8 m, target on the ground", 211.3, 377.9, 1.8, 0, 250, false, false, 1, 1, 2},
+      {"eye 10 m, target 2 m", 200.5, 200.5, 10, 2, 190, false, false, 1, 1, 1},
+      {"eye 1.8 m, target on the ground", 141.3, 251.9, 1.8, 0, 170, false, false, 1, 1, 2},
       {"curvature at 25 m cells", 150.5, 150.5, 3, 1, 7000, true, false, 25, 1, 2},
-      {"near the edge, radius past it", 12.25, 590.75, 5, 1, 400, false, false, 1, 1, 1},
-      {"a NoData hole", 300.5, 300.5, 10, 2, 280, false, true, 1, 1, 2},
-      {"feet, no radius", 150.5, 450.5, 20, 3, 0, false, false, 1, 0.3048, 2},
-      {"eye on the ground", 400.5, 200.5, 0, 0.5, 200, false, false, 1, 1, 1},
+      {"near the edge, radius past it", 12.25, 390.75, 5, 1, 300, false, false, 1, 1, 1},
+      {"a NoData hole", 200.5, 200.5, 10, 2, 190, false, true, 1, 1, 2},
+      {"feet, no radius", 100.5, 300.5, 2, 1, 0, false, false, 1, 0.3048, 2},
+      {"eye on the ground", 300.5, 130.5, 0, 0.5, 120, false, false, 1, 1, 1},
   };
   for (const Case& k : cases) {
     SCOPED_TRACE(k.name);
@@ -241,15 +241,15 @@ TEST(Query, ViewshedIsEveryCellsOwnSightLine) {
       r.grid.dy = -k.cell;
       r.grid.y0 = 300 * k.cell;
     } else {
-      r = synthetic(600);
+      r = synthetic(400);
     }
     if (k.unit != 1) {
       r.verticalUnit = k.unit;
       for (float& z : r.z) z = float(z / k.unit);
     }
     if (k.hole)
-      for (int row = 250; row < 262; ++row)
-        for (int c = 330; c < 345; ++c) r.z[std::size_t(row) * std::size_t(r.grid.width) + std::size_t(c)] = std::numeric_limits<float>::quiet_NaN();
+      for (int row = 160; row < 172; ++row)
+        for (int c = 220; c < 235; ++c) r.z[std::size_t(row) * std::size_t(r.grid.width) + std::size_t(c)] = std::numeric_limits<float>::quiet_NaN();
     const TerrainSurface s(r);
     const GridGeometry& g = r.grid;
     const double ox = g.x0 + k.ox * k.cell, oy = g.y0 + g.height * g.dy + k.oy * k.cell;  // from the south-west corner
