@@ -79,51 +79,33 @@ struct Counts {
   std::size_t visible = 0, tested = 0, exact = 0, ends = 0;
 };
 
-}  // namespace
+// The surface's gradient bound (metres per metre) per tile of kTile x kTile blocks, over the box
+// of centres [c0, c1] x [r0, r1] grown by kTile + 2 blocks, then the largest of each tile's 3 x 3
+// neighbourhood: a point less than kTile cells from a block is under that block's tile's bound.
+// +inf where a block has a NoData corner. Every triangle's x slope is one of its block's two row
+// differences, its y slope one of its two column differences.
+struct Tiles {
+  static constexpr int kTile = 4;
+  int gc0 = 0, gc1 = -1, gr0 = 0, gr1 = -1, tw = 0, th = 0;  // the blocks covered, the tiles
+  std::vector<float> grad;
+};
 
-Viewshed viewshed(const TerrainSurface& surface, double x, double y, const ViewshedOptions& options) {
-  const ElevationRaster& ras = surface.raster();
-  const GridGeometry& g = ras.grid;
-  const auto ground = surface.height(x, y);
-  if (!ground) throw Error("the observer (" + std::to_string(x) + ", " + std::to_string(y) + ") is not over the terrain",
-                           "give a point inside the raster's cell centres, over valid data");
-  const Point3 eye{x, y, *ground + options.observerHeight};
-  const double scale = ras.verticalUnit > 0 ? ras.verticalUnit : 1.0;
-  const double curve = options.sight.curvature ? (1.0 - options.sight.refraction) / (2 * kEarthRadius) : 0.0;
-  Viewshed v;
-  v.grid = g;
-  v.visible.assign(g.cells(), 0);
-  const int W = g.width, H = g.height;
-  const double adx = std::fabs(g.dx), ady = std::fabs(g.dy), minCell = std::min(adx, ady);
-
-  // the reach: the radius, or the farthest corner of the centres' span
-  double reach = options.radius;
-  if (!(reach > 0)) {
-    reach = 0;
-    for (int c : {0, W - 1})
-      for (int r : {0, H - 1}) reach = std::max(reach, std::hypot(g.cellX(c) - x, g.cellY(r) - y));
-  }
-  // the box of cell centres within the reach
-  const auto span = [](double p, double d, double o, double rr, int n, int& lo, int& hi) {
-    const double a = (p - rr - o) / d - 0.5, b = (p + rr - o) / d - 0.5;
-    lo = std::max(0, int(std::floor(std::min(a, b))));
-    hi = std::min(n - 1, int(std::ceil(std::max(a, b))));
-  };
-  int c0 = 0, c1 = 0, r0 = 0, r1 = 0;
-  span(x, g.dx, g.x0, reach, W, c0, c1);
-  span(y, g.dy, g.y0, reach, H, r0, r1);
-  if (c0 > c1 || r0 > r1) return v;
-  const double reach2 = reach * reach;
-
-  // The surface's gradient bound (metres per metre) per tile of kTile x kTile blocks, over the
-  // box grown by kTile + 2 blocks, then the largest of each tile's 3 x 3 neighbourhood: a point
-  // less than kTile cells from a block is under that block's tile's bound. +inf where a block
-  // has a NoData corner. Every triangle's x slope is one of its block's two row differences, its
-  // y slope one of its two column differences.
-  constexpr int kTile = 4;
+Tiles gradientTiles(const ElevationRaster& ras, double scale, int c0, int c1, int r0, int r1) {
+  const int W = ras.grid.width, H = ras.grid.height;
+  const double adx = std::fabs(ras.grid.dx), ady = std::fabs(ras.grid.dy);
+  constexpr int kTile = Tiles::kTile;
+  Tiles out;
   const int gc0 = std::max(0, c0 - kTile - 2), gc1 = std::min(W - 2, c1 + kTile + 2), gr0 = std::max(0, r0 - kTile - 2), gr1 = std::min(H - 2, r1 + kTile + 2);
+  out.gc0 = gc0;
+  out.gc1 = gc1;
+  out.gr0 = gr0;
+  out.gr1 = gr1;
   const int tw = (gc1 - gc0) / kTile + 1, th = (gr1 - gr0) / kTile + 1;
-  std::vector<float> tileU(std::size_t(tw) * std::size_t(th), 0.f), tileV(tileU.size(), 0.f), grad(tileU.size(), 0.f);
+  out.tw = tw;
+  out.th = th;
+  std::vector<float> tileU(std::size_t(tw) * std::size_t(th), 0.f), tileV(tileU.size(), 0.f);
+  std::vector<float>& grad = out.grad;
+  grad.assign(tileU.size(), 0.f);
   for (int r = gr0; r <= gr1; ++r) {
     const float* row = &ras.z[std::size_t(r) * std::size_t(W)];
     const float* next = row + W;
@@ -149,8 +131,119 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
         for (int i = std::max(0, c - 1); i <= std::min(tw - 1, c + 1); ++i) m = std::max(m, tileU[std::size_t(j) * std::size_t(tw) + std::size_t(i)]);
       grad[std::size_t(r) * std::size_t(tw) + std::size_t(c)] = m;
     }
-  const double lateral = kTile * minCell;
-  constexpr double kNear = 8;  // cells of a line's end traced exactly when the bound cannot clear them  // the sideways offset the bound covers
+  return out;
+}
+
+// One ray from the eye (centre index u0, v0; height eyeZ), direction (ex, ey), up to `far` metres:
+// the samples at the ends of its pieces, cut at the blocks' edges and diagonals.
+struct RayTrace {
+  const ElevationRaster& ras;
+  const Tiles& tiles;
+  double scale, u0, v0, eyeZ, curve, s0, maxOff;
+  bool eyeAbove;  // the eye is on or above the surface
+};
+
+void traceRay(const RayTrace& rt, double ex, double ey, double far, std::vector<Sample>& smp) {
+  const GridGeometry& g = rt.ras.grid;
+  const ElevationRaster& ras = rt.ras;
+  const int W = g.width, H = g.height, gc0 = rt.tiles.gc0, gc1 = rt.tiles.gc1, gr0 = rt.tiles.gr0, gr1 = rt.tiles.gr1, tw = rt.tiles.tw;
+  const std::vector<float>& grad = rt.tiles.grad;
+  constexpr int kTile = Tiles::kTile;
+  const double u0 = rt.u0, v0 = rt.v0, scale = rt.scale, curve = rt.curve, s0 = rt.s0, maxOff = rt.maxOff;
+  const struct {
+    double z;
+  } eye{rt.eyeZ};
+  // trace the ray block by block, cutting at the blocks' edges and diagonals
+  smp.clear();
+  const double du = ex / g.dx, dv = ey / g.dy;  // centre index per metre
+  int bc = std::min(int(std::floor(u0)), W - 2), br = std::min(int(std::floor(v0)), H - 2);
+  double upper = rt.eyeAbove ? -kInf : kInf, lower = -kInf, upperFar = upper, lowerFar = -kInf, G = 0, sIn = 0;
+  const int stepC = du > 0 ? 1 : -1, stepR = dv > 0 ? 1 : -1;
+  while (true) {
+    if (bc < gc0 || bc > gc1 || br < gr0 || br > gr1) break;
+    const double sU = du > 0 ? (bc + 1 - u0) / du : du < 0 ? (bc - u0) / du : kInf;
+    const double sV = dv > 0 ? (br + 1 - v0) / dv : dv < 0 ? (br - v0) / dv : kInf;
+    const double sOut = std::min({sU, sV, far});
+    const double localG = grad[std::size_t((br - gr0) / kTile) * std::size_t(tw) + std::size_t((bc - gc0) / kTile)];
+    G = std::max(G, localG);
+    if (std::isinf(G)) break;  // NoData near: nothing after it is decided here
+    const float za = ras.at(bc, br), zb = ras.at(bc + 1, br), zd = ras.at(bc, br + 1), ze = ras.at(bc + 1, br + 1);
+    const bool ae = std::fabs(za - ze) <= std::fabs(zb - zd);  // the diagonal: a-e, else b-d (as the mesher)
+    const double A = za * scale, B = zb * scale, D = zd * scale, E = ze * scale;
+    const auto add = [&](double s) {
+      if (!(s > sIn)) return;
+      const double fu = std::clamp(u0 + s * du - bc, 0.0, 1.0), fv = std::clamp(v0 + s * dv - br, 0.0, 1.0);
+      const double h = ae ? (fu >= fv ? A + (B - A) * fu + (E - B) * fv : A + (E - D) * fu + (D - A) * fv)
+                          : (fu + fv <= 1 ? A + (B - A) * fu + (D - A) * fv : E + (E - D) * (fu - 1) + (E - B) * (fv - 1));
+      const double up = (h - eye.z + 1e-9) / s - curve * sIn, low = (h - eye.z - 1e-9) / s - curve * s;
+      upper = std::max(upper, up);
+      upperFar = std::max(upperFar, up + localG * maxOff);
+      if (s >= s0) {
+        lower = std::max(lower, low);
+        lowerFar = std::max(lowerFar, low - localG * maxOff);
+      }
+      sIn = s;
+      smp.push_back({s, upper, lower, G, upperFar, lowerFar});
+    };
+    // where the line crosses the block's diagonal: fu - fv = 0 (a-e) or fu + fv - 1 = 0 (b-d)
+    const double p0 = ae ? (u0 - bc) - (v0 - br) : (u0 - bc) + (v0 - br) - 1, p1 = ae ? du - dv : du + dv;
+    if (p1 != 0) {
+      const double sd = -p0 / p1;
+      if (sd > sIn && sd < sOut) add(sd);
+    }
+    add(sOut);
+    if (sOut >= far) break;
+    if (sU <= sV) bc += stepC;
+    if (sV <= sU) br += stepR;
+    if (bc < 0 || bc > W - 2 || br < 0 || br > H - 2) break;
+  }
+}
+
+// The reach (the radius, or the farthest corner of the centres' span from (x, y)) and the box of
+// cell centres within it (empty: c0 > c1 or r0 > r1).
+void reachBox(const GridGeometry& g, double x, double y, double radius, double& reach, int& c0, int& c1, int& r0, int& r1) {
+  reach = radius;
+  if (!(reach > 0)) {
+    reach = 0;
+    for (int c : {0, g.width - 1})
+      for (int r : {0, g.height - 1}) reach = std::max(reach, std::hypot(g.cellX(c) - x, g.cellY(r) - y));
+  }
+  const auto span = [](double p, double d, double o, double rr, int n, int& lo, int& hi) {
+    const double a = (p - rr - o) / d - 0.5, b = (p + rr - o) / d - 0.5;
+    lo = std::max(0, int(std::floor(std::min(a, b))));
+    hi = std::min(n - 1, int(std::ceil(std::max(a, b))));
+  };
+  span(x, g.dx, g.x0, reach, g.width, c0, c1);
+  span(y, g.dy, g.y0, reach, g.height, r0, r1);
+}
+
+}  // namespace
+
+Viewshed viewshed(const TerrainSurface& surface, double x, double y, const ViewshedOptions& options) {
+  const ElevationRaster& ras = surface.raster();
+  const GridGeometry& g = ras.grid;
+  const auto ground = surface.height(x, y);
+  if (!ground) throw Error("the observer (" + std::to_string(x) + ", " + std::to_string(y) + ") is not over the terrain",
+                           "give a point inside the raster's cell centres, over valid data");
+  const Point3 eye{x, y, *ground + options.observerHeight};
+  const double scale = ras.verticalUnit > 0 ? ras.verticalUnit : 1.0;
+  const double curve = options.sight.curvature ? (1.0 - options.sight.refraction) / (2 * kEarthRadius) : 0.0;
+  Viewshed v;
+  v.grid = g;
+  v.visible.assign(g.cells(), 0);
+  const int W = g.width, H = g.height;
+  const double adx = std::fabs(g.dx), ady = std::fabs(g.dy), minCell = std::min(adx, ady);
+
+  double reach = 0;
+  int c0 = 0, c1 = 0, r0 = 0, r1 = 0;
+  reachBox(g, x, y, options.radius, reach, c0, c1, r0, r1);
+  if (c0 > c1 || r0 > r1) return v;
+  const double reach2 = reach * reach;
+
+  const Tiles tiles = gradientTiles(ras, scale, c0, c1, r0, r1);
+  constexpr int kTile = Tiles::kTile;
+  const double lateral = kTile * minCell;  // the sideways offset the bound covers
+  constexpr double kNear = 8;              // cells of a line's end traced exactly when the bound cannot clear them
 
   // The rays: a cell is at most D / 2K sideways of its ray's direction times its distance D.
   const int K = std::max(1, int(std::ceil(reach / (2 * minCell))));
@@ -184,51 +277,8 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
     double ex = 0, ey = 0;
     rayDirection(side, k, K, ex, ey);
     const double far = reach + 2 * std::max(adx, ady);  // past the farthest cell of the ray
-    // trace the ray block by block, cutting at the blocks' edges and diagonals
     std::vector<Sample>& smp = work.samples;
-    smp.clear();
-    const double du = ex / g.dx, dv = ey / g.dy;  // centre index per metre
-    int bc = std::min(int(std::floor(u0)), W - 2), br = std::min(int(std::floor(v0)), H - 2);
-    double upper = options.observerHeight >= 0 ? -kInf : kInf, lower = -kInf, upperFar = upper, lowerFar = -kInf, G = 0, sIn = 0;
-    const int stepC = du > 0 ? 1 : -1, stepR = dv > 0 ? 1 : -1;
-    while (true) {
-      if (bc < gc0 || bc > gc1 || br < gr0 || br > gr1) break;
-      const double sU = du > 0 ? (bc + 1 - u0) / du : du < 0 ? (bc - u0) / du : kInf;
-      const double sV = dv > 0 ? (br + 1 - v0) / dv : dv < 0 ? (br - v0) / dv : kInf;
-      const double sOut = std::min({sU, sV, far});
-      const double localG = grad[std::size_t((br - gr0) / kTile) * std::size_t(tw) + std::size_t((bc - gc0) / kTile)];
-      G = std::max(G, localG);
-      if (std::isinf(G)) break;  // NoData near: nothing after it is decided here
-      const float za = ras.at(bc, br), zb = ras.at(bc + 1, br), zd = ras.at(bc, br + 1), ze = ras.at(bc + 1, br + 1);
-      const bool ae = std::fabs(za - ze) <= std::fabs(zb - zd);  // the diagonal: a-e, else b-d (as the mesher)
-      const double A = za * scale, B = zb * scale, D = zd * scale, E = ze * scale;
-      const auto add = [&](double s) {
-        if (!(s > sIn)) return;
-        const double fu = std::clamp(u0 + s * du - bc, 0.0, 1.0), fv = std::clamp(v0 + s * dv - br, 0.0, 1.0);
-        const double h = ae ? (fu >= fv ? A + (B - A) * fu + (E - B) * fv : A + (E - D) * fu + (D - A) * fv)
-                            : (fu + fv <= 1 ? A + (B - A) * fu + (D - A) * fv : E + (E - D) * (fu - 1) + (E - B) * (fv - 1));
-        const double up = (h - eye.z + 1e-9) / s - curve * sIn, low = (h - eye.z - 1e-9) / s - curve * s;
-        upper = std::max(upper, up);
-        upperFar = std::max(upperFar, up + localG * maxOff);
-        if (s >= s0) {
-          lower = std::max(lower, low);
-          lowerFar = std::max(lowerFar, low - localG * maxOff);
-        }
-        sIn = s;
-        smp.push_back({s, upper, lower, G, upperFar, lowerFar});
-      };
-      // where the line crosses the block's diagonal: fu - fv = 0 (a-e) or fu + fv - 1 = 0 (b-d)
-      const double p0 = ae ? (u0 - bc) - (v0 - br) : (u0 - bc) + (v0 - br) - 1, p1 = ae ? du - dv : du + dv;
-      if (p1 != 0) {
-        const double sd = -p0 / p1;
-        if (sd > sIn && sd < sOut) add(sd);
-      }
-      add(sOut);
-      if (sOut >= far) break;
-      if (sU <= sV) bc += stepC;
-      if (sV <= sU) br += stepR;
-      if (bc < 0 || bc > W - 2 || br < 0 || br > H - 2) break;
-    }
+    traceRay({ras, tiles, scale, u0, v0, eye.z, curve, s0, maxOff, options.observerHeight >= 0}, ex, ey, far, smp);
     // the ray's cells: along its side's major axis outwards, the minor indices around the ray
     // (a superset, each kept only if rayOf gives this ray: every cell is one ray's)
     const bool majorX = side % 2 == 0;
