@@ -22,6 +22,9 @@ find_package(meshoptimizer 0.18 CONFIG REQUIRED)
 # WebP textures (EXT_texture_webp): Debian libwebp-dev, pkg-config only.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
+# Ray casting against the buildings and roads of the simulation queries (src/query/features.cpp):
+# Debian libembree-dev 3.13 ships a CMake config (target `embree`).
+find_package(embree 3 CONFIG REQUIRED)
 
 add_subdirectory(src)
 add_subdirectory(plugins)

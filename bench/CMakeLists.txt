@@ -35,7 +35,7 @@ tg_target(bench_laz)
 # Simulation queries (issue 13): line-of-sight throughput, the brute-force reference, and a
 # viewshed next to gdal_viewshed in the same run (docs/queries.md).
 add_executable(bench_query bench_query.cpp)
-target_link_libraries(bench_query PRIVATE tg_query tg_io tg_synth)
+target_link_libraries(bench_query PRIVATE tg_query tg_io tg_synth tg_app)
 tg_target(bench_query)
 
 # theatergen serve (issue 13): single-query HTTP latency p50/p99 and throughput (docs/queries.md).

@@ -3,7 +3,8 @@
 // for lines of about 1 km between points 2 m above the ground (batch API, 1 and 2 threads),
 // the brute-force reference's speed for scale, ground distance over ~1 km (the draped straight
 // path, the shortest path under 30 degrees), and a viewshed next to gdal_viewshed (GDAL's
-// approximation) from the same observer in the same run: time, CPU, agreement.
+// approximation) from the same observer in the same run: time, CPU, agreement; the same lines
+// against the terrain and the region theater's buildings and roads (Embree), and lines in its town.
 //   bench_query [WORKDIR] [SIZE_M] [PAIRS] [PATHS]     e.g. bench_query bench-work 2000 1000000 40
 #include <sys/resource.h>
 
@@ -12,15 +13,18 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <numbers>
 #include <random>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "cli/app.hpp"
 #include "io/sources.hpp"
 #include "io/writers.hpp"
 #include "query/distance.hpp"
+#include "query/features.hpp"
 #include "query/terrain_query.hpp"
 #include "synth/region.hpp"
 
@@ -47,6 +51,85 @@ struct Clock {
   [[nodiscard]] double wall() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
   [[nodiscard]] double cpu() const { return cpuSeconds() - cpu0; }
 };
+
+// The same lines against the terrain and the buildings and roads of the region's theater
+// (generateRegion's files; adaptive terrain, addBuildingsToMesh, addRoadsToMesh): max pyramid +
+// Embree, 1 and 2 threads; then lines of 0.1..0.4 km through the town; the brute-force reference.
+void featureRows(const fs::path& work, int size, const std::vector<query::Point3>& from, const std::vector<query::Point3>& to) {
+  RegionOptions o;
+  o.width = o.height = size;
+  o.ortho = false;
+  o.lasDensity = 0;
+  const fs::path dir = work / ("region_" + std::to_string(size));
+  const RegionFiles f = generateRegion(o, dir);
+  const Json b = Json::array({o.x0, o.y0, o.x0 + size, o.y0 + size});
+  const Json d = {
+      {"Sources",
+       {{{"id", "SD"}, {"type", "localAccess"}, {"path", f.dem.string()}, {"format", "GTiff"}, {"crs", o.crs}},
+        {{"id", "SB"}, {"type", "localAccess"}, {"path", f.buildings.string()}, {"crs", o.crs}},
+        {{"id", "SR"}, {"type", "localAccess"}, {"path", f.roads.string()}, {"crs", o.crs}}}},
+      {"Populate",
+       {{{"source", "SD"}, {"id", "LoadedDEM"}, {"bbox", b}, {"crs", o.crs}},
+        {{"source", "SB"}, {"id", "LoadedBuildings"}, {"bbox", b}, {"crs", o.crs}},
+        {{"source", "SR"}, {"id", "LoadedRoads"}, {"bbox", b}, {"crs", o.crs}}}},
+      {"Build",
+       {{{"operation", "HeightMapToMesh"}, {"input", "LoadedDEM"}, {"id", "TerrainMesh"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}},
+         {"then",
+          {{{"operation", "addBuildingsToMesh"}, {"id", "WithBuildings"}, {"args", {{"features", "LoadedBuildings"}, {"height_attribute", "height"}}}},
+            {"then", {{{"operation", "addRoadsToMesh"}, {"id", "Theater"}, {"args", {{"features", "LoadedRoads"}}}}}}}}}}}},
+      {"Outputs", {{{"format", "GLTF"}, {"data", {"Theater"}}, {"file", "theater.glb"}}}}};
+  const fs::path desc = dir / "theater.json";
+  std::ofstream(desc) << d.dump(1);
+  App app;
+  Diagnostics diags;
+  const DataValue dem = app.evaluate(desc, "LoadedDEM", {}, diags, App::BuildOptions{});
+  const DataValue model = app.evaluate(desc, "Theater", {}, diags, App::BuildOptions{});
+  const auto* r = std::get_if<std::shared_ptr<const ElevationRaster>>(&dem);
+  const auto* m = std::get_if<std::shared_ptr<const Model>>(&model);
+  if (!r || !*r || !m || !*m) {
+    std::printf("| (the theater with buildings could not be made) | | | | | | | |\n");
+    return;
+  }
+  const query::TerrainSurface s(**r);
+  const Clock prep;
+  const query::FeatureScene scene(*m, "Theater");
+  const double prepWall = prep.wall();
+  const auto row = [&](const char* what, const std::vector<query::Point3>& a, const std::vector<query::Point3>& e, int threads) {
+    std::vector<query::Obstructed> out(a.size());
+    const Clock c;
+    query::lineOfSight(s, &scene, a, e, out, {}, threads);
+    const double wall = c.wall(), cpu = c.cpu();
+    std::size_t visible = 0, byFeature = 0;
+    for (const auto& q : out) visible += q.sight.visible, byFeature += q.feature.has_value();
+    std::printf("| %s | %d | %zu | %.3f | %.3f | %.0f | %.0f | %.1f %% (%.1f %% blocked by a building or road) |\n", what, threads, a.size(), wall, cpu,
+                double(a.size()) / wall, double(a.size()) / cpu, 100.0 * double(visible) / double(a.size()), 100.0 * double(byFeature) / double(a.size()));
+    return out;
+  };
+  for (int threads : {1, 2}) row("line of sight, ~1 km, terrain + buildings and roads (Embree)", from, to, threads);
+  // lines of 0.1..0.4 km from and to points 2 m above the ground around the town
+  const RegionLayout l = regionLayout(o);
+  std::mt19937_64 rng(9);
+  const double half = l.padHalfSize + 100;
+  std::uniform_real_distribution<double> ux(l.townX - half, l.townX + half), uy(l.townY - half, l.townY + half), ul(100, 400), ua(0, 2 * std::numbers::pi);
+  std::vector<query::Point3> a, e;
+  while (a.size() < from.size()) {
+    const double x = ux(rng), y = uy(rng), len = ul(rng), ang = ua(rng);
+    const double x2 = x + len * std::cos(ang), y2 = y + len * std::sin(ang);
+    const auto h1 = s.height(x, y), h2 = s.height(x2, y2);
+    if (!h1 || !h2) continue;
+    a.push_back({x, y, *h1 + 2});
+    e.push_back({x2, y2, *h2 + 2});
+  }
+  std::vector<query::Obstructed> town;
+  for (int threads : {1, 2}) town = row("line of sight, 0.1-0.4 km in the town, terrain + buildings and roads (Embree)", a, e, threads);
+  const std::size_t n = std::min<std::size_t>(a.size(), 2000);
+  const Clock c;
+  std::size_t disagree = 0;
+  for (std::size_t i = 0; i < n; ++i) disagree += query::lineOfSightBruteForce(s, &scene, a[i], e[i]).sight.visible != town[i].sight.visible;
+  std::printf("| brute-force reference (every block, every triangle), in the town | 1 | %zu | %.3f | %.3f | %.0f | %.0f | (%zu disagree) |\n", n, c.wall(),
+              c.cpu(), double(n) / c.wall(), double(n) / c.cpu(), disagree);
+  std::printf("(Embree scene: %zu triangles of %zu buildings and roads, built in %.3f s)\n", scene.triangleCount(), scene.featureCount(), prepWall);
+}
 
 }  // namespace
 
@@ -97,6 +180,7 @@ int main(int argc, char** argv) {
     std::printf("| brute-force reference, ~1 km | 1 | %zu | %.3f | %.3f | %.0f | %.0f | (%zu disagree) |\n", n, c.wall(), c.cpu(), double(n) / c.wall(),
                 double(n) / c.cpu(), disagree);
   }
+  featureRows(work, size, from, to);
   {  // ground distance over the same ~1 km pairs, one thread
     const std::size_t n = std::min(pairs, paths), drapes = std::min<std::size_t>(pairs, 10000);
     Clock c;

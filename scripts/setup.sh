@@ -12,6 +12,8 @@ PACKAGES=(
   python3-jsonschema
   libcurl4-openssl-dev libssl-dev
   libxxhash-dev libcpp-httplib-dev chromium
+  # Embree: ray casting against buildings and roads in the simulation queries (src/query/features.cpp)
+  libembree-dev
   cgi-mapserver lighttpd python3-pywps
   clang libclang-rt-14-dev
   libopenmpi-dev openmpi-bin

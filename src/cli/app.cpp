@@ -384,6 +384,30 @@ DataValue App::evaluate(const fs::path& file, const std::string& id, const Varia
   return value;
 }
 
+std::vector<std::string> App::featureModels(const fs::path& file, const Variables& vars, Diagnostics& diags) const {
+  Diagnostics checkDiags;
+  const Scene scene = checkScene(file, vars, checkDiags, true, true);
+  if (checkDiags.hasErrors()) throw Error(checkDiags);
+  diags.append(checkDiags);
+  const DataGraph graph = DataGraph::fromScene(scene, catalog_);
+  const auto featured = [&](const std::string& id) {
+    const DataNode* n = graph.find(id);
+    if (!n || (n->kind != DataKind::Model && n->kind != DataKind::Any)) return false;
+    std::vector<std::string> lineage = graph.ancestors(id);
+    lineage.insert(lineage.begin(), id);
+    for (const auto& a : lineage)
+      if (const DataNode* m = graph.find(a); m && m->origin == DataNode::Origin::Operation &&
+                                              (m->operation == "addBuildingsToMesh" || m->operation == "addRoadsToMesh"))
+        return true;
+    return false;
+  };
+  std::vector<std::string> out;
+  for (const auto& o : scene.outputs)
+    for (const auto& d : o.data)
+      if (std::find(out.begin(), out.end(), d) == out.end() && featured(d)) out.push_back(d);
+  return out;
+}
+
 Json App::measure(const fs::path& file, const Variables& vars, Diagnostics& diags, const BuildOptions& options) const {
   Diagnostics checkDiags;
   const Scene scene = checkScene(file, vars, checkDiags, true, true);

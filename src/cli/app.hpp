@@ -114,6 +114,11 @@ class App {
   DataValue evaluate(const std::filesystem::path& file, const std::string& id, const Variables& vars, Diagnostics& diags,
                      const BuildOptions& options, std::string* chosen = nullptr) const;
 
+  // The data ids the Outputs name (each once, in their order) that carry buildings or roads: made
+  // by addBuildingsToMesh or addRoadsToMesh, or derived from one (what the simulation queries
+  // take as the theater's model by default). Checks the description; throws tg::Error like build.
+  std::vector<std::string> featureModels(const std::filesystem::path& file, const Variables& vars, Diagnostics& diags) const;
+
   // `theatergen graph --quality`: checks the description and measures every data that has
   // quality measures (not images or models), through the build cache of `options` when
   // incremental: {"nodes": [{id, status ("measured" or "skipped"), reason, quality, decision}]}.

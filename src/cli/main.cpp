@@ -213,9 +213,11 @@ void addOthers(CLI::App& cli, Command& c) {
   auto* query = c.query = cli.add_subcommand("query", "Ask a theater's full-resolution terrain: height at a point, line of sight, viewshed, ground distance (JSON on stdout)");
   QueryRequest& q = c.queryRequest;
   query->add_option("FILE", q.description, "the theater's description (.json)")->required();
-  query->add_option("KIND", q.params.kind, "height, los, viewshed or distance")->required()->check(CLI::IsMember({"height", "los", "viewshed", "distance"}));
+  query->add_option("KIND", q.params.kind, "height, los, viewshed, distance or features")->required()->check(CLI::IsMember({"height", "los", "viewshed", "distance", "features"}));
   query->add_option("-o,--output", q.outDir, "the built output folder: its build cache answers without reading the DEM again");
   query->add_option("--terrain", q.terrain, "elevation data id (default: the description's only one)");
+  query->add_option("--model", q.model, "model data id whose buildings and roads block sight lines and answer height and features (default: the only output model with them; none: terrain only)");
+  query->add_option("--box", q.params.box, "features: XMIN,YMIN,XMAX,YMAX")->delimiter(',');
   query->add_option("--landcover", q.landcover, "height: also the land cover class and properties at the point, from this model (made by addLandCover)");
   query->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
   query->add_option("--at", q.params.at, "X,Y in the terrain's CRS (height, viewshed)")->delimiter(',');
@@ -235,6 +237,7 @@ void addOthers(CLI::App& cli, Command& c) {
   srv->add_option("FILE", c.serveRequest.description, "the theater's description (.json)")->required();
   srv->add_option("-o,--output", c.serveRequest.outDir, "the built output folder: its build cache gives the terrain, its files are served under /files/");
   srv->add_option("--terrain", c.serveRequest.terrain, "elevation data id (default: the description's only one)");
+  srv->add_option("--model", c.serveRequest.model, "model data id whose buildings and roads block sight lines and answer height and /features (default: the only output model with them; none: terrain only)");
   srv->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
   srv->add_option("--port", c.serveOptions.port, "TCP port (0: any free port; the URL printed says which)")->capture_default_str();
   srv->add_option("--host", c.serveOptions.host, "address to listen on (keep the loopback unless you mean to share it)")->capture_default_str();
@@ -356,11 +359,16 @@ int runServe(const App& app, Command& c) {
   c.serveRequest.vars = parseVars(c.vars);
   std::string id;
   const auto raster = loadTerrain(app, c.serveRequest, d, id);
-  printDiagnostics(d);
   const query::TerrainSurface surface(*raster);
+  const auto features = loadFeatures(app, c.serveRequest, *raster, d);
+  printDiagnostics(d);
   c.serveOptions.files = c.serveRequest.outDir;
+  c.serveOptions.features = features.get();
   serve::Server server(id, surface, c.serveOptions);
   const int port = server.bind();
+  if (features)
+    std::cout << "with the buildings and roads of '" << features->id() << "' (" << features->featureCount() << " features, " << features->triangleCount()
+              << " triangles)" << std::endl;
   std::cout << "serving the terrain '" << id << "' at http://" << c.serveOptions.host << ":" << port << "/ (OpenAPI: /openapi.json; Ctrl-C to stop)"
             << std::endl;
   server.runUntilSignal();

@@ -2,6 +2,7 @@
 #include "cli/query.hpp"
 
 #include "core/atomic_file.hpp"
+#include "core/strings.hpp"
 #include "io/writers.hpp"
 #include "query/terrain_query.hpp"
 
@@ -24,12 +25,38 @@ std::shared_ptr<const ElevationRaster> loadTerrain(const App& app, const QueryRe
   return *raster;
 }
 
+std::unique_ptr<query::FeatureScene> loadFeatures(const App& app, const QueryRequest& q, const ElevationRaster& terrain, Diagnostics& diags) {
+  if (q.model == "none") return nullptr;
+  std::string id = q.model;
+  if (id.empty()) {
+    const auto models = app.featureModels(q.description, q.vars, diags);
+    if (models.empty()) return nullptr;
+    if (models.size() > 1)
+      throw Error("the description outputs several models with buildings or roads: " + join(models, ", "), "name one with --model (or --model none: terrain only)");
+    id = models.front();
+  }
+  App::BuildOptions options;
+  if (!q.outDir.empty()) {
+    options.incremental = true;
+    options.cacheDir = fs::path(q.outDir) / ".theatergen-cache";
+  }
+  options.maxMemory = App::defaultMaxMemory();
+  const DataValue value = app.evaluate(q.description, id, q.vars, diags, options);
+  const auto* model = std::get_if<std::shared_ptr<const Model>>(&value);
+  if (!model || !*model) throw Error("data '" + id + "' is not a model", "name a model made by addBuildingsToMesh or addRoadsToMesh with --model");
+  if (!(*model)->frame.crs.empty() && !terrain.crs.empty() && !(*model)->frame.crs.equivalentTo(terrain.crs))
+    throw Error("the model '" + id + "' is in another CRS than the terrain", "give --terrain the elevation data the model was meshed from");
+  return std::make_unique<query::FeatureScene>(*model, id);
+}
+
 Json runQuery(const App& app, const QueryRequest& q, Diagnostics& diags) {
   if (q.params.kind == "viewshed" && q.out.empty()) throw Error("viewshed needs --out FILE.tif");
   std::string id;
   const auto raster = loadTerrain(app, q, diags, id);
   const query::TerrainSurface surface(*raster);
   query::Terrain terrain{id, surface};
+  const auto features = loadFeatures(app, q, *raster, diags);
+  terrain.features = features.get();
   std::shared_ptr<const Model> covered;
   if (!q.landcover.empty()) {
     App::BuildOptions options;

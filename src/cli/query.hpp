@@ -16,6 +16,9 @@ struct QueryRequest {
   std::string description;        // the theater's description file
   std::string terrain;            // elevation data id; empty = the only one
   std::string landcover;          // model data id made by addLandCover: height answers carry its class; empty = none
+  // Model data id whose buildings and roads answer with the terrain (obstacles, top surface,
+  // features); empty = the only one the Outputs name that has them (none: terrain only); "none" = terrain only.
+  std::string model;
   std::string outDir;             // output folder whose build cache to use; empty = none
   Variables vars;
   query::QueryParams params;      // kind, points and options
@@ -26,6 +29,12 @@ struct QueryRequest {
 // cache of request.outDir when given; sets `id`. Throws tg::Error when it is not elevation data
 // or is in degrees.
 std::shared_ptr<const ElevationRaster> loadTerrain(const App& app, const QueryRequest& request, Diagnostics& diags, std::string& id);
+
+// The buildings and roads of the theater's model (request.model, or the only model the Outputs
+// name that has buildings or roads; null when there is none or request.model is "none"), evaluated
+// through the build cache as loadTerrain. Throws tg::Error when the data is not a model, is in
+// another CRS than the terrain, or several models could be meant.
+std::unique_ptr<query::FeatureScene> loadFeatures(const App& app, const QueryRequest& request, const ElevationRaster& terrain, Diagnostics& diags);
 
 // Runs the query; the answer as JSON (printed by the CLI). Throws tg::Error for bad requests.
 Json runQuery(const App& app, const QueryRequest& request, Diagnostics& diags);

@@ -173,7 +173,7 @@ async function losClick(position) {
       viewer.entities.add({ position: toEcef(p.obstruction), point: { pixelSize: 12, color: Cesium.Color.YELLOW, outlineColor: Cesium.Color.BLACK,
                                                                          outlineWidth: 2, disableDepthTestDistance: Number.POSITIVE_INFINITY } });
     los.lines.push(line);
-    status("line of sight: " + (j.visible ? "visible" : "blocked by the " + j.obstruction.blocked_by + " at " + j.obstruction.distance.toFixed(1) + " m") +
+    status("line of sight: " + (j.visible ? "visible" : "blocked by the " + j.obstruction.blocked_by.kind + " at " + j.obstruction.distance.toFixed(1) + " m") +
            ", " + j.length.toFixed(1) + " m");
   } catch (e) {
     los.errors.push(String(e && e.message || e));

@@ -1,4 +1,4 @@
 tg_library(tg_query
-  SOURCES terrain_query.cpp distance.cpp answers.cpp
+  SOURCES terrain_query.cpp distance.cpp answers.cpp features.cpp
   PUBLIC_DEPS tg_data
-  PRIVATE_DEPS tg_terrain Threads::Threads)
+  PRIVATE_DEPS tg_terrain Threads::Threads embree)

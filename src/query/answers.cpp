@@ -83,13 +83,64 @@ std::pair<Point3, Point3> endPoints(const Terrain& t, const std::vector<double>&
   return {a, b};
 }
 
-// A line's own fields of the los answer.
-void sightJson(Json& j, const Point3& a, const Point3& b, const Sight& s) {
+// A line's own fields of the los answer: what blocks it is {"kind": "terrain"}, or the feature's
+// {"kind": "building"|"road", "id", "mesh", "attributes"}.
+void sightJson(Json& j, const Point3& a, const Point3& b, const Obstructed& o, const FeatureScene* features) {
+  const Sight& s = o.sight;
   j["from"] = point(a);
   j["to"] = point(b);
   j["visible"] = s.visible;
   j["length"] = s.length;
-  if (!s.visible) j["obstruction"] = {{"point", point(s.obstruction)}, {"distance", s.distance}, {"blocked_by", "terrain"}};
+  if (s.visible) return;
+  Json by = o.feature && features ? features->featureJson(o.feature->feature) : Json{{"kind", "terrain"}};
+  j["obstruction"] = {{"point", point(s.obstruction)}, {"distance", s.distance}, {"blocked_by", std::move(by)}};
+}
+
+// The top surface at (x, y): the highest of the terrain and the features' triangles there.
+Json topJson(const Terrain& t, double x, double y, const std::optional<double>& ground) {
+  const auto f = t.features->top(x, y);
+  if (f && (!ground || f->point.z >= *ground)) {
+    Json j = t.features->featureJson(f->feature);
+    j["height"] = f->point.z;
+    return j;
+  }
+  return {{"kind", "terrain"}, {"height", ground ? Json(*ground) : Json()}};
+}
+
+// The buildings and roads at a point or meeting a box.
+Answer featuresAnswer(const Terrain& t, const QueryParams& q, const QueryLimits& limits, Json json) {
+  if (!t.features)
+    throw Error("the theater has no model with buildings or roads to ask about", "name a model made by addBuildingsToMesh or addRoadsToMesh with " +
+                                                                                     limits.optionPrefix + "model");
+  const bool box = !q.box.empty();
+  if (box == !q.at.empty())
+    throw Error("features needs " + limits.optionPrefix + "at X,Y or " + limits.optionPrefix + "box XMIN,YMIN,XMAX,YMAX (one of them)",
+                "e.g. " + limits.optionPrefix + "box 1840100,5171300,1840200,5171400");
+  double x0, y0, x1, y1;
+  if (box) {
+    const std::string opt = limits.optionPrefix + "box";
+    if (q.box.size() != 4) throw Error(opt + " needs 4 numbers, not " + std::to_string(q.box.size()), "XMIN,YMIN,XMAX,YMAX in the terrain's CRS");
+    for (double v : q.box)
+      if (!std::isfinite(v)) throw Error(opt + " holds a number that is not finite (NaN or infinite)", "give finite coordinates in metres");
+    if (q.box[0] > q.box[2] || q.box[1] > q.box[3]) throw Error(opt + ": XMIN > XMAX or YMIN > YMAX", "XMIN,YMIN,XMAX,YMAX");
+    x0 = q.box[0], y0 = q.box[1], x1 = q.box[2], y1 = q.box[3];
+    json["box"] = q.box;
+  } else {
+    const Point3 p = checkedPoint(t, q.at, 2, "at", limits);
+    x0 = x1 = p.x;
+    y0 = y1 = p.y;
+    json["at"] = q.at;
+  }
+  std::size_t total = 0;
+  const auto found = t.features->featuresIn(x0, y0, x1, y1, limits.maxFeatures, total);
+  Json list = Json::array();
+  for (const FeatureRef& f : found) list.push_back(t.features->featureJson(f));
+  json["model"] = t.features->id();
+  json["count"] = total;
+  json["truncated"] = total > found.size();
+  json["cap"] = limits.maxFeatures;
+  json["features"] = std::move(list);
+  return {std::move(json), std::nullopt};
 }
 
 Json curvatureJson(const QueryParams& q) { return q.curvature ? Json(q.refraction) : Json(false); }
@@ -246,6 +297,16 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
         input[name] = *p;
         toTerrainCrs(*tr, *p, name, q.crs, limits);
       }
+    if (q.box.size() == 4) {  // the box of its four corners in the terrain's CRS
+      input["box"] = q.box;
+      double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+      for (const auto& [cx, cy] : {std::pair{0, 1}, std::pair{2, 1}, std::pair{0, 3}, std::pair{2, 3}}) {
+        std::vector<double> c = {q.box[std::size_t(cx)], q.box[std::size_t(cy)]};
+        toTerrainCrs(*tr, c, "box", q.crs, limits);
+        x0 = std::min(x0, c[0]), y0 = std::min(y0, c[1]), x1 = std::max(x1, c[0]), y1 = std::max(y1, c[1]);
+      }
+      if (std::isfinite(x0 + y0 + x1 + y1)) q.box = {x0, y0, x1, y1};
+    }
     json["input"] = std::move(input);
   }
   checkRefraction(q, limits);
@@ -255,24 +316,27 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
     json["at"] = q.at;
     json["height"] = h ? Json(*h) : Json();
     if (!h) json["why"] = "over NoData";
+    if (t.features) json["top"] = topJson(t, p.x, p.y, h);
     if (!q.crs.empty()) addAskedCrs(json, backTo(t, q), q.crs);
     if (t.landCover) json["landcover"] = landCoverJson(*t.landCover, t.landCoverFrame, p.x, p.y);
     return {std::move(json), std::nullopt};
   }
   if (q.kind == "los") {
     const auto [a, b] = endPoints(t, q.from, q.to, q.aboveGround, limits);
-    sightJson(json, a, b, t.surface.lineOfSight(a, b, sightOf(q)));
+    sightJson(json, a, b, lineOfSight(t.surface, t.features, a, b, sightOf(q)), t.features);
+    if (t.features) json["model"] = t.features->id();
     json["curvature"] = curvatureJson(q);
     if (!q.crs.empty()) addAskedCrs(json, backTo(t, q), q.crs);
     return {std::move(json), std::nullopt};
   }
+  if (q.kind == "features") return featuresAnswer(t, q, limits, std::move(json));
   if (q.kind == "viewshed") return viewshedAnswer(t, q, limits, threads, std::move(json));
   if (q.kind == "distance") {
     Answer a = distanceAnswer(t, q, limits, std::move(json));
     if (!q.crs.empty()) addAskedCrs(a.json, backTo(t, q), q.crs);
     return a;
   }
-  throw Error("unknown query '" + q.kind + "'", "height, los, viewshed or distance");
+  throw Error("unknown query '" + q.kind + "'", "height, los, viewshed, distance or features");
 }
 
 Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::span<const std::vector<double>> to, const QueryParams& q,
@@ -299,12 +363,13 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
     }
   }
   std::vector<Sight> sights(from.size());
-  t.surface.lineOfSight(a, b, sights, sightOf(q), 1);
+  if (!t.features) t.surface.lineOfSight(a, b, sights, sightOf(q), 1);
   Json results = Json::array();
   const std::optional<Transformer> back = tr ? std::optional<Transformer>(backTo(t, q)) : std::nullopt;
   for (std::size_t i = 0; i < sights.size(); ++i) {
     Json r = Json::object();
-    sightJson(r, a[i], b[i], sights[i]);
+    const Obstructed o = t.features ? lineOfSight(t.surface, t.features, a[i], b[i], sightOf(q)) : Obstructed{sights[i], std::nullopt};
+    sightJson(r, a[i], b[i], o, t.features);
     if (back) addAskedCrs(r, *back, q.crs);
     results.push_back(std::move(r));
   }

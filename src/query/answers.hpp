@@ -12,14 +12,16 @@
 #include "core/options.hpp"
 #include "data/mesh.hpp"
 #include "data/raster.hpp"
+#include "query/features.hpp"
 #include "query/terrain_query.hpp"
 
 namespace tg::query {
 
 // One query's parameters, as the command line and the HTTP service read them.
 struct QueryParams {
-  std::string kind;                  // height | los | viewshed | distance
-  std::vector<double> at, from, to;  // X,Y (height, viewshed, distance) and X,Y,Z (los), in the terrain's CRS or `crs`
+  std::string kind;                  // height | los | viewshed | distance | features
+  std::vector<double> at, from, to;  // X,Y (height, viewshed, distance, features) and X,Y,Z (los), in the terrain's CRS or `crs`
+  std::vector<double> box;           // features: XMIN,YMIN,XMAX,YMAX (instead of `at`)
   // The CRS of the points (EPSG code, PROJ string, WKT; empty: the terrain's): their X,Y are
   // transformed to the terrain's CRS (GIS order: x = longitude or easting), Z kept as it is.
   std::string crs;
@@ -36,6 +38,7 @@ struct QueryLimits {
   std::size_t maxBatch = 10000;       // sight lines of one batch
   std::string optionPrefix = "--";    // "--at needs 2 numbers" on the command line, "at ..." over HTTP
   std::size_t maxPathCells = 4'000'000;  // cells of a shortest path's search box (query/distance.hpp)
+  std::size_t maxFeatures = 1000;     // features listed by one features answer (the count says how many there are)
 };
 
 // The terrain a theater answers with: its data id, surface and the cells no path may cross
@@ -49,6 +52,10 @@ struct Terrain {
   // properties at the point). Null: none.
   const LandCoverRaster* landCover = nullptr;
   LocalFrame landCoverFrame = {};
+  // The buildings and roads of the theater's model (query/features.hpp, in the terrain's CRS):
+  // obstacles of sight lines, the top surface of heights, the features answers. Null: terrain only
+  // (and a features query is an error).
+  const FeatureScene* features = nullptr;
 };
 
 struct Answer {

@@ -39,7 +39,8 @@ double readNumber(const std::string& name, const std::string& text) {
 Json readValue(const Param& p, const std::string& text) {
   switch (p.type) {
     case ParamType::Point2:
-    case ParamType::Point3: {
+    case ParamType::Point3:
+    case ParamType::Box: {
       Json a = Json::array();
       std::size_t start = 0;
       while (true) {
@@ -63,7 +64,7 @@ Json readValue(const Param& p, const std::string& text) {
 }
 
 std::vector<double> point(const Param& p, const Json& v, const std::string& where) {
-  const std::size_t n = p.type == ParamType::Point2 ? 2 : 3;
+  const std::size_t n = p.type == ParamType::Point2 ? 2 : p.type == ParamType::Box ? 4 : 3;
   if (!v.is_array()) throw Error(where + " is not an array of numbers", "e.g. \"" + p.name + "\": " + (n == 2 ? "[845120.5, 6518200]" : "[845120.5, 6518200, 312.5]"));
   std::vector<double> out;
   for (const auto& x : v) {
@@ -102,6 +103,9 @@ const std::vector<Endpoint>& endpoints() {
         {"target_height", ParamType::Number, false, "target height above the surface at each cell, metres", 0.0},
         curvature(), refraction(),
         {"format", ParamType::Format, false, "json: the summary with the GeoTIFF in base64; tiff: the GeoTIFF itself", "json"}, crs()}},
+      {"/features", "features", true, "The buildings and roads whose surface contains a point or meets a box, with their attributes",
+       {{"at", ParamType::Point2, false, "X,Y: the point (or give box)", nullptr},
+        {"box", ParamType::Box, false, "XMIN,YMIN,XMAX,YMAX (or give at)", nullptr}, crs()}},
       {"/distance", "distance", true, "Ground distance: the straight path draped on the terrain and the shortest path under a maximum slope",
        {{"from", ParamType::Point2, true, "X,Y: the path's first point", nullptr},
         {"to", ParamType::Point2, true, "X,Y: its last point", nullptr},
@@ -136,6 +140,7 @@ query::QueryParams readParams(const Endpoint& e, const Json& o, std::vector<std:
       return v.get<bool>();
     };
     if (key == "at") q.at = point(p, v, key);
+    else if (key == "box") q.box = point(p, v, key);
     else if ((key == "from" || key == "to") && p.type == ParamType::Points3) *(key == "from" ? batchFrom : batchTo) = points(p, v);
     else if (key == "from") q.from = point(p, v, key);
     else if (key == "to") q.to = point(p, v, key);

@@ -10,7 +10,7 @@
 
 namespace tg::serve {
 
-enum class ParamType { Point2, Point3, Points3, Number, Bool, Format, Text };
+enum class ParamType { Point2, Point3, Points3, Box, Number, Bool, Format, Text };
 
 struct Param {
   std::string name;
@@ -22,7 +22,7 @@ struct Param {
 
 struct Endpoint {
   std::string path;  // "/height"
-  std::string kind;  // query kind: height, los, los_batch, viewshed, distance
+  std::string kind;  // query kind: height, los, los_batch, viewshed, distance, features
   bool get;          // also answers GET with query parameters (every endpoint answers POST)
   std::string summary;
   std::vector<Param> params;

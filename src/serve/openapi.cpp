@@ -16,6 +16,7 @@ Json schemaOf(const Param& p) {
     case ParamType::Point2: s = numbers(2); break;
     case ParamType::Point3: s = numbers(3); break;
     case ParamType::Points3: s = {{"type", "array"}, {"items", numbers(3)}}; break;
+    case ParamType::Box: s = numbers(4); break;
     case ParamType::Number: s = {{"type", "number"}}; break;
     case ParamType::Bool: s = {{"type", "boolean"}}; break;
     case ParamType::Format: s = {{"type", "string"}, {"enum", {"json", "tiff"}}}; break;
@@ -35,12 +36,20 @@ Json schemas() {
                        {"crs", {{"type", "string"}}},
                        {"query", {{"type", "string"}}}};
   const Json curvature = {{"description", "false, or the refraction coefficient used"}, {"oneOf", {{{"type", "boolean"}}, {{"type", "number"}}}}};
+  const Json attributes = {{"type", "object"}, {"description", "the feature's attributes (its property table row: e.g. name, height; OSM tags)"}};
+  const Json feature = {{"type", "object"},
+                        {"description", "what it is: the terrain, or a building or road of the model with its feature id (glTF _FEATURE_ID_0), mesh and attributes"},
+                        {"properties",
+                         {{"kind", {{"type", "string"}, {"enum", {"terrain", "building", "road"}}}},
+                          {"id", {{"type", "integer"}}},
+                          {"mesh", {{"type", "string"}}},
+                          {"attributes", attributes}}}};
   const Json obstruction = {{"type", "object"},
                             {"description", "the first point where the line goes under the surface (absent when visible)"},
                             {"properties",
                              {{"point", point},
                               {"distance", {{"type", "number"}, {"description", "horizontal metres from 'from'"}}},
-                              {"blocked_by", {{"type", "string"}, {"enum", {"terrain"}}}}}}};
+                              {"blocked_by", feature}}}};
   Json sight = {{"from", point}, {"to", point}, {"visible", {{"type", "boolean"}}}, {"length", {{"type", "number"}, {"description", "3D metres"}}}, {"obstruction", obstruction}};
   Json height = common, los = common, batch = common, viewshed = common, distance = common;
   const Json input = {{"type", "object"}, {"description", "with crs: the points as given, in that CRS (the answer's own are the terrain's)"}};
@@ -63,6 +72,18 @@ Json schemas() {
   height["at"] = numbers(2);
   height["height"] = {{"type", "number"}, {"nullable", true}, {"description", "metres; null over NoData (with 'why')"}};
   height["why"] = {{"type", "string"}};
+  Json top = feature;
+  top["description"] = "with a model: the highest surface at the point (a roof, a road, or the terrain) and what it is";
+  top["properties"]["height"] = {{"type", "number"}, {"nullable", true}, {"description", "metres"}};
+  height["top"] = top;
+  Json features = common;
+  features["at"] = numbers(2);
+  features["box"] = numbers(4);
+  features["model"] = {{"type", "string"}, {"description", "the model's data id"}};
+  features["count"] = {{"type", "integer"}, {"description", "how many features meet the point or box"}};
+  features["truncated"] = {{"type", "boolean"}, {"description", "true when count is over the cap and only the first cap are listed"}};
+  features["cap"] = {{"type", "integer"}};
+  features["features"] = {{"type", "array"}, {"items", feature}};
   los.update(sight);
   los["curvature"] = curvature;
   batch["count"] = {{"type", "integer"}};
@@ -83,6 +104,7 @@ Json schemas() {
           {"los_batch", object(batch)},
           {"viewshed", object(viewshed)},
           {"distance", object(distance)},
+          {"features", object(features)},
           {"Error", object({{"error", {{"type", "string"}, {"description", "what is wrong"}}}, {"hint", {{"type", "string"}, {"description", "what would be right"}}}})}};
 }
 
@@ -147,7 +169,7 @@ Json openApi(const ServeOptions& o) {
           {"info",
            {{"title", "theatergen serve"},
             {"version", "1"},
-            {"description", "Simulation queries over a theater's full-resolution terrain (docs/queries.md). Coordinates are the terrain's CRS, metres. " + limits}}},
+            {"description", "Simulation queries over a theater's full-resolution terrain and its buildings and roads (docs/queries.md). Coordinates are the terrain's CRS, metres. " + limits}}},
           {"servers", {{{"url", "/"}}}},
           {"paths", paths},
           {"components", {{"schemas", schemas()}}}};

@@ -131,11 +131,14 @@ void answerRequest(const Endpoint& e, const query::Terrain& terrain, const query
 
 }  // namespace
 
-void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits) {
+void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits,
+                  const query::FeatureScene* features) {
   for (const auto& e : endpoints()) {
-    const auto handler = [&e, terrainId, &surface, limits](bool post) {
-      return [&e, terrainId, &surface, limits, post](const httplib::Request& req, httplib::Response& res) {
-        answerRequest(e, query::Terrain{terrainId, surface}, limits, req, res, post);
+    const auto handler = [&e, terrainId, &surface, limits, features](bool post) {
+      return [&e, terrainId, &surface, limits, post, features](const httplib::Request& req, httplib::Response& res) {
+        query::Terrain t{terrainId, surface};
+        t.features = features;
+        answerRequest(e, t, limits, req, res, post);
       };
     };
     if (e.get) http.Get(e.path, handler(false));
@@ -144,7 +147,7 @@ void mountQueries(httplib::Server& http, const std::string& terrainId, const que
 }
 
 void Server::Impl::routes() {
-  mountQueries(http, id, surface, options.limits);
+  mountQueries(http, id, surface, options.limits, options.features);
   http.Get("/openapi.json", [doc = openApi(options).dump(1)](const httplib::Request&, httplib::Response& res) { res.set_content(doc, kJson); });
   http.Get("/", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(Json{{"service", "theatergen serve"}, {"openapi", "/openapi.json"}, {"endpoints", paths()}}.dump(1), kJson);

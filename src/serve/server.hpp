@@ -29,6 +29,9 @@ struct ServeOptions {
   int keepAliveSeconds = 2;         // idle time before a kept-alive connection is closed
   int timeoutSeconds = 5;           // socket read and write timeouts
   query::QueryLimits limits{4e6, 10000, ""};  // viewshed cells, lines per batch; parameters named as in JSON
+  // The buildings and roads of the theater's model (obstacles, top surface, /features); null:
+  // terrain only (/features answers a 400). Must outlive the server.
+  const query::FeatureScene* features = nullptr;
 };
 
 class Server {
@@ -57,7 +60,8 @@ class Server {
 // same answers and 400s as `serve`) on another command's HTTP server: `theatergen view` mounts them
 // for its line-of-sight tool. Without serve's bounds on bodies and workers: the caller sets its own.
 // The surface must outlive the server.
-void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits);
+void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits,
+                  const query::FeatureScene* features = nullptr);
 
 // The OpenAPI 3.0 document of every endpoint, parameter and answer.
 Json openApi(const ServeOptions& options);

@@ -1,3 +1,5 @@
 # tests for src/query: the surface against the grid mesher, sight lines against a brute-force
-# reference (synthetic region, taunton), viewsheds against per-cell references and gdal_viewshed.
+# reference (synthetic region, taunton), viewsheds against per-cell references and gdal_viewshed;
+# buildings and roads (Embree) against brute-force references, top surfaces, features.
 tg_test(test_query SOURCES test_terrain_query.cpp test_distance.cpp DEPS tg_query tg_terrain tg_synth tg_io)
+tg_test(test_query_features SOURCES test_features.cpp DEPS tg_app tg_query tg_synth tg_io)

@@ -62,7 +62,7 @@ void expectSameSight(const Json& j, const query::Sight& s, const std::string& wh
     EXPECT_DOUBLE_EQ(p[0].get<double>(), s.obstruction.x) << what;
     EXPECT_DOUBLE_EQ(p[1].get<double>(), s.obstruction.y) << what;
     EXPECT_DOUBLE_EQ(j.at("obstruction").at("distance").get<double>(), s.distance) << what;
-    EXPECT_EQ(j.at("obstruction").at("blocked_by"), "terrain");
+    EXPECT_EQ(j.at("obstruction").at("blocked_by").at("kind"), "terrain");
   }
 }
 
