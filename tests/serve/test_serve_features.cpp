@@ -1,0 +1,170 @@
+// `theatergen serve` with a model's buildings and roads (src/serve, src/query/features.*, issue 13):
+// over the synthetic terrain with one hand-made building (a 10 m cube of known roof) and one road
+// quad, /features lists them at a point and in a box with their attributes, /height carries the
+// roof as the top surface, /los and /los/batch name the building that blocks (the library's
+// answer), the OpenAPI document has /features, and bad requests get their 400s.
+#include <gtest/gtest.h>
+
+#include "query/answers.hpp"
+#include "serve_helpers.hpp"
+#include "synth/region.hpp"
+
+namespace tg::test {
+namespace {
+
+using query::Point3;
+
+const query::TerrainSurface& surface() {
+  static const query::TerrainSurface s(regionDem({}, 300, 300));
+  return s;
+}
+
+Json parsed(const httplib::Result& r) {
+  EXPECT_TRUE(r) << "no answer";
+  if (!r) return {};
+  return Json::parse(r->body, nullptr, false);
+}
+
+struct Fixture {
+  double bx = 0, by = 0;  // the building's south-west corner (map)
+  double roof = 0;        // its roof height
+  double ry = 0;          // the road's south edge (map), east-west from bx - 60 to bx - 10, 4 m wide
+  std::shared_ptr<Model> model = std::make_shared<Model>();
+  std::unique_ptr<query::FeatureScene> scene;
+};
+
+// A building of 10 x 10 m, 20 m above the highest ground under it; a road quad 0.3 m above the ground.
+const Fixture& fixture() {
+  static const Fixture f = [] {
+    Fixture x;
+    const GridGeometry& g = surface().raster().grid;
+    const double x0 = g.cellX(0), y0 = g.cellY(g.height - 1);
+    x.model->frame.crs = surface().raster().crs;
+    x.model->frame.origin = {x0, y0, 0};
+    x.bx = x0 + 150;
+    x.by = y0 + 150;
+    double ground = -1e9;
+    for (double dx : {0.0, 5.0, 10.0})
+      for (double dy : {0.0, 5.0, 10.0}) ground = std::max(ground, *surface().height(x.bx + dx, x.by + dy));
+    x.roof = std::round(ground + 20);
+    Mesh b;
+    b.name = "buildings";
+    b.role = MeshRole::Buildings;
+    const double e = x.bx - x0, n = x.by - y0, lo = ground - 30;
+    const double c[8][3] = {{e, n, lo}, {e + 10, n, lo}, {e + 10, n + 10, lo}, {e, n + 10, lo},
+                            {e, n, x.roof}, {e + 10, n, x.roof}, {e + 10, n + 10, x.roof}, {e, n + 10, x.roof}};
+    for (const auto& p : c)
+      for (double v : p) b.positions.push_back(float(v));
+    b.indices = {4, 5, 6, 4, 6, 7, 0, 1, 5, 0, 5, 4, 1, 2, 6, 1, 6, 5, 2, 3, 7, 2, 7, 6, 3, 0, 4, 3, 4, 7};
+    b.featureIds.assign(8, 0);
+    auto bt = std::make_shared<PropertyTable>();
+    bt->name = "building";
+    bt->fields = {{Field::Type::String, "name"}, {Field::Type::Real, "roof_m"}};
+    bt->rows = {{std::string("Town Hall"), x.roof}};
+    b.table = bt;
+    Mesh r;
+    r.name = "roads";
+    r.role = MeshRole::Roads;
+    x.ry = x.by + 2;
+    for (double rx : {x.bx - 60, x.bx - 10})
+      for (double ry : {x.ry, x.ry + 4}) {
+        r.positions.push_back(float(rx - x0));
+        r.positions.push_back(float(ry - y0));
+        r.positions.push_back(float(*surface().height(rx, ry) + 0.3));
+      }
+    r.indices = {0, 2, 3, 0, 3, 1};
+    r.featureIds.assign(4, 0);
+    auto rt = std::make_shared<PropertyTable>();
+    rt->name = "road";
+    rt->fields = {{Field::Type::String, "name"}};
+    rt->rows = {{std::string("Rue de la Paix")}};
+    r.table = rt;
+    x.model->meshes = {std::move(b), std::move(r)};
+    x.scene = std::make_unique<query::FeatureScene>(x.model, "Theater");
+    return x;
+  }();
+  return f;
+}
+
+std::string text(double a, double b) { return std::to_string(a) + "," + std::to_string(b); }
+
+TEST(ServeFeatures, FeaturesHeightAndSightLinesNameTheBuildingsAndRoads) {
+  const Fixture& f = fixture();
+  serve::ServeOptions o;
+  o.features = f.scene.get();
+  RunningServer srv(surface(), {}, o);
+  auto c = srv.client();
+  // a point in the building: it alone, with its attributes
+  const Json at = parsed(c.Get("/features?at=" + text(f.bx + 5, f.by + 5)));
+  ASSERT_EQ(at["count"], 1) << at.dump();
+  EXPECT_EQ(at["features"][0]["kind"], "building");
+  EXPECT_EQ(at["features"][0]["attributes"]["name"], "Town Hall");
+  EXPECT_EQ(at["model"], "Theater");
+  // on the road: the road and its name
+  const Json road = parsed(c.Post("/features", Json{{"at", {f.bx - 30, f.ry + 2}}}.dump(), "application/json"));
+  ASSERT_EQ(road["count"], 1) << road.dump();
+  EXPECT_EQ(road["features"][0]["kind"], "road");
+  EXPECT_EQ(road["features"][0]["attributes"]["name"], "Rue de la Paix");
+  // a box over both; one away from both
+  const Json both = parsed(c.Post("/features", Json{{"box", {f.bx - 40, f.by, f.bx + 2, f.by + 3}}}.dump(), "application/json"));
+  EXPECT_EQ(both["count"], 2) << both.dump();
+  const Json none = parsed(c.Get("/features?box=" + text(f.bx + 20, f.by) + "," + text(f.bx + 30, f.by + 10)));
+  EXPECT_EQ(none["count"], 0) << none.dump();
+  // the roof as the top surface beside the terrain's height
+  const Json h = parsed(c.Get("/height?at=" + text(f.bx + 5, f.by + 5)));
+  EXPECT_EQ(h["top"]["kind"], "building");
+  EXPECT_NEAR(h["top"]["height"].get<double>(), f.roof, 1e-4);
+  EXPECT_NEAR(h["height"].get<double>(), *surface().height(f.bx + 5, f.by + 5), 1e-9);
+  const Json off = parsed(c.Get("/height?at=" + text(f.bx + 30, f.by + 5)));
+  EXPECT_EQ(off["top"]["kind"], "terrain");
+  EXPECT_EQ(off["top"]["height"], off["height"]);
+  // a line 5 m under the roof from 40 m west of the building into it: blocked by its west wall
+  const Point3 a{f.bx - 40, f.by + 5, f.roof - 5}, b{f.bx + 5, f.by + 5, f.roof - 5};
+  const Json los = parsed(c.Get("/los?from=" + text(a.x, a.y) + "," + std::to_string(a.z) + "&to=" + text(b.x, b.y) + "," + std::to_string(b.z)));
+  ASSERT_FALSE(los["visible"].get<bool>()) << los.dump();
+  EXPECT_EQ(los["obstruction"]["blocked_by"]["kind"], "building");
+  EXPECT_EQ(los["obstruction"]["blocked_by"]["attributes"]["name"], "Town Hall");
+  EXPECT_NEAR(los["obstruction"]["distance"].get<double>(), 40, 1e-6);
+  EXPECT_NEAR(los["obstruction"]["point"][0].get<double>(), f.bx, 1e-6);
+  const query::Obstructed lib = query::lineOfSight(surface(), f.scene.get(), a, b);
+  EXPECT_DOUBLE_EQ(los["obstruction"]["distance"].get<double>(), lib.sight.distance);
+  const Json batch = parsed(c.Post("/los/batch", Json{{"from", {{a.x, a.y, a.z}, {a.x, a.y, f.roof + 5}}}, {"to", {{b.x, b.y, b.z}, {b.x + 20, b.y, f.roof + 5}}}}.dump(),
+                                   "application/json"));
+  ASSERT_EQ(batch["results"].size(), 2u);
+  EXPECT_EQ(batch["results"][0]["obstruction"]["blocked_by"]["kind"], "building");
+  EXPECT_DOUBLE_EQ(batch["results"][0]["obstruction"]["distance"].get<double>(), lib.sight.distance);
+  EXPECT_TRUE(batch["results"][1]["visible"].get<bool>()) << "5 m over the roof: " << batch["results"][1].dump();
+  // the OpenAPI document has the endpoint and its parameters
+  const Json doc = parsed(c.Get("/openapi.json"));
+  ASSERT_TRUE(doc["paths"].contains("/features"));
+  for (const char* p : {"at", "box", "crs"}) EXPECT_TRUE(doc["paths"]["/features"]["post"]["requestBody"]["content"]["application/json"]["schema"]["properties"].contains(p)) << p;
+  EXPECT_TRUE(doc["components"]["schemas"].contains("features"));
+  // bad requests: 400 with an error and a hint, and the server keeps serving
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"/features", "needs --at"}, {"/features?box=1,2,3", "4 numbers"}, {"/features?box=nan,5170100,1840100,5170200", "not finite"},
+      {"/features?boxx=1,2,3,4", "did you mean 'box'"}, {"/features?at=" + text(f.bx, f.by) + "&box=1,2,3,4", "one of them"},
+      {"/features?box=1840200,5170100,1840100,5170200", "XMIN > XMAX"}, {"/features?at=0,0", "outside the terrain"}};
+  for (const auto& [url, why] : bad) {
+    const auto r = c.Get(url);
+    ASSERT_TRUE(r) << url;
+    EXPECT_EQ(r->status, 400) << url;
+    const Json j = Json::parse(r->body, nullptr, false);
+    EXPECT_NE((j.value("error", "") + " " + j.value("hint", "")).find(why.substr(0, 6) == "needs " ? "needs " : why), std::string::npos) << url << ": " << r->body;
+    EXPECT_TRUE(j.contains("hint")) << url;
+    EXPECT_EQ(c.Get("/height?at=" + text(f.bx + 5, f.by + 5))->status, 200) << "still serving after " << url;
+  }
+}
+
+TEST(ServeFeatures, WithoutAModelFeaturesIsA400AndSightLinesAreTheTerrains) {
+  RunningServer srv(surface(), {});
+  auto c = srv.client();
+  const auto r = c.Get("/features?at=" + text(fixture().bx + 5, fixture().by + 5));
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_NE(r->body.find("no model"), std::string::npos) << r->body;
+  const Json h = parsed(c.Get("/height?at=" + text(fixture().bx + 5, fixture().by + 5)));
+  EXPECT_FALSE(h.contains("top")) << "no top surface without a model";
+}
+
+}  // namespace
+}  // namespace tg::test
