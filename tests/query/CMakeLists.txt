@@ -3,3 +3,4 @@
 # buildings and roads (Embree) against brute-force references, top surfaces, features.
 tg_test(test_query SOURCES test_terrain_query.cpp test_distance.cpp DEPS tg_query tg_terrain tg_synth tg_io)
 tg_test(test_query_features SOURCES test_features.cpp DEPS tg_app tg_query tg_synth tg_io)
+add_dependencies(test_query_features theatergen)

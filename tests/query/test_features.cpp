@@ -32,6 +32,7 @@ struct Theater {
   std::shared_ptr<const FeatureSet> buildings;
   std::unique_ptr<query::TerrainSurface> surface;
   std::unique_ptr<FeatureScene> scene;
+  fs::path desc;
 };
 
 template <class T>
@@ -72,6 +73,7 @@ fs::path description(const fs::path& dir, const std::string& dem, const std::str
 Theater load(const fs::path& desc) {
   App app;
   Theater t;
+  t.desc = desc;
   t.dem = evaluated<ElevationRaster>(app, desc, "LoadedDEM");
   t.model = evaluated<Model>(app, desc, "Theater");
   t.buildings = evaluated<FeatureSet>(app, desc, "LoadedBuildings");
@@ -344,6 +346,36 @@ TEST(QueryFeatures, SightAnswerNamesTheBuildingThatBlocks) {
     }
   }
   EXPECT_GE(checked, 5) << "lines into a building are blocked by it";
+}
+
+}  // namespace
+}  // namespace tg::test
+
+namespace tg::test {
+namespace {
+
+// `theatergen query` on the synthetic theater's description: the model the Outputs name is taken
+// by default; --model none is the terrain alone; --model naming data that is no model is an error.
+TEST(QueryFeatures, CliTakesTheOutputModelAndRefusesWhatIsNoModel) {
+  const Theater& t = synthetic();
+  ASSERT_TRUE(t.scene);
+  const fs::path desc = t.desc;
+  ASSERT_TRUE(fs::exists(desc)) << desc;
+  const std::string exe = theatergenExe().string();
+  const RegionLayout l = regionLayout(regionOptions());
+  const std::string box = std::to_string(l.townX - 20) + "," + std::to_string(l.townY - 20) + "," + std::to_string(l.townX + 20) + "," + std::to_string(l.townY + 20);
+  std::string out;
+  ASSERT_EQ(run({exe, "-q", "query", desc.string(), "features", "--box", box}, &out), 0) << out;
+  const Json j = Json::parse(out);
+  EXPECT_EQ(j["model"], "Theater");
+  std::size_t total = 0;
+  const auto lib = t.scene->featuresIn(l.townX - 20, l.townY - 20, l.townX + 20, l.townY + 20, 1000, total);
+  EXPECT_EQ(j["count"].get<std::size_t>(), total);
+  EXPECT_GT(total, 0u);
+  EXPECT_EQ(run({exe, "-q", "query", desc.string(), "features", "--box", box, "--model", "none"}, &out), 1);
+  EXPECT_NE(out.find("no model"), std::string::npos) << out;
+  EXPECT_EQ(run({exe, "-q", "query", desc.string(), "height", "--at", std::to_string(l.townX) + "," + std::to_string(l.townY), "--model", "LoadedDEM"}, &out), 1);
+  EXPECT_NE(out.find("'LoadedDEM' is not a model"), std::string::npos) << out;
 }
 
 }  // namespace
