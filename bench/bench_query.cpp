@@ -63,6 +63,8 @@ void featureRows(const fs::path& work, int size, const std::vector<query::Point3
   const fs::path dir = work / ("region_" + std::to_string(size));
   const RegionFiles f = generateRegion(o, dir);
   const Json b = Json::array({o.x0, o.y0, o.x0 + size, o.y0 + size});
+  const Json meshArgs = {{"mode", "adaptive"}, {"max_error", 0.5}}, bArgs = {{"features", "LoadedBuildings"}, {"height_attribute", "height"}},
+             rArgs = {{"features", "LoadedRoads"}};
   const Json d = {
       {"Sources",
        {{{"id", "SD"}, {"type", "localAccess"}, {"path", f.dem.string()}, {"format", "GTiff"}, {"crs", o.crs}},
@@ -73,10 +75,10 @@ void featureRows(const fs::path& work, int size, const std::vector<query::Point3
         {{"source", "SB"}, {"id", "LoadedBuildings"}, {"bbox", b}, {"crs", o.crs}},
         {{"source", "SR"}, {"id", "LoadedRoads"}, {"bbox", b}, {"crs", o.crs}}}},
       {"Build",
-       {{{"operation", "HeightMapToMesh"}, {"input", "LoadedDEM"}, {"id", "TerrainMesh"}, {"args", {{"mode", "adaptive"}, {"max_error", 0.5}}},
+       {{{"operation", "HeightMapToMesh"}, {"input", "LoadedDEM"}, {"id", "TerrainMesh"}, {"args", meshArgs},
          {"then",
-          {{{"operation", "addBuildingsToMesh"}, {"id", "WithBuildings"}, {"args", {{"features", "LoadedBuildings"}, {"height_attribute", "height"}}}},
-            {"then", {{{"operation", "addRoadsToMesh"}, {"id", "Theater"}, {"args", {{"features", "LoadedRoads"}}}}}}}}}}}},
+          {{{"operation", "addBuildingsToMesh"}, {"id", "WithBuildings"}, {"args", bArgs},
+            {"then", {{{"operation", "addRoadsToMesh"}, {"id", "Theater"}, {"args", rArgs}}}}}}}}}},
       {"Outputs", {{{"format", "GLTF"}, {"data", {"Theater"}}, {"file", "theater.glb"}}}}};
   const fs::path desc = dir / "theater.json";
   std::ofstream(desc) << d.dump(1);

@@ -364,6 +364,9 @@ int runServe(const App& app, Command& c) {
   printDiagnostics(d);
   c.serveOptions.files = c.serveRequest.outDir;
   c.serveOptions.features = features.get();
+  std::vector<std::uint8_t> blocked;
+  if (features) blocked = features->buildingMask(raster->grid);  // shortest paths go round the buildings
+  c.serveOptions.blocked = blocked;
   serve::Server server(id, surface, c.serveOptions);
   const int port = server.bind();
   if (features)

@@ -57,6 +57,11 @@ Json runQuery(const App& app, const QueryRequest& q, Diagnostics& diags) {
   query::Terrain terrain{id, surface};
   const auto features = loadFeatures(app, q, *raster, diags);
   terrain.features = features.get();
+  std::vector<std::uint8_t> blocked;
+  if (features && q.params.kind == "distance") {  // the shortest path goes round the buildings
+    blocked = features->buildingMask(raster->grid);
+    terrain.blocked = blocked;
+  }
   std::shared_ptr<const Model> covered;
   if (!q.landcover.empty()) {
     App::BuildOptions options;

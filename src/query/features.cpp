@@ -324,6 +324,31 @@ std::vector<FeatureRef> FeatureScene::featuresIn(double x0, double y0, double x1
   return out;
 }
 
+std::vector<std::uint8_t> FeatureScene::buildingMask(const GridGeometry& g) const {
+  std::vector<std::uint8_t> mask(g.cells(), 0);
+  const Impl& m = *impl_;
+  for (const auto& b : m.boxes) {
+    if (meshes_[b.mesh].kind != FeatureKind::Building) continue;
+    const auto& c = m.corners[b.mesh];
+    const auto* ix = &meshes_[b.mesh].mesh->indices[3 * std::size_t(b.tri)];
+    const V3 &p0 = c[ix[0]], &p1 = c[ix[1]], &p2 = c[ix[2]];
+    if ((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1]) == 0) continue;
+    // the cells of the triangle's box (map), each tested as its square in local metres
+    const auto lo = frame().toMap(b.x0, b.y0, 0), hi = frame().toMap(b.x1, b.y1, 0);
+    const double ca = (lo[0] - g.x0) / g.dx, cb = (hi[0] - g.x0) / g.dx, ra = (lo[1] - g.y0) / g.dy, rb = (hi[1] - g.y0) / g.dy;
+    const int c0 = std::max(0, int(std::floor(std::min(ca, cb)))), c1 = std::min(g.width - 1, int(std::floor(std::max(ca, cb))));
+    const int r0 = std::max(0, int(std::floor(std::min(ra, rb)))), r1 = std::min(g.height - 1, int(std::floor(std::max(ra, rb))));
+    for (int r = r0; r <= r1; ++r)
+      for (int q = c0; q <= c1; ++q) {
+        std::uint8_t& cell = mask[std::size_t(r) * std::size_t(g.width) + std::size_t(q)];
+        if (cell) continue;
+        const auto a = frame().toLocal(g.x0 + q * g.dx, g.y0 + r * g.dy, 0), e = frame().toLocal(g.x0 + (q + 1) * g.dx, g.y0 + (r + 1) * g.dy, 0);
+        if (triangleMeetsBox(p0, p1, p2, std::min(a[0], e[0]), std::min(a[1], e[1]), std::max(a[0], e[0]), std::max(a[1], e[1]))) cell = 1;
+      }
+  }
+  return mask;
+}
+
 Json FeatureScene::featureJson(const FeatureRef& f) const {
   const Mesh& mesh = *meshes_[f.mesh].mesh;
   Json attrs = Json::object();

@@ -68,6 +68,11 @@ class FeatureScene {
   // set to how many there are.
   [[nodiscard]] std::vector<FeatureRef> featuresIn(double x0, double y0, double x1, double y1, std::size_t cap, std::size_t& total) const;
 
+  // One flag per cell of `grid` (map CRS, row-major): 1 where the cell's square meets the footprint
+  // of a building (one of its non-vertical triangles), the obstacles of the shortest path
+  // (query/distance.hpp PathOptions::blocked). Roads block nothing.
+  [[nodiscard]] std::vector<std::uint8_t> buildingMask(const GridGeometry& grid) const;
+
   // {"kind", "id", "mesh" (its name), "attributes": {field: value}} of a feature.
   [[nodiscard]] Json featureJson(const FeatureRef& f) const;
   [[nodiscard]] FeatureKind kind(const FeatureRef& f) const;

@@ -132,11 +132,11 @@ void answerRequest(const Endpoint& e, const query::Terrain& terrain, const query
 }  // namespace
 
 void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits,
-                  const query::FeatureScene* features) {
+                  const query::FeatureScene* features, std::span<const std::uint8_t> blocked) {
   for (const auto& e : endpoints()) {
-    const auto handler = [&e, terrainId, &surface, limits, features](bool post) {
-      return [&e, terrainId, &surface, limits, post, features](const httplib::Request& req, httplib::Response& res) {
-        query::Terrain t{terrainId, surface};
+    const auto handler = [&e, terrainId, &surface, limits, features, blocked](bool post) {
+      return [&e, terrainId, &surface, limits, post, features, blocked](const httplib::Request& req, httplib::Response& res) {
+        query::Terrain t{terrainId, surface, blocked};
         t.features = features;
         answerRequest(e, t, limits, req, res, post);
       };
@@ -147,7 +147,7 @@ void mountQueries(httplib::Server& http, const std::string& terrainId, const que
 }
 
 void Server::Impl::routes() {
-  mountQueries(http, id, surface, options.limits, options.features);
+  mountQueries(http, id, surface, options.limits, options.features, options.blocked);
   http.Get("/openapi.json", [doc = openApi(options).dump(1)](const httplib::Request&, httplib::Response& res) { res.set_content(doc, kJson); });
   http.Get("/", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(Json{{"service", "theatergen serve"}, {"openapi", "/openapi.json"}, {"endpoints", paths()}}.dump(1), kJson);

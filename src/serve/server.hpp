@@ -32,6 +32,9 @@ struct ServeOptions {
   // The buildings and roads of the theater's model (obstacles, top surface, /features); null:
   // terrain only (/features answers a 400). Must outlive the server.
   const query::FeatureScene* features = nullptr;
+  // Empty, or one flag per terrain cell no shortest path may cross (the buildings' footprints:
+  // FeatureScene::buildingMask). Must outlive the server.
+  std::span<const std::uint8_t> blocked = {};
 };
 
 class Server {
@@ -61,7 +64,7 @@ class Server {
 // for its line-of-sight tool. Without serve's bounds on bodies and workers: the caller sets its own.
 // The surface must outlive the server.
 void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits,
-                  const query::FeatureScene* features = nullptr);
+                  const query::FeatureScene* features = nullptr, std::span<const std::uint8_t> blocked = {});
 
 // The OpenAPI 3.0 document of every endpoint, parameter and answer.
 Json openApi(const ServeOptions& options);

@@ -14,6 +14,7 @@
 
 #include "cli/app.hpp"
 #include "query/answers.hpp"
+#include "query/distance.hpp"
 #include "query/features.hpp"
 #include "support/support.hpp"
 #include "synth/region.hpp"
@@ -376,6 +377,55 @@ TEST(QueryFeatures, CliTakesTheOutputModelAndRefusesWhatIsNoModel) {
   EXPECT_NE(out.find("no model"), std::string::npos) << out;
   EXPECT_EQ(run({exe, "-q", "query", desc.string(), "height", "--at", std::to_string(l.townX) + "," + std::to_string(l.townY), "--model", "LoadedDEM"}, &out), 1);
   EXPECT_NE(out.find("'LoadedDEM' is not a model"), std::string::npos) << out;
+}
+
+}  // namespace
+}  // namespace tg::test
+
+namespace tg::test {
+namespace {
+
+// The buildings' footprints fill the shortest path's obstacle mask: a path across a building goes
+// round it (no vertex over the footprint), the one without the mask goes through it.
+TEST(QueryFeatures, ShortestPathGoesRoundTheBuildings) {
+  const Theater& t = synthetic();
+  ASSERT_TRUE(t.scene && t.buildings);
+  const std::vector<std::uint8_t> mask = t.scene->buildingMask(t.dem->grid);
+  std::size_t blockedCells = 0;
+  for (auto v : mask) blockedCells += v;
+  EXPECT_GT(blockedCells, 500u);
+  const GridGeometry& g = t.dem->grid;
+  const auto blockedAt = [&](double x, double y) {
+    const int c = int(std::floor((x - g.x0) / g.dx)), r = int(std::floor((y - g.y0) / g.dy));
+    return mask[std::size_t(r) * std::size_t(g.width) + std::size_t(c)] != 0;
+  };
+  int checked = 0;
+  for (const Feature& f : t.buildings->features) {
+    const auto at = inside(f.geometry.polygons.at(0));
+    if (!at || checked >= 5) continue;
+    double x0 = 1e300, x1 = -1e300;
+    for (const auto& p : f.geometry.polygons[0].rings[0]) x0 = std::min(x0, p.x), x1 = std::max(x1, p.x);
+    const double ya = (*at)[1], xa = x0 - 6, xb = x1 + 6;
+    if (blockedAt(xa, ya) || blockedAt(xb, ya)) continue;  // an end in another building
+    query::PathOptions po;
+    po.maxSlopeDegrees = 60;
+    const query::GroundPath direct = query::shortestPath(*t.surface, xa, ya, xb, ya, po);
+    po.blocked = mask;
+    const query::GroundPath around = query::shortestPath(*t.surface, xa, ya, xb, ya, po);
+    ASSERT_TRUE(direct.reachable && around.reachable) << around.why;
+    bool through = false;
+    for (std::size_t i = 1; i < direct.vertices.size(); ++i)
+      through = through || blockedAt((direct.vertices[i - 1].x + direct.vertices[i].x) / 2, (direct.vertices[i - 1].y + direct.vertices[i].y) / 2);
+    EXPECT_TRUE(through) << "without the mask the path crosses building " << f.fid;
+    // every piece lies in one cell (its ends on the cells' edges): its middle names the cell
+    for (std::size_t i = 1; i < around.vertices.size(); ++i) {
+      const double mx = (around.vertices[i - 1].x + around.vertices[i].x) / 2, my = (around.vertices[i - 1].y + around.vertices[i].y) / 2;
+      EXPECT_FALSE(blockedAt(mx, my)) << "building " << f.fid << " at " << mx << ", " << my;
+    }
+    EXPECT_GT(around.horizontal, direct.horizontal + 1) << "the way round is longer";
+    ++checked;
+  }
+  EXPECT_GE(checked, 3);
 }
 
 }  // namespace
