@@ -237,6 +237,7 @@ void addOthers(CLI::App& cli, Command& c) {
   srv->add_option("FILE", c.serveRequest.description, "the theater's description (.json)")->required();
   srv->add_option("-o,--output", c.serveRequest.outDir, "the built output folder: its build cache gives the terrain, its files are served under /files/");
   srv->add_option("--terrain", c.serveRequest.terrain, "elevation data id (default: the description's only one)");
+  srv->add_option("--landcover", c.serveRequest.landcover, "/height: also the land cover class and properties at the point, from this model (made by addLandCover)");
   srv->add_option("--model", c.serveRequest.model, "model data id whose buildings and roads block sight lines and answer height and /features (default: the only output model with them; none: terrain only)");
   srv->add_option("--var", c.vars, "set a ${NAME} variable: NAME=VALUE (repeatable)");
   srv->add_option("--port", c.serveOptions.port, "TCP port (0: any free port; the URL printed says which)")->capture_default_str();
@@ -361,12 +362,17 @@ int runServe(const App& app, Command& c) {
   const auto raster = loadTerrain(app, c.serveRequest, d, id);
   const query::TerrainSurface surface(*raster);
   const auto features = loadFeatures(app, c.serveRequest, *raster, d);
-  printDiagnostics(d);
   c.serveOptions.files = c.serveRequest.outDir;
   c.serveOptions.features = features.get();
   std::vector<std::uint8_t> blocked;
   if (features) blocked = features->buildingMask(raster->grid);  // shortest paths go round the buildings
   c.serveOptions.blocked = blocked;
+  const auto covered = loadLandCover(app, c.serveRequest, *raster, id, d);
+  if (covered) {
+    c.serveOptions.landCover = covered->landCover.get();
+    c.serveOptions.landCoverFrame = covered->frame;
+  }
+  printDiagnostics(d);
   serve::Server server(id, surface, c.serveOptions);
   const int port = server.bind();
   if (features)

@@ -25,6 +25,25 @@ std::shared_ptr<const ElevationRaster> loadTerrain(const App& app, const QueryRe
   return *raster;
 }
 
+std::shared_ptr<const Model> loadLandCover(const App& app, const QueryRequest& q, const ElevationRaster& raster, const std::string& terrainId,
+                                           Diagnostics& diags) {
+  if (q.landcover.empty()) return nullptr;
+  App::BuildOptions options;
+  if (!q.outDir.empty()) {
+    options.incremental = true;
+    options.cacheDir = fs::path(q.outDir) / ".theatergen-cache";
+  }
+  std::string modelId;
+  const DataValue value = app.evaluate(q.description, q.landcover, q.vars, diags, options, &modelId);
+  const auto* model = std::get_if<std::shared_ptr<const Model>>(&value);
+  if (!model || !*model || !(*model)->landCover)
+    throw Error("data '" + q.landcover + "' is not a model with land cover", "name the data made by addLandCover with --landcover");
+  if (!(*model)->frame.crs.empty() && !raster.crs.empty() && !(*model)->frame.crs.equivalentTo(raster.crs))
+    throw Error("the land cover of '" + q.landcover + "' is in another CRS than terrain '" + terrainId + "'",
+                "give --terrain the elevation data the land-covered model was meshed from");
+  return *model;
+}
+
 std::unique_ptr<query::FeatureScene> loadFeatures(const App& app, const QueryRequest& q, const ElevationRaster& terrain, Diagnostics& diags) {
   if (q.model == "none") return nullptr;
   std::string id = q.model;
@@ -62,22 +81,8 @@ Json runQuery(const App& app, const QueryRequest& q, Diagnostics& diags) {
     blocked = features->buildingMask(raster->grid);
     terrain.blocked = blocked;
   }
-  std::shared_ptr<const Model> covered;
-  if (!q.landcover.empty()) {
-    App::BuildOptions options;
-    if (!q.outDir.empty()) {
-      options.incremental = true;
-      options.cacheDir = fs::path(q.outDir) / ".theatergen-cache";
-    }
-    std::string modelId;
-    const DataValue value = app.evaluate(q.description, q.landcover, q.vars, diags, options, &modelId);
-    const auto* model = std::get_if<std::shared_ptr<const Model>>(&value);
-    if (!model || !*model || !(*model)->landCover)
-      throw Error("data '" + q.landcover + "' is not a model with land cover", "name the data made by addLandCover with --landcover");
-    if (!(*model)->frame.crs.empty() && !raster->crs.empty() && !(*model)->frame.crs.equivalentTo(raster->crs))
-      throw Error("the land cover of '" + q.landcover + "' is in another CRS than terrain '" + id + "'",
-                  "give --terrain the elevation data the land-covered model was meshed from");
-    covered = *model;
+  const std::shared_ptr<const Model> covered = loadLandCover(app, q, *raster, id, diags);
+  if (covered) {
     terrain.landCover = covered->landCover.get();
     terrain.landCoverFrame = covered->frame;
   }

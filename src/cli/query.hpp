@@ -36,6 +36,11 @@ std::shared_ptr<const ElevationRaster> loadTerrain(const App& app, const QueryRe
 // another CRS than the terrain, or several models could be meant.
 std::unique_ptr<query::FeatureScene> loadFeatures(const App& app, const QueryRequest& request, const ElevationRaster& terrain, Diagnostics& diags);
 
+// The model of request.landcover (made by addLandCover; null when empty), evaluated as loadTerrain.
+// Throws tg::Error when it has no land cover or is in another CRS than the terrain.
+std::shared_ptr<const Model> loadLandCover(const App& app, const QueryRequest& request, const ElevationRaster& terrain, const std::string& terrainId,
+                                           Diagnostics& diags);
+
 // Runs the query; the answer as JSON (printed by the CLI). Throws tg::Error for bad requests.
 Json runQuery(const App& app, const QueryRequest& request, Diagnostics& diags);
 

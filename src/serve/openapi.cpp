@@ -76,6 +76,8 @@ Json schemas() {
   top["description"] = "with a model: the highest surface at the point (a roof, a road, or the terrain) and what it is";
   top["properties"]["height"] = {{"type", "number"}, {"nullable", true}, {"description", "metres"}};
   height["top"] = top;
+  height["landcover"] = {{"type", "object"},
+                         {"description", "with serve --landcover: the land cover at the point: value (0 = none), class and the class table's properties"}};
   Json features = common;
   features["at"] = numbers(2);
   features["box"] = numbers(4);

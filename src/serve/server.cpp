@@ -131,23 +131,24 @@ void answerRequest(const Endpoint& e, const query::Terrain& terrain, const query
 
 }  // namespace
 
-void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits,
-                  const query::FeatureScene* features, std::span<const std::uint8_t> blocked) {
+void mountQueries(httplib::Server& http, const query::Terrain& terrain, const query::QueryLimits& limits) {
   for (const auto& e : endpoints()) {
-    const auto handler = [&e, terrainId, &surface, limits, features, blocked](bool post) {
-      return [&e, terrainId, &surface, limits, post, features, blocked](const httplib::Request& req, httplib::Response& res) {
-        query::Terrain t{terrainId, surface, blocked};
-        t.features = features;
-        answerRequest(e, t, limits, req, res, post);
-      };
+    const auto handler = [&e, terrain, limits](bool post) {
+      return [&e, terrain, limits, post](const httplib::Request& req, httplib::Response& res) { answerRequest(e, terrain, limits, req, res, post); };
     };
     if (e.get) http.Get(e.path, handler(false));
     http.Post(e.path, handler(true));
   }
 }
 
+void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits) {
+  mountQueries(http, query::Terrain{terrainId, surface}, limits);
+}
+
 void Server::Impl::routes() {
-  mountQueries(http, id, surface, options.limits, options.features, options.blocked);
+  query::Terrain t{id, surface, options.blocked, options.landCover, options.landCoverFrame};
+  t.features = options.features;
+  mountQueries(http, t, options.limits);
   http.Get("/openapi.json", [doc = openApi(options).dump(1)](const httplib::Request&, httplib::Response& res) { res.set_content(doc, kJson); });
   http.Get("/", [](const httplib::Request&, httplib::Response& res) {
     res.set_content(Json{{"service", "theatergen serve"}, {"openapi", "/openapi.json"}, {"endpoints", paths()}}.dump(1), kJson);

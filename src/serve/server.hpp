@@ -35,6 +35,10 @@ struct ServeOptions {
   // Empty, or one flag per terrain cell no shortest path may cross (the buildings' footprints:
   // FeatureScene::buildingMask). Must outlive the server.
   std::span<const std::uint8_t> blocked = {};
+  // Land cover (addLandCover's Model::landCover, in the local metres of landCoverFrame): /height
+  // answers carry "landcover" as `query height --landcover`. Null: none. Must outlive the server.
+  const LandCoverRaster* landCover = nullptr;
+  LocalFrame landCoverFrame = {};
 };
 
 class Server {
@@ -63,8 +67,10 @@ class Server {
 // same answers and 400s as `serve`) on another command's HTTP server: `theatergen view` mounts them
 // for its line-of-sight tool. Without serve's bounds on bodies and workers: the caller sets its own.
 // The surface must outlive the server.
-void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits,
-                  const query::FeatureScene* features = nullptr, std::span<const std::uint8_t> blocked = {});
+void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits);
+// The same over a terrain with its model's features, obstacle mask and land cover (query::Terrain;
+// what it points to must outlive the server).
+void mountQueries(httplib::Server& http, const query::Terrain& terrain, const query::QueryLimits& limits);
 
 // The OpenAPI 3.0 document of every endpoint, parameter and answer.
 Json openApi(const ServeOptions& options);

@@ -168,3 +168,41 @@ TEST(ServeFeatures, WithoutAModelFeaturesIsA400AndSightLinesAreTheTerrains) {
 
 }  // namespace
 }  // namespace tg::test
+
+namespace tg::test {
+namespace {
+
+// serve --landcover: /height carries the class and its properties at the point, as query's.
+TEST(ServeFeatures, HeightCarriesTheLandCoverClass) {
+  const Fixture& f = fixture();
+  LandCoverRaster lc;
+  lc.grid.width = lc.grid.height = 320;
+  lc.grid.x0 = -10;
+  lc.grid.y0 = 310;
+  lc.grid.dx = 1;
+  lc.grid.dy = -1;
+  lc.classes.assign(lc.grid.cells(), 0);
+  for (int r = 0; r < 320; ++r)
+    for (int c = 0; c < 160; ++c) lc.classes[std::size_t(r) * 320 + std::size_t(c)] = 1;  // the west half: forest
+  auto table = std::make_shared<PropertyTable>();
+  table->fields = {{Field::Type::String, "class"}, {Field::Type::Real, "friction"}};
+  table->rows = {{std::string("none"), std::monostate{}}, {std::string("forest"), 0.6}};
+  lc.table = table;
+  serve::ServeOptions o;
+  o.landCover = &lc;
+  o.landCoverFrame = f.model->frame;
+  RunningServer srv(surface(), {}, o);
+  auto c = srv.client();
+  const double x0 = f.model->frame.origin[0], y0 = f.model->frame.origin[1];
+  const Json west = parsed(c.Get("/height?at=" + text(x0 + 40, y0 + 100)));
+  EXPECT_EQ(west["landcover"]["value"], 1) << west.dump();
+  EXPECT_EQ(west["landcover"]["class"], "forest");
+  EXPECT_DOUBLE_EQ(west["landcover"]["friction"].get<double>(), 0.6);
+  const Json east = parsed(c.Get("/height?at=" + text(x0 + 250, y0 + 100)));
+  EXPECT_EQ(east["landcover"]["value"], 0) << east.dump();
+  EXPECT_EQ(east["landcover"]["class"], "none");
+  EXPECT_TRUE(parsed(c.Get("/openapi.json"))["components"]["schemas"]["height"]["properties"].contains("landcover"));
+}
+
+}  // namespace
+}  // namespace tg::test
