@@ -29,6 +29,16 @@ struct ServeOptions {
   int keepAliveSeconds = 2;         // idle time before a kept-alive connection is closed
   int timeoutSeconds = 5;           // socket read and write timeouts
   query::QueryLimits limits{4e6, 10000, ""};  // viewshed cells, lines per batch; parameters named as in JSON
+  // The buildings and roads of the theater's model (obstacles, top surface, /features); null:
+  // terrain only (/features answers a 400). Must outlive the server.
+  const query::FeatureScene* features = nullptr;
+  // Empty, or one flag per terrain cell no shortest path may cross (the buildings' footprints:
+  // FeatureScene::buildingMask). Must outlive the server.
+  std::span<const std::uint8_t> blocked = {};
+  // Land cover (addLandCover's Model::landCover, in the local metres of landCoverFrame): /height
+  // answers carry "landcover" as `query height --landcover`. Null: none. Must outlive the server.
+  const LandCoverRaster* landCover = nullptr;
+  LocalFrame landCoverFrame = {};
 };
 
 class Server {
@@ -58,6 +68,9 @@ class Server {
 // for its line-of-sight tool. Without serve's bounds on bodies and workers: the caller sets its own.
 // The surface must outlive the server.
 void mountQueries(httplib::Server& http, const std::string& terrainId, const query::TerrainSurface& surface, const query::QueryLimits& limits);
+// The same over a terrain with its model's features, obstacle mask and land cover (query::Terrain;
+// what it points to must outlive the server).
+void mountQueries(httplib::Server& http, const query::Terrain& terrain, const query::QueryLimits& limits);
 
 // The OpenAPI 3.0 document of every endpoint, parameter and answer.
 Json openApi(const ServeOptions& options);
