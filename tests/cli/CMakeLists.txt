@@ -27,3 +27,4 @@ add_dependencies(test_view theatergen)
 
 # Decisions (issue 15): quality measures, choose, conditions, incremental decisions; GDAL makes the copies.
 tg_test(test_decisions SOURCES test_decisions.cpp DEPS tg_app GDAL::GDAL)
+add_dependencies(test_decisions theatergen)

@@ -11,6 +11,7 @@
 #include <functional>
 #include <map>
 #include <random>
+#include <sstream>
 
 #include "cli/app.hpp"
 #include "support/support.hpp"
@@ -231,6 +232,27 @@ TEST(Decisions, ChoosesByNodataShareRmseVsTrustedAndResolution) {
   const Json& extras = glb.json["asset"]["extras"]["theatergen"]["data"]["T2"]["quality"];
   ASSERT_TRUE(extras.contains("Noisy")) << extras.dump();
   EXPECT_NEAR(extras["Noisy"]["vs"]["Original"]["rmse"].get<double>(), rmseNoisy, 1e-12);
+
+  // `theatergen graph --quality` prints the same measures and decisions, a line per node
+  std::string log;
+  ASSERT_EQ(tg::test::run({tg::test::theatergenExe().string(), "graph", (c.dir / "choose.json").string(), "--quality"}, &log), 0) << log;
+  std::map<std::string, Json> printed, decided;
+  std::string last;
+  std::istringstream lines(log);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("  decision: ", 0) == 0 && !last.empty()) decided[last] = Json::parse(line.substr(12));
+    const auto colon = line.find(": {");
+    if (line[0] != ' ' && colon != std::string::npos) {
+      last = line.substr(0, colon);
+      printed[last] = Json::parse(line.substr(colon + 2));
+    }
+  }
+  ASSERT_TRUE(printed.count("Original")) << log;
+  EXPECT_NEAR(printed["Original"]["resolution"].get<double>(), 2.0, 1e-9);
+  EXPECT_EQ(printed["Original"]["crs_accuracy"], 0.0);
+  ASSERT_TRUE(decided.count("Closest")) << log;
+  EXPECT_EQ(decided["Closest"]["chosen"], "Noisy");
+  EXPECT_EQ(decided["FewestHoles"]["chosen"], "Noisy");
 }
 
 TEST(Decisions, AFalseConditionSkipsItsBranchAndItsOnlyOutput) {
