@@ -42,7 +42,8 @@ struct MeshData {
   std::vector<std::uint32_t> fid;
 };
 
-std::map<std::string, MeshData> readMeshes(const fs::path& file) {
+// The GLB's meshes by node name, in metres east and north of (x0, y0) and absolute height.
+std::map<std::string, MeshData> readMeshes(const fs::path& file, double x0 = kX0, double y0 = kY0) {
   const test::Gltf g = test::readGltf(file);
   const auto& ex = g.json.at("asset").at("extras");
   const double ox = ex.at("origin")[0], oy = ex.at("origin")[1], oz = ex.at("origin")[2];
@@ -53,7 +54,7 @@ std::map<std::string, MeshData> readMeshes(const fs::path& file) {
     const auto pos = g.positions(m);
     const auto idx = g.indices(m);
     auto& md = out[node.value("name", std::string())];
-    for (std::size_t i = 0; i + 2 < pos.size(); i += 3) md.v.push_back({pos[i] + ox - kX0, -pos[i + 2] + oy - kY0, pos[i + 1] + oz});
+    for (std::size_t i = 0; i + 2 < pos.size(); i += 3) md.v.push_back({pos[i] + ox - x0, -pos[i + 2] + oy - y0, pos[i + 1] + oz});
     for (double x : idx) md.idx.push_back(std::uint32_t(x));
     const auto& attrs = g.json.at("meshes")[std::size_t(m)].at("primitives")[0].at("attributes");
     if (attrs.contains("_FEATURE_ID_0"))
@@ -379,19 +380,8 @@ TEST(Water, LiechtensteinCrop) {
   Diagnostics diags;
   const auto report = app.build(dir / "water.json", dir / "out", {}, diags);
   ASSERT_EQ(report.outputs.size(), 1u);
-  const test::Gltf g = test::readGltf(dir / "out" / "water.glb");
-  const auto& ex = g.json.at("asset").at("extras");
-  const double ox = ex.at("origin")[0], oy = ex.at("origin")[1], oz = ex.at("origin")[2];
-  std::map<std::string, MeshData> meshes;
-  for (const auto& node : g.json.at("nodes")) {
-    const int m = node.at("mesh");
-    const auto pos = g.positions(m);
-    auto& md = meshes[node.value("name", std::string())];
-    // local metres from the crop's south-west corner, so the test's bucket grid (200 x 160 m) is
-    // replaced by one covering 600 m: shift into it by tiles of the test's size
-    for (std::size_t i = 0; i + 2 < pos.size(); i += 3) md.v.push_back({pos[i] + ox - 539300, -pos[i + 2] + oy - 5214600, pos[i + 1] + oz});
-    for (double x : g.indices(m)) md.idx.push_back(std::uint32_t(x));
-  }
+  // local metres from the crop's south-west corner
+  const std::map<std::string, MeshData> meshes = readMeshes(dir / "out" / "water.glb", 539300, 5214600);
   ASSERT_TRUE(meshes.count("Water_water"));
   const MeshData& terrain = meshes.at("Water");
   const MeshData& w = meshes.at("Water_water");
@@ -428,20 +418,7 @@ TEST(Water, DelftExample) {
   Diagnostics diags;
   const auto report = app.build(test::sourceDir() / "examples" / "water_delft.json", dir, {{"data", delft.parent_path().string()}}, diags);
   ASSERT_EQ(report.outputs.size(), 2u) << diags.format();
-  const test::Gltf g = test::readGltf(dir / "water_delft.glb");
-  const auto& ex = g.json.at("asset").at("extras");
-  const double ox = ex.at("origin")[0], oy = ex.at("origin")[1], oz = ex.at("origin")[2];
-  std::map<std::string, MeshData> meshes;
-  for (const auto& node : g.json.at("nodes")) {
-    const int m = node.at("mesh");
-    const auto pos = g.positions(m);
-    auto& md = meshes[node.value("name", std::string())];
-    for (std::size_t i = 0; i + 2 < pos.size(); i += 3) md.v.push_back({pos[i] + ox, -pos[i + 2] + oy, pos[i + 1] + oz});
-    for (double x : g.indices(m)) md.idx.push_back(std::uint32_t(x));
-    const auto& attrs = g.json.at("meshes")[std::size_t(m)].at("primitives")[0].at("attributes");
-    if (attrs.contains("_FEATURE_ID_0"))
-      for (double f : g.accessor(attrs.at("_FEATURE_ID_0").get<int>())) md.fid.push_back(std::uint32_t(f));
-  }
+  const std::map<std::string, MeshData> meshes = readMeshes(dir / "water_delft.glb", 0, 0);
   ASSERT_TRUE(meshes.count("TerrainWithWater_water") && meshes.count("TerrainWithBuildings") && meshes.count("TerrainWithWater"));
   const MeshData& terrain = meshes.at("TerrainWithWater");
   const MeshData& w = meshes.at("TerrainWithWater_water");
