@@ -2,7 +2,7 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 
 # Shared helpers: paths to shared data and the glTF validator.
-add_library(tg_test_support STATIC support/support.cpp support/cesium.cpp support/implicit.cpp support/mutate.cpp)
+add_library(tg_test_support STATIC support/support.cpp support/cesium.cpp support/implicit.cpp support/mutate.cpp support/landcover_read.cpp)
 target_include_directories(tg_test_support PUBLIC ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(tg_test_support PUBLIC tg_core GTest::gtest PRIVATE meshoptimizer::meshoptimizer)
 target_compile_definitions(tg_test_support PUBLIC

@@ -6,7 +6,7 @@
 //
 //   node tools/cesium-check.mjs TARGET [--screenshot out.png] [--timeout 90000] [--width 640]
 //        [--height 480] [--chromium /usr/bin/chromium] [--theatergen PATH] [--click X,Y] [--range F]
-//        [--backdrop on|off] [--landcover-colours on [--landcover-screenshot FILE]]
+//        [--backdrop on|off] [--landcover-colours on [--landcover-screenshot FILE] [--landcover-property ID]]
 //
 // TARGET: the page URL (http://127.0.0.1:PORT/), or a folder / tileset.json / .glb, in which case
 // this script starts `theatergen view TARGET --port 0` itself (--theatergen, $THEATERGEN, else
@@ -26,7 +26,10 @@
 // cover property texture: class k in PALETTE[k], 0 "none" as is); report.landcoverPixels[k] =
 // {count, meanX, meanY} of the pixels of colour k (k = 1..6) in one more screenshot (saved to
 // --landcover-screenshot FILE when given). Only for models with
-// land cover: the shader reads that property.
+// land cover: the shader reads that property. --landcover-property ID[,ID...] reads these
+// properties of the property texture instead, one screenshot each (a second land cover layer:
+// "<layer>_class", e.g. landcover_class,soil_class): report.landcoverPixelsBy[ID], and
+// landcoverPixels the first one's; the screenshots after the first are FILE.<ID>.png.
 //
 // TARGET may also be a folder or layer.json of quantized-mesh terrain: the page then uses
 // CesiumTerrainProvider with its image pyramid, and waits for the globe's tiles as well.
@@ -58,7 +61,8 @@ const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
 const opt = { timeout: 90000, width: 640, height: 480, chromium: "/usr/bin/chromium", screenshot: "", theatergen: "", click: "", "click-world": "",
               los: "", "los-screenshot": "",
-              backdrop: "on", range: 1, "landcover-colours": "off", "landcover-screenshot": "" };
+              backdrop: "on", range: 1, "landcover-colours": "off", "landcover-screenshot": "",
+              "landcover-property": "landcover_class" };
 let target = "";
 for (let i = 0; i < args.length; i++) {
   const a = args[i];
@@ -267,28 +271,36 @@ try {
   report.nonBackgroundFraction = Number(theater.fraction.toFixed(4));
   report.nonBackgroundMean = theater.mean;
   if (opt["landcover-colours"] === "on") {
-    await page.evaluate((palette) => {
-      const v = window.theatergenViewer, s = v.scene;
-      const lines = palette.slice(1).map((c, i) =>
-        `${i ? "else " : ""}if (k == ${i + 1}) material.diffuse = vec3(${c.map(x => (x / 255).toFixed(1)).join(", ")});`);
-      const shader = new Cesium.CustomShader({
-        lightingModel: Cesium.LightingModel.UNLIT,
-        fragmentShaderText: `void fragmentMain(FragmentInput fsInput, inout czm_modelMaterial material) {
-          int c = int(fsInput.metadata.landcover_class);
-          if (c > 0) { int k = 1 + (c - 1) - 6 * ((c - 1) / 6);
-            ${lines.join("\n            ")} }
-        }`,
-      });
-      for (let i = 0; i < s.primitives.length; i++) {
-        const p = s.primitives.get(i);
-        if ("customShader" in p) p.customShader = shader;
-      }
-    }, PALETTE);
-    await page.waitForTimeout(1000);  // the shaders rebuilt
-    await waitStable(page, report);
-    const shot = await page.screenshot({ type: "png" });
-    if (opt["landcover-screenshot"]) fs.writeFileSync(opt["landcover-screenshot"], shot);
-    report.landcoverPixels = landcoverPixels(decodePng(shot));
+    const properties = opt["landcover-property"].split(",");
+    report.landcoverPixelsBy = {};
+    for (const [n, property] of properties.entries()) {
+      if (!/^[A-Za-z_][A-Za-z0-9_]*$/.test(property)) fail(`--landcover-property ${property}: not a property id`);
+      await page.evaluate(([palette, property]) => {
+        const v = window.theatergenViewer, s = v.scene;
+        const lines = palette.slice(1).map((c, i) =>
+          `${i ? "else " : ""}if (k == ${i + 1}) material.diffuse = vec3(${c.map(x => (x / 255).toFixed(1)).join(", ")});`);
+        const shader = new Cesium.CustomShader({
+          lightingModel: Cesium.LightingModel.UNLIT,
+          fragmentShaderText: `void fragmentMain(FragmentInput fsInput, inout czm_modelMaterial material) {
+            int c = int(fsInput.metadata.${property});
+            if (c > 0) { int k = 1 + (c - 1) - 6 * ((c - 1) / 6);
+              ${lines.join("\n              ")} }
+          }`,
+        });
+        for (let i = 0; i < s.primitives.length; i++) {
+          const p = s.primitives.get(i);
+          if ("customShader" in p) p.customShader = shader;
+        }
+      }, [PALETTE, property]);
+      await page.waitForTimeout(1000);  // the shaders rebuilt
+      await waitStable(page, report);
+      const shot = await page.screenshot({ type: "png" });
+      // --landcover-screenshot x.png: the first property's; the next ones x.<property>.png
+      if (opt["landcover-screenshot"])
+        fs.writeFileSync(n ? opt["landcover-screenshot"].replace(/(\.png)?$/, `.${property}.png`) : opt["landcover-screenshot"], shot);
+      report.landcoverPixelsBy[property] = landcoverPixels(decodePng(shot));
+    }
+    report.landcoverPixels = report.landcoverPixelsBy[properties[0]];
   }
 
   const clicks = [];

@@ -25,15 +25,20 @@ struct PropertyTable {
 };
 
 // Land cover draped on a terrain mesh as a class raster (ops/add_landcover.cpp; terrain/landcover.hpp;
-// docs/landscape.md "Land cover"): one class index per texel, 0 = no class, k >= 1 = row k of
-// `table` (row 0 is the "none" row, so the texel value is the row). The grid is in the local
-// metres of the model's frame (x0 = east of the left edge, y0 = north of the top edge, dy < 0),
-// so a vertex (east, north) is at pixel ((east - x0) / dx, (north - y0) / dy). Writers carry it
-// as an EXT_structural_metadata property texture (glTF).
-struct LandCoverRaster {
-  GridGeometry grid;                          // local metres of the frame, north-up
+// docs/landscape.md "Land cover"): one or more layers (each addLandCover with its own `layer`
+// name and class table) on one common grid, each one class index per texel, 0 = no class,
+// k >= 1 = row k of the layer's `table` (row 0 is the "none" row, so the texel value is the row).
+// The grid is in the local metres of the model's frame (x0 = east of the left edge, y0 = north of
+// the top edge, dy < 0), so a vertex (east, north) is at pixel ((east - x0) / dx, (north - y0) / dy).
+// Writers carry it as one EXT_structural_metadata property texture (glTF), layer i in channel i.
+struct LandCoverLayer {
   std::vector<std::uint8_t> classes;          // row-major, row 0 = north; grid.cells() values
-  std::shared_ptr<const PropertyTable> table; // field 0 "class" (its name), then the class table's properties
+  std::shared_ptr<const PropertyTable> table; // its name is the layer's; field 0 "class" (its name), then the class table's properties
+};
+inline constexpr std::size_t kMaxLandCoverLayers = 3;  // the channels of an RGB PNG
+struct LandCoverRaster {
+  GridGeometry grid;                  // local metres of the frame, north-up
+  std::vector<LandCoverLayer> layers; // 1..kMaxLandCoverLayers, in the order they were added
 };
 
 // What a mesh represents, so later steps (flattening, tiling, draping) can find their part.

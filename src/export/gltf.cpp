@@ -305,7 +305,7 @@ class GltfBuilder {
     const auto lc = metadata_.addLandCover(raster, metadataView());
     const int img = image(gltfmeta::landCoverPng(raster), "image/png", meshLabel(mesh, mi) + "_landcover");
     textures_.push_back({{"sampler", 1}, {"source", img}});
-    const int pt = metadata_.addPropertyTexture(lc.texelClass, static_cast<int>(textures_.size() - 1), lc_.set);
+    const int pt = metadata_.addPropertyTexture(lc, static_cast<int>(textures_.size() - 1), lc_.set);
     landCoverTextures_[&raster] = pt;
     return pt;
   }

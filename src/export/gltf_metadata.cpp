@@ -120,41 +120,59 @@ Json MetadataWriter::schema() {
 }
 
 LandCoverTexture MetadataWriter::addLandCover(const LandCoverRaster& raster, const ViewFn& addView) {
-  const PropertyTable& t = *raster.table;
-  if (const auto it = landCoverClasses_.find(&t); it != landCoverClasses_.end()) return it->second;
-  const std::string enumId = metadataId("landcover_class", classIds);
-  Json values = Json::array();
-  for (std::size_t r = 0; r < t.rows.size(); ++r) {
-    const auto* name = t.rows[r].empty() ? nullptr : std::get_if<std::string>(&t.rows[r][0]);
-    values.push_back({{"name", name ? *name : "class_" + std::to_string(r)}, {"value", r}});
-  }
-  enums[enumId] = {{"name", "land cover class"}, {"valueType", "UINT8"}, {"values", std::move(values)}};
-  const std::string texelId = metadataId("landcover_texel", classIds);
-  classes[texelId] = {{"name", "land cover texel"},
-                      {"description", "the land cover class of the ground under each texel; its properties are row <class value> "
-                                      "of the property table '" + t.name + "'"},
-                      // SCALAR UINT8, not ENUM: CesiumJS cannot compile ENUM property textures into its
-                      // shaders (CesiumGS/cesium#11550); the enum still names the values
-                      {"properties", {{"landcover_class", {{"name", "class"},
-                                                           {"description", "the class value: row of the property table '" + t.name +
-                                                                               "', named by the enum '" + enumId + "' (0: none)"},
-                                                           {"type", "SCALAR"}, {"componentType", "UINT8"}, {"required", true}}}}}};
   LandCoverTexture out;
-  out.texelClass = texelId;
-  out.propertyTable = add(t, addView);
-  landCoverClasses_[&t] = out;
+  // one texel class per property texture, one property per layer (channel i), each property id
+  // unique in the file: CesiumJS declares every property texture's properties in one shader struct
+  out.texelClass = metadataId("landcover_texel", classIds);
+  Json props = Json::object();
+  std::vector<std::string> names;
+  for (const LandCoverLayer& layer : raster.layers) {
+    const PropertyTable& t = *layer.table;
+    auto it = landCoverTables_.find(&t);
+    if (it == landCoverTables_.end()) {  // the enum and the property table, once per class table
+      const std::string enumId = metadataId(t.name + "_class", classIds);
+      Json values = Json::array();
+      for (std::size_t r = 0; r < t.rows.size(); ++r) {
+        const auto* name = t.rows[r].empty() ? nullptr : std::get_if<std::string>(&t.rows[r][0]);
+        values.push_back({{"name", name ? *name : "class_" + std::to_string(r)}, {"value", r}});
+      }
+      enums[enumId] = {{"name", t.name == "landcover" ? std::string("land cover class") : t.name + " class"}, {"valueType", "UINT8"}, {"values", std::move(values)}};
+      it = landCoverTables_.emplace(&t, std::make_pair(enumId, add(t, addView))).first;
+    }
+    const std::string pid = metadataId(t.name + "_class", textureProperties_);
+    // SCALAR UINT8, not ENUM: CesiumJS cannot compile ENUM property textures into its shaders
+    // (CesiumGS/cesium#11550); the enum still names the values
+    props[pid] = {{"name", t.name == "landcover" ? std::string("class") : t.name + " class"},
+                  {"description", "the class value of layer '" + t.name + "': row of the property table '" + t.name + "', named by the enum '" +
+                                      it->second.first + "' (0: none)"},
+                  {"type", "SCALAR"}, {"componentType", "UINT8"}, {"required", true}};
+    out.properties.push_back(pid);
+    out.propertyTables.push_back(it->second.second);
+    names.push_back("'" + t.name + "'");
+  }
+  std::string list;
+  for (const auto& n : names) list += (list.empty() ? "" : ", ") + n;
+  classes[out.texelClass] = {{"name", "land cover texel"},
+                             {"description", "the land cover classes of the ground under each texel, one property per layer; its "
+                                             "properties are row <class value> of the property table of its layer (" + list + ")"},
+                             {"properties", std::move(props)}};
   return out;
 }
 
-int MetadataWriter::addPropertyTexture(const std::string& texelClass, int textureIndex, int texCoord) {
-  propertyTextures.push_back({{"class", texelClass},
-                              {"properties", {{"landcover_class", {{"index", textureIndex}, {"texCoord", texCoord}, {"channels", {0}}}}}}});
+int MetadataWriter::addPropertyTexture(const LandCoverTexture& lc, int textureIndex, int texCoord) {
+  Json props = Json::object();
+  for (std::size_t i = 0; i < lc.properties.size(); ++i)
+    props[lc.properties[i]] = {{"index", textureIndex}, {"texCoord", texCoord}, {"channels", {int(i)}}};
+  propertyTextures.push_back({{"class", lc.texelClass}, {"properties", std::move(props)}});
   return static_cast<int>(propertyTextures.size() - 1);
 }
 
 bool hasLandCover(const Mesh& m) {
-  return m.landCover && m.landCover->table && !m.indices.empty() && m.landCoverUvs.size() == 2 * m.vertexCount() &&
-         m.landCover->classes.size() == m.landCover->grid.cells() && m.landCover->grid.cells() > 0;
+  if (!m.landCover || m.landCover->layers.empty() || m.landCover->layers.size() > kMaxLandCoverLayers || m.indices.empty() ||
+      m.landCoverUvs.size() != 2 * m.vertexCount() || m.landCover->grid.cells() == 0)
+    return false;
+  return std::all_of(m.landCover->layers.begin(), m.landCover->layers.end(),
+                     [&](const LandCoverLayer& l) { return l.table && l.classes.size() == m.landCover->grid.cells(); });
 }
 
 namespace {
@@ -167,6 +185,12 @@ bool texelOffset(const GridGeometry& a, const GridGeometry& b, long& dc, long& d
   dc = std::lround(c);
   dr = std::lround(r);
   return std::fabs(c - double(dc)) < 1e-6 && std::fabs(r - double(dr)) < 1e-6;
+}
+
+// Same layers: the same class tables in the same order.
+bool sameTables(const LandCoverRaster& a, const LandCoverRaster& b) {
+  return a.layers.size() == b.layers.size() &&
+         std::equal(a.layers.begin(), a.layers.end(), b.layers.begin(), [](const LandCoverLayer& x, const LandCoverLayer& y) { return x.table == y.table; });
 }
 
 }  // namespace
@@ -186,7 +210,7 @@ FileLandCover fileLandCover(const std::vector<Mesh>& meshes) {
     long dc = 0, dr = 0;
     auto g = std::find_if(groups.begin(), groups.end(), [&](const std::vector<std::size_t>& gr) {
       const LandCoverRaster& first = *meshes[gr.front()].landCover;
-      return first.table == m.landCover->table && texelOffset(first.grid, m.landCover->grid, dc, dr);
+      return sameTables(first, *m.landCover) && texelOffset(first.grid, m.landCover->grid, dc, dr);
     });
     if (g == groups.end()) groups.push_back({i});
     else g->push_back(i);
@@ -205,20 +229,22 @@ FileLandCover fileLandCover(const std::vector<Mesh>& meshes) {
       c1 = std::max(c1, dc + r->grid.width), r1 = std::max(r1, dr + r->grid.height);
     }
     auto merged = std::make_shared<LandCoverRaster>();
-    merged->table = meshes[gr.front()].landCover->table;
+    for (const auto& l : meshes[gr.front()].landCover->layers) merged->layers.push_back({{}, l.table});
     merged->grid = g0;
     merged->grid.width = int(c1 - c0);
     merged->grid.height = int(r1 - r0);
     merged->grid.x0 = g0.x0 + double(c0) * g0.dx;
     merged->grid.y0 = g0.y0 + double(r0) * g0.dy;
-    merged->classes.assign(merged->grid.cells(), 0);
+    for (auto& l : merged->layers) l.classes.assign(merged->grid.cells(), 0);
     const auto W = std::size_t(merged->grid.width);
     for (const LandCoverRaster* r : distinct) {
       long dc = 0, dr = 0;
       texelOffset(merged->grid, r->grid, dc, dr);
       const auto w = std::size_t(r->grid.width);
-      for (std::size_t row = 0; row < std::size_t(r->grid.height); ++row)
-        std::copy_n(r->classes.begin() + std::ptrdiff_t(row * w), w, merged->classes.begin() + std::ptrdiff_t((std::size_t(dr) + row) * W + std::size_t(dc)));
+      for (std::size_t k = 0; k < merged->layers.size(); ++k)
+        for (std::size_t row = 0; row < std::size_t(r->grid.height); ++row)
+          std::copy_n(r->layers[k].classes.begin() + std::ptrdiff_t(row * w), w,
+                      merged->layers[k].classes.begin() + std::ptrdiff_t((std::size_t(dr) + row) * W + std::size_t(dc)));
     }
     for (std::size_t i : gr) {
       const Mesh& m = meshes[i];
@@ -240,8 +266,18 @@ FileLandCover fileLandCover(const std::vector<Mesh>& meshes) {
 std::vector<std::uint8_t> landCoverPng(const LandCoverRaster& raster) {
   Image img;
   img.grid = raster.grid;
-  img.channels = 1;
-  img.pixels = raster.classes;
+  const std::size_t n = raster.layers.size(), cells = raster.grid.cells();
+  if (n == 1) {
+    img.channels = 1;
+    img.pixels = raster.layers[0].classes;
+    return encodePng(img);
+  }
+  // RGB, layer i in channel i, unused channels 0: not grey + alpha (a browser decodes it to
+  // L, L, L, A, so channel 1 would not be the second layer) nor RGBA (alpha may be premultiplied)
+  img.channels = 3;
+  img.pixels.assign(3 * cells, 0);
+  for (std::size_t k = 0; k < n && k < 3; ++k)
+    for (std::size_t c = 0; c < cells; ++c) img.pixels[3 * c + k] = raster.layers[k].classes[c];
   return encodePng(img);
 }
 

@@ -1,10 +1,10 @@
 #pragma once
 // EXT_structural_metadata for the glTF writer (internal to src/export): property tables from mesh
 // tables (3D Metadata Specification, "Binary Table Format"), and land cover as a property
-// texture (docs/landscape.md "Land cover"): an enum of the classes (UINT8, value k = row k of
-// the class table), a class "landcover_texel" with one ENUM property "class" read from channel
-// 0 of a nearest-sampled single-channel PNG, and the class table as a property table whose row
-// k holds the properties of class value k.
+// texture (docs/landscape.md "Land cover"): per layer an enum of its classes (UINT8, value k =
+// row k of the class table) and its class table as a property table whose row k holds the
+// properties of class value k; a class "landcover_texel" with one UINT8 property per layer,
+// "<layer>_class", read from channel i of one nearest-sampled PNG.
 #include <deque>
 #include <functional>
 #include <map>
@@ -26,10 +26,12 @@ using ViewFn = std::function<int(const std::vector<std::uint8_t>& bytes)>;
 // A metadata identifier (class or property id): ^[a-zA-Z_][a-zA-Z0-9_]*$, unique in `taken`.
 std::string metadataId(const std::string& name, std::set<std::string>& taken);
 
-// What a land cover class table became: its texel class id and its property table index.
+// What a land cover raster became: its texel class id and, per layer, its property id and the
+// index of its class table's property table.
 struct LandCoverTexture {
   std::string texelClass;
-  int propertyTable = -1;
+  std::vector<std::string> properties;
+  std::vector<int> propertyTables;
 };
 
 struct MetadataWriter {
@@ -43,16 +45,20 @@ struct MetadataWriter {
   // One class and one property table per mesh table: INT32 when every value fits, else INT64;
   // reals FLOAT64; missing values are the property's noData. Returns the table's index.
   int add(const PropertyTable& t, const ViewFn& addView);
-  // The enum, texel class and property table of a land cover class table (once per table).
+  // The texel class of a land cover raster (one per call: one per property texture) with one
+  // UINT8 property per layer, "<layer>_class" (unique in the file), and each layer's enum and
+  // property table (once per class table).
   LandCoverTexture addLandCover(const LandCoverRaster& raster, const ViewFn& addView);
-  // A property texture of `texelClass` reading texture `textureIndex` through TEXCOORD_<texCoord>; returns its index.
-  int addPropertyTexture(const std::string& texelClass, int textureIndex, int texCoord);
+  // A property texture of `lc` reading texture `textureIndex` through TEXCOORD_<texCoord>, layer i
+  // from channel i; returns its index.
+  int addPropertyTexture(const LandCoverTexture& lc, int textureIndex, int texCoord);
   // The schema (moves the classes and enums out).
   Json schema();
   [[nodiscard]] bool empty() const { return tables.empty() && propertyTextures.empty(); }
 
  private:
-  std::map<const PropertyTable*, LandCoverTexture> landCoverClasses_;
+  std::map<const PropertyTable*, std::pair<std::string, int>> landCoverTables_;  // class table -> its enum id, property table
+  std::set<std::string> textureProperties_;  // property ids of the property textures (unique in the file)
 };
 
 // True for a terrain mesh carrying land cover (data/mesh.hpp) that can be written: a class table,
@@ -75,7 +81,8 @@ struct FileLandCover {
 };
 FileLandCover fileLandCover(const std::vector<Mesh>& meshes);
 
-// The class raster as a single-channel 8-bit PNG (lossless: a texel's value is its class).
+// The class raster as an 8-bit PNG (lossless: a texel's value is its class): single-channel for
+// one layer, else RGB with layer i in channel i.
 std::vector<std::uint8_t> landCoverPng(const LandCoverRaster& raster);
 
 }  // namespace tg::gltfmeta

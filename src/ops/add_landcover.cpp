@@ -15,9 +15,14 @@
 //      rasterised by GDAL (a texel is a polygon's when its centre is inside), classes in
 //      ascending priority, so the highest priority wins an overlap; overlapping classes of equal
 //      priority (no priority is 0) are a warning naming both and the overlap's area;
-//   4. every terrain mesh gets its crop of the class raster and texture coordinates into it
+//   4. the raster is one layer (named by `layer`) of the model's land cover: a model that already
+//      carries land cover keeps its other layers, all on one common grid (the finest texel size
+//      of the layers over the terrain's footprint; a coarser layer resampled at the finer texel
+//      centres), at most kMaxLandCoverLayers (glTF: one property texture, layer i in channel i);
+//   5. every terrain mesh gets its crop of the class raster and texture coordinates into it
 //      (terrain/landcover.hpp).
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <map>
 #include <optional>
@@ -59,12 +64,23 @@ struct TablePlace {
   std::string args, id;
 };
 
+// A layer name: it names the property table and makes the property texture's property id
+// "<layer>_class", which CesiumJS compiles into GLSL: an identifier without "__" or a "gl_" start.
+std::string layerProblem(const std::string& name) {
+  if (name.empty() || name.size() > 48) return "is empty or longer than 48 characters";
+  if (!(std::isalpha(static_cast<unsigned char>(name[0])) || name[0] == '_') ||
+      !std::all_of(name.begin(), name.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }))
+    return "is not an identifier (letters, digits and '_', not starting with a digit)";
+  if (name.find("__") != std::string::npos || name.rfind("gl_", 0) == 0) return "holds '__' or starts with 'gl_' (reserved in GLSL, which CesiumJS compiles it into)";
+  return {};
+}
+
 Error tableError(const TablePlace& ctx, const std::string& sub, const std::string& message, const std::string& hint) {
   return Error(Diagnostic{Severity::Error, {}, ctx.args + "/classes" + sub, ctx.id, message, hint});
 }
 
 // Throws tg::Error for a table `build` refuses; `check` runs it too (checkArgs below).
-ClassTable parseClasses(const Json& j, const TablePlace& ctx) {
+ClassTable parseClasses(const Json& j, const TablePlace& ctx, const std::string& layer) {
   if (!j.is_object() || j.empty())
     throw tableError(ctx, "", "the class table 'classes' is empty", "map each class to its properties, e.g. {\"forest\": {\"priority\": 2, \"trafficability\": 0.3}}");
   if (j.size() > 255)
@@ -117,7 +133,7 @@ ClassTable parseClasses(const Json& j, const TablePlace& ctx) {
     t.classes.push_back(std::move(c));
   }
   t.table = std::make_shared<PropertyTable>();
-  t.table->name = "landcover";
+  t.table->name = layer;
   t.table->fields.push_back({Field::Type::String, "class"});
   for (const auto& f : fields) t.table->fields.push_back(f);
   std::vector<AttributeValue> none(t.table->fields.size());
@@ -301,6 +317,43 @@ std::vector<std::uint8_t> rasterizeClasses(const OpContext& ctx, const ClassTabl
   return out;
 }
 
+// `added` (one layer on its own grid) joined to the layers `existing` already holds (a model that
+// had land cover): a layer of the same name is replaced (a warning), the others kept, all on one
+// common grid of the finest texel size over the terrain's footprint (docs/landscape.md "Several
+// layers"). At most kMaxLandCoverLayers.
+std::shared_ptr<const LandCoverRaster> withLayersOf(const OpContext& ctx, const LandCoverRaster* existing, const std::vector<const Mesh*>& ground,
+                                                    std::shared_ptr<LandCoverRaster> added) {
+  if (!existing || existing->layers.empty()) return added;
+  const std::string& name = added->layers[0].table->name;
+  std::vector<std::string> names;
+  for (const auto& l : existing->layers) names.push_back(l.table ? l.table->name : "?");
+  const bool replaces = std::find(names.begin(), names.end(), name) != names.end();
+  if (replaces)
+    ctx.diags.warning(ctx.node.pointer + "/args/layer", ctx.node.id,
+                      "the input already has the land cover layer '" + name + "': it is replaced (layers: " + join(names, ", ") + ")",
+                      "give \"layer\" another name (e.g. \"soil\") to keep both");
+  else if (existing->layers.size() >= kMaxLandCoverLayers)
+    throw Error(Diagnostic{Severity::Error, {}, ctx.node.pointer + "/args/layer", ctx.node.id,
+                           "the input already has " + std::to_string(existing->layers.size()) + " land cover layers (" + join(names, ", ") +
+                               "); a texel holds at most " + std::to_string(kMaxLandCoverLayers),
+                           "give this layer the name of one to replace, or drop one"});
+  const double ts = std::min(existing->grid.dx, added->grid.dx);
+  const GridGeometry common = ts == added->grid.dx ? added->grid : gridOf(ctx, ground, ts);
+  auto on = [&](const LandCoverRaster& r) {
+    const bool same = r.grid.dx == common.dx && r.grid.x0 == common.x0 && r.grid.y0 == common.y0 && r.grid.width == common.width &&
+                      r.grid.height == common.height;
+    return same ? std::shared_ptr<const LandCoverRaster>(std::shared_ptr<const LandCoverRaster>{}, &r) : resampleLandCover(r, common);
+  };
+  const auto old = on(*existing);
+  const auto fresh = on(*added);
+  auto out = std::make_shared<LandCoverRaster>();
+  out->grid = common;
+  for (const auto& l : old->layers)
+    out->layers.push_back(l.table && l.table->name == name ? fresh->layers[0] : l);
+  if (!replaces) out->layers.push_back(fresh->layers[0]);
+  return out;
+}
+
 }  // namespace
 
 OperationDef addLandCoverOperation() {
@@ -327,10 +380,18 @@ OperationDef addLandCoverOperation() {
              "read from OSM other_tags)")
           .def("landuse,natural"),
       option("texel_size", OptionType::Number, "side of one class texel on the ground").def(2.0).range(0.01, 10000.0).unit("m"),
+      option("layer", OptionType::String,
+             "name of this land cover layer (its property table; glTF property '<layer>_class'). A model that already has land "
+             "cover keeps its other layers (at most 3, on the finest texel size of them); the same name replaces that layer")
+          .def("landcover"),
   };
   s.checkArgs = [](const Args& args, const std::string& pointer, const std::string& id, Diagnostics& diags) {
     try {
-      if (args.json().contains("classes")) (void)parseClasses(args.json().at("classes"), {pointer, id});
+      if (args.json().contains("classes")) (void)parseClasses(args.json().at("classes"), {pointer, id}, "landcover");
+      const auto at = args.json().find("layer");
+      const std::string layer = at != args.json().end() && at->is_string() ? at->get<std::string>() : "landcover";
+      if (const std::string why = layerProblem(layer); !why.empty())
+        diags.error(pointer + "/layer", id, "layer '" + layer + "' " + why, "e.g. \"soil\"");
     } catch (const Error& e) {
       diags.append(e.diagnostics());
     }
@@ -339,23 +400,25 @@ OperationDef addLandCoverOperation() {
     const auto model = ctx.input<Model>(0);
     const auto ground = terrainMeshes(*model);
     if (ground.empty()) ctx.fail("the model has no terrain mesh to put land cover on", "give a model made by HeightMapToMesh (or derived from one)");
-    ClassTable t = parseClasses(ctx.args.json().at("classes"), {ctx.node.pointer + "/args", ctx.node.id});
+    const std::string layer = ctx.args.string("layer");
+    if (const std::string why = layerProblem(layer); !why.empty())
+      throw Error(Diagnostic{Severity::Error, {}, ctx.node.pointer + "/args/layer", ctx.node.id, "layer '" + layer + "' " + why, "e.g. \"soil\""});
+    ClassTable t = parseClasses(ctx.args.json().at("classes"), {ctx.node.pointer + "/args", ctx.node.id}, layer);
     Counts n;
     for (const auto& id : ctx.args.strings("features"))
       collectPolygons(ctx, id, *ctx.data<FeatureSet>(id, "features", DataKind::Features), model->frame, t, n);
     warnMissing(ctx, n);
+    const double ts = ctx.args.number("texel_size");
     auto raster = std::make_shared<LandCoverRaster>();
-    raster->grid = gridOf(ctx, ground, ctx.args.number("texel_size"));
-    raster->table = t.table;
-    raster->classes = rasterizeClasses(ctx, t, raster->grid);
-    if (std::all_of(raster->classes.begin(), raster->classes.end(), [](std::uint8_t c) { return c == 0; }))
+    raster->grid = gridOf(ctx, ground, ts);
+    raster->layers.push_back({rasterizeClasses(ctx, t, raster->grid), t.table});
+    if (std::all_of(raster->layers[0].classes.begin(), raster->layers[0].classes.end(), [](std::uint8_t c) { return c == 0; }))
       ctx.diags.warning(ctx.node.pointer, ctx.node.id, "no classified polygon of the table covers the terrain: every texel is 'none'",
                         "check the features' bbox and class_attributes");
-    const std::shared_ptr<const LandCoverRaster> full = raster;
     auto out = std::make_shared<Model>(*model);
-    out->landCover = full;
+    out->landCover = withLayersOf(ctx, model->landCover.get(), ground, std::move(raster));
     for (Mesh& m : out->meshes)
-      if (m.role == MeshRole::Terrain && m.triangleCount() > 0) drapeLandCover(m, full);
+      if (m.role == MeshRole::Terrain && m.triangleCount() > 0) drapeLandCover(m, out->landCover);
     return recordStep(std::move(out), ctx, ModelStep::Kind::LandCover);
   };
   return def;

@@ -36,7 +36,8 @@
 // OptionSpec, OpContext, DataValue and the data structs, this header.
 // 2: Model gained instances and landCover, Mesh landCover and its UVs, MeshRole::Water, ModelStep
 // Water and LandCover, OperationSignature checkArgs, outputKindOfInputs and criterionArg.
-#define THEATERGEN_PLUGIN_API_VERSION 2
+// 3: LandCoverRaster holds layers (LandCoverLayer: classes and table) on its grid.
+#define THEATERGEN_PLUGIN_API_VERSION 3
 
 namespace tg {
 

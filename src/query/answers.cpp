@@ -436,18 +436,29 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
 Json landCoverJson(const LandCoverRaster& r, const LocalFrame& frame, double x, double y) {
   const auto l = frame.toLocal(x, y, 0.0);
   const double c = std::floor((l[0] - r.grid.x0) / r.grid.dx), row = std::floor((l[1] - r.grid.y0) / r.grid.dy);
-  std::size_t k = 0;
-  if (c >= 0 && row >= 0 && c < r.grid.width && row < r.grid.height)
-    k = r.classes[static_cast<std::size_t>(row) * static_cast<std::size_t>(r.grid.width) + static_cast<std::size_t>(c)];
-  Json out = {{"value", k}};
-  if (!r.table || k >= r.table->rows.size()) return out;
-  for (std::size_t f = 0; f < r.table->fields.size() && f < r.table->rows[k].size(); ++f) {
-    const AttributeValue& v = r.table->rows[k][f];
-    Json jv;
-    if (const auto* i = std::get_if<std::int64_t>(&v)) jv = *i;
-    else if (const auto* d = std::get_if<double>(&v)) jv = *d;
-    else if (const auto* s = std::get_if<std::string>(&v)) jv = *s;
-    out[r.table->fields[f].name] = std::move(jv);
+  const bool inside = c >= 0 && row >= 0 && c < r.grid.width && row < r.grid.height;
+  const std::size_t cell = inside ? static_cast<std::size_t>(row) * static_cast<std::size_t>(r.grid.width) + static_cast<std::size_t>(c) : 0;
+  // one layer's answer: its class value and the properties of that row of its class table
+  auto layerJson = [&](const LandCoverLayer& layer) {
+    const std::size_t k = inside && cell < layer.classes.size() ? layer.classes[cell] : 0;
+    Json out = {{"value", k}};
+    if (!layer.table || k >= layer.table->rows.size()) return out;
+    for (std::size_t f = 0; f < layer.table->fields.size() && f < layer.table->rows[k].size(); ++f) {
+      const AttributeValue& v = layer.table->rows[k][f];
+      Json jv;
+      if (const auto* i = std::get_if<std::int64_t>(&v)) jv = *i;
+      else if (const auto* d = std::get_if<double>(&v)) jv = *d;
+      else if (const auto* s = std::get_if<std::string>(&v)) jv = *s;
+      out[layer.table->fields[f].name] = std::move(jv);
+    }
+    return out;
+  };
+  if (r.layers.empty()) return Json{{"value", 0}};
+  Json out = layerJson(r.layers.front());
+  if (r.layers.size() > 1) {  // every layer by its name (the first one also at the top, as with one layer)
+    Json layers = Json::object();
+    for (const LandCoverLayer& layer : r.layers) layers[layer.table ? layer.table->name : "landcover"] = layerJson(layer);
+    out["layers"] = std::move(layers);
   }
   return out;
 }

@@ -7,10 +7,24 @@
 
 namespace tg {
 
-std::uint8_t landCoverClassAt(const LandCoverRaster& r, double east, double north) {
+std::uint8_t landCoverClassAt(const LandCoverRaster& r, std::size_t layer, double east, double north) {
   const double c = std::floor((east - r.grid.x0) / r.grid.dx), rr = std::floor((north - r.grid.y0) / r.grid.dy);
-  if (!(c >= 0 && rr >= 0 && c < r.grid.width && rr < r.grid.height)) return 0;
-  return r.classes[static_cast<std::size_t>(rr) * static_cast<std::size_t>(r.grid.width) + static_cast<std::size_t>(c)];
+  if (layer >= r.layers.size() || !(c >= 0 && rr >= 0 && c < r.grid.width && rr < r.grid.height)) return 0;
+  return r.layers[layer].classes[static_cast<std::size_t>(rr) * static_cast<std::size_t>(r.grid.width) + static_cast<std::size_t>(c)];
+}
+
+std::shared_ptr<const LandCoverRaster> resampleLandCover(const LandCoverRaster& source, const GridGeometry& grid) {
+  auto out = std::make_shared<LandCoverRaster>();
+  out->grid = grid;
+  for (const LandCoverLayer& l : source.layers) out->layers.push_back({std::vector<std::uint8_t>(grid.cells(), 0), l.table});
+  for (int r = 0; r < grid.height; ++r)
+    for (int c = 0; c < grid.width; ++c) {
+      const double e = grid.x0 + (c + 0.5) * grid.dx, n = grid.y0 + (r + 0.5) * grid.dy;
+      for (std::size_t k = 0; k < source.layers.size(); ++k)
+        out->layers[k].classes[static_cast<std::size_t>(r) * static_cast<std::size_t>(grid.width) + static_cast<std::size_t>(c)] =
+            landCoverClassAt(source, k, e, n);
+    }
+  return out;
 }
 
 void drapeLandCover(Mesh& mesh, const std::shared_ptr<const LandCoverRaster>& source) {
@@ -33,16 +47,18 @@ void drapeLandCover(Mesh& mesh, const std::shared_ptr<const LandCoverRaster>& so
   std::shared_ptr<const LandCoverRaster> crop = source;
   if (c0 != 0 || r0 != 0 || c1 != g.width || r1 != g.height) {
     auto out = std::make_shared<LandCoverRaster>();
-    out->table = source->table;
     out->grid = g;
     out->grid.width = c1 - c0;
     out->grid.height = r1 - r0;
     out->grid.x0 = g.x0 + c0 * g.dx;
     out->grid.y0 = g.y0 + r0 * g.dy;
-    out->classes.resize(out->grid.cells());
-    for (int r = r0; r < r1; ++r)
-      std::copy_n(source->classes.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(r) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(c0)),
-                  c1 - c0, out->classes.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(r - r0) * static_cast<std::size_t>(c1 - c0)));
+    for (const LandCoverLayer& layer : source->layers) {
+      LandCoverLayer l{std::vector<std::uint8_t>(out->grid.cells()), layer.table};
+      for (int r = r0; r < r1; ++r)
+        std::copy_n(layer.classes.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(r) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(c0)),
+                    c1 - c0, l.classes.begin() + static_cast<std::ptrdiff_t>(static_cast<std::size_t>(r - r0) * static_cast<std::size_t>(c1 - c0)));
+      out->layers.push_back(std::move(l));
+    }
     crop = std::move(out);
   }
   const GridGeometry& cg = crop->grid;
@@ -58,26 +74,28 @@ std::shared_ptr<const LandCoverRaster> downsampleLandCover(const std::shared_ptr
   if (!source || factor <= 1) return source;
   const GridGeometry& g = source->grid;
   auto out = std::make_shared<LandCoverRaster>();
-  out->table = source->table;
   out->grid = g;
   out->grid.width = (g.width + factor - 1) / factor;
   out->grid.height = (g.height + factor - 1) / factor;
   out->grid.dx = g.dx * factor;
   out->grid.dy = g.dy * factor;
-  out->classes.assign(out->grid.cells(), 0);
   std::array<int, 256> count{};
-  for (int r = 0; r < out->grid.height; ++r)
-    for (int c = 0; c < out->grid.width; ++c) {
-      count.fill(0);
-      for (int y = r * factor; y < std::min(g.height, (r + 1) * factor); ++y)
-        for (int x = c * factor; x < std::min(g.width, (c + 1) * factor); ++x)
-          ++count[source->classes[static_cast<std::size_t>(y) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(x)]];
-      int best = 0;
-      for (int k = 1; k < 256; ++k)
-        if (count[static_cast<std::size_t>(k)] > count[static_cast<std::size_t>(best)] || (best == 0 && count[static_cast<std::size_t>(k)] == count[0] && count[0] > 0))
-          best = k;
-      out->classes[static_cast<std::size_t>(r) * static_cast<std::size_t>(out->grid.width) + static_cast<std::size_t>(c)] = static_cast<std::uint8_t>(best);
-    }
+  for (const LandCoverLayer& layer : source->layers) {  // each layer by itself: its own classes' mode
+    out->layers.push_back({std::vector<std::uint8_t>(out->grid.cells(), 0), layer.table});
+    std::vector<std::uint8_t>& classes = out->layers.back().classes;
+    for (int r = 0; r < out->grid.height; ++r)
+      for (int c = 0; c < out->grid.width; ++c) {
+        count.fill(0);
+        for (int y = r * factor; y < std::min(g.height, (r + 1) * factor); ++y)
+          for (int x = c * factor; x < std::min(g.width, (c + 1) * factor); ++x)
+            ++count[layer.classes[static_cast<std::size_t>(y) * static_cast<std::size_t>(g.width) + static_cast<std::size_t>(x)]];
+        int best = 0;
+        for (int k = 1; k < 256; ++k)
+          if (count[static_cast<std::size_t>(k)] > count[static_cast<std::size_t>(best)] || (best == 0 && count[static_cast<std::size_t>(k)] == count[0] && count[0] > 0))
+            best = k;
+        classes[static_cast<std::size_t>(r) * static_cast<std::size_t>(out->grid.width) + static_cast<std::size_t>(c)] = static_cast<std::uint8_t>(best);
+      }
+  }
   return out;
 }
 

@@ -7,6 +7,7 @@
 // the frame's CRS (terrain/drape.hpp). The mesh's crop is its footprint plus one texel on each
 // side, clamped to the raster; ground outside the raster samples its edge texels (class 0 there
 // unless a polygon reaches the edge).
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 
@@ -26,7 +27,14 @@ void drapeLandCover(Mesh& mesh, const std::shared_ptr<const LandCoverRaster>& so
 // frequent), the grid's origin kept, the last row and column covering what is left.
 std::shared_ptr<const LandCoverRaster> downsampleLandCover(const std::shared_ptr<const LandCoverRaster>& source, int factor);
 
-// The class index of the texel under local (east, north), 0 outside the raster.
-std::uint8_t landCoverClassAt(const LandCoverRaster& raster, double east, double north);
+// The class index of layer `layer`'s texel under local (east, north), 0 outside the raster (or
+// for a layer it does not have).
+std::uint8_t landCoverClassAt(const LandCoverRaster& raster, std::size_t layer, double east, double north);
+
+// `source`'s layers on `grid` (same frame): each texel takes the class of the source texel under
+// its centre (nearest; exact when the source's texel size is a whole multiple of the grid's and
+// both lattices are anchored at multiples of their texel size, as addLandCover's are), 0 off the
+// source.
+std::shared_ptr<const LandCoverRaster> resampleLandCover(const LandCoverRaster& source, const GridGeometry& grid);
 
 }  // namespace tg

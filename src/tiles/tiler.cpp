@@ -150,10 +150,14 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                        {"compress", {options.gltf.compress, options.gltf.webpFallback}},
                        {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
                        {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 8}};
-  if (options.landCover)  // only then: the key of every build without land cover is unchanged
+  if (options.landCover) {  // only then: the key of every build without land cover is unchanged
+    std::string layers;  // each layer's name and classes (one layer: its classes alone, as before layers)
+    for (const auto& l : options.landCover->layers)
+      layers += (options.landCover->layers.size() > 1 && l.table ? l.table->name : "") + std::string(l.classes.begin(), l.classes.end());
     settingsJson["landcover"] = {options.landCover->grid.width, options.landCover->grid.height, options.landCover->grid.x0,
-                                 options.landCover->grid.y0, options.landCover->grid.dx, hashBytes(std::string(options.landCover->classes.begin(), options.landCover->classes.end())),
+                                 options.landCover->grid.y0, options.landCover->grid.dx, hashBytes(layers),
                                  "mode per level"};  // coarse levels downsampled (older tiles held full-resolution crops)
+  }
   return hashBytes(settingsJson.dump());
 }
 

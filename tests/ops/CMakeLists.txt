@@ -9,4 +9,4 @@ tg_test(test_water SOURCES test_water.cpp DEPS tg_app tg_io)
 
 tg_test(test_vegetation SOURCES test_vegetation.cpp DEPS tg_app tg_ops tg_terrain)
 tg_test(test_landcover SOURCES test_landcover.cpp DEPS tg_app tg_io PROJ::proj)
-tg_test(test_landscape_cesium SOURCES test_landscape_cesium.cpp DEPS tg_app tg_io)
+tg_test(test_landscape_cesium SOURCES test_landscape_cesium.cpp DEPS tg_app tg_io PROJ::proj)

@@ -13,20 +13,10 @@
 #include <map>
 #include <set>
 
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wold-style-cast"
-#pragma GCC diagnostic ignored "-Wcast-align"
-#pragma GCC diagnostic ignored "-Wshadow"
-#pragma GCC diagnostic ignored "-Wimplicit-fallthrough"
-#pragma GCC diagnostic ignored "-Wnull-dereference"
-#define STB_IMAGE_IMPLEMENTATION
-#define STBI_ONLY_PNG
-#include <stb/stb_image.h>
-#pragma GCC diagnostic pop
-
 #include "cli/app.hpp"
 #include "io/writers.hpp"
 #include "support/implicit.hpp"
+#include "support/landcover_read.hpp"
 #include "support/support.hpp"
 
 namespace fs = std::filesystem;
@@ -125,104 +115,11 @@ App::BuildReport buildOk(const fs::path& desc, Diagnostics& d) {
   }
 }
 
-// The land cover of a GLB read back: the terrain's positions (east, north from the origin),
-// triangles and class uvs, the decoded class PNG, the enum names and the property table.
-struct Cover {
-  std::vector<double> pos, uv, idx;
-  int w = 0, h = 0;
-  std::vector<unsigned char> px;
-  std::map<int, std::string> names;
-  json table, klass;
-  tg::test::Gltf g;
-
-  // The class value at (east, north) metres from the SW corner, through the uvs; -1 off the mesh.
-  [[nodiscard]] int classAt(double e, double n, double originE, double originN) const {
-    const double x = kX0 + e - originE, y = kY0 + n - originN;
-    for (std::size_t t = 0; t + 2 < idx.size(); t += 3) {
-      std::array<std::size_t, 3> v{};
-      for (std::size_t k = 0; k < 3; ++k) v[k] = static_cast<std::size_t>(idx[t + k]);
-      auto X = [&](std::size_t i) { return pos[3 * i]; };
-      auto Y = [&](std::size_t i) { return -pos[3 * i + 2]; };
-      const double d = (Y(v[1]) - Y(v[2])) * (X(v[0]) - X(v[2])) + (X(v[2]) - X(v[1])) * (Y(v[0]) - Y(v[2]));
-      if (std::fabs(d) < 1e-12) continue;
-      const double a = ((Y(v[1]) - Y(v[2])) * (x - X(v[2])) + (X(v[2]) - X(v[1])) * (y - Y(v[2]))) / d;
-      const double b = ((Y(v[2]) - Y(v[0])) * (x - X(v[2])) + (X(v[0]) - X(v[2])) * (y - Y(v[2]))) / d;
-      const double c = 1 - a - b;
-      if (a < -1e-9 || b < -1e-9 || c < -1e-9) continue;
-      const double u = a * uv[2 * v[0]] + b * uv[2 * v[1]] + c * uv[2 * v[2]];
-      const double vv = a * uv[2 * v[0] + 1] + b * uv[2 * v[1] + 1] + c * uv[2 * v[2] + 1];
-      const int col = std::clamp(static_cast<int>(std::floor(u * w)), 0, w - 1);
-      const int row = std::clamp(static_cast<int>(std::floor(vv * h)), 0, h - 1);
-      return px[static_cast<std::size_t>(row) * static_cast<std::size_t>(w) + static_cast<std::size_t>(col)];
-    }
-    return -1;
-  }
-  // A FLOAT64 or STRING column of the property table at row `r`.
-  [[nodiscard]] double number(const std::string& prop, int r) const {
-    const auto& col = table["properties"][prop];
-    const auto& bv = g.json["bufferViews"][col["values"].get<std::size_t>()];
-    double v = 0;
-    std::memcpy(&v, g.bin.data() + bv.value("byteOffset", 0u) + 8 * static_cast<std::size_t>(r), 8);
-    return v;
-  }
-  [[nodiscard]] std::string text(const std::string& prop, int r) const {
-    const auto& col = table["properties"][prop];
-    const auto& vals = g.json["bufferViews"][col["values"].get<std::size_t>()];
-    const auto& offs = g.json["bufferViews"][col["stringOffsets"].get<std::size_t>()];
-    std::uint32_t o[2];
-    std::memcpy(o, g.bin.data() + offs.value("byteOffset", 0u) + 4 * static_cast<std::size_t>(r), 8);
-    return std::string(reinterpret_cast<const char*>(g.bin.data() + vals.value("byteOffset", 0u) + o[0]), o[1] - o[0]);
-  }
-};
-
-// `nth`: which mesh with land cover (0: the first).
-Cover readCover(const fs::path& glb, std::size_t nth = 0) {
-  Cover c;
-  std::size_t seen = 0;
-  c.g = tg::test::readGltf(glb);
-  if (!c.g.json.contains("extensions") || !c.g.json["extensions"].contains("EXT_structural_metadata")) return c;
-  const json& j = c.g.json;
-  const auto& ext = j.at("extensions").at("EXT_structural_metadata");
-  for (std::size_t mi = 0; mi < j["meshes"].size(); ++mi) {
-    const auto& prim = j["meshes"][mi]["primitives"][0];
-    if (!prim.contains("extensions") || !prim["extensions"].contains("EXT_structural_metadata")) continue;
-    if (seen++ < nth) continue;
-    const int ptIndex = prim["extensions"]["EXT_structural_metadata"]["propertyTextures"][0];
-    const auto& pt = ext["propertyTextures"][static_cast<std::size_t>(ptIndex)];
-    const auto& prop = pt["properties"]["landcover_class"];
-    const int texCoord = prop.value("texCoord", 0);
-    c.uv = c.g.accessor(prim["attributes"]["TEXCOORD_" + std::to_string(texCoord)].get<int>());
-    c.pos = c.g.positions(static_cast<int>(mi));
-    c.idx = c.g.indices(static_cast<int>(mi));
-    const auto& tex = j["textures"][prop["index"].get<std::size_t>()];
-    const auto& sampler = j["samplers"][tex["sampler"].get<std::size_t>()];
-    EXPECT_EQ(sampler["magFilter"], 9728);  // NEAREST
-    EXPECT_EQ(sampler["minFilter"], 9728);
-    const auto& im = j["images"][tex["source"].get<std::size_t>()];
-    EXPECT_EQ(im["mimeType"], "image/png");
-    const auto& bv = j["bufferViews"][im["bufferView"].get<std::size_t>()];
-    int n = 0;
-    unsigned char* data = stbi_load_from_memory(c.g.bin.data() + bv.value("byteOffset", 0u), bv["byteLength"].get<int>(), &c.w, &c.h, &n, 1);
-    EXPECT_TRUE(data);
-    if (data) {
-      c.px.assign(data, data + static_cast<std::size_t>(c.w) * static_cast<std::size_t>(c.h));
-      stbi_image_free(data);
-    }
-    c.klass = ext["schema"]["classes"][pt["class"].get<std::string>()];
-    // a UINT8 scalar (CesiumJS cannot draw ENUM property textures), its values named by the enum
-    EXPECT_EQ(c.klass["properties"]["landcover_class"]["type"], "SCALAR");
-    EXPECT_EQ(c.klass["properties"]["landcover_class"]["componentType"], "UINT8");
-    EXPECT_TRUE(ext["schema"].contains("enums") && ext["schema"]["enums"].size() == 1u);
-    if (!ext["schema"].contains("enums") || ext["schema"]["enums"].empty()) break;
-    const auto& en = ext["schema"]["enums"].begin().value();
-    EXPECT_EQ(en["valueType"], "UINT8");
-    for (const auto& v : en["values"]) c.names[v["value"].get<int>()] = v["name"];
-    for (const auto& t : ext["propertyTables"])
-      if (t["name"] == "landcover") c.table = t;
-    break;
-  }
-  return c;
-}
+// The land cover of a GLB read back (tests/support/landcover_read.hpp).
+using Cover = tg::test::LandCoverRead;
+Cover readCover(const fs::path& glb, std::size_t nth = 0) { return tg::test::readLandCover(glb, nth); }
+// The class value at (e, n) metres from the test area's SW corner; the GLB's origin at (oE, oN).
+int classAt(const Cover& c, double e, double n, double oE, double oN) { return c.classAt(kX0 + e - oE, kY0 + n - oN); }
 
 std::string allMessages(const Diagnostics& d) {
   std::string s;
@@ -259,7 +156,7 @@ TEST(LandCover, ClassesAndPropertiesReadBackFromTheGlbPropertyTexture) {
       {190, 110, "none", 0, ""},
   };
   for (const auto& s : samples) {
-    const int k = c.classAt(s.e, s.n, oE, oN);
+    const int k = classAt(c, s.e, s.n, oE, oN);
     ASSERT_GE(k, 0) << "no terrain under " << s.e << "," << s.n;
     EXPECT_EQ(c.names.at(k), s.cls) << "at " << s.e << "," << s.n;
     EXPECT_EQ(c.text("class", k), s.cls);
@@ -328,15 +225,15 @@ TEST(LandCover, KeptUnderAnOrthophotoAndWithCompression) {
       EXPECT_TRUE(prim["attributes"].contains("TEXCOORD_0") && prim["attributes"].contains("TEXCOORD_1")) << m.value("name", "");
   EXPECT_TRUE(j["extensionsRequired"].dump().find("EXT_meshopt_compression") != std::string::npos);
   const auto& ex = j["asset"]["extras"];
-  EXPECT_EQ(c.names.at(c.classAt(70, 70, ex["origin"][0], ex["origin"][1])), "meadow");
-  EXPECT_EQ(c.names.at(c.classAt(30, 30, ex["origin"][0], ex["origin"][1])), "forest");
-  EXPECT_EQ(c.names.at(c.classAt(100, 100, ex["origin"][0], ex["origin"][1])), "meadow");
+  EXPECT_EQ(c.names.at(classAt(c, 70, 70, ex["origin"][0], ex["origin"][1])), "meadow");
+  EXPECT_EQ(c.names.at(classAt(c, 30, 30, ex["origin"][0], ex["origin"][1])), "forest");
+  EXPECT_EQ(c.names.at(classAt(c, 100, 100, ex["origin"][0], ex["origin"][1])), "meadow");
   // the untextured part (east of the orthophoto) reads the merged texture through its remapped uvs
   const Cover east = readCover(glb, 1);
   ASSERT_FALSE(east.pos.empty());
-  EXPECT_EQ(east.names.at(east.classAt(140, 20, ex["origin"][0], ex["origin"][1])), "vineyard");
-  EXPECT_EQ(east.names.at(east.classAt(160, 40, ex["origin"][0], ex["origin"][1])), "none");  // its hole
-  EXPECT_EQ(east.names.at(east.classAt(140, 140, ex["origin"][0], ex["origin"][1])), "grass");
+  EXPECT_EQ(east.names.at(classAt(east, 140, 20, ex["origin"][0], ex["origin"][1])), "vineyard");
+  EXPECT_EQ(east.names.at(classAt(east, 160, 40, ex["origin"][0], ex["origin"][1])), "none");  // its hole
+  EXPECT_EQ(east.names.at(classAt(east, 140, 140, ex["origin"][0], ex["origin"][1])), "grass");
 }
 
 TEST(LandCover, BadClassTableIsAnErrorNamingTheKey) {
@@ -444,33 +341,18 @@ TEST(LandCover, EveryTileCarriesItsCropOfTheClassRaster) {
       EXPECT_EQ(rep.errors, 0) << lc.file << "\n" << rep.json.dump(1).substr(0, 3000);
       ++validated;
     }
-    for (std::size_t t = 0; t + 2 < c.idx.size(); t += 3)
-      for (int i = 1; i < 8; ++i)  // points across the triangle at barycentric (i/8, j/8)
-        for (int j = 1; i + j < 8; ++j) {
-          const double w[3] = {i / 8.0, j / 8.0, 1.0 - (i + j) / 8.0};
-          std::array<double, 3> p{};
-          double u = 0, v = 0;
-          for (std::size_t k = 0; k < 3; ++k) {
-            const auto x = static_cast<std::size_t>(c.idx[t + k]);
-            p[0] += w[k] * c.pos[3 * x];
-            p[1] += w[k] * -c.pos[3 * x + 2];
-            p[2] += w[k] * c.pos[3 * x + 1];
-            u += w[k] * c.uv[2 * x];
-            v += w[k] * c.uv[2 * x + 1];
-          }
-          const auto ecef = tg::test::applyTransform(transform, p);
-          PJ_COORD q = proj_trans(pj, PJ_FWD, proj_coord(ecef[0], ecef[1], ecef[2], 0));
-          // away from borders by the level's texel (a block's mode) and a bit more
-          const std::string want = expectedClass(q.xy.x - kX0, q.xy.y - kY0, 1.5 * s + 0.5);
-          if (want.empty()) continue;
-          if (level < D) ++coarseChecked;
-          const int col = std::clamp(static_cast<int>(std::floor(u * c.w)), 0, c.w - 1);
-          const int row = std::clamp(static_cast<int>(std::floor(v * c.h)), 0, c.h - 1);
-          const std::string got = c.names.at(c.px[static_cast<std::size_t>(row) * static_cast<std::size_t>(c.w) + static_cast<std::size_t>(col)]);
-          ++checked;
-          agree += got == want;
-          seen.insert(got);
-        }
+    tg::test::forEachSample(c, [&](const std::array<double, 3>& p, double u, double v) {
+      const auto ecef = tg::test::applyTransform(transform, p);
+      PJ_COORD q = proj_trans(pj, PJ_FWD, proj_coord(ecef[0], ecef[1], ecef[2], 0));
+      // away from borders by the level's texel (a block's mode) and a bit more
+      const std::string want = expectedClass(q.xy.x - kX0, q.xy.y - kY0, 1.5 * s + 0.5);
+      if (want.empty()) return;
+      if (level < D) ++coarseChecked;
+      const std::string got = c.names.at(c.texel(u, v));
+      ++checked;
+      agree += got == want;
+      seen.insert(got);
+    });
   }
   proj_destroy(pj);
   proj_context_destroy(pc);

@@ -181,13 +181,15 @@ TEST(ServeFeatures, HeightCarriesTheLandCoverClass) {
   lc.grid.y0 = 310;
   lc.grid.dx = 1;
   lc.grid.dy = -1;
-  lc.classes.assign(lc.grid.cells(), 0);
+  lc.layers.emplace_back();
+  std::vector<std::uint8_t>& classes = lc.layers[0].classes;
+  classes.assign(lc.grid.cells(), 0);
   for (int r = 0; r < 320; ++r)
-    for (int c = 0; c < 160; ++c) lc.classes[std::size_t(r) * 320 + std::size_t(c)] = 1;  // the west half: forest
+    for (int c = 0; c < 160; ++c) classes[std::size_t(r) * 320 + std::size_t(c)] = 1;  // the west half: forest
   auto table = std::make_shared<PropertyTable>();
   table->fields = {{Field::Type::String, "class"}, {Field::Type::Real, "friction"}};
   table->rows = {{std::string("none"), std::monostate{}}, {std::string("forest"), 0.6}};
-  lc.table = table;
+  lc.layers[0].table = table;
   serve::ServeOptions o;
   o.landCover = &lc;
   o.landCoverFrame = f.model->frame;

@@ -131,6 +131,7 @@ CesiumCheck cesiumCheck(const fs::path& target, const CesiumCheckOptions& option
   if (options.range > 0) argv.insert(argv.end(), {"--range", std::to_string(options.range)});
   if (options.landcoverColours) argv.insert(argv.end(), {"--landcover-colours", "on"});
   if (!options.landcoverScreenshot.empty()) argv.insert(argv.end(), {"--landcover-screenshot", options.landcoverScreenshot.string()});
+  if (!options.landcoverProperty.empty()) argv.insert(argv.end(), {"--landcover-property", options.landcoverProperty});
   std::string out;
   r.exitCode = run(argv, &out);
   r.output = out;

@@ -56,6 +56,8 @@ struct CesiumCheckOptions {
                                      // of its land cover class (metadata landcover_class) in one more (report
                                      // "landcoverPixels"; tools/cesium-check.mjs --landcover-colours)
   std::filesystem::path landcoverScreenshot;  // where to save that one (empty: not saved)
+  std::string landcoverProperty;     // "ID[,ID...]": colour by these properties instead, one screenshot each
+                                     // (report "landcoverPixelsBy"[ID]; e.g. "landcover_class,soil_class")
 };
 
 // `target`: an output folder (its tileset.json, else its GLB files), a tileset .json or a .glb.
