@@ -180,6 +180,12 @@ GeoTiffStreamWriter GeoTiffStreamWriter::image(const GridGeometry& grid, const C
 
 int GeoTiffStreamWriter::rowsWritten() const { return impl_ ? impl_->rows : 0; }
 
+void GeoTiffStreamWriter::setMetadata(const std::string& name, const std::string& value) {
+  if (!impl_ || impl_->done) throw Error("GeoTIFF writer used after commit");
+  io::GdalErrorCapture cap;
+  if (impl_->ds->SetMetadataItem(name.c_str(), value.c_str()) != CE_None) impl_->fail("setting metadata '" + name + "' failed", cap);
+}
+
 void GeoTiffStreamWriter::writeRows(int firstRow, int rows, const float* data) {
   if (!impl_ || impl_->done) throw Error("GeoTIFF writer used after commit");
   Impl& m = *impl_;
@@ -230,12 +236,14 @@ void GeoTiffStreamWriter::commit() {
   m.done = true;
 }
 
-void writeElevationGeoTiff(const ElevationRaster& raster, const fs::path& path) {
+void writeElevationGeoTiff(const ElevationRaster& raster, const fs::path& path,
+                           const std::vector<std::pair<std::string, std::string>>& metadata) {
   checkGrid(raster.grid, path);
   if (raster.z.size() != raster.grid.cells())
     throw Error("cannot write '" + path.string() + "': " + std::to_string(raster.z.size()) + " heights for a " +
                 std::to_string(raster.grid.width) + "x" + std::to_string(raster.grid.height) + " grid");
   auto w = GeoTiffStreamWriter::elevation(raster.grid, raster.crs, path);
+  for (const auto& [name, value] : metadata) w.setMetadata(name, value);
   w.writeRows(0, raster.grid.height, raster.z.data());
   w.commit();
 }

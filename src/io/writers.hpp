@@ -7,6 +7,8 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "data/features.hpp"
 #include "data/point_cloud.hpp"
@@ -15,8 +17,10 @@
 namespace tg {
 
 // Float32 GeoTIFF, NaN written as NoData (-9999 declared), tiled 256x256 + DEFLATE compressed
-// (floating-point predictor).
-void writeElevationGeoTiff(const ElevationRaster& raster, const std::filesystem::path& path);
+// (floating-point predictor). `metadata` (name, value) items go into the file's default GDAL
+// metadata domain (the GDAL_METADATA TIFF tag: `gdalinfo` lists them), e.g. the output's lineage.
+void writeElevationGeoTiff(const ElevationRaster& raster, const std::filesystem::path& path,
+                           const std::vector<std::pair<std::string, std::string>>& metadata = {});
 // Byte GeoTIFF (.tif/.tiff: grey, RGB or RGBA; RGB is JPEG-compressed in YCbCr at quality 90,
 // other channel counts DEFLATE), or PNG/JPEG (.png/.jpg/.jpeg) with a world file (.pgw/.jgw)
 // and the CRS in a .aux.xml sidecar when the image is georeferenced.
@@ -57,6 +61,9 @@ class GeoTiffStreamWriter {
   void writeRows(int firstRow, int rows, const float* data);
   void writeRows(int firstRow, int rows, const std::uint8_t* data);
   [[nodiscard]] int rowsWritten() const;
+  // A (name, value) item of the default GDAL metadata domain, kept in the GDAL_METADATA TIFF tag;
+  // before commit().
+  void setMetadata(const std::string& name, const std::string& value);
   // Flushes and moves the file into place; all rows must have been written. Throws tg::Error.
   void commit();
 

@@ -85,7 +85,7 @@ OperationDef fuseElevationOperation() {
                "give the fill rasters a CRS PROJ can transform to the input's");
     }
     for (std::size_t k = 0; k < ids.size(); ++k) {
-      // Unknown accuracy is what PROJ gives for conversions (a projection alone): exact, no warning.
+      // Conversions (a projection alone) are exact: accuracy 0, no warning; unknown (< 0) is not called coarse.
       const bool coarse = r.transformAccuracy[k] >= 0 && r.transformAccuracy[k] > cellSizeMetres(*base)[0];
       if (r.transforms[k].empty() || !(r.transformBallpark[k] || coarse)) continue;
       ctx.diags.warning(ctx.node.pointer + "/args/fill_from/" + std::to_string(k), ctx.node.id,

@@ -1,7 +1,9 @@
 // Output format GEOTIFF: one elevation raster as a Float32 GeoTIFF (io/writers.hpp
 // writeElevationGeoTiff: NaN as NoData -9999, tiled, DEFLATE), its grid and CRS as they are. For
 // the rasters a description computes (fuseElevation's heights and its source-id raster, a
-// chosen source...), to be read back by GIS tools.
+// chosen source...), to be read back by GIS tools. The lineage a GLB keeps in asset.extras
+// ({"description", "data"}, the keys of gltf_output.cpp's extras.theatergen) is the file's
+// GDAL metadata item THEATERGEN (JSON; `gdalinfo` shows it), TIFFTAG_SOFTWARE says theatergen.
 #include <chrono>
 #include <system_error>
 
@@ -39,7 +41,8 @@ OutputReport writeGeotiffOutput(const OutputContext& c) {
   const auto t0 = std::chrono::steady_clock::now();
   // Written complete beside the target, then published with the build's other outputs.
   const fs::path part = fs::path(c.file.string() + ".tg-part.tif");
-  writeElevationGeoTiff(**r, part);
+  const Json lineage = {{"description", c.portablePath(c.description)}, {"data", c.lineage()}};
+  writeElevationGeoTiff(**r, part, {{"TIFFTAG_SOFTWARE", "theatergen"}, {"THEATERGEN", lineage.dump()}});
   commitTempFile(part, c.file, Publish::WithBuild);
   std::error_code ec;
   if (const fs::path aux(part.string() + ".aux.xml"); fs::exists(aux, ec))  // a CRS the GeoTIFF keys cannot hold

@@ -63,8 +63,8 @@ struct FuseResult {
 // The base's cells centres' heights in `source` (resampled as above; NaN where it has no data,
 // where PROJ cannot carry a point, and outside it). Throws tg::Error when PROJ has no operation
 // between the two CRSs. *operation / *accuracy / *ballpark (when given) receive the PROJ
-// operation's name ("" for the same CRS), accuracy in metres (< 0 unknown, as PROJ gives for
-// conversions such as a UTM projection, which are exact) and whether it is a ballpark one.
+// operation's name ("" for the same CRS), accuracy in metres (0 for conversions such as a UTM
+// projection, which are exact; < 0 unknown) and whether it is a ballpark one.
 std::vector<float> resampleOnto(const ElevationRaster& base, const ElevationRaster& source, FuseResampling resampling,
                                 std::string* operation = nullptr, double* accuracy = nullptr, bool* ballpark = nullptr);
 

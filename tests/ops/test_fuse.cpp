@@ -336,6 +336,18 @@ TEST(FuseElevation, SourceIdRasterWrittenAsGeoTiff) {
   EXPECT_NEAR(gt[3], g.y0, 1e-9);
   EXPECT_NEAR(gt[1], g.dx, 1e-12);
   EXPECT_TRUE(Crs::fromUser(GDALGetProjectionRef(ds)).equivalentTo(k.base.crs));
+  // the lineage, as a GLB keeps it in asset.extras: the description and the fusion node with its inputs
+  const char* item = GDALGetMetadataItem(ds, "THEATERGEN", nullptr);
+  ASSERT_TRUE(item) << "no THEATERGEN metadata item";
+  const json lineage = json::parse(item);
+  EXPECT_EQ(lineage.value("description", ""), "geotiff.json");
+  ASSERT_TRUE(lineage["data"].contains("Sources")) << lineage.dump();
+  const json& chain = lineage["data"]["Sources"]["lineage"];
+  ASSERT_GE(chain.size(), 2u) << lineage.dump();  // the id, then what it is made from
+  EXPECT_EQ(chain[0], "Sources");
+  EXPECT_FALSE(lineage["data"]["Sources"]["source_files"].empty()) << lineage.dump();
+  const char* software = GDALGetMetadataItem(ds, "TIFFTAG_SOFTWARE", nullptr);
+  EXPECT_STREQ(software ? software : "", "theatergen");
   GDALRasterBandH band = GDALGetRasterBand(ds, 1);
   int hasNoData = 0;
   const double nodata = GDALGetRasterNoDataValue(band, &hasNoData);
