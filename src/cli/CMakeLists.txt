@@ -2,7 +2,7 @@
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 tg_library(tg_app
-  SOURCES app.cpp process.cpp query.cpp view.cpp view_page.cpp
+  SOURCES app.cpp built_theater.cpp process.cpp query.cpp view.cpp view_page.cpp
   PUBLIC_DEPS tg_scene tg_graph tg_ops tg_io tg_outputs tg_synth tg_plugin tg_query tg_serve
   PRIVATE_DEPS PkgConfig::HTTPLIB Threads::Threads)
 # `theatergen view` finds CesiumJS in the source tree's tools/ (npm ci) unless told otherwise.

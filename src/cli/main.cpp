@@ -212,7 +212,7 @@ void addOthers(CLI::App& cli, Command& c) {
 
   auto* query = c.query = cli.add_subcommand("query", "Ask a theater's full-resolution terrain: height at a point, line of sight, viewshed, ground distance (JSON on stdout)");
   QueryRequest& q = c.queryRequest;
-  query->add_option("FILE", q.description, "the theater's description (.json)")->required();
+  query->add_option("THEATER", q.description, "the theater's description (.json), or a built theater: its output folder, a .glb or a tileset.json")->required();
   query->add_option("KIND", q.params.kind, "height, los, viewshed, distance or features")->required()->check(CLI::IsMember({"height", "los", "viewshed", "distance", "features"}));
   query->add_option("-o,--output", q.outDir, "the built output folder: its build cache answers without reading the DEM again");
   query->add_option("--terrain", q.terrain, "elevation data id (default: the description's only one)");
@@ -234,7 +234,7 @@ void addOthers(CLI::App& cli, Command& c) {
   query->add_option("--out", q.out, "viewshed: GeoTIFF to write (255 visible, 0 hidden or out of range); distance: the path's GeoJSON");
 
   auto* srv = c.serve = cli.add_subcommand("serve", "Serve a theater's queries (height, los, viewshed) as JSON over HTTP on 127.0.0.1, with an OpenAPI document and its output folder's files");
-  srv->add_option("FILE", c.serveRequest.description, "the theater's description (.json)")->required();
+  srv->add_option("THEATER", c.serveRequest.description, "the theater's description (.json), or a built theater: its output folder, a .glb or a tileset.json")->required();
   srv->add_option("-o,--output", c.serveRequest.outDir, "the built output folder: its build cache gives the terrain, its files are served under /files/");
   srv->add_option("--terrain", c.serveRequest.terrain, "elevation data id (default: the description's only one)");
   srv->add_option("--landcover", c.serveRequest.landcover, "/height: also the land cover class and properties at the point, from this model (made by addLandCover)");
@@ -358,8 +358,9 @@ int runSynth(Command& c) {
 int runServe(const App& app, Command& c) {
   Diagnostics d;
   c.serveRequest.vars = parseVars(c.vars);
+  resolveTheater(c.serveRequest);
   std::string id;
-  const auto raster = loadTerrain(app, c.serveRequest, d, id);
+  const auto raster = loadTerrain(app, c.serveRequest, d, id, &c.serveOptions.pointsCrs);
   const query::TerrainSurface surface(*raster);
   const auto features = loadFeatures(app, c.serveRequest, *raster, d);
   c.serveOptions.files = c.serveRequest.outDir;
@@ -420,6 +421,7 @@ int run(App& app, Command& c, const Cluster& cluster) {
   if (*c.query) {
     Diagnostics d;
     c.queryRequest.vars = parseVars(c.vars);
+    resolveTheater(c.queryRequest);
     const Json answer = runQuery(app, c.queryRequest, d);
     printDiagnostics(d);
     std::cout << answer.dump(2) << "\n";

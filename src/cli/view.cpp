@@ -1,5 +1,7 @@
 #include "cli/view.hpp"
 
+#include "cli/built_theater.hpp"
+
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
@@ -15,27 +17,6 @@ namespace tg {
 namespace fs = std::filesystem;
 
 namespace {
-
-// The JSON of a .glb (chunk 0) or a .gltf file.
-Json gltfJson(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw Error("cannot read '" + file.string() + "'");
-  std::string ext = file.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (ext == ".gltf") return Json::parse(in);
-  char header[20];
-  in.read(header, 20);
-  std::uint32_t magic = 0, length = 0, type = 0;
-  std::memcpy(&magic, header, 4);
-  std::memcpy(&length, header + 12, 4);
-  std::memcpy(&type, header + 16, 4);
-  if (!in || magic != 0x46546C67u || type != 0x4E4F534Au)
-    throw Error("'" + file.string() + "' is not a GLB file (no glTF header and JSON chunk)", "give a .glb written by theatergen build");
-  std::string json(length, '\0');
-  in.read(json.data(), length);
-  if (!in) throw Error("'" + file.string() + "' is truncated (its JSON chunk is incomplete)");
-  return Json::parse(json);
-}
 
 Json matrixJson(const std::array<double, 16>& m) {
   Json a = Json::array();

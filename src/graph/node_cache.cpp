@@ -49,6 +49,36 @@ void writeAtomically(const fs::path& target, const std::string& bytes) {
   f.commit();
 }
 
+std::optional<DataValue> loadEntry(const fs::path& p, std::string* problem) {
+  std::error_code ec;
+  if (!fs::exists(p, ec)) return std::nullopt;
+  std::string bytes;
+  std::string why;
+  if (!readWhole(p, bytes)) why = "unreadable";
+  else if (bytes.size() < kHeader + kTrailer) why = "truncated (" + std::to_string(bytes.size()) + " bytes)";
+  else if (std::memcmp(bytes.data(), kMagic, 8) != 0) why = "not a theatergen cache entry";
+  else {
+    std::uint32_t order = 0;
+    std::uint64_t size = 0;
+    std::memcpy(&order, bytes.data() + 8, 4);
+    std::memcpy(&size, bytes.data() + 16, 8);
+    if (order != kByteOrder) why = "written on a machine of another byte order";
+    else if (size != bytes.size() - kHeader - kTrailer) why = "size mismatch (truncated or padded)";
+    else if (hashBytes(std::string_view(bytes.data() + kHeader, size)) != std::string_view(bytes.data() + kHeader + size, kTrailer))
+      why = "checksum mismatch (damaged)";
+    else {
+      try {
+        return decodeValue(bytes.data() + kHeader, size);
+      } catch (const std::exception& e) {
+        why = e.what();
+      }
+    }
+  }
+  fs::remove(p, ec);
+  if (problem) *problem = "cache entry " + p.string() + " is " + why;
+  return std::nullopt;
+}
+
 }  // namespace
 
 std::string codeIdentity(const std::vector<fs::path>& extraFiles) {
@@ -87,6 +117,8 @@ NodeCache::~NodeCache() {
 }
 
 void NodeCache::saveIndex() {
+  std::error_code ec;
+  if (fs::is_directory(dir_ / "nodes", ec)) saveIds();
   if (!indexDirty_) return;
   Json j = Json::object();
   for (const auto& [path, s] : index_) j[path] = {{"size", s.size}, {"mtime_ns", s.mtimeNs}, {"hash", s.hash}};
@@ -219,35 +251,37 @@ bool NodeCache::has(const std::string& key) const {
   return fs::is_regular_file(entryPath(key), ec);
 }
 
-std::optional<DataValue> NodeCache::load(const std::string& key, std::string* problem) {
-  const fs::path p = entryPath(key);
-  std::error_code ec;
-  if (!fs::exists(p, ec)) return std::nullopt;
-  std::string bytes;
-  std::string why;
-  if (!readWhole(p, bytes)) why = "unreadable";
-  else if (bytes.size() < kHeader + kTrailer) why = "truncated (" + std::to_string(bytes.size()) + " bytes)";
-  else if (std::memcmp(bytes.data(), kMagic, 8) != 0) why = "not a theatergen cache entry";
-  else {
-    std::uint32_t order = 0;
-    std::uint64_t size = 0;
-    std::memcpy(&order, bytes.data() + 8, 4);
-    std::memcpy(&size, bytes.data() + 16, 8);
-    if (order != kByteOrder) why = "written on a machine of another byte order";
-    else if (size != bytes.size() - kHeader - kTrailer) why = "size mismatch (truncated or padded)";
-    else if (hashBytes(std::string_view(bytes.data() + kHeader, size)) != std::string_view(bytes.data() + kHeader + size, kTrailer))
-      why = "checksum mismatch (damaged)";
-    else {
-      try {
-        return decodeValue(bytes.data() + kHeader, size);
-      } catch (const std::exception& e) {
-        why = e.what();
-      }
-    }
+std::optional<DataValue> NodeCache::load(const std::string& key, std::string* problem) { return loadEntry(entryPath(key), problem); }
+
+std::optional<DataValue> NodeCache::loadNamed(const fs::path& dir, const std::string& id, std::string* problem) {
+  std::string text;
+  if (!readWhole(dir / "ids.json", text)) return std::nullopt;
+  std::string key;
+  try {
+    const Json j = Json::parse(text);
+    if (!j.contains(id) || !j[id].is_string()) return std::nullopt;
+    key = j[id].get<std::string>();
+  } catch (const std::exception&) {
+    if (problem) *problem = (dir / "ids.json").string() + " is not valid JSON";
+    return std::nullopt;
   }
-  fs::remove(p, ec);
-  if (problem) *problem = "cache entry " + p.string() + " is " + why;
-  return std::nullopt;
+  if (key.find_first_not_of("0123456789abcdef") != std::string::npos) return std::nullopt;  // not a key: no path outside nodes/
+  return loadEntry(dir / "nodes" / (key + ".tgc"), problem);
+}
+
+void NodeCache::saveIds() {
+  std::string text;
+  Json j = Json::object();
+  if (readWhole(dir_ / "ids.json", text)) try {
+      j = Json::parse(text);
+      if (!j.is_object()) j = Json::object();
+    } catch (const std::exception&) {
+      j = Json::object();
+    }
+  const Json before = j;
+  for (const auto& [id, key] : keys_)
+    if (has(key)) j[id] = key;  // only stored entries: a decision's own key, or a key of other code, names none
+  if (j != before) writeAtomically(dir_ / "ids.json", j.dump(1) + "\n");
 }
 
 void NodeCache::store(const std::string& key, const DataValue& value) {

@@ -70,7 +70,15 @@ class NodeCache {
   void recordOutput(const std::filesystem::path& file, const std::string& key, const Json& report,
                     const std::vector<std::filesystem::path>& extraFiles = {});
 
+  // Saves files.json and ids.json: {data id: key} of every node whose key this cache computed and
+  // whose entry is stored (merged into the file's earlier ids: the latest build's win), so that
+  // a built theater's data can be found by id without its description (loadNamed).
   void saveIndex();
+
+  // The value the cache folder `dir` holds for data `id` (by its ids.json, as the last build that
+  // stored it keyed it): nullopt when ids.json names no such id or the entry is gone; a damaged
+  // entry is deleted and `problem` says what was wrong. (`theatergen query DIR`.)
+  static std::optional<DataValue> loadNamed(const std::filesystem::path& dir, const std::string& id, std::string* problem = nullptr);
 
   // The quality measures of a node (graph/quality.hpp) under `key` (the node's key with what
   // else they depend on: graph/decisions.cpp), <dir>/nodes/<key>.quality.json, so that a
@@ -88,6 +96,7 @@ class NodeCache {
 
  private:
   std::string sourceHash(const std::filesystem::path& path);
+  void saveIds();
   [[nodiscard]] std::filesystem::path outputRecordPath(const std::filesystem::path& file) const;
 
   std::filesystem::path dir_;

@@ -330,6 +330,7 @@ Transformer backTo(const Terrain& t, const QueryParams& q) { return Transformer(
 Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& limits, int threads) {
   Json json = {{"terrain", t.id}, {"crs", t.surface.raster().crs.name()}, {"query", given.kind}};
   QueryParams q = given;
+  if (q.crs.empty()) q.crs = t.pointsCrs;
   Heights hz;
   if (const auto tr = transformerOf(t, q, limits)) {
     hz = heightsOf(t, q);
@@ -388,8 +389,10 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
   throw Error("unknown query '" + q.kind + "'", "height, los, viewshed, distance or features");
 }
 
-Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::span<const std::vector<double>> to, const QueryParams& q,
+Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::span<const std::vector<double>> to, const QueryParams& given,
               const QueryLimits& limits) {
+  QueryParams q = given;
+  if (q.crs.empty()) q.crs = t.pointsCrs;
   checkRefraction(q, limits);
   if (from.size() != to.size())
     throw Error("the batch has " + std::to_string(from.size()) + " 'from' points and " + std::to_string(to.size()) + " 'to' points", "give one 'to' for each 'from'");

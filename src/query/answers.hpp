@@ -59,6 +59,10 @@ struct Terrain {
   // obstacles of sight lines, the top surface of heights, the features answers. Null: terrain only
   // (and a features query is an error).
   const FeatureScene* features = nullptr;
+  // The CRS of a query's points when it names none (its `crs`); empty: the terrain's. A degree
+  // terrain is answered on its UTM resampling (query/geographic.hpp) with its own geographic CRS
+  // here, so points stay longitude, latitude by default and come back so in "in_asked_crs".
+  std::string pointsCrs;
 };
 
 struct Answer {

@@ -147,6 +147,7 @@ void mountQueries(httplib::Server& http, const std::string& terrainId, const que
 
 void Server::Impl::routes() {
   query::Terrain t{id, surface, options.blocked, options.landCover, options.landCoverFrame};
+  t.pointsCrs = options.pointsCrs;
   t.features = options.features;
   mountQueries(http, t, options.limits);
   http.Get("/openapi.json", [doc = openApi(options).dump(1)](const httplib::Request&, httplib::Response& res) { res.set_content(doc, kJson); });
