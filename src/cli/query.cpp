@@ -80,7 +80,8 @@ std::shared_ptr<const ElevationRaster> loadTerrain(const App& app, const QueryRe
   if (!pointsCrs)
     throw Error("data '" + id + "' is in degrees (" + (*raster)->crs.name() + ") and this command needs a projected CRS",
                 "reproject it in the description (a Populate with a projected \"crs\")");
-  *pointsCrs = (*raster)->crs.definition();  // points in longitude, latitude by default
+  const auto code = (*raster)->crs.epsgCode();
+  *pointsCrs = code ? *code : (*raster)->crs.definition();  // points in longitude, latitude by default
   return std::make_shared<const ElevationRaster>(query::projectedTerrain(**raster));
 }
 

@@ -62,7 +62,7 @@ struct Terrain {
   // The CRS of a query's points when it names none (its `crs`); empty: the terrain's. A degree
   // terrain is answered on its UTM resampling (query/geographic.hpp) with its own geographic CRS
   // here, so points stay longitude, latitude by default and come back so in "in_asked_crs".
-  std::string pointsCrs;
+  std::string pointsCrs = {};
 };
 
 struct Answer {

@@ -39,7 +39,7 @@ struct ServeOptions {
   // answers carry "landcover" as `query height --landcover`. Null: none. Must outlive the server.
   const LandCoverRaster* landCover = nullptr;
   LocalFrame landCoverFrame = {};
-  std::string pointsCrs;  // the points' CRS when a request names none (query::Terrain::pointsCrs); empty: the terrain's
+  std::string pointsCrs = {};  // the points' CRS when a request names none (query::Terrain::pointsCrs); empty: the terrain's
 };
 
 class Server {
