@@ -139,11 +139,12 @@ TEST(QueryBuiltTheater, WithoutCacheTheRecordedDescriptionAnswersElseAClearError
   fs::remove_all(copy);
   fs::create_directories(copy);
   fs::copy_file(b.out / "theater.glb", copy / "theater.glb");
+  fs::copy_file(b.desc, copy / "theater.json");  // its sources are absolute paths
   const auto q = queries(b.layout)[2];
   std::vector<std::string> byDesc = {b.desc.string()}, byCopy = {copy.string()};
   byDesc.insert(byDesc.end(), q.begin(), q.end());
   byCopy.insert(byCopy.end(), q.begin(), q.end());
-  // the GLB records its description relative to its folder: "../theater.json", still there
+  // the GLB records its description by name alone (it lay outside the output folder): found beside it
   EXPECT_EQ(ask(byCopy), ask(byDesc));
 
   const fs::path lone = b.dir / "elsewhere" / "deeper";
