@@ -14,6 +14,7 @@
 #include "ops/feature_util.hpp"
 #include "ops/rederive.hpp"
 #include "ops/registry.hpp"
+#include "ops/water_crossings.hpp"
 #include "terrain/sampler.hpp"
 #include "terrain/terrain_mesh.hpp"
 #include "terrain/water.hpp"
@@ -59,7 +60,7 @@ struct Settings {
   double defaultWidth = 3.0;
   std::string widthAttribute = "width";
   std::string levelAttribute;
-  double depth = 1.0, riverDepth = 0.5, uphill = 2.0;
+  double depth = 1.0, riverDepth = 0.5, uphill = 2.0, clearance = 1.0, fordDepth = 0.2;
 };
 
 Settings settingsOf(const Args& a) {
@@ -81,6 +82,8 @@ Settings settingsOf(const Args& a) {
   s.depth = a.number("depth");
   s.riverDepth = a.number("river_depth");
   s.uphill = a.number("uphill_tolerance");
+  s.clearance = a.number("bridge_clearance");
+  s.fordDepth = a.number("ford_depth");
   return s;
 }
 
@@ -99,6 +102,7 @@ class Collector {
     for (const auto& c : s_.classAttributes) classFields.push_back(findField(fs, {c}));
     const int widthField = findField(fs, {s_.widthAttribute});
     const int levelField = s_.levelAttribute.empty() ? -1 : findField(fs, {s_.levelAttribute});
+    const int tunnelField = findField(fs, {"tunnel"}), layerField = findField(fs, {"layer"});
     const auto attr = [&](const Feature& f, int field, const std::string& key) -> std::optional<std::string> {
       if (field >= 0)
         if (auto v = stringOf(f.attributes[std::size_t(field)])) return v;
@@ -145,6 +149,11 @@ class Collector {
       } else {
         b.kind = WaterBody::Kind::River;
         b.depth = s_.riverDepth;
+        // a culvert (tunnel=culvert, or any tunnel but "no") or a waterway below ground level passes under roads
+        const auto tunnel = attr(f, tunnelField, "tunnel");
+        const auto layer = attr(f, layerField, "layer");
+        const auto layerNumber = layer ? numberOf(AttributeValue(*layer)) : std::nullopt;
+        b.culvert = (tunnel && !tunnel->empty() && toLower(*tunnel) != "no") || (layerNumber && *layerNumber < 0);
         std::optional<double> w;
         if (auto v = attr(f, widthField, s_.widthAttribute)) w = numberOf(AttributeValue(*v));
         if (!w || !(*w > 0)) {
@@ -189,33 +198,16 @@ class Collector {
   opsupport::WarningSink& warn_;
 };
 
-// Cells whose 2x2-cell neighbourhood (the box of its neighbours' centres) touches a road or a
-// building of the model, limited to the box `area` (local metres).
-std::vector<std::uint8_t> blockedCells(const Model& model, const ElevationRaster& raster, const std::vector<double>& E,
-                                       const std::vector<double>& N, const std::array<double, 4>& area) {
-  std::vector<const Mesh*> surfaces;
-  for (const Mesh& m : model.meshes)
-    if ((m.role == MeshRole::Roads || m.role == MeshRole::Buildings) && m.triangleCount() > 0) surfaces.push_back(&m);
-  std::vector<std::uint8_t> blocked(E.size(), 0);
-  if (surfaces.empty()) return blocked;
-  const TerrainSampler s(surfaces, area);
-  const int W = raster.grid.width, H = raster.grid.height;
-  for (int r = 0; r < H; ++r)
-    for (int c = 0; c < W; ++c) {
-      const std::size_t i = std::size_t(r) * std::size_t(W) + std::size_t(c);
-      if (E[i] < area[0] || E[i] > area[2] || N[i] < area[1] || N[i] > area[3]) continue;
-      double e0 = E[i], e1 = E[i], n0 = N[i], n1 = N[i];
-      for (int dr = -1; dr <= 1; ++dr)
-        for (int dc = -1; dc <= 1; ++dc) {
-          const std::size_t j = std::size_t(std::clamp(r + dr, 0, H - 1)) * std::size_t(W) + std::size_t(std::clamp(c + dc, 0, W - 1));
-          e0 = std::min(e0, E[j]), e1 = std::max(e1, E[j]), n0 = std::min(n0, N[j]), n1 = std::max(n1, N[j]);
-        }
-      bool hit = std::isfinite(s.heightAt(E[i], N[i])) || !s.rangeAlong(e0, n0, e1, n0).empty || !s.rangeAlong(e1, n0, e1, n1).empty ||
-                 !s.rangeAlong(e1, n1, e0, n1).empty || !s.rangeAlong(e0, n1, e0, n0).empty;
-      if (!hit) s.forEachVertexIn(e0, n0, e1, n1, [&](double, double, double) { hit = true; });
-      if (hit) blocked[i] = 1;
-    }
-  return blocked;
+// The crossings of rivers and roads, counted by kind in a note.
+void reportCrossings(OpContext& ctx, const std::vector<watercross::Crossing>& crossings, std::size_t movedVertices) {
+  if (crossings.empty()) return;
+  std::size_t n[4] = {0, 0, 0, 0};
+  for (const auto& c : crossings) ++n[static_cast<int>(c.kind)];
+  ctx.diags.add(Diagnostic{Severity::Note, {}, ctx.node.pointer, ctx.node.id,
+                           std::to_string(crossings.size()) + " river/road crossings: " + std::to_string(n[0]) + " bridges, " + std::to_string(n[1]) +
+                               " culverts, " + std::to_string(n[2]) + " fords (water passes; " + std::to_string(movedVertices) +
+                               " road vertices moved), " + std::to_string(n[3]) + " untagged (the river stops at the road)",
+                           {}});
 }
 
 const char* kNeeds = "addWaterToMesh needs a model whose terrain was meshed by HeightMapToMesh";
@@ -249,6 +241,8 @@ OperationDef addWaterToMeshOperation() {
       option("depth", OptionType::Number, "the bed of a water area lies this far below its surface").def(1.0).range(0.0, 100.0).unit("m"),
       option("river_depth", OptionType::Number, "the bed of a river lies this far below its surface").def(0.5).range(0.0, 100.0).unit("m"),
       option("bank", OptionType::Number, "ground above the water level within this distance of the shore blends down to it (0 = a step)").def(3.0).range(0.0, 100.0).unit("m"),
+      option("bridge_clearance", OptionType::Number, "where a river passes under a bridge or culvert road, the road surface is lifted to at least this far above the water").def(1.0).range(0.0, 50.0).unit("m"),
+      option("ford_depth", OptionType::Number, "where a river crosses a ford road (ford=yes), the road is set this far below the water surface (flooded)").def(0.2).range(0.01, 2.0).unit("m"),
       option("uphill_tolerance", OptionType::Number, "a centreline whose ground rises more than this from its start to its end (runs uphill against its digitised direction) is a warning").def(2.0).range(0.0, 1000.0).unit("m"),
   };
   def.run = [](OpContext& ctx) -> DataValue {
@@ -287,11 +281,15 @@ OperationDef addWaterToMeshOperation() {
       for (const auto& r : b.rings) std::for_each(r.begin(), r.end(), grow);
       std::for_each(b.line.begin(), b.line.end(), grow);
     }
-    const double cell = raster->grid.width > 1 ? std::hypot(E[1] - E[0], N[1] - N[0]) * 4 + 1 : 5.0;
+    const double cellSize = raster->grid.width > 1 ? std::hypot(E[1] - E[0], N[1] - N[0]) : 1.0;
+    const double cell = raster->grid.width > 1 ? cellSize * 4 + 1 : 5.0;
     box = {box[0] - cell, box[1] - cell, box[2] + cell, box[3] + cell};
-    const std::vector<std::uint8_t> blocked = col.bodies.empty() ? std::vector<std::uint8_t>{} : blockedCells(*input, *raster, E, N, box);
+    watercross::Covers covers = watercross::coversOf(*input);
+    const std::vector<std::uint8_t> blocked = col.bodies.empty() ? std::vector<std::uint8_t>{} : watercross::coverCells(covers, *raster, E, N, box);
+    const std::vector<watercross::Crossing> crossings = watercross::findCrossings(covers, col.bodies, col.labels, 0.25 * cellSize, warn);
     WaterOptions wo;
     wo.bank = ctx.args.number("bank");
+    wo.fordDepth = st.fordDepth;
     WaterCarve wc = carveWater(*raster, input->frame, E, N, col.bodies, blocked, wo);
 
     std::size_t dry = 0;
@@ -329,18 +327,23 @@ OperationDef addWaterToMeshOperation() {
     model->meshes.clear();
     model->meshes.push_back(terrain->meshes[0]);
     bool textured = false;
-    for (const Mesh& m : input->meshes) {
+    std::vector<std::size_t> moved(input->meshes.size(), 0);  // input mesh -> its index in the output
+    for (std::size_t mi = 0; mi < input->meshes.size(); ++mi) {
+      const Mesh& m = input->meshes[mi];
       if (m.role == MeshRole::Terrain) {
         textured = textured || m.texture != nullptr;
         continue;
       }
+      moved[mi] = model->meshes.size();
       model->meshes.push_back(m);
     }
+    for (auto& r : covers.roads) r.mesh = moved[r.mesh];
     if (textured)
       ctx.diags.warning(ctx.node.pointer, ctx.node.id, "the terrain's texture is not re-draped on the carved terrain", "apply textureMesh after addWaterToMesh");
     Mesh water = waterSurface(model->meshes[0], wc, E, N, col.bodies);
     water.name = ctx.node.id + "_water";
     water.table = table;
+    reportCrossings(ctx, crossings, watercross::moveRoads(model->meshes, covers, crossings, water, std::max(3.0, 2 * cellSize), st.clearance, st.fordDepth));
     if (water.triangleCount() > 0) model->meshes.push_back(std::move(water));
     model->terrain.maxError = terrain->terrain.maxError;
     model->terrain.raster = std::make_shared<const ElevationRaster>(std::move(wc.raster));  // tiles re-mesh this one

@@ -106,14 +106,21 @@ class Carver {
     markRivers();
     demote();
     shoreAndLevels();
-    carve();
+    carve(o.fordDepth);
     if (o.bank > 0) bank(o.bank);
     return std::move(out_);
   }
 
  private:
   [[nodiscard]] double ground(std::size_t i) const { return std::isnan(r_.z[i]) ? kNaN : r_.z[i] * vu_ - zUp_; }
-  [[nodiscard]] bool blockedAt(std::size_t i) const { return std::isnan(r_.z[i]) || (!blocked_.empty() && blocked_[i]); }
+  [[nodiscard]] std::uint8_t cover(std::size_t i) const { return blocked_.empty() ? std::uint8_t{kFree} : blocked_[i]; }
+  // NoData, or something lies on the cell (no bank blending there)
+  [[nodiscard]] bool blockedAt(std::size_t i) const { return std::isnan(r_.z[i]) || cover(i) != kFree; }
+  // Whether water of body b may lie on cell i (CellCover).
+  [[nodiscard]] bool passable(std::size_t i, std::size_t b) const {
+    const std::uint8_t c = cover(i);
+    return !std::isnan(r_.z[i]) && (c == kFree || c == kBridge || c == kFord || (c == kRoad && bodies_[b].culvert));
+  }
 
   [[nodiscard]] CellRange range(double e0, double n0, double e1, double n1) const {
     if (!sameCrs_ || r_.grid.dx == 0 || r_.grid.dy == 0) return {0, W_ - 1, 0, H_ - 1};
@@ -148,7 +155,7 @@ class Carver {
       for (int r = cr.r0; r <= cr.r1; ++r)
         for (int c = cr.c0; c <= cr.c1; ++c) {
           const std::size_t i = std::size_t(r) * std::size_t(W_) + std::size_t(c);
-          if (out_.cellKind[i] || blockedAt(i) || E_[i] < e0 || E_[i] > e1 || N_[i] < n0 || N_[i] > n1) continue;
+          if (out_.cellKind[i] || !passable(i, b) || E_[i] < e0 || E_[i] > e1 || N_[i] < n0 || N_[i] > n1) continue;
           if (!insideRings(wb.rings, E_[i], N_[i])) continue;
           out_.cellKind[i] = 1;
           out_.body[i] = static_cast<std::int32_t>(b);
@@ -175,7 +182,7 @@ class Carver {
       for (int r = cr.r0; r <= cr.r1; ++r)
         for (int c = cr.c0; c <= cr.c1; ++c) {
           const std::size_t i = std::size_t(r) * std::size_t(W_) + std::size_t(c);
-          if (out_.cellKind[i] || blockedAt(i) || E_[i] < e0 || E_[i] > e1 || N_[i] < n0 || N_[i] > n1) continue;
+          if (out_.cellKind[i] || !passable(i, b) || E_[i] < e0 || E_[i] > e1 || N_[i] < n0 || N_[i] > n1) continue;
           const Foot ft = project(wb.line, E_[i], N_[i]);
           if (ft.dist > reach) continue;
           out_.cellKind[i] = 1;
@@ -208,13 +215,14 @@ class Carver {
     }
   }
 
-  // Water cells on the raster's border or next to a blocked or NoData cell become shore.
+  // Water cells on the raster's border or next to a cell their water may not enter become shore.
   void demote() {
     for (std::size_t i = 0; i < out_.cellKind.size(); ++i) {
       if (out_.cellKind[i] != 1) continue;
       const int r = static_cast<int>(i / std::size_t(W_)), c = static_cast<int>(i % std::size_t(W_));
       bool edge = r == 0 || c == 0 || r == H_ - 1 || c == W_ - 1;
-      if (!edge) forEachNeighbour(i, [&](std::size_t j) { edge = edge || blockedAt(j); });
+      const auto b = std::size_t(out_.body[i]);
+      if (!edge) forEachNeighbour(i, [&](std::size_t j) { edge = edge || !passable(j, b); });
       if (edge) demoted_.push_back(i);
     }
     for (std::size_t i : demoted_) out_.cellKind[i] = 2;
@@ -236,7 +244,7 @@ class Carver {
     for (std::size_t i = 0; i < n; ++i)
       if (out_.cellKind[i] == 1)
         forEachNeighbour(i, [&](std::size_t j) {
-          if (out_.cellKind[j] == 0 && !blockedAt(j) && !isShore[j]) isShore[j] = 1, shore.push_back(j);
+          if (out_.cellKind[j] == 0 && passable(j, std::size_t(out_.body[i])) && !isShore[j]) isShore[j] = 1, shore.push_back(j);
         });
     std::vector<std::vector<std::int32_t>> borders(shore.size());
     std::vector<double> areaMin(bodies_.size(), kInf), areaWaterMin(bodies_.size(), kInf);
@@ -291,11 +299,15 @@ class Carver {
     return f;
   }
 
-  void carve() {
+  void carve(double fordDepth) {
     for (std::size_t i = 0; i < out_.cellKind.size(); ++i) {
-      if (out_.cellKind[i] == 1) {
+      if (out_.cellKind[i] && cover(i) == kFord) {  // the ford road, flooded
+        out_.raster.z[i] = toRaster(out_.level[i] - fordDepth);
+        ++out_.fordCells;
+      } else if (out_.cellKind[i] == 1) {
         const double bed = out_.level[i] - bodies_[std::size_t(out_.body[i])].depth;
         out_.raster.z[i] = std::min(r_.z[i], toRaster(bed));
+        if (cover(i) != kFree) ++out_.underRoadCells;
       } else if (out_.cellKind[i] == 2) {
         out_.raster.z[i] = toRaster(out_.level[i]);
       }

@@ -42,10 +42,18 @@ struct WaterBody {
   double halfWidth = 1.0;  // River, metres
   double depth = 1.0;      // metres of the bed below the water level (>= 0)
   std::optional<double> level;  // Area: the level given by the data (local metres); none = the shore's lowest ground
+  bool culvert = false;  // River: passes under every road (OSM tunnel=culvert, or a layer below 0), not only bridges
 };
+
+// What lies on a cell besides the ground (the `blocked` flags of carveWater). Water never enters a
+// Hard cell; it passes under a Bridge road (the bed carved, the surface drawn below the deck),
+// over a Ford road (the cell set to level - fordDepth: the road is flooded), and under a Road cell
+// only for a culvert river (else the river stops there, as at a Hard cell).
+enum CellCover : std::uint8_t { kFree = 0, kHard = 1, kBridge = 2, kFord = 3, kRoad = 4 };
 
 struct WaterOptions {
   double bank = 3.0;  // metres beyond the shore over which higher ground blends down to the water level (0 = none)
+  double fordDepth = 0.2;  // metres of water over a ford road (its cells are set to level - fordDepth)
 };
 
 struct WaterCarve {
@@ -59,14 +67,16 @@ struct WaterCarve {
                                        // last tenth of g), metres; NaN for areas and rivers without cells
   std::vector<std::size_t> waterCells;  // per body: its W cells
   std::size_t shoreCells = 0, bankCells = 0;
+  std::size_t underRoadCells = 0, fordCells = 0;  // water cells under a bridge or culvert road; W and S cells on a ford
 };
 
 // Cell centres of `raster` in `frame`'s local metres (reprojected when the CRSs differ): E, N
 // arrays of raster.grid.cells().
 void cellCentresLocal(const ElevationRaster& raster, const LocalFrame& frame, std::vector<double>& E, std::vector<double>& N);
 
-// Carves `bodies` into `raster`. `E`, `N`: cellCentresLocal; `blocked`: empty or one flag per cell
-// (1 = another surface lies there: a road, a building; never water nor shore). Throws tg::Error
+// Carves `bodies` into `raster`. `E`, `N`: cellCentresLocal; `blocked`: empty or one CellCover per
+// cell (kHard = another surface lies there, a building: never water nor shore; the road kinds as
+// CellCover says; ground beside the shore on any covered cell is not blended down). Throws tg::Error
 // when the arrays' sizes do not match the raster.
 WaterCarve carveWater(const ElevationRaster& raster, const LocalFrame& frame, const std::vector<double>& E,
                       const std::vector<double>& N, const std::vector<WaterBody>& bodies,

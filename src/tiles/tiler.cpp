@@ -34,6 +34,7 @@
 #include "terrain/landcover.hpp"
 #include "tiles/tile_parts.hpp"
 #include "tiles/tile_records.hpp"
+#include "tiles/tile_water.hpp"
 #include "tiles/tileset_writer.hpp"
 #include "tiles/tiles.hpp"
 
@@ -150,6 +151,8 @@ std::string settingsKey(const Quadtree& q, const LocalFrame& frame, const Tilese
                        {"compress", {options.gltf.compress, options.gltf.webpFallback}},
                        {"overlay", options.overlay ? Json(options.overlay->triangleCount()) : Json()}, {"identity", options.identity},
                        {"georeference", options.gltf.extras.value("georeference", Json())}, {"version", 8}};
+  if (options.overlay && std::any_of(options.overlay->meshes.begin(), options.overlay->meshes.end(), [](const Mesh& m) { return m.role == MeshRole::Water; }))
+    settingsJson["water"] = "every level";  // only then: earlier tiles held water at the leaves only
   if (options.landCover)  // only then: the key of every build without land cover is unchanged
     settingsJson["landcover"] = {options.landCover->grid.width, options.landCover->grid.height, options.landCover->grid.x0,
                                  options.landCover->grid.y0, options.landCover->grid.dx, hashBytes(std::string(options.landCover->classes.begin(), options.landCover->classes.end())),
@@ -249,6 +252,10 @@ class Tiler {
     levelled_ = distributeByLevel(
         *options.overlay, q.D, [&keys](int l, double x, double y) { return keys[std::size_t(l)](x, y); }, [&q](int l) { return q.side(l); });
     instances_ = TileInstances(*options.overlay, q.D, [&keys](int l, double x, double y) { return keys[std::size_t(l)](x, y); });
+    // water at the coarse levels: simplified within each level's bound (the leaves hold it as it is)
+    water_ = waterByLevel(
+        *options.overlay, q.D, [&keys](int l, double x, double y) { return keys[std::size_t(l)](x, y); }, [&q](int l) { return q.side(l); },
+        [this](int l) { return levelBound(l); });
   }
 
   // Every level, leaves first, each on the worker threads; seconds per level (root first).
@@ -339,6 +346,7 @@ class Tiler {
     const unsigned sides = keptSides(l, id, rec.noData == 1, final);
     rec.sides = int(sides);
     rec.error = std::max(childError, omittedError(l, id));
+    if (std::size_t(l) < water_.parts.size() && water_.parts[std::size_t(l)].count(keyOf(id))) rec.error = std::max(rec.error, water_.error[std::size_t(l)]);
     rec.latticeTruth = latticeTruth;
     if (l > 0) writeLattice(folder_ / (stem + ".lat"), r, &rec.latticeError);
     if (!enuHeld) enuHeld = std::make_unique<EnuFrame>(enuRoot_.copy());
@@ -650,6 +658,10 @@ class Tiler {
       auto it = overlay_.find(keyOf(id));
       if (it != overlay_.end())
         for (Mesh& m : extractOverlay(*options_.overlay, it->second, place)) out.push_back(std::move(m));
+    } else if (std::size_t(l) < water_.parts.size()) {
+      auto it = water_.parts[std::size_t(l)].find(keyOf(id));
+      if (it != water_.parts[std::size_t(l)].end())
+        for (Mesh& m : extractOverlay(water_.models[std::size_t(l)], it->second, place)) out.push_back(std::move(m));
     }
     return out;
   }
@@ -658,6 +670,7 @@ class Tiler {
   [[nodiscard]] bool hasFeatures(int l, TileId id) const {
     if (!options_.overlay) return false;
     if (!levelled_.parts.empty() && levelled_.parts[std::size_t(l)].count(keyOf(id))) return true;
+    if (std::size_t(l) < water_.parts.size() && water_.parts[std::size_t(l)].count(keyOf(id))) return true;
     return l == q_.D && overlay_.count(keyOf(id)) > 0;
   }
 
@@ -673,6 +686,7 @@ class Tiler {
   OverlayParts overlay_;         // leaves: overlay meshes that are neither buildings nor roads
   LevelledFeatures levelled_;    // every level: buildings and roads
   TileInstances instances_;      // the leaves and the level above: instanced trees
+  WaterLevels water_;            // levels above the leaves: the water simplified within their bound
   std::vector<LevelRecords> records_;
   std::vector<std::map<std::pair<int, int>, bool>> noData_;  // per level: tile -> may hold NoData
   std::atomic<std::size_t> noDataRecorded_{0};

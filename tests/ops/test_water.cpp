@@ -471,3 +471,218 @@ TEST(Water, DelftExample) {
   const auto rep = test::validateGltf(dir / "water_delft.glb");
   EXPECT_EQ(rep.errors, 0) << rep.json.dump().substr(0, 2000);
 }
+
+// 3D Tiles of three levels (tiles of 50 m, uncompressed): every level carries water. Over the
+// lake's box the water area of each coarser level is within 10 % of the leaves'; every water
+// vertex of a coarser level is a vertex of the leaves' water (same plan position within 1 mm,
+// height within 1 cm: at its body's level, a lake flat at exactly its level); the lake's leaf
+// vertices are level within 1 cm; the validator reports no error on any tile.
+TEST(Water, CoarseLevelsCarryTheWater) {
+  const Inputs& in = inputs();
+  const fs::path out = in.dir / "out_levels";
+  const fs::path desc = writeDescription(out, json{{"mode", "adaptive"}, {"max_error", 0.3}}, false);
+  json d;
+  std::ifstream(desc) >> d;
+  d["Outputs"] = json::array({{{"format", "3DTILES"}, {"data", {"Water"}}, {"file", "tiles/tileset.json"},
+                               {"constraints", {{"compress", false}, {"levels", 3}}}}});
+  std::ofstream(desc) << d.dump(2);
+  App app;
+  Diagnostics diags;
+  const auto report = app.build(desc, out, {}, diags);
+  ASSERT_EQ(report.outputs.size(), 1u) << diags.format();
+  const auto tiles = test::readTileContents(out / "tiles" / "tileset.json");
+  // the ENU frame's origin is the area's centre: the lake's box (centre 55, 128; radii 18, 14) around it
+  const double le0 = 55 - 100 - 22, le1 = 55 - 100 + 22, ln0 = 128 - 80 - 18, ln1 = 128 - 80 + 18;
+  std::map<int, double> lakeArea;
+  std::map<int, std::size_t> waterTris;
+  std::map<std::pair<long long, long long>, double> leafZ;  // leaf water vertex -> height
+  double lakeLo = 1e300, lakeHi = -1e300;
+  int deepest = 0;
+  for (const auto& t : tiles) deepest = std::max(deepest, t.depth);
+  ASSERT_EQ(deepest, 2);
+  std::size_t errors = 0, validated = 0;
+  for (const auto& t : tiles) {
+    const auto rep = test::validateGltf(t.file);
+    errors += std::size_t(rep.errors);
+    ++validated;
+    for (const auto& [name, m] : t.meshes) {
+      if (name.find("water") == std::string::npos) continue;
+      waterTris[t.depth] += m.idx.size() / 3;
+      for (std::size_t k = 0; k + 2 < m.idx.size(); k += 3) {
+        const auto &a = m.v[m.idx[k]], &b = m.v[m.idx[k + 1]], &c = m.v[m.idx[k + 2]];
+        const double ce = (a[0] + b[0] + c[0]) / 3, cn = (a[1] + b[1] + c[1]) / 3;
+        if (ce < le0 || ce > le1 || cn < ln0 || cn > ln1) continue;
+        lakeArea[t.depth] += 0.5 * std::fabs((b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]));
+      }
+      if (t.depth != deepest) continue;
+      for (const auto& p : m.v) {
+        leafZ[{std::llround(p[0] * 1000), std::llround(p[1] * 1000)}] = p[2];
+        if (p[0] > le0 && p[0] < le1 && p[1] > ln0 && p[1] < ln1) lakeLo = std::min(lakeLo, p[2]), lakeHi = std::max(lakeHi, p[2]);
+      }
+    }
+  }
+  EXPECT_EQ(errors, 0u);
+  EXPECT_EQ(validated, tiles.size());
+  EXPECT_LE(lakeHi - lakeLo, 0.01);
+  // every coarse water vertex is a leaf water vertex (off by at most 1 mm in plan, 1 cm in height)
+  std::size_t coarse = 0, matched = 0;
+  double worst = 0, lakeWorst = 0;
+  for (const auto& t : tiles) {
+    if (t.depth == deepest) continue;
+    for (const auto& [name, m] : t.meshes) {
+      if (name.find("water") == std::string::npos) continue;
+      for (const auto& p : m.v) {
+        ++coarse;
+        const long long ke = std::llround(p[0] * 1000), kn = std::llround(p[1] * 1000);
+        double best = 1e300;
+        for (long long de = -1; de <= 1; ++de)
+          for (long long dn = -1; dn <= 1; ++dn)
+            if (auto it = leafZ.find({ke + de, kn + dn}); it != leafZ.end()) best = std::min(best, std::fabs(it->second - p[2]));
+        if (best > 1e299) continue;
+        ++matched;
+        worst = std::max(worst, best);
+        if (p[0] > le0 && p[0] < le1 && p[1] > ln0 && p[1] < ln1) lakeWorst = std::max(lakeWorst, std::max(p[2] - lakeHi, lakeLo - p[2]));
+      }
+    }
+  }
+  for (int l = 0; l <= deepest; ++l)
+    std::printf("level %d: %zu water triangles, lake area %.1f m2 (leaves %.1f m2, ratio %.3f)\n", l, waterTris[l], lakeArea[l],
+                lakeArea[deepest], lakeArea[l] / lakeArea[deepest]);
+  std::printf("coarse water vertices: %zu, %zu on leaf water vertices, height off by at most %.4f m; lake vertices off its level by %.4f m\n",
+              coarse, matched, worst, lakeWorst);
+  EXPECT_GT(lakeArea[deepest], 500.0);
+  for (int l = 0; l < deepest; ++l) {
+    EXPECT_GT(waterTris[l], 0u) << "level " << l;
+    EXPECT_LT(waterTris[l], waterTris[deepest]) << "level " << l << " is simplified";
+    EXPECT_NEAR(lakeArea[l] / lakeArea[deepest], 1.0, 0.1) << "level " << l;
+  }
+  EXPECT_GT(coarse, 0u);
+  EXPECT_EQ(matched, coarse);
+  EXPECT_LE(worst, 0.01);
+  EXPECT_LE(lakeWorst, 0.01);
+}
+
+// Rivers crossing roads (docs/landscape.md "Bridges, culverts and fords"): a river digitised west
+// (downhill) crosses a bridge (bridge=yes, x = 150), a ford (ford=yes, x = 100) and an untagged road
+// (x = 50); a culvert stream (tunnel=culvert) crosses the untagged road too. Under the bridge the
+// water runs on under the deck, which lies at least bridge_clearance above it; over the ford the
+// road lies ford_depth under the water; the untagged crossing interrupts the river and is a warning
+// naming both; the culvert stream's water passes under the road; the river never rises downstream;
+// the note counts each kind; the validator reports no error.
+TEST(Water, BridgesCulvertsFords) {
+  const fs::path dir = test::scratchDir("water_crossings");
+  const Inputs& in = inputs();
+  const Line river = {{195, 80}, {5, 80}};
+  const Line culvert = {{70, 40}, {30, 36}};
+  FeatureSet water;
+  water.layer = "water";
+  water.crs = Crs::fromUser("EPSG:32632");
+  water.fields = {{Field::Type::String, "name"}, {Field::Type::String, "waterway"}, {Field::Type::String, "tunnel"}};
+  water.features.push_back(lineFeature(1, river, {std::string("Cross River"), std::string("river"), AttributeValue()}));
+  water.features.push_back(lineFeature(2, culvert, {std::string("Pipe Brook"), std::string("stream"), std::string("culvert")}));
+  writeFeatures(water, dir / "water.geojson");
+  FeatureSet roads;
+  roads.layer = "roads";
+  roads.crs = water.crs;
+  roads.fields = {{Field::Type::String, "name"}, {Field::Type::String, "highway"}, {Field::Type::String, "bridge"}, {Field::Type::String, "ford"}};
+  roads.features.push_back(lineFeature(10, {{150, 60}, {150, 100}}, {std::string("Bridge Lane"), std::string("residential"), std::string("yes"), AttributeValue()}));
+  roads.features.push_back(lineFeature(11, {{100, 60}, {100, 100}}, {std::string("Ford Lane"), std::string("residential"), AttributeValue(), std::string("yes")}));
+  roads.features.push_back(lineFeature(12, {{50, 20}, {50, 100}}, {std::string("Plain Lane"), std::string("residential"), AttributeValue(), AttributeValue()}));
+  writeFeatures(roads, dir / "roads.geojson");
+  const fs::path out = dir / "out";
+  const fs::path desc = writeDescription(out, json{{"mode", "adaptive"}, {"max_error", 0.3}}, false);
+  json d;
+  std::ifstream(desc) >> d;
+  d["Sources"][1]["path"] = (dir / "water.geojson").string();
+  d["Sources"][2]["path"] = (dir / "roads.geojson").string();
+  auto& water_op = d["Build"][0]["then"][0]["then"][0]["then"][0];
+  ASSERT_EQ(water_op.at("operation"), "addWaterToMesh");
+  water_op["args"]["bridge_clearance"] = 1.5;
+  water_op["args"]["ford_depth"] = 0.25;
+  std::ofstream(desc) << d.dump(2);
+  (void)in;
+  App app;
+  Diagnostics diags;
+  const auto report = app.build(desc, out, {}, diags);
+  ASSERT_EQ(report.outputs.size(), 1u) << diags.format();
+  std::size_t stops = 0, notes = 0;
+  for (const auto& dg : diags.items()) {
+    if (dg.message.find("stops at") != std::string::npos) {
+      ++stops;
+      EXPECT_NE(dg.message.find("Cross River"), std::string::npos) << dg.message;
+      EXPECT_NE(dg.message.find("Plain Lane"), std::string::npos) << dg.message;
+    }
+    if (dg.message.find("river/road crossings") != std::string::npos) {
+      ++notes;
+      std::printf("%s\n", dg.message.c_str());
+      EXPECT_NE(dg.message.find("4 river/road crossings: 1 bridges, 1 culverts, 1 fords"), std::string::npos) << dg.message;
+      EXPECT_NE(dg.message.find("1 untagged"), std::string::npos) << dg.message;
+    }
+  }
+  EXPECT_EQ(stops, 1u) << diags.format();
+  EXPECT_EQ(notes, 1u) << diags.format();
+
+  const auto meshes = readMeshes(out / "water.glb");
+  const MeshData& w = meshes.at("Water_water");
+  const MeshData& road = meshes.at("WithRoads");
+  const Surface ws(w);
+  // water triangles (centroids) in boxes: under each road's footprint and beside it, on the river
+  const auto trianglesIn = [&](double e0, double e1, double n0, double n1) {
+    std::size_t n = 0;
+    for (std::size_t t = 0; t + 2 < w.idx.size(); t += 3) {
+      const double ce = (w.v[w.idx[t]].e + w.v[w.idx[t + 1]].e + w.v[w.idx[t + 2]].e) / 3;
+      const double cn = (w.v[w.idx[t]].n + w.v[w.idx[t + 1]].n + w.v[w.idx[t + 2]].n) / 3;
+      n += (ce > e0 && ce < e1 && cn > n0 && cn < n1) ? 1 : 0;
+    }
+    return n;
+  };
+  const std::size_t underBridge = trianglesIn(148.5, 151.5, 72, 88), beforeBridge = trianglesIn(155, 165, 72, 88),
+                    afterBridge = trianglesIn(135, 145, 72, 88), overFord = trianglesIn(98.5, 101.5, 72, 88),
+                    underPlain = trianglesIn(48.5, 51.5, 72, 88), underCulvert = trianglesIn(48.5, 51.5, 34, 41);
+  std::printf("water triangles: under the bridge %zu (before %zu, after %zu), over the ford %zu, under the plain road %zu, culvert %zu\n",
+              underBridge, beforeBridge, afterBridge, overFord, underPlain, underCulvert);
+  EXPECT_GT(underBridge, 20u);
+  EXPECT_GT(beforeBridge, 20u);
+  EXPECT_GT(afterBridge, 20u);
+  EXPECT_GT(overFord, 20u);
+  EXPECT_EQ(underPlain, 0u);
+  EXPECT_GT(underCulvert, 4u);
+  // the road's top at each plan position over water, against the water there
+  std::map<std::pair<long long, long long>, std::pair<double, std::uint32_t>> top;
+  for (std::size_t v = 0; v < road.v.size(); ++v) {
+    auto& t = top.try_emplace({std::llround(road.v[v].e * 1000), std::llround(road.v[v].n * 1000)}, -1e300, 0u).first->second;
+    if (road.v[v].u > t.first) t = {road.v[v].u, road.fid.empty() ? 0 : road.fid[v]};
+  }
+  double bridgeMin = 1e300, fordLo = 1e300, fordHi = -1e300, culvertMin = 1e300;
+  std::size_t bridgeOver = 0, fordOver = 0, plainOver = 0, culvertOver = 0;
+  for (const auto& [k, t] : top) {
+    const double e = k.first / 1000.0, n = k.second / 1000.0, lv = ws.at(e, n, 1e-9);
+    if (std::isnan(lv)) continue;
+    if (std::fabs(e - 150) < 4) bridgeMin = std::min(bridgeMin, t.first - lv), ++bridgeOver;
+    else if (std::fabs(e - 100) < 4) fordLo = std::min(fordLo, lv - t.first), fordHi = std::max(fordHi, lv - t.first), ++fordOver;
+    else if (n < 50) culvertMin = std::min(culvertMin, t.first - lv), ++culvertOver;
+    else ++plainOver;
+  }
+  std::printf("bridge: %zu deck vertices over water, at least %.3f m above it; ford: %zu road vertices under water, %.3f..%.3f m deep; "
+              "plain: %zu; culvert: %zu road vertices over water, at least %.3f m above it\n",
+              bridgeOver, bridgeMin, fordOver, fordLo, fordHi, plainOver, culvertOver, culvertMin);
+  EXPECT_GT(bridgeOver, 5u);
+  EXPECT_GE(bridgeMin, 1.5 - 0.01);
+  EXPECT_GT(fordOver, 5u);
+  EXPECT_NEAR(fordLo, 0.25, 0.01);
+  EXPECT_NEAR(fordHi, 0.25, 0.01);
+  EXPECT_EQ(plainOver, 0u);
+  EXPECT_GT(culvertOver, 2u);
+  EXPECT_GE(culvertMin, 1.5 - 0.01);
+  // the river (row 0) never rises downstream, across the crossings too
+  std::vector<std::pair<double, double>> along;
+  for (std::size_t v = 0; v < w.v.size(); ++v)
+    if (w.fid[v] == 0) along.emplace_back(arcOf(river, w.v[v].e, w.v[v].n), w.v[v].u);
+  std::sort(along.begin(), along.end());
+  double lowest = 1e300, rise = 0;
+  for (const auto& [s, z] : along) rise = std::max(rise, z - lowest), lowest = std::min(lowest, z);
+  EXPECT_GT(along.size(), 500u);
+  EXPECT_LE(rise, 0.001);
+  const auto rep = test::validateGltf(out / "water.glb");
+  EXPECT_EQ(rep.errors, 0) << rep.json.dump().substr(0, 2000);
+}
