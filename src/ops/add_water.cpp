@@ -5,8 +5,10 @@
 // elevation), the way conformTerrainToRoads cuts roads (thesis 5.2); the carved raster is
 // re-meshed with the terrain's own settings (water and shore cells at full resolution) and the
 // water surface is made from the re-meshed terrain's own triangles (terrain/water.hpp), so the
-// water meets the shore with no gap. Buildings and roads of the model are kept as they are: no
-// water or shore cell lies within one cell of them (docs/landscape.md, "Water").
+// water meets the shore with no gap. Buildings are kept as they are: no water or shore cell lies
+// within one cell of them, nor of an untagged road; water passes under bridge and culvert roads
+// (lifted clear of it) and over ford roads (lowered under it) (ops/water_crossings.hpp;
+// docs/landscape.md, "Water").
 #include <algorithm>
 #include <cmath>
 #include <set>

@@ -52,7 +52,7 @@ CellCover coverOfRank(int rank) {
   }
 }
 
-// Appends the triangles of `m` (those of `keep`, all when it is null) as separate triangles at height `z`.
+// Appends triangle `t` (its first index) of `m` as a separate triangle at height `z`.
 void addFlat(Mesh& out, const Mesh& m, std::size_t t, float z) {
   for (std::size_t k = 0; k < 3; ++k) {
     const std::size_t v = m.indices[t + k];

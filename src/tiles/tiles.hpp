@@ -9,7 +9,8 @@
 //    roads likewise from the level of their width (tile side <= 64 x width) down, triangle by
 //    triangle, laid on each coarse tile's terrain (the leaves' ground is lowered under them);
 //    other non-terrain meshes in the leaves (a feature smaller than a leaf whole in the leaf
-//    holding its centroid, larger ones triangle by triangle); the orthophoto cropped per tile.
+//    holding its centroid, larger ones triangle by triangle), water also at every coarser level,
+//    simplified within its bound (tile_water.hpp); the orthophoto cropped per tile.
 //    One content per tile.
 //  - writeGlbSplit: the area cut into cols x rows GLB files with an index JSON.
 //
