@@ -18,6 +18,7 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -132,6 +133,25 @@ void featureRows(const fs::path& work, int size, const std::vector<query::Point3
   std::printf("| brute-force reference (every block, every triangle), in the town | 1 | %zu | %.3f | %.3f | %.0f | %.0f | (%zu disagree) |\n", n, c.wall(),
               c.cpu(), double(n) / c.wall(), double(n) / c.cpu(), disagree);
   std::printf("(Embree scene: %zu triangles of %zu buildings and roads, built in %.3f s)\n", scene.triangleCount(), scene.featureCount(), prepWall);
+  // viewsheds with and without the buildings and roads, one thread: from the region's centre
+  // (radius 0.45 x size, as the terrain rows) and from 30 m west of the town's centre (radius 500 m)
+  std::printf("\n| viewshed, one thread | observer | radius (m) | eye, target (m) | wall (s) | CPU (s) | visible cells | roof cells | lines cast on the features |\n");
+  std::printf("| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n");
+  const GridGeometry& g = (*r)->grid;
+  const std::pair<double, double> centre{g.cellX(g.width / 2), g.cellY(g.height / 2)}, nearTown{l.townX - 30.5, l.townY + 0.5};
+  for (const auto& [where, at, radius] : {std::tuple{"region centre", centre, 0.45 * size}, std::tuple{"by the town", nearTown, 500.0}})
+    for (const auto& [eyeH, targetH] : {std::pair{10.0, 2.0}, std::pair{1.8, 0.0}})
+      for (const query::FeatureScene* features : {static_cast<const query::FeatureScene*>(nullptr), &scene}) {
+        query::ViewshedOptions vo;
+        vo.observerHeight = eyeH;
+        vo.targetHeight = targetH;
+        vo.radius = radius;
+        vo.threads = 1;
+        const Clock c;
+        const query::Viewshed v = query::viewshed(s, features, at.first, at.second, vo, true);
+        std::printf("| %s | %s | %.0f | %g, %g | %.3f | %.3f | %zu | %zu | %zu |\n", features ? "terrain + buildings and roads" : "terrain only", where, radius, eyeH,
+                    targetH, c.wall(), c.cpu(), v.visibleCells, v.roofCells, v.featureRays);
+      }
 }
 
 }  // namespace

@@ -416,7 +416,8 @@ std::vector<std::string> App::featureModels(const fs::path& file, const Variable
     lineage.insert(lineage.begin(), id);
     for (const auto& a : lineage)
       if (const DataNode* m = graph.find(a); m && m->origin == DataNode::Origin::Operation &&
-                                              (m->operation == "addBuildingsToMesh" || m->operation == "addRoadsToMesh"))
+                                              (m->operation == "addBuildingsToMesh" || m->operation == "addRoadsToMesh" ||
+                                               m->operation == "addWaterToMesh"))
         return true;
     return false;
   };

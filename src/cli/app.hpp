@@ -115,8 +115,8 @@ class App {
   DataValue evaluate(const std::filesystem::path& file, const std::string& id, const Variables& vars, Diagnostics& diags,
                      const BuildOptions& options, std::string* chosen = nullptr) const;
 
-  // The data ids the Outputs name (each once, in their order) that carry buildings or roads: made
-  // by addBuildingsToMesh or addRoadsToMesh, or derived from one (what the simulation queries
+  // The data ids the Outputs name (each once, in their order) that carry buildings, roads or water:
+  // made by addBuildingsToMesh, addRoadsToMesh or addWaterToMesh, or derived from one (what the simulation queries
   // take as the theater's model by default). Checks the description; throws tg::Error like build.
   std::vector<std::string> featureModels(const std::filesystem::path& file, const Variables& vars, Diagnostics& diags) const;
 

@@ -225,7 +225,9 @@ void addOthers(CLI::App& cli, Command& c) {
   query->add_option("--to", q.params.to, "X,Y,Z: its last point (los); X,Y (distance)")->delimiter(',');
   query->add_option("--crs", q.params.crs, "the CRS of the points (EPSG:4326 lon,lat, a PROJ string; default: the terrain's); with heights (EPSG:4979, a compound CRS) their Z too");
   query->add_option("--max-slope", q.params.maxSlope, "distance: steepest slope the shortest path may take, degrees")->capture_default_str();
-  query->add_flag("--above-ground", q.params.aboveGround, "los: Z are metres above the surface");
+  query->add_flag("--above-ground", q.params.aboveGround, "los: Z are metres above the surface (the one --above names)");
+  query->add_option("--above", q.params.above, "los --above-ground (implied), viewshed heights: above the top surface (the roof or road at the point, else the terrain; the default with buildings and roads) or the terrain")
+      ->check(CLI::IsMember({"top", "terrain"}));
   query->add_flag("--curvature", q.params.curvature, "allow for the Earth's curvature and refraction");
   query->add_option("--refraction", q.params.refraction, "refraction coefficient with --curvature")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   query->add_option("--radius", q.params.radius, "viewshed radius, metres");
@@ -365,7 +367,7 @@ int runServe(const App& app, Command& c) {
   c.serveOptions.files = c.serveRequest.outDir;
   c.serveOptions.features = features.get();
   std::vector<std::uint8_t> blocked;
-  if (features) blocked = features->buildingMask(raster->grid);  // shortest paths go round the buildings
+  if (features) blocked = features->obstacleMask(raster->grid);  // shortest paths go round the buildings and water
   c.serveOptions.blocked = blocked;
   const auto covered = loadLandCover(app, c.serveRequest, *raster, id, d);
   if (covered) {
@@ -377,7 +379,7 @@ int runServe(const App& app, Command& c) {
   const int port = server.bind();
   if (features)
     std::cout << "with the buildings and roads of '" << features->id() << "' (" << features->featureCount() << " features, " << features->triangleCount()
-              << " triangles)" << std::endl;
+              << " triangles; " << features->waterMeshCount() << " water meshes)" << std::endl;
   std::cout << "serving the terrain '" << id << "' at http://" << c.serveOptions.host << ":" << port << "/ (OpenAPI: /openapi.json; Ctrl-C to stop)"
             << std::endl;
   server.runUntilSignal();

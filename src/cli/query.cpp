@@ -77,8 +77,8 @@ Json runQuery(const App& app, const QueryRequest& q, Diagnostics& diags) {
   const auto features = loadFeatures(app, q, *raster, diags);
   terrain.features = features.get();
   std::vector<std::uint8_t> blocked;
-  if (features && q.params.kind == "distance") {  // the shortest path goes round the buildings
-    blocked = features->buildingMask(raster->grid);
+  if (features && q.params.kind == "distance") {  // the shortest path goes round the buildings and water
+    blocked = features->obstacleMask(raster->grid);
     terrain.blocked = blocked;
   }
   const std::shared_ptr<const Model> covered = loadLandCover(app, q, *raster, id, diags);

@@ -68,15 +68,43 @@ void checkRefraction(const QueryParams& q, const QueryLimits& limits) {
     throw Error(limits.optionPrefix + "refraction " + num(q.refraction) + " is not in 0..1", "the standard atmosphere's coefficient is 0.13");
 }
 
-// The end points of a line: Z read as heights above the surface with aboveGround.
-std::pair<Point3, Point3> endPoints(const Terrain& t, const std::vector<double>& from, const std::vector<double>& to, bool aboveGround,
-                                    const QueryLimits& limits) {
+// Whether heights above the surface are above the top surface (roof, road) or the terrain.
+bool onTopOf(const Terrain& t, const QueryParams& q, const QueryLimits& limits) {
+  if (q.above.empty()) return t.features != nullptr;
+  if (q.above == "top") return true;
+  if (q.above == "terrain") return false;
+  throw Error(limits.optionPrefix + "above '" + q.above + "' is not top or terrain",
+              "top: heights above the roof or road at the point (the height answer's top; the default with buildings and roads), terrain: above the ground");
+}
+
+// The top surface at (x, y): the highest of the terrain and the features' triangles there.
+Json topJson(const Terrain& t, double x, double y, const std::optional<double>& ground) {
+  const auto f = t.features ? t.features->top(x, y) : std::nullopt;
+  if (f && (!ground || f->point.z >= *ground)) {
+    Json j = t.features->featureJson(f->feature);
+    j["height"] = f->point.z;
+    return j;
+  }
+  return {{"kind", "terrain"}, {"height", ground ? Json(*ground) : Json()}};
+}
+
+// The end points of a line: Z read as heights above the surface with aboveGround (the top surface
+// or the terrain: onTopOf), and then `echo` says which surface and its height at each end.
+std::pair<Point3, Point3> endPoints(const Terrain& t, const std::vector<double>& from, const std::vector<double>& to, bool aboveGround, bool onTop,
+                                    const QueryLimits& limits, Json* echo) {
   Point3 a = checkedPoint(t, from, 3, "from", limits), b = checkedPoint(t, to, 3, "to", limits);
   if (aboveGround) {
-    const auto ha = t.surface.height(a.x, a.y), hb = t.surface.height(b.x, b.y);
+    const auto ga = t.surface.height(a.x, a.y), gb = t.surface.height(b.x, b.y);
+    const auto ha = onTop ? topHeight(t.surface, t.features, a.x, a.y) : ga, hb = onTop ? topHeight(t.surface, t.features, b.x, b.y) : gb;
     if (!ha || !hb)
       throw Error(limits.optionPrefix + "above-ground: the " + limits.optionPrefix + (!ha ? "from" : "to") + " point is over NoData",
                   "give points over valid data, or absolute heights");
+    if (echo) {
+      const auto surface = [&](const Point3& p, const std::optional<double>& g) {
+        return onTop ? topJson(t, p.x, p.y, g) : Json{{"kind", "terrain"}, {"height", *g}};
+      };
+      *echo = {{"surface", onTop ? "top" : "terrain"}, {"from", surface(a, ga)}, {"to", surface(b, gb)}};
+    }
     a.z += *ha;
     b.z += *hb;
   }
@@ -94,17 +122,6 @@ void sightJson(Json& j, const Point3& a, const Point3& b, const Obstructed& o, c
   if (s.visible) return;
   Json by = o.feature && features ? features->featureJson(o.feature->feature) : Json{{"kind", "terrain"}};
   j["obstruction"] = {{"point", point(s.obstruction)}, {"distance", s.distance}, {"blocked_by", std::move(by)}};
-}
-
-// The top surface at (x, y): the highest of the terrain and the features' triangles there.
-Json topJson(const Terrain& t, double x, double y, const std::optional<double>& ground) {
-  const auto f = t.features->top(x, y);
-  if (f && (!ground || f->point.z >= *ground)) {
-    Json j = t.features->featureJson(f->feature);
-    j["height"] = f->point.z;
-    return j;
-  }
-  return {{"kind", "terrain"}, {"height", ground ? Json(*ground) : Json()}};
 }
 
 // The buildings and roads at a point or meeting a box.
@@ -165,7 +182,11 @@ Answer viewshedAnswer(const Terrain& t, const QueryParams& q, const QueryLimits&
   vo.radius = q.radius;
   vo.sight = sightOf(q);
   vo.threads = threads;
-  Viewshed v = viewshed(t.surface, at.x, at.y, vo);
+  const bool onTop = onTopOf(t, q, limits);
+  const auto base = onTop ? topHeight(t.surface, t.features, at.x, at.y) : t.surface.height(at.x, at.y);
+  if (!base) throw Error(limits.optionPrefix + "at (" + num(at.x) + ", " + num(at.y) + ") is over NoData", "give an observer over valid data");
+  vo.eyeBase = *base;
+  Viewshed v = viewshed(t.surface, t.features, at.x, at.y, vo, onTop);
   Image img;
   img.grid = v.grid;
   img.georeferenced = true;
@@ -177,8 +198,14 @@ Answer viewshedAnswer(const Terrain& t, const QueryParams& q, const QueryLimits&
   json["observer_height"] = q.observerHeight;
   json["target_height"] = q.targetHeight;
   json["curvature"] = curvatureJson(q);
+  json["above"] = onTop ? "top" : "terrain";
+  json["eye"] = point({at.x, at.y, *base + q.observerHeight});
   json["visible_cells"] = v.visibleCells;
   json["tested_cells"] = v.testedCells;
+  if (t.features) {
+    json["model"] = t.features->id();
+    json["roof_cells"] = v.roofCells;
+  }
   return {std::move(json), std::move(img)};
 }
 
@@ -232,6 +259,8 @@ Answer distanceAnswer(const Terrain& t, const QueryParams& q, const QueryLimits&
     shortest["why"] = p.why;
   }
   json["shortest"] = std::move(shortest);
+  json["obstacles"] = {{"model", t.features ? Json(t.features->id()) : Json()}, {"mask", !t.blocked.empty()},
+                       {"building_cells", p.buildingCells}, {"water_cells", p.waterCells}};
   return {std::move(json), std::nullopt};
 }
 
@@ -330,6 +359,7 @@ Transformer backTo(const Terrain& t, const QueryParams& q) { return Transformer(
 Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& limits, int threads) {
   Json json = {{"terrain", t.id}, {"crs", t.surface.raster().crs.name()}, {"query", given.kind}};
   QueryParams q = given;
+  q.aboveGround = q.aboveGround || (q.kind == "los" && !q.above.empty());
   Heights hz;
   if (const auto tr = transformerOf(t, q, limits)) {
     hz = heightsOf(t, q);
@@ -371,8 +401,10 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
     return {std::move(json), std::nullopt};
   }
   if (q.kind == "los") {
-    const auto [a, b] = endPoints(t, q.from, q.to, q.aboveGround, limits);
+    Json above;
+    const auto [a, b] = endPoints(t, q.from, q.to, q.aboveGround, onTopOf(t, q, limits), limits, &above);
     sightJson(json, a, b, lineOfSight(t.surface, t.features, a, b, sightOf(q)), t.features);
+    if (!above.is_null()) json["above_ground"] = std::move(above);
     if (t.features) json["model"] = t.features->id();
     json["curvature"] = curvatureJson(q);
     if (!q.crs.empty()) addAskedCrs(json, backTo(t, q), q.crs, heightsBack);
@@ -388,8 +420,10 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
   throw Error("unknown query '" + q.kind + "'", "height, los, viewshed, distance or features");
 }
 
-Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::span<const std::vector<double>> to, const QueryParams& q,
+Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::span<const std::vector<double>> to, const QueryParams& given,
               const QueryLimits& limits) {
+  QueryParams q = given;
+  q.aboveGround = q.aboveGround || !q.above.empty();
   checkRefraction(q, limits);
   if (from.size() != to.size())
     throw Error("the batch has " + std::to_string(from.size()) + " 'from' points and " + std::to_string(to.size()) + " 'to' points", "give one 'to' for each 'from'");
@@ -397,6 +431,8 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
     throw Error("the batch has " + std::to_string(from.size()) + " lines, more than " + std::to_string(limits.maxBatch),
                 "split it into batches of at most " + std::to_string(limits.maxBatch));
   std::vector<Point3> a(from.size()), b(from.size());
+  std::vector<Json> above(from.size());
+  const bool onTop = onTopOf(t, q, limits);
   const auto tr = transformerOf(t, q, limits);
   const Heights hz = tr ? heightsOf(t, q) : Heights{};
   for (std::size_t i = 0; i < from.size(); ++i) {
@@ -410,7 +446,7 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
         toTerrainCrs(*tr, f, "from", q.crs, limits);
         toTerrainCrs(*tr, e, "to", q.crs, limits);
       }
-      std::tie(a[i], b[i]) = endPoints(t, f, e, q.aboveGround, limits);
+      std::tie(a[i], b[i]) = endPoints(t, f, e, q.aboveGround, onTop, limits, &above[i]);
     } catch (const Error& e) {
       const Diagnostic& d = e.diagnostics().items().front();
       throw Error("line " + std::to_string(i) + ": " + d.message, d.hint);
@@ -424,6 +460,7 @@ Json losBatch(const Terrain& t, std::span<const std::vector<double>> from, std::
     Json r = Json::object();
     const Obstructed o = t.features ? lineOfSight(t.surface, t.features, a[i], b[i], sightOf(q)) : Obstructed{sights[i], std::nullopt};
     sightJson(r, a[i], b[i], o, t.features);
+    if (!above[i].is_null()) r["above_ground"] = std::move(above[i]);
     if (back) addAskedCrs(r, *back, q.crs, hz.back ? &*hz.back : nullptr);
     results.push_back(std::move(r));
   }

@@ -29,6 +29,11 @@ struct QueryParams {
   // otherwise Z is kept, a height in the terrain's vertical datum ("input"."heights" says which).
   std::string crs;
   bool aboveGround = false;          // los: Z are metres above the surface
+  // The surface heights above it are measured from (los Z with aboveGround, the viewshed's observer
+  // and target heights): "top" (the roof or road at the point, the height answer's top; the
+  // terrain where no feature is), "terrain", or empty: top when the theater has features, else
+  // terrain. Given for a los, it implies aboveGround.
+  std::string above;
   bool curvature = false;
   double refraction = 0.13;
   double radius = 0, observerHeight = 1.8, targetHeight = 0;  // viewshed, metres
@@ -45,7 +50,8 @@ struct QueryLimits {
 };
 
 // The terrain a theater answers with: its data id, surface and the cells no path may cross
-// (empty, or one flag per raster cell: query/distance.hpp; nothing fills it yet).
+// (empty, or one flag per raster cell: query/distance.hpp; FeatureScene::obstacleMask fills it
+// with the buildings and water).
 struct Terrain {
   std::string id;
   const TerrainSurface& surface;

@@ -165,6 +165,13 @@ GroundPath shortestPath(const TerrainSurface& s, double ax, double ay, double bx
   if (out.boxCells > o.maxCells)
     throw Error("the shortest path's search box holds " + std::to_string(out.boxCells) + " cells, more than the cap of " + std::to_string(o.maxCells),
                 "bring the points closer (the box is their extent grown by a quarter of their distance)");
+  if (!o.blocked.empty())
+    for (int r = r0; r <= r1; ++r)
+      for (int c = c0; c <= c1; ++c) {
+        const std::uint8_t f = o.blocked[std::size_t(r) * std::size_t(g.width) + std::size_t(c)];
+        out.buildingCells += (f & 1) != 0;
+        out.waterCells += (f & 2) != 0;
+      }
   const auto ha = s.height(ax, ay), hb = s.height(bx, by);
   if (!ha || !hb) {
     out.why = std::string("the ") + (!ha ? "from" : "to") + " point is over NoData";
@@ -238,8 +245,10 @@ GroundPath shortestPath(const TerrainSurface& s, double ax, double ay, double bx
     if (i == start || std::find(targetCorners, targetCorners + 4, i) != targetCorners + 4) relax(i, target);
   }
   if (!closed[target]) {
-    out.why = "no path within the maximum slope of " + degrees(o.maxSlopeDegrees) + " avoiding NoData" +
-              (o.blocked.empty() ? "" : " and the obstacles") + " in the search box (" + std::to_string(out.searchedCells) + " cells searched)";
+    const std::string obstacles = " and the obstacles (" + std::to_string(out.buildingCells) + " cells of buildings, " + std::to_string(out.waterCells) +
+                                  " of water)";
+    out.why = "no path within the maximum slope of " + degrees(o.maxSlopeDegrees) + " avoiding NoData" + (o.blocked.empty() ? "" : obstacles) +
+              " in the search box (" + std::to_string(out.searchedCells) + " cells searched)";
     return out;
   }
   std::vector<std::size_t> nodes;

@@ -6,8 +6,8 @@
 // footprints, for the obstacle mask) and every block diagonal it crosses, so each piece lies in
 // one triangle and one cell, where the surface is linear.
 //
-// Terrain only: buildings and water are not known to the query library yet. The shortest path
-// takes an optional obstacle mask (one flag per raster cell) that a caller fills from them.
+// The shortest path takes an optional obstacle mask (one flag per raster cell): the buildings'
+// footprints and the water (query/features.hpp FeatureScene::obstacleMask).
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -50,6 +50,9 @@ struct GroundPath : PathLengths {
   std::string why;              // when not reachable
   std::vector<Point3> vertices;  // from, every piece's end, to: on the surface
   std::size_t searchedCells = 0, boxCells = 0;
+  // The box's cells the obstacle mask blocks: flag bit 1 a building's, bit 2 water's
+  // (query/features.hpp FeatureScene::obstacleMask; any other nonzero flag counts in neither).
+  std::size_t buildingCells = 0, waterCells = 0;
 };
 
 // The shortest path over the surface from (ax, ay) to (bx, by): A* over the cell-centre lattice

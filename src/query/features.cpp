@@ -118,6 +118,8 @@ FeatureScene::FeatureScene(std::shared_ptr<const Model> model, std::string id)
   for (const Mesh& mesh : model_->meshes)
     if ((mesh.role == MeshRole::Buildings || mesh.role == MeshRole::Roads) && mesh.triangleCount() > 0)
       meshes_.push_back({&mesh, mesh.role == MeshRole::Buildings ? FeatureKind::Building : FeatureKind::Road});
+    else if (mesh.role == MeshRole::Water && mesh.triangleCount() > 0)
+      water_.push_back(&mesh);
   m.device = rtcNewDevice("threads=1");
   if (!m.device) throw Error("Embree could not start (rtcNewDevice)", "check the Embree installation (libembree-dev)");
   m.scene = rtcNewScene(m.device);
@@ -290,8 +292,12 @@ std::optional<FeatureHit> FeatureScene::firstHitBruteForce(const Point3& from, c
 }
 
 std::optional<FeatureHit> FeatureScene::top(double x, double y) const {
-  if (meshes_.empty()) return std::nullopt;
+  const Impl& im = *impl_;
+  if (meshes_.empty() || im.buckets.empty()) return std::nullopt;
   const auto l = frame().toLocal(x, y, 0);
+  // no non-vertical triangle's box meets the point's bucket: nothing above it (the viewshed asks every cell)
+  const double bq = std::floor((l[0] - im.bx0) / im.cell), br = std::floor((l[1] - im.by0) / im.cell);
+  if (bq < 0 || br < 0 || bq >= im.bw || br >= im.bh || im.buckets[std::size_t(br) * std::size_t(im.bw) + std::size_t(bq)].empty()) return std::nullopt;
   const double z0 = impl_->zTop + 10;
   auto h = cast({l[0], l[1], z0}, {0, 0, -1}, 0, 1e7);
   if (!h) return std::nullopt;
@@ -324,6 +330,30 @@ std::vector<FeatureRef> FeatureScene::featuresIn(double x0, double y0, double x1
   return out;
 }
 
+namespace {
+// Sets `flag` in every cell of `g` whose square, shrunk by `shrink` metres on each side, meets the
+// non-vertical triangle (p0, p1, p2) of `frame`'s local metres.
+void markCells(const LocalFrame& frame, const GridGeometry& g, const V3& p0, const V3& p1, const V3& p2, double shrink, std::uint8_t flag,
+               std::vector<std::uint8_t>& mask) {
+  if ((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1]) == 0) return;
+  // the cells of the triangle's box (map), each tested as its square in local metres
+  const auto lo = frame.toMap(std::min({p0[0], p1[0], p2[0]}), std::min({p0[1], p1[1], p2[1]}), 0);
+  const auto hi = frame.toMap(std::max({p0[0], p1[0], p2[0]}), std::max({p0[1], p1[1], p2[1]}), 0);
+  const double ca = (lo[0] - g.x0) / g.dx, cb = (hi[0] - g.x0) / g.dx, ra = (lo[1] - g.y0) / g.dy, rb = (hi[1] - g.y0) / g.dy;
+  const int c0 = std::max(0, int(std::floor(std::min(ca, cb)))), c1 = std::min(g.width - 1, int(std::floor(std::max(ca, cb))));
+  const int r0 = std::max(0, int(std::floor(std::min(ra, rb)))), r1 = std::min(g.height - 1, int(std::floor(std::max(ra, rb))));
+  for (int r = r0; r <= r1; ++r)
+    for (int q = c0; q <= c1; ++q) {
+      std::uint8_t& cell = mask[std::size_t(r) * std::size_t(g.width) + std::size_t(q)];
+      if (cell & flag) continue;
+      const auto a = frame.toLocal(g.x0 + q * g.dx, g.y0 + r * g.dy, 0), e = frame.toLocal(g.x0 + (q + 1) * g.dx, g.y0 + (r + 1) * g.dy, 0);
+      if (triangleMeetsBox(p0, p1, p2, std::min(a[0], e[0]) + shrink, std::min(a[1], e[1]) + shrink, std::max(a[0], e[0]) - shrink,
+                           std::max(a[1], e[1]) - shrink))
+        cell |= flag;
+    }
+}
+}  // namespace
+
 std::vector<std::uint8_t> FeatureScene::buildingMask(const GridGeometry& g) const {
   std::vector<std::uint8_t> mask(g.cells(), 0);
   const Impl& m = *impl_;
@@ -331,21 +361,26 @@ std::vector<std::uint8_t> FeatureScene::buildingMask(const GridGeometry& g) cons
     if (meshes_[b.mesh].kind != FeatureKind::Building) continue;
     const auto& c = m.corners[b.mesh];
     const auto* ix = &meshes_[b.mesh].mesh->indices[3 * std::size_t(b.tri)];
-    const V3 &p0 = c[ix[0]], &p1 = c[ix[1]], &p2 = c[ix[2]];
-    if ((p1[0] - p0[0]) * (p2[1] - p0[1]) - (p2[0] - p0[0]) * (p1[1] - p0[1]) == 0) continue;
-    // the cells of the triangle's box (map), each tested as its square in local metres
-    const auto lo = frame().toMap(b.x0, b.y0, 0), hi = frame().toMap(b.x1, b.y1, 0);
-    const double ca = (lo[0] - g.x0) / g.dx, cb = (hi[0] - g.x0) / g.dx, ra = (lo[1] - g.y0) / g.dy, rb = (hi[1] - g.y0) / g.dy;
-    const int c0 = std::max(0, int(std::floor(std::min(ca, cb)))), c1 = std::min(g.width - 1, int(std::floor(std::max(ca, cb))));
-    const int r0 = std::max(0, int(std::floor(std::min(ra, rb)))), r1 = std::min(g.height - 1, int(std::floor(std::max(ra, rb))));
-    for (int r = r0; r <= r1; ++r)
-      for (int q = c0; q <= c1; ++q) {
-        std::uint8_t& cell = mask[std::size_t(r) * std::size_t(g.width) + std::size_t(q)];
-        if (cell) continue;
-        const auto a = frame().toLocal(g.x0 + q * g.dx, g.y0 + r * g.dy, 0), e = frame().toLocal(g.x0 + (q + 1) * g.dx, g.y0 + (r + 1) * g.dy, 0);
-        if (triangleMeetsBox(p0, p1, p2, std::min(a[0], e[0]), std::min(a[1], e[1]), std::max(a[0], e[0]), std::max(a[1], e[1]))) cell = 1;
-      }
+    markCells(frame(), g, c[ix[0]], c[ix[1]], c[ix[2]], 0.0, 1, mask);
   }
+  return mask;
+}
+
+std::vector<std::uint8_t> FeatureScene::waterMask(const GridGeometry& g) const {
+  std::vector<std::uint8_t> mask(g.cells(), 0);
+  constexpr double kTouch = 1e-3;  // metres: a square that only touches the water's edge or corner is dry
+  for (const Mesh* w : water_) {
+    const auto corner = [&](std::uint32_t v) { return V3{w->positions[3 * v], w->positions[3 * v + 1], w->positions[3 * v + 2]}; };
+    for (std::size_t t = 0; t < w->triangleCount(); ++t)
+      markCells(frame(), g, corner(w->indices[3 * t]), corner(w->indices[3 * t + 1]), corner(w->indices[3 * t + 2]), kTouch, 1, mask);
+  }
+  return mask;
+}
+
+std::vector<std::uint8_t> FeatureScene::obstacleMask(const GridGeometry& g) const {
+  std::vector<std::uint8_t> mask = buildingMask(g);
+  const std::vector<std::uint8_t> water = waterMask(g);
+  for (std::size_t i = 0; i < mask.size(); ++i) mask[i] = std::uint8_t((mask[i] ? kBuildingCell : 0) | (water[i] ? kWaterCell : 0));
   return mask;
 }
 
@@ -364,6 +399,13 @@ Json FeatureScene::featureJson(const FeatureRef& f) const {
     }
   }
   return {{"kind", kindName(meshes_[f.mesh].kind)}, {"id", f.id}, {"mesh", mesh.name}, {"attributes", std::move(attrs)}};
+}
+
+std::optional<double> topHeight(const TerrainSurface& terrain, const FeatureScene* features, double x, double y) {
+  const auto ground = terrain.height(x, y);
+  const auto f = features ? features->top(x, y) : std::nullopt;
+  if (f && (!ground || f->point.z >= *ground)) return f->point.z;
+  return ground;
 }
 
 namespace {

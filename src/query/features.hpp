@@ -44,8 +44,9 @@ struct FeatureHit {
 
 class FeatureScene {
  public:
-  // The Buildings and Roads meshes of `model` (other meshes are left out). Throws tg::Error when
-  // Embree fails. An empty scene (no such mesh) answers nothing.
+  // The Buildings and Roads meshes of `model` (other meshes are left out of the ray casts; its Water
+  // meshes are kept for the obstacle mask). Throws tg::Error when Embree fails. An empty scene (no
+  // such mesh) answers nothing.
   FeatureScene(std::shared_ptr<const Model> model, std::string id);
   ~FeatureScene();
   FeatureScene(const FeatureScene&) = delete;
@@ -72,6 +73,14 @@ class FeatureScene {
   // of a building (one of its non-vertical triangles), the obstacles of the shortest path
   // (query/distance.hpp PathOptions::blocked). Roads block nothing.
   [[nodiscard]] std::vector<std::uint8_t> buildingMask(const GridGeometry& grid) const;
+  // One flag per cell of `grid`: 1 where the cell's square overlaps the surface of water (a
+  // triangle of a MeshRole::Water mesh: addWaterToMesh's lakes and rivers) by more than a touch
+  // (its square shrunk by 1 mm meets the triangle). A road's cells carry no water (addWaterToMesh
+  // stops the water a cell before roads and buildings), so a path crosses a river on its roads.
+  [[nodiscard]] std::vector<std::uint8_t> waterMask(const GridGeometry& grid) const;
+  // The shortest path's obstacles: kBuildingCell | kWaterCell flags per cell of `grid`.
+  static constexpr std::uint8_t kBuildingCell = 1, kWaterCell = 2;
+  [[nodiscard]] std::vector<std::uint8_t> obstacleMask(const GridGeometry& grid) const;
 
   // {"kind", "id", "mesh" (its name), "attributes": {field: value}} of a feature.
   [[nodiscard]] Json featureJson(const FeatureRef& f) const;
@@ -85,6 +94,7 @@ class FeatureScene {
   [[nodiscard]] std::size_t meshCount() const { return meshes_.size(); }
   [[nodiscard]] std::size_t triangleCount() const { return triangles_; }
   [[nodiscard]] std::size_t featureCount() const { return features_; }
+  [[nodiscard]] std::size_t waterMeshCount() const { return water_.size(); }
 
  private:
   struct Impl;
@@ -99,6 +109,7 @@ class FeatureScene {
   std::shared_ptr<const Model> model_;
   std::string id_;
   std::vector<Part> meshes_;
+  std::vector<const Mesh*> water_;
   std::size_t triangles_ = 0, features_ = 0;
   std::unique_ptr<Impl> impl_;
 };
@@ -116,6 +127,16 @@ Obstructed lineOfSight(const TerrainSurface& terrain, const FeatureScene* featur
 // Many lines at once on `threads` workers (0 = every core): out[i] for (from[i], to[i]).
 void lineOfSight(const TerrainSurface& terrain, const FeatureScene* features, std::span<const Point3> from, std::span<const Point3> to,
                  std::span<Obstructed> out, const SightOptions& options, int threads);
+// The viewshed (query/terrain_query.hpp `viewshed`) with the features as obstacles: every cell's
+// answer is lineOfSight(terrain, features, eye, target)'s. With onTop, the observer height and
+// the target height are above the top surface (topHeight: a roof or a road where the features
+// cover the point, else the terrain); otherwise above the terrain. Cells over NoData stay 0.
+// Null features: the terrain's viewshed.
+Viewshed viewshed(const TerrainSurface& terrain, const FeatureScene* features, double x, double y, const ViewshedOptions& options, bool onTop);
+// The top surface's height at (x, y): the highest of the terrain and the features' triangles
+// (features may be null); nullopt over NoData with no feature above.
+std::optional<double> topHeight(const TerrainSurface& terrain, const FeatureScene* features, double x, double y);
+
 // The same from the two brute-force references (every block, every triangle).
 Obstructed lineOfSightBruteForce(const TerrainSurface& terrain, const FeatureScene* features, const Point3& from, const Point3& to,
                                  const SightOptions& options = {});

@@ -98,6 +98,9 @@ class TerrainSurface {
 
 struct ViewshedOptions {
   double observerHeight = 1.8;  // metres above the surface at the observer
+  // The height the observer height is above (e.g. a roof: query/features.hpp); unset: the
+  // terrain's at the observer.
+  std::optional<double> eyeBase;
   double targetHeight = 0.0;    // metres above the surface at each cell
   double radius = 0;            // metres; 0 = the whole raster
   SightOptions sight;
@@ -117,6 +120,9 @@ struct Viewshed {
   std::size_t visibleCells = 0, testedCells = 0;
   std::size_t exactCells = 0;  // of the tested cells, those whose own line was traced
   std::size_t endCells = 0;    // and those whose line was cleared by the bound but for its last metres, traced
+  // With features (query/features.hpp): the cells whose target is on a roof or road (their own
+  // line traced against terrain and features), and the terrain-visible lines cast against the features.
+  std::size_t roofCells = 0, featureRays = 0;
 };
 Viewshed viewshed(const TerrainSurface& surface, double x, double y, const ViewshedOptions& options);
 

@@ -27,6 +27,7 @@
 
 #include "core/diagnostics.hpp"
 #include "core/parallel.hpp"
+#include "query/features.hpp"
 #include "query/terrain_query.hpp"
 
 namespace tg::query {
@@ -225,7 +226,7 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
   const auto ground = surface.height(x, y);
   if (!ground) throw Error("the observer (" + std::to_string(x) + ", " + std::to_string(y) + ") is not over the terrain",
                            "give a point inside the raster's cell centres, over valid data");
-  const Point3 eye{x, y, *ground + options.observerHeight};
+  const Point3 eye{x, y, options.eyeBase.value_or(*ground) + options.observerHeight};
   const double scale = ras.verticalUnit > 0 ? ras.verticalUnit : 1.0;
   const double curve = options.sight.curvature ? (1.0 - options.sight.refraction) / (2 * kEarthRadius) : 0.0;
   Viewshed v;
@@ -278,7 +279,7 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
     rayDirection(side, k, K, ex, ey);
     const double far = reach + 2 * std::max(adx, ady);  // past the farthest cell of the ray
     std::vector<Sample>& smp = work.samples;
-    traceRay({ras, tiles, scale, u0, v0, eye.z, curve, s0, maxOff, options.observerHeight >= 0}, ex, ey, far, smp);
+    traceRay({ras, tiles, scale, u0, v0, eye.z, curve, s0, maxOff, eye.z >= *ground}, ex, ey, far, smp);
     // the ray's cells: along its side's major axis outwards, the minor indices around the ray
     // (a superset, each kept only if rayOf gives this ray: every cell is one ray's)
     const bool majorX = side % 2 == 0;
@@ -358,6 +359,60 @@ Viewshed viewshed(const TerrainSurface& surface, double x, double y, const Views
   v.testedCells = own.tested;
   v.exactCells = own.exact;
   v.endCells = own.ends;
+  return v;
+}
+
+// With the features: the terrain's viewshed (exact, above), then each cell's line against the
+// features. A cell whose target is on a roof or road (onTop) has another target than the terrain's
+// pass gave it: its own line is traced against both. Any other cell the terrain lets see is cast
+// against the features (Embree), hidden when a triangle blocks it. So every cell's answer is
+// lineOfSight(terrain, features, eye, target)'s.
+Viewshed viewshed(const TerrainSurface& surface, const FeatureScene* features, double x, double y, const ViewshedOptions& options, bool onTop) {
+  if (!features) return viewshed(surface, x, y, options);
+  ViewshedOptions o = options;
+  if (onTop && !o.eyeBase) o.eyeBase = topHeight(surface, features, x, y);
+  Viewshed v = viewshed(surface, x, y, o);  // throws when the observer is off the terrain
+  const ElevationRaster& ras = surface.raster();
+  const GridGeometry& g = ras.grid;
+  const double scale = ras.verticalUnit > 0 ? ras.verticalUnit : 1.0;
+  const Point3 eye{x, y, o.eyeBase.value_or(*surface.height(x, y)) + o.observerHeight};
+  double reach = 0;
+  int c0 = 0, c1 = 0, r0 = 0, r1 = 0;
+  reachBox(g, x, y, o.radius, reach, c0, c1, r0, r1);
+  if (c0 > c1 || r0 > r1) return v;
+  const double reach2 = reach * reach;
+  struct Row {
+    std::size_t roofs = 0, rays = 0, gained = 0, lost = 0;
+  };
+  std::vector<Row> rows(std::size_t(r1 - r0 + 1));
+  parallelFor<NoState>(rows.size(), o.threads, [&](std::size_t k, NoState&) {
+    Row& n = rows[k];
+    const int r = r0 + int(k);
+    for (int c = c0; c <= c1; ++c) {
+      const float h = ras.at(c, r);
+      const double cx = g.cellX(c), cy = g.cellY(r), dx = cx - x, dy = cy - y;
+      if (std::isnan(h) || dx * dx + dy * dy > reach2) continue;
+      std::uint8_t& cell = v.visible[std::size_t(r) * std::size_t(g.width) + std::size_t(c)];
+      const bool was = cell != 0;
+      const auto roof = onTop ? features->top(cx, cy) : std::nullopt;
+      bool now = was;
+      if (roof && roof->point.z >= h * scale) {
+        ++n.roofs;
+        now = lineOfSight(surface, features, eye, {cx, cy, roof->point.z + o.targetHeight}, o.sight).sight.visible;
+      } else if (was) {
+        ++n.rays;
+        now = !features->firstHit(eye, {cx, cy, h * scale + o.targetHeight}, o.sight);
+      }
+      cell = now ? 255 : 0;
+      n.gained += !was && now;
+      n.lost += was && !now;
+    }
+  });
+  for (const Row& n : rows) {
+    v.roofCells += n.roofs;
+    v.featureRays += n.rays;
+    v.visibleCells = v.visibleCells + n.gained - n.lost;
+  }
   return v;
 }
 

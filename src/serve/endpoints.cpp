@@ -15,7 +15,11 @@ namespace {
 Param curvature() { return {"curvature", ParamType::Bool, false, "allow for the Earth's curvature and refraction", false}; }
 Param refraction() { return {"refraction", ParamType::Number, false, "refraction coefficient 0..1 with curvature", 0.13}; }
 Param crs() { return {"crs", ParamType::Text, false, "the CRS of the points (EPSG:4326 as longitude,latitude, a PROJ string); default: the terrain's; with heights (EPSG:4979, a compound CRS) their Z too", nullptr}; }
-Param aboveGround() { return {"above_ground", ParamType::Bool, false, "read the Z of from and to as metres above the surface", false}; }
+Param aboveGround() { return {"above_ground", ParamType::Bool, false, "read the Z of from and to as metres above the surface (the one 'above' names)", false}; }
+Param above(const char* what) {
+  return {"above", ParamType::Surface, false,
+          std::string(what) + " above this surface: top (the roof or road at the point, the terrain elsewhere: the default with buildings and roads) or terrain", nullptr};
+}
 
 std::vector<std::string> names(const Endpoint& e) {
   std::vector<std::string> n;
@@ -57,6 +61,7 @@ Json readValue(const Param& p, const std::string& text) {
       if (text == "false" || text == "0") return false;
       throw Error(p.name + ": '" + text + "' is not a boolean", "true or false");
     case ParamType::Format:
+    case ParamType::Surface:
     case ParamType::Text: return text;
     case ParamType::Points3: break;
   }
@@ -91,17 +96,17 @@ const std::vector<Endpoint>& endpoints() {
       {"/los", "los", true, "Line of sight between two points",
        {{"from", ParamType::Point3, true, "X,Y,Z: the line's first point", nullptr},
         {"to", ParamType::Point3, true, "X,Y,Z: its last point", nullptr},
-        aboveGround(), curvature(), refraction(), crs()}},
+        aboveGround(), above("with above_ground (implied when given), Z are metres"), curvature(), refraction(), crs()}},
       {"/los/batch", "los_batch", false, "Many lines of sight at once (POST only)",
        {{"from", ParamType::Points3, true, "the lines' first points, [[X,Y,Z], ...]", nullptr},
         {"to", ParamType::Points3, true, "their last points, as many", nullptr},
-        aboveGround(), curvature(), refraction(), crs()}},
+        aboveGround(), above("with above_ground (implied when given), Z are metres"), curvature(), refraction(), crs()}},
       {"/viewshed", "viewshed", true, "Visible cells from an observer within a radius",
        {{"at", ParamType::Point2, true, "X,Y of the observer", nullptr},
         {"radius", ParamType::Number, true, "metres", nullptr},
         {"observer_height", ParamType::Number, false, "eye height above the surface, metres", 1.8},
         {"target_height", ParamType::Number, false, "target height above the surface at each cell, metres", 0.0},
-        curvature(), refraction(),
+        above("the observer and target heights are metres"), curvature(), refraction(),
         {"format", ParamType::Format, false, "json: the summary with the GeoTIFF in base64; tiff: the GeoTIFF itself", "json"}, crs()}},
       {"/features", "features", true, "The buildings and roads whose surface contains a point or meets a box, with their attributes",
        {{"at", ParamType::Point2, false, "X,Y: the point (or give box)", nullptr},
@@ -151,6 +156,11 @@ query::QueryParams readParams(const Endpoint& e, const Json& o, std::vector<std:
     else if (key == "observer_height") q.observerHeight = number();
     else if (key == "target_height") q.targetHeight = number();
     else if (key == "max_slope") q.maxSlope = number();
+    else if (key == "above") {
+      if (!(v.is_string() && (v == "top" || v == "terrain")))
+        throw Error("above is " + v.dump() + ", not \"top\" or \"terrain\"", "top: above the roof or road at the point (the default with buildings and roads), terrain: above the ground");
+      q.above = v.get<std::string>();
+    }
     else if (key == "crs") {
       if (!v.is_string()) throw Error("crs is " + std::string(v.type_name()) + " " + v.dump() + ", not a string", "e.g. \"crs\": \"EPSG:4326\"");
       q.crs = v.get<std::string>();

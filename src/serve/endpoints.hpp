@@ -10,7 +10,7 @@
 
 namespace tg::serve {
 
-enum class ParamType { Point2, Point3, Points3, Box, Number, Bool, Format, Text };
+enum class ParamType { Point2, Point3, Points3, Box, Number, Bool, Format, Surface, Text };  // Surface: "top" or "terrain"
 
 struct Param {
   std::string name;

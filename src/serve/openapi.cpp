@@ -20,6 +20,7 @@ Json schemaOf(const Param& p) {
     case ParamType::Number: s = {{"type", "number"}}; break;
     case ParamType::Bool: s = {{"type", "boolean"}}; break;
     case ParamType::Format: s = {{"type", "string"}, {"enum", {"json", "tiff"}}}; break;
+    case ParamType::Surface: s = {{"type", "string"}, {"enum", {"top", "terrain"}}}; break;
     case ParamType::Text: s = {{"type", "string"}}; break;
   }
   if (!p.byDefault.is_null()) s["default"] = p.byDefault;
@@ -50,7 +51,14 @@ Json schemas() {
                              {{"point", point},
                               {"distance", {{"type", "number"}, {"description", "horizontal metres from 'from'"}}},
                               {"blocked_by", feature}}}};
-  Json sight = {{"from", point}, {"to", point}, {"visible", {{"type", "boolean"}}}, {"length", {{"type", "number"}, {"description", "3D metres"}}}, {"obstruction", obstruction}};
+  Json surfaceAt = feature;
+  surfaceAt["description"] = "the surface under an end point: a building or road (the top surface) or the terrain, and its height";
+  surfaceAt["properties"]["height"] = {{"type", "number"}, {"description", "metres"}};
+  const Json aboveGround = {{"type", "object"},
+                            {"description", "with above_ground: the surface the Z are above (top: the roof or road, else the terrain; or terrain) and what it is at each end"},
+                            {"properties", {{"surface", {{"type", "string"}, {"enum", {"top", "terrain"}}}}, {"from", surfaceAt}, {"to", surfaceAt}}}};
+  Json sight = {{"from", point}, {"to", point}, {"visible", {{"type", "boolean"}}}, {"length", {{"type", "number"}, {"description", "3D metres"}}},
+                {"obstruction", obstruction}, {"above_ground", aboveGround}};
   Json height = common, los = common, batch = common, viewshed = common, distance = common;
   const Json input = {{"type", "object"}, {"description", "with crs: the points as given, in that CRS (the answer's own are the terrain's); heights: whether their Z were moved between vertical datums"}};
   const Json asked = {{"type", "object"},
@@ -94,12 +102,20 @@ Json schemas() {
   viewshed["at"] = numbers(2);
   for (const char* k : {"radius", "observer_height", "target_height"}) viewshed[k] = {{"type", "number"}};
   viewshed["curvature"] = curvature;
+  viewshed["above"] = {{"type", "string"}, {"enum", {"top", "terrain"}}, {"description", "the surface the observer and target heights are above"}};
+  viewshed["eye"] = {{"type", "array"}, {"items", {{"type", "number"}}}, {"description", "the observer's eye: X, Y and its height (the surface's plus observer_height)"}};
+  viewshed["model"] = {{"type", "string"}, {"description", "with buildings and roads: the model whose triangles block the lines"}};
+  viewshed["roof_cells"] = {{"type", "integer"}, {"description", "with above top: the cells whose target is on a roof or road (its height plus target_height)"}};
   viewshed["visible_cells"] = {{"type", "integer"}};
   viewshed["tested_cells"] = {{"type", "integer"}};
   viewshed["geotiff_base64"] = {{"type", "string"}, {"format", "byte"}, {"description", "one-band GeoTIFF on the terrain's grid: 255 visible, 0 not"}};
   const auto object = [](const Json& props) { return Json{{"type", "object"}, {"properties", props}}; };
   distance["straight"] = object(straight);
   distance["shortest"] = object(shortest);
+  distance["obstacles"] = object({{"model", {{"type", "string"}, {"nullable", true}, {"description", "the model whose buildings and water fill the mask; null: terrain only"}}},
+                                  {"mask", {{"type", "boolean"}, {"description", "whether the shortest path had an obstacle mask"}}},
+                                  {"building_cells", {{"type", "integer"}, {"description", "cells of the search box under a building, closed to the path"}}},
+                                  {"water_cells", {{"type", "integer"}, {"description", "cells of the search box over water (lakes, rivers), closed to the path"}}}});
   distance["path"] = {{"type", "object"}, {"description", "GeoJSON Feature: the shortest path's LineString of [x, y, z] in the terrain's CRS (absent when not reachable)"}};
   return {{"height", object(height)},
           {"los", object(los)},

@@ -32,8 +32,8 @@ struct ServeOptions {
   // The buildings and roads of the theater's model (obstacles, top surface, /features); null:
   // terrain only (/features answers a 400). Must outlive the server.
   const query::FeatureScene* features = nullptr;
-  // Empty, or one flag per terrain cell no shortest path may cross (the buildings' footprints:
-  // FeatureScene::buildingMask). Must outlive the server.
+  // Empty, or one flag per terrain cell no shortest path may cross (the buildings' footprints and
+  // the water: FeatureScene::obstacleMask). Must outlive the server.
   std::span<const std::uint8_t> blocked = {};
   // Land cover (addLandCover's Model::landCover, in the local metres of landCoverFrame): /height
   // answers carry "landcover" as `query height --landcover`. Null: none. Must outlive the server.

@@ -2,7 +2,9 @@
 // against the terrain and the model's building and road triangles (Embree) agree with brute-force
 // references (every block, every triangle) on random pairs over the synthetic region and taunton;
 // the top surface is the roof of known buildings; the features at a point and in a box are the
-// source's buildings with their attributes; the JSON answers carry what blocks.
+// source's buildings with their attributes; the JSON answers carry what blocks; the viewshed with
+// buildings is every cell's own line; above-ground heights are above the roof; the shortest path goes
+// round buildings and water (a lake; a river crossed only on its road).
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -13,6 +15,7 @@
 #include <set>
 
 #include "cli/app.hpp"
+#include "io/writers.hpp"
 #include "query/answers.hpp"
 #include "query/distance.hpp"
 #include "query/features.hpp"
@@ -426,6 +429,362 @@ TEST(QueryFeatures, ShortestPathGoesRoundTheBuildings) {
     ++checked;
   }
   EXPECT_GE(checked, 3);
+}
+
+}  // namespace
+}  // namespace tg::test
+
+namespace tg::test {
+namespace {
+
+// The viewshed with the buildings and roads is every cell's own line of sight against terrain and
+// triangles (query::lineOfSight), targets on a roof or road being that surface plus the target
+// height, and the observer above the top surface (or the terrain): 0 disagreements in 4
+// configurations around the synthetic town, each where the buildings hide cells the terrain alone
+// shows.
+TEST(QueryFeatures, ViewshedWithBuildingsIsEveryCellsOwnSightLine) {
+  const Theater& t = synthetic();
+  ASSERT_TRUE(t.scene && t.buildings);
+  const RegionLayout l = regionLayout(regionOptions());
+  std::optional<std::array<double, 2>> onRoof;
+  for (const Feature& f : t.buildings->features)
+    if (!onRoof) onRoof = inside(f.geometry.polygons.at(0));
+  ASSERT_TRUE(onRoof);
+  struct Case {
+    const char* name;
+    double x, y, eye, target, radius;
+    bool onTop;
+    int threads;
+  };
+  const Case cases[] = {
+      {"by the town, eye 1.8 m, ground targets", l.townX - 40.5, l.townY + 0.5, 1.8, 0, 150, true, 2},
+      {"by the town, eye 10 m, targets 2 m", l.townX + 0.5, l.townY - 45.5, 10, 2, 150, true, 1},
+      {"above the terrain", l.townX - 40.5, l.townY + 0.5, 2, 1, 120, false, 2},
+      {"on a roof", (*onRoof)[0], (*onRoof)[1], 2, 0, 150, true, 2},
+  };
+  const GridGeometry& g = t.dem->grid;
+  const double scale = t.dem->verticalUnit > 0 ? t.dem->verticalUnit : 1.0;
+  for (const Case& k : cases) {
+    SCOPED_TRACE(k.name);
+    query::ViewshedOptions o;
+    o.observerHeight = k.eye;
+    o.targetHeight = k.target;
+    o.radius = k.radius;
+    o.threads = k.threads;
+    const query::Viewshed v = query::viewshed(*t.surface, t.scene.get(), k.x, k.y, o, k.onTop);
+    const query::Viewshed bare = query::viewshed(*t.surface, k.x, k.y, o);
+    const double base = k.onTop ? *query::topHeight(*t.surface, t.scene.get(), k.x, k.y) : *t.surface->height(k.x, k.y);
+    const P3 eye{k.x, k.y, base + k.eye};
+    std::size_t tested = 0, visible = 0, wrong = 0, roofs = 0, hiddenByFeatures = 0;
+    for (int row = 0; row < g.height; ++row)
+      for (int c = 0; c < g.width; ++c) {
+        const std::size_t i = std::size_t(row) * std::size_t(g.width) + std::size_t(c);
+        const float h = t.dem->at(c, row);
+        const double cx = g.cellX(c), cy = g.cellY(row);
+        if (std::isnan(h) || std::hypot(cx - k.x, cy - k.y) > k.radius) {
+          wrong += v.visible[i] != 0;
+          continue;
+        }
+        ++tested;
+        const auto roof = k.onTop ? t.scene->top(cx, cy) : std::nullopt;
+        const bool onRoofCell = roof && roof->point.z >= h * scale;
+        roofs += onRoofCell;
+        const P3 target{cx, cy, (onRoofCell ? roof->point.z : h * scale) + k.target};
+        const bool own = query::lineOfSight(*t.surface, t.scene.get(), eye, target).sight.visible;
+        visible += own;
+        hiddenByFeatures += bare.visible[i] == 255 && !own && !onRoofCell;
+        if ((v.visible[i] == 255) != own && ++wrong <= 5) ADD_FAILURE() << "cell " << c << " " << row << ": own line " << own;
+      }
+    EXPECT_EQ(wrong, 0u);
+    EXPECT_EQ(v.visibleCells, visible);
+    EXPECT_EQ(v.roofCells, roofs);
+    EXPECT_GT(hiddenByFeatures, 100u) << "the buildings hide cells the terrain shows";
+    if (k.onTop) {
+      EXPECT_GT(roofs, 100u);
+    }
+    std::printf("[ viewshed with buildings: %s ] %zu cells, %zu visible (%zu by the terrain alone), %zu hidden by buildings or roads, %zu on roofs or roads\n", k.name,
+                tested, visible, bare.visibleCells, hiddenByFeatures, roofs);
+  }
+}
+
+// --above-ground is above the top surface with a model: an observer 2 m above a roof sees over the
+// building's walls that block an observer 2 m above the terrain at the same X,Y (inside the
+// building); the answered Z is the roof's (the height answer's top) + 2 within 1 mm; the answer
+// names the surface; the batch agrees; "above": "terrain" is the old reading; a bad value is an error.
+TEST(QueryFeatures, AboveGroundIsAboveTheRoof) {
+  const Theater& t = synthetic();
+  ASSERT_TRUE(t.scene && t.buildings);
+  query::Terrain terrain{"LoadedDEM", *t.surface};
+  terrain.features = t.scene.get();
+  int checked = 0;
+  for (const Feature& f : t.buildings->features) {
+    const auto at = inside(f.geometry.polygons.at(0));
+    if (!at || checked >= 6) continue;
+    const double x = (*at)[0], y = (*at)[1];
+    query::QueryParams h;
+    h.kind = "height";
+    h.at = {x, y};
+    const Json height = query::answer(terrain, h).json;
+    if (height["top"]["kind"] != "building") continue;
+    const double roof = height["top"]["height"].get<double>(), ground = height["height"].get<double>();
+    // a target 60 m away, 2 m above the top surface there: seen from the roof, not from inside
+    bool found = false;
+    for (int dir = 0; dir < 16 && !found; ++dir) {
+      const double a = dir * std::numbers::pi / 8, tx = x + 60 * std::cos(a), ty = y + 60 * std::sin(a);
+      query::QueryParams q;
+      q.kind = "los";
+      q.from = {x, y, 2};
+      q.to = {tx, ty, 2};
+      q.aboveGround = true;
+      const Json top = query::answer(terrain, q).json;
+      q.above = "terrain";
+      const Json low = query::answer(terrain, q).json;
+      if (!(top["visible"] == true && low["visible"] == false)) continue;
+      found = true;
+      EXPECT_NEAR(top["from"][2].get<double>(), roof + 2, 1e-3);
+      EXPECT_NEAR(low["from"][2].get<double>(), ground + 2, 1e-3);
+      EXPECT_EQ(top["above_ground"]["surface"], "top");
+      EXPECT_EQ(top["above_ground"]["from"]["kind"], "building");
+      EXPECT_NEAR(top["above_ground"]["from"]["height"].get<double>(), roof, 1e-9);
+      EXPECT_EQ(low["above_ground"]["surface"], "terrain");
+      EXPECT_EQ(low["obstruction"]["blocked_by"]["kind"], "building") << "the inside observer is blocked by a wall or the roof";
+      // "above" alone implies above ground; the batch reads the same
+      query::QueryParams b;
+      b.above = "top";
+      q.aboveGround = false;
+      q.above = "top";
+      EXPECT_EQ(query::answer(terrain, q).json["from"], top["from"]);
+      const std::vector<std::vector<double>> from = {{x, y, 2}}, to = {{tx, ty, 2}};
+      const Json batch = query::losBatch(terrain, from, to, b);
+      EXPECT_EQ(batch["results"][0]["from"], top["from"]);
+      EXPECT_EQ(batch["results"][0]["visible"], true);
+      EXPECT_EQ(batch["results"][0]["above_ground"]["from"]["kind"], "building");
+    }
+    checked += found;
+  }
+  EXPECT_GE(checked, 3);
+  query::QueryParams bad;
+  bad.kind = "los";
+  bad.from = {t.dem->grid.cellX(10), t.dem->grid.cellY(10), 2};
+  bad.to = {t.dem->grid.cellX(20), t.dem->grid.cellY(20), 2};
+  bad.above = "roof";
+  try {
+    query::answer(terrain, bad);
+    ADD_FAILURE() << "above 'roof' was taken";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("is not top or terrain"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace tg::test
+
+namespace tg::test {
+namespace {
+
+// Water in the shortest path's obstacles: a 200 x 160 m slope at 1 m (EPSG:32632) with a lake in
+// its middle, and a 20 m river across its whole width, with and without a road crossing it
+// (addWaterToMesh stops the water a cell before roads: the crossing is dry).
+constexpr double kWx = 500000, kWy = 5200000;
+constexpr int kWw = 200, kWh = 160;
+
+struct WaterTheater {
+  fs::path desc;
+  std::shared_ptr<const ElevationRaster> dem;
+  std::unique_ptr<query::TerrainSurface> surface;
+  std::vector<std::array<double, 2>> lake;  // the lake's ring, local metres
+};
+
+bool inRing(const std::vector<std::array<double, 2>>& ring, double x, double y) {
+  bool r = false;
+  for (std::size_t i = 0, j = ring.size() - 1; i < ring.size(); j = i++)
+    if ((ring[i][1] > y) != (ring[j][1] > y) && x < (ring[j][0] - ring[i][0]) * (y - ring[i][1]) / (ring[j][1] - ring[i][1]) + ring[i][0]) r = !r;
+  return r;
+}
+
+const WaterTheater& waterTheater() {
+  static const WaterTheater w = [] {
+    WaterTheater r;
+    const fs::path dir = scratchDir("query_water_paths");
+    ElevationRaster dem;
+    dem.grid = {kWw, kWh, kWx, kWy + kWh, 1.0, -1.0};
+    dem.crs = Crs::fromUser("EPSG:32632");
+    dem.z.resize(dem.grid.cells());
+    for (int row = 0; row < kWh; ++row)
+      for (int c = 0; c < kWw; ++c) {
+        const double x = c + 0.5, y = kWh - row - 0.5;
+        dem.z[std::size_t(row) * kWw + std::size_t(c)] = float(100 + 0.03 * x + 0.01 * y + 0.3 * std::sin(x / 9) * std::cos(y / 11));
+      }
+    writeElevationGeoTiff(dem, dir / "dem.tif");
+    const auto layer = [&](const std::string& name, const std::string& field, const std::string& value, Geometry geometry) {
+      FeatureSet s;
+      s.layer = name;
+      s.crs = dem.crs;
+      s.fields = {{Field::Type::String, field}};
+      Feature f;
+      f.fid = 1;
+      f.geometry = std::move(geometry);
+      f.attributes = {value};
+      s.features.push_back(std::move(f));
+      writeFeatures(s, dir / (name + ".geojson"));
+    };
+    const auto line = [](std::vector<std::array<double, 2>> pts) {
+      Geometry g;
+      g.type = Geometry::Type::Line;
+      g.lines.emplace_back();
+      for (const auto& p : pts) g.lines.back().push_back({kWx + p[0], kWy + p[1]});
+      return g;
+    };
+    Geometry lake;
+    lake.type = Geometry::Type::Polygon;
+    lake.polygons.emplace_back();
+    lake.polygons[0].rings.emplace_back();
+    for (int k = 0; k < 16; ++k) {
+      const double a = 2 * std::numbers::pi * k / 16;
+      r.lake.push_back({100 + 22 * std::cos(a), 80 + 18 * std::sin(a)});
+      lake.polygons[0].rings[0].push_back({kWx + r.lake.back()[0], kWy + r.lake.back()[1]});
+    }
+    layer("lake", "natural", "water", lake);
+    layer("river", "waterway", "river", line({{215, 80}, {100, 80}, {-15, 80}}));  // downstream: west, downhill
+    layer("road", "highway", "residential", line({{100, -10}, {100, 170}}));
+    const auto src = [&](const std::string& id, const std::string& file) {
+      return Json{{"id", id}, {"type", "localAccess"}, {"path", (dir / file).string()}, {"crs", "EPSG:32632"}};
+    };
+    const auto water = [](const std::string& id, const std::string& features) {
+      return Json{{"operation", "addWaterToMesh"}, {"id", id}, {"args", {{"features", features}}}};
+    };
+    Json roads = {{"operation", "addRoadsToMesh"}, {"id", "WithRoad"}, {"args", {{"features", "RoadF"}}}};
+    roads["then"] = Json::array({water("RiverAndRoad", "RiverF")});
+    Json mesh = {{"operation", "HeightMapToMesh"}, {"input", "Height"}, {"id", "Terrain"}, {"args", {{"mode", "grid"}}}};
+    mesh["then"] = Json::array({water("Lake", "LakeF"), water("River", "RiverF"), roads});
+    Json d;
+    d["Sources"] = Json::array({src("D", "dem.tif"), src("L", "lake.geojson"), src("R", "river.geojson"), src("W", "road.geojson")});
+    d["Sources"][0]["format"] = "GTiff";
+    d["Populate"] = Json::array({{{"source", "D"}, {"id", "Height"}}, {{"source", "L"}, {"id", "LakeF"}}, {{"source", "R"}, {"id", "RiverF"}},
+                                 {{"source", "W"}, {"id", "RoadF"}}});
+    d["Build"] = Json::array({mesh});
+    d["Outputs"] = Json::array({{{"format", "GLTF"}, {"data", {"Lake"}}, {"file", "lake.glb"}}});
+    r.desc = dir / "water.json";
+    std::ofstream(r.desc) << d.dump(1);
+    App app;
+    r.dem = evaluated<ElevationRaster>(app, r.desc, "Height");
+    if (r.dem) r.surface = std::make_unique<query::TerrainSurface>(*r.dem);
+    return r;
+  }();
+  return w;
+}
+
+std::unique_ptr<FeatureScene> waterScene(const std::string& id) {
+  App app;
+  const auto model = evaluated<Model>(app, waterTheater().desc, id);
+  return model ? std::make_unique<FeatureScene>(model, id) : nullptr;
+}
+
+// Whether a piece of the path (its middle: each piece lies in one cell) is over a cell the mask flags.
+bool overMask(const GridGeometry& g, const std::vector<std::uint8_t>& mask, const query::Point3& a, const query::Point3& b, std::uint8_t flag) {
+  const double mx = (a.x + b.x) / 2, my = (a.y + b.y) / 2;
+  const int c = int(std::floor((mx - g.x0) / g.dx)), r = int(std::floor((my - g.y0) / g.dy));
+  return (mask[std::size_t(r) * std::size_t(g.width) + std::size_t(c)] & flag) != 0;
+}
+
+// Round a lake: the path between points either side of it has no vertex (and no piece) inside its
+// polygon and is longer than the straight path; without the water the path crosses it. The CLI
+// takes the addWaterToMesh model of the Outputs and names the obstacles in its answer.
+TEST(QueryFeatures, ShortestPathGoesRoundALake) {
+  const WaterTheater& w = waterTheater();
+  ASSERT_TRUE(w.surface);
+  const auto scene = waterScene("Lake");
+  ASSERT_TRUE(scene);
+  EXPECT_EQ(scene->waterMeshCount(), 1u);
+  const GridGeometry& g = w.dem->grid;
+  const std::vector<std::uint8_t> mask = scene->obstacleMask(g);
+  std::size_t water = 0;
+  for (auto v : mask) water += (v & FeatureScene::kWaterCell) != 0;
+  EXPECT_GT(water, 1000u) << "the lake covers about 1,240 m2";
+  const double ax = kWx + 60, ay = kWy + 80.2, bx = kWx + 140, by = kWy + 80.2;
+  query::PathOptions po;
+  const query::GroundPath direct = query::shortestPath(*w.surface, ax, ay, bx, by, po);
+  po.blocked = mask;
+  const query::GroundPath round = query::shortestPath(*w.surface, ax, ay, bx, by, po);
+  ASSERT_TRUE(direct.reachable && round.reachable) << round.why;
+  bool through = false;
+  for (const auto& v : direct.vertices) through = through || inRing(w.lake, v.x - kWx, v.y - kWy);
+  EXPECT_TRUE(through) << "without the water the path crosses the lake";
+  std::size_t insideLake = 0, overWater = 0;
+  for (std::size_t i = 0; i < round.vertices.size(); ++i) {
+    insideLake += inRing(w.lake, round.vertices[i].x - kWx, round.vertices[i].y - kWy);
+    if (i > 0) overWater += overMask(g, mask, round.vertices[i - 1], round.vertices[i], FeatureScene::kWaterCell);
+  }
+  EXPECT_EQ(insideLake, 0u);
+  EXPECT_EQ(overWater, 0u);
+  const query::Drape straight = query::drape(*w.surface, ax, ay, bx, by);
+  EXPECT_GT(round.length, straight.length + 5) << "round the lake is longer";
+  EXPECT_GT(round.waterCells, 1000u);
+  std::printf("[ round the lake ] straight %.2f m, round it %.2f m (%zu vertices), %zu water cells in the box\n", straight.length, round.length,
+              round.vertices.size(), round.waterCells);
+  std::string out;
+  char from[64], to[64];
+  std::snprintf(from, sizeof from, "%.3f,%.3f", ax, ay);
+  std::snprintf(to, sizeof to, "%.3f,%.3f", bx, by);
+  ASSERT_EQ(run({theatergenExe().string(), "-q", "query", w.desc.string(), "distance", "--from", from, "--to", to}, &out), 0) << out;
+  const Json j = Json::parse(out);
+  EXPECT_EQ(j["obstacles"]["model"], "Lake");
+  EXPECT_EQ(j["obstacles"]["water_cells"].get<std::size_t>(), round.waterCells);
+  EXPECT_EQ(j["obstacles"]["building_cells"], 0);
+  EXPECT_NEAR(j["shortest"]["length"].get<double>(), round.length, 1e-6);
+}
+
+// A river across the whole area: no path from one bank to the other, and the answer says why; with
+// a road over it (addWaterToMesh keeps the road's cells dry) the path crosses on the road.
+TEST(QueryFeatures, ShortestPathCrossesARiverOnlyOnItsRoad) {
+  const WaterTheater& w = waterTheater();
+  ASSERT_TRUE(w.surface);
+  const GridGeometry& g = w.dem->grid;
+  const double ax = kWx + 50.3, ay = kWy + 40.2, bx = kWx + 75.3, by = kWy + 130.2;  // the straight path crosses at x = 61
+  const auto river = waterScene("River");
+  ASSERT_TRUE(river);
+  const std::vector<std::uint8_t> mask = river->obstacleMask(g);
+  int dryColumns = 0;
+  for (int c = 0; c < g.width; ++c) {
+    bool wet = false;
+    for (int r = 0; r < g.height; ++r) wet = wet || mask[std::size_t(r) * std::size_t(g.width) + std::size_t(c)] != 0;
+    dryColumns += !wet;
+  }
+  EXPECT_EQ(dryColumns, 0) << "the river spans the whole width";
+  query::Terrain terrain{"Height", *w.surface, mask};
+  terrain.features = river.get();
+  query::QueryParams q;
+  q.kind = "distance";
+  q.from = {ax, ay};
+  q.to = {bx, by};
+  const Json none = query::answer(terrain, q).json;
+  EXPECT_EQ(none["shortest"]["reachable"], false);
+  const std::string why = none["shortest"].value("why", "");
+  EXPECT_NE(why.find("avoiding NoData and the obstacles"), std::string::npos) << why;
+  EXPECT_NE(why.find("of water"), std::string::npos) << why;
+  EXPECT_FALSE(none.contains("path"));
+  EXPECT_GT(none["obstacles"]["water_cells"].get<std::size_t>(), 1000u);
+  std::printf("[ a river across ] %s\n", why.c_str());
+
+  const auto bridged = waterScene("RiverAndRoad");
+  ASSERT_TRUE(bridged);
+  const std::vector<std::uint8_t> crossing = bridged->obstacleMask(g);
+  query::PathOptions po;
+  po.blocked = crossing;
+  const query::GroundPath p = query::shortestPath(*w.surface, ax, ay, bx, by, po);
+  ASSERT_TRUE(p.reachable) << p.why;
+  double farthest = 0;  // from the road, of the path's pieces in the river's band
+  std::size_t inBand = 0, overWater = 0;
+  for (std::size_t i = 1; i < p.vertices.size(); ++i) {
+    const double mx = (p.vertices[i - 1].x + p.vertices[i].x) / 2 - kWx, my = (p.vertices[i - 1].y + p.vertices[i].y) / 2 - kWy;
+    overWater += overMask(g, crossing, p.vertices[i - 1], p.vertices[i], FeatureScene::kWaterCell);
+    if (std::fabs(my - 80) < 9) ++inBand, farthest = std::max(farthest, std::fabs(mx - 100));
+  }
+  EXPECT_EQ(overWater, 0u);
+  EXPECT_GT(inBand, 0u);
+  EXPECT_LT(farthest, 8.0) << "the path crosses the river on the road at x = 100";
+  EXPECT_GT(p.length, query::drape(*w.surface, ax, ay, bx, by).length + 10);
+  std::printf("[ a river with a road ] the path crosses within %.2f m of the road's axis, %.2f m long\n", farthest, p.length);
 }
 
 }  // namespace

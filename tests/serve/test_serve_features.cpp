@@ -79,7 +79,17 @@ const Fixture& fixture() {
     rt->fields = {{Field::Type::String, "name"}};
     rt->rows = {{std::string("Rue de la Paix")}};
     r.table = rt;
-    x.model->meshes = {std::move(b), std::move(r)};
+    Mesh w;  // a pond of 20 x 30 m east of the building (the shortest path's obstacle)
+    w.name = "pond";
+    w.role = MeshRole::Water;
+    for (double wx : {x.bx + 40, x.bx + 60})
+      for (double wy : {x.by - 10, x.by + 20}) {
+        w.positions.push_back(float(wx - x0));
+        w.positions.push_back(float(wy - y0));
+        w.positions.push_back(float(*surface().height(wx, wy)));
+      }
+    w.indices = {0, 2, 3, 0, 3, 1};
+    x.model->meshes = {std::move(b), std::move(r), std::move(w)};
     x.scene = std::make_unique<query::FeatureScene>(x.model, "Theater");
     return x;
   }();
@@ -153,6 +163,49 @@ TEST(ServeFeatures, FeaturesHeightAndSightLinesNameTheBuildingsAndRoads) {
     EXPECT_TRUE(j.contains("hint")) << url;
     EXPECT_EQ(c.Get("/height?at=" + text(f.bx + 5, f.by + 5))->status, 200) << "still serving after " << url;
   }
+}
+
+// /los and /los/batch read above_ground Z above the roof by default (above=top) and above the
+// terrain with above=terrain; /viewshed's eye is above the roof; a bad 'above' is a 400; /distance
+// goes round the pond of the obstacle mask and names it.
+TEST(ServeFeatures, AboveGroundIsAboveTheRoofAndPathsGoRoundWater) {
+  const Fixture& f = fixture();
+  const std::vector<std::uint8_t> mask = f.scene->obstacleMask(surface().raster().grid);
+  serve::ServeOptions o;
+  o.features = f.scene.get();
+  o.blocked = mask;
+  RunningServer srv(surface(), {}, o);
+  auto c = srv.client();
+  const std::string from = text(f.bx + 5, f.by + 5) + ",2", to = text(f.bx - 60, f.by + 5) + ",2";
+  const Json top = parsed(c.Get("/los?from=" + from + "&to=" + to + "&above_ground=true"));
+  EXPECT_NEAR(top["from"][2].get<double>(), f.roof + 2, 1e-3) << top.dump();
+  EXPECT_EQ(top["above_ground"]["surface"], "top");
+  EXPECT_EQ(top["above_ground"]["from"]["attributes"]["name"], "Town Hall");
+  const Json low = parsed(c.Get("/los?from=" + from + "&to=" + to + "&above=terrain"));
+  EXPECT_NEAR(low["from"][2].get<double>(), *surface().height(f.bx + 5, f.by + 5) + 2, 1e-3) << low.dump();
+  EXPECT_EQ(low["visible"], false);
+  EXPECT_EQ(low["obstruction"]["blocked_by"]["kind"], "building") << "inside the building, its wall blocks";
+  const Json batch = parsed(c.Post("/los/batch", Json{{"from", {{f.bx + 5, f.by + 5, 2}}}, {"to", {{f.bx - 60, f.by + 5, 2}}}, {"above", "top"}}.dump(), "application/json"));
+  EXPECT_EQ(batch["results"][0]["from"], top["from"]) << batch.dump();
+  const Json vs = parsed(c.Get("/viewshed?at=" + text(f.bx + 5, f.by + 5) + "&radius=60&observer_height=1.5"));
+  EXPECT_NEAR(vs["eye"][2].get<double>(), f.roof + 1.5, 1e-3) << vs.dump().substr(0, 400);
+  EXPECT_EQ(vs["above"], "top");
+  EXPECT_GT(vs["roof_cells"].get<int>(), 50) << "the roof's cells are targets on the roof";
+  for (const std::string& url : {"/los?from=" + from + "&to=" + to + "&above=roof", "/viewshed?at=" + text(f.bx + 5, f.by + 5) + "&radius=60&above=1"}) {
+    const auto r = c.Get(url);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << url;
+    EXPECT_NE(r->body.find("not \\\"top\\\" or \\\"terrain\\\""), std::string::npos) << r->body;
+  }
+  const Json d = parsed(c.Get("/distance?from=" + text(f.bx + 30, f.by + 5) + "&to=" + text(f.bx + 70, f.by + 5) + "&max_slope=60"));
+  ASSERT_EQ(d["shortest"]["reachable"], true) << d.dump().substr(0, 400);
+  EXPECT_GT(d["obstacles"]["water_cells"].get<int>(), 400) << d["obstacles"].dump();
+  EXPECT_EQ(d["obstacles"]["model"], "Theater");
+  for (const Json& v : d["path"]["geometry"]["coordinates"]) {
+    const double x = v[0].get<double>(), y = v[1].get<double>();
+    EXPECT_FALSE(x > f.bx + 40.5 && x < f.bx + 59.5 && y > f.by - 9.5 && y < f.by + 19.5) << "a vertex in the pond at " << x << ", " << y;
+  }
+  EXPECT_GT(d["shortest"]["horizontal"].get<double>(), 45) << "round the pond";
 }
 
 TEST(ServeFeatures, WithoutAModelFeaturesIsA400AndSightLinesAreTheTerrains) {
