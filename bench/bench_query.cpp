@@ -147,10 +147,10 @@ void featureRows(const fs::path& work, int size, const std::vector<query::Point3
         vo.targetHeight = targetH;
         vo.radius = radius;
         vo.threads = 1;
-        const Clock c;
+        const Clock vc;
         const query::Viewshed v = query::viewshed(s, features, at.first, at.second, vo, true);
         std::printf("| %s | %s | %.0f | %g, %g | %.3f | %.3f | %zu | %zu | %zu |\n", features ? "terrain + buildings and roads" : "terrain only", where, radius, eyeH,
-                    targetH, c.wall(), c.cpu(), v.visibleCells, v.roofCells, v.featureRays);
+                    targetH, vc.wall(), vc.cpu(), v.visibleCells, v.roofCells, v.featureRays);
       }
 }
 
