@@ -20,6 +20,15 @@
 // `view --description`), a click where each point is drawn, then the page's answer (report.los:
 // lines, errors) and the line's pixels in a screenshot after it (report.losPixels: red, green,
 // yellow counts; --los-screenshot FILE saves it).
+// --viewshed "X,Y,Z" (ECEF metres): the viewshed tool switched on (`view --description`), its
+// inputs set from --viewshed-radius, --viewshed-observer, --viewshed-target (metres; else the
+// page's defaults), a click where the point is drawn, then the page's answer (report.viewshed:
+// results, errors) and, in a screenshot once the overlay is drawn (--viewshed-screenshot FILE),
+// the pixels that turned to the overlay's colours (report.viewshedPixels: green, red: green or
+// red there and not before the click). --viewshed-probe "X,Y,Z[;...]": report.viewshedProbes[i]
+// = { point, pixel, before: [r, g, b], after: [r, g, b], colour: "green" | "red" | "other" } at
+// the pixel where each point is drawn. --viewshed-tiff FILE / --viewshed-glb FILE save the
+// answer's GeoTIFF and overlay GLB.
 //
 // --landcover-colours on: after the screenshots, every model and tileset gets a CustomShader that
 // draws it unlit in the colour of its EXT_structural_metadata property `landcover_class` (the land
@@ -58,6 +67,8 @@ const here = path.dirname(fileURLToPath(import.meta.url));
 const args = process.argv.slice(2);
 const opt = { timeout: 90000, width: 640, height: 480, chromium: "/usr/bin/chromium", screenshot: "", theatergen: "", click: "", "click-world": "",
               los: "", "los-screenshot": "",
+              viewshed: "", "viewshed-radius": "", "viewshed-observer": "", "viewshed-target": "", "viewshed-probe": "",
+              "viewshed-screenshot": "", "viewshed-tiff": "", "viewshed-glb": "",
               backdrop: "on", range: 1, "landcover-colours": "off", "landcover-screenshot": "" };
 let target = "";
 for (let i = 0; i < args.length; i++) {
@@ -173,6 +184,67 @@ function landcoverPixels(png) {
 }
 
 // ---- the server, when given a path -------------------------------------------------------------
+// The screen position of an ECEF point (null when not on screen).
+function windowOf(page, [X, Y, Z]) {
+  return page.evaluate(([a, b, c]) => {
+    const p = Cesium.SceneTransforms.worldToWindowCoordinates(window.theatergenViewer.scene, new Cesium.Cartesian3(a, b, c));
+    return p ? [p.x, p.y] : null;
+  }, [X, Y, Z]);
+}
+
+// The overlay's colours: translucent green or red over the theater (docs/view.md).
+function overlayColour([r, g, b]) {
+  if (g > r + 40 && g > b + 40) return "green";
+  if (r > g + 40 && r > b + 40) return "red";
+  return "other";
+}
+
+function rgbAt(img, x, y) {
+  const i = (Math.min(img.height - 1, Math.max(0, Math.round(y))) * img.width + Math.min(img.width - 1, Math.max(0, Math.round(x)))) * img.bpp;
+  return [img.pixels[i], img.pixels[i + 1], img.pixels[i + 2]];
+}
+
+// --viewshed: the page's viewshed tool, one click (see the header).
+async function viewshedTool(page, report) {
+  const params = {};
+  for (const k of ["radius", "observer", "target"]) if (opt["viewshed-" + k] !== "") params[k] = Number(opt["viewshed-" + k]);
+  const on = await page.evaluate(p => { if (window.theatergenViewshed) window.theatergenViewshed(true, p); return window.theatergenView.viewshed && window.theatergenView.viewshed.enabled; }, params);
+  if (!on) { report.pageErrors.push("--viewshed: the page has no viewshed tool (serve it with `theatergen view --description FILE`)"); return; }
+  const point = opt.viewshed.split(",").map(Number);
+  const px = await windowOf(page, point);
+  if (!px) { report.pageErrors.push(`--viewshed ${opt.viewshed}: not on screen`); return; }
+  const before = decodePng(await page.screenshot({ type: "png" }));
+  await page.mouse.click(px[0], px[1]);
+  try {
+    await page.waitForFunction(() => { const v = window.theatergenView.viewshed; return v.ready || v.errors.length > 0; }, null, { timeout: 60000, polling: 100 });
+  } catch {
+    report.pageErrors.push("--viewshed: no overlay drawn within 60 s after the click");
+  }
+  report.viewshed = await page.evaluate(() => window.theatergenView.viewshed);
+  report.viewshedClick = [Math.round(px[0]), Math.round(px[1])];
+  const files = await page.evaluate(() => window.theatergenViewshedFiles || null);
+  if (files && opt["viewshed-tiff"] && files.geotiff) fs.writeFileSync(opt["viewshed-tiff"], Buffer.from(files.geotiff, "base64"));
+  if (files && opt["viewshed-glb"] && files.glb) fs.writeFileSync(opt["viewshed-glb"], Buffer.from(files.glb, "base64"));
+  await page.waitForTimeout(500);  // a few frames with the overlay
+  await waitStable(page, report);
+  const shot = await page.screenshot({ type: "png" });
+  if (opt["viewshed-screenshot"]) fs.writeFileSync(opt["viewshed-screenshot"], shot);
+  const after = decodePng(shot), counts = { green: 0, red: 0 };
+  for (let y = 0; y < after.height; y++)
+    for (let x = 0; x < after.width; x++) {
+      const c = overlayColour(rgbAt(after, x, y));
+      if (c !== "other" && overlayColour(rgbAt(before, x, y)) !== c) counts[c]++;
+    }
+  report.viewshedPixels = counts;
+  report.viewshedProbes = [];
+  for (const w of (opt["viewshed-probe"] ? opt["viewshed-probe"].split(";") : [])) {
+    const pt = w.split(",").map(Number), at = await windowOf(page, pt);
+    if (!at) { report.viewshedProbes.push({ point: pt, pixel: null }); continue; }
+    const a = rgbAt(after, at[0], at[1]);
+    report.viewshedProbes.push({ point: pt, pixel: [Math.round(at[0]), Math.round(at[1])], before: rgbAt(before, at[0], at[1]), after: a, colour: overlayColour(a) });
+  }
+}
+
 async function startView(p) {
   const exe = opt.theatergen || process.env.THEATERGEN || path.join(here, "..", "build", "release", "src", "cli", "theatergen");
   if (!fs.existsSync(exe)) fail(`theatergen not found at ${exe} (pass --theatergen)`);
@@ -350,6 +422,7 @@ try {
       report.losPixels = counts;
     }
   }
+  if (opt.viewshed) await viewshedTool(page, report);
 } catch (e) {
   report.pageErrors.push(`harness: ${e.message}`);
 } finally {

@@ -182,7 +182,7 @@ void serveView(const ViewOptions& options) {
   serve::setTheaterMimeTypes(server);
   server.Get("/", [](const httplib::Request&, httplib::Response& res) { res.set_content(viewPageHtml(), "text/html; charset=utf-8"); });
   const fs::path path = options.path;
-  const Json query = options.surface ? Json{{"terrain", options.terrainId}, {"crs", options.surface->raster().crs.name()}, {"los", "/los"}} : Json();
+  const Json query = options.surface ? Json{{"terrain", options.terrainId}, {"crs", options.surface->raster().crs.name()}, {"los", "/los"}, {"viewshed", "/viewshed"}} : Json();
   server.Get("/scene.json", [path, query](const httplib::Request&, httplib::Response& res) {
     try {
       Json scene = viewScene(path);

@@ -23,7 +23,13 @@ constexpr const char kViewPage[] = R"HTML(<!DOCTYPE html>
   #status { position: absolute; bottom: 8px; left: 8px; color: #ccc; font: 12px sans-serif; }
   #lostool { position: absolute; top: 8px; right: 8px; display: none; padding: 4px 10px; font: 12px sans-serif;
              background: rgba(30, 30, 30, 0.85); color: #eee; border: 1px solid #666; border-radius: 4px; cursor: pointer; }
-  #lostool.on { background: #2a6; color: #fff; }
+  #lostool.on, #vstool.on { background: #2a6; color: #fff; }
+  #vstool { position: absolute; top: 8px; right: 104px; display: none; padding: 4px 10px; font: 12px sans-serif;
+            background: rgba(30, 30, 30, 0.85); color: #eee; border: 1px solid #666; border-radius: 4px; cursor: pointer; }
+  #vsopts { position: absolute; top: 36px; right: 8px; display: none; padding: 4px 8px; font: 12px sans-serif;
+            background: rgba(30, 30, 30, 0.85); color: #eee; border-radius: 4px; }
+  #vsopts input { width: 56px; margin-left: 4px; }
+  #vsopts label { display: block; margin: 2px 0; text-align: right; }
 </style>
 </head>
 <body>
@@ -31,6 +37,12 @@ constexpr const char kViewPage[] = R"HTML(<!DOCTYPE html>
 <div id="info"></div>
 <div id="status">loading...</div>
 <button id="lostool" title="click two points of the theater: the sight line between eyes above the ground">Line of sight</button>
+<button id="vstool" title="click a point of the theater: the cells visible from an observer there, draped green (visible) and red (hidden)">Viewshed</button>
+<div id="vsopts">
+  <label>radius, m<input id="vs_radius" type="number" value="200" min="1" step="10"></label>
+  <label>observer, m<input id="vs_observer" type="number" value="1.8" step="0.1"></label>
+  <label>target, m<input id="vs_target" type="number" value="0" min="0" step="0.1"></label>
+</div>
 <script>
 "use strict";
 // State read by tools/cesium-check.mjs (the headless-Chromium harness).
@@ -135,6 +147,7 @@ let losFrame = null;  // { crs, origin, unit, vunit, matrix (frame -> ECEF), inv
 let losLines = null;  // the drawn lines (kept out of tg.los, which is plain data)
 const losButton = document.getElementById("lostool");
 window.theatergenLos = on => {
+  if (on && vs.enabled) window.theatergenViewshed(false);
   los.enabled = on && los.available;
   los.clicks = [];
   losButton.classList.toggle("on", los.enabled);
@@ -181,10 +194,67 @@ async function losClick(position) {
   }
 }
 
+// The viewshed tool (with `theatergen view --description FILE`): a click on the theater asks the
+// server's /viewshed for the cells visible from an observer there (radius, observer and target
+// heights from the panel's inputs; `?lift=` metres over the surface, the server's default 0.5),
+// with the draped overlay (docs/queries.md): a GLB of the surface within the radius, green
+// translucent where visible, red where hidden, in the frame the theater is drawn in (crs and
+// origin of losFrame), drawn with the theater's own model matrix, over a GLB as over 3D Tiles.
+// The observer is marked white; the status line gives the counts.
+const vs = tg.viewshed = { available: false, enabled: false, results: [], errors: [], ready: false };
+const lift = new URLSearchParams(location.search).get("lift");
+let vsOverlay = null, vsMarker = null;
+const vsButton = document.getElementById("vstool"), vsOpts = document.getElementById("vsopts");
+window.theatergenViewshed = (on, params) => {
+  if (on && los.enabled) window.theatergenLos(false);
+  vs.enabled = on && vs.available;
+  for (const [k, v] of Object.entries(params || {})) { const el = document.getElementById("vs_" + k); if (el) el.value = String(v); }
+  vsButton.classList.toggle("on", vs.enabled);
+  vsOpts.style.display = vs.enabled ? "block" : "none";
+  status(vs.enabled ? "viewshed: click the observer" : "");
+};
+vsButton.addEventListener("click", () => window.theatergenViewshed(!vs.enabled));
+async function vsClick(position) {
+  const ecef = scene.pickPositionSupported ? scene.pickPosition(position) : undefined;
+  if (!ecef) { status("viewshed: that is not on the theater"); return; }
+  const p = toMap(ecef);
+  const value = id => Number(document.getElementById(id).value);
+  const body = { at: [p[0], p[1]], radius: value("vs_radius"), observer_height: value("vs_observer"), target_height: value("vs_target"),
+                 crs: losFrame.crs, overlay_origin: losFrame.origin };
+  if (lift !== null) body.overlay_lift = Number(lift);
+  vs.ready = false;
+  status("viewshed: asking...");
+  try {
+    const res = await fetch(tg.scene.query.viewshed, { method: "POST", headers: { "Content-Type": "application/json" }, body: JSON.stringify(body) });
+    const j = await res.json();
+    if (!res.ok) throw new Error(j.error + (j.hint ? " (" + j.hint + ")" : ""));
+    // the files stay out of tg.viewshed (plain, small data): window.theatergenViewshedFiles
+    window.theatergenViewshedFiles = { geotiff: j.geotiff_base64, glb: j.overlay_glb_base64 };
+    delete j.geotiff_base64;
+    delete j.overlay_glb_base64;
+    const bytes = Uint8Array.from(atob(window.theatergenViewshedFiles.glb), c => c.charCodeAt(0));
+    if (vsOverlay) scene.primitives.remove(vsOverlay);
+    if (vsMarker) viewer.entities.remove(vsMarker);
+    vsOverlay = scene.primitives.add(await Cesium.Model.fromGltfAsync({ gltf: bytes, modelMatrix: losFrame.matrix, upAxis: Cesium.Axis.Y, forwardAxis: Cesium.Axis.X }));
+    await new Promise(resolve => vsOverlay.readyEvent.addEventListener(() => resolve()));
+    vsMarker = viewer.entities.add({ position: toEcef(j.in_asked_crs.observer), point: { pixelSize: 10, color: Cesium.Color.WHITE, outlineColor: Cesium.Color.BLACK,
+                                                                                          outlineWidth: 2, disableDepthTestDistance: Number.POSITIVE_INFINITY } });
+    const o = j.overlay, n = o.visible_cells + o.hidden_cells;
+    vs.results.push({ at: j.in_asked_crs.at, observer: j.in_asked_crs.observer, radius: j.radius, observer_height: j.observer_height,
+                      target_height: j.target_height, visible_cells: o.visible_cells, hidden_cells: o.hidden_cells, overlay: o, answer: j });
+    vs.ready = true;
+    status("viewshed: " + o.visible_cells + " of " + n + " cells visible (" + (100 * o.visible_cells / Math.max(1, n)).toFixed(1) + " %) within " + j.radius + " m");
+  } catch (e) {
+    vs.errors.push(String(e && e.message || e));
+    status("viewshed: " + String(e && e.message || e));
+  }
+}
+
 // Click: the attributes of a building (EXT_structural_metadata through EXT_mesh_features), or a
 // point of the line-of-sight tool.
 new Cesium.ScreenSpaceEventHandler(scene.canvas).setInputAction(click => {
   if (los.enabled) { losClick(click.position); return; }
+  if (vs.enabled) { vsClick(click.position); return; }
   const f = scene.pick(click.position);
   if (f && typeof f.getPropertyIds === "function") {
     const props = {};
@@ -276,6 +346,8 @@ async function main() {
   }
   los.available = Boolean(desc.query && losFrame);
   if (los.available) losButton.style.display = "block";
+  vs.available = Boolean(desc.query && desc.query.viewshed && losFrame);
+  if (vs.available) vsButton.style.display = "block";
   tg.ready = true;
   tg.times.created = performance.now();
   // Frame everything once the first bounding volumes are known (models know theirs when ready).

@@ -9,6 +9,7 @@
 #include "core/diagnostics.hpp"
 #include "geo/crs.hpp"
 #include "query/distance.hpp"
+#include "query/viewshed_overlay.hpp"
 
 namespace tg::query {
 
@@ -145,6 +146,12 @@ Answer featuresAnswer(const Terrain& t, const QueryParams& q, const QueryLimits&
 
 Json curvatureJson(const QueryParams& q) { return q.curvature ? Json(q.refraction) : Json(false); }
 
+// The observer's eye: `above` metres over the surface at `at`.
+Point3 eye(const Terrain& t, const Point3& at, double above) {
+  const auto h = t.surface.height(at.x, at.y);
+  return {at.x, at.y, (h ? *h : 0.0) + above};
+}
+
 Answer viewshedAnswer(const Terrain& t, const QueryParams& q, const QueryLimits& limits, int threads, Json json) {
   const Point3 at = checkedPoint(t, q.at, 2, "at", limits);
   const std::string radius = limits.optionPrefix + "radius";
@@ -177,6 +184,7 @@ Answer viewshedAnswer(const Terrain& t, const QueryParams& q, const QueryLimits&
   json["observer_height"] = q.observerHeight;
   json["target_height"] = q.targetHeight;
   json["curvature"] = curvatureJson(q);
+  json["observer"] = point(eye(t, at, q.observerHeight));
   json["visible_cells"] = v.visibleCells;
   json["tested_cells"] = v.testedCells;
   return {std::move(json), std::move(img)};
@@ -311,7 +319,7 @@ void addAskedCrs(Json& json, const Transformer& back, const std::string& crs, co
     return q;
   };
   Json asked = {{"crs", crs}};
-  for (const char* key : {"at", "from", "to"})
+  for (const char* key : {"at", "from", "to", "observer"})
     if (json.contains(key)) asked[key] = moved(json[key]);
   if (json.contains("obstruction")) asked["obstruction"] = moved(json["obstruction"]["point"]);
   if (json.contains("path")) {
@@ -324,6 +332,49 @@ void addAskedCrs(Json& json, const Transformer& back, const std::string& crs, co
 
 // The transformation back from the terrain's CRS to the asked one.
 Transformer backTo(const Terrain& t, const QueryParams& q) { return Transformer(t.surface.raster().crs, *Crs::tryFromUser(q.crs)); }
+
+// The viewshed's draped overlay (query/viewshed_overlay.hpp) in the asked CRS's frame at the
+// overlay origin (default: the observer's ground point there), with its summary under "overlay".
+void addOverlay(Answer& a, const Terrain& t, const QueryParams& q, const Transformer* heightsBack, const QueryLimits& limits) {
+  const std::string opt = optionName(limits, "overlay-origin"), lift = optionName(limits, "overlay-lift");
+  if (!(q.overlayLift >= 0 && q.overlayLift <= 100)) throw Error(lift + " " + num(q.overlayLift) + " is not in 0..100 metres", "e.g. " + lift + " 0.5");
+  std::optional<Transformer> xy;
+  if (!q.crs.empty()) xy = backTo(t, q);
+  OverlayFrame f;
+  f.crs = q.crs.empty() ? t.surface.raster().crs : *Crs::tryFromUser(q.crs);
+  f.xy = xy ? &*xy : nullptr;
+  f.z = heightsBack;
+  f.lift = q.overlayLift;
+  const Json& at = a.json["at"];
+  const double x = at[0].get<double>(), y = at[1].get<double>();
+  if (q.overlayOrigin.empty()) {
+    std::vector<double> o{x, y, *t.surface.height(x, y)};
+    if (xy) {
+      const auto p = xy->transform(o[0], o[1], 0.0);
+      o[0] = p[0], o[1] = p[1];
+    }
+    if (heightsBack) o[2] = heightsBack->transform(x, y, o[2])[2];
+    f.origin = {o[0], o[1], o[2]};
+  } else {
+    if (q.overlayOrigin.size() != 3) throw Error(opt + " needs 3 numbers, not " + std::to_string(q.overlayOrigin.size()), "X,Y,Z of the theater's frame origin (its GLB's or tileset's origin)");
+    for (double v : q.overlayOrigin)
+      if (!std::isfinite(v)) throw Error(opt + " holds a number that is not finite (NaN or infinite)", "give finite coordinates");
+    f.origin = {q.overlayOrigin[0], q.overlayOrigin[1], q.overlayOrigin[2]};
+  }
+  Overlay o = viewshedOverlay(t.surface, *a.viewshed, x, y, q.radius, f);
+  const Mesh& m = o.model.meshes.front();
+  a.json["overlay"] = {{"crs", f.crs.name()},
+                       {"origin", f.origin},
+                       {"lift", f.lift},
+                       {"cells", {o.cellsX, o.cellsY}},
+                       {"first_cell", {o.firstColumn, o.firstRow}},
+                       {"stride", o.stride},
+                       {"visible_cells", o.visibleCells},
+                       {"hidden_cells", o.hiddenCells},
+                       {"vertices", m.vertexCount()},
+                       {"triangles", m.triangleCount()}};
+  a.overlay = std::make_shared<const Model>(std::move(o.model));
+}
 
 }  // namespace
 
@@ -379,7 +430,12 @@ Answer answer(const Terrain& t, const QueryParams& given, const QueryLimits& lim
     return {std::move(json), std::nullopt};
   }
   if (q.kind == "features") return featuresAnswer(t, q, limits, std::move(json));
-  if (q.kind == "viewshed") return viewshedAnswer(t, q, limits, threads, std::move(json));
+  if (q.kind == "viewshed") {
+    Answer a = viewshedAnswer(t, q, limits, threads, std::move(json));
+    if (q.overlay) addOverlay(a, t, q, heightsBack, limits);
+    if (!q.crs.empty()) addAskedCrs(a.json, backTo(t, q), q.crs, heightsBack);
+    return a;
+  }
   if (q.kind == "distance") {
     Answer a = distanceAnswer(t, q, limits, std::move(json));
     if (!q.crs.empty()) addAskedCrs(a.json, backTo(t, q), q.crs, heightsBack);

@@ -4,6 +4,7 @@
 // checks, the same errors (tg::Error with a hint) and the same answer shapes (docs/queries.md).
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -33,6 +34,12 @@ struct QueryParams {
   double refraction = 0.13;
   double radius = 0, observerHeight = 1.8, targetHeight = 0;  // viewshed, metres
   double maxSlope = 30;              // distance: degrees, 0 < s < 90
+  // viewshed: the draped overlay too (query/viewshed_overlay.hpp), in the frame of `crs` (the
+  // terrain's when empty) at overlayOrigin (X,Y,Z in it; empty: the observer's ground point),
+  // lifted overlayLift metres (0..100) over the surface
+  bool overlay = false;
+  std::vector<double> overlayOrigin;
+  double overlayLift = 0.5;
 };
 
 // What a request may cost, and how its parameters are named in errors.
@@ -64,6 +71,7 @@ struct Terrain {
 struct Answer {
   Json json;
   std::optional<Image> viewshed;  // the viewshed's one-band image (255 visible, 0 not), georeferenced
+  std::shared_ptr<const Model> overlay;  // with QueryParams::overlay: the viewshed's draped overlay
 };
 
 // Answers one query. Throws tg::Error (message and hint) for a bad request: a point without its

@@ -5,4 +5,4 @@ pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 tg_library(tg_serve
   SOURCES http_files.cpp endpoints.cpp openapi.cpp server.cpp
   PUBLIC_DEPS tg_query PkgConfig::HTTPLIB
-  PRIVATE_DEPS tg_io Threads::Threads)
+  PRIVATE_DEPS tg_io tg_export Threads::Threads)

@@ -102,7 +102,10 @@ const std::vector<Endpoint>& endpoints() {
         {"observer_height", ParamType::Number, false, "eye height above the surface, metres", 1.8},
         {"target_height", ParamType::Number, false, "target height above the surface at each cell, metres", 0.0},
         curvature(), refraction(),
-        {"format", ParamType::Format, false, "json: the summary with the GeoTIFF in base64; tiff: the GeoTIFF itself", "json"}, crs()}},
+        {"overlay", ParamType::Bool, false, "also the draped overlay: a GLB of the surface within the radius, textured green (visible) and red (hidden), in the frame of crs at overlay_origin (overlay_glb_base64 in the JSON answer)", false},
+        {"overlay_origin", ParamType::Point3, false, "X,Y,Z in crs: the origin of the overlay's frame, the theater's (its GLB's or tileset's asset.extras origin); default: the observer's ground point", nullptr},
+        {"overlay_lift", ParamType::Number, false, "metres the overlay lies over the full-resolution surface (0..100): over an adaptive terrain mesh, at least its error bound", 0.5},
+        {"format", ParamType::Format, false, "json: the summary with the GeoTIFF (and the overlay GLB) in base64; tiff: the GeoTIFF itself; glb: the overlay GLB itself", "json"}, crs()}},
       {"/features", "features", true, "The buildings and roads whose surface contains a point or meets a box, with their attributes",
        {{"at", ParamType::Point2, false, "X,Y: the point (or give box)", nullptr},
         {"box", ParamType::Box, false, "XMIN,YMIN,XMAX,YMAX (or give at)", nullptr}, crs()}},
@@ -151,12 +154,16 @@ query::QueryParams readParams(const Endpoint& e, const Json& o, std::vector<std:
     else if (key == "observer_height") q.observerHeight = number();
     else if (key == "target_height") q.targetHeight = number();
     else if (key == "max_slope") q.maxSlope = number();
+    else if (key == "overlay") q.overlay = q.overlay || boolean();
+    else if (key == "overlay_origin") q.overlayOrigin = point(p, v, key), q.overlay = true;
+    else if (key == "overlay_lift") q.overlayLift = number();
     else if (key == "crs") {
       if (!v.is_string()) throw Error("crs is " + std::string(v.type_name()) + " " + v.dump() + ", not a string", "e.g. \"crs\": \"EPSG:4326\"");
       q.crs = v.get<std::string>();
     }
-    else if (key == "format" && !(v.is_string() && (v == "json" || v == "tiff")))
-      throw Error("format is " + v.dump() + ", not \"json\" or \"tiff\"", "json: the summary with the file in base64; tiff: the file");
+    else if (key == "format" && !(v.is_string() && (v == "json" || v == "tiff" || v == "glb")))
+      throw Error("format is " + v.dump() + ", not \"json\", \"tiff\" or \"glb\"", "json: the summary with the files in base64; tiff: the GeoTIFF; glb: the overlay");
+    else if (key == "format" && v == "glb") q.overlay = true;
   }
   for (const auto& p : e.params)
     if (p.required && !o.contains(p.name)) throw Error(e.path + " needs '" + p.name + "' (" + p.description + ")", "the parameters are listed at /openapi.json");

@@ -19,7 +19,7 @@ Json schemaOf(const Param& p) {
     case ParamType::Box: s = numbers(4); break;
     case ParamType::Number: s = {{"type", "number"}}; break;
     case ParamType::Bool: s = {{"type", "boolean"}}; break;
-    case ParamType::Format: s = {{"type", "string"}, {"enum", {"json", "tiff"}}}; break;
+    case ParamType::Format: s = {{"type", "string"}, {"enum", {"json", "tiff", "glb"}}}; break;
     case ParamType::Text: s = {{"type", "string"}}; break;
   }
   if (!p.byDefault.is_null()) s["default"] = p.byDefault;
@@ -56,7 +56,7 @@ Json schemas() {
   const Json asked = {{"type", "object"},
                       {"description", "with crs: the answer's points (at, from, to, obstruction, path) back in that CRS; Z in its heights when it and the terrain's CRS both have a vertical datum (input.heights), else kept (the terrain's)"}};
   for (Json* j : {&height, &los, &viewshed, &distance}) (*j)["input"] = input;
-  for (Json* j : {&height, &los, &distance}) (*j)["in_asked_crs"] = asked;
+  for (Json* j : {&height, &los, &viewshed, &distance}) (*j)["in_asked_crs"] = asked;
   const Json metres = {{"type", "number"}, {"description", "metres"}};
   const Json lengths = {{"length", metres}, {"horizontal", metres}, {"climb", metres}, {"descent", metres}};
   Json straight = lengths, shortest = lengths;
@@ -97,6 +97,12 @@ Json schemas() {
   viewshed["visible_cells"] = {{"type", "integer"}};
   viewshed["tested_cells"] = {{"type", "integer"}};
   viewshed["geotiff_base64"] = {{"type", "string"}, {"format", "byte"}, {"description", "one-band GeoTIFF on the terrain's grid: 255 visible, 0 not"}};
+  viewshed["observer"] = point;
+  viewshed["observer"]["description"] = "the observer's eye: at, the surface height there plus observer_height";
+  viewshed["overlay_glb_base64"] = {{"type", "string"}, {"format", "byte"}, {"description", "with overlay: the draped overlay GLB (docs/queries.md)"}};
+  viewshed["overlay"] = {{"type", "object"},
+                         {"description", "with overlay: its frame (crs, origin), lift, cells [columns, rows] from first_cell [column, row] of the terrain's grid, "
+                                         "stride, visible_cells, hidden_cells, vertices, triangles"}};
   const auto object = [](const Json& props) { return Json{{"type", "object"}, {"properties", props}}; };
   distance["straight"] = object(straight);
   distance["shortest"] = object(shortest);
@@ -112,7 +118,10 @@ Json schemas() {
 
 Json responses(const Endpoint& e) {
   Json ok = {{"description", "the answer"}, {"content", {{"application/json", {{"schema", ref(e.kind)}}}}}};
-  if (e.kind == "viewshed") ok["content"]["image/tiff"] = {{"schema", {{"type", "string"}, {"format", "binary"}}}};
+  if (e.kind == "viewshed") {
+    ok["content"]["image/tiff"] = {{"schema", {{"type", "string"}, {"format", "binary"}}}};
+    ok["content"]["model/gltf-binary"] = {{"schema", {{"type", "string"}, {"format", "binary"}}}};
+  }
   const Json error = {{"content", {{"application/json", {{"schema", ref("Error")}}}}}};
   Json bad = error, missing = error;
   bad["description"] = "a bad request: invalid JSON, an unknown parameter, a missing or non-finite coordinate, a point outside the terrain, a request over a limit";

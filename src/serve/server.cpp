@@ -16,7 +16,9 @@
 
 #include "core/diagnostics.hpp"
 #include "core/strings.hpp"
+#include "export/gltf.hpp"
 #include "io/writers.hpp"
+#include "query/viewshed_overlay.hpp"
 #include "serve/endpoints.hpp"
 #include "serve/http_files.hpp"
 
@@ -49,18 +51,39 @@ std::string base64(const std::string& in) {
   return out;
 }
 
-// The viewshed's GeoTIFF bytes (written by io's writer to a temporary file).
-std::string geotiff(const Image& image) {
+// A temporary file of this process (a writer writes it, readBack reads and removes it).
+fs::path temporaryFile(const char* extension) {
   static std::atomic<unsigned> counter{0};
-  const fs::path file = fs::temp_directory_path() / ("theatergen-serve-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + ".tif");
-  writeImage(image, file);
+  return fs::temp_directory_path() / ("theatergen-serve-" + std::to_string(::getpid()) + "-" + std::to_string(counter++) + extension);
+}
+
+std::string readBack(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
   std::ostringstream bytes;
   bytes << in.rdbuf();
+  in.close();
   std::error_code ec;
   fs::remove(file, ec);
   fs::remove(fs::path(file.string() + ".aux.xml"), ec);
   return std::move(bytes).str();
+}
+
+// The viewshed's GeoTIFF bytes (io's writer).
+std::string geotiff(const Image& image) {
+  const fs::path file = temporaryFile(".tif");
+  writeImage(image, file);
+  return readBack(file);
+}
+
+// The viewshed overlay's GLB bytes (the glTF writer, unlit, texture at most kOverlayMaxTexture a side).
+std::string glb(const Model& overlay) {
+  const fs::path file = temporaryFile(".glb");
+  GltfOptions go;
+  go.unlitTerrain = true;
+  go.maxTextureSize = query::kOverlayMaxTexture;
+  go.extras = {{"content", "viewshed overlay"}};
+  writeGltf(overlay, file, go);
+  return readBack(file);
 }
 
 std::vector<std::string> paths() {
@@ -111,14 +134,16 @@ void answerRequest(const Endpoint& e, const query::Terrain& terrain, const query
     }
     query::Answer a = query::answer(terrain, q, limits, 1);
     if (a.viewshed) {
-      const std::string bytes = geotiff(*a.viewshed);
-      if (o.value("format", std::string("json")) == "tiff") {
+      const std::string format = o.value("format", std::string("json"));
+      if (format == "tiff" || format == "glb") {
         res.set_header("X-Visible-Cells", std::to_string(a.json["visible_cells"].get<std::size_t>()));
         res.set_header("X-Tested-Cells", std::to_string(a.json["tested_cells"].get<std::size_t>()));
-        res.set_content(bytes, "image/tiff");
+        if (format == "tiff") res.set_content(geotiff(*a.viewshed), "image/tiff");
+        else res.set_content(glb(*a.overlay), "model/gltf-binary");
         return;
       }
-      a.json["geotiff_base64"] = base64(bytes);
+      a.json["geotiff_base64"] = base64(geotiff(*a.viewshed));
+      if (a.overlay) a.json["overlay_glb_base64"] = base64(glb(*a.overlay));
     }
     res.set_content(a.json.dump(), kJson);
   } catch (const Error& x) {

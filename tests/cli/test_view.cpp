@@ -467,6 +467,17 @@ double clearance(const query::TerrainSurface& s, const query::Point3& a, const q
   return low;
 }
 
+// "X,Y,Z": ECEF metres of map point (x, y, z) of a scene.json model (its frame and matrix).
+std::string ecefText(const Json& m, double x, double y, double z) {
+  const Json& origin = m["frame"]["origin"];
+  const double e = x - origin[0].get<double>(), n = y - origin[1].get<double>(), u = z - origin[2].get<double>();
+  std::string out;
+  for (int i = 0; i < 3; ++i)
+    out += (i ? "," : "") + std::to_string(m["matrix"][i].get<double>() * e + m["matrix"][4 + i].get<double>() * n +
+                                            m["matrix"][8 + i].get<double>() * u + m["matrix"][12 + i].get<double>());
+  return out;
+}
+
 }  // namespace
 
 // The page's line-of-sight tool (`view --description`): two clicks where two terrain points are
@@ -487,16 +498,8 @@ TEST(View, ChromiumLineOfSightToolDrawsTheServersAnswer) {
   const query::TerrainSurface s(*loadTerrain(app, req, d, id));
   const Json scene = viewScene(glb);
   const Json& m = scene["models"][0];
-  const Json origin = m["frame"]["origin"];
   ASSERT_EQ(m["frame"]["crs"], "EPSG:3946");
-  const auto ecef = [&](double x, double y, double z) {
-    const double e = x - origin[0].get<double>(), n = y - origin[1].get<double>(), u = z - origin[2].get<double>();
-    std::string out;
-    for (int i = 0; i < 3; ++i)
-      out += (i ? "," : "") + std::to_string(m["matrix"][i].get<double>() * e + m["matrix"][4 + i].get<double>() * n +
-                                              m["matrix"][8 + i].get<double>() * u + m["matrix"][12 + i].get<double>());
-    return out;
-  };
+  const auto ecef = [&](double x, double y, double z) { return ecefText(m, x, y, z); };
   // one clearly blocked and one clearly visible pair of points 1.8 m above the ground, in the
   // middle of the theater (away from its buildings' roofs: the click lands on what is drawn)
   struct Pair { query::Point3 a, b; bool found = false; } blocked, visible;
@@ -551,4 +554,121 @@ TEST(View, ChromiumLineOfSightToolDrawsTheServersAnswer) {
   EXPECT_GT(px["red"].get<int>(), 20) << describe(r);
   EXPECT_GT(px["green"].get<int>(), 20) << describe(r);
   EXPECT_GT(px["yellow"].get<int>(), 5) << describe(r);
+}
+
+// The page's viewshed tool (`view --description`): a click where a terrain point is drawn asks
+// /viewshed with the draped overlay. The GLB the page draws passes the validator and its texture
+// is the library's viewshed from the point the page asked (every cell); the overlay turns pixels
+// green and red; and where a cell the server's answer says visible and one it says hidden are
+// drawn, the screen is green and red. The cells are chosen so that they, and their 8 neighbours,
+// keep their state for an observer anywhere within 2 m of the intended one (the click lands
+// within about 1 m), clear of the houses (which hide the ground).
+TEST(View, ChromiumViewshedToolDrapesTheServersAnswer) {
+  TG_REQUIRE_CESIUM();
+  const fs::path dir = tg::test::scratchDir("view_viewshed");
+  const fs::path glb = buildSmallTheater(dir);
+  App app;
+  Diagnostics d;
+  QueryRequest req;
+  req.description = (dir / "theater.json").string();
+  req.outDir = (dir / "out").string();
+  std::string id;
+  const query::TerrainSurface s(*loadTerrain(app, req, d, id));
+  const GridGeometry& g = s.raster().grid;
+  const Json scene = viewScene(glb);
+  const Json& m = scene["models"][0];
+  // the houses' vertices (map x, y): the observer and the cells keep 25 m off them
+  const auto model = tg::test::readGltf(glb);
+  const Json& ext = model.json["asset"]["extras"]["origin"];
+  std::vector<std::array<double, 2>> houses;
+  for (std::size_t i = 0; i < model.json["meshes"].size(); ++i) {
+    if (model.json["meshes"][i].value("name", std::string()).find("terrain") != std::string::npos) continue;
+    const auto p = model.positions(int(i));
+    for (std::size_t k = 0; k < p.size(); k += 3) houses.push_back({ext[0].get<double>() + p[k], ext[1].get<double>() - p[k + 2]});
+  }
+  ASSERT_FALSE(houses.empty()) << "the theater has no houses";
+  const auto clear = [&](double x, double y) {
+    return std::none_of(houses.begin(), houses.end(), [&](const auto& h) { return std::hypot(h[0] - x, h[1] - y) < 25; });
+  };
+  double ox = 0, oy = 0;
+  for (double r = 0; r <= 100 && ox == 0; r += 10)
+    for (double a = 0; a < 6.28 && ox == 0; a += 0.5)
+      if (clear(1840250 + r * std::cos(a), 5170250 + r * std::sin(a))) ox = 1840250 + r * std::cos(a), oy = 5170250 + r * std::sin(a);
+  ASSERT_NE(ox, 0) << "no observer clear of the houses";
+  const double radius = 150;
+  const auto viewshedFrom = [&](double x, double y) {
+    query::QueryParams q;
+    q.kind = "viewshed";
+    q.at = {x, y};
+    q.radius = radius;
+    return query::answer({id, s}, q);
+  };
+  std::vector<query::Answer> shots;
+  for (double dx : {-2.0, 0.0, 2.0})
+    for (double dy : {-2.0, 0.0, 2.0}) shots.push_back(viewshedFrom(ox + dx, oy + dy));
+  const auto visibleIn = [&](const query::Answer& a, int c, int r) { return a.viewshed->pixels[std::size_t(r) * std::size_t(g.width) + std::size_t(c)] == 255; };
+  std::array<int, 2> cell[2] = {{-1, -1}, {-1, -1}};  // [0] visible, [1] hidden
+  for (int r = 1; r + 1 < g.height; ++r)
+    for (int c = 1; c + 1 < g.width; ++c) {
+      const double dist = std::hypot(g.cellX(c) - ox, g.cellY(r) - oy);
+      if (dist < 40 || dist > radius - 15 || !clear(g.cellX(c), g.cellY(r))) continue;
+      const bool v = visibleIn(shots[0], c, r);
+      if (cell[v ? 0 : 1][0] >= 0) continue;
+      bool same = true;
+      for (const auto& a : shots)
+        for (int j = -1; j <= 1; ++j)
+          for (int i = -1; i <= 1; ++i) same = same && visibleIn(a, c + i, r + j) == v;
+      if (same) cell[v ? 0 : 1] = {c, r};
+    }
+  ASSERT_TRUE(cell[0][0] >= 0 && cell[1][0] >= 0) << "no steady visible and hidden cell to probe";
+  const auto onGround = [&](double x, double y, double above) { return ecefText(m, x, y, *s.height(x, y) + above); };
+  tg::test::CesiumCheckOptions o;
+  o.backdrop = false;
+  o.viewArgs = {"--description", req.description};
+  o.screenshot = dir / "before.png";
+  o.checkArgs = {"--viewshed", onGround(ox, oy, 0), "--viewshed-radius", "150",
+                 "--viewshed-probe", onGround(g.cellX(cell[0][0]), g.cellY(cell[0][1]), 0.5) + ";" + onGround(g.cellX(cell[1][0]), g.cellY(cell[1][1]), 0.5),
+                 "--viewshed-screenshot", (dir / "overlay.png").string(), "--viewshed-glb", (dir / "overlay.glb").string(),
+                 "--viewshed-tiff", (dir / "viewshed.tif").string()};
+  const auto r = tg::test::cesiumCheck(glb, o);
+  ASSERT_TRUE(r.ran) << r.output;
+  EXPECT_TRUE(r.report["pageErrors"].empty()) << describe(r);
+  const Json& vs = r.report["viewshed"];
+  ASSERT_TRUE(vs.is_object()) << describe(r);
+  EXPECT_TRUE(vs["errors"].empty()) << describe(r);
+  ASSERT_EQ(vs["results"].size(), 1u) << describe(r);
+  const Json& res = vs["results"][0];
+  const double ax = res["at"][0].get<double>(), ay = res["at"][1].get<double>();
+  EXPECT_NEAR(ax, ox, 2.0) << "where the click landed";
+  EXPECT_NEAR(ay, oy, 2.0);
+  EXPECT_NEAR(res["observer"][2].get<double>(), *s.height(ax, ay) + 1.8, 1e-6);
+  // the overlay the page drew: valid, and the library's viewshed from the asked point, cell by cell
+  EXPECT_EQ(tg::test::validateGltf(dir / "overlay.glb").errors, 0);
+  EXPECT_GT(fs::file_size(dir / "viewshed.tif"), 1000u);
+  const auto drawn = tg::test::readGltf(dir / "overlay.glb");
+  int w = 0, h = 0;
+  const auto rgba = tg::test::imageRgba(drawn, 0, w, h);
+  ASSERT_EQ(w, res["overlay"]["cells"][0].get<int>()) << describe(r);
+  ASSERT_EQ(h, res["overlay"]["cells"][1].get<int>());
+  const int c0 = res["overlay"]["first_cell"][0], r0 = res["overlay"]["first_cell"][1];
+  const query::Answer lib = viewshedFrom(ax, ay);
+  EXPECT_EQ(res["visible_cells"], lib.json["visible_cells"]);
+  const auto texel = [&](int c, int rr) { return &rgba[(std::size_t(rr - r0) * std::size_t(w) + std::size_t(c - c0)) * 4]; };
+  std::size_t wrong = 0;
+  for (int rr = r0; rr < r0 + h; ++rr)
+    for (int c = c0; c < c0 + w; ++c) {
+      if (std::hypot(g.cellX(c) - ax, g.cellY(rr) - ay) > radius) continue;
+      wrong += texel(c, rr)[1] != (visibleIn(lib, c, rr) ? 255 : 0);
+    }
+  EXPECT_EQ(wrong, 0u);
+  EXPECT_EQ(texel(cell[0][0], cell[0][1])[1], 255) << "the visible probe is green in the server's answer";
+  EXPECT_EQ(texel(cell[1][0], cell[1][1])[0], 255) << "the hidden probe is red in the server's answer";
+  // drawn: green and red pixels, and the screen's colour at the two cells
+  const Json& px = r.report["viewshedPixels"];
+  EXPECT_GT(px["green"].get<int>(), 100) << describe(r);
+  EXPECT_GT(px["red"].get<int>(), 100) << describe(r);
+  const Json& probes = r.report["viewshedProbes"];
+  ASSERT_EQ(probes.size(), 2u) << describe(r);
+  EXPECT_EQ(probes[0]["colour"], "green") << probes.dump() << describe(r);
+  EXPECT_EQ(probes[1]["colour"], "red") << probes.dump();
 }

@@ -228,7 +228,7 @@ TEST(Serve, MalformedRequestsGetA400WithAMessageAndTheServerKeepsServing) {
   expect400(c.Post("/los", Json{{"from", {1840100, 5170100, "2"}}, {"to", {1840200, 5170200, 2}}}.dump(), json), "not a number", "a string coordinate");
   std::vector<std::vector<double>> many(10001, {1840100, 5170100, 2});
   expect400(c.Post("/los/batch", Json{{"from", many}, {"to", many}}.dump(), json), "more than 10000", "a batch over the cap");
-  expect400(c.Post("/viewshed", Json{{"at", {1840300, 5170300}}, {"radius", 10}, {"format", "png"}}.dump(), json), "not \"json\" or \"tiff\"", "a bad format");
+  expect400(c.Post("/viewshed", Json{{"at", {1840300, 5170300}}, {"radius", 10}, {"format", "png"}}.dump(), json), "\"tiff\" or \"glb\"", "a bad format");
   // a body over the limit: answered from its Content-Length, before it is read
   const std::string big = rawRequest(srv.port, "POST /los/batch HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100000000\r\nConnection: close\r\n\r\n{");
   EXPECT_EQ(big.rfind("HTTP/1.1 400", 0), 0u) << big.substr(0, 200);

@@ -128,6 +128,7 @@ CesiumCheck cesiumCheck(const fs::path& target, const CesiumCheckOptions& option
   if (!options.backdrop) argv.insert(argv.end(), {"--backdrop", "off"});
   if (!options.los.empty()) argv.insert(argv.end(), {"--los", options.los});
   if (!options.losScreenshot.empty()) argv.insert(argv.end(), {"--los-screenshot", options.losScreenshot.string()});
+  argv.insert(argv.end(), options.checkArgs.begin(), options.checkArgs.end());
   if (options.range > 0) argv.insert(argv.end(), {"--range", std::to_string(options.range)});
   if (options.landcoverColours) argv.insert(argv.end(), {"--landcover-colours", "on"});
   if (!options.landcoverScreenshot.empty()) argv.insert(argv.end(), {"--landcover-screenshot", options.landcoverScreenshot.string()});
@@ -163,6 +164,21 @@ std::vector<unsigned char> pixelsOf(const fs::path& png, int& w, int& h) {
   unsigned char* p = stbi_load(png.string().c_str(), &w, &h, &n, 3);
   if (!p) return {};
   std::vector<unsigned char> out(p, p + std::size_t(w) * std::size_t(h) * 3);
+  stbi_image_free(p);
+  return out;
+}
+
+std::vector<unsigned char> imageRgba(const Gltf& gltf, std::size_t image, int& w, int& h) {
+  const auto& img = gltf.json.at("images").at(image);
+  if (!img.contains("bufferView")) return {};
+  const auto& view = gltf.json.at("bufferViews").at(img["bufferView"].get<std::size_t>());
+  const auto& bytes = gltf.bufferBytes(view.value("buffer", std::size_t(0)));
+  const std::size_t offset = view.value("byteOffset", std::size_t(0)), length = view.at("byteLength").get<std::size_t>();
+  if (offset + length > bytes.size()) return {};
+  int n = 0;
+  unsigned char* p = stbi_load_from_memory(bytes.data() + offset, int(length), &w, &h, &n, 4);
+  if (!p) return {};
+  std::vector<unsigned char> out(p, p + std::size_t(w) * std::size_t(h) * 4);
   stbi_image_free(p);
   return out;
 }

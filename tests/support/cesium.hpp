@@ -50,6 +50,7 @@ struct CesiumCheckOptions {
   std::string los;                   // "X,Y,Z;X,Y,Z" ECEF metres: the line-of-sight tool's two clicks
                                      // (report "los", "losPixels"; tools/cesium-check.mjs --los)
   std::filesystem::path losScreenshot;  // where to save the PNG with the lines drawn (empty: not saved)
+  std::vector<std::string> checkArgs; // more arguments of tools/cesium-check.mjs (e.g. {"--viewshed", "X,Y,Z"})
   double range = 0;                  // > 0: once loaded, the camera moved to `range` times its distance
                                      // along its view (0.1 close, 4 far), then settled again
   bool landcoverColours = false;     // after the screenshot, every model and tileset drawn unlit in the colour
@@ -63,5 +64,10 @@ CesiumCheck cesiumCheck(const std::filesystem::path& target, const CesiumCheckOp
 
 // The pixels of a PNG screenshot as RGB bytes, row-major (w x h x 3); empty when unreadable.
 std::vector<unsigned char> pixelsOf(const std::filesystem::path& png, int& w, int& h);
+
+struct Gltf;
+// Image `image` of a parsed glTF (a PNG in its buffer) as RGBA bytes, row-major (w x h x 4);
+// empty when unreadable.
+std::vector<unsigned char> imageRgba(const Gltf& gltf, std::size_t image, int& w, int& h);
 
 }  // namespace tg::test
