@@ -232,6 +232,9 @@ void addOthers(CLI::App& cli, Command& c) {
   query->add_option("--observer-height", q.params.observerHeight, "viewshed: eye height above the surface, metres")->capture_default_str();
   query->add_option("--target-height", q.params.targetHeight, "viewshed: target height above the surface, metres")->capture_default_str();
   query->add_option("--out", q.out, "viewshed: GeoTIFF to write (255 visible, 0 hidden or out of range); distance: the path's GeoJSON");
+  query->add_option("--overlay", q.overlay, "viewshed: also write its draped overlay, a GLB (green visible, red hidden cells within the radius; docs/queries.md)");
+  query->add_option("--overlay-origin", q.params.overlayOrigin, "viewshed: X,Y,Z (in --crs) of the overlay's frame, the theater's origin (default: the observer's ground point)")->delimiter(',');
+  query->add_option("--overlay-lift", q.params.overlayLift, "viewshed: metres the overlay lies over the surface (0..100)")->capture_default_str();
 
   auto* srv = c.serve = cli.add_subcommand("serve", "Serve a theater's queries (height, los, viewshed) as JSON over HTTP on 127.0.0.1, with an OpenAPI document and its output folder's files");
   srv->add_option("FILE", c.serveRequest.description, "the theater's description (.json)")->required();

@@ -5,6 +5,7 @@
 #include "core/strings.hpp"
 #include "io/writers.hpp"
 #include "query/terrain_query.hpp"
+#include "serve/server.hpp"
 
 namespace tg {
 namespace fs = std::filesystem;
@@ -70,6 +71,8 @@ std::unique_ptr<query::FeatureScene> loadFeatures(const App& app, const QueryReq
 
 Json runQuery(const App& app, const QueryRequest& q, Diagnostics& diags) {
   if (q.params.kind == "viewshed" && q.out.empty()) throw Error("viewshed needs --out FILE.tif");
+  if (q.overlay.empty() && (!q.params.overlayOrigin.empty() || q.params.overlay))
+    throw Error("--overlay-origin needs --overlay FILE.glb", "name the GLB to write the draped overlay to");
   std::string id;
   const auto raster = loadTerrain(app, q, diags, id);
   const query::TerrainSurface surface(*raster);
@@ -86,10 +89,16 @@ Json runQuery(const App& app, const QueryRequest& q, Diagnostics& diags) {
     terrain.landCover = covered->landCover.get();
     terrain.landCoverFrame = covered->frame;
   }
-  query::Answer a = query::answer(terrain, q.params, {}, 0);
+  query::QueryParams params = q.params;
+  params.overlay = !q.overlay.empty() && params.kind == "viewshed";
+  query::Answer a = query::answer(terrain, params, {}, 0);
   if (a.viewshed) {
     writeImage(*a.viewshed, q.out);
     a.json["file"] = q.out;
+  }
+  if (a.overlay) {
+    serve::writeOverlayGlb(*a.overlay, q.overlay);
+    a.json["overlay"]["file"] = q.overlay;
   }
   if (a.json.contains("path") && !q.out.empty()) {
     AtomicFile f(q.out);

@@ -23,6 +23,7 @@ struct QueryRequest {
   Variables vars;
   query::QueryParams params;      // kind, points and options
   std::string out;                // viewshed: GeoTIFF to write (255 visible, 0 not); distance: the path's GeoJSON
+  std::string overlay;            // viewshed: the draped overlay GLB to write too (query/viewshed_overlay.hpp); empty = none
 };
 
 // The theater's elevation data (request.terrain, or the only one), evaluated through the build

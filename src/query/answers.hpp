@@ -71,7 +71,7 @@ struct Terrain {
 struct Answer {
   Json json;
   std::optional<Image> viewshed;  // the viewshed's one-band image (255 visible, 0 not), georeferenced
-  std::shared_ptr<const Model> overlay;  // with QueryParams::overlay: the viewshed's draped overlay
+  std::shared_ptr<const Model> overlay = nullptr;  // with QueryParams::overlay: the viewshed's draped overlay
 };
 
 // Answers one query. Throws tg::Error (message and hint) for a bad request: a point without its

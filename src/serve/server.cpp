@@ -75,14 +75,10 @@ std::string geotiff(const Image& image) {
   return readBack(file);
 }
 
-// The viewshed overlay's GLB bytes (the glTF writer, unlit, texture at most kOverlayMaxTexture a side).
+// The viewshed overlay's GLB bytes.
 std::string glb(const Model& overlay) {
   const fs::path file = temporaryFile(".glb");
-  GltfOptions go;
-  go.unlitTerrain = true;
-  go.maxTextureSize = query::kOverlayMaxTexture;
-  go.extras = {{"content", "viewshed overlay"}};
-  writeGltf(overlay, file, go);
+  writeOverlayGlb(overlay, file);
   return readBack(file);
 }
 
@@ -155,6 +151,14 @@ void answerRequest(const Endpoint& e, const query::Terrain& terrain, const query
 }
 
 }  // namespace
+
+void writeOverlayGlb(const Model& overlay, const fs::path& file) {
+  GltfOptions go;
+  go.unlitTerrain = true;
+  go.maxTextureSize = query::kOverlayMaxTexture;
+  go.extras = {{"content", "viewshed overlay"}};
+  writeGltf(overlay, file, go);
+}
 
 void mountQueries(httplib::Server& http, const query::Terrain& terrain, const query::QueryLimits& limits) {
   for (const auto& e : endpoints()) {

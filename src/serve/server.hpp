@@ -72,6 +72,10 @@ void mountQueries(httplib::Server& http, const std::string& terrainId, const que
 // what it points to must outlive the server).
 void mountQueries(httplib::Server& http, const query::Terrain& terrain, const query::QueryLimits& limits);
 
+// Writes a viewshed's draped overlay (query::Answer::overlay) as a GLB: unlit
+// (KHR_materials_unlit), its texture at most kOverlayMaxTexture a side. Throws tg::Error.
+void writeOverlayGlb(const Model& overlay, const std::filesystem::path& file);
+
 // The OpenAPI 3.0 document of every endpoint, parameter and answer.
 Json openApi(const ServeOptions& options);
 
