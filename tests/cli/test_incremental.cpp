@@ -322,6 +322,20 @@ TEST(Query, CliAnswersHeightLineOfSightAndViewshedOfABuiltTheater) {
   EXPECT_TRUE(fs::exists(vs));
   EXPECT_GT(v.at("tested_cells").get<int>(), 17000);
   EXPECT_EQ(v.at("visible_cells"), v.at("tested_cells"));
+  // with its draped overlay (all green from up there), valid glTF
+  const fs::path overlay = f.dir / "overlay.glb";
+  ASSERT_EQ(query({"viewshed", "--at", "1840200,5170200", "--radius", "150", "--observer-height", "1000", "--out", vs.string(), "--overlay",
+                   overlay.string(), "--overlay-lift", "0.1"}),
+            0)
+      << out;
+  const Json ov = Json::parse(out).at("overlay");
+  EXPECT_EQ(ov.at("file"), overlay.string());
+  EXPECT_EQ(ov.at("visible_cells"), v.at("visible_cells"));
+  EXPECT_EQ(ov.at("hidden_cells"), 0);
+  EXPECT_DOUBLE_EQ(ov.at("lift").get<double>(), 0.1);
+  EXPECT_EQ(tg::test::validateGltf(overlay).errors, 0);
+  EXPECT_EQ(query({"viewshed", "--at", "1840200,5170200", "--radius", "150", "--out", vs.string(), "--overlay-origin", "1840200,5170200,0"}), 1);
+  EXPECT_NE(out.find("--overlay-origin needs --overlay FILE.glb"), std::string::npos) << out;
   // the height at the same centre asked in lon/lat (GIS order), and a ground distance with its GeoJSON file
   const auto ll = tg::Transformer(tg::Crs::fromUser("EPSG:3946"), tg::Crs::fromUser("EPSG:4326")).transform(x, y);
   char at[96];
