@@ -30,6 +30,7 @@ struct QueryRequest {
   // model is set, the data come from its node cache (by id); otherwise `description` is the
   // description the files record, evaluated through the folder's cache (outDir).
   std::shared_ptr<const BuiltTheater> built;
+  std::string overlay;            // viewshed: the draped overlay GLB to write too (query/viewshed_overlay.hpp); empty = none
 };
 
 // When request.description names a built theater (an output folder, a .glb / .gltf, a tileset.json:
