@@ -4,8 +4,10 @@
 // and CPU rate per core), and the full LAS reader path (records to a cloud) per second, CPU
 // seconds beside wall time.
 //
-//   bench_laz [--repeat N] [--lazperf node_modules/laz-perf] [file.laz ...]
+//   bench_laz [--repeat N] [--lazperf node_modules/laz-perf] [--decode-only] [file.laz ...]
 //
+// --decode-only runs only the one-core record decodes (every field, and the cloud's fields of
+// layered LAZ), e.g. under `valgrind --tool=callgrind` to count instructions per point.
 // --lazperf runs the npm laz-perf WebAssembly decoder (node bench/lazperf.js) on the same files
 // in the same run and prints the ratios of the speeds per core (install it anywhere with
 // `npm install laz-perf`).
@@ -98,7 +100,14 @@ std::optional<Timing> lazperf(const std::string& module, int repeat, const std::
   return t;
 }
 
-void benchFile(const std::filesystem::path& file, int repeat, const std::string& module) {
+tg::io::LazFields cloudFields() {  // what readLasPoints keeps
+  tg::io::LazFields cloud;
+  cloud.flags = cloud.scanAngle = cloud.userData = cloud.pointSourceId = cloud.gpsTime = cloud.nir = cloud.extraBytes =
+      cloud.wavePacket = false;
+  return cloud;
+}
+
+void benchFile(const std::filesystem::path& file, int repeat, const std::string& module, bool decodeOnly) {
   tg::io::LasFileBytes bytes(file);
   const tg::io::LasHeader h = tg::io::readLasHeader(bytes, file.string());
   const std::string name = file.filename().string();
@@ -115,6 +124,12 @@ void benchFile(const std::filesystem::path& file, int repeat, const std::string&
   };
   const Timing all = measure(repeat, [&] { return records({}); });
   print("records", name, all);
+  if (decodeOnly) {
+    if (h.pointFormat >= 6) {
+      print("selected", name, measure(repeat, [&] { return records(cloudFields()); }));
+    }
+    return;
+  }
   // The chunks shared among threads (chunk i to thread i mod T), each with its own file and
   // reader: the chunk table gives every chunk's offset, so chunks decode independently.
   for (const unsigned threads : {2u}) {
@@ -139,10 +154,7 @@ void benchFile(const std::filesystem::path& file, int repeat, const std::string&
     print(threads == 2 ? "2 threads" : "threads", name, t);
   }
   if (h.pointFormat >= 6) {
-    tg::io::LazFields cloud;  // what readLasPoints keeps
-    cloud.flags = cloud.scanAngle = cloud.userData = cloud.pointSourceId = cloud.gpsTime = cloud.nir = cloud.extraBytes =
-        cloud.wavePacket = false;
-    print("selected", name, measure(repeat, [&] { return records(cloud); }));
+    print("selected", name, measure(repeat, [&] { return records(cloudFields()); }));
   }
   print("cloud", name, measure(repeat, [&] {
           return static_cast<std::uint64_t>(tg::io::readLasPoints(bytes, h, {}, file.string()).size());
@@ -157,10 +169,12 @@ void benchFile(const std::filesystem::path& file, int repeat, const std::string&
 int main(int argc, char** argv) {
   int repeat = 5;
   std::string module;
+  bool decodeOnly = false;
   std::vector<std::filesystem::path> files;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
     else if (std::strcmp(argv[i], "--lazperf") == 0 && i + 1 < argc) module = argv[++i];
+    else if (std::strcmp(argv[i], "--decode-only") == 0) decodeOnly = true;
     else files.emplace_back(argv[i]);
   }
   if (files.empty()) files = defaultFiles();
@@ -172,7 +186,7 @@ int main(int argc, char** argv) {
   std::getline(std::ifstream("/proc/loadavg"), load);
   std::printf("load average: %s (2 cores shared: a loaded machine gives lower figures)\n", load.c_str());
   try {
-    for (const auto& file : files) benchFile(file, repeat, module);
+    for (const auto& file : files) benchFile(file, repeat, module, decodeOnly);
   } catch (const tg::Error& e) {
     std::fprintf(stderr, "bench_laz: %s\n", e.what());
     return 1;

@@ -8,6 +8,12 @@
 namespace tg::io::laz {
 
 namespace {
+#ifndef TGTB_K
+#define TGTB_K 4
+#endif
+#ifndef TGTB_CAP
+#define TGTB_CAP 10
+#endif
 constexpr std::uint32_t kBitShift = kLazBitShift;
 constexpr std::uint32_t kBitMaxCount = 1u << kBitShift;
 constexpr std::uint32_t kSymShift = kLazSymShift;
@@ -18,7 +24,7 @@ SymbolModel::SymbolModel(std::uint32_t symbols) : symbols_(std::clamp<std::uint3
   lastSymbol_ = symbols_ - 1;
   if (symbols_ > 16) {  // a lookup table speeds the search of large alphabets
     std::uint32_t tableBits = 3;
-    while (symbols_ > (1u << (tableBits + 2))) ++tableBits;
+    while (tableBits < TGTB_CAP && (1u << tableBits) < TGTB_K * symbols_) ++tableBits;
     tableSize_ = 1u << tableBits;
     tableShift_ = kSymShift - tableBits;
     table_.assign(tableSize_ + 2, 0);

@@ -13,6 +13,7 @@
 // and are counted, so a damaged stream ends as an error (overrun()) rather than a hang.
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 namespace tg::io::laz {
@@ -87,10 +88,24 @@ class ArithDecoder {
     ++overrun_;
     return 0;
   }
-  void renorm() {
-    do {
+  // After every symbol: shifts in the bytes that bring length_ back to 2^24 or more (0 to 3: a
+  // symbol leaves length_ >= 2^5), without a branch on the count while 4 bytes remain (whether a
+  // symbol needs bytes is a coin toss); byte by byte near the end, past which bytes are 0.
+  TG_LAZ_INLINE void renorm() {
+    if (end_ - cur_ >= 4) [[likely]] {
+      const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_ | 1u)) >> 3;  // bytes: 0 when >= 2^24
+      std::uint32_t w;
+      std::memcpy(&w, cur_, 4);
+      w = __builtin_bswap32(w);  // the next 4 bytes, first one highest
+      value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << (8 * s)) | (std::uint64_t{w} >> (32 - 8 * s)));
+      length_ <<= 8 * s;
+      cur_ += s;
+      return;
+    }
+    while (length_ < kLazMinLength) {
       value_ = (value_ << 8) | byte();
-    } while ((length_ <<= 8) < kLazMinLength);
+      length_ <<= 8;
+    }
   }
   const unsigned char* cur_ = nullptr;
   const unsigned char* end_ = nullptr;
@@ -132,7 +147,7 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
     value_ -= x;
     length_ -= x;
   }
-  if (length_ < kLazMinLength) renorm();
+  renorm();
   if (--m.untilUpdate_ == 0) m.update();
   return sym;
 }
@@ -155,18 +170,18 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
   } else {
     length_ >>= kLazSymShift;
     std::uint32_t n = m.symbols_, k = n >> 1;
-    do {  // branch-free steps (conditional moves): the comparisons are unpredictable
+    do {  // branch-free steps (masks: GCC turns selects into branches, and the comparisons are unpredictable)
       const std::uint32_t z = length_ * m.distribution_[k];
-      const bool above = z > value_;
-      n = above ? k : n;
-      y = above ? z : y;
-      sym = above ? sym : k;
-      x = above ? x : z;
+      const std::uint32_t above = 0u - static_cast<std::uint32_t>(z > value_);  // all ones when z > value
+      n = (k & above) | (n & ~above);
+      y = (z & above) | (y & ~above);
+      sym = (sym & above) | (k & ~above);
+      x = (x & above) | (z & ~above);
     } while ((k = (sym + n) >> 1) != sym);
   }
   value_ -= x;
   length_ = y - x;
-  if (length_ < kLazMinLength) renorm();
+  renorm();
   ++m.count_[sym];
   if (--m.untilUpdate_ == 0) m.update();
   return sym;
@@ -175,7 +190,7 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
 TG_LAZ_INLINE std::uint32_t ArithDecoder::readShort() {
   const std::uint32_t sym = value_ / (length_ >>= 16);
   value_ -= length_ * sym;
-  if (length_ < kLazMinLength) renorm();
+  renorm();
   return sym & 0xffffu;
 }
 
@@ -188,7 +203,7 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::readBits(std::uint32_t bits) {
   }
   const std::uint32_t sym = value_ / (length_ >>= bits);
   value_ -= length_ * sym;
-  if (length_ < kLazMinLength) renorm();
+  renorm();
   return ((sym & ((1u << bits) - 1)) << shift) | lower;
 }
 
@@ -206,8 +221,8 @@ TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(SymbolModel& bitsM
   }
   // c in [0, 2^k): the upper half is positive (2^(k-1) .. 2^k - 1 -> +2^(k-1) + 1 ..), the lower
   // half negative (0 .. 2^(k-1) - 1 -> -(2^k - 1) ..).
-  if (c >= (1u << (k_ - 1))) return static_cast<std::int32_t>(c + 1);
-  return static_cast<std::int32_t>(c - ((1u << k_) - 1));
+  // Branch-free (the sign is a coin toss): c + 1, less 2^k in the lower half.
+  return static_cast<std::int32_t>(c + 1 - (c < (1u << (k_ - 1)) ? 1u << k_ : 0u));
 }
 
 TG_LAZ_INLINE std::int32_t IntegerDecompressor::decompress(std::int32_t prediction, std::uint32_t context) {

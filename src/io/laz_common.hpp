@@ -4,6 +4,7 @@
 // 2013; LASzip/design/specification.rst): little-endian loads and stores, the running median of
 // the last 5 coordinate differences, symbol models created on first use per context, and the
 // return-number context tables.
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <cstring>
@@ -25,66 +26,28 @@ void st(unsigned char* p, T v) {
 }
 
 // Running median of the last 5 values (LASzip's "StreamingMedian5"): values kept sorted, the
-// insertion side alternating so that the window stays centred. Starts as five zeros.
+// insertion side alternating so that the window stays centred. Starts as five zeros. Each add
+// drops one end (the largest while high_, else the smallest) and inserts x among the other four;
+// high_ then says whether x went below the median. Written with min/max (no data-dependent
+// branches: the comparisons are unpredictable), the same values as the branchy insertion.
 class Median5 {
  public:
   [[nodiscard]] std::int32_t get() const { return v_[2]; }
   void add(std::int32_t x) {
-    if (high_) addHigh(x);
-    else addLow(x);
+    auto& v = v_;
+    // the four kept, sorted: v[0..3] (largest dropped, o = 0) or v[1..4] (smallest dropped, o = 1),
+    // picked by index (a select on high_ compiles to a branch)
+    const std::size_t o = high_ ? 0 : 1;
+    const std::int32_t a0 = v[o], a1 = v[o + 1], a2 = v[o + 2], a3 = v[o + 3];
+    high_ = static_cast<std::int64_t>(x) < static_cast<std::int64_t>(v[2]) + static_cast<std::int64_t>(o);  // x < v[2], or x <= v[2]
+    v[0] = std::min(a0, x);
+    v[1] = std::max(a0, std::min(a1, x));
+    v[2] = std::max(a1, std::min(a2, x));
+    v[3] = std::max(a2, std::min(a3, x));
+    v[4] = std::max(a3, x);
   }
 
  private:
-  void addHigh(std::int32_t x) {
-    auto& v = v_;
-    if (x < v[2]) {
-      v[4] = v[3];
-      v[3] = v[2];
-      if (x < v[0]) {
-        v[2] = v[1];
-        v[1] = v[0];
-        v[0] = x;
-      } else if (x < v[1]) {
-        v[2] = v[1];
-        v[1] = x;
-      } else {
-        v[2] = x;
-      }
-    } else {
-      if (x < v[3]) {
-        v[4] = v[3];
-        v[3] = x;
-      } else {
-        v[4] = x;
-      }
-      high_ = false;
-    }
-  }
-  void addLow(std::int32_t x) {
-    auto& v = v_;
-    if (v[2] < x) {
-      v[0] = v[1];
-      v[1] = v[2];
-      if (v[4] < x) {
-        v[2] = v[3];
-        v[3] = v[4];
-        v[4] = x;
-      } else if (v[3] < x) {
-        v[2] = v[3];
-        v[3] = x;
-      } else {
-        v[2] = x;
-      }
-    } else {
-      if (v[1] < x) {
-        v[0] = v[1];
-        v[1] = x;
-      } else {
-        v[0] = x;
-      }
-      high_ = true;
-    }
-  }
   std::array<std::int32_t, 5> v_{};
   bool high_ = true;
 };
