@@ -40,14 +40,23 @@ class Median5 {
     const std::size_t o = high_ ? 0 : 1;
     const std::int32_t a0 = v[o], a1 = v[o + 1], a2 = v[o + 2], a3 = v[o + 3];
     high_ = static_cast<std::int64_t>(x) < static_cast<std::int64_t>(v[2]) + static_cast<std::int64_t>(o);  // x < v[2], or x <= v[2]
-    v[0] = std::min(a0, x);
-    v[1] = std::max(a0, std::min(a1, x));
-    v[2] = std::max(a1, std::min(a2, x));
-    v[3] = std::max(a2, std::min(a3, x));
-    v[4] = std::max(a3, x);
+    v[0] = lo(a0, x);
+    v[1] = hi(a0, lo(a1, x));
+    v[2] = hi(a1, lo(a2, x));
+    v[3] = hi(a2, lo(a3, x));
+    v[4] = hi(a3, x);
   }
 
  private:
+  // min and max by masks: GCC compiles std::min/std::max chains here into branches
+  static std::int32_t lo(std::int32_t a, std::int32_t b) {
+    const std::int64_t d = std::int64_t{a} - b;
+    return static_cast<std::int32_t>(b + (d & (d >> 63)));
+  }
+  static std::int32_t hi(std::int32_t a, std::int32_t b) {
+    const std::int64_t d = std::int64_t{a} - b;
+    return static_cast<std::int32_t>(a - (d & (d >> 63)));
+  }
   std::array<std::int32_t, 5> v_{};
   bool high_ = true;
 };
