@@ -119,12 +119,16 @@ class IntegerDecompressor {
   IntegerDecompressor(ArithDecoder& dec, std::uint32_t bits, std::uint32_t contexts, std::uint32_t bitsHigh = 8);
   void reset();
   // The decoded value: prediction + correction, wrapped into the `bits`-bit range.
-  std::int32_t decompress(std::int32_t prediction, std::uint32_t context = 0);
+  std::int32_t decompress(std::int32_t prediction, std::uint32_t context = 0) { return decompress(*dec_, prediction, context); }
+  // The same from `dec`, a copy of the decoder given at construction that the caller keeps in a
+  // local variable during a point (its state then stays in registers: through the pointer, every
+  // symbol stores and reloads it, as the compiler cannot rule out aliasing with the models).
+  std::int32_t decompress(ArithDecoder& dec, std::int32_t prediction, std::uint32_t context = 0);
   // The bit count k of the last correction (0-32), a context for other fields.
   [[nodiscard]] std::uint32_t k() const { return k_; }
 
  private:
-  std::int32_t readCorrector(SymbolModel& bitsModel);
+  std::int32_t readCorrector(ArithDecoder& dec, SymbolModel& bitsModel);
   ArithDecoder* dec_;
   std::uint32_t bitsHigh_, corrBits_, corrRange_;
   std::int32_t corrMin_;
@@ -207,17 +211,17 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::readBits(std::uint32_t bits) {
   return ((sym & ((1u << bits) - 1)) << shift) | lower;
 }
 
-TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(SymbolModel& bitsModel) {
-  k_ = dec_->decodeSymbol(bitsModel);
-  if (k_ == 0) return static_cast<std::int32_t>(dec_->decodeBit(corrector0_));
+TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(ArithDecoder& dec, SymbolModel& bitsModel) {
+  k_ = dec.decodeSymbol(bitsModel);
+  if (k_ == 0) return static_cast<std::int32_t>(dec.decodeBit(corrector0_));
   if (k_ >= 32) return corrMin_;
   std::uint32_t c = 0;
   if (k_ <= bitsHigh_) {
-    c = dec_->decodeSymbol(corrector_[k_ - 1]);
+    c = dec.decodeSymbol(corrector_[k_ - 1]);
   } else {
     const std::uint32_t k1 = k_ - bitsHigh_;
-    c = dec_->decodeSymbol(corrector_[k_ - 1]);
-    c = (c << k1) | dec_->readBits(k1);
+    c = dec.decodeSymbol(corrector_[k_ - 1]);
+    c = (c << k1) | dec.readBits(k1);
   }
   // c in [0, 2^k): the upper half is positive (2^(k-1) .. 2^k - 1 -> +2^(k-1) + 1 ..), the lower
   // half negative (0 .. 2^(k-1) - 1 -> -(2^k - 1) ..).
@@ -225,9 +229,9 @@ TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(SymbolModel& bitsM
   return static_cast<std::int32_t>(c + 1 - (c < (1u << (k_ - 1)) ? 1u << k_ : 0u));
 }
 
-TG_LAZ_INLINE std::int32_t IntegerDecompressor::decompress(std::int32_t prediction, std::uint32_t context) {
+TG_LAZ_INLINE std::int32_t IntegerDecompressor::decompress(ArithDecoder& dec, std::int32_t prediction, std::uint32_t context) {
   SymbolModel& m = mBits_[context < contexts_ ? context : contexts_ - 1];
-  const std::int32_t corr = readCorrector(m);
+  const std::int32_t corr = readCorrector(dec, m);
   // wrapping arithmetic in the corrector's range (modulo 2^32 for 32 bits)
   std::int64_t real = static_cast<std::int64_t>(prediction) + corr;
   if (corrRange_ != 0) {

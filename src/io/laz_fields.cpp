@@ -106,30 +106,32 @@ bool GpsTimeDecoder::step() {
 
 RgbDecoder::RgbDecoder(ArithDecoder& d) : d_(&d), used_(128), diff_(6, SymbolModel(256)) {}
 
-[[gnu::always_inline]] inline std::uint32_t RgbDecoder::corr(int model, std::int32_t pred) {
-  const auto c = static_cast<std::int32_t>(d_->decodeSymbol(diff_[static_cast<std::size_t>(model)]));
+[[gnu::always_inline]] inline std::uint32_t RgbDecoder::corr(ArithDecoder& d, int model, std::int32_t pred) {
+  const auto c = static_cast<std::int32_t>(d.decodeSymbol(diff_[static_cast<std::size_t>(model)]));
   return static_cast<std::uint32_t>(c + pred) & 0xffu;
 }
 
 void RgbDecoder::read(const std::uint16_t* last, std::uint16_t* out) {
-  const std::uint32_t sym = d_->decodeSymbol(used_);
+  ArithDecoder d = *d_;  // in registers for the colour (see IntegerDecompressor::decompress)
+  const std::uint32_t sym = d.decodeSymbol(used_);
   const auto lo = [](std::uint32_t x) { return static_cast<std::int32_t>(x & 0xffu); };
   const auto hi = [](std::uint32_t x) { return static_cast<std::int32_t>(x >> 8); };
   const auto clamp = [](std::int32_t x) { return x <= 0 ? 0 : (x >= 255 ? 255 : x); };
   const std::uint32_t l0 = last[0], l1 = last[1], l2 = last[2];
   std::array<std::uint32_t, 3> v{};
-  v[0] = (sym & 1) ? corr(0, lo(l0)) : (l0 & 0xffu);
-  v[0] |= ((sym & 2) ? corr(1, hi(l0)) : static_cast<std::uint32_t>(hi(l0))) << 8;
+  v[0] = (sym & 1) ? corr(d, 0, lo(l0)) : (l0 & 0xffu);
+  v[0] |= ((sym & 2) ? corr(d, 1, hi(l0)) : static_cast<std::uint32_t>(hi(l0))) << 8;
   if (sym & 64) {
     std::int32_t diff = lo(v[0]) - lo(l0);
-    v[1] = (sym & 4) ? corr(2, clamp(diff + lo(l1))) : (l1 & 0xffu);
-    v[2] = (sym & 16) ? corr(4, clamp((diff + (lo(v[1]) - lo(l1))) / 2 + lo(l2))) : (l2 & 0xffu);
+    v[1] = (sym & 4) ? corr(d, 2, clamp(diff + lo(l1))) : (l1 & 0xffu);
+    v[2] = (sym & 16) ? corr(d, 4, clamp((diff + (lo(v[1]) - lo(l1))) / 2 + lo(l2))) : (l2 & 0xffu);
     diff = hi(v[0]) - hi(l0);
-    v[1] |= ((sym & 8) ? corr(3, clamp(diff + hi(l1))) : static_cast<std::uint32_t>(hi(l1))) << 8;
-    v[2] |= (sym & 32) ? corr(5, clamp((diff + (hi(v[1]) - hi(l1))) / 2 + hi(l2))) << 8 : (l2 & 0xff00u);
+    v[1] |= ((sym & 8) ? corr(d, 3, clamp(diff + hi(l1))) : static_cast<std::uint32_t>(hi(l1))) << 8;
+    v[2] |= (sym & 32) ? corr(d, 5, clamp((diff + (hi(v[1]) - hi(l1))) / 2 + hi(l2))) << 8 : (l2 & 0xff00u);
   } else {
     v[1] = v[2] = v[0];
   }
+  *d_ = d;
   for (std::size_t c = 0; c < 3; ++c) out[c] = static_cast<std::uint16_t>(v[c]);
 }
 

@@ -46,7 +46,7 @@ class RgbDecoder {
   void read(const std::uint16_t* last, std::uint16_t* out);
 
  private:
-  std::uint32_t corr(int model, std::int32_t pred);
+  std::uint32_t corr(ArithDecoder& d, int model, std::int32_t pred);
   ArithDecoder* d_;
   SymbolModel used_;
   std::vector<SymbolModel> diff_;

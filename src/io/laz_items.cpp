@@ -42,33 +42,35 @@ class Point10 final : public ItemDecoder {
   }
 
   void read(unsigned char* item) override {
-    const std::uint32_t changed = d_.decodeSymbol(changed_);
-    if (changed & 32) last_[14] = static_cast<std::uint8_t>(d_.decodeSymbol(bitByte_.at(last_[14])));
+    ArithDecoder d = d_;  // in registers for the point (see IntegerDecompressor::decompress)
+    const std::uint32_t changed = d.decodeSymbol(changed_);
+    if (changed & 32) last_[14] = static_cast<std::uint8_t>(d.decodeSymbol(bitByte_.at(last_[14])));
     const std::uint32_t r = last_[14] & 7u, n = (last_[14] >> 3) & 7u;
     const std::uint32_t m = kReturnMap[n][r], l = kReturnLevel[n][r];
     if (changed != 0) {
       if (changed & 16) {
-        lastIntensity_[m] = static_cast<std::uint16_t>(intensity_.decompress(lastIntensity_[m], m < 3 ? m : 3));
+        lastIntensity_[m] = static_cast<std::uint16_t>(intensity_.decompress(d, lastIntensity_[m], m < 3 ? m : 3));
       }
       st<std::uint16_t>(last_ + 12, lastIntensity_[m]);
-      if (changed & 8) last_[15] = static_cast<std::uint8_t>(d_.decodeSymbol(classification_.at(last_[15])));
+      if (changed & 8) last_[15] = static_cast<std::uint8_t>(d.decodeSymbol(classification_.at(last_[15])));
       if (changed & 4) {
-        const std::uint32_t v = d_.decodeSymbol(scanAngle_[(last_[14] >> 6) & 1u]);
+        const std::uint32_t v = d.decodeSymbol(scanAngle_[(last_[14] >> 6) & 1u]);
         last_[16] = static_cast<std::uint8_t>(v + last_[16]);
       }
-      if (changed & 2) last_[17] = static_cast<std::uint8_t>(d_.decodeSymbol(userData_.at(last_[17])));
+      if (changed & 2) last_[17] = static_cast<std::uint8_t>(d.decodeSymbol(userData_.at(last_[17])));
       if (changed & 1)
-        st<std::uint16_t>(last_ + 18, static_cast<std::uint16_t>(sourceId_.decompress(ld<std::uint16_t>(last_ + 18))));
+        st<std::uint16_t>(last_ + 18, static_cast<std::uint16_t>(sourceId_.decompress(d, ld<std::uint16_t>(last_ + 18))));
     }
-    const std::int32_t ddx = dx_.decompress(mx_[m].get(), n == 1 ? 1 : 0);
+    const std::int32_t ddx = dx_.decompress(d, mx_[m].get(), n == 1 ? 1 : 0);
     st<std::uint32_t>(last_, ld<std::uint32_t>(last_) + static_cast<std::uint32_t>(ddx));
     mx_[m].add(ddx);
-    const std::int32_t ddy = dy_.decompress(my_[m].get(), (n == 1 ? 1 : 0) + evenFloor(dx_.k(), 20));
+    const std::int32_t ddy = dy_.decompress(d, my_[m].get(), (n == 1 ? 1 : 0) + evenFloor(dx_.k(), 20));
     st<std::uint32_t>(last_ + 4, ld<std::uint32_t>(last_ + 4) + static_cast<std::uint32_t>(ddy));
     my_[m].add(ddy);
     const std::uint32_t kz = (dx_.k() + dy_.k()) / 2;
-    lastHeight_[l] = z_.decompress(lastHeight_[l], (n == 1 ? 1 : 0) + evenFloor(kz, 18));
+    lastHeight_[l] = z_.decompress(d, lastHeight_[l], (n == 1 ? 1 : 0) + evenFloor(kz, 18));
     st<std::int32_t>(last_ + 8, lastHeight_[l]);
+    d_ = d;
     std::memcpy(item, last_, 20);
   }
 
