@@ -132,9 +132,10 @@ class Point14 final : public LayeredItemDecoder {
     }
     return *ch_[ch];
   }
-  Channel& switchChannel(Channel& c);
-  void readReturns(Channel& c, std::uint32_t changed, bool gpsChange);
-  void readXYZ(Channel& c, bool gpsChange);
+  // The first layer's decoder is `d`, a local copy during a point (see IntegerDecompressor::decompress).
+  Channel& switchChannel(ArithDecoder& d, Channel& c);
+  void readReturns(ArithDecoder& d, Channel& c, std::uint32_t changed, bool gpsChange);
+  void readXYZ(ArithDecoder& d, Channel& c, bool gpsChange);
   void readLayers(Channel& c, std::uint32_t changed, bool gpsChange);
 
   std::array<bool, kLayers> wants_;
@@ -170,8 +171,8 @@ void Point14::init(unsigned char* item, const Layer* layer, std::uint32_t& conte
   open(cur_, first);
 }
 
-Channel& Point14::switchChannel(Channel& c) {
-  const std::uint32_t diff = dec_[kXY].decodeSymbol(c.channel);  // the new channel is the last + diff + 1 (mod 4)
+Channel& Point14::switchChannel(ArithDecoder& d, Channel& c) {
+  const std::uint32_t diff = d.decodeSymbol(c.channel);  // the new channel is the last + diff + 1 (mod 4)
   const std::uint32_t ch = (cur_ + diff + 1) & 3u;
   Channel& next = open(ch, c.last);
   cur_ = ch;
@@ -179,8 +180,7 @@ Channel& Point14::switchChannel(Channel& c) {
   return next;
 }
 
-void Point14::readReturns(Channel& c, std::uint32_t changed, bool gpsChange) {
-  ArithDecoder& d = dec_[kXY];
+TG_LAZ_INLINE void Point14::readReturns(ArithDecoder& d, Channel& c, std::uint32_t changed, bool gpsChange) {
   P14& p = c.last;
   if (changed & 4) p.num = d.decodeSymbol(c.numberOfReturns.at(p.num));
   switch (changed & 3) {
@@ -193,19 +193,21 @@ void Point14::readReturns(Channel& c, std::uint32_t changed, bool gpsChange) {
   }
 }
 
-void Point14::readXYZ(Channel& c, bool gpsChange) {
+TG_LAZ_INLINE void Point14::readXYZ(ArithDecoder& d, Channel& c, bool gpsChange) {
   P14& p = c.last;
   const std::uint32_t n = p.num, r = p.ret, single = n == 1 ? 1 : 0;
   const std::size_t m = static_cast<std::size_t>(kReturnMap6[n][r] << 1) | (gpsChange ? 1u : 0u);
-  const std::int32_t ddx = c.dx.decompress(c.mx[m].get(), single);
+  const std::int32_t ddx = c.dx.decompress(d, c.mx[m].get(), single);
   p.x = static_cast<std::int32_t>(static_cast<std::uint32_t>(p.x) + static_cast<std::uint32_t>(ddx));
   c.mx[m].add(ddx);
-  const std::int32_t ddy = c.dy.decompress(c.my[m].get(), single + evenFloor(c.dx.k(), 20));
+  const std::int32_t ddy = c.dy.decompress(d, c.my[m].get(), single + evenFloor(c.dx.k(), 20));
   p.y = static_cast<std::int32_t>(static_cast<std::uint32_t>(p.y) + static_cast<std::uint32_t>(ddy));
   c.my[m].add(ddy);
   if (active_[kZ]) {
     const std::uint32_t l = returnLevel(n, r), kz = (c.dx.k() + c.dy.k()) / 2;
-    p.z = c.lastZ[l] = c.z.decompress(c.lastZ[l], single + evenFloor(kz, 18));
+    ArithDecoder dz = dec_[kZ];
+    p.z = c.lastZ[l] = c.z.decompress(dz, c.lastZ[l], single + evenFloor(kz, 18));
+    dec_[kZ] = dz;
   }
 }
 
@@ -219,7 +221,9 @@ void Point14::readLayers(Channel& c, std::uint32_t changed, bool gpsChange) {
   if (active_[kFlags]) p.flags = dec_[kFlags].decodeSymbol(c.flagModels.at(p.flags));
   if (active_[kIntensity]) {
     auto& last = c.lastIntensity[(cpr << 1) | (gpsChange ? 1u : 0u)];
-    last = static_cast<std::uint16_t>(c.intensity.decompress(last, cpr));
+    ArithDecoder di = dec_[kIntensity];
+    last = static_cast<std::uint16_t>(c.intensity.decompress(di, last, cpr));
+    dec_[kIntensity] = di;
     p.intensity = last;
   }
   if (active_[kAngle] && (changed & 8)) p.angle = static_cast<std::int16_t>(c.angle.decompress(p.angle, gpsChange ? 1 : 0));
@@ -232,14 +236,16 @@ void Point14::read(unsigned char* item, std::uint32_t& context) {
   Channel* c = ch_[cur_].get();
   const P14& prev = c->last;
   const std::uint32_t lpr = (prev.ret == 1 ? 1u : 0u) + (prev.ret >= prev.num ? 2u : 0u) + (prev.gpsChange ? 4u : 0u);
-  const std::uint32_t changed = dec_[kXY].decodeSymbol(c->changed[lpr]);
+  ArithDecoder d = dec_[kXY];
+  const std::uint32_t changed = d.decodeSymbol(c->changed[lpr]);
   if (changed & 64) {
-    c = &switchChannel(*c);
+    c = &switchChannel(d, *c);
     context = cur_;
   }
   const bool gpsChange = (changed & 16) != 0;
-  readReturns(*c, changed, gpsChange);
-  readXYZ(*c, gpsChange);
+  readReturns(d, *c, changed, gpsChange);
+  readXYZ(d, *c, gpsChange);
+  dec_[kXY] = d;
   readLayers(*c, changed, gpsChange);
   c->last.pack(item);
   c->last.gpsChange = gpsChange;
