@@ -8,23 +8,21 @@
 namespace tg::io::laz {
 
 namespace {
-#ifndef TGTB_K
-#define TGTB_K 4
-#endif
-#ifndef TGTB_CAP
-#define TGTB_CAP 10
-#endif
 constexpr std::uint32_t kBitShift = kLazBitShift;
 constexpr std::uint32_t kBitMaxCount = 1u << kBitShift;
 constexpr std::uint32_t kSymShift = kLazSymShift;
 constexpr std::uint32_t kSymMaxCount = 1u << kSymShift;
+// Decoder tables of 4 entries a symbol (LASzip: 1/4 to 1/2), at most 2^10: the table's bracket
+// then mostly holds one symbol, so the bisection after the lookup seldom runs (measured: IGN
+// records +3 %, autzen flat; the larger tables cost more in update()).
+constexpr std::uint32_t kTableEntriesPerSymbol = 4, kTableMaxBits = 10;
 }  // namespace
 
 SymbolModel::SymbolModel(std::uint32_t symbols) : symbols_(std::clamp<std::uint32_t>(symbols, 2, 2048)) {
   lastSymbol_ = symbols_ - 1;
   if (symbols_ > 16) {  // a lookup table speeds the search of large alphabets
     std::uint32_t tableBits = 3;
-    while (tableBits < TGTB_CAP && (1u << tableBits) < TGTB_K * symbols_) ++tableBits;
+    while (tableBits < kTableMaxBits && (1u << tableBits) < kTableEntriesPerSymbol * symbols_) ++tableBits;
     tableSize_ = 1u << tableBits;
     tableShift_ = kSymShift - tableBits;
     table_.assign(tableSize_ + 2, 0);
@@ -49,15 +47,29 @@ void SymbolModel::update() {
   }
   const std::uint32_t scale = 0x80000000u / totalCount_;
   std::uint32_t sum = 0, s = 0;
-  for (std::uint32_t k = 0; k < symbols_; ++k) {
-    distribution_[k] = static_cast<std::uint16_t>((scale * sum) >> (31 - kSymShift));
-    sum += count_[k];
-    if (tableSize_ != 0) {
-      const std::uint32_t w = distribution_[k] >> tableShift_;
+  if (tableSize_ == 0) {
+    for (std::uint32_t k = 0; k < symbols_; ++k) {
+      distribution_[k] = static_cast<std::uint16_t>((scale * sum) >> (31 - kSymShift));
+      sum += count_[k];
+    }
+  } else {
+    // with the decoder table, and the most probable symbol if it holds kLazMpsShare of the
+    // distribution (not the last one, whose interval ends at the whole length)
+    mpsHigh_ = 0;
+    std::uint32_t prev = 0;
+    for (std::uint32_t k = 0; k < symbols_; ++k) {
+      const std::uint32_t d = (scale * sum) >> (31 - kSymShift);
+      distribution_[k] = static_cast<std::uint16_t>(d);
+      sum += count_[k];
+      if (d - prev >= kLazMpsShare) {
+        mps_ = k - 1;
+        mpsLow_ = prev;
+        mpsHigh_ = d;
+      }
+      prev = d;
+      const std::uint32_t w = d >> tableShift_;
       while (s < w) table_[++s] = static_cast<std::uint16_t>(k - 1);
     }
-  }
-  if (tableSize_ != 0) {
     table_[0] = 0;
     while (s <= tableSize_) table_[++s] = static_cast<std::uint16_t>(symbols_ - 1);
   }

@@ -25,6 +25,7 @@ namespace tg::io::laz {
 inline constexpr std::uint32_t kLazMinLength = 1u << 24;  // renormalise below this interval length
 inline constexpr std::uint32_t kLazBitShift = 13;         // bit model probability precision
 inline constexpr std::uint32_t kLazSymShift = 15;         // symbol model distribution precision
+inline constexpr std::uint32_t kLazMpsShare = 7u << (kLazSymShift - 3);  // 7/8: a test right 7 times in 8 or more
 
 // Symbol model: `symbols` in [2, 2048].
 class SymbolModel {
@@ -36,6 +37,10 @@ class SymbolModel {
   friend class ArithDecoder;
   void update();
   std::uint32_t symbols_, lastSymbol_, tableSize_ = 0, tableShift_ = 0;
+  // A table model's most probable symbol when it has at least kLazMpsShare of the distribution
+  // (and is not the last symbol): its interval [mpsLow_, mpsHigh_) is tried first, without the
+  // division (mpsHigh_ 0: none). E.g. an extra byte that seldom changes.
+  std::uint32_t mps_ = 0, mpsLow_ = 0, mpsHigh_ = 0;
   std::uint32_t totalCount_ = 0, updateCycle_ = 0, untilUpdate_ = 0;
   // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache footprint
   std::vector<std::uint16_t> distribution_, count_, table_;
@@ -160,6 +165,17 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
   std::uint32_t sym = 0, x = 0, y = length_;
   if (m.tableSize_ != 0) {
     length_ >>= kLazSymShift;
+    if (m.mpsHigh_ != 0) {  // the most probable symbol's interval first (exact: the symbol is the one whose interval holds value_)
+      const std::uint32_t lo = m.mpsLow_ * length_, hi = m.mpsHigh_ * length_;
+      if (value_ - lo < hi - lo) [[likely]] {
+        value_ -= lo;
+        length_ = hi - lo;
+        if (length_ < kLazMinLength) renorm();  // seldom: the symbol is probable
+        ++m.count_[m.mps_];
+        if (--m.untilUpdate_ == 0) m.update();
+        return m.mps_;
+      }
+    }
     const std::uint32_t dv = value_ / length_;
     const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
     sym = m.table_[t];
