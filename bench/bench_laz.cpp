@@ -4,10 +4,11 @@
 // and CPU rate per core), and the full LAS reader path (records to a cloud) per second, CPU
 // seconds beside wall time.
 //
-//   bench_laz [--repeat N] [--lazperf node_modules/laz-perf] [--decode-only] [file.laz ...]
+//   bench_laz [--repeat N] [--lazperf node_modules/laz-perf] [--decode-only | --decode-cloud] [file.laz ...]
 //
-// --decode-only runs only the one-core record decodes (every field, and the cloud's fields of
-// layered LAZ), e.g. under `valgrind --tool=callgrind` to count instructions per point.
+// --decode-only runs only the one-core record decode with every field (--decode-cloud: with the
+// cloud's fields, layered LAZ), e.g. under `valgrind --tool=callgrind` to count instructions per
+// point.
 // --lazperf runs the npm laz-perf WebAssembly decoder (node bench/lazperf.js) on the same files
 // in the same run and prints the ratios of the speeds per core (install it anywhere with
 // `npm install laz-perf`).
@@ -107,7 +108,9 @@ tg::io::LazFields cloudFields() {  // what readLasPoints keeps
   return cloud;
 }
 
-void benchFile(const std::filesystem::path& file, int repeat, const std::string& module, bool decodeOnly) {
+enum class Decode { Everything, All, Cloud };  // the whole bench, or one decode (--decode-only, --decode-cloud)
+
+void benchFile(const std::filesystem::path& file, int repeat, const std::string& module, Decode decode) {
   tg::io::LasFileBytes bytes(file);
   const tg::io::LasHeader h = tg::io::readLasHeader(bytes, file.string());
   const std::string name = file.filename().string();
@@ -122,14 +125,13 @@ void benchFile(const std::filesystem::path& file, int repeat, const std::string&
     while (const std::size_t got = r.read(buf.data(), batch)) n += got;
     return n;
   };
-  const Timing all = measure(repeat, [&] { return records({}); });
-  print("records", name, all);
-  if (decodeOnly) {
-    if (h.pointFormat >= 6) {
-      print("selected", name, measure(repeat, [&] { return records(cloudFields()); }));
-    }
+  if (decode == Decode::Cloud) {
+    print("selected", name, measure(repeat, [&] { return records(cloudFields()); }));
     return;
   }
+  const Timing all = measure(repeat, [&] { return records({}); });
+  print("records", name, all);
+  if (decode == Decode::All) return;
   // The chunks shared among threads (chunk i to thread i mod T), each with its own file and
   // reader: the chunk table gives every chunk's offset, so chunks decode independently.
   for (const unsigned threads : {2u}) {
@@ -169,12 +171,13 @@ void benchFile(const std::filesystem::path& file, int repeat, const std::string&
 int main(int argc, char** argv) {
   int repeat = 5;
   std::string module;
-  bool decodeOnly = false;
+  Decode decode = Decode::Everything;
   std::vector<std::filesystem::path> files;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--repeat") == 0 && i + 1 < argc) repeat = std::max(1, std::atoi(argv[++i]));
     else if (std::strcmp(argv[i], "--lazperf") == 0 && i + 1 < argc) module = argv[++i];
-    else if (std::strcmp(argv[i], "--decode-only") == 0) decodeOnly = true;
+    else if (std::strcmp(argv[i], "--decode-only") == 0) decode = Decode::All;
+    else if (std::strcmp(argv[i], "--decode-cloud") == 0) decode = Decode::Cloud;
     else files.emplace_back(argv[i]);
   }
   if (files.empty()) files = defaultFiles();
@@ -186,7 +189,7 @@ int main(int argc, char** argv) {
   std::getline(std::ifstream("/proc/loadavg"), load);
   std::printf("load average: %s (2 cores shared: a loaded machine gives lower figures)\n", load.c_str());
   try {
-    for (const auto& file : files) benchFile(file, repeat, module, decodeOnly);
+    for (const auto& file : files) benchFile(file, repeat, module, decode);
   } catch (const tg::Error& e) {
     std::fprintf(stderr, "bench_laz: %s\n", e.what());
     return 1;
