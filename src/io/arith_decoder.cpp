@@ -18,9 +18,9 @@ constexpr std::uint32_t kSymMaxCount = 1u << kSymShift;
 constexpr std::uint32_t kTableEntriesPerSymbol = 4, kTableMaxBits = 10;
 }  // namespace
 
-SymbolModel::SymbolModel(std::uint32_t symbols) : symbols_(std::clamp<std::uint32_t>(symbols, 2, 2048)) {
+SymbolModel::SymbolModel(std::uint32_t symbols, bool table) : symbols_(std::clamp<std::uint32_t>(symbols, 2, 2048)) {
   lastSymbol_ = symbols_ - 1;
-  if (symbols_ > 16) {  // a lookup table speeds the search of large alphabets
+  if (symbols_ > 16 || table) {  // a lookup table speeds the search of large alphabets
     std::uint32_t tableBits = 3;
     while (tableBits < kTableMaxBits && (1u << tableBits) < kTableEntriesPerSymbol * symbols_) ++tableBits;
     tableSize_ = 1u << tableBits;
@@ -118,7 +118,7 @@ IntegerDecompressor::IntegerDecompressor(ArithDecoder& dec, std::uint32_t bits, 
   contexts_ = std::max<std::uint32_t>(contexts, 1);
   mBits_.assign(contexts_, SymbolModel(corrBits_ + 1));
   for (std::uint32_t i = 1; i <= corrBits_; ++i)
-    corrector_.emplace_back(i <= bitsHigh_ ? 1u << i : 1u << bitsHigh_);
+    corrector_.emplace_back(i <= bitsHigh_ ? 1u << i : 1u << bitsHigh_, true);
 }
 
 void IntegerDecompressor::reset() {

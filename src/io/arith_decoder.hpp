@@ -30,7 +30,8 @@ inline constexpr std::uint32_t kLazMpsShare = 7u << (kLazSymShift - 3);  // 7/8:
 // Symbol model: `symbols` in [2, 2048].
 class SymbolModel {
  public:
-  explicit SymbolModel(std::uint32_t symbols = 2);
+  // `table`: a decoder table even for 16 symbols or fewer (searched by multiplications otherwise).
+  explicit SymbolModel(std::uint32_t symbols = 2, bool table = false);
   void reset();
 
  private:
