@@ -25,7 +25,7 @@ namespace tg::io::laz {
 inline constexpr std::uint32_t kLazMinLength = 1u << 24;  // renormalise below this interval length
 inline constexpr std::uint32_t kLazBitShift = 13;         // bit model probability precision
 inline constexpr std::uint32_t kLazSymShift = 15;         // symbol model distribution precision
-inline constexpr std::uint32_t kLazMpsShare = 7u << (kLazSymShift - 3);  // 7/8: a test right 7 times in 8 or more
+inline constexpr std::uint32_t kLazMpsShare = 3u << (kLazSymShift - 2);  // 3/4: the test right 3 times in 4 or more (7/8: 1 % slower)
 
 // Symbol model: `symbols` in [2, 2048].
 class SymbolModel {
