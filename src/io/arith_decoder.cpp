@@ -12,16 +12,20 @@ constexpr std::uint32_t kBitShift = kLazBitShift;
 constexpr std::uint32_t kBitMaxCount = 1u << kBitShift;
 constexpr std::uint32_t kSymShift = kLazSymShift;
 constexpr std::uint32_t kSymMaxCount = 1u << kSymShift;
+// Decoder tables of 4 entries a symbol (LASzip: 1/4 to 1/2), at most 2^10: the table's bracket
+// then mostly holds one symbol, so the bisection after the lookup seldom runs (measured: IGN
+// records +3 %, autzen flat; the larger tables cost more in update()).
+constexpr std::uint32_t kTableEntriesPerSymbol = 4, kTableMaxBits = 10;
 }  // namespace
 
-SymbolModel::SymbolModel(std::uint32_t symbols) : symbols_(std::clamp<std::uint32_t>(symbols, 2, 2048)) {
+SymbolModel::SymbolModel(std::uint32_t symbols, bool table) : symbols_(std::clamp<std::uint32_t>(symbols, 2, 2048)) {
   lastSymbol_ = symbols_ - 1;
-  if (symbols_ > 16) {  // a lookup table speeds the search of large alphabets
+  if (symbols_ > 16 || table) {  // a lookup table speeds the search of large alphabets
     std::uint32_t tableBits = 3;
-    while (symbols_ > (1u << (tableBits + 2))) ++tableBits;
+    while (tableBits < kTableMaxBits && (1u << tableBits) < kTableEntriesPerSymbol * symbols_) ++tableBits;
     tableSize_ = 1u << tableBits;
     tableShift_ = kSymShift - tableBits;
-    table_.assign(tableSize_ + 2, 0);
+    table_.assign(tableSize_ + 6, 0);  // 4 past the last entry (update())
   }
   distribution_.assign(symbols_, 0);
   count_.assign(symbols_, 0);
@@ -43,15 +47,36 @@ void SymbolModel::update() {
   }
   const std::uint32_t scale = 0x80000000u / totalCount_;
   std::uint32_t sum = 0, s = 0;
-  for (std::uint32_t k = 0; k < symbols_; ++k) {
-    distribution_[k] = static_cast<std::uint16_t>((scale * sum) >> (31 - kSymShift));
-    sum += count_[k];
-    if (tableSize_ != 0) {
-      const std::uint32_t w = distribution_[k] >> tableShift_;
-      while (s < w) table_[++s] = static_cast<std::uint16_t>(k - 1);
+  if (tableSize_ == 0) {
+    for (std::uint32_t k = 0; k < symbols_; ++k) {
+      distribution_[k] = static_cast<std::uint16_t>((scale * sum) >> (31 - kSymShift));
+      sum += count_[k];
     }
-  }
-  if (tableSize_ != 0) {
+  } else {
+    // with the decoder table, and the most probable symbol if it holds kLazMpsShare of the
+    // distribution (not the last one, whose interval ends at the whole length)
+    mpsHigh_ = 0;
+    std::uint32_t prev = 0;
+    for (std::uint32_t k = 0; k < symbols_; ++k) {
+      const std::uint32_t d = (scale * sum) >> (31 - kSymShift);
+      distribution_[k] = static_cast<std::uint16_t>(d);
+      sum += count_[k];
+      if (d - prev >= kLazMpsShare) {
+        mps_ = k - 1;
+        mpsLow_ = prev;
+        mpsHigh_ = d;
+      }
+      prev = d;
+      // table_[s + 1 .. w] = k - 1: 4 entries unconditionally (what lies past w belongs to a
+      // later symbol, which overwrites it), a loop only for a wide bracket; the trip count of a
+      // plain loop is a misprediction per symbol
+      const std::uint32_t w = d >> tableShift_;
+      const auto v = static_cast<std::uint16_t>(k - 1);
+      std::uint16_t* t = table_.data() + s;
+      t[1] = t[2] = t[3] = t[4] = v;
+      for (std::uint32_t u = s + 5; u <= w; ++u) table_[u] = v;
+      s = std::max(s, w);
+    }
     table_[0] = 0;
     while (s <= tableSize_) table_[++s] = static_cast<std::uint16_t>(symbols_ - 1);
   }
@@ -93,7 +118,7 @@ IntegerDecompressor::IntegerDecompressor(ArithDecoder& dec, std::uint32_t bits, 
   contexts_ = std::max<std::uint32_t>(contexts, 1);
   mBits_.assign(contexts_, SymbolModel(corrBits_ + 1));
   for (std::uint32_t i = 1; i <= corrBits_; ++i)
-    corrector_.emplace_back(i <= bitsHigh_ ? 1u << i : 1u << bitsHigh_);
+    corrector_.emplace_back(i <= bitsHigh_ ? 1u << i : 1u << bitsHigh_, true);
 }
 
 void IntegerDecompressor::reset() {
