@@ -607,7 +607,7 @@ TEST(Water, BridgesCulvertsFords) {
   ASSERT_EQ(report.outputs.size(), 1u) << diags.format();
   std::size_t stops = 0, notes = 0;
   for (const auto& dg : diags.items()) {
-    if (dg.message.find("stops at") != std::string::npos) {
+    if (dg.message.find("stops at road") != std::string::npos) {
       ++stops;
       EXPECT_NE(dg.message.find("Cross River"), std::string::npos) << dg.message;
       EXPECT_NE(dg.message.find("Plain Lane"), std::string::npos) << dg.message;

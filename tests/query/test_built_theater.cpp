@@ -40,6 +40,7 @@ struct Built {
   fs::path dir, desc, out;
   RegionFiles files;
   RegionLayout layout;
+  double roofX = 0, roofY = 0;  // inside the first building's footprint (the mean of its outer ring's corners)
 };
 
 fs::path writeDescription(const fs::path& dir, const RegionFiles& f, const std::string& crs, const std::string& demCrs) {
@@ -76,6 +77,13 @@ const Built& built() {
     r.out = r.dir / "out";
     std::string log;
     EXPECT_EQ(run({theatergenExe().string(), "-q", "build", r.desc.string(), "-o", r.out.string()}, &log), 0) << log;
+    Diagnostics diags;
+    const DataValue v = App().evaluate(r.desc, "LoadedBuildings", {}, diags, App::BuildOptions{});
+    const auto* fs = std::get_if<std::shared_ptr<const FeatureSet>>(&v);
+    if (fs && *fs && !(*fs)->features.empty() && !(*fs)->features[0].geometry.polygons.empty()) {
+      const Ring& ring = (*fs)->features[0].geometry.polygons[0].rings.at(0);
+      for (const Point3& c : ring) r.roofX += c.x / double(ring.size()), r.roofY += c.y / double(ring.size());
+    }
     return r;
   }();
   return b;
@@ -97,9 +105,10 @@ Json ask(const std::vector<std::string>& args) {
 
 // The queries of the comparison: the town's roof and road, a line meeting building 6's wall, the
 // features of the town, a short ground distance across it.
-std::vector<std::vector<std::string>> queries(const RegionLayout& l) {
-  const double x = l.townX, y = l.townY;
+std::vector<std::vector<std::string>> queries(const Built& b) {
+  const double x = b.layout.townX, y = b.layout.townY;
   return {{"height", "--at", xy(x, y)},
+          {"height", "--at", xy(b.roofX, b.roofY)},
           {"height", "--at", xy(x - 37.3, y + 12.9)},
           {"los", "--from", xyz(x - 60, y, 5), "--to", xyz(x + 60, y, 5), "--above-ground"},
           {"los", "--from", xyz(x - 200, y - 150, 30), "--to", xyz(x + 150, y + 120, 2), "--above-ground", "--curvature"},
@@ -113,7 +122,7 @@ TEST(QueryBuiltTheater, FolderGlbAndTilesetAnswerAsTheDescription) {
   ASSERT_TRUE(fs::exists(b.out / "tileset.json"));
   ASSERT_TRUE(fs::exists(b.out / ".theatergen-cache" / "ids.json")) << "the build names its cached nodes";
   int blocked = 0, withTop = 0;
-  for (const auto& q : queries(b.layout)) {
+  for (const auto& q : queries(b)) {
     std::vector<std::string> byDesc = {b.desc.string()};
     byDesc.insert(byDesc.end(), q.begin(), q.end());
     const Json want = ask(byDesc);
@@ -128,7 +137,7 @@ TEST(QueryBuiltTheater, FolderGlbAndTilesetAnswerAsTheDescription) {
   }
   EXPECT_GE(blocked, 1) << "a line meets a building";
   EXPECT_GE(withTop, 1) << "a height answers a roof";
-  std::printf("%zu queries: identical answers through the description, the folder, the GLB and the tileset\n", queries(b.layout).size());
+  std::printf("%zu queries: identical answers through the description, the folder, the GLB and the tileset\n", queries(b).size());
 }
 
 // Without its cache, the folder answers through the description its files record; without both,
@@ -140,7 +149,7 @@ TEST(QueryBuiltTheater, WithoutCacheTheRecordedDescriptionAnswersElseAClearError
   fs::create_directories(copy);
   fs::copy_file(b.out / "theater.glb", copy / "theater.glb");
   fs::copy_file(b.desc, copy / "theater.json");  // its sources are absolute paths
-  const auto q = queries(b.layout)[2];
+  const auto q = queries(b)[3];  // the line meeting building 6's wall
   std::vector<std::string> byDesc = {b.desc.string()}, byCopy = {copy.string()};
   byDesc.insert(byDesc.end(), q.begin(), q.end());
   byCopy.insert(byCopy.end(), q.begin(), q.end());
