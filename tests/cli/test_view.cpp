@@ -13,6 +13,7 @@
 #include "cli/app.hpp"
 #include "cli/query.hpp"
 #include "cli/view.hpp"
+#include "core/strings.hpp"
 #include "export/gltf.hpp"
 #include "geo/crs.hpp"
 #include "geo/globe_placement.hpp"
@@ -582,7 +583,7 @@ TEST(View, ChromiumViewshedToolDrapesTheServersAnswer) {
   const Json& ext = model.json["asset"]["extras"]["origin"];
   std::vector<std::array<double, 2>> houses;
   for (std::size_t i = 0; i < model.json["meshes"].size(); ++i) {
-    if (model.json["meshes"][i].value("name", std::string()).find("terrain") != std::string::npos) continue;
+    if (toLower(model.json["meshes"][i].value("name", std::string())).find("terrain") != std::string::npos) continue;  // e.g. "Terrain"
     const auto p = model.positions(int(i));
     for (std::size_t k = 0; k < p.size(); k += 3) houses.push_back({ext[0].get<double>() + p[k], ext[1].get<double>() - p[k + 2]});
   }
@@ -644,7 +645,13 @@ TEST(View, ChromiumViewshedToolDrapesTheServersAnswer) {
   EXPECT_NEAR(res["observer"][2].get<double>(), *s.height(ax, ay) + 1.8, 1e-6);
   // the overlay the page drew: valid, and the library's viewshed from the asked point, cell by cell
   EXPECT_EQ(tg::test::validateGltf(dir / "overlay.glb").errors, 0);
-  EXPECT_GT(fs::file_size(dir / "viewshed.tif"), 1000u);
+  {  // the GeoTIFF the page was given: a TIFF (its cells are the overlay's, checked below); DEFLATE makes it small
+    std::ifstream tif(dir / "viewshed.tif", std::ios::binary);
+    char magic[4] = {};
+    tif.read(magic, 4);
+    EXPECT_TRUE((magic[0] == 'I' && magic[1] == 'I' && magic[2] == 42) || (magic[0] == 'M' && magic[1] == 'M' && magic[3] == 42)) << "viewshed.tif is no TIFF";
+    EXPECT_GT(fs::file_size(dir / "viewshed.tif"), 200u);
+  }
   const auto drawn = tg::test::readGltf(dir / "overlay.glb");
   int w = 0, h = 0;
   const auto rgba = tg::test::imageRgba(drawn, 0, w, h);
