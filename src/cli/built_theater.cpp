@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "core/diagnostics.hpp"
+#include "core/strings.hpp"
 #include "graph/node_cache.hpp"
 
 namespace tg {
@@ -13,13 +14,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
-
 bool isModelFile(const fs::path& p) {
-  const std::string ext = lower(p.extension().string());
+  const std::string ext = toLower(p.extension().string());
   return ext == ".glb" || ext == ".gltf";
 }
 
@@ -52,7 +48,7 @@ Json readJsonFile(const fs::path& file) {
 Json gltfJson(const fs::path& file) {
   std::ifstream in(file, std::ios::binary);
   if (!in) throw Error("cannot read '" + file.string() + "'");
-  if (lower(file.extension().string()) == ".gltf") return Json::parse(in);
+  if (toLower(file.extension().string()) == ".gltf") return Json::parse(in);
   char header[20];
   in.read(header, 20);
   std::uint32_t magic = 0, length = 0, type = 0;

@@ -225,7 +225,7 @@ OperationDef addWaterToMeshOperation() {
       "Lakes and rivers on a terrain: water areas (polygons) get a flat surface at their shore's lowest ground (or a level "
       "attribute), river centrelines (lines, digitised downstream) a surface that never rises downstream; the ground below "
       "is carved to a bed, the shore set to the water level, the terrain re-meshed from the carved raster (found through the "
-      "terrain recipe, like conformTerrainToRoads) with no gap at the shore; no water within one cell of a road or building; "
+      "terrain recipe, like conformTerrainToRoads) with no gap at the shore; no water within one cell of a building or an untagged road (under bridge and culvert crossings the water passes, over fords it floods the road); "
       "name, class, level, width and depth per water (glTF EXT_mesh_features + EXT_structural_metadata).";
   s.reference = "paper 1.2, 1.3; thesis 5.2";
   s.inputs = {DataKind::Model};
