@@ -52,6 +52,27 @@ fs::path buildSmallTheater(const fs::path& dir, bool compress = false) {
   return dir / "out" / "theater.glb";
 }
 
+// buildSmallTheater in the scratch folder `name`, and its terrain as `view --description` and
+// `query` load it (through the output folder's build cache).
+struct SmallTheater {
+  fs::path dir, glb;
+  QueryRequest request;  // the description and the output folder
+  std::string terrainId;
+  std::shared_ptr<const ElevationRaster> terrain;
+};
+
+SmallTheater smallTheaterWithTerrain(const std::string& name) {
+  SmallTheater t;
+  t.dir = tg::test::scratchDir(name);
+  t.glb = buildSmallTheater(t.dir);
+  t.request.description = (t.dir / "theater.json").string();
+  t.request.outDir = (t.dir / "out").string();
+  App app;
+  Diagnostics d;
+  t.terrain = loadTerrain(app, t.request, d, t.terrainId);
+  return t;
+}
+
 // A minimal 3D Tiles 1.1 tileset: one root tile whose content is `glb` (copied next to it) and
 // whose transform is the ENU -> ECEF matrix at the GLB's origin; box from the positions (through
 // each node's dequantization when the GLB is compressed).
@@ -488,15 +509,10 @@ std::string ecefText(const Json& m, double x, double y, double z) {
 // visible pair come out as the library says.
 TEST(View, ChromiumLineOfSightToolDrawsTheServersAnswer) {
   TG_REQUIRE_CESIUM();
-  const fs::path dir = tg::test::scratchDir("view_los");
-  const fs::path glb = buildSmallTheater(dir);
-  App app;
-  Diagnostics d;
-  QueryRequest req;
-  req.description = (dir / "theater.json").string();
-  req.outDir = (dir / "out").string();
-  std::string id;
-  const query::TerrainSurface s(*loadTerrain(app, req, d, id));
+  const SmallTheater t = smallTheaterWithTerrain("view_los");
+  const fs::path &dir = t.dir, &glb = t.glb;
+  const QueryRequest& req = t.request;
+  const query::TerrainSurface s(*t.terrain);
   const Json scene = viewScene(glb);
   const Json& m = scene["models"][0];
   ASSERT_EQ(m["frame"]["crs"], "EPSG:3946");
@@ -566,15 +582,11 @@ TEST(View, ChromiumLineOfSightToolDrawsTheServersAnswer) {
 // within about 1 m), clear of the houses (which hide the ground).
 TEST(View, ChromiumViewshedToolDrapesTheServersAnswer) {
   TG_REQUIRE_CESIUM();
-  const fs::path dir = tg::test::scratchDir("view_viewshed");
-  const fs::path glb = buildSmallTheater(dir);
-  App app;
-  Diagnostics d;
-  QueryRequest req;
-  req.description = (dir / "theater.json").string();
-  req.outDir = (dir / "out").string();
-  std::string id;
-  const query::TerrainSurface s(*loadTerrain(app, req, d, id));
+  const SmallTheater t = smallTheaterWithTerrain("view_viewshed");
+  const fs::path &dir = t.dir, &glb = t.glb;
+  const QueryRequest& req = t.request;
+  const std::string& id = t.terrainId;
+  const query::TerrainSurface s(*t.terrain);
   const GridGeometry& g = s.raster().grid;
   const Json scene = viewScene(glb);
   const Json& m = scene["models"][0];
