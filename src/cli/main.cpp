@@ -212,7 +212,7 @@ void addOthers(CLI::App& cli, Command& c) {
 
   auto* query = c.query = cli.add_subcommand("query", "Ask a theater's full-resolution terrain: height at a point, line of sight, viewshed, ground distance (JSON on stdout)");
   QueryRequest& q = c.queryRequest;
-  query->add_option("FILE", q.description, "the theater's description (.json)")->required();
+  query->add_option("THEATER", q.description, "the theater's description (.json), or a built theater: its output folder, a .glb or a tileset.json")->required();
   query->add_option("KIND", q.params.kind, "height, los, viewshed, distance or features")->required()->check(CLI::IsMember({"height", "los", "viewshed", "distance", "features"}));
   query->add_option("-o,--output", q.outDir, "the built output folder: its build cache answers without reading the DEM again");
   query->add_option("--terrain", q.terrain, "elevation data id (default: the description's only one)");
@@ -225,16 +225,21 @@ void addOthers(CLI::App& cli, Command& c) {
   query->add_option("--to", q.params.to, "X,Y,Z: its last point (los); X,Y (distance)")->delimiter(',');
   query->add_option("--crs", q.params.crs, "the CRS of the points (EPSG:4326 lon,lat, a PROJ string; default: the terrain's); with heights (EPSG:4979, a compound CRS) their Z too");
   query->add_option("--max-slope", q.params.maxSlope, "distance: steepest slope the shortest path may take, degrees")->capture_default_str();
-  query->add_flag("--above-ground", q.params.aboveGround, "los: Z are metres above the surface");
+  query->add_flag("--above-ground", q.params.aboveGround, "los: Z are metres above the surface (the one --above names)");
+  query->add_option("--above", q.params.above, "los --above-ground (implied), viewshed heights: above the top surface (the roof or road at the point, else the terrain; the default with buildings and roads) or the terrain")
+      ->check(CLI::IsMember({"top", "terrain"}));
   query->add_flag("--curvature", q.params.curvature, "allow for the Earth's curvature and refraction");
   query->add_option("--refraction", q.params.refraction, "refraction coefficient with --curvature")->capture_default_str()->check(CLI::Range(0.0, 1.0));
   query->add_option("--radius", q.params.radius, "viewshed radius, metres");
   query->add_option("--observer-height", q.params.observerHeight, "viewshed: eye height above the surface, metres")->capture_default_str();
   query->add_option("--target-height", q.params.targetHeight, "viewshed: target height above the surface, metres")->capture_default_str();
   query->add_option("--out", q.out, "viewshed: GeoTIFF to write (255 visible, 0 hidden or out of range); distance: the path's GeoJSON");
+  query->add_option("--overlay", q.overlay, "viewshed: also write its draped overlay, a GLB (green visible, red hidden cells within the radius; docs/queries.md)");
+  query->add_option("--overlay-origin", q.params.overlayOrigin, "viewshed: X,Y,Z (in --crs) of the overlay's frame, the theater's origin (default: the observer's ground point)")->delimiter(',');
+  query->add_option("--overlay-lift", q.params.overlayLift, "viewshed: metres the overlay lies over the surface (0..100)")->capture_default_str();
 
   auto* srv = c.serve = cli.add_subcommand("serve", "Serve a theater's queries (height, los, viewshed) as JSON over HTTP on 127.0.0.1, with an OpenAPI document and its output folder's files");
-  srv->add_option("FILE", c.serveRequest.description, "the theater's description (.json)")->required();
+  srv->add_option("THEATER", c.serveRequest.description, "the theater's description (.json), or a built theater: its output folder, a .glb or a tileset.json")->required();
   srv->add_option("-o,--output", c.serveRequest.outDir, "the built output folder: its build cache gives the terrain, its files are served under /files/");
   srv->add_option("--terrain", c.serveRequest.terrain, "elevation data id (default: the description's only one)");
   srv->add_option("--landcover", c.serveRequest.landcover, "/height: also the land cover class and properties at the point, from this model (made by addLandCover)");
@@ -358,14 +363,15 @@ int runSynth(Command& c) {
 int runServe(const App& app, Command& c) {
   Diagnostics d;
   c.serveRequest.vars = parseVars(c.vars);
+  resolveTheater(c.serveRequest);
   std::string id;
-  const auto raster = loadTerrain(app, c.serveRequest, d, id);
+  const auto raster = loadTerrain(app, c.serveRequest, d, id, &c.serveOptions.pointsCrs);
   const query::TerrainSurface surface(*raster);
   const auto features = loadFeatures(app, c.serveRequest, *raster, d);
   c.serveOptions.files = c.serveRequest.outDir;
   c.serveOptions.features = features.get();
   std::vector<std::uint8_t> blocked;
-  if (features) blocked = features->buildingMask(raster->grid);  // shortest paths go round the buildings
+  if (features) blocked = features->obstacleMask(raster->grid);  // shortest paths go round the buildings and water
   c.serveOptions.blocked = blocked;
   const auto covered = loadLandCover(app, c.serveRequest, *raster, id, d);
   if (covered) {
@@ -377,7 +383,7 @@ int runServe(const App& app, Command& c) {
   const int port = server.bind();
   if (features)
     std::cout << "with the buildings and roads of '" << features->id() << "' (" << features->featureCount() << " features, " << features->triangleCount()
-              << " triangles)" << std::endl;
+              << " triangles; " << features->waterMeshCount() << " water meshes)" << std::endl;
   std::cout << "serving the terrain '" << id << "' at http://" << c.serveOptions.host << ":" << port << "/ (OpenAPI: /openapi.json; Ctrl-C to stop)"
             << std::endl;
   server.runUntilSignal();
@@ -420,6 +426,7 @@ int run(App& app, Command& c, const Cluster& cluster) {
   if (*c.query) {
     Diagnostics d;
     c.queryRequest.vars = parseVars(c.vars);
+    resolveTheater(c.queryRequest);
     const Json answer = runQuery(app, c.queryRequest, d);
     printDiagnostics(d);
     std::cout << answer.dump(2) << "\n";

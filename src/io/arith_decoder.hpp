@@ -13,6 +13,7 @@
 // and are counted, so a damaged stream ends as an error (overrun()) rather than a hang.
 #include <algorithm>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 namespace tg::io::laz {
@@ -24,17 +25,23 @@ namespace tg::io::laz {
 inline constexpr std::uint32_t kLazMinLength = 1u << 24;  // renormalise below this interval length
 inline constexpr std::uint32_t kLazBitShift = 13;         // bit model probability precision
 inline constexpr std::uint32_t kLazSymShift = 15;         // symbol model distribution precision
+inline constexpr std::uint32_t kLazMpsShare = 3u << (kLazSymShift - 2);  // 3/4: the test right 3 times in 4 or more (7/8: 1 % slower)
 
 // Symbol model: `symbols` in [2, 2048].
 class SymbolModel {
  public:
-  explicit SymbolModel(std::uint32_t symbols = 2);
+  // `table`: a decoder table even for 16 symbols or fewer (searched by multiplications otherwise).
+  explicit SymbolModel(std::uint32_t symbols = 2, bool table = false);
   void reset();
 
  private:
   friend class ArithDecoder;
   void update();
   std::uint32_t symbols_, lastSymbol_, tableSize_ = 0, tableShift_ = 0;
+  // A table model's most probable symbol when it has at least kLazMpsShare of the distribution
+  // (and is not the last symbol): its interval [mpsLow_, mpsHigh_) is tried first, without the
+  // division (mpsHigh_ 0: none). E.g. an extra byte that seldom changes.
+  std::uint32_t mps_ = 0, mpsLow_ = 0, mpsHigh_ = 0;
   std::uint32_t totalCount_ = 0, updateCycle_ = 0, untilUpdate_ = 0;
   // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache footprint
   std::vector<std::uint16_t> distribution_, count_, table_;
@@ -87,10 +94,24 @@ class ArithDecoder {
     ++overrun_;
     return 0;
   }
-  void renorm() {
-    do {
+  // After every symbol: shifts in the bytes that bring length_ back to 2^24 or more (0 to 3: a
+  // symbol leaves length_ >= 2^5), without a branch on the count while 4 bytes remain (whether a
+  // symbol needs bytes is a coin toss); byte by byte near the end, past which bytes are 0.
+  TG_LAZ_INLINE void renorm() {
+    if (end_ - cur_ >= 4) [[likely]] {
+      const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_ | 1u)) >> 3;  // bytes: 0 when >= 2^24
+      std::uint32_t w;
+      std::memcpy(&w, cur_, 4);
+      w = __builtin_bswap32(w);  // the next 4 bytes, first one highest
+      value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << (8 * s)) | (std::uint64_t{w} >> (32 - 8 * s)));
+      length_ <<= 8 * s;
+      cur_ += s;
+      return;
+    }
+    while (length_ < kLazMinLength) {
       value_ = (value_ << 8) | byte();
-    } while ((length_ <<= 8) < kLazMinLength);
+      length_ <<= 8;
+    }
   }
   const unsigned char* cur_ = nullptr;
   const unsigned char* end_ = nullptr;
@@ -104,12 +125,16 @@ class IntegerDecompressor {
   IntegerDecompressor(ArithDecoder& dec, std::uint32_t bits, std::uint32_t contexts, std::uint32_t bitsHigh = 8);
   void reset();
   // The decoded value: prediction + correction, wrapped into the `bits`-bit range.
-  std::int32_t decompress(std::int32_t prediction, std::uint32_t context = 0);
+  std::int32_t decompress(std::int32_t prediction, std::uint32_t context = 0) { return decompress(*dec_, prediction, context); }
+  // The same from `dec`, a copy of the decoder given at construction that the caller keeps in a
+  // local variable during a point (its state then stays in registers: through the pointer, every
+  // symbol stores and reloads it, as the compiler cannot rule out aliasing with the models).
+  std::int32_t decompress(ArithDecoder& dec, std::int32_t prediction, std::uint32_t context = 0);
   // The bit count k of the last correction (0-32), a context for other fields.
   [[nodiscard]] std::uint32_t k() const { return k_; }
 
  private:
-  std::int32_t readCorrector(SymbolModel& bitsModel);
+  std::int32_t readCorrector(ArithDecoder& dec, SymbolModel& bitsModel);
   ArithDecoder* dec_;
   std::uint32_t bitsHigh_, corrBits_, corrRange_;
   std::int32_t corrMin_;
@@ -132,7 +157,7 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
     value_ -= x;
     length_ -= x;
   }
-  if (length_ < kLazMinLength) renorm();
+  renorm();
   if (--m.untilUpdate_ == 0) m.update();
   return sym;
 }
@@ -141,6 +166,17 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
   std::uint32_t sym = 0, x = 0, y = length_;
   if (m.tableSize_ != 0) {
     length_ >>= kLazSymShift;
+    if (m.mpsHigh_ != 0) {  // the most probable symbol's interval first (exact: the symbol is the one whose interval holds value_)
+      const std::uint32_t lo = m.mpsLow_ * length_, hi = m.mpsHigh_ * length_;
+      if (value_ - lo < hi - lo) [[likely]] {
+        value_ -= lo;
+        length_ = hi - lo;
+        if (length_ < kLazMinLength) renorm();  // seldom: the symbol is probable
+        ++m.count_[m.mps_];
+        if (--m.untilUpdate_ == 0) m.update();
+        return m.mps_;
+      }
+    }
     const std::uint32_t dv = value_ / length_;
     const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
     sym = m.table_[t];
@@ -155,18 +191,18 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
   } else {
     length_ >>= kLazSymShift;
     std::uint32_t n = m.symbols_, k = n >> 1;
-    do {  // branch-free steps (conditional moves): the comparisons are unpredictable
+    do {  // branch-free steps (masks: GCC turns selects into branches, and the comparisons are unpredictable)
       const std::uint32_t z = length_ * m.distribution_[k];
-      const bool above = z > value_;
-      n = above ? k : n;
-      y = above ? z : y;
-      sym = above ? sym : k;
-      x = above ? x : z;
+      const std::uint32_t above = 0u - static_cast<std::uint32_t>(z > value_);  // all ones when z > value
+      n = (k & above) | (n & ~above);
+      y = (z & above) | (y & ~above);
+      sym = (sym & above) | (k & ~above);
+      x = (x & above) | (z & ~above);
     } while ((k = (sym + n) >> 1) != sym);
   }
   value_ -= x;
   length_ = y - x;
-  if (length_ < kLazMinLength) renorm();
+  renorm();
   ++m.count_[sym];
   if (--m.untilUpdate_ == 0) m.update();
   return sym;
@@ -175,7 +211,7 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
 TG_LAZ_INLINE std::uint32_t ArithDecoder::readShort() {
   const std::uint32_t sym = value_ / (length_ >>= 16);
   value_ -= length_ * sym;
-  if (length_ < kLazMinLength) renorm();
+  renorm();
   return sym & 0xffffu;
 }
 
@@ -188,31 +224,31 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::readBits(std::uint32_t bits) {
   }
   const std::uint32_t sym = value_ / (length_ >>= bits);
   value_ -= length_ * sym;
-  if (length_ < kLazMinLength) renorm();
+  renorm();
   return ((sym & ((1u << bits) - 1)) << shift) | lower;
 }
 
-TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(SymbolModel& bitsModel) {
-  k_ = dec_->decodeSymbol(bitsModel);
-  if (k_ == 0) return static_cast<std::int32_t>(dec_->decodeBit(corrector0_));
+TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(ArithDecoder& dec, SymbolModel& bitsModel) {
+  k_ = dec.decodeSymbol(bitsModel);
+  if (k_ == 0) return static_cast<std::int32_t>(dec.decodeBit(corrector0_));
   if (k_ >= 32) return corrMin_;
   std::uint32_t c = 0;
   if (k_ <= bitsHigh_) {
-    c = dec_->decodeSymbol(corrector_[k_ - 1]);
+    c = dec.decodeSymbol(corrector_[k_ - 1]);
   } else {
     const std::uint32_t k1 = k_ - bitsHigh_;
-    c = dec_->decodeSymbol(corrector_[k_ - 1]);
-    c = (c << k1) | dec_->readBits(k1);
+    c = dec.decodeSymbol(corrector_[k_ - 1]);
+    c = (c << k1) | dec.readBits(k1);
   }
   // c in [0, 2^k): the upper half is positive (2^(k-1) .. 2^k - 1 -> +2^(k-1) + 1 ..), the lower
   // half negative (0 .. 2^(k-1) - 1 -> -(2^k - 1) ..).
-  if (c >= (1u << (k_ - 1))) return static_cast<std::int32_t>(c + 1);
-  return static_cast<std::int32_t>(c - ((1u << k_) - 1));
+  // Branch-free (the sign is a coin toss): c + 1, less 2^k in the lower half.
+  return static_cast<std::int32_t>(c + 1 - (c < (1u << (k_ - 1)) ? 1u << k_ : 0u));
 }
 
-TG_LAZ_INLINE std::int32_t IntegerDecompressor::decompress(std::int32_t prediction, std::uint32_t context) {
+TG_LAZ_INLINE std::int32_t IntegerDecompressor::decompress(ArithDecoder& dec, std::int32_t prediction, std::uint32_t context) {
   SymbolModel& m = mBits_[context < contexts_ ? context : contexts_ - 1];
-  const std::int32_t corr = readCorrector(m);
+  const std::int32_t corr = readCorrector(dec, m);
   // wrapping arithmetic in the corrector's range (modulo 2^32 for 32 bits)
   std::int64_t real = static_cast<std::int64_t>(prediction) + corr;
   if (corrRange_ != 0) {

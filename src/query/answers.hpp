@@ -4,6 +4,7 @@
 // checks, the same errors (tg::Error with a hint) and the same answer shapes (docs/queries.md).
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <span>
 #include <string>
@@ -29,10 +30,21 @@ struct QueryParams {
   // otherwise Z is kept, a height in the terrain's vertical datum ("input"."heights" says which).
   std::string crs;
   bool aboveGround = false;          // los: Z are metres above the surface
+  // The surface heights above it are measured from (los Z with aboveGround, the viewshed's observer
+  // and target heights): "top" (the roof or road at the point, the height answer's top; the
+  // terrain where no feature is), "terrain", or empty: top when the theater has features, else
+  // terrain. Given for a los, it implies aboveGround.
+  std::string above;
   bool curvature = false;
   double refraction = 0.13;
   double radius = 0, observerHeight = 1.8, targetHeight = 0;  // viewshed, metres
   double maxSlope = 30;              // distance: degrees, 0 < s < 90
+  // viewshed: the draped overlay too (query/viewshed_overlay.hpp), in the frame of `crs` (the
+  // terrain's when empty) at overlayOrigin (X,Y,Z in it; empty: the observer's ground point),
+  // lifted overlayLift metres (0..100) over the surface
+  bool overlay = false;
+  std::vector<double> overlayOrigin;
+  double overlayLift = 0.5;
 };
 
 // What a request may cost, and how its parameters are named in errors.
@@ -45,7 +57,8 @@ struct QueryLimits {
 };
 
 // The terrain a theater answers with: its data id, surface and the cells no path may cross
-// (empty, or one flag per raster cell: query/distance.hpp; nothing fills it yet).
+// (empty, or one flag per raster cell: query/distance.hpp; FeatureScene::obstacleMask fills it
+// with the buildings and water).
 struct Terrain {
   std::string id;
   const TerrainSurface& surface;
@@ -59,11 +72,16 @@ struct Terrain {
   // obstacles of sight lines, the top surface of heights, the features answers. Null: terrain only
   // (and a features query is an error).
   const FeatureScene* features = nullptr;
+  // The CRS of a query's points when it names none (its `crs`); empty: the terrain's. A degree
+  // terrain is answered on its UTM resampling (query/geographic.hpp) with its own geographic CRS
+  // here, so points stay longitude, latitude by default and come back so in "in_asked_crs".
+  std::string pointsCrs = {};
 };
 
 struct Answer {
   Json json;
   std::optional<Image> viewshed;  // the viewshed's one-band image (255 visible, 0 not), georeferenced
+  std::shared_ptr<const Model> overlay = nullptr;  // with QueryParams::overlay: the viewshed's draped overlay
 };
 
 // Answers one query. Throws tg::Error (message and hint) for a bad request: a point without its

@@ -32,13 +32,14 @@ struct ServeOptions {
   // The buildings and roads of the theater's model (obstacles, top surface, /features); null:
   // terrain only (/features answers a 400). Must outlive the server.
   const query::FeatureScene* features = nullptr;
-  // Empty, or one flag per terrain cell no shortest path may cross (the buildings' footprints:
-  // FeatureScene::buildingMask). Must outlive the server.
+  // Empty, or one flag per terrain cell no shortest path may cross (the buildings' footprints and
+  // the water: FeatureScene::obstacleMask). Must outlive the server.
   std::span<const std::uint8_t> blocked = {};
   // Land cover (addLandCover's Model::landCover, in the local metres of landCoverFrame): /height
   // answers carry "landcover" as `query height --landcover`. Null: none. Must outlive the server.
   const LandCoverRaster* landCover = nullptr;
   LocalFrame landCoverFrame = {};
+  std::string pointsCrs = {};  // the points' CRS when a request names none (query::Terrain::pointsCrs); empty: the terrain's
 };
 
 class Server {
@@ -71,6 +72,10 @@ void mountQueries(httplib::Server& http, const std::string& terrainId, const que
 // The same over a terrain with its model's features, obstacle mask and land cover (query::Terrain;
 // what it points to must outlive the server).
 void mountQueries(httplib::Server& http, const query::Terrain& terrain, const query::QueryLimits& limits);
+
+// Writes a viewshed's draped overlay (query::Answer::overlay) as a GLB: unlit
+// (KHR_materials_unlit), its texture at most kOverlayMaxTexture a side. Throws tg::Error.
+void writeOverlayGlb(const Model& overlay, const std::filesystem::path& file);
 
 // The OpenAPI 3.0 document of every endpoint, parameter and answer.
 Json openApi(const ServeOptions& options);
