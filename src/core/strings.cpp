@@ -45,6 +45,19 @@ std::string didYouMean(std::string_view word, const std::vector<std::string>& ca
   return "expected one of: " + join(candidates, ", ");
 }
 
+std::vector<std::string> splitList(std::string_view s, char sep) {
+  std::vector<std::string> out;
+  std::size_t start = 0;
+  while (start <= s.size()) {
+    const std::size_t end = std::min(s.find(sep, start), s.size());
+    const std::string_view item = s.substr(start, end - start);
+    const auto a = item.find_first_not_of(" \t"), b = item.find_last_not_of(" \t");
+    if (a != std::string_view::npos) out.emplace_back(item.substr(a, b - a + 1));
+    start = end + 1;
+  }
+  return out;
+}
+
 std::string join(const std::vector<std::string>& items, std::string_view sep) {
   std::string out;
   for (std::size_t i = 0; i < items.size(); ++i) {

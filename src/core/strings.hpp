@@ -19,6 +19,9 @@ std::string didYouMean(std::string_view word, const std::vector<std::string>& ca
 std::string toLower(std::string_view s);
 bool iequals(std::string_view a, std::string_view b);
 std::string join(const std::vector<std::string>& items, std::string_view sep);
+// The items of a `sep`-separated list, each trimmed of spaces and tabs; empty items dropped
+// ("landuse, natural," -> {"landuse", "natural"}).
+std::vector<std::string> splitList(std::string_view s, char sep = ',');
 
 // Escapes a key for use as one RFC 6901 JSON pointer segment ("~" -> "~0", "/" -> "~1").
 std::string pointerSegment(std::string_view key);

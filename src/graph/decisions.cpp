@@ -119,10 +119,11 @@ const Json& Evaluator::quality(const std::string& id) {
   for (const auto& n : graph_.nodes()) {
       if (std::find(n.parents.begin(), n.parents.end(), id) == n.parents.end() || !n.args.is_object()) continue;
       for (const auto& [k, v] : n.args.items()) {
-        const bool attr = k.size() >= 9 && k.compare(k.size() - 9, 9, "attribute") == 0;
-        if (attr && v.is_string() && !v.get<std::string>().empty() &&
-            std::find(in.usedAttributes.begin(), in.usedAttributes.end(), v.get<std::string>()) == in.usedAttributes.end())
-          in.usedAttributes.push_back(v.get<std::string>());
+        const auto endsWith = [&k](const std::string& e) { return k.size() >= e.size() && k.compare(k.size() - e.size(), e.size(), e) == 0; };
+        if (!v.is_string() || !(endsWith("attribute") || endsWith("_attributes"))) continue;
+        for (const std::string& a : splitList(v.get<std::string>()))  // "_attributes": a list (addLandCover's class_attributes)
+          if (std::find(in.usedAttributes.begin(), in.usedAttributes.end(), a) == in.usedAttributes.end())
+            in.usedAttributes.push_back(a);
       }
   }
   // The measures stored with the node's cache entry, when nothing they depend on changed.

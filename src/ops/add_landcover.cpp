@@ -179,14 +179,7 @@ struct Counts {
 
 // Pass over the features: each classified polygon, cleaned in local metres, to its class.
 void collectPolygons(const OpContext& ctx, const std::string& setId, const FeatureSet& fs, const LocalFrame& frame, ClassTable& t, Counts& n) {
-  std::vector<std::string> names;
-  {
-    std::stringstream in(ctx.args.string("class_attributes"));
-    for (std::string item; std::getline(in, item, ',');) {
-      const auto a = item.find_first_not_of(" \t"), b = item.find_last_not_of(" \t");
-      if (a != std::string::npos) names.push_back(item.substr(a, b - a + 1));
-    }
-  }
+  const std::vector<std::string> names = splitList(ctx.args.string("class_attributes"));
   if (names.empty())
     ctx.fail("class_attributes names no attribute", "give the attribute(s) holding the class, e.g. \"landuse,natural\"");
   std::vector<int> fields;
@@ -405,8 +398,11 @@ OperationDef addLandCoverOperation() {
       throw Error(Diagnostic{Severity::Error, {}, ctx.node.pointer + "/args/layer", ctx.node.id, "layer '" + layer + "' " + why, "e.g. \"soil\""});
     ClassTable t = parseClasses(ctx.args.json().at("classes"), {ctx.node.pointer + "/args", ctx.node.id}, layer);
     Counts n;
-    for (const auto& id : ctx.args.strings("features"))
+    for (const auto& id : ctx.args.strings("features")) {
+      const std::size_t before = n.repaired;
       collectPolygons(ctx, id, *ctx.data<FeatureSet>(id, "features", DataKind::Features), model->frame, t, n);
+      ctx.eval.noteRepaired(id, ctx.node.id, n.repaired - before);  // a quality measure of the polygons, as for footprints and stands
+    }
     warnMissing(ctx, n);
     const double ts = ctx.args.number("texel_size");
     auto raster = std::make_shared<LandCoverRaster>();

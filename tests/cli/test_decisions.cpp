@@ -417,8 +417,9 @@ TEST(Decisions, RmseVsATrustedRasterInAnotherCrs) {
 }
 
 // Features' invalid geometries (GEOS validity as read, through OGR) and the repairs of the
-// operation using them (addBuildingsToMesh repairs with GEOS MakeValid), in the report; the text
-// report lists the share of the attributes an operation uses only.
+// operations using them (addBuildingsToMesh and addLandCover repair with GEOS MakeValid), in the report; the text
+// report lists the share of the attributes an operation uses only ("height", and "name" once addLandCover
+// names it in class_attributes; not "survey").
 TEST(Decisions, FeaturesInvalidAndRepairedGeometries) {
   TG_REQUIRE_SHARED(dem, "devils_tower/devils_tower_ground_2m.tif");
   const fs::path dir = tg::test::scratchDir("decisions_invalid");
@@ -429,7 +430,7 @@ TEST(Decisions, FeaturesInvalidAndRepairedGeometries) {
     return r;
   };
   auto feature = [](const Json& rings, double height, const std::string& name) {
-    return Json{{"type", "Feature"}, {"properties", {{"height", height}, {"name", name}}}, {"geometry", {{"type", "Polygon"}, {"coordinates", rings}}}};
+    return Json{{"type", "Feature"}, {"properties", {{"height", height}, {"name", name}, {"survey", "2019"}}}, {"geometry", {{"type", "Polygon"}, {"coordinates", rings}}}};
   };
   Json fc = {{"type", "FeatureCollection"},
              {"crs", {{"type", "name"}, {"properties", {{"name", "urn:ogc:def:crs:EPSG::32613"}}}}},
@@ -445,8 +446,11 @@ TEST(Decisions, FeaturesInvalidAndRepairedGeometries) {
   j["Populate"] = {{{"source", "SDem"}, {"id", "Dem"}}, {{"source", "SB"}, {"id", "Buildings"}}};
   j["Build"] = {mesh("Dem", "Terrain"),
                 {{"operation", "addBuildingsToMesh"}, {"input", "Terrain"}, {"id", "WithBuildings"},
-                 {"args", {{"features", "Buildings"}, {"height_attribute", "height"}}}}};
-  j["Outputs"] = {gltf("WithBuildings", "b.glb")};
+                 {"args", {{"features", "Buildings"}, {"height_attribute", "height"}}}},
+                // the same polygons as land cover by name: the bow tie repaired (the nameless one has no class)
+                {{"operation", "addLandCover"}, {"input", "WithBuildings"}, {"id", "WithCover"},
+                 {"args", {{"features", "Buildings"}, {"class_attributes", "name"}, {"classes", {{"square", Json::object()}, {"bowtie", Json::object()}}}}}}};
+  j["Outputs"] = {gltf("WithCover", "b.glb")};
   for (bool incremental : {false, true, true}) {  // the second incremental build reuses every node
     const auto report = buildJson(j, dir, "invalid", incremental);
     auto nodes = byId(report);
@@ -455,14 +459,16 @@ TEST(Decisions, FeaturesInvalidAndRepairedGeometries) {
     EXPECT_EQ(q["count"], 3) << q.dump();
     EXPECT_EQ(q["invalid"], 2) << q.dump();
     EXPECT_NE(q["invalid_check"].get<std::string>().find("GEOS"), std::string::npos);
-    EXPECT_EQ(q["repaired"], 2) << q.dump();
+    EXPECT_EQ(q["repaired"], 3) << q.dump();
     EXPECT_EQ(q["repaired_by"]["WithBuildings"], 2) << q.dump();
+    EXPECT_EQ(q["repaired_by"]["WithCover"], 1) << q.dump();
     EXPECT_NEAR(q["attributes"]["name"].get<double>(), 2.0 / 3.0, 1e-12);
     const std::string text = report.toText();
     EXPECT_NE(text.find("attribute_share:height 1"), std::string::npos) << text;
-    EXPECT_EQ(text.find("attribute_share:name"), std::string::npos) << text;
+    EXPECT_NE(text.find("attribute_share:name"), std::string::npos) << text;  // addLandCover's class_attributes uses it
+    EXPECT_EQ(text.find("attribute_share:survey"), std::string::npos) << text;  // no operation names it
     EXPECT_NE(text.find("1 other field(s) in the JSON report"), std::string::npos) << text;
-    EXPECT_NE(text.find("repaired 2"), std::string::npos) << text;
+    EXPECT_NE(text.find("repaired 3"), std::string::npos) << text;
   }
 }
 

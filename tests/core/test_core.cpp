@@ -24,6 +24,14 @@ TEST(Strings, DidYouMeanFindsTyposAndListsOtherwise) {
   EXPECT_EQ(pointerSegment("a/b~c"), "a~1b~0c");
 }
 
+TEST(Strings, SplitListTrimsAndDropsEmptyItems) {
+  EXPECT_EQ(tg::splitList("landuse, natural,"), (std::vector<std::string>{"landuse", "natural"}));
+  EXPECT_EQ(tg::splitList(" \ta b ;;c", ';'), (std::vector<std::string>{"a b", "c"}));
+  EXPECT_TRUE(tg::splitList("").empty());
+  EXPECT_TRUE(tg::splitList(" , ,").empty());
+  EXPECT_EQ(tg::splitList("height"), (std::vector<std::string>{"height"}));
+}
+
 TEST(Diagnostics, FormatNamesFilePointerIdAndHint) {
   Diagnostics d;
   d.error("/Build/0/args/mode", "TerrainMesh", "bad mode", "use grid");
