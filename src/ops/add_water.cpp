@@ -11,7 +11,9 @@
 // docs/landscape.md, "Water").
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <set>
+#include <sstream>
 
 #include "ops/feature_util.hpp"
 #include "ops/rederive.hpp"
@@ -201,14 +203,16 @@ class Collector {
 };
 
 // The crossings of rivers and roads, counted by kind in a note.
-void reportCrossings(OpContext& ctx, const std::vector<watercross::Crossing>& crossings, std::size_t movedVertices) {
+void reportCrossings(OpContext& ctx, const std::vector<watercross::Crossing>& crossings, const watercross::RoadMoves& moves) {
   if (crossings.empty()) return;
   std::size_t n[4] = {0, 0, 0, 0};
   for (const auto& c : crossings) ++n[static_cast<int>(c.kind)];
+  std::ostringstream clear;  // why a bridge moved nothing: its deck is already high enough
+  if (moves.clear > 0) clear << ", " << moves.clear << " positions already clear, the lowest " << std::fixed << std::setprecision(2) << moves.lowestClear << " m above the water";
   ctx.diags.add(Diagnostic{Severity::Note, {}, ctx.node.pointer, ctx.node.id,
                            std::to_string(crossings.size()) + " river/road crossings: " + std::to_string(n[0]) + " bridges, " + std::to_string(n[1]) +
-                               " culverts, " + std::to_string(n[2]) + " fords (water passes; " + std::to_string(movedVertices) +
-                               " road vertices moved), " + std::to_string(n[3]) + " untagged (the river stops at the road)",
+                               " culverts, " + std::to_string(n[2]) + " fords (water passes; " + std::to_string(moves.moved) +
+                               " road vertices moved" + clear.str() + "), " + std::to_string(n[3]) + " untagged (the river stops at the road)",
                            {}});
 }
 

@@ -161,9 +161,10 @@ std::vector<Crossing> findCrossings(const Covers& covers, const std::vector<Wate
   return out;
 }
 
-std::size_t moveRoads(std::vector<Mesh>& meshes, const Covers& covers, const std::vector<Crossing>& crossings, const Mesh& water,
-                      double reach, double clearance, double fordDepth) {
-  if (water.triangleCount() == 0 || covers.roads.empty()) return 0;
+RoadMoves moveRoads(std::vector<Mesh>& meshes, const Covers& covers, const std::vector<Crossing>& crossings, const Mesh& water,
+                    double reach, double clearance, double fordDepth) {
+  RoadMoves out;
+  if (water.triangleCount() == 0 || covers.roads.empty()) return out;
   // which roads move, and how: 1 lifted clear of the water, 2 lowered under it
   std::map<std::pair<std::size_t, std::uint32_t>, int> how;
   for (const Crossing& c : crossings) {
@@ -171,9 +172,8 @@ std::size_t moveRoads(std::vector<Mesh>& meshes, const Covers& covers, const std
     if (c.kind == Crossing::Kind::Bridge || c.kind == Crossing::Kind::Culvert) how[{r.mesh, r.feature}] = std::max(how[{r.mesh, r.feature}], 1);
     if (c.kind == Crossing::Kind::Ford) how[{r.mesh, r.feature}] = 2;
   }
-  if (how.empty()) return 0;
+  if (how.empty()) return out;
   const TerrainSampler ws({&water});
-  std::size_t moved = 0;
   std::set<std::size_t> touched;
   for (const auto& [key, kind] : how) touched.insert(key.first);
   for (std::size_t mi : touched) {
@@ -203,15 +203,19 @@ std::size_t moveRoads(std::vector<Mesh>& meshes, const Covers& covers, const std
           const double l = ws.heightAt(e + reach * std::cos(a * M_PI / 4), n + reach * std::sin(a * M_PI / 4));
           if (!std::isnan(l)) lv = std::isnan(lv) ? l : std::max(lv, l);
         }
-        if (std::isnan(lv) || z >= lv + clearance) continue;
+        if (std::isnan(lv)) continue;
+        if (z >= lv + clearance) {
+          out.lowestClear = out.clear++ ? std::min(out.lowestClear, z - lv) : z - lv;
+          continue;
+        }
         want = lv + clearance;
       }
       const auto delta = static_cast<float>(want - z);
       if (delta == 0.f) continue;
-      for (std::uint32_t v : vs) m.positions[3 * std::size_t(v) + 2] += delta, ++moved;
+      for (std::uint32_t v : vs) m.positions[3 * std::size_t(v) + 2] += delta, ++out.moved;
     }
   }
-  return moved;
+  return out;
 }
 
 }  // namespace tg::watercross

@@ -54,8 +54,12 @@ std::vector<Crossing> findCrossings(const Covers& covers, const std::vector<Wate
 // crosses, whose position or a point `reach` metres around it lies over water below level +
 // `clearance`, is lifted to it; every vertex of a ford road over water is set to level - fordDepth.
 // All vertices of one plan position move by the same amount (the curb skirt keeps its depth).
-// Returns the vertices moved.
-std::size_t moveRoads(std::vector<Mesh>& meshes, const Covers& covers, const std::vector<Crossing>& crossings, const Mesh& water,
+struct RoadMoves {
+  std::size_t moved = 0;       // vertices moved
+  std::size_t clear = 0;       // plan positions of lifted roads over water already `clearance` above it
+  double lowestClear = 0;      // metres: the least height above the water of those (when clear > 0)
+};
+RoadMoves moveRoads(std::vector<Mesh>& meshes, const Covers& covers, const std::vector<Crossing>& crossings, const Mesh& water,
                       double reach, double clearance, double fordDepth);
 
 }  // namespace tg::watercross
