@@ -27,7 +27,7 @@ SymbolModel::SymbolModel(std::uint32_t symbols, bool table) : symbols_(std::clam
     tableShift_ = kSymShift - tableBits;
     table_.assign(tableSize_ + 6, 0);  // 4 past the last entry (update())
   }
-  distribution_.assign(symbols_, 0);
+  distribution_.assign(symbols_ + 2, 0xffffu);  // sentinels: above any dv (< 2^15 + 2^6)
   count_.assign(symbols_, 0);
   reset();
 }
@@ -83,6 +83,15 @@ void SymbolModel::update() {
   updateCycle_ = (5 * updateCycle_) >> 2;
   updateCycle_ = std::min(updateCycle_, (symbols_ + 6) << 3);
   untilUpdate_ = updateCycle_;
+}
+
+std::uint32_t SymbolModel::narrow(std::uint32_t sym, std::uint32_t n, std::uint32_t dv) const {
+  while (n > sym + 2) {
+    const std::uint32_t k = (sym + n) >> 1;
+    if (distribution_[k] > dv) n = k;
+    else sym = k;
+  }
+  return sym;
 }
 
 void BitModel::update() {

@@ -37,13 +37,16 @@ class SymbolModel {
  private:
   friend class ArithDecoder;
   void update();
+  // Bisection of the decoder table's bracket [sym, n) down to 2 symbols: the first of them.
+  [[nodiscard]] std::uint32_t narrow(std::uint32_t sym, std::uint32_t n, std::uint32_t dv) const;
   std::uint32_t symbols_, lastSymbol_, tableSize_ = 0, tableShift_ = 0;
   // A table model's most probable symbol when it has at least kLazMpsShare of the distribution
   // (and is not the last symbol): its interval [mpsLow_, mpsHigh_) is tried first, without the
   // division (mpsHigh_ 0: none). E.g. an extra byte that seldom changes.
   std::uint32_t mps_ = 0, mpsLow_ = 0, mpsHigh_ = 0;
   std::uint32_t totalCount_ = 0, updateCycle_ = 0, untilUpdate_ = 0;
-  // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache footprint
+  // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache
+  // footprint. distribution_ has 2 sentinels (0xffff) past the last symbol.
   std::vector<std::uint16_t> distribution_, count_, table_;
 };
 
@@ -180,14 +183,18 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
     const std::uint32_t dv = value_ / length_;
     const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
     sym = m.table_[t];
-    std::uint32_t n = m.table_[t + 1] + 1;
-    while (n > sym + 1) {  // bisection within the table's bracket
-      const std::uint32_t k = (sym + n) >> 1;
-      if (m.distribution_[k] > dv) n = k;
-      else sym = k;
-    }
-    x = m.distribution_[sym] * length_;
-    if (sym != m.lastSymbol_) y = m.distribution_[sym + 1] * length_;
+    const std::uint32_t n = m.table_[t + 1] + 1;
+    // The symbol is the last one of the bracket [sym, n) whose distribution_ entry is <= dv.
+    // With 4 table entries a symbol the bracket mostly holds 1 or 2 symbols: bisection only
+    // narrows a wider one to 2, then one comparison picks, without a branch (the choice is a
+    // coin toss); the sentinels past the last symbol exceed any dv.
+    if (n > sym + 2) [[unlikely]] sym = m.narrow(sym, n, dv);
+    const std::uint16_t* d = m.distribution_.data() + sym;
+    const std::uint32_t x0 = d[0] * length_, x1 = d[1] * length_, x2 = d[2] * length_;
+    const bool up = d[1] <= dv;
+    sym += up ? 1u : 0u;
+    x = up ? x1 : x0;
+    if (sym != m.lastSymbol_) y = up ? x2 : x1;
   } else {
     length_ >>= kLazSymShift;
     std::uint32_t n = m.symbols_, k = n >> 1;
