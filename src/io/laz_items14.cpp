@@ -124,49 +124,55 @@ class RgbNir14 final : public Layered {
 };
 
 struct BytesState {
-  BytesState(std::size_t n, std::size_t decoded, const unsigned char* from) : models(decoded, SymbolModel(256)), last(from, from + n) {
-    for (auto& m : models) model.push_back(&m);
-  }
-  std::deque<SymbolModel> models;  // one per decoded byte
-  std::vector<SymbolModel*> model;  // the same, for the loop
+  BytesState(std::size_t n, std::size_t decoded, const unsigned char* from) : models(decoded, SymbolModel(256)), last(from, from + n) {}
+  std::vector<SymbolModel> models;  // one per decoded byte, in one array (each holds >= 1 byte of the file)
   std::vector<unsigned char> last;
 };
 
-// BYTE14: n extra bytes, a layer each.
+// BYTE14: n extra bytes, a layer each. The active layers' decoders are copied into one array
+// (lanes_) for the per-point loop: each byte is an independent stream, so the loop is bound by
+// its instructions, not by a chain of symbols; no pointer is chased in it.
 class Bytes14 final : public Layered {
  public:
   Bytes14(std::size_t n, const LazFields& f) : Layered(std::vector<bool>(n, f.extraBytes)) {}
 
+  [[nodiscard]] std::uint64_t overrun() const override {
+    std::uint64_t n = 0;
+    for (const auto& l : lanes_) n += l.dec.overrun();
+    return n;
+  }
+
   void init(unsigned char* item, const Layer* layer, std::uint32_t& context) override {
     if (!wants_[0]) std::memset(item, 0, wants_.size());
     open(layer);
-    decoded_.clear();
-    active_dec_.clear();
+    lanes_.clear();
     for (std::size_t i = 0; i < active_.size(); ++i)
-      if (active_[i]) {
-        decoded_.push_back(i);
-        active_dec_.push_back(&dec_[i]);
-      }
+      if (active_[i]) lanes_.push_back({dec_[i], i});
     ch_.start(context, item, [this](const unsigned char* f) { return fresh(f); });
   }
 
   void read(unsigned char* item, std::uint32_t& context) override {
     BytesState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); });
     unsigned char* last = s.last.data();
-    SymbolModel* const* models = s.model.data();
-    ArithDecoder* const* dec = active_dec_.data();
-    const std::size_t* at = decoded_.data();
-    for (std::size_t j = 0, n = decoded_.size(); j < n; ++j)  // no deque indexing in the loop
-      last[at[j]] = static_cast<unsigned char>(last[at[j]] + dec[j]->decodeSymbol(*models[j]));
+    SymbolModel* models = s.models.data();
+    Lane* lane = lanes_.data();
+    for (std::size_t j = 0, n = lanes_.size(); j < n; ++j) {
+      ArithDecoder d = lane[j].dec;  // in registers for the symbol
+      last[lane[j].at] = static_cast<unsigned char>(last[lane[j].at] + d.decodeSymbol(models[j]));
+      lane[j].dec = d;
+    }
     std::memcpy(item, last, s.last.size());
   }
 
  private:
+  struct Lane {
+    ArithDecoder dec;
+    std::size_t at;  // the byte
+  };
   std::unique_ptr<BytesState> fresh(const unsigned char* from) {
-    return std::make_unique<BytesState>(wants_.size(), decoded_.size(), from);
+    return std::make_unique<BytesState>(wants_.size(), lanes_.size(), from);
   }
-  std::vector<std::size_t> decoded_;  // the active layers
-  std::vector<ArithDecoder*> active_dec_;  // their decoders
+  std::vector<Lane> lanes_;  // the active layers
   Channels<BytesState> ch_;
 };
 
