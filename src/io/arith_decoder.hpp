@@ -71,11 +71,15 @@ class ArithDecoder {
   // The input is what setInput gives (a point-wise chunk, a layer of a layered chunk).
   ArithDecoder() = default;
 
-  // The whole input (`n` bytes at `data`, kept by the caller); resets the overrun count.
+  // Zero bytes that must follow the input (setInput).
+  static constexpr std::size_t kPadding = 4;
+
+  // The whole input: `n` bytes at `data`, followed by kPadding zero bytes (both kept by the
+  // caller; `data` may be null when `n` is 0); resets the overrun count.
   void setInput(const unsigned char* data, std::size_t n) {
-    cur_ = data;
-    end_ = data + n;
-    overrun_ = 0;
+    data_ = n > 0 && data != nullptr ? data : kNoInput;
+    n_ = data_ == kNoInput ? 0 : n;
+    pos_ = 0;
   }
 
   void init();  // reads the first 4 bytes of a stream
@@ -87,38 +91,33 @@ class ArithDecoder {
     return (readShort() << 16) | lo;
   }
   // Bytes asked for beyond the end of the input (each yielded 0).
-  [[nodiscard]] std::uint64_t overrun() const { return overrun_; }
-  void resetInput() { cur_ = end_ = nullptr; overrun_ = 0; }
+  [[nodiscard]] std::uint64_t overrun() const { return pos_ > n_ ? pos_ - n_ : 0; }
+  void resetInput() { setInput(nullptr, 0); }
 
  private:
+  static constexpr unsigned char kNoInput[kPadding] = {};
   std::uint32_t readShort();
   unsigned char byte() {
-    if (cur_ < end_) [[likely]] return *cur_++;
-    ++overrun_;
-    return 0;
+    const unsigned char b = pos_ < n_ ? data_[pos_] : 0;
+    ++pos_;
+    return b;
   }
   // After every symbol: shifts in the bytes that bring length_ back to 2^24 or more (0 to 3: a
-  // symbol leaves length_ >= 2^5), without a branch on the count while 4 bytes remain (whether a
-  // symbol needs bytes is a coin toss); byte by byte near the end, past which bytes are 0.
+  // symbol leaves length_ >= 2^5), without a branch on the count (whether a symbol needs bytes
+  // is a coin toss), nor on the end of the input: the 4 bytes are read at the position, or at the
+  // end once past it, where the zero padding gives the zeros that bytes past the end are (and
+  // pos_ keeps counting them). No slow path: the many inline copies of the decoder stay small.
   TG_LAZ_INLINE void renorm() {
-    if (end_ - cur_ >= 4) [[likely]] {
-      const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_ | 1u)) >> 3;  // bytes: 0 when >= 2^24
-      std::uint32_t w;
-      std::memcpy(&w, cur_, 4);
-      w = __builtin_bswap32(w);  // the next 4 bytes, first one highest
-      value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << (8 * s)) | (std::uint64_t{w} >> (32 - 8 * s)));
-      length_ <<= 8 * s;
-      cur_ += s;
-      return;
-    }
-    while (length_ < kLazMinLength) {
-      value_ = (value_ << 8) | byte();
-      length_ <<= 8;
-    }
+    const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_ | 1u)) >> 3;  // bytes: 0 when >= 2^24
+    std::uint32_t w;
+    std::memcpy(&w, data_ + std::min(pos_, n_), 4);
+    w = __builtin_bswap32(w);  // the next 4 bytes, first one highest
+    value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << (8 * s)) | (std::uint64_t{w} >> (32 - 8 * s)));
+    length_ <<= 8 * s;
+    pos_ += s;
   }
-  const unsigned char* cur_ = nullptr;
-  const unsigned char* end_ = nullptr;
-  std::uint64_t overrun_ = 0;
+  const unsigned char* data_ = kNoInput;
+  std::uint64_t n_ = 0, pos_ = 0;
   std::uint32_t value_ = 0, length_ = 0;
 };
 

@@ -128,9 +128,9 @@ void LazPointReader::readChunkTable(std::uint64_t dataStart) {
   // and up to 24 raw bits (under 8 bytes even for improbable symbols): 32 bytes a chunk bound a
   // valid table (and what a damaged offset makes us read).
   const std::uint64_t tableBytes = std::min<std::uint64_t>(size - table - 8, 32 * std::uint64_t{head[1]} + 64);
-  input_.resize(static_cast<std::size_t>(tableBytes));
-  if (!bytes_.read(table + 8, input_.data(), input_.size())) damaged("the chunk table is truncated");
-  dec_.setInput(input_.data(), input_.size());
+  setInputSize(tableBytes);
+  if (!bytes_.read(table + 8, input_.data(), tableBytes)) damaged("the chunk table is truncated");
+  dec_.setInput(input_.data(), tableBytes);
   dec_.init();
   laz::IntegerDecompressor ic(dec_, 32, 2);
   std::uint32_t prevPoints = 0, prevBytes = 0;
@@ -160,6 +160,12 @@ void LazPointReader::readChunkTable(std::uint64_t dataStart) {
             " points, the header declares " + std::to_string(h_.pointCount));
 }
 
+// input_ holds `n` bytes and the decoder's zero padding after them.
+void LazPointReader::setInputSize(std::uint64_t n) {
+  input_.resize(static_cast<std::size_t>(n) + laz::ArithDecoder::kPadding);
+  std::fill(input_.end() - laz::ArithDecoder::kPadding, input_.end(), 0);
+}
+
 std::string LazPointReader::chunkName() const {
   return "chunk " + std::to_string(chunk_) + " of " + std::to_string(chunks_.size());
 }
@@ -179,10 +185,11 @@ void LazPointReader::startChunk() {
     off += it.size;
   }
   // The chunk's stream, whole (the chunk table bounds it by the file size).
-  input_.resize(static_cast<std::size_t>(c.bytes - first_.size()));
-  if (!bytes_.read(c.start + first_.size(), input_.data(), input_.size()))
+  const std::uint64_t n = c.bytes - first_.size();
+  setInputSize(n);
+  if (!bytes_.read(c.start + first_.size(), input_.data(), n))
     damaged(chunkName() + " is truncated (" + std::to_string(c.bytes) + " bytes at " + std::to_string(c.start) + ")");
-  dec_.setInput(input_.data(), input_.size());
+  dec_.setInput(input_.data(), n);
   if (c.points > 1) dec_.init();
 }
 
@@ -207,12 +214,12 @@ void LazPointReader::startLayeredChunk() {
   for (const auto& item : layered_)
     for (std::size_t j = 0; j < item->layers(); ++j, ++k) {
       total += sizes[k];
-      if (item->wants(j)) wanted += sizes[k];
+      if (item->wants(j)) wanted += sizes[k] + laz::ArithDecoder::kPadding;
     }
   if (total > c.bytes)
     damaged(chunkName() + ": its layers need " + std::to_string(total) + " bytes, the chunk table gives it " +
             std::to_string(c.bytes));
-  layerBytes_.resize(static_cast<std::size_t>(wanted));
+  layerBytes_.assign(static_cast<std::size_t>(wanted), 0);  // each layer followed by the decoder's zero padding
   std::vector<laz::Layer> layer(layers);
   std::uint64_t at = headAt + head;
   std::size_t off = 0;
@@ -224,7 +231,7 @@ void LazPointReader::startLayeredChunk() {
         if (!bytes_.read(at, layerBytes_.data() + off, n))
           damaged(chunkName() + " is truncated (layer " + std::to_string(k) + " at byte " + std::to_string(at) + ")");
         layer[k] = {layerBytes_.data() + off, n};
-        off += n;
+        off += n + laz::ArithDecoder::kPadding;
       }
       at += n;
     }

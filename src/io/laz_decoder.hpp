@@ -85,6 +85,7 @@ class LazPointReader {
   void startLayeredChunk();
   void decode(unsigned char* rec);
   void checkStreams() const;
+  void setInputSize(std::uint64_t n);
   [[nodiscard]] std::string chunkName() const;
   [[noreturn]] void damaged(const std::string& what) const;
 
@@ -103,7 +104,7 @@ class LazPointReader {
   std::vector<std::unique_ptr<laz::ItemDecoder>> items_;            // point-wise
   std::vector<std::unique_ptr<laz::LayeredItemDecoder>> layered_;   // layered
   LazFields fields_;
-  std::vector<unsigned char> layerBytes_;  // the wanted layers of the current chunk
+  std::vector<unsigned char> layerBytes_;  // the wanted layers of the current chunk, each followed by zero padding
   std::uint32_t context_ = 0;              // the scanner channel (layered)
   std::vector<unsigned char> first_;  // the raw first record of the chunk (pending output)
   bool firstPending_ = false;

@@ -45,7 +45,7 @@ struct LazFields {
 namespace tg::io::laz {
 
 struct Layer {
-  const unsigned char* data = nullptr;  // null: empty or skipped
+  const unsigned char* data = nullptr;  // null: empty or skipped; else followed by ArithDecoder::kPadding zero bytes
   std::uint32_t size = 0;
 };
 
