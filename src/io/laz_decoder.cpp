@@ -177,13 +177,10 @@ void LazPointReader::startChunk() {
   leftInChunk_ = c.points;
   firstPending_ = true;
   if (vlr_.compressor == 3) return startLayeredChunk();
-  items_.clear();
-  std::size_t off = 0;
-  for (const LazItem& it : vlr_.items) {
-    items_.push_back(laz::makeItemDecoder(dec_, it.type, it.size));
-    items_.back()->init(first_.data() + off);
-    off += it.size;
-  }
+  std::vector<laz::ItemSpec> items;
+  for (const LazItem& it : vlr_.items) items.push_back({it.type, it.size});
+  point_ = laz::makePointDecoder(dec_, items);
+  point_->init(first_.data());
   // The chunk's stream, whole (the chunk table bounds it by the file size).
   const std::uint64_t n = c.bytes - first_.size();
   setInputSize(n);
@@ -253,10 +250,7 @@ void LazPointReader::decode(unsigned char* rec) {
     }
     return;
   }
-  for (std::size_t i = 0; i < items_.size(); ++i) {
-    items_[i]->read(rec + off);
-    off += vlr_.items[i].size;
-  }
+  point_->read(rec);
   if (dec_.overrun() > kSlack) checkStreams();
 }
 

@@ -101,7 +101,7 @@ class LazPointReader {
   std::uint64_t leftInChunk_ = 0; // points still to decode in it
   std::vector<unsigned char> input_;  // the current chunk's stream (point-wise), or the chunk table
   laz::ArithDecoder dec_;
-  std::vector<std::unique_ptr<laz::ItemDecoder>> items_;            // point-wise
+  std::unique_ptr<laz::PointDecoder> point_;                        // point-wise
   std::vector<std::unique_ptr<laz::LayeredItemDecoder>> layered_;   // layered
   LazFields fields_;
   std::vector<unsigned char> layerBytes_;  // the wanted layers of the current chunk, each followed by zero padding

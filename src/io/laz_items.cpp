@@ -26,13 +26,13 @@ constexpr std::uint8_t kReturnLevel[8][8] = {
     {0, 1, 2, 3, 4, 5, 6, 7}, {1, 0, 1, 2, 3, 4, 5, 6}, {2, 1, 0, 1, 2, 3, 4, 5}, {3, 2, 1, 0, 1, 2, 3, 4},
     {4, 3, 2, 1, 0, 1, 2, 3}, {5, 4, 3, 2, 1, 0, 1, 2}, {6, 5, 4, 3, 2, 1, 0, 1}, {7, 6, 5, 4, 3, 2, 1, 0}};
 
-class Point10 final : public ItemDecoder {
+class Point10 {
  public:
   explicit Point10(ArithDecoder& d)
-      : d_(d), changed_(64), scanAngle_{SymbolModel(256), SymbolModel(256)}, intensity_(d, 16, 4),
+      : changed_(64), scanAngle_{SymbolModel(256), SymbolModel(256)}, intensity_(d, 16, 4),
         sourceId_(d, 16, 1), dx_(d, 32, 2), dy_(d, 32, 22), z_(d, 32, 20) {}
 
-  void init(const unsigned char* item) override {
+  void init(const unsigned char* item) {
     mx_.fill(Median5{});
     my_.fill(Median5{});
     lastIntensity_.fill(0);
@@ -41,8 +41,7 @@ class Point10 final : public ItemDecoder {
     last_[12] = last_[13] = 0;  // the intensity prediction starts at 0
   }
 
-  void read(unsigned char* item) override {
-    ArithDecoder d = d_;  // in registers for the point (see IntegerDecompressor::decompress)
+  TG_LAZ_INLINE void read(ArithDecoder& d, unsigned char* item) {
     const std::uint32_t changed = d.decodeSymbol(changed_);
     if (changed & 32) last_[14] = static_cast<std::uint8_t>(d.decodeSymbol(bitByte_.at(last_[14])));
     const std::uint32_t r = last_[14] & 7u, n = (last_[14] >> 3) & 7u;
@@ -70,12 +69,10 @@ class Point10 final : public ItemDecoder {
     const std::uint32_t kz = (dx_.k() + dy_.k()) / 2;
     lastHeight_[l] = z_.decompress(d, lastHeight_[l], (n == 1 ? 1 : 0) + evenFloor(kz, 18));
     st<std::int32_t>(last_ + 8, lastHeight_[l]);
-    d_ = d;
     std::memcpy(item, last_, 20);
   }
 
  private:
-  ArithDecoder& d_;
   SymbolModel changed_;
   std::array<SymbolModel, 2> scanAngle_;  // by scan direction flag
   LazyModels<256> bitByte_{256}, classification_{256}, userData_{256};
@@ -86,22 +83,22 @@ class Point10 final : public ItemDecoder {
   unsigned char last_[20] = {};
 };
 
-class GpsTime11 final : public ItemDecoder {
+class GpsTime11 {
  public:
   explicit GpsTime11(ArithDecoder& d) : gps_(d, false) {}
-  void init(const unsigned char* item) override { gps_.init(ld<std::uint64_t>(item)); }
-  void read(unsigned char* item) override { st<std::uint64_t>(item, gps_.read()); }
+  void init(const unsigned char* item) { gps_.init(ld<std::uint64_t>(item)); }
+  TG_LAZ_INLINE void read(ArithDecoder& d, unsigned char* item) { st<std::uint64_t>(item, gps_.read(d)); }
 
  private:
   GpsTimeDecoder gps_;
 };
 
-class Rgb12 final : public ItemDecoder {
+class Rgb12 {
  public:
   explicit Rgb12(ArithDecoder& d) : rgb_(d) {}
-  void init(const unsigned char* item) override { std::memcpy(last_.data(), item, 6); }
-  void read(unsigned char* item) override {
-    rgb_.read(last_.data(), last_.data());
+  void init(const unsigned char* item) { std::memcpy(last_.data(), item, 6); }
+  TG_LAZ_INLINE void read(ArithDecoder& d, unsigned char* item) {
+    rgb_.read(d, last_.data(), last_.data());
     std::memcpy(item, last_.data(), 6);
   }
 
@@ -110,20 +107,76 @@ class Rgb12 final : public ItemDecoder {
   std::array<std::uint16_t, 3> last_{};
 };
 
-class Bytes final : public ItemDecoder {
+class Bytes {
  public:
-  Bytes(ArithDecoder& d, std::size_t n) : d_(d), models_(n, SymbolModel(256)), last_(n, 0) {}
-  void init(const unsigned char* item) override { std::memcpy(last_.data(), item, last_.size()); }
-  void read(unsigned char* item) override {
-    for (std::size_t i = 0; i < last_.size(); ++i)
-      last_[i] = static_cast<unsigned char>(last_[i] + d_.decodeSymbol(models_[i]));
+  explicit Bytes(std::size_t n) : models_(n, SymbolModel(256)), last_(n, 0) {}
+  void init(const unsigned char* item) { std::memcpy(last_.data(), item, last_.size()); }
+  TG_LAZ_INLINE void read(ArithDecoder& d, unsigned char* item) {
+    for (std::size_t i = 0; i < last_.size(); ++i) last_[i] = static_cast<unsigned char>(last_[i] + d.decodeSymbol(models_[i]));
     std::memcpy(item, last_.data(), last_.size());
   }
 
  private:
-  ArithDecoder& d_;
   std::deque<SymbolModel> models_;  // no single allocation grows with the number of extra bytes
   std::vector<unsigned char> last_;
+};
+
+// Every item of a record, decoded with one copy of the decoder in registers for the whole
+// record (no virtual call per item; through memory, every item would store and reload it).
+class Record final : public PointDecoder {
+ public:
+  Record(ArithDecoder& dec, const std::vector<ItemSpec>& items) : dec_(dec) {
+    std::size_t offset = 0;
+    for (const ItemSpec& it : items) {
+      Step s{it.type == 6 ? Kind::Point : it.type == 7 ? Kind::Gps : it.type == 8 ? Kind::Rgb : Kind::Bytes, offset, nullptr};
+      switch (s.kind) {
+        case Kind::Point: s.item = points_.emplace_back(std::make_unique<Point10>(dec)).get(); break;
+        case Kind::Gps: s.item = gps_.emplace_back(std::make_unique<GpsTime11>(dec)).get(); break;
+        case Kind::Rgb: s.item = rgb_.emplace_back(std::make_unique<Rgb12>(dec)).get(); break;
+        case Kind::Bytes: s.item = bytes_.emplace_back(std::make_unique<Bytes>(it.size)).get(); break;
+      }
+      steps_.push_back(s);
+      offset += it.size;
+    }
+  }
+
+  void init(const unsigned char* record) override {
+    for (const Step& s : steps_) {
+      switch (s.kind) {
+        case Kind::Point: static_cast<Point10*>(s.item)->init(record + s.offset); break;
+        case Kind::Gps: static_cast<GpsTime11*>(s.item)->init(record + s.offset); break;
+        case Kind::Rgb: static_cast<Rgb12*>(s.item)->init(record + s.offset); break;
+        case Kind::Bytes: static_cast<Bytes*>(s.item)->init(record + s.offset); break;
+      }
+    }
+  }
+
+  void read(unsigned char* record) override {
+    ArithDecoder d = dec_;
+    for (const Step& s : steps_) {
+      switch (s.kind) {
+        case Kind::Point: static_cast<Point10*>(s.item)->read(d, record + s.offset); break;
+        case Kind::Gps: static_cast<GpsTime11*>(s.item)->read(d, record + s.offset); break;
+        case Kind::Rgb: static_cast<Rgb12*>(s.item)->read(d, record + s.offset); break;
+        case Kind::Bytes: static_cast<Bytes*>(s.item)->read(d, record + s.offset); break;
+      }
+    }
+    dec_ = d;
+  }
+
+ private:
+  enum class Kind : std::uint8_t { Point, Gps, Rgb, Bytes };
+  struct Step {
+    Kind kind;
+    std::size_t offset;  // in the record
+    void* item;          // the item's decoder, of the kind's class
+  };
+  ArithDecoder& dec_;
+  std::vector<Step> steps_;
+  std::vector<std::unique_ptr<Point10>> points_;
+  std::vector<std::unique_ptr<GpsTime11>> gps_;
+  std::vector<std::unique_ptr<Rgb12>> rgb_;
+  std::vector<std::unique_ptr<Bytes>> bytes_;
 };
 
 }  // namespace
@@ -138,14 +191,10 @@ bool itemKnown(std::uint16_t type, std::uint16_t size) {
   }
 }
 
-std::unique_ptr<ItemDecoder> makeItemDecoder(ArithDecoder& dec, std::uint16_t type, std::uint16_t size) {
-  if (!itemKnown(type, size)) return nullptr;
-  switch (type) {
-    case 0: return std::make_unique<Bytes>(dec, size);
-    case 6: return std::make_unique<Point10>(dec);
-    case 7: return std::make_unique<GpsTime11>(dec);
-    default: return std::make_unique<Rgb12>(dec);
-  }
+std::unique_ptr<PointDecoder> makePointDecoder(ArithDecoder& dec, const std::vector<ItemSpec>& items) {
+  for (const ItemSpec& it : items)
+    if (!itemKnown(it.type, it.size)) return nullptr;
+  return std::make_unique<Record>(dec, items);
 }
 
 }  // namespace tg::io::laz

@@ -12,21 +12,29 @@
 // (read), both on item bytes in the LAS record layout (little-endian).
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "io/arith_decoder.hpp"
 
 namespace tg::io::laz {
 
-class ItemDecoder {
+struct ItemSpec {
+  std::uint16_t type = 0, size = 0;  // LASzip item type (0 BYTE, 6 POINT10, 7 GPSTIME11, 8 RGB12), bytes
+};
+
+// The decoder of a point record made of items.
+class PointDecoder {
  public:
-  virtual ~ItemDecoder() = default;
-  virtual void init(const unsigned char* item) = 0;  // the chunk's first (raw) item
-  virtual void read(unsigned char* item) = 0;        // the next item
+  virtual ~PointDecoder() = default;
+  virtual void init(const unsigned char* record) = 0;  // the chunk's first (raw) record
+  virtual void read(unsigned char* record) = 0;        // the next record
 };
 
 // `type` is the LASzip item type (0 BYTE, 6 POINT10, 7 GPSTIME11, 8 RGB12) with version 2;
-// `size` its byte size (BYTE: the number of extra bytes). Null for any other item.
+// `size` its byte size (BYTE: the number of extra bytes).
 bool itemKnown(std::uint16_t type, std::uint16_t size);
-std::unique_ptr<ItemDecoder> makeItemDecoder(ArithDecoder& dec, std::uint16_t type, std::uint16_t size);
+// The decoder of records made of `items` (in record order) from `dec`; null if an item is not
+// known.
+std::unique_ptr<PointDecoder> makePointDecoder(ArithDecoder& dec, const std::vector<ItemSpec>& items);
 
 }  // namespace tg::io::laz
