@@ -157,9 +157,8 @@ class Bytes14 final : public Layered {
     SymbolModel* models = s.models.data();
     Lane* lane = lanes_.data();
     for (std::size_t j = 0, n = lanes_.size(); j < n; ++j) {
-      ArithDecoder d = lane[j].dec;  // in registers for the symbol
-      last[lane[j].at] = static_cast<unsigned char>(last[lane[j].at] + d.decodeSymbol(models[j]));
-      lane[j].dec = d;
+      const std::uint32_t sym = lane[j].dec.decodeSymbol(models[j]);
+      last[lane[j].at] = static_cast<unsigned char>(last[lane[j].at] + sym);
     }
     std::memcpy(item, last, s.last.size());
   }
