@@ -125,7 +125,7 @@ IntegerDecompressor::IntegerDecompressor(ArithDecoder& dec, std::uint32_t bits, 
     corrMin_ = INT32_MIN;
   }
   contexts_ = std::max<std::uint32_t>(contexts, 1);
-  mBits_.assign(contexts_, SymbolModel(corrBits_ + 1));
+  mBits_.assign(contexts_, SymbolModel(corrBits_ + 1, true));  // decodeTable
   for (std::uint32_t i = 1; i <= corrBits_; ++i)
     corrector_.emplace_back(i <= bitsHigh_ ? 1u << i : 1u << bitsHigh_, true);
 }

@@ -85,6 +85,9 @@ class ArithDecoder {
   void init();  // reads the first 4 bytes of a stream
   std::uint32_t decodeBit(BitModel& m);
   std::uint32_t decodeSymbol(SymbolModel& m);
+  // The same for a model known to have a decoder table (more than 16 symbols, or made with
+  // `table`), without the test: a smaller inline copy.
+  std::uint32_t decodeTable(SymbolModel& m);
   std::uint32_t readBits(std::uint32_t bits);  // bits in [1, 32]
   std::uint32_t readInt() {
     const std::uint32_t lo = readShort();
@@ -164,48 +167,57 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
   return sym;
 }
 
-TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
+TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
   std::uint32_t sym = 0, x = 0, y = length_;
-  if (m.tableSize_ != 0) {
-    length_ >>= kLazSymShift;
-    if (m.mpsHigh_ != 0) {  // the most probable symbol's interval first (exact: the symbol is the one whose interval holds value_)
-      const std::uint32_t lo = m.mpsLow_ * length_, hi = m.mpsHigh_ * length_;
-      if (value_ - lo < hi - lo) [[likely]] {
-        value_ -= lo;
-        length_ = hi - lo;
-        if (length_ < kLazMinLength) renorm();  // seldom: the symbol is probable
-        ++m.count_[m.mps_];
-        if (--m.untilUpdate_ == 0) m.update();
-        return m.mps_;
-      }
+  length_ >>= kLazSymShift;
+  if (m.mpsHigh_ != 0) {  // the most probable symbol's interval first (exact: the symbol is the one whose interval holds value_)
+    const std::uint32_t lo = m.mpsLow_ * length_, hi = m.mpsHigh_ * length_;
+    if (value_ - lo < hi - lo) [[likely]] {
+      value_ -= lo;
+      length_ = hi - lo;
+      if (length_ < kLazMinLength) renorm();  // seldom: the symbol is probable
+      ++m.count_[m.mps_];
+      if (--m.untilUpdate_ == 0) m.update();
+      return m.mps_;
     }
-    const std::uint32_t dv = value_ / length_;
-    const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
-    sym = m.table_[t];
-    const std::uint32_t n = m.table_[t + 1] + 1;
-    // The symbol is the last one of the bracket [sym, n) whose distribution_ entry is <= dv.
-    // With 4 table entries a symbol the bracket mostly holds 1 or 2 symbols: bisection only
-    // narrows a wider one to 2, then one comparison picks, without a branch (the choice is a
-    // coin toss); the sentinels past the last symbol exceed any dv.
-    if (n > sym + 2) [[unlikely]] sym = m.narrow(sym, n, dv);
-    const std::uint16_t* d = m.distribution_.data() + sym;
-    const std::uint32_t x0 = d[0] * length_, x1 = d[1] * length_, x2 = d[2] * length_;
-    const bool up = d[1] <= dv;
-    sym += up ? 1u : 0u;
-    x = up ? x1 : x0;
-    if (sym != m.lastSymbol_) y = up ? x2 : x1;
-  } else {
-    length_ >>= kLazSymShift;
-    std::uint32_t n = m.symbols_, k = n >> 1;
-    do {  // branch-free steps (masks: GCC turns selects into branches, and the comparisons are unpredictable)
-      const std::uint32_t z = length_ * m.distribution_[k];
-      const std::uint32_t above = 0u - static_cast<std::uint32_t>(z > value_);  // all ones when z > value
-      n = (k & above) | (n & ~above);
-      y = (z & above) | (y & ~above);
-      sym = (sym & above) | (k & ~above);
-      x = (x & above) | (z & ~above);
-    } while ((k = (sym + n) >> 1) != sym);
   }
+  const std::uint32_t dv = value_ / length_;
+  const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
+  sym = m.table_[t];
+  const std::uint32_t n = m.table_[t + 1] + 1;
+  // The symbol is the last one of the bracket [sym, n) whose distribution_ entry is <= dv.
+  // With 4 table entries a symbol the bracket mostly holds 1 or 2 symbols: bisection only
+  // narrows a wider one to 2, then one comparison picks (the sentinels past the last symbol
+  // exceed any dv). GCC compiles the pick into a branch, mostly right (the bracket mostly holds
+  // one symbol), which lets the next symbol start early: the same with masks is 7 % slower.
+  if (n > sym + 2) [[unlikely]] sym = m.narrow(sym, n, dv);
+  const std::uint16_t* d = m.distribution_.data() + sym;
+  const std::uint32_t x0 = d[0] * length_, x1 = d[1] * length_, x2 = d[2] * length_;
+  const bool up = d[1] <= dv;
+  sym += up ? 1u : 0u;
+  x = up ? x1 : x0;
+  if (sym != m.lastSymbol_) y = up ? x2 : x1;
+  value_ -= x;
+  length_ = y - x;
+  renorm();
+  ++m.count_[sym];
+  if (--m.untilUpdate_ == 0) m.update();
+  return sym;
+}
+
+TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
+  if (m.tableSize_ != 0) return decodeTable(m);
+  std::uint32_t sym = 0, x = 0, y = length_;
+  length_ >>= kLazSymShift;
+  std::uint32_t n = m.symbols_, k = n >> 1;
+  do {  // branch-free steps (masks: GCC turns selects into branches, and the comparisons are unpredictable)
+    const std::uint32_t z = length_ * m.distribution_[k];
+    const std::uint32_t above = 0u - static_cast<std::uint32_t>(z > value_);  // all ones when z > value
+    n = (k & above) | (n & ~above);
+    y = (z & above) | (y & ~above);
+    sym = (sym & above) | (k & ~above);
+    x = (x & above) | (z & ~above);
+  } while ((k = (sym + n) >> 1) != sym);
   value_ -= x;
   length_ = y - x;
   renorm();
@@ -235,15 +247,15 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::readBits(std::uint32_t bits) {
 }
 
 TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(ArithDecoder& dec, SymbolModel& bitsModel) {
-  k_ = dec.decodeSymbol(bitsModel);
+  k_ = dec.decodeTable(bitsModel);
   if (k_ == 0) return static_cast<std::int32_t>(dec.decodeBit(corrector0_));
   if (k_ >= 32) return corrMin_;
   std::uint32_t c = 0;
   if (k_ <= bitsHigh_) {
-    c = dec.decodeSymbol(corrector_[k_ - 1]);
+    c = dec.decodeTable(corrector_[k_ - 1]);
   } else {
     const std::uint32_t k1 = k_ - bitsHigh_;
-    c = dec.decodeSymbol(corrector_[k_ - 1]);
+    c = dec.decodeTable(corrector_[k_ - 1]);
     c = (c << k1) | dec.readBits(k1);
   }
   // c in [0, 2^k): the upper half is positive (2^(k-1) .. 2^k - 1 -> +2^(k-1) + 1 ..), the lower

@@ -114,7 +114,7 @@ TG_LAZ_INLINE bool GpsTimeDecoder::step(ArithDecoder& d) {
     }
     return true;
   }
-  std::uint32_t multi = d.decodeSymbol(multi_);
+  std::uint32_t multi = d.decodeTable(multi_);
   if (layered_ && multi >= gps::kUnchanged) ++multi;
   if (multi >= gps::kUnchanged) [[unlikely]] {
     if (multi == gps::kCodeFull) {
@@ -161,12 +161,12 @@ TG_LAZ_INLINE bool GpsTimeDecoder::step(ArithDecoder& d) {
 }
 
 TG_LAZ_INLINE std::uint32_t RgbDecoder::corr(ArithDecoder& d, int model, std::int32_t pred) {
-  const auto c = static_cast<std::int32_t>(d.decodeSymbol(diff_[static_cast<std::size_t>(model)]));
+  const auto c = static_cast<std::int32_t>(d.decodeTable(diff_[static_cast<std::size_t>(model)]));
   return static_cast<std::uint32_t>(c + pred) & 0xffu;
 }
 
 TG_LAZ_INLINE void RgbDecoder::read(ArithDecoder& d, const std::uint16_t* last, std::uint16_t* out) {
-  const std::uint32_t sym = d.decodeSymbol(used_);
+  const std::uint32_t sym = d.decodeTable(used_);
   const auto lo = [](std::uint32_t x) { return static_cast<std::int32_t>(x & 0xffu); };
   const auto hi = [](std::uint32_t x) { return static_cast<std::int32_t>(x >> 8); };
   const auto clamp = [](std::int32_t x) { return x <= 0 ? 0 : (x >= 255 ? 255 : x); };

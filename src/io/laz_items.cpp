@@ -42,8 +42,8 @@ class Point10 {
   }
 
   TG_LAZ_INLINE void read(ArithDecoder& d, unsigned char* item) {
-    const std::uint32_t changed = d.decodeSymbol(changed_);
-    if (changed & 32) last_[14] = static_cast<std::uint8_t>(d.decodeSymbol(bitByte_.at(last_[14])));
+    const std::uint32_t changed = d.decodeTable(changed_);
+    if (changed & 32) last_[14] = static_cast<std::uint8_t>(d.decodeTable(bitByte_.at(last_[14])));
     const std::uint32_t r = last_[14] & 7u, n = (last_[14] >> 3) & 7u;
     const std::uint32_t m = kReturnMap[n][r], l = kReturnLevel[n][r];
     if (changed != 0) {
@@ -51,12 +51,12 @@ class Point10 {
         lastIntensity_[m] = static_cast<std::uint16_t>(intensity_.decompress(d, lastIntensity_[m], m < 3 ? m : 3));
       }
       st<std::uint16_t>(last_ + 12, lastIntensity_[m]);
-      if (changed & 8) last_[15] = static_cast<std::uint8_t>(d.decodeSymbol(classification_.at(last_[15])));
+      if (changed & 8) last_[15] = static_cast<std::uint8_t>(d.decodeTable(classification_.at(last_[15])));
       if (changed & 4) {
-        const std::uint32_t v = d.decodeSymbol(scanAngle_[(last_[14] >> 6) & 1u]);
+        const std::uint32_t v = d.decodeTable(scanAngle_[(last_[14] >> 6) & 1u]);
         last_[16] = static_cast<std::uint8_t>(v + last_[16]);
       }
-      if (changed & 2) last_[17] = static_cast<std::uint8_t>(d.decodeSymbol(userData_.at(last_[17])));
+      if (changed & 2) last_[17] = static_cast<std::uint8_t>(d.decodeTable(userData_.at(last_[17])));
       if (changed & 1)
         st<std::uint16_t>(last_ + 18, static_cast<std::uint16_t>(sourceId_.decompress(d, ld<std::uint16_t>(last_ + 18))));
     }
@@ -112,7 +112,7 @@ class Bytes {
   explicit Bytes(std::size_t n) : models_(n, SymbolModel(256)), last_(n, 0) {}
   void init(const unsigned char* item) { std::memcpy(last_.data(), item, last_.size()); }
   TG_LAZ_INLINE void read(ArithDecoder& d, unsigned char* item) {
-    for (std::size_t i = 0; i < last_.size(); ++i) last_[i] = static_cast<unsigned char>(last_[i] + d.decodeSymbol(models_[i]));
+    for (std::size_t i = 0; i < last_.size(); ++i) last_[i] = static_cast<unsigned char>(last_[i] + d.decodeTable(models_[i]));
     std::memcpy(item, last_.data(), last_.size());
   }
 

@@ -112,7 +112,7 @@ class RgbNir14 final : public Layered {
       ArithDecoder& d = dec_[1];
       const std::uint32_t sym = d.decodeSymbol(s.nirUsed);
       for (std::size_t b = 0; b < 2; ++b)
-        if (sym & (1u << b)) s.last[6 + b] = static_cast<unsigned char>(s.last[6 + b] + d.decodeSymbol(s.nir[b]));
+        if (sym & (1u << b)) s.last[6 + b] = static_cast<unsigned char>(s.last[6 + b] + d.decodeTable(s.nir[b]));
     }
     std::memcpy(item, s.last.data(), size_);
   }
@@ -157,7 +157,7 @@ class Bytes14 final : public Layered {
     SymbolModel* models = s.models.data();
     Lane* lane = lanes_.data();
     for (std::size_t j = 0, n = lanes_.size(); j < n; ++j) {
-      const std::uint32_t sym = lane[j].dec.decodeSymbol(models[j]);
+      const std::uint32_t sym = lane[j].dec.decodeTable(models[j]);
       last[lane[j].at] = static_cast<unsigned char>(last[lane[j].at] + sym);
     }
     std::memcpy(item, last, s.last.size());
@@ -209,7 +209,7 @@ class Wave14 final : public Layered {
   void decode(WaveState& s) {
     ArithDecoder& d = dec_[0];
     unsigned char* p = s.last.data();
-    p[0] = static_cast<unsigned char>(d.decodeSymbol(s.index));
+    p[0] = static_cast<unsigned char>(d.decodeTable(s.index));
     s.lastKind = d.decodeSymbol(s.offsetKind[s.lastKind]);
     const std::uint64_t offset = ld<std::uint64_t>(p + 1);
     const std::uint32_t bytes = ld<std::uint32_t>(p + 9);

@@ -216,9 +216,9 @@ void Point14::readLayers(Channel& c, std::uint32_t changed, bool gpsChange) {
   const std::uint32_t cpr = (p.ret == 1 ? 1u : 0u) + (p.ret >= p.num ? 2u : 0u);  // single 3, first 1, last 2, else 0
   if (active_[kClass]) {
     const std::size_t ctx = ((p.cls & 0x1fu) << 1) + (cpr == 3 ? 1u : 0u);
-    p.cls = static_cast<std::uint8_t>(dec_[kClass].decodeSymbol(c.classification.at(ctx)));
+    p.cls = static_cast<std::uint8_t>(dec_[kClass].decodeTable(c.classification.at(ctx)));
   }
-  if (active_[kFlags]) p.flags = dec_[kFlags].decodeSymbol(c.flagModels.at(p.flags));
+  if (active_[kFlags]) p.flags = dec_[kFlags].decodeTable(c.flagModels.at(p.flags));
   if (active_[kIntensity]) {
     auto& last = c.lastIntensity[(cpr << 1) | (gpsChange ? 1u : 0u)];
     ArithDecoder di = dec_[kIntensity];
@@ -227,7 +227,7 @@ void Point14::readLayers(Channel& c, std::uint32_t changed, bool gpsChange) {
     p.intensity = last;
   }
   if (active_[kAngle] && (changed & 8)) p.angle = static_cast<std::int16_t>(c.angle.decompress(p.angle, gpsChange ? 1 : 0));
-  if (active_[kUser]) p.user = static_cast<std::uint8_t>(dec_[kUser].decodeSymbol(c.userData.at(p.user / 4u)));
+  if (active_[kUser]) p.user = static_cast<std::uint8_t>(dec_[kUser].decodeTable(c.userData.at(p.user / 4u)));
   if (active_[kSource] && (changed & 32)) p.source = static_cast<std::uint16_t>(c.source.decompress(p.source));
   if (active_[kGps] && gpsChange) p.gps = c.gps.read();
 }
@@ -237,7 +237,7 @@ void Point14::read(unsigned char* item, std::uint32_t& context) {
   const P14& prev = c->last;
   const std::uint32_t lpr = (prev.ret == 1 ? 1u : 0u) + (prev.ret >= prev.num ? 2u : 0u) + (prev.gpsChange ? 4u : 0u);
   ArithDecoder d = dec_[kXY];
-  const std::uint32_t changed = d.decodeSymbol(c->changed[lpr]);
+  const std::uint32_t changed = d.decodeTable(c->changed[lpr]);
   if (changed & 64) {
     c = &switchChannel(d, *c);
     context = cur_;
