@@ -25,7 +25,7 @@ SymbolModel::SymbolModel(std::uint32_t symbols, bool table) : symbols_(std::clam
     while (tableBits < kTableMaxBits && (1u << tableBits) < kTableEntriesPerSymbol * symbols_) ++tableBits;
     tableSize_ = 1u << tableBits;
     tableShift_ = kSymShift - tableBits;
-    table_.assign(tableSize_ + 6, 0);  // 4 past the last entry (update())
+    table_.assign(tableSize_ + 10, 0);  // 8 past the last entry (update())
   }
   distribution_.assign(symbols_ + 2, 0xffffu);  // sentinels: above any dv (< 2^15 + 2^6)
   count_.assign(symbols_, 0);
@@ -67,14 +67,14 @@ void SymbolModel::update() {
         mpsHigh_ = d;
       }
       prev = d;
-      // table_[s + 1 .. w] = k - 1: 4 entries unconditionally (what lies past w belongs to a
+      // table_[s + 1 .. w] = k - 1: 8 entries unconditionally (what lies past w belongs to a
       // later symbol, which overwrites it), a loop only for a wide bracket; the trip count of a
       // plain loop is a misprediction per symbol
       const std::uint32_t w = d >> tableShift_;
       const auto v = static_cast<std::uint16_t>(k - 1);
       std::uint16_t* t = table_.data() + s;
-      t[1] = t[2] = t[3] = t[4] = v;
-      for (std::uint32_t u = s + 5; u <= w; ++u) table_[u] = v;
+      for (std::uint32_t u = 1; u <= 8; ++u) t[u] = v;
+      for (std::uint32_t u = s + 9; u <= w; ++u) table_[u] = v;
       s = std::max(s, w);
     }
     table_[0] = 0;
