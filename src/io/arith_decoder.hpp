@@ -9,8 +9,9 @@
 //  - the integer decompressor codes a correction to a prediction: the number k of significant
 //    bits of the correction (a symbol model per context), then its low bits (a model per k for
 //    k <= 8, higher bits raw).
-// Input comes from one buffer (setInput: a whole chunk or layer); reads past its end yield zeros
-// and are counted, so a damaged stream ends as an error (overrun()) rather than a hang.
+// Input comes from one buffer (setInput: a whole chunk or layer, followed by 4 zero bytes); reads
+// past its end yield zeros and are counted, so a damaged stream ends as an error (overrun())
+// rather than a hang.
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
