@@ -9,8 +9,9 @@
 //  - the integer decompressor codes a correction to a prediction: the number k of significant
 //    bits of the correction (a symbol model per context), then its low bits (a model per k for
 //    k <= 8, higher bits raw).
-// Input comes from one buffer (setInput: a whole chunk or layer); reads past its end yield zeros
-// and are counted, so a damaged stream ends as an error (overrun()) rather than a hang.
+// Input comes from one buffer (setInput: a whole chunk or layer, followed by 4 zero bytes); reads
+// past its end yield zeros and are counted, so a damaged stream ends as an error (overrun())
+// rather than a hang.
 #include <algorithm>
 #include <cstdint>
 #include <cstring>
@@ -37,13 +38,16 @@ class SymbolModel {
  private:
   friend class ArithDecoder;
   void update();
+  // Bisection of the decoder table's bracket [sym, n) down to 2 symbols: the first of them.
+  [[nodiscard]] std::uint32_t narrow(std::uint32_t sym, std::uint32_t n, std::uint32_t dv) const;
   std::uint32_t symbols_, lastSymbol_, tableSize_ = 0, tableShift_ = 0;
   // A table model's most probable symbol when it has at least kLazMpsShare of the distribution
   // (and is not the last symbol): its interval [mpsLow_, mpsHigh_) is tried first, without the
   // division (mpsHigh_ 0: none). E.g. an extra byte that seldom changes.
   std::uint32_t mps_ = 0, mpsLow_ = 0, mpsHigh_ = 0;
   std::uint32_t totalCount_ = 0, updateCycle_ = 0, untilUpdate_ = 0;
-  // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache footprint
+  // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache
+  // footprint. distribution_ has 2 sentinels (0xffff) past the last symbol.
   std::vector<std::uint16_t> distribution_, count_, table_;
 };
 
@@ -68,54 +72,56 @@ class ArithDecoder {
   // The input is what setInput gives (a point-wise chunk, a layer of a layered chunk).
   ArithDecoder() = default;
 
-  // The whole input (`n` bytes at `data`, kept by the caller); resets the overrun count.
+  // Zero bytes that must follow the input (setInput).
+  static constexpr std::size_t kPadding = 4;
+
+  // The whole input: `n` bytes at `data`, followed by kPadding zero bytes (both kept by the
+  // caller; `data` may be null when `n` is 0); resets the overrun count.
   void setInput(const unsigned char* data, std::size_t n) {
-    cur_ = data;
-    end_ = data + n;
-    overrun_ = 0;
+    data_ = n > 0 && data != nullptr ? data : kNoInput;
+    n_ = data_ == kNoInput ? 0 : n;
+    pos_ = 0;
   }
 
   void init();  // reads the first 4 bytes of a stream
   std::uint32_t decodeBit(BitModel& m);
   std::uint32_t decodeSymbol(SymbolModel& m);
+  // The same for a model known to have a decoder table (more than 16 symbols, or made with
+  // `table`), without the test: a smaller inline copy.
+  std::uint32_t decodeTable(SymbolModel& m);
   std::uint32_t readBits(std::uint32_t bits);  // bits in [1, 32]
   std::uint32_t readInt() {
     const std::uint32_t lo = readShort();
     return (readShort() << 16) | lo;
   }
   // Bytes asked for beyond the end of the input (each yielded 0).
-  [[nodiscard]] std::uint64_t overrun() const { return overrun_; }
-  void resetInput() { cur_ = end_ = nullptr; overrun_ = 0; }
+  [[nodiscard]] std::uint64_t overrun() const { return pos_ > n_ ? pos_ - n_ : 0; }
+  void resetInput() { setInput(nullptr, 0); }
 
  private:
+  static constexpr unsigned char kNoInput[kPadding] = {};
   std::uint32_t readShort();
   unsigned char byte() {
-    if (cur_ < end_) [[likely]] return *cur_++;
-    ++overrun_;
-    return 0;
+    const unsigned char b = pos_ < n_ ? data_[pos_] : 0;
+    ++pos_;
+    return b;
   }
   // After every symbol: shifts in the bytes that bring length_ back to 2^24 or more (0 to 3: a
-  // symbol leaves length_ >= 2^5), without a branch on the count while 4 bytes remain (whether a
-  // symbol needs bytes is a coin toss); byte by byte near the end, past which bytes are 0.
+  // symbol leaves length_ >= 2^5), without a branch on the count (whether a symbol needs bytes
+  // is a coin toss), nor on the end of the input: the 4 bytes are read at the position, or at the
+  // end once past it, where the zero padding gives the zeros that bytes past the end are (and
+  // pos_ keeps counting them). No slow path: the many inline copies of the decoder stay small.
   TG_LAZ_INLINE void renorm() {
-    if (end_ - cur_ >= 4) [[likely]] {
-      const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_ | 1u)) >> 3;  // bytes: 0 when >= 2^24
-      std::uint32_t w;
-      std::memcpy(&w, cur_, 4);
-      w = __builtin_bswap32(w);  // the next 4 bytes, first one highest
-      value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << (8 * s)) | (std::uint64_t{w} >> (32 - 8 * s)));
-      length_ <<= 8 * s;
-      cur_ += s;
-      return;
-    }
-    while (length_ < kLazMinLength) {
-      value_ = (value_ << 8) | byte();
-      length_ <<= 8;
-    }
+    const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_ | 1u)) >> 3;  // bytes: 0 when >= 2^24
+    std::uint32_t w;
+    std::memcpy(&w, data_ + std::min(pos_, n_), 4);
+    w = __builtin_bswap32(w);  // the next 4 bytes, first one highest
+    value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << (8 * s)) | (std::uint64_t{w} >> (32 - 8 * s)));
+    length_ <<= 8 * s;
+    pos_ += s;
   }
-  const unsigned char* cur_ = nullptr;
-  const unsigned char* end_ = nullptr;
-  std::uint64_t overrun_ = 0;
+  const unsigned char* data_ = kNoInput;
+  std::uint64_t n_ = 0, pos_ = 0;
   std::uint32_t value_ = 0, length_ = 0;
 };
 
@@ -162,44 +168,57 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
   return sym;
 }
 
-TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
+TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
   std::uint32_t sym = 0, x = 0, y = length_;
-  if (m.tableSize_ != 0) {
-    length_ >>= kLazSymShift;
-    if (m.mpsHigh_ != 0) {  // the most probable symbol's interval first (exact: the symbol is the one whose interval holds value_)
-      const std::uint32_t lo = m.mpsLow_ * length_, hi = m.mpsHigh_ * length_;
-      if (value_ - lo < hi - lo) [[likely]] {
-        value_ -= lo;
-        length_ = hi - lo;
-        if (length_ < kLazMinLength) renorm();  // seldom: the symbol is probable
-        ++m.count_[m.mps_];
-        if (--m.untilUpdate_ == 0) m.update();
-        return m.mps_;
-      }
+  length_ >>= kLazSymShift;
+  if (m.mpsHigh_ != 0) {  // the most probable symbol's interval first (exact: the symbol is the one whose interval holds value_)
+    const std::uint32_t lo = m.mpsLow_ * length_, hi = m.mpsHigh_ * length_;
+    if (value_ - lo < hi - lo) [[likely]] {
+      value_ -= lo;
+      length_ = hi - lo;
+      if (length_ < kLazMinLength) renorm();  // seldom: the symbol is probable
+      ++m.count_[m.mps_];
+      if (--m.untilUpdate_ == 0) m.update();
+      return m.mps_;
     }
-    const std::uint32_t dv = value_ / length_;
-    const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
-    sym = m.table_[t];
-    std::uint32_t n = m.table_[t + 1] + 1;
-    while (n > sym + 1) {  // bisection within the table's bracket
-      const std::uint32_t k = (sym + n) >> 1;
-      if (m.distribution_[k] > dv) n = k;
-      else sym = k;
-    }
-    x = m.distribution_[sym] * length_;
-    if (sym != m.lastSymbol_) y = m.distribution_[sym + 1] * length_;
-  } else {
-    length_ >>= kLazSymShift;
-    std::uint32_t n = m.symbols_, k = n >> 1;
-    do {  // branch-free steps (masks: GCC turns selects into branches, and the comparisons are unpredictable)
-      const std::uint32_t z = length_ * m.distribution_[k];
-      const std::uint32_t above = 0u - static_cast<std::uint32_t>(z > value_);  // all ones when z > value
-      n = (k & above) | (n & ~above);
-      y = (z & above) | (y & ~above);
-      sym = (sym & above) | (k & ~above);
-      x = (x & above) | (z & ~above);
-    } while ((k = (sym + n) >> 1) != sym);
   }
+  const std::uint32_t dv = value_ / length_;
+  const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
+  sym = m.table_[t];
+  const std::uint32_t n = m.table_[t + 1] + 1;
+  // The symbol is the last one of the bracket [sym, n) whose distribution_ entry is <= dv.
+  // With 4 table entries a symbol the bracket mostly holds 1 or 2 symbols: bisection only
+  // narrows a wider one to 2, then one comparison picks (the sentinels past the last symbol
+  // exceed any dv). GCC compiles the pick into a branch, mostly right (the bracket mostly holds
+  // one symbol), which lets the next symbol start early: the same with masks is 7 % slower.
+  if (n > sym + 2) [[unlikely]] sym = m.narrow(sym, n, dv);
+  const std::uint16_t* d = m.distribution_.data() + sym;
+  const std::uint32_t x0 = d[0] * length_, x1 = d[1] * length_, x2 = d[2] * length_;
+  const bool up = d[1] <= dv;
+  sym += up ? 1u : 0u;
+  x = up ? x1 : x0;
+  if (sym != m.lastSymbol_) y = up ? x2 : x1;
+  value_ -= x;
+  length_ = y - x;
+  renorm();
+  ++m.count_[sym];
+  if (--m.untilUpdate_ == 0) m.update();
+  return sym;
+}
+
+TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeSymbol(SymbolModel& m) {
+  if (m.tableSize_ != 0) return decodeTable(m);
+  std::uint32_t sym = 0, x = 0, y = length_;
+  length_ >>= kLazSymShift;
+  std::uint32_t n = m.symbols_, k = n >> 1;
+  do {  // branch-free steps (masks: GCC turns selects into branches, and the comparisons are unpredictable)
+    const std::uint32_t z = length_ * m.distribution_[k];
+    const std::uint32_t above = 0u - static_cast<std::uint32_t>(z > value_);  // all ones when z > value
+    n = (k & above) | (n & ~above);
+    y = (z & above) | (y & ~above);
+    sym = (sym & above) | (k & ~above);
+    x = (x & above) | (z & ~above);
+  } while ((k = (sym + n) >> 1) != sym);
   value_ -= x;
   length_ = y - x;
   renorm();
@@ -229,15 +248,15 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::readBits(std::uint32_t bits) {
 }
 
 TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(ArithDecoder& dec, SymbolModel& bitsModel) {
-  k_ = dec.decodeSymbol(bitsModel);
+  k_ = dec.decodeTable(bitsModel);
   if (k_ == 0) return static_cast<std::int32_t>(dec.decodeBit(corrector0_));
   if (k_ >= 32) return corrMin_;
   std::uint32_t c = 0;
   if (k_ <= bitsHigh_) {
-    c = dec.decodeSymbol(corrector_[k_ - 1]);
+    c = dec.decodeTable(corrector_[k_ - 1]);
   } else {
     const std::uint32_t k1 = k_ - bitsHigh_;
-    c = dec.decodeSymbol(corrector_[k_ - 1]);
+    c = dec.decodeTable(corrector_[k_ - 1]);
     c = (c << k1) | dec.readBits(k1);
   }
   // c in [0, 2^k): the upper half is positive (2^(k-1) .. 2^k - 1 -> +2^(k-1) + 1 ..), the lower
