@@ -372,8 +372,8 @@ TEST(LandscapeCesium, TwoLandCoverLayersInOneFile) {
 // Balzers) cropped by its own description to 500 x 400 m around the Grosser Kanal (a forest, a
 // farmyard, the canal and a stream, tracks and an unclassified road): only its bbox, variables and
 // outputs (3D Tiles alone) changed. CesiumJS draws the tileset: no render error, the water's
-// blue, the trees' green, both land cover classes in the --landcover-colours pass, and a road
-// picked where one of its triangles is drawn.
+// blue, the trees' green, both land cover classes in the --landcover-colours pass, and a tree
+// picked at its crown with its own row (species, height, land cover).
 TEST(LandscapeCesium, BalzersCropTilesetDraws) {
   TG_REQUIRE_SHARED(osm, "balzers_osm/liechtenstein-2013-08-03.osm.pbf");
   const auto t0 = std::chrono::steady_clock::now();
@@ -401,42 +401,48 @@ TEST(LandscapeCesium, BalzersCropTilesetDraws) {
   ASSERT_EQ(report.outputs.size(), 1u);
   const auto built = std::chrono::steady_clock::now();
 
-  // from the leaf tiles: a road triangle's centroid (ECEF, through the root transform), the
-  // number of trees, and the forest's and farmyard's class values
+  // from the tiles: the road triangles, the trees (count and positions) and the forest's and
+  // farmyard's class values
   const fs::path tileset = dir / "out" / "tiles" / "tileset.json";
   std::ifstream tin(tileset);
   const json ts = test::explicitTileset(json::parse(tin), tileset.parent_path());
   const json& transform = ts.at("root").at("transform");
-  std::string road;
   std::size_t trees = 0, tiles = 0;
   std::map<std::string, int> value;
+  // every tile's content is in the root transform's frame (x east, y up, z south)
+  std::size_t roadTriangles = 0;
+  std::vector<std::array<double, 3>> treeAt;  // east, north, up
   for (const auto& e : fs::recursive_directory_iterator(tileset.parent_path())) {
     if (e.path().extension() != ".glb") continue;
     ++tiles;
     const test::Gltf g = test::readGltf(e.path());
     for (const auto& n : g.json["nodes"])
-      if (n.contains("extensions") && n["extensions"].contains("EXT_mesh_gpu_instancing") && g.json["asset"]["extras"]["tile"].value("level", -1) >= 0)
-        trees += g.json["accessors"][n["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]["TRANSLATION"].get<std::size_t>()]["count"].get<std::size_t>();
-    for (std::size_t mi = 0; mi < g.json["meshes"].size() && road.empty(); ++mi) {
-      if (g.json["meshes"][mi].value("name", "").find("Roads") == std::string::npos) continue;
-      const auto pos = g.positions(int(mi));
-      const auto idx = g.indices(int(mi));
-      const std::size_t t = (idx.size() / 3 / 2) * 3;  // a triangle in the middle of the mesh
-      std::array<double, 3> c{};
-      for (std::size_t k = 0; k < 3; ++k) {
-        const auto v = std::size_t(idx[t + k]);
-        c[0] += pos[3 * v] / 3, c[1] += -pos[3 * v + 2] / 3, c[2] += pos[3 * v + 1] / 3;
+      if (n.contains("extensions") && n["extensions"].contains("EXT_mesh_gpu_instancing")) {
+        const auto tr = g.accessor(n["extensions"]["EXT_mesh_gpu_instancing"]["attributes"]["TRANSLATION"].get<int>());
+        const json at = n.value("translation", json::array({0.0, 0.0, 0.0}));
+        for (std::size_t k = 0; k + 2 < tr.size(); k += 3)
+          treeAt.push_back({tr[k] + at[0].get<double>(), -(tr[k + 2] + at[2].get<double>()), tr[k + 1] + at[1].get<double>()});
+        if (g.json["asset"]["extras"]["tile"].value("level", -1) >= 0) trees += tr.size() / 3;
       }
-      const auto ecef = test::applyTransform(transform, c);
-      road = std::to_string(ecef[0]) + "," + std::to_string(ecef[1]) + "," + std::to_string(ecef[2]);
-    }
+    for (std::size_t mi = 0; mi < g.json["meshes"].size(); ++mi)
+      if (g.json["meshes"][mi].value("name", "").find("Roads") != std::string::npos) roadTriangles += g.indices(int(mi)).size() / 3;
     if (value.empty()) {
       const test::LandCoverRead lc = test::readLandCover(e.path());
       if (!lc.layers.empty())
         for (const auto& [v, name] : lc.layers[0].names) value[name] = v;
     }
   }
-  ASSERT_FALSE(road.empty()) << "no road mesh in the tiles";
+  EXPECT_GT(roadTriangles, 100u) << "no roads in the tiles";
+  // The points to pick (the harness clicks them in turn until one picks a feature): trees'
+  // crowns, 8 m above their base. Not a road: CesiumJS picks every primitive of a model into one
+  // property table (Model.js selectFeatureTableId: the instances' table first), so a road in a
+  // tile with trees reads a tree's row; docs/landscape.md "Known limits".
+  ASSERT_FALSE(treeAt.empty());
+  std::string crowns;
+  for (std::size_t k = 0; k < treeAt.size() && k < 8 * 37; k += 37) {
+    const auto ecef = test::applyTransform(transform, {treeAt[k][0], treeAt[k][1], treeAt[k][2] + 8.0});
+    crowns += (crowns.empty() ? "" : ";") + std::to_string(ecef[0]) + "," + std::to_string(ecef[1]) + "," + std::to_string(ecef[2]);
+  }
   ASSERT_TRUE(value.count("forest") && value.count("farmyard"));
   std::cout << "note: " << tiles << " tiles, " << trees << " tree instances (all levels), built in "
             << std::chrono::duration<double>(built - t0).count() << " s\n";
@@ -448,7 +454,7 @@ TEST(LandscapeCesium, BalzersCropTilesetDraws) {
   o.screenshot = dir / "plain.png";
   o.landcoverColours = true;
   o.landcoverScreenshot = dir / "landcover.png";
-  o.clickWorld = road;
+  o.clickWorld = crowns;
   o.timeoutMs = 100000;
   const auto r = test::cesiumCheck(tileset, o);
   ASSERT_TRUE(r.ran) << r.output;
@@ -472,6 +478,10 @@ TEST(LandscapeCesium, BalzersCropTilesetDraws) {
   EXPECT_GT(green, 100u);
   EXPECT_GT(forest, 500);
   EXPECT_GT(farmyard, 500);
-  ASSERT_TRUE(r.report["picked"].is_object()) << "the road at " << road << " was not picked: " << r.output;
-  EXPECT_TRUE(r.report["picked"].contains("class")) << r.report["picked"].dump();
+  ASSERT_TRUE(r.report["picked"].is_object()) << "no tree picked at " << crowns << ": " << r.output;
+  const json& tree = r.report["picked"];  // a tree's own row: its species class, height and land cover
+  EXPECT_TRUE(tree.contains("class") && tree.contains("height_m") && tree.contains("landcover")) << tree.dump();
+  if (tree.contains("height_m")) {
+    EXPECT_GT(tree["height_m"].get<double>(), 2.0) << tree.dump();
+  }
 }
