@@ -24,6 +24,7 @@
 #include <functional>
 #include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -33,6 +34,7 @@
 #include "data/instances.hpp"
 #include "export/gltf_compress.hpp"
 #include "export/gltf_instances.hpp"
+#include "export/gltf_feature_table.hpp"
 #include "export/gltf_metadata.hpp"
 #include "export/gltf_sink.hpp"
 #include "export/image_encode.hpp"
@@ -186,7 +188,7 @@ class GltfBuilder {
   // `detail` as FLOAT primitives (one material per colour), EXT_mesh_gpu_instancing and
   // EXT_instance_features naming the set's property table.
   void addInstances(const InstanceSet& set, InstanceDetail detail) {
-    const int table = set.table ? metadata_.add(*set.table, metadataView()) : -1;
+    const int table = set.table ? tableIndex(*set.table) : -1;
     for (gltfi::PrototypeInstances& p : gltfi::groupInstances(set, detail)) {
       Json primitives = Json::array();
       for (const InstancePart* part : p.parts) {
@@ -604,12 +606,18 @@ class GltfBuilder {
     return accessor(view, type, nv, "SCALAR");
   }
 
+  // The property table of `t`, written once however many primitives and instance sets use it.
+  int tableIndex(const PropertyTable& t) {
+    const auto it = tableIndex_.find(&t);
+    return it != tableIndex_.end() ? it->second : tableIndex_[&t] = metadata_.add(t, metadataView());
+  }
+
   // The primitive's extensions for its feature ids: EXT_mesh_features, the property table through
   // EXT_structural_metadata.
   Json featureExtension(const Mesh& mesh) {
     const std::set<std::uint32_t> distinct(mesh.featureIds.begin(), mesh.featureIds.end());
     Json fidDef = {{"featureCount", distinct.size()}, {"attribute", 0}};
-    if (mesh.table) fidDef["propertyTable"] = metadata_.add(*mesh.table, metadataView());
+    if (mesh.table) fidDef["propertyTable"] = tableIndex(*mesh.table);
     anyFeatureIds_ = true;
     return {{"EXT_mesh_features", {{"featureIds", Json::array({fidDef})}}}};
   }
@@ -651,6 +659,7 @@ class GltfBuilder {
   int plainIndex_ = -1, buildingsIndex_ = -1, linesMaterial_ = -1;
   int waterIndex_ = -1;
   MetadataWriter metadata_;
+  std::map<const PropertyTable*, int> tableIndex_;  // property tables written (tableIndex)
   gltfz::MeshoptStreams streams_;                          // compressed data, until flushStreams
   std::vector<std::pair<std::size_t, std::size_t>> streamOf_;  // accessor -> its stream
   bool anyFeatureIds_ = false, anyInstances_ = false, anyUnlit_ = false, anyQuantized_ = false, anyWebp_ = false;
@@ -728,12 +737,15 @@ void writeGltf(const Model& model, const std::filesystem::path& path, const Gltf
                                                                        : TextureEncoding::Png;
   if (encoding == TextureEncoding::Png && format != "png")
     throw Error("cannot write glTF '" + path.string() + "': unknown textureFormat '" + format + "'", "use \"png\", \"jpeg\" or \"webp\"");
-  const double step = !options.compress ? 0.0 : options.positionStep > 0 ? options.positionStep : gltfz::modelPositionStep(model);
-  const gltfmeta::FileLandCover landCover = gltfmeta::fileLandCover(model.meshes);
+  // several feature tables (buildings, roads, trees): one, so that CesiumJS picks the right rows
+  const std::optional<Model> oneTable = gltfmeta::withOneFeatureTable(model);
+  const Model& m = oneTable ? *oneTable : model;
+  const double step = !options.compress ? 0.0 : options.positionStep > 0 ? options.positionStep : gltfz::modelPositionStep(m);
+  const gltfmeta::FileLandCover landCover = gltfmeta::fileLandCover(m.meshes);
   GltfBuilder builder(path, options, encoding, step, landCover);
-  for (std::size_t mi = 0; mi < model.meshes.size(); ++mi) builder.addMesh(model.meshes[mi], mi, model.frame);
-  for (const auto& set : model.instances) builder.addInstances(*gltfi::checkedInstances(*set, path), options.instanceDetail);
-  const Json gltf = builder.document(assetExtras(model.frame, builder.bbox(), options));
+  for (std::size_t mi = 0; mi < m.meshes.size(); ++mi) builder.addMesh(m.meshes[mi], mi, m.frame);
+  for (const auto& set : m.instances) builder.addInstances(*gltfi::checkedInstances(*set, path), options.instanceDetail);
+  const Json gltf = builder.document(assetExtras(m.frame, builder.bbox(), options));
   AtomicFile file(path, options.publish);
   if (options.binary)
     writeGlb(file.stream(), gltf, builder.layout(), path);

@@ -375,3 +375,68 @@ TEST(Gltf, UnlitTerrainMaterial) {
     }
   }
 }
+
+// Two feature tables in one file (buildings and roads) become one (export/gltf_feature_table.hpp),
+// so that CesiumJS, which picks every primitive of a model into a single table, reads each
+// feature's own row: class "feature", a "feature_kind" column, the columns merged by name (an integer
+// and a real column of one name: FLOAT64), the second table's rows after the first's and its
+// mesh's feature ids moved by as many; a file with one table keeps it as it was.
+TEST(Gltf, SeveralFeatureTablesBecomeOneThatCesiumPicks) {
+  const auto dir = tg::test::scratchDir("gltf_one_table");
+  tg::Model mdl = model(4, 3, false);
+  auto buildings = std::make_shared<tg::PropertyTable>();
+  buildings->name = "building";
+  buildings->fields = {{tg::Field::Type::Integer, "height"}, {tg::Field::Type::String, "name"}};
+  for (int i = 0; i < 3; ++i) buildings->rows.push_back({std::int64_t(10 + i), std::string("house ") + std::to_string(i)});
+  auto roads = std::make_shared<tg::PropertyTable>();
+  roads->name = "road";
+  roads->fields = {{tg::Field::Type::Real, "height"}, {tg::Field::Type::String, "road_class"}};
+  for (int i = 0; i < 2; ++i) roads->rows.push_back({0.25 * i, std::string(i ? "primary" : "track")});
+  tg::Mesh b = mdl.meshes[0], r = mdl.meshes[0];
+  b.name = "Buildings";
+  r.name = "Roads";
+  b.table = buildings;
+  r.table = roads;
+  b.featureIds.assign(b.vertexCount(), 2);
+  r.featureIds.assign(r.vertexCount(), 1);
+  mdl.meshes.push_back(b);
+  mdl.meshes.push_back(r);
+  tg::writeGltf(mdl, dir / "two.glb", {});
+  expectValid(dir / "two.glb");
+  const Glb g = readGlb(dir / "two.glb");
+  const Json& meta = g.json["extensions"]["EXT_structural_metadata"];
+  ASSERT_EQ(meta["propertyTables"].size(), 1u) << meta.dump();
+  EXPECT_EQ(meta["propertyTables"][0]["class"], "feature");
+  EXPECT_EQ(meta["propertyTables"][0]["count"], 5);
+  const Json& props = meta["schema"]["classes"]["feature"]["properties"];
+  EXPECT_EQ(props["height"]["componentType"], "FLOAT64") << props.dump();
+  EXPECT_TRUE(props.contains("feature_kind") && props.contains("name") && props.contains("road_class")) << props.dump();
+  // the "feature_kind" strings, row by row (UINT32 string offsets, the default)
+  const Json& kind = meta["propertyTables"][0]["properties"]["feature_kind"];
+  const Json& vv = g.json["bufferViews"][kind["values"].get<std::size_t>()];
+  const Json& ov = g.json["bufferViews"][kind["stringOffsets"].get<std::size_t>()];
+  auto u32 = [&](std::size_t at) { std::uint32_t v; std::memcpy(&v, g.bin.data() + at, 4); return v; };
+  std::vector<std::string> kinds;
+  for (std::size_t k = 0; k < 5; ++k) {
+    const std::size_t o = ov.value("byteOffset", std::size_t{0});
+    const std::uint32_t a = u32(o + 4 * k), e = u32(o + 4 * k + 4);
+    kinds.emplace_back(reinterpret_cast<const char*>(g.bin.data() + vv.value("byteOffset", std::size_t{0}) + a), e - a);
+  }
+  EXPECT_EQ(kinds, (std::vector<std::string>{"building", "building", "building", "road", "road"}));
+  for (std::size_t m = 1; m <= 2; ++m) {
+    const Json& prim = g.json["meshes"][m]["primitives"][0];
+    EXPECT_EQ(prim["extensions"]["EXT_mesh_features"]["featureIds"][0]["propertyTable"], 0);
+    const auto& a = g.json["accessors"][prim["attributes"]["_FEATURE_ID_0"].get<std::size_t>()];
+    ASSERT_EQ(a["componentType"], 5121);  // UNSIGNED_BYTE, 4-byte stride
+    const Json& view = g.json["bufferViews"][a["bufferView"].get<std::size_t>()];
+    const std::size_t off = view.value("byteOffset", std::size_t{0}) + a.value("byteOffset", std::size_t{0});
+    EXPECT_EQ(int(g.bin[off]), m == 1 ? 2 : 1 + 3) << g.json["meshes"][m]["name"];  // the roads' ids after the 3 buildings
+  }
+  // one table: as before (class "building", its own ids)
+  mdl.meshes.pop_back();
+  tg::writeGltf(mdl, dir / "one.glb", {});
+  const Glb g1 = readGlb(dir / "one.glb");
+  ASSERT_EQ(g1.json["extensions"]["EXT_structural_metadata"]["propertyTables"].size(), 1u);
+  EXPECT_EQ(g1.json["extensions"]["EXT_structural_metadata"]["propertyTables"][0]["class"], "building");
+  EXPECT_EQ(g1.json["extensions"]["EXT_structural_metadata"]["propertyTables"][0]["count"], 3);
+}

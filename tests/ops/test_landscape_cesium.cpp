@@ -368,12 +368,58 @@ TEST(LandscapeCesium, TwoLandCoverLayersInOneFile) {
   }
 }
 
+// Centroids (east, north, up) of every `every`-th upward-facing triangle of mesh `mi` of `g` (the
+// road surface, not its curb skirts; glTF x east, y up, z south).
+std::vector<std::array<double, 3>> upwardCentroids(const test::Gltf& g, int mi, std::size_t every) {
+  std::vector<std::array<double, 3>> out;
+  const auto pos = g.positions(mi);
+  const auto idx = g.indices(mi);
+  for (std::size_t t = 0; t + 2 < idx.size(); t += 3 * every) {
+    std::array<std::array<double, 3>, 3> p{};
+    std::array<double, 3> c{};
+    for (std::size_t k = 0; k < 3; ++k) {
+      const auto v = std::size_t(idx[t + k]);
+      p[k] = {pos[3 * v], -pos[3 * v + 2], pos[3 * v + 1]};
+      for (std::size_t a = 0; a < 3; ++a) c[a] += p[k][a] / 3;
+    }
+    const double ax = p[1][0] - p[0][0], ay = p[1][1] - p[0][1], az = p[1][2] - p[0][2];
+    const double bx = p[2][0] - p[0][0], by = p[2][1] - p[0][1], bz = p[2][2] - p[0][2];
+    const double nx = ay * bz - az * by, ny = az * bx - ax * bz, nz = ax * by - ay * bx;
+    if (std::abs(nz) > 0.9 * std::sqrt(nx * nx + ny * ny + nz * nz)) out.push_back(c);
+  }
+  return out;
+}
+
+// Of `points`, at most 8 at least 30 m (plan) from every tree and 20 m from each other, farthest
+// from the trees first, as the harness's --click-world list (ECEF through `transform`).
+std::string clickListClearOf(const std::vector<std::array<double, 3>>& points, const std::vector<std::array<double, 3>>& trees, const json& transform) {
+  std::vector<std::pair<double, std::array<double, 3>>> by;
+  for (const auto& c : points) {
+    double near = 1e30;
+    for (const auto& t : trees) near = std::min(near, std::hypot(t[0] - c[0], t[1] - c[1]));
+    by.push_back({near, c});
+  }
+  std::sort(by.begin(), by.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<std::array<double, 3>> chosen;
+  for (const auto& [near, c] : by) {
+    if (chosen.size() == 8 || near < 30) break;
+    if (std::none_of(chosen.begin(), chosen.end(), [&c = c](const auto& o) { return std::hypot(o[0] - c[0], o[1] - c[1]) < 20; })) chosen.push_back(c);
+  }
+  std::string out;
+  for (const auto& c : chosen) {
+    const auto ecef = test::applyTransform(transform, c);
+    out += (out.empty() ? "" : ";") + std::to_string(ecef[0]) + "," + std::to_string(ecef[1]) + "," + std::to_string(ecef[2]);
+  }
+  return out;
+}
+
 // examples/landscape_balzers.json (land cover, water, forests, roads on a synthetic terrain placed at
 // Balzers) cropped by its own description to 500 x 400 m around the Grosser Kanal (a forest, a
 // farmyard, the canal and a stream, tracks and an unclassified road): only its bbox, variables and
 // outputs (3D Tiles alone) changed. CesiumJS draws the tileset: no render error, the water's
-// blue, the trees' green, both land cover classes in the --landcover-colours pass, and a tree
-// picked at its crown with its own row (species, height, land cover).
+// blue, the trees' green, both land cover classes in the --landcover-colours pass; a road picked
+// where it is drawn, far from the trees, with its own row (feature_kind road: the file's one feature
+// table, export/gltf_feature_table.hpp), and a tree picked at its crown with its own row.
 TEST(LandscapeCesium, BalzersCropTilesetDraws) {
   TG_REQUIRE_SHARED(osm, "balzers_osm/liechtenstein-2013-08-03.osm.pbf");
   const auto t0 = std::chrono::steady_clock::now();
@@ -410,7 +456,7 @@ TEST(LandscapeCesium, BalzersCropTilesetDraws) {
   std::size_t trees = 0, tiles = 0;
   std::map<std::string, int> value;
   // every tile's content is in the root transform's frame (x east, y up, z south)
-  std::size_t roadTriangles = 0;
+  std::vector<std::array<double, 3>> roadAt;  // east, north, up of road surface triangles
   std::vector<std::array<double, 3>> treeAt;  // east, north, up
   for (const auto& e : fs::recursive_directory_iterator(tileset.parent_path())) {
     if (e.path().extension() != ".glb") continue;
@@ -425,20 +471,21 @@ TEST(LandscapeCesium, BalzersCropTilesetDraws) {
         if (g.json["asset"]["extras"]["tile"].value("level", -1) >= 0) trees += tr.size() / 3;
       }
     for (std::size_t mi = 0; mi < g.json["meshes"].size(); ++mi)
-      if (g.json["meshes"][mi].value("name", "").find("Roads") != std::string::npos) roadTriangles += g.indices(int(mi)).size() / 3;
+      if (g.json["meshes"][mi].value("name", "").find("Roads") != std::string::npos) {
+        const auto c = upwardCentroids(g, int(mi), 5);
+        roadAt.insert(roadAt.end(), c.begin(), c.end());
+      }
     if (value.empty()) {
       const test::LandCoverRead lc = test::readLandCover(e.path());
       if (!lc.layers.empty())
         for (const auto& [v, name] : lc.layers[0].names) value[name] = v;
     }
   }
-  EXPECT_GT(roadTriangles, 100u) << "no roads in the tiles";
-  // The points to pick (the harness clicks them in turn until one picks a feature): trees'
-  // crowns, 8 m above their base. Not a road: CesiumJS picks every primitive of a model into one
-  // property table (Model.js selectFeatureTableId: the instances' table first), so a road in a
-  // tile with trees reads a tree's row; docs/landscape.md "Known limits".
+  ASSERT_GT(roadAt.size(), 20u) << "no roads in the tiles";
   ASSERT_FALSE(treeAt.empty());
-  std::string crowns;
+  const std::string roads = clickListClearOf(roadAt, treeAt, transform);
+  ASSERT_FALSE(roads.empty()) << "every sampled road triangle is within 30 m of a tree";
+  std::string crowns;  // 8 m above the base of one tree in 37
   for (std::size_t k = 0; k < treeAt.size() && k < 8 * 37; k += 37) {
     const auto ecef = test::applyTransform(transform, {treeAt[k][0], treeAt[k][1], treeAt[k][2] + 8.0});
     crowns += (crowns.empty() ? "" : ";") + std::to_string(ecef[0]) + "," + std::to_string(ecef[1]) + "," + std::to_string(ecef[2]);
@@ -454,7 +501,7 @@ TEST(LandscapeCesium, BalzersCropTilesetDraws) {
   o.screenshot = dir / "plain.png";
   o.landcoverColours = true;
   o.landcoverScreenshot = dir / "landcover.png";
-  o.clickWorld = crowns;
+  o.clickWorld = roads;
   o.timeoutMs = 100000;
   const auto r = test::cesiumCheck(tileset, o);
   ASSERT_TRUE(r.ran) << r.output;
@@ -473,13 +520,25 @@ TEST(LandscapeCesium, BalzersCropTilesetDraws) {
   const double forest = lc[colour(value["forest"])]["count"], farmyard = lc[colour(value["farmyard"])]["count"];
   std::cout << "CesiumJS (" << r.report["seconds"] << " s, test " << std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()
             << " s): " << blue << " water-blue and " << green << " tree-green pixels of " << w * h << "; forest " << forest << ", farmyard "
-            << farmyard << " land cover pixels; picked " << r.report["picked"].dump() << "\n";
+            << farmyard << " land cover pixels\n";
   EXPECT_GT(blue, 100u);
   EXPECT_GT(green, 100u);
   EXPECT_GT(forest, 500);
   EXPECT_GT(farmyard, 500);
-  ASSERT_TRUE(r.report["picked"].is_object()) << "no tree picked at " << crowns << ": " << r.output;
-  const json& tree = r.report["picked"];  // a tree's own row: its species class, height and land cover
+  ASSERT_TRUE(r.report["picked"].is_object()) << "no road picked at " << roads << ": " << r.output;
+  EXPECT_EQ(r.report["picked"].value("feature_kind", ""), "road") << r.report["picked"].dump();
+  EXPECT_TRUE(r.report["picked"].contains("road_class")) << r.report["picked"].dump();
+
+  test::CesiumCheckOptions o2;  // a tree at its crown: its own row (species class, height, land cover)
+  o2.backdrop = false;
+  o2.clickWorld = crowns;
+  o2.timeoutMs = 100000;
+  const auto r2 = test::cesiumCheck(tileset, o2);
+  ASSERT_TRUE(r2.ran) << r2.output;
+  ASSERT_TRUE(r2.report["picked"].is_object()) << "no tree picked at " << crowns << ": " << r2.output;
+  const json& tree = r2.report["picked"];
+  std::cout << "picked: " << r.report["picked"].dump() << " and " << tree.dump() << "\n";
+  EXPECT_EQ(tree.value("feature_kind", ""), "tree") << tree.dump();
   EXPECT_TRUE(tree.contains("class") && tree.contains("height_m") && tree.contains("landcover")) << tree.dump();
   if (tree.contains("height_m")) {
     EXPECT_GT(tree["height_m"].get<double>(), 2.0) << tree.dump();
