@@ -71,7 +71,9 @@ std::optional<Model> withOneFeatureTable(const Model& model) {
     if (!m.featureIds.empty()) use(m.table.get());
   for (const auto& set : model.instances)
     if (set && !set->instances.empty()) use(set->table.get());
-  if (tables.size() < 2) return std::nullopt;
+  std::size_t rows = 0;
+  for (const PropertyTable* t : tables) rows += t->rows.size();
+  if (tables.size() < 2 || rows >= (1u << 24)) return std::nullopt;  // (a float feature id holds 2^24 exactly)
   std::vector<std::uint32_t> first;
   const auto table = merged(tables, first);
   auto base = [&](const PropertyTable* t) { return first[std::size_t(std::find(tables.begin(), tables.end(), t) - tables.begin())]; };

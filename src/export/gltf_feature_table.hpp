@@ -14,7 +14,8 @@
 namespace tg::gltfmeta {
 
 // `model` with its feature tables merged, or nothing when its meshes (with feature ids) and
-// instance sets use at most one table. The merged table, class "feature", has a first column
+// instance sets use at most one table (or when the tables hold 2^24 rows or more, more than a
+// FLOAT feature id holds exactly: they stay apart). The merged table, class "feature", has a first column
 // "feature_kind" (the source table's name: "building", "road", "tree"), then every source
 // column once by name in first-seen order: integers
 // and reals merged become reals, a name given a string anywhere becomes strings; a row lacks
