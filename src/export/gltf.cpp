@@ -147,8 +147,8 @@ class GltfBuilder {
   // `step`: the position grid of compressed geometry (0 without compression).
   // `landCover`: the file's land cover (gltf_metadata.hpp), per mesh of the model.
   GltfBuilder(const std::filesystem::path& path, const GltfOptions& options, TextureEncoding encoding, double step,
-              const gltfmeta::FileLandCover& landCover)
-      : path_(path), options_(options), encoding_(encoding), step_(step), lc_(landCover) {}
+              const gltfmeta::FileLandCover& landCover, const gltfmeta::FeatureMerge* merge)
+      : path_(path), options_(options), encoding_(encoding), step_(step), lc_(landCover), merge_(merge) {}
 
   // One mesh: positions (east, north, up -> east, up, -north), then either a lines-only mesh
   // or normals, uvs, indices, its material, feature ids and its lines.
@@ -178,7 +178,8 @@ class GltfBuilder {
     }
     const int indices = indexAccessor(mesh.indices, nv);
     const int material = materialOf(mesh, mi);
-    if (!mesh.featureIds.empty()) attributes["_FEATURE_ID_0"] = featureIds(mesh);
+    if (!mesh.featureIds.empty()) attributes["_FEATURE_ID_0"] = featureIds(mesh, 0);
+    if (const std::int64_t base = mergedBase(mesh); base >= 0) attributes["_FEATURE_ID_1"] = featureIds(mesh, static_cast<std::uint32_t>(base));
     Json primitives = Json::array({trianglePrimitive(mesh, mi, attributes, indices, material)});
     if (!mesh.lines.empty()) primitives.push_back(linePrimitive(indexAccessor(mesh.lines, nv), attributes));
     addNode(meshLabel(mesh, mi), std::move(primitives));
@@ -189,7 +190,13 @@ class GltfBuilder {
   // EXT_instance_features naming the set's property table.
   void addInstances(const InstanceSet& set, InstanceDetail detail) {
     const int table = set.table ? tableIndex(*set.table) : -1;
+    const std::int64_t merged = merge_ && set.table ? merge_->baseOf(set.table.get()) : -1;
     for (gltfi::PrototypeInstances& p : gltfi::groupInstances(set, detail)) {
+      if (merged >= 0) {  // _FEATURE_ID_1: the rows in the file's merged table
+        std::vector<float> ids = p.attributes.back().values;  // _FEATURE_ID_0, the set's rows
+        for (float& v : ids) v = static_cast<float>(static_cast<std::int64_t>(v) + merged);
+        p.attributes.push_back({"_FEATURE_ID_1", "SCALAR", std::move(ids)});
+      }
       Json primitives = Json::array();
       for (const InstancePart* part : p.parts) {
         const Json attributes = {{"POSITION", positions(part->mesh)}, {"NORMAL", normals(part->mesh)}};
@@ -205,8 +212,11 @@ class GltfBuilder {
       }
       Json fid = {{"featureCount", p.count}, {"attribute", 0}};
       if (table >= 0) fid["propertyTable"] = table;
+      Json sets = Json::array({fid});
+      if (merged >= 0)  // the file's merged table first: CesiumJS picks through the first set
+        sets.insert(sets.begin(), Json{{"featureCount", p.count}, {"attribute", 1}, {"propertyTable", tableIndex(*merge_->table)}});
       nodes_.back()["extensions"] = {{"EXT_mesh_gpu_instancing", {{"attributes", attributes}}},
-                                     {"EXT_instance_features", {{"featureIds", Json::array({fid})}}}};
+                                     {"EXT_instance_features", {{"featureIds", std::move(sets)}}}};
       anyInstances_ = true;
     }
   }
@@ -372,7 +382,7 @@ class GltfBuilder {
   // A mesh quantized (export/gltf_compress.hpp): its data appended to the file's streams (encoded
   // by flushStreams), its accessors and node (with the dequantization).
   void addCompressedMesh(const Mesh& mesh, std::size_t mi) {
-    gltfz::QuantizedMesh q = gltfz::quantizeMesh(mesh, step_, lc_.raster[mi] ? &lc_.uvsOf(mesh, mi) : nullptr, lc_.set);
+    gltfz::QuantizedMesh q = gltfz::quantizeMesh(mesh, step_, lc_.raster[mi] ? &lc_.uvsOf(mesh, mi) : nullptr, lc_.set, mergedBase(mesh));
     anyQuantized_ = anyQuantized_ || q.quantized;
     Json attributes = Json::object();
     for (auto& a : q.attributes) {
@@ -594,13 +604,14 @@ class GltfBuilder {
 
   // Feature ids (EXT_mesh_features): `_FEATURE_ID_0`, UNSIGNED_BYTE / UNSIGNED_SHORT (4-byte
   // stride: vertex attributes are 4-byte aligned) or FLOAT above 65535, exact up to 2^24.
-  int featureIds(const Mesh& mesh) {
+  // `base` is added to every id (the merged table's rows: `_FEATURE_ID_1`).
+  int featureIds(const Mesh& mesh, std::uint32_t base) {
     const std::size_t nv = mesh.vertexCount();
     const std::uint32_t* fid = mesh.featureIds.data();
-    const int type = gltfz::featureIdType(mesh);
-    const int view = layout_.add(nv * 4, kArrayBuffer, [fid, nv, type](Sink& s) {
-      streamConverted<std::uint32_t>(s, nv, 1, [fid, type](std::size_t first, std::size_t n, std::uint32_t* o) {
-        for (std::size_t i = 0; i < n; ++i) o[i] = gltfz::featureIdSlot(fid[first + i], type);
+    const int type = gltfz::featureIdTypeFor(*std::max_element(mesh.featureIds.begin(), mesh.featureIds.end()) + base);
+    const int view = layout_.add(nv * 4, kArrayBuffer, [fid, nv, type, base](Sink& s) {
+      streamConverted<std::uint32_t>(s, nv, 1, [fid, type, base](std::size_t first, std::size_t n, std::uint32_t* o) {
+        for (std::size_t i = 0; i < n; ++i) o[i] = gltfz::featureIdSlot(fid[first + i] + base, type);
       });
     }, 4, 4);
     return accessor(view, type, nv, "SCALAR");
@@ -619,7 +630,15 @@ class GltfBuilder {
     Json fidDef = {{"featureCount", distinct.size()}, {"attribute", 0}};
     if (mesh.table) fidDef["propertyTable"] = tableIndex(*mesh.table);
     anyFeatureIds_ = true;
-    return {{"EXT_mesh_features", {{"featureIds", Json::array({fidDef})}}}};
+    Json sets = Json::array({fidDef});
+    if (mergedBase(mesh) >= 0)  // the file's merged table first: CesiumJS picks through the first set
+      sets.insert(sets.begin(), Json{{"featureCount", distinct.size()}, {"attribute", 1}, {"propertyTable", tableIndex(*merge_->table)}});
+    return {{"EXT_mesh_features", {{"featureIds", std::move(sets)}}}};
+  }
+
+  // The merged table's row of `mesh`'s feature id 0 (gltf_feature_table.hpp), -1 when none.
+  [[nodiscard]] std::int64_t mergedBase(const Mesh& mesh) const {
+    return merge_ && !mesh.featureIds.empty() ? merge_->baseOf(mesh.table.get()) : -1;
   }
 
   Json bufferViews() const {
@@ -660,6 +679,7 @@ class GltfBuilder {
   int waterIndex_ = -1;
   MetadataWriter metadata_;
   std::map<const PropertyTable*, int> tableIndex_;  // property tables written (tableIndex)
+  const gltfmeta::FeatureMerge* merge_ = nullptr;    // the file's merged feature table (null: one table or none)
   gltfz::MeshoptStreams streams_;                          // compressed data, until flushStreams
   std::vector<std::pair<std::size_t, std::size_t>> streamOf_;  // accessor -> its stream
   bool anyFeatureIds_ = false, anyInstances_ = false, anyUnlit_ = false, anyQuantized_ = false, anyWebp_ = false;
@@ -737,15 +757,14 @@ void writeGltf(const Model& model, const std::filesystem::path& path, const Gltf
                                                                        : TextureEncoding::Png;
   if (encoding == TextureEncoding::Png && format != "png")
     throw Error("cannot write glTF '" + path.string() + "': unknown textureFormat '" + format + "'", "use \"png\", \"jpeg\" or \"webp\"");
-  // several feature tables (buildings, roads, trees): one, so that CesiumJS picks the right rows
-  const std::optional<Model> oneTable = gltfmeta::withOneFeatureTable(model);
-  const Model& m = oneTable ? *oneTable : model;
-  const double step = !options.compress ? 0.0 : options.positionStep > 0 ? options.positionStep : gltfz::modelPositionStep(m);
-  const gltfmeta::FileLandCover landCover = gltfmeta::fileLandCover(m.meshes);
-  GltfBuilder builder(path, options, encoding, step, landCover);
-  for (std::size_t mi = 0; mi < m.meshes.size(); ++mi) builder.addMesh(m.meshes[mi], mi, m.frame);
-  for (const auto& set : m.instances) builder.addInstances(*gltfi::checkedInstances(*set, path), options.instanceDetail);
-  const Json gltf = builder.document(assetExtras(m.frame, builder.bbox(), options));
+  const double step = !options.compress ? 0.0 : options.positionStep > 0 ? options.positionStep : gltfz::modelPositionStep(model);
+  const gltfmeta::FileLandCover landCover = gltfmeta::fileLandCover(model.meshes);
+  // several feature tables (buildings, roads, trees): also one of all, so that CesiumJS picks the right rows
+  const std::optional<gltfmeta::FeatureMerge> merge = gltfmeta::featureMerge(model);
+  GltfBuilder builder(path, options, encoding, step, landCover, merge ? &*merge : nullptr);
+  for (std::size_t mi = 0; mi < model.meshes.size(); ++mi) builder.addMesh(model.meshes[mi], mi, model.frame);
+  for (const auto& set : model.instances) builder.addInstances(*gltfi::checkedInstances(*set, path), options.instanceDetail);
+  const Json gltf = builder.document(assetExtras(model.frame, builder.bbox(), options));
   AtomicFile file(path, options.publish);
   if (options.binary)
     writeGlb(file.stream(), gltf, builder.layout(), path);

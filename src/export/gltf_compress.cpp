@@ -185,11 +185,12 @@ void texcoords(const Mesh& m, const std::vector<float>& uvs, const char* semanti
   out.attributes.push_back(std::move(a));
 }
 
-void featureIds(const Mesh& m, const Order& o, QuantizedMesh& out) {
-  const int type = featureIdType(m);
+void featureIds(const Mesh& m, const Order& o, QuantizedMesh& out, const char* semantic, std::uint32_t base) {
+  const std::uint32_t top = *std::max_element(m.featureIds.begin(), m.featureIds.end()) + base;
+  const int type = featureIdTypeFor(top);
   const std::size_t nv = m.vertexCount();
-  Attribute a = attribute("_FEATURE_ID_0", nv, 4, {{"componentType", type}, {"type", "SCALAR"}});
-  for (std::size_t n = 0; n < nv; ++n) put(a, 4 * n, featureIdSlot(m.featureIds[o.old[n]], type));
+  Attribute a = attribute(semantic, nv, 4, {{"componentType", type}, {"type", "SCALAR"}});
+  for (std::size_t n = 0; n < nv; ++n) put(a, 4 * n, featureIdSlot(m.featureIds[o.old[n]] + base, type));
   out.attributes.push_back(std::move(a));
 }
 
@@ -204,9 +205,10 @@ std::array<float, 3> gltfNormal(const float* enu) {
   return c;
 }
 
+int featureIdTypeFor(std::uint32_t top) { return top < 256 ? kUnsignedByte : top < 65536 ? kUnsignedShort : kFloat; }
+
 int featureIdType(const Mesh& mesh) {
-  const std::uint32_t top = mesh.featureIds.empty() ? 0 : *std::max_element(mesh.featureIds.begin(), mesh.featureIds.end());
-  return top < 256 ? kUnsignedByte : top < 65536 ? kUnsignedShort : kFloat;
+  return featureIdTypeFor(mesh.featureIds.empty() ? 0 : *std::max_element(mesh.featureIds.begin(), mesh.featureIds.end()));
 }
 
 std::uint32_t featureIdSlot(std::uint32_t id, int type) {
@@ -217,7 +219,7 @@ std::uint32_t featureIdSlot(std::uint32_t id, int type) {
   return bits;
 }
 
-QuantizedMesh quantizeMesh(const Mesh& mesh, double step, const std::vector<float>* landCoverUvs, int landCoverSet) {
+QuantizedMesh quantizeMesh(const Mesh& mesh, double step, const std::vector<float>* landCoverUvs, int landCoverSet, std::int64_t mergedIdBase) {
   if (!(step > 0)) throw Error("glTF compression needs a position step > 0, got " + std::to_string(step));
   Order o = reorder(mesh);
   QuantizedMesh out;
@@ -229,7 +231,8 @@ QuantizedMesh quantizeMesh(const Mesh& mesh, double step, const std::vector<floa
     // land cover (data/mesh.hpp): the file's land cover set, after the orthophoto's
     if (landCoverUvs && landCoverUvs->size() == 2 * mesh.vertexCount())
       texcoords(mesh, *landCoverUvs, landCoverSet == 0 ? "TEXCOORD_0" : "TEXCOORD_1", o, out);
-    if (!mesh.featureIds.empty()) featureIds(mesh, o, out);
+    if (!mesh.featureIds.empty()) featureIds(mesh, o, out, "_FEATURE_ID_0", 0);
+    if (!mesh.featureIds.empty() && mergedIdBase >= 0) featureIds(mesh, o, out, "_FEATURE_ID_1", static_cast<std::uint32_t>(mergedIdBase));
   }
   out.indexType = out.vertexCount < 65536 ? kUnsignedShort : kUnsignedInt;
   out.triangles = std::move(o.triangles);

@@ -44,6 +44,7 @@ std::array<float, 3> gltfNormal(const float* enu);
 // Feature ids: the component type of a mesh's `_FEATURE_ID_0` (largest id < 256: UNSIGNED_BYTE,
 // < 65536: UNSIGNED_SHORT, else FLOAT, exact below 2^24) and one id in its 4-byte slot.
 int featureIdType(const Mesh& mesh);
+int featureIdTypeFor(std::uint32_t largestId);
 std::uint32_t featureIdSlot(std::uint32_t id, int type);
 
 // One buffer view encoded for EXT_meshopt_compression: decoded, `count` elements of `stride` bytes.
@@ -80,8 +81,11 @@ struct QuantizedMesh {
 // The mesh with POSITION on the grid of `step` metres (> 0) whose origin is the mesh's frame
 // origin: SHORT, or FLOAT values on the grid when the mesh spans more than 65535 steps. Throws
 // tg::Error for a step <= 0. `landCoverUvs` (one pair per vertex; null: none) are written as
-// TEXCOORD_<landCoverSet> (the file's land cover set: gltf_metadata.hpp FileLandCover).
-QuantizedMesh quantizeMesh(const Mesh& mesh, double step, const std::vector<float>* landCoverUvs = nullptr, int landCoverSet = 0);
+// TEXCOORD_<landCoverSet> (the file's land cover set: gltf_metadata.hpp FileLandCover). With
+// `mergedIdBase` >= 0 the feature ids are also written as `_FEATURE_ID_1`, each plus that base
+// (the file's merged feature table: gltf_feature_table.hpp).
+QuantizedMesh quantizeMesh(const Mesh& mesh, double step, const std::vector<float>* landCoverUvs = nullptr, int landCoverSet = 0,
+                           std::int64_t mergedIdBase = -1);
 
 // The compressed views of a file: the meshes' attributes and indices appended to one stream per
 // kind (layout, filter, index size), each stream one meshopt-encoded buffer view: a tile's terrain

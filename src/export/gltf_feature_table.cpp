@@ -62,7 +62,7 @@ std::shared_ptr<const PropertyTable> merged(const std::vector<const PropertyTabl
 
 }  // namespace
 
-std::optional<Model> withOneFeatureTable(const Model& model) {
+std::optional<FeatureMerge> featureMerge(const Model& model) {
   std::vector<const PropertyTable*> tables;
   auto use = [&tables](const PropertyTable* t) {
     if (t && std::find(tables.begin(), tables.end(), t) == tables.end()) tables.push_back(t);
@@ -75,23 +75,9 @@ std::optional<Model> withOneFeatureTable(const Model& model) {
   for (const PropertyTable* t : tables) rows += t->rows.size();
   if (tables.size() < 2 || rows >= (1u << 24)) return std::nullopt;  // (a float feature id holds 2^24 exactly)
   std::vector<std::uint32_t> first;
-  const auto table = merged(tables, first);
-  auto base = [&](const PropertyTable* t) { return first[std::size_t(std::find(tables.begin(), tables.end(), t) - tables.begin())]; };
-  Model out = model;
-  for (Mesh& m : out.meshes) {
-    if (m.featureIds.empty() || !m.table) continue;
-    const std::uint32_t b = base(m.table.get());
-    for (std::uint32_t& id : m.featureIds) id += b;
-    m.table = table;
-  }
-  for (auto& set : out.instances) {
-    if (!set || set->instances.empty() || !set->table) continue;
-    auto moved = std::make_shared<InstanceSet>(*set);
-    const std::uint32_t b = base(set->table.get());
-    for (Instance& in : moved->instances) in.row += b;
-    moved->table = table;
-    set = std::move(moved);
-  }
+  FeatureMerge out;
+  out.table = merged(tables, first);
+  for (std::size_t k = 0; k < tables.size(); ++k) out.first[tables[k]] = first[k];
   return out;
 }
 

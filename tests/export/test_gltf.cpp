@@ -8,6 +8,7 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
+#include <map>
 
 #include "core/diagnostics.hpp"
 #include "export/gltf.hpp"
@@ -376,11 +377,12 @@ TEST(Gltf, UnlitTerrainMaterial) {
   }
 }
 
-// Two feature tables in one file (buildings and roads) become one (export/gltf_feature_table.hpp),
-// so that CesiumJS, which picks every primitive of a model into a single table, reads each
-// feature's own row: class "feature", a "feature_kind" column, the columns merged by name (an integer
-// and a real column of one name: FLOAT64), the second table's rows after the first's and its
-// mesh's feature ids moved by as many; a file with one table keeps it as it was.
+// Two feature tables in one file (buildings and roads) also get one table of all their rows
+// (export/gltf_feature_table.hpp), so that CesiumJS, which picks every primitive of a model into a
+// single table, reads each feature's own row: class "feature", a "feature_kind" column, the
+// columns merged by name (an integer and a real column of one name: FLOAT64), the second table's
+// rows after the first's, read through `_FEATURE_ID_1` (the ids moved by as many) listed first;
+// `_FEATURE_ID_0` and the per-kind tables unchanged; a file with one table is as before.
 TEST(Gltf, SeveralFeatureTablesBecomeOneThatCesiumPicks) {
   const auto dir = tg::test::scratchDir("gltf_one_table");
   tg::Model mdl = model(4, 3, false);
@@ -405,14 +407,18 @@ TEST(Gltf, SeveralFeatureTablesBecomeOneThatCesiumPicks) {
   expectValid(dir / "two.glb");
   const Glb g = readGlb(dir / "two.glb");
   const Json& meta = g.json["extensions"]["EXT_structural_metadata"];
-  ASSERT_EQ(meta["propertyTables"].size(), 1u) << meta.dump();
-  EXPECT_EQ(meta["propertyTables"][0]["class"], "feature");
-  EXPECT_EQ(meta["propertyTables"][0]["count"], 5);
+  ASSERT_EQ(meta["propertyTables"].size(), 3u) << meta.dump();
+  std::map<std::string, std::size_t> tableOf;
+  for (std::size_t t = 0; t < 3; ++t) tableOf[meta["propertyTables"][t]["class"].get<std::string>()] = t;
+  ASSERT_TRUE(tableOf.count("building") && tableOf.count("road") && tableOf.count("feature")) << meta.dump();
+  const std::size_t all = tableOf["feature"];
+  EXPECT_EQ(meta["propertyTables"][all]["count"], 5);
+  EXPECT_EQ(meta["propertyTables"][tableOf["building"]]["count"], 3);
   const Json& props = meta["schema"]["classes"]["feature"]["properties"];
   EXPECT_EQ(props["height"]["componentType"], "FLOAT64") << props.dump();
   EXPECT_TRUE(props.contains("feature_kind") && props.contains("name") && props.contains("road_class")) << props.dump();
   // the "feature_kind" strings, row by row (UINT32 string offsets, the default)
-  const Json& kind = meta["propertyTables"][0]["properties"]["feature_kind"];
+  const Json& kind = meta["propertyTables"][all]["properties"]["feature_kind"];
   const Json& vv = g.json["bufferViews"][kind["values"].get<std::size_t>()];
   const Json& ov = g.json["bufferViews"][kind["stringOffsets"].get<std::size_t>()];
   auto u32 = [&](std::size_t at) { std::uint32_t v; std::memcpy(&v, g.bin.data() + at, 4); return v; };
@@ -423,14 +429,22 @@ TEST(Gltf, SeveralFeatureTablesBecomeOneThatCesiumPicks) {
     kinds.emplace_back(reinterpret_cast<const char*>(g.bin.data() + vv.value("byteOffset", std::size_t{0}) + a), e - a);
   }
   EXPECT_EQ(kinds, (std::vector<std::string>{"building", "building", "building", "road", "road"}));
+  auto firstId = [&](const Json& prim, const char* attr) {
+    const auto& a = g.json["accessors"][prim["attributes"][attr].get<std::size_t>()];
+    EXPECT_EQ(a["componentType"], 5121);  // UNSIGNED_BYTE, 4-byte stride
+    const Json& view = g.json["bufferViews"][a["bufferView"].get<std::size_t>()];
+    return int(g.bin[view.value("byteOffset", std::size_t{0}) + a.value("byteOffset", std::size_t{0})]);
+  };
   for (std::size_t m = 1; m <= 2; ++m) {
     const Json& prim = g.json["meshes"][m]["primitives"][0];
-    EXPECT_EQ(prim["extensions"]["EXT_mesh_features"]["featureIds"][0]["propertyTable"], 0);
-    const auto& a = g.json["accessors"][prim["attributes"]["_FEATURE_ID_0"].get<std::size_t>()];
-    ASSERT_EQ(a["componentType"], 5121);  // UNSIGNED_BYTE, 4-byte stride
-    const Json& view = g.json["bufferViews"][a["bufferView"].get<std::size_t>()];
-    const std::size_t off = view.value("byteOffset", std::size_t{0}) + a.value("byteOffset", std::size_t{0});
-    EXPECT_EQ(int(g.bin[off]), m == 1 ? 2 : 1 + 3) << g.json["meshes"][m]["name"];  // the roads' ids after the 3 buildings
+    const Json& sets = prim["extensions"]["EXT_mesh_features"]["featureIds"];
+    ASSERT_EQ(sets.size(), 2u) << sets.dump();
+    EXPECT_EQ(sets[0]["attribute"], 1);  // the merged table first: CesiumJS picks through it
+    EXPECT_EQ(sets[0]["propertyTable"], all);
+    EXPECT_EQ(sets[1]["attribute"], 0);
+    EXPECT_EQ(sets[1]["propertyTable"], tableOf[m == 1 ? "building" : "road"]);
+    EXPECT_EQ(firstId(prim, "_FEATURE_ID_0"), m == 1 ? 2 : 1) << g.json["meshes"][m]["name"];
+    EXPECT_EQ(firstId(prim, "_FEATURE_ID_1"), m == 1 ? 2 : 1 + 3) << g.json["meshes"][m]["name"];  // the roads after the 3 buildings
   }
   // one table: as before (class "building", its own ids)
   mdl.meshes.pop_back();

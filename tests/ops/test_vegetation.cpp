@@ -291,7 +291,17 @@ TEST(Vegetation, GlbInstancesAreValidAndDecodeToThePlacedTrees) {
         EXPECT_EQ(acc[at[a].get<int>()]["count"], acc[at["TRANSLATION"].get<int>()]["count"]) << a;
       }
       ASSERT_EQ(t.size(), fid.size() * 3);
-      EXPECT_EQ(node["extensions"]["EXT_instance_features"]["featureIds"][0]["attribute"], 0);
+      // the trees' own table through _FEATURE_ID_0 (the last set); with roads or buildings in the
+      // file, the file's merged table first (_FEATURE_ID_1: export/gltf_feature_table.hpp)
+      const json& sets = node["extensions"]["EXT_instance_features"]["featureIds"];
+      EXPECT_EQ(sets.back()["attribute"], 0);
+      if (sets.size() == 2) {
+        EXPECT_EQ(sets[0]["attribute"], 1);
+        EXPECT_EQ(g.json["extensions"]["EXT_structural_metadata"]["propertyTables"][sets[0]["propertyTable"].get<std::size_t>()]["class"], "feature");
+        const auto merged = g.accessor(at["_FEATURE_ID_1"]);
+        ASSERT_EQ(merged.size(), fid.size());
+        for (std::size_t k = 1; k < fid.size(); ++k) EXPECT_EQ(merged[k] - fid[k], merged[0] - fid[0]);  // one base for the set
+      }
       for (std::size_t k = 0; k < fid.size(); ++k) {
         const Instance& in = set.instances[static_cast<std::size_t>(fid[k])];
         EXPECT_NEAR(t[3 * k], in.position[0], 1e-3);
