@@ -16,7 +16,6 @@
 //     meadow's, both present). The tileset's CesiumJS run is left out for time (the tiles are
 //     checked for the same structure; tools/cesium-check.mjs draws them without error).
 #include <gtest/gtest.h>
-#include <proj.h>
 
 #include <algorithm>
 #include <chrono>
@@ -80,35 +79,30 @@ fs::path describe(const fs::path& dir, bool soil = false) {
       dem.z[std::size_t(row) * kW + std::size_t(c)] = float(300.0 + 0.04 * c + 0.03 * (kH - row) + 0.5 * std::sin(c / 9.0) * std::cos(row / 11.0));
   writeElevationGeoTiff(dem, dir / "dem.tif");
 
-  FeatureSet water;
-  water.layer = "water";
-  water.crs = crs;
-  water.fields = {{Field::Type::String, "name"}, {Field::Type::String, "waterway"}, {Field::Type::String, "natural"}};
+  auto layer = [&crs](const char* name, std::vector<Field> fields) {  // an empty layer in the DEM's CRS
+    FeatureSet f;
+    f.layer = name;
+    f.crs = crs;
+    f.fields = std::move(fields);
+    return f;
+  };
+  FeatureSet water = layer("water", {{Field::Type::String, "name"}, {Field::Type::String, "waterway"}, {Field::Type::String, "natural"}});
   std::vector<std::array<double, 2>> lake;
   for (int k = 0; k < 16; ++k) lake.push_back({175 + 30 * std::cos(2 * M_PI * k / 16), 140 + 25 * std::sin(2 * M_PI * k / 16)});
   water.features.push_back(polygon(1, lake, {std::string("Test Lake"), AttributeValue(), std::string("water")}));
   water.features.push_back(line(2, {{235, 60}, {160, 55}, {80, 62}, {5, 58}}, {std::string("Test River"), std::string("river"), AttributeValue()}));
   writeFeatures(water, dir / "water.geojson");
 
-  FeatureSet roads;
-  roads.layer = "roads";
-  roads.crs = crs;
-  roads.fields = {{Field::Type::String, "highway"}};
+  FeatureSet roads = layer("roads", {{Field::Type::String, "highway"}});
   roads.features.push_back(line(10, {{120, 0}, {120, 200}}, {std::string("residential")}));
   writeFeatures(roads, dir / "roads.geojson");
 
-  FeatureSet cover;
-  cover.layer = "cover";
-  cover.crs = crs;
-  cover.fields = {{Field::Type::String, "landuse"}};
+  FeatureSet cover = layer("cover", {{Field::Type::String, "landuse"}});
   cover.features.push_back(polygon(20, box(0, 80, 110, 200), {std::string("forest")}));
   cover.features.push_back(polygon(21, box(130, 0, 240, 110), {std::string("meadow")}));
   writeFeatures(cover, dir / "cover.geojson");
 
-  FeatureSet soils;
-  soils.layer = "soil";
-  soils.crs = crs;
-  soils.fields = {{Field::Type::String, "soil"}};
+  FeatureSet soils = layer("soil", {{Field::Type::String, "soil"}});
   soils.features.push_back(polygon(30, box(0, 0, 240, 96), {std::string("clay")}));
   soils.features.push_back(polygon(31, box(0, 104, 240, 200), {std::string("sand")}));
   writeFeatures(soils, dir / "soil.geojson");
@@ -304,11 +298,7 @@ TEST(LandscapeCesium, TwoLandCoverLayersInOneFile) {
   std::ifstream tin(tileset);
   const json ts = test::explicitTileset(json::parse(tin), tileset.parent_path());
   const json& transform = ts.at("root").at("transform");
-  PJ_CONTEXT* pc = proj_context_create();
-  PJ* raw = proj_create_crs_to_crs(pc, "EPSG:4978", "EPSG:32632", nullptr);
-  ASSERT_TRUE(raw);
-  PJ* pj = proj_normalize_for_visualization(pc, raw);
-  proj_destroy(raw);
+  const Transformer toUtm(Crs::fromUser("EPSG:4978"), Crs::fromUser("EPSG:32632"));  // ECEF -> UTM (geo/crs.hpp)
   std::vector<fs::path> files;
   int D = 0;
   for (const auto& e : fs::recursive_directory_iterator(tileset.parent_path()))
@@ -325,8 +315,8 @@ TEST(LandscapeCesium, TwoLandCoverLayersInOneFile) {
     const double s = double(1 << (D - t.g.json["asset"]["extras"]["tile"]["level"].get<int>()));  // the level's texel, m
     test::forEachSample(t, [&](const std::array<double, 3>& p, double u, double v) {
       const auto ecef = test::applyTransform(transform, p);
-      const PJ_COORD q = proj_trans(pj, PJ_FWD, proj_coord(ecef[0], ecef[1], ecef[2], 0));
-      const std::string want[2] = {landUseAt(q.xy.x - kX0, q.xy.y - kY0, 1.5 * std::max(2.0, s) + 0.5), soilAt(q.xy.y - kY0, 1.5 * s + 0.5)};
+      const auto q = toUtm.transform(ecef[0], ecef[1], ecef[2]);
+      const std::string want[2] = {landUseAt(q[0] - kX0, q[1] - kY0, 1.5 * std::max(2.0, s) + 0.5), soilAt(q[1] - kY0, 1.5 * s + 0.5)};
       for (std::size_t l = 0; l < 2; ++l) {
         if (want[l].empty()) continue;
         ++tilePoints;
@@ -334,8 +324,6 @@ TEST(LandscapeCesium, TwoLandCoverLayersInOneFile) {
       }
     });
   }
-  proj_destroy(pj);
-  proj_context_destroy(pc);
   EXPECT_EQ(test::validateGltf(files.front()).errors, 0) << files.front();
   std::cout << "note: GLB " << checked[0] << " land use and " << checked[1] << " soil points; " << files.size() << " tiles, "
             << tilePoints << " layer samples, " << tileAgree << " agree\n";
