@@ -37,6 +37,7 @@ class SymbolModel {
 
  private:
   friend class ArithDecoder;
+  friend class ArithEncoder;  // its mirror, for the tests (tests/io/laz_encoder.hpp)
   void update();
   // Bisection of the decoder table's bracket [sym, n) down to 2 symbols: the first of them.
   [[nodiscard]] std::uint32_t narrow(std::uint32_t sym, std::uint32_t n, std::uint32_t dv) const;
@@ -63,6 +64,7 @@ class BitModel {
 
  private:
   friend class ArithDecoder;
+  friend class ArithEncoder;
   void update();
   std::uint32_t bit0Count_, bitCount_, bit0Prob_, updateCycle_, untilUpdate_;
 };
