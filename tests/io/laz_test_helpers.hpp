@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "io/las_header.hpp"
 #include "laz_encoder.hpp"
 
 namespace tg::test {
@@ -39,6 +40,21 @@ inline std::string chunkTable(const std::vector<std::uint32_t>& points, const st
   std::string table(8, '\0');
   putAt<std::uint32_t>(table, 4, static_cast<std::uint32_t>(bytes.size()));
   return table + enc.done(tail);
+}
+
+// The first byte where `got` and `expected` (records of `rl` bytes) differ, as "record r, offset o".
+inline std::string firstDifference(const std::string& got, const std::string& expected, std::size_t rl) {
+  std::size_t i = 0;
+  while (i < got.size() && i < expected.size() && got[i] == expected[i]) ++i;
+  if (i == got.size() && i == expected.size()) return {};
+  return "record " + std::to_string(i / rl) + ", offset " + std::to_string(i % rl);
+}
+
+// The point records of a LAS file.
+inline std::string lasRecords(const std::string& las) {
+  io::LasMemoryBytes m(las.data(), las.size());
+  const io::LasHeader h = io::readLasHeader(m, "twin.las");
+  return las.substr(h.pointOffset, static_cast<std::size_t>(h.pointCount) * h.recordLength);
 }
 
 struct LayeredCut {

@@ -7,15 +7,14 @@
 // naming the file (and the chunk), never a crash or a hang.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cstring>
 
 #include "core/diagnostics.hpp"
 #include "io/las_reader.hpp"
 #include "io/laz_decoder.hpp"
 #include "io_test_helpers.hpp"
+#include "laz_mutants.hpp"
 #include "laz_test_helpers.hpp"
-#include "support/mutate.hpp"
 #include "support/support.hpp"
 
 namespace tg::test {
@@ -121,17 +120,6 @@ TEST(LazReader, TwinsDecodeToTheSameRecords) {
   EXPECT_EQ(decodeAll(p14, "p14").size(), 1065u * h14.recordLength);
 }
 
-std::string errorOfRead(const std::string& bytes, const std::string& name) {
-  try {
-    io::LasMemoryBytes m(bytes.data(), bytes.size());
-    const io::LasHeader h = io::readLasHeader(m, name);
-    (void)io::readLasPoints(m, h, io::LasReadOptions{}, name);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return {};
-}
-
 TEST(LazReader, DamagedFilesNameTheFileAndTheChunk) {
   TG_REQUIRE_SHARED(autzen, "laz_samples/autzen_trim.laz");
   const std::string laz = readFile(autzen);
@@ -175,24 +163,6 @@ TEST(LazReader, DamagedFilesNameTheFileAndTheChunk) {
   EXPECT_NE(mo.find("hold 150000 points, the header declares 160000"), std::string::npos) << mo;
 }
 
-// 1,500 mutants of `seeds`: each decodes or gives an error naming the file, in bounded time.
-void expectMutantsRejectedClearly(const std::vector<std::string>& seeds, std::uint64_t seed, const std::string& what) {
-  const auto t0 = std::chrono::steady_clock::now();
-  std::size_t runs = 0, rejected = 0;
-  for (const std::string& in : mutants(seeds, 1500, seed)) {
-    ++runs;
-    const std::string err = errorOfRead(in, "m.laz");
-    if (!err.empty()) {
-      ++rejected;
-      EXPECT_NE(err.find("'m.laz'"), std::string::npos) << err;
-    }
-  }
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << "[ mutants ] " << runs << " " << what << " inputs, " << rejected << " rejected, " << s << " s\n";
-  EXPECT_GT(rejected, runs / 10);
-  EXPECT_LT(s, 120.0);
-}
-
 TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
   TG_REQUIRE_SHARED(dir, "laz_samples");
   std::vector<std::string> seeds;
@@ -200,21 +170,6 @@ TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
                         "no-points-1.3.laz"})
     seeds.push_back(readFile(dir / f));
   expectMutantsRejectedClearly(seeds, 17, "point-wise");
-}
-
-// The first byte where `got` and `expected` (records of `rl` bytes) differ, as "record r, offset o".
-std::string firstDifference(const std::string& got, const std::string& expected, std::size_t rl) {
-  std::size_t i = 0;
-  while (i < got.size() && i < expected.size() && got[i] == expected[i]) ++i;
-  if (i == got.size() && i == expected.size()) return {};
-  return "record " + std::to_string(i / rl) + ", offset " + std::to_string(i % rl);
-}
-
-// The point records of a LAS file.
-std::string lasRecords(const std::string& las) {
-  io::LasMemoryBytes m(las.data(), las.size());
-  const io::LasHeader h = io::readLasHeader(m, "twin.las");
-  return las.substr(h.pointOffset, static_cast<std::size_t>(h.pointCount) * h.recordLength);
 }
 
 constexpr const char* kIgnLaz = "ign_lidarhd/lidarhd_870000_6618000_subset.laz";
