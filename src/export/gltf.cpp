@@ -620,7 +620,8 @@ class GltfBuilder {
   // The property table of `t`, written once however many primitives and instance sets use it.
   int tableIndex(const PropertyTable& t) {
     const auto it = tableIndex_.find(&t);
-    return it != tableIndex_.end() ? it->second : tableIndex_[&t] = metadata_.add(t, metadataView());
+    const bool compact = merge_ && &t == merge_->table.get();  // mostly noData: the compact encoding
+    return it != tableIndex_.end() ? it->second : tableIndex_[&t] = metadata_.add(t, metadataView(), compact);
   }
 
   // The primitive's extensions for its feature ids: EXT_mesh_features, the property table through

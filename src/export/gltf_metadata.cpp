@@ -5,6 +5,7 @@
 #include <cctype>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "export/image_encode.hpp"
 
@@ -29,7 +30,188 @@ template <class T> void appendBytes(std::vector<std::uint8_t>& out, T v) {
   out.insert(out.end(), b, b + sizeof(T));  // little-endian, as is every target
 }
 
-int MetadataWriter::add(const PropertyTable& t, const ViewFn& addView) {
+namespace {
+
+// One column of a property table: its class property definition and its buffers.
+struct Column {
+  Json def;
+  std::vector<std::uint8_t> values, offsets;  // offsets: strings only
+  const char* offsetType = "UINT32";
+};
+
+using CellFn = std::function<const AttributeValue&(std::size_t)>;
+
+std::optional<double> numberOf(const AttributeValue& a) {
+  if (const auto* d = std::get_if<double>(&a)) {
+    if (std::isfinite(*d) && *d != std::numeric_limits<double>::lowest()) return *d;
+  } else if (const auto* i = std::get_if<std::int64_t>(&a)) {
+    return static_cast<double>(*i);
+  }
+  return std::nullopt;
+}
+
+std::string textOf(const AttributeValue& a) {
+  if (const auto* str = std::get_if<std::string>(&a)) return *str;
+  if (const auto* i = std::get_if<std::int64_t>(&a)) return std::to_string(*i);
+  if (const auto* d = std::get_if<double>(&a); d && std::isfinite(*d)) return Json(*d).dump();
+  return {};
+}
+
+// Integers as T (its lowest value the noData of a missing one).
+template <class T>
+void integers(Column& c, std::size_t n, const CellFn& cell, const char* type) {
+  bool missing = false;
+  for (std::size_t r = 0; r < n; ++r) {
+    const auto* v = std::get_if<std::int64_t>(&cell(r));
+    missing |= v == nullptr;
+    appendBytes<T>(c.values, v ? static_cast<T>(*v) : std::numeric_limits<T>::lowest());
+  }
+  c.def["type"] = "SCALAR";
+  c.def["componentType"] = type;
+  if (missing) c.def["noData"] = std::numeric_limits<T>::lowest();
+}
+
+// The narrowest signed type above the lowest value (the noData) holding [lo, hi].
+void narrowIntegers(Column& c, std::size_t n, const CellFn& cell, std::int64_t lo, std::int64_t hi) {
+  auto fits = [&](auto t) { return lo > std::numeric_limits<decltype(t)>::lowest() && hi <= std::numeric_limits<decltype(t)>::max(); };
+  if (fits(std::int8_t{})) integers<std::int8_t>(c, n, cell, "INT8");
+  else if (fits(std::int16_t{})) integers<std::int16_t>(c, n, cell, "INT16");
+  else if (fits(std::int32_t{})) integers<std::int32_t>(c, n, cell, "INT32");
+  else integers<std::int64_t>(c, n, cell, "INT64");
+}
+
+template <class T>
+void reals(Column& c, std::size_t n, const CellFn& cell, const char* type) {
+  bool missing = false;
+  for (std::size_t r = 0; r < n; ++r) {
+    const auto v = numberOf(cell(r));
+    missing |= !v;
+    appendBytes<T>(c.values, v ? static_cast<T>(*v) : std::numeric_limits<T>::lowest());
+  }
+  c.def["type"] = "SCALAR";
+  c.def["componentType"] = type;
+  if (missing) c.def["noData"] = std::numeric_limits<T>::lowest();
+}
+
+// Strings, offsets of `O` (missing: "", the noData).
+template <class O>
+void strings(Column& c, std::size_t n, const CellFn& cell, const char* offsetType) {
+  bool missing = false;
+  for (std::size_t r = 0; r < n; ++r) {
+    const std::string v = textOf(cell(r));
+    missing |= v.empty();
+    appendBytes<O>(c.offsets, static_cast<O>(c.values.size()));
+    c.values.insert(c.values.end(), v.begin(), v.end());
+  }
+  appendBytes<O>(c.offsets, static_cast<O>(c.values.size()));
+  c.def["type"] = "STRING";
+  c.offsetType = offsetType;
+  if (missing) c.def["noData"] = "";
+}
+
+// The compact form of a column (MetadataWriter::add): integers (and reals that are all whole)
+// in the narrowest integer type, other reals FLOAT32 when each is a float exactly, strings with
+// few distinct values as an enum (UINT8 or UINT16 values, "(none)" for a missing one) when that
+// is smaller, its values in the schema counted, other strings with UINT16 offsets when they fit. `enumOf(values, withNone)` declares the enum and
+// returns its id.
+Column compactColumn(const Field& field, std::size_t n, const CellFn& cell,
+                     const std::function<std::string(const std::vector<std::string>&, const std::string&)>& enumOf) {
+  Column c;
+  if (field.type == Field::Type::Integer) {
+    std::int64_t lo = 0, hi = 0;
+    for (std::size_t r = 0; r < n; ++r)
+      if (const auto* v = std::get_if<std::int64_t>(&cell(r))) {
+        lo = std::min(lo, *v);
+        hi = std::max(hi, *v);
+      }
+    narrowIntegers(c, n, cell, lo, hi);
+    return c;
+  }
+  if (field.type == Field::Type::Real) {
+    bool whole = true, exactFloat = true;
+    std::int64_t lo = 0, hi = 0;
+    for (std::size_t r = 0; r < n; ++r) {
+      const auto v = numberOf(cell(r));
+      if (!v) continue;
+      whole = whole && std::trunc(*v) == *v && std::fabs(*v) < 9.0e15;
+      exactFloat = exactFloat && static_cast<double>(static_cast<float>(*v)) == *v && static_cast<float>(*v) != std::numeric_limits<float>::lowest();
+      if (whole) {
+        lo = std::min(lo, static_cast<std::int64_t>(*v));
+        hi = std::max(hi, static_cast<std::int64_t>(*v));
+      }
+    }
+    if (whole) {
+      // reals that are whole numbers read as integers
+      std::vector<AttributeValue> asInt(n);
+      for (std::size_t r = 0; r < n; ++r)
+        if (const auto v = numberOf(cell(r))) asInt[r] = static_cast<std::int64_t>(*v);
+      narrowIntegers(c, n, [&asInt](std::size_t r) -> const AttributeValue& { return asInt[r]; }, lo, hi);
+    } else if (exactFloat) {
+      reals<float>(c, n, cell, "FLOAT32");
+    } else {
+      reals<double>(c, n, cell, "FLOAT64");
+    }
+    return c;
+  }
+  std::map<std::string, std::uint32_t> distinct;
+  bool missing = false;
+  std::size_t chars = 0;
+  for (std::size_t r = 0; r < n; ++r) {
+    const std::string v = textOf(cell(r));
+    missing |= v.empty();
+    chars += v.size();
+    if (!v.empty() && distinct.size() <= 65535) distinct.emplace(v, 0);
+  }
+  const std::size_t symbols = distinct.size() + (missing ? 1 : 0), width = symbols <= 256 ? 1 : 2;
+  const std::size_t stringBytes = chars + (n + 1) * (chars <= 65535 ? 2 : 4);
+  std::size_t enumBytes = width * n;
+  for (const auto& d : distinct) enumBytes += d.first.size() + 26;  // its value in the schema: {"name":"…","value":k},
+  if (symbols > 0 && symbols <= 65536 && enumBytes < stringBytes) {
+    std::vector<std::string> names;
+    for (auto& [name, value] : distinct) {
+      value = static_cast<std::uint32_t>(names.size());
+      names.push_back(name);
+    }
+    std::string none = "(none)";
+    while (distinct.count(none)) none = "(" + none + ")";
+    const std::string id = enumOf(names, missing ? none : std::string());
+    for (std::size_t r = 0; r < n; ++r) {
+      const std::string v = textOf(cell(r));
+      const std::uint32_t k = v.empty() ? static_cast<std::uint32_t>(names.size()) : distinct.at(v);
+      if (width == 1) appendBytes<std::uint8_t>(c.values, static_cast<std::uint8_t>(k));
+      else appendBytes<std::uint16_t>(c.values, static_cast<std::uint16_t>(k));
+    }
+    c.def["type"] = "ENUM";
+    c.def["enumType"] = id;
+    if (missing) c.def["noData"] = none;
+    return c;
+  }
+  if (chars <= 65535) strings<std::uint16_t>(c, n, cell, "UINT16");
+  else strings<std::uint32_t>(c, n, cell, "UINT32");
+  return c;
+}
+
+// The plain form: INT32 or INT64, FLOAT64, strings with UINT32 offsets.
+Column plainColumn(const Field& field, std::size_t n, const CellFn& cell) {
+  Column c;
+  if (field.type == Field::Type::Integer) {
+    bool fits32 = true;
+    for (std::size_t r = 0; r < n; ++r)
+      if (const auto* v = std::get_if<std::int64_t>(&cell(r)))
+        fits32 = fits32 && *v > std::numeric_limits<std::int32_t>::min() && *v <= std::numeric_limits<std::int32_t>::max();
+    if (fits32) integers<std::int32_t>(c, n, cell, "INT32");
+    else integers<std::int64_t>(c, n, cell, "INT64");
+  } else if (field.type == Field::Type::Real) {
+    reals<double>(c, n, cell, "FLOAT64");
+  } else {
+    strings<std::uint32_t>(c, n, cell, "UINT32");
+  }
+  return c;
+}
+
+}  // namespace
+
+int MetadataWriter::add(const PropertyTable& t, const ViewFn& addView, bool compact) {
   const std::string classId = metadataId(t.name.empty() ? "feature" : t.name, classIds);
   Json props = Json::object(), columns = Json::object();
   std::set<std::string> propIds;
@@ -41,70 +223,31 @@ int MetadataWriter::add(const PropertyTable& t, const ViewFn& addView) {
   for (std::size_t fi = 0; fi < t.fields.size(); ++fi) {
     const Field& field = t.fields[fi];
     const std::string pid = metadataId(field.name, propIds);
-    Json def = {{"name", field.name}};
-    Json col = Json::object();
-    auto cell = [&](std::size_t r) -> const AttributeValue& {
+    const CellFn cell = [&t, fi](std::size_t r) -> const AttributeValue& {
       static const AttributeValue none;
       return fi < t.rows[r].size() ? t.rows[r][fi] : none;
     };
-    bool missing = false;
-    std::vector<std::uint8_t> bytes;
-    if (field.type == Field::Type::Integer) {
-      bool fits32 = true;
-      for (std::size_t r = 0; r < n; ++r) {
-        const auto* v = std::get_if<std::int64_t>(&cell(r));
-        if (!v) missing = true;
-        else if (*v <= std::numeric_limits<std::int32_t>::min() || *v > std::numeric_limits<std::int32_t>::max()) fits32 = false;
-      }
-      def["type"] = "SCALAR";
-      def["componentType"] = fits32 ? "INT32" : "INT64";
-      for (std::size_t r = 0; r < n; ++r) {
-        const auto* v = std::get_if<std::int64_t>(&cell(r));
-        if (fits32) appendBytes<std::int32_t>(bytes, v ? static_cast<std::int32_t>(*v) : std::numeric_limits<std::int32_t>::min());
-        else appendBytes<std::int64_t>(bytes, v ? *v : std::numeric_limits<std::int64_t>::min());
-      }
-      if (missing) {
-        if (fits32) def["noData"] = std::numeric_limits<std::int32_t>::min();
-        else def["noData"] = std::numeric_limits<std::int64_t>::min();
-      }
-    } else if (field.type == Field::Type::Real) {
-      def["type"] = "SCALAR";
-      def["componentType"] = "FLOAT64";
-      for (std::size_t r = 0; r < n; ++r) {
-        const AttributeValue& a = cell(r);
-        double v = std::numeric_limits<double>::lowest();
-        if (const auto* d = std::get_if<double>(&a)) v = *d;
-        else if (const auto* i = std::get_if<std::int64_t>(&a)) v = static_cast<double>(*i);
-        if (!std::isfinite(v) || v == std::numeric_limits<double>::lowest()) {
-          v = std::numeric_limits<double>::lowest();
-          missing = true;
-        }
-        appendBytes<double>(bytes, v);
-      }
-      if (missing) def["noData"] = std::numeric_limits<double>::lowest();
-    } else {
-      def["type"] = "STRING";
-      std::vector<std::uint8_t> offsets;
-      for (std::size_t r = 0; r < n; ++r) {
-        const AttributeValue& a = cell(r);
-        std::string v;
-        if (const auto* str = std::get_if<std::string>(&a)) v = *str;
-        else if (const auto* i = std::get_if<std::int64_t>(&a)) v = std::to_string(*i);
-        else if (const auto* d = std::get_if<double>(&a)) { if (std::isfinite(*d)) v = Json(*d).dump(); }
-        if (v.empty()) missing = true;
-        appendBytes<std::uint32_t>(offsets, static_cast<std::uint32_t>(bytes.size()));
-        bytes.insert(bytes.end(), v.begin(), v.end());
-      }
-      appendBytes<std::uint32_t>(offsets, static_cast<std::uint32_t>(bytes.size()));
-      if (missing) def["noData"] = "";
-      if (bytes.empty()) {  // every value missing: the column is omitted (glTF has no empty buffer views)
-        props[pid] = std::move(def);
-        continue;
-      }
-      col["stringOffsets"] = view(std::move(offsets));
-      col["stringOffsetType"] = "UINT32";
+    auto enumOf = [&](const std::vector<std::string>& names, const std::string& none) {
+      const std::string id = metadataId(classId + "_" + pid, classIds);
+      Json values = Json::array();
+      for (std::size_t k = 0; k < names.size(); ++k) values.push_back({{"name", names[k]}, {"value", k}});
+      if (!none.empty()) values.push_back({{"name", none}, {"value", names.size()}});
+      enums[id] = {{"name", field.name}, {"valueType", values.size() <= 256 ? "UINT8" : "UINT16"}, {"values", std::move(values)}};
+      return id;
+    };
+    Column c = compact ? compactColumn(field, n, cell, enumOf) : plainColumn(field, n, cell);
+    Json def = {{"name", field.name}};
+    def.update(c.def);
+    Json col = Json::object();
+    if (c.values.empty()) {  // every value missing (strings): the column is omitted (glTF has no empty buffer views)
+      props[pid] = std::move(def);
+      continue;
     }
-    col["values"] = view(std::move(bytes));
+    if (def["type"] == "STRING") {
+      col["stringOffsets"] = view(std::move(c.offsets));
+      col["stringOffsetType"] = c.offsetType;
+    }
+    col["values"] = view(std::move(c.values));
     props[pid] = std::move(def);
     columns[pid] = std::move(col);
   }

@@ -43,8 +43,12 @@ struct MetadataWriter {
   std::deque<std::vector<std::uint8_t>> blobs;  // alive until streamed
 
   // One class and one property table per mesh table: INT32 when every value fits, else INT64;
-  // reals FLOAT64; missing values are the property's noData. Returns the table's index.
-  int add(const PropertyTable& t, const ViewFn& addView);
+  // reals FLOAT64; strings with UINT32 offsets; missing values are the property's noData.
+  // `compact` (the merged feature table, gltf_feature_table.hpp, mostly noData): integers and
+  // whole reals in the narrowest integer type (INT8 ... INT64), other reals FLOAT32 when each is
+  // a float exactly, strings with few distinct values as an enum (UINT8/UINT16, "(none)" for a
+  // missing one), other strings with UINT16 offsets when they fit. Returns the table's index.
+  int add(const PropertyTable& t, const ViewFn& addView, bool compact = false);
   // The texel class of a land cover raster (one per call: one per property texture) with one
   // UINT8 property per layer, "<layer>_class" (unique in the file), and each layer's enum and
   // property table (once per class table).

@@ -380,16 +380,23 @@ TEST(Gltf, UnlitTerrainMaterial) {
 // Two feature tables in one file (buildings and roads) also get one table of all their rows
 // (export/gltf_feature_table.hpp), so that CesiumJS, which picks every primitive of a model into a
 // single table, reads each feature's own row: class "feature", a "feature_kind" column, the
-// columns merged by name (an integer and a real column of one name: FLOAT64), the second table's
+// columns merged by name (an integer and a real column of one name: reals), the second table's
 // rows after the first's, read through `_FEATURE_ID_1` (the ids moved by as many) listed first;
-// `_FEATURE_ID_0` and the per-kind tables unchanged; a file with one table is as before.
+// `_FEATURE_ID_0` and the per-kind tables unchanged; a file with one table is as before. The
+// merged table, mostly noData, is written compact: strings with few distinct values as enums
+// ("(none)" where a kind lacks the column), unique names as strings with UINT16 offsets, reals
+// FLOAT32 when exact, integers in the narrowest type.
 TEST(Gltf, SeveralFeatureTablesBecomeOneThatCesiumPicks) {
   const auto dir = tg::test::scratchDir("gltf_one_table");
   tg::Model mdl = model(4, 3, false);
   auto buildings = std::make_shared<tg::PropertyTable>();
   buildings->name = "building";
-  buildings->fields = {{tg::Field::Type::Integer, "height"}, {tg::Field::Type::String, "name"}};
-  for (int i = 0; i < 3; ++i) buildings->rows.push_back({std::int64_t(10 + i), std::string("house ") + std::to_string(i)});
+  buildings->fields = {{tg::Field::Type::Integer, "height"}, {tg::Field::Type::String, "name"}, {tg::Field::Type::String, "use"},
+                       {tg::Field::Type::Integer, "levels"}};
+  constexpr int kHouses = 300;
+  for (int i = 0; i < kHouses; ++i)
+    buildings->rows.push_back({std::int64_t(10 + i % 7), std::string("house ") + std::to_string(i), std::string(i % 3 ? "residential" : "shop"),
+                               std::int64_t(1 + i % 4)});
   auto roads = std::make_shared<tg::PropertyTable>();
   roads->name = "road";
   roads->fields = {{tg::Field::Type::Real, "height"}, {tg::Field::Type::String, "road_class"}};
@@ -412,28 +419,82 @@ TEST(Gltf, SeveralFeatureTablesBecomeOneThatCesiumPicks) {
   for (std::size_t t = 0; t < 3; ++t) tableOf[meta["propertyTables"][t]["class"].get<std::string>()] = t;
   ASSERT_TRUE(tableOf.count("building") && tableOf.count("road") && tableOf.count("feature")) << meta.dump();
   const std::size_t all = tableOf["feature"];
-  EXPECT_EQ(meta["propertyTables"][all]["count"], 5);
-  EXPECT_EQ(meta["propertyTables"][tableOf["building"]]["count"], 3);
+  constexpr std::size_t kRows = kHouses + 2;
+  EXPECT_EQ(meta["propertyTables"][all]["count"], kRows);
+  EXPECT_EQ(meta["propertyTables"][tableOf["building"]]["count"], kHouses);
   const Json& props = meta["schema"]["classes"]["feature"]["properties"];
-  EXPECT_EQ(props["height"]["componentType"], "FLOAT64") << props.dump();
-  EXPECT_TRUE(props.contains("feature_kind") && props.contains("name") && props.contains("road_class")) << props.dump();
-  // the "feature_kind" strings, row by row (UINT32 string offsets, the default)
-  const Json& kind = meta["propertyTables"][all]["properties"]["feature_kind"];
-  const Json& vv = g.json["bufferViews"][kind["values"].get<std::size_t>()];
-  const Json& ov = g.json["bufferViews"][kind["stringOffsets"].get<std::size_t>()];
-  auto u32 = [&](std::size_t at) { std::uint32_t v; std::memcpy(&v, g.bin.data() + at, 4); return v; };
-  std::vector<std::string> kinds;
-  for (std::size_t k = 0; k < 5; ++k) {
-    const std::size_t o = ov.value("byteOffset", std::size_t{0});
-    const std::uint32_t a = u32(o + 4 * k), e = u32(o + 4 * k + 4);
-    kinds.emplace_back(reinterpret_cast<const char*>(g.bin.data() + vv.value("byteOffset", std::size_t{0}) + a), e - a);
+  const Json& cols = meta["propertyTables"][all]["properties"];
+  auto bytesOf = [&](const Json& col, const char* key) {
+    const Json& v = g.json["bufferViews"][col[key].get<std::size_t>()];
+    return g.bin.data() + v.value("byteOffset", std::size_t{0});
+  };
+  // an enum column, row by row: its value names ("(none)": the noData)
+  auto enumColumn = [&](const char* name) {
+    std::vector<std::string> out;
+    const Json& def = props[name];
+    EXPECT_EQ(def["type"], "ENUM") << name << " " << def.dump();
+    if (def["type"] != "ENUM") return out;
+    const Json& e = meta["schema"]["enums"][def["enumType"].get<std::string>()];
+    EXPECT_EQ(e["valueType"], "UINT8");
+    std::map<int, std::string> names;
+    for (const auto& v : e["values"]) names[v["value"].get<int>()] = v["name"].get<std::string>();
+    const unsigned char* p = bytesOf(cols[name], "values");
+    for (std::size_t k = 0; k < kRows; ++k) out.push_back(names.at(p[k]));
+    return out;
+  };
+  const std::vector<std::string> kinds = enumColumn("feature_kind"), use = enumColumn("use"), cls = enumColumn("road_class");
+  ASSERT_EQ(kinds.size(), kRows);
+  EXPECT_EQ(std::count(kinds.begin(), kinds.begin() + kHouses, "building"), kHouses);
+  EXPECT_EQ(kinds[kHouses], "road");
+  EXPECT_EQ(kinds[kHouses + 1], "road");
+  ASSERT_EQ(use.size(), kRows);
+  EXPECT_EQ(use[0], "shop");
+  EXPECT_EQ(use[1], "residential");
+  EXPECT_EQ(use[kHouses], "(none)");
+  EXPECT_EQ(props["use"]["noData"], "(none)");
+  ASSERT_EQ(cls.size(), kRows);
+  EXPECT_EQ(cls[0], "(none)");
+  EXPECT_EQ(cls[kHouses + 1], "primary");
+  // unique names: strings, UINT16 offsets; the roads' noData ""
+  EXPECT_EQ(props["name"]["type"], "STRING");
+  EXPECT_EQ(cols["name"]["stringOffsetType"], "UINT16");
+  EXPECT_EQ(props["name"]["noData"], "");
+  {
+    const unsigned char* o = bytesOf(cols["name"], "stringOffsets");
+    const unsigned char* v = bytesOf(cols["name"], "values");
+    auto at = [&](std::size_t k) { std::uint16_t x; std::memcpy(&x, o + 2 * k, 2); return x; };
+    EXPECT_EQ(std::string(reinterpret_cast<const char*>(v) + at(7), at(8) - at(7)), "house 7");
+    EXPECT_EQ(at(kHouses + 1), at(kHouses));  // a road: no name
   }
-  EXPECT_EQ(kinds, (std::vector<std::string>{"building", "building", "building", "road", "road"}));
+  // integers and reals of one name: reals, FLOAT32 as each is a float exactly
+  EXPECT_EQ(props["height"]["componentType"], "FLOAT32") << props.dump();
+  {
+    const unsigned char* v = bytesOf(cols["height"], "values");
+    float h[3];
+    std::memcpy(&h[0], v + 4 * 5, 4);
+    std::memcpy(&h[1], v + 4 * kHouses, 4);
+    std::memcpy(&h[2], v + 4 * (kHouses + 1), 4);
+    EXPECT_EQ(h[0], 15.0f);
+    EXPECT_EQ(h[1], 0.0f);
+    EXPECT_EQ(h[2], 0.25f);
+  }
+  // integers 1-4, noData for the roads: INT8, its lowest value the noData
+  EXPECT_EQ(props["levels"]["componentType"], "INT8");
+  EXPECT_EQ(props["levels"]["noData"], -128);
+  EXPECT_EQ(static_cast<std::int8_t>(bytesOf(cols["levels"], "values")[kHouses]), -128);
+  // the per-kind tables as before: the buildings' names with UINT32 offsets, heights INT32
+  const Json& bprops = meta["schema"]["classes"]["building"]["properties"];
+  EXPECT_EQ(bprops["height"]["componentType"], "INT32");
+  EXPECT_EQ(meta["propertyTables"][tableOf["building"]]["properties"]["name"]["stringOffsetType"], "UINT32");
   auto firstId = [&](const Json& prim, const char* attr) {
     const auto& a = g.json["accessors"][prim["attributes"][attr].get<std::size_t>()];
-    EXPECT_EQ(a["componentType"], 5121);  // UNSIGNED_BYTE, 4-byte stride
     const Json& view = g.json["bufferViews"][a["bufferView"].get<std::size_t>()];
-    return int(g.bin[view.value("byteOffset", std::size_t{0}) + a.value("byteOffset", std::size_t{0})]);
+    const unsigned char* p = g.bin.data() + view.value("byteOffset", std::size_t{0}) + a.value("byteOffset", std::size_t{0});
+    if (a["componentType"] == 5121) return int(p[0]);  // UNSIGNED_BYTE, 4-byte stride
+    EXPECT_EQ(a["componentType"], 5123);  // UNSIGNED_SHORT
+    std::uint16_t v;
+    std::memcpy(&v, p, 2);
+    return int(v);
   };
   for (std::size_t m = 1; m <= 2; ++m) {
     const Json& prim = g.json["meshes"][m]["primitives"][0];
@@ -444,7 +505,7 @@ TEST(Gltf, SeveralFeatureTablesBecomeOneThatCesiumPicks) {
     EXPECT_EQ(sets[1]["attribute"], 0);
     EXPECT_EQ(sets[1]["propertyTable"], tableOf[m == 1 ? "building" : "road"]);
     EXPECT_EQ(firstId(prim, "_FEATURE_ID_0"), m == 1 ? 2 : 1) << g.json["meshes"][m]["name"];
-    EXPECT_EQ(firstId(prim, "_FEATURE_ID_1"), m == 1 ? 2 : 1 + 3) << g.json["meshes"][m]["name"];  // the roads after the 3 buildings
+    EXPECT_EQ(firstId(prim, "_FEATURE_ID_1"), m == 1 ? 2 : 1 + kHouses) << g.json["meshes"][m]["name"];  // the roads after the buildings
   }
   // one table: as before (class "building", its own ids)
   mdl.meshes.pop_back();
@@ -452,5 +513,5 @@ TEST(Gltf, SeveralFeatureTablesBecomeOneThatCesiumPicks) {
   const Glb g1 = readGlb(dir / "one.glb");
   ASSERT_EQ(g1.json["extensions"]["EXT_structural_metadata"]["propertyTables"].size(), 1u);
   EXPECT_EQ(g1.json["extensions"]["EXT_structural_metadata"]["propertyTables"][0]["class"], "building");
-  EXPECT_EQ(g1.json["extensions"]["EXT_structural_metadata"]["propertyTables"][0]["count"], 3);
+  EXPECT_EQ(g1.json["extensions"]["EXT_structural_metadata"]["propertyTables"][0]["count"], kHouses);
 }

@@ -7,6 +7,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <set>
 
 // declarations only: stb_image's implementation is compiled once in this library, in
 // support/cesium.cpp (a second one here would clash in a test linking both)
@@ -131,7 +132,12 @@ LandCoverRead readLandCover(const std::filesystem::path& glb, std::size_t nth) {
         if (t["name"] == layer) l.table = t;
       c.layers.push_back(std::move(l));
     }
-    EXPECT_EQ(ext["schema"].value("enums", json::object()).size(), c.layers.size()) << glb;
+    // one enum per layer beside those of ENUM properties (a merged feature table's, gltf_feature_table.hpp)
+    std::set<std::string> ofProperties;
+    for (const auto& k : ext["schema"].value("classes", json::object()))
+      for (const auto& p : k.value("properties", json::object()))
+        if (p.contains("enumType")) ofProperties.insert(p["enumType"].get<std::string>());
+    EXPECT_EQ(ext["schema"].value("enums", json::object()).size() - ofProperties.size(), c.layers.size()) << glb;
     if (!c.layers.empty()) {
       c.names = c.layers[0].names;
       c.table = c.layers[0].table;
