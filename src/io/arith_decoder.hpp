@@ -98,6 +98,9 @@ class ArithDecoder {
   }
   // Bytes asked for beyond the end of the input (each yielded 0).
   [[nodiscard]] std::uint64_t overrun() const { return pos_ > n_ ? pos_ - n_ : 0; }
+  // Bytes of the input read so far. A stream read through a sliding window continues in the
+  // next buffer by setInput (which keeps the coder's state) on the bytes from here on.
+  [[nodiscard]] std::uint64_t position() const { return pos_; }
   void resetInput() { setInput(nullptr, 0); }
 
  private:

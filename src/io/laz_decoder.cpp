@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "core/diagnostics.hpp"
+#include "io/laz_items_v1.hpp"
 
 namespace tg::io {
 
@@ -15,6 +16,10 @@ constexpr std::uint32_t kVariableChunks = 0xffffffffu;
 // A valid stream's decoder reads exactly the bytes the encoder wrote (it pads its end for
 // that); a few bytes of slack, then the stream is damaged.
 constexpr std::uint64_t kSlack = 4;
+// The unchunked compressor (1): its one stream is read through a window of this many bytes,
+// slid on before a point could read past it (a point reads far fewer than windowMargin bytes).
+std::uint64_t windowMargin(std::uint16_t recordLength) { return 1024 + 64 * std::uint64_t{recordLength}; }
+std::uint64_t windowSize(std::uint16_t recordLength) { return std::max<std::uint64_t>(1u << 20, 4 * windowMargin(recordLength)); }
 
 template <typename T>
 T get(const std::vector<unsigned char>& b, std::size_t off) {
@@ -64,7 +69,19 @@ LazPointReader::LazPointReader(LasBytes& bytes, const LasHeader& h, std::string 
   vlr_ = parseLazVlr(h.laszip, name_);
   checkItems();
   first_.resize(h.recordLength);
-  if (h.pointCount > 0) readChunkTable(static_cast<std::uint64_t>(h.pointOffset) + 8);
+  if (h.pointCount > 0 && vlr_.compressor == 1) unchunked();
+  else if (h.pointCount > 0) readChunkTable(static_cast<std::uint64_t>(h.pointOffset) + 8);
+}
+
+// The unchunked compressor: one chunk of every point from the point offset (no chunk table
+// offset before it) to the end of the point data (the EVLRs or the file's end).
+void LazPointReader::unchunked() {
+  const std::uint64_t size = bytes_.size(), start = h_.pointOffset;
+  const std::uint64_t end = h_.evlrOffset > start && h_.evlrOffset <= size ? h_.evlrOffset : size;
+  if (start + h_.recordLength > end)
+    damaged("the point data (" + std::to_string(end - std::min(end, start)) + " bytes at " + std::to_string(start) +
+            ") does not hold the first point");
+  chunks_.push_back({start, end - start, h_.pointCount});
 }
 
 // The compressor and items are read, and make up the header's records.
@@ -73,21 +90,20 @@ void LazPointReader::checkItems() const {
   const std::string hint = "convert it to LAS first: `laszip -i in.laz -o out.las` or `pdal translate in.laz out.las`";
   if (vlr_.coder != 0) throw Error(where + ": LASzip coder " + std::to_string(vlr_.coder) + " is unknown (0 = arithmetic)", hint);
   const bool layered = vlr_.compressor == 3;
-  if (vlr_.compressor != 2 && !layered)
+  if (vlr_.compressor != 1 && vlr_.compressor != 2 && !layered)
     throw Error(where + ": LASzip compressor " + std::to_string(vlr_.compressor) +
-                    (vlr_.compressor == 1 ? " (point-wise, unchunked: LASzip 1.x)" : "") +
-                    " is not read (theatergen reads the chunked compressors: 2 point-wise, 3 layered)",
+                    " is not read (theatergen reads 1 point-wise, 2 point-wise chunked, 3 layered chunked)",
                 hint);
   std::uint32_t total = 0;
   for (const LazItem& it : vlr_.items) {
     const bool known = layered ? it.version == 3 && laz::layeredItemKnown(it.type, it.size)
-                               : it.version == 2 && laz::itemKnown(it.type, it.size);
+                               : laz::pointwiseItemKnown(it.type, it.size, it.version);
     if (!known)
       throw Error(where + ": LASzip item " + itemName(it.type) + " version " + std::to_string(it.version) + " (" +
                       std::to_string(it.size) + " bytes) of the " + (layered ? "layered" : "point-wise") +
-                      " compressor is not read (theatergen reads POINT10, GPSTIME11, RGB12 and BYTE version 2, "
-                      "point formats 0-3 of LASzip 2.0 and later, and POINT14, RGB14, RGBNIR14, BYTE14 and WAVEPACKET14 "
-                      "version 3, point formats 6-10 of LASzip 3)",
+                      " compressor is not read (theatergen reads POINT10, GPSTIME11, RGB12 and BYTE versions 1 and 2 "
+                      "and WAVEPACKET13 version 1, point formats 0-5 of LASzip 1 and 2, and POINT14, RGB14, RGBNIR14, "
+                      "BYTE14 and WAVEPACKET14 version 3, point formats 6-10 of LASzip 3)",
                   hint);
     total += it.size;
   }
@@ -96,7 +112,7 @@ void LazPointReader::checkItems() const {
                     " bytes) do not make up point format " + std::to_string(h_.pointFormat) + "'s " +
                     std::to_string(h_.recordLength) + "-byte records",
                 "the file is damaged; decompress it again from the original");
-  if (vlr_.chunkSize == 0) throw Error(where + ": the LASzip chunk size is 0", "the file is damaged");
+  if (vlr_.chunkSize == 0 && vlr_.compressor != 1) throw Error(where + ": the LASzip chunk size is 0", "the file is damaged");
 }
 
 LazPointReader::~LazPointReader() = default;
@@ -167,6 +183,7 @@ void LazPointReader::setInputSize(std::uint64_t n) {
 }
 
 std::string LazPointReader::chunkName() const {
+  if (vlr_.compressor == 1) return "the point stream (unchunked, compressor 1)";
   return "chunk " + std::to_string(chunk_) + " of " + std::to_string(chunks_.size());
 }
 
@@ -177,17 +194,33 @@ void LazPointReader::startChunk() {
   leftInChunk_ = c.points;
   firstPending_ = true;
   if (vlr_.compressor == 3) return startLayeredChunk();
-  std::vector<laz::ItemSpec> items;
-  for (const LazItem& it : vlr_.items) items.push_back({it.type, it.size});
-  point_ = laz::makePointDecoder(dec_, items);
+  std::vector<laz::PointwiseItem> items;
+  for (const LazItem& it : vlr_.items) items.push_back({it.type, it.size, it.version});
+  point_ = laz::makePointwiseDecoder(dec_, items);
   point_->init(first_.data());
-  // The chunk's stream, whole (the chunk table bounds it by the file size).
-  const std::uint64_t n = c.bytes - first_.size();
+  // The chunk's stream, whole (the chunk table bounds it by the file size), or of the unchunked
+  // compressor its first window.
+  windowAt_ = c.start + first_.size();
+  streamEnd_ = c.start + c.bytes;
+  const std::uint64_t n = vlr_.compressor == 1 ? std::min(windowSize(h_.recordLength), streamEnd_ - windowAt_) : c.bytes - first_.size();
   setInputSize(n);
-  if (!bytes_.read(c.start + first_.size(), input_.data(), n))
+  if (!bytes_.read(windowAt_, input_.data(), n))
     damaged(chunkName() + " is truncated (" + std::to_string(c.bytes) + " bytes at " + std::to_string(c.start) + ")");
   dec_.setInput(input_.data(), n);
   if (c.points > 1) dec_.init();
+}
+
+// The unchunked stream's window slid on to the bytes from the decoder's position, when a point
+// could read past its end before the stream's.
+void LazPointReader::slideWindow() {
+  const std::uint64_t pos = dec_.position(), n = input_.size() - laz::ArithDecoder::kPadding;
+  if (windowAt_ + n >= streamEnd_ || pos + windowMargin(h_.recordLength) <= n) return;
+  windowAt_ += pos;
+  const std::uint64_t m = std::min(windowSize(h_.recordLength), streamEnd_ - windowAt_);
+  setInputSize(m);
+  if (!bytes_.read(windowAt_, input_.data(), m))
+    damaged(chunkName() + " is truncated (" + std::to_string(m) + " bytes at " + std::to_string(windowAt_) + ")");
+  dec_.setInput(input_.data(), m);  // the coder's state carries on
 }
 
 // After the raw first point: the point count, the byte size of every layer, then the layers. The
@@ -250,6 +283,8 @@ void LazPointReader::decode(unsigned char* rec) {
     }
     return;
   }
+  if (vlr_.compressor == 1) [[unlikely]]
+    slideWindow();
   point_->read(rec);
   if (dec_.overrun() > kSlack) checkStreams();
 }

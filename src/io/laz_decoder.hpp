@@ -80,6 +80,8 @@ class LazPointReader {
   };
   void checkItems() const;
   void readChunkTable(std::uint64_t dataStart);
+  void unchunked();
+  void slideWindow();
   bool nextChunk();
   void startChunk();
   void startLayeredChunk();
@@ -99,7 +101,8 @@ class LazPointReader {
   std::vector<std::size_t> order_;
   bool selected_ = false;
   std::uint64_t leftInChunk_ = 0; // points still to decode in it
-  std::vector<unsigned char> input_;  // the current chunk's stream (point-wise), or the chunk table
+  std::vector<unsigned char> input_;  // the current chunk's stream (point-wise; compressor 1: a window of it), or the chunk table
+  std::uint64_t windowAt_ = 0, streamEnd_ = 0;  // file offsets of input_'s first byte and of the stream's end
   laz::ArithDecoder dec_;
   std::unique_ptr<laz::PointDecoder> point_;                        // point-wise
   std::vector<std::unique_ptr<laz::LayeredItemDecoder>> layered_;   // layered

@@ -1,6 +1,7 @@
 // Fuzz regression (runs in ctest with the normal compiler): the libFuzzer entry point of
 // fuzz_las.cpp fed thousands of deterministic mutations of real LAS headers (every shared LAS
-// file cut to a few hundred points, small LAZ files (layered ones cut from the IGN file), plus
+// file cut to a few hundred points, small LAZ files (layered ones cut from the IGN file, LASzip
+// 1.x and format 5 ones made by the tests' encoder), plus
 // hand-built LAS 1.4 files of formats 6-10 with EVLRs):
 // bit flips, truncations, huge counts and offsets, zero/short/huge record lengths, broken VLR
 // lengths. It must never crash (the test would die), and no single allocation may exceed what
@@ -19,6 +20,7 @@
 #include "io/las_header.hpp"
 #include "io/las_reader.hpp"
 #include "las_test_helpers.hpp"
+#include "laz_pointwise_encoder.hpp"
 #include "laz_test_helpers.hpp"
 #include "support/support.hpp"
 
@@ -142,6 +144,9 @@ TEST(LasFuzz, MutatedHeadersNeverCrashOrOverAllocate) {
     if (auto p = sharedData(f)) seeds.push_back(readFile(*p));
   const std::vector<std::string> layered = layeredSeeds();
   seeds.insert(seeds.end(), layered.begin(), layered.end());
+  // LASzip 1.x (version-1 items, unchunked or chunked) and format 5 with wave packets, small
+  const std::vector<std::string> pointwise = pointwiseSeeds();
+  seeds.insert(seeds.end(), pointwise.begin(), pointwise.end());
   for (int format = 0; format <= 10; ++format) {
     if (format < 6) {
       LasBuilder b;

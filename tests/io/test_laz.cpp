@@ -14,6 +14,7 @@
 #include "io/las_reader.hpp"
 #include "io/laz_decoder.hpp"
 #include "io_test_helpers.hpp"
+#include "laz_pointwise_encoder.hpp"
 #include "laz_test_helpers.hpp"
 #include "support/mutate.hpp"
 #include "support/support.hpp"
@@ -199,6 +200,10 @@ TEST(LazReader, MutantsGiveErrorsNeverCrashesOrHangs) {
   for (const char* f : {"point10.las.laz", "point-color-time.las.laz", "extrabytes.laz", "point-time-1.4.las.laz",
                         "no-points-1.3.laz"})
     seeds.push_back(readFile(dir / f));
+  // LASzip 1.x (version-1 items, one stream or chunks) and format 5 with wave packets, made by the
+  // tests' LASzip encoder (laz_pointwise_encoder.hpp)
+  for (const std::string& s : pointwiseSeeds()) seeds.push_back(s);
+  ASSERT_EQ(seeds.size(), 8u);
   expectMutantsRejectedClearly(seeds, 17, "point-wise");
 }
 
@@ -365,20 +370,23 @@ TEST(LazLayered, DamagedFilesNameTheFileAndTheChunk) {
   }
 }
 
-// What stays unread is refused clearly: item version 4, an unknown item, the unchunked compressor.
+// What stays unread is refused clearly: item version 4, an item of the other family, point-wise
+// compression of layered items, an unknown compressor.
 TEST(LazLayered, UnreadVariantsAreClearErrors) {
   TG_REQUIRE_SHARED(laz, kIgnLaz);
   const std::string f = smallIgn(laz).laz;
   std::size_t body = getAt<std::uint16_t>(f, 94);  // the LASzip VLR's body: after its 54-byte header
   while (getAt<std::uint16_t>(f, body + 18) != 22204) body += 54 + getAt<std::uint16_t>(f, body + 20);
   body += 54;
-  std::string v4 = f, unknown = f, unchunked = f;
+  std::string v4 = f, unknown = f, unchunked = f, compressor = f;
   putAt<std::uint16_t>(v4, body + 34 + 6 + 4, 4);  // RGBNIR14 version 4
   putAt<std::uint16_t>(unknown, body + 34 + 6, 9);  // WAVEPACKET13 in a layered file
-  putAt<std::uint16_t>(unchunked, body, 1);
+  putAt<std::uint16_t>(unchunked, body, 1);         // layered items with the point-wise compressor
+  putAt<std::uint16_t>(compressor, body, 7);
   for (const auto& [bytes, what] : {std::pair{v4, "RGBNIR14 version 4 (8 bytes) of the layered compressor is not read"},
                                     std::pair{unknown, "WAVEPACKET13 version 3"},
-                                    std::pair{unchunked, "compressor 1 (point-wise, unchunked: LASzip 1.x) is not read"}}) {
+                                    std::pair{unchunked, "POINT14 version 3 (30 bytes) of the point-wise compressor is not read"},
+                                    std::pair{compressor, "LASzip compressor 7 is not read"}}) {
     const std::string err = errorOfRead(bytes, "u.laz");
     EXPECT_NE(err.find("'u.laz'"), std::string::npos) << err;
     EXPECT_NE(err.find(what), std::string::npos) << err;
