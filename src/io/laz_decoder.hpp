@@ -11,13 +11,15 @@
 //    (laz_layered.hpp);
 //  - the chunk table: version (0), chunk count, then the byte size (and for variable chunk sizes
 //    the point count) of every chunk, integer-compressed against the previous chunk's.
-// Supported: the point-wise chunked compressor (2) with version-2 items POINT10, GPSTIME11,
-// RGB12 and BYTE (point formats 0-3 with extra bytes), and the layered chunked compressor (3)
-// with version-3 items POINT14, RGB14, RGBNIR14, BYTE14 and WAVEPACKET14 (LAS 1.4 point formats
-// 6-10 with extra bytes); fixed or variable chunk sizes. Layered LAZ can skip the fields an
-// operation does not need (LazFields).
-// Refused with a tg::Error: the unchunked compressor (1), version-1 items (LASzip 1.x), version-4
-// items, wave packets of formats 4 and 5 (WAVEPACKET13).
+// Supported: the point-wise compressors, unchunked (1, LASzip 1.x: no chunk table offset, the
+// first point raw, then one stream for all the others, read through a sliding window) and chunked
+// (2), with items POINT10, GPSTIME11, RGB12 and BYTE of versions 1 (laz_items_v1.hpp) and 2
+// (laz_items.hpp) and WAVEPACKET13 of version 1 (point formats 0-5 with extra bytes); the layered
+// chunked compressor (3) with version-3 items POINT14, RGB14, RGBNIR14, BYTE14 and WAVEPACKET14
+// (LAS 1.4 point formats 6-10 with extra bytes); fixed or variable chunk sizes. Layered LAZ can
+// skip the fields an operation does not need (LazFields).
+// Refused with a tg::Error naming the item and its version: version-4 items, WAVEPACKET13 of
+// another version, an item of the other compressor family, other compressors and coders.
 // Every offset and count is checked against the file size; a damaged chunk gives a tg::Error
 // naming the file and the chunk.
 #include <cstdint>
@@ -49,7 +51,10 @@ LazVlr parseLazVlr(const std::vector<unsigned char>& body, const std::string& na
 
 // Streams the point records of a LAZ file in the LAS record layout (h.recordLength bytes each),
 // chunk by chunk: memory is one decoder state and one chunk's compressed bytes (point-wise), or
-// the wanted layers of one chunk (layered); the chunk table bounds a chunk by the file size.
+// the wanted layers of one chunk (layered); the chunk table bounds a chunk by the file size. The
+// unchunked compressor is one chunk of every point, bounded by the end of the point data (the
+// EVLRs or the file's end), of which a window of 1 MiB (4 KiB + 256 bytes per record byte when
+// more) is held.
 class LazPointReader {
  public:
   // Reads the LASzip VLR (h.laszip) and the chunk table; throws tg::Error naming `name` for an
