@@ -156,9 +156,45 @@ TEST(LazPointwise, Version1ItemsDecodeToTheTwins) {
     const int format = las[104];
     const auto extra = static_cast<std::uint16_t>(getAt<std::uint16_t>(las, 105) - io::lasMinRecordLength(format));
     const auto items = pointwiseItems(format, extra, 1);
+    // several chunks: of 5,000 points for autzen, of 300 for the small ones
+    const std::uint32_t chunk = getAt<std::uint32_t>(las, 107) > 20000 ? 5000 : 300;
     expectRoundTrip(las, layoutOf(1, 0, items), std::string(f) + ", v1 items, compressor 1");
-    expectRoundTrip(las, layoutOf(2, 5000, items), std::string(f) + ", v1 items, compressor 2, chunks of 5000");
+    expectRoundTrip(las, layoutOf(2, chunk, items), std::string(f) + ", v1 items, compressor 2, chunks of " + std::to_string(chunk));
     expectRoundTrip(las, layoutOf(1, 0, pointwiseItems(format, extra, 2)), std::string(f) + ", v2 items, compressor 1");
+  }
+}
+
+// GPS times that take every code of GPSTIME11 versions 1 and 2: unchanged, regular, multiples
+// (2-9, 10-49, 50-508, >= 509), smaller differences (multiple 0), negative ones, 64-bit jumps and
+// (version 2) returns to an earlier sequence; on point-time's format-1 records.
+TEST(LazPointwise, GpsTimeCodesDecode) {
+  TG_REQUIRE_SHARED(las, "laz_samples/point-time.las");
+  const std::string f = readFile(las);
+  std::string records = lasPointRecords(f);
+  const std::size_t n = records.size() / 28;
+  ASSERT_GT(n, 1000u);
+  double t = 250000.0, other = 9.5e8;
+  const double step = 1e-5;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t phase = i % 40;
+    if (phase < 5) t += step;                              // regular
+    else if (phase < 7) { /* unchanged */ }
+    else if (phase == 7) t += 3 * step;                    // multiple 3
+    else if (phase == 8) t += 20 * step;                   // 10-49
+    else if (phase == 9) t += 300 * step;                  // 50-508
+    else if (phase == 10) t += 5000 * step;                // >= 509
+    else if (phase == 11) t += 0.1 * step;                 // multiple 0
+    else if (phase == 12) t -= 2 * step;                   // negative
+    else if (phase == 13) std::swap(t, other);             // a 64-bit jump (to another sequence)
+    else if (phase < 20) t += step * static_cast<double>(phase % 3 + 1);
+    else if (phase == 20) std::swap(t, other);             // and back
+    else t += step * (phase % 2 ? 1.0 : 1.5);
+    std::memcpy(records.data() + i * 28 + 20, &t, 8);
+  }
+  for (const std::uint16_t v : {std::uint16_t{1}, std::uint16_t{2}}) {
+    expectRoundTrip(f, layoutOf(1, 0, pointwiseItems(1, 0, v)), "GPS codes, v" + std::to_string(v) + " items, compressor 1", records);
+    expectRoundTrip(f, layoutOf(2, 250, pointwiseItems(1, 0, v)), "GPS codes, v" + std::to_string(v) + " items, chunks of 250",
+                    records);
   }
 }
 
