@@ -7,10 +7,11 @@
 #   scripts/fuzz.sh [SECONDS_PER_TARGET]   (default 60; env FUZZ_SECONDS)
 #
 # The corpus starts from tests/fuzz/<target>/ (kept in git), the descriptions of tests/scene and
-# examples/, LAS files of ../shared/data (their first 16 KiB), its small LAZ samples and small cuts of
-# its layered IGN LAZ (test_las LasFuzz.LayeredSeedsForTheCorpus) when present, and the OWS answers the
-# ctest regression makes with GDAL (test_ows_fuzz, TG_FUZZ_SEED_DIR); what libFuzzer finds on top
-# stays in build/fuzz/corpus/ for the next run.
+# examples/, LAS files of ../shared/data (their first 16 KiB), its small LAZ samples, small cuts of
+# its layered IGN LAZ and point-wise LAZ of LASzip 1.x and format 5 made from its samples (test_las
+# LasFuzz.*SeedsForTheCorpus) when present, and the OWS answers the ctest regression makes with GDAL
+# (test_ows_fuzz, TG_FUZZ_SEED_DIR); what libFuzzer finds on top stays in build/fuzz/corpus/ for the
+# next run.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds="${1:-${FUZZ_SECONDS:-60}}"
@@ -36,8 +37,10 @@ if [ -d "$data" ]; then
   done
 fi
 TG_FUZZ_SEED_DIR="$PWD/$corpus/ows" "$build/tests/io/test_ows_fuzz" --gtest_brief=1 >/dev/null
-# layered LAZ (format 8): small cuts of the shared IGN file, made by the LAS test (nothing kept in git)
-TG_FUZZ_SEED_DIR="$PWD/$corpus/las" "$build/tests/io/test_las" --gtest_filter='LasFuzz.LayeredSeedsForTheCorpus' --gtest_brief=1 >/dev/null
+# layered LAZ (format 8): small cuts of the shared IGN file, and LASzip 1.x and format 5 LAZ made by the
+# tests' encoder from the shared samples, made by the LAS test (nothing kept in git)
+TG_FUZZ_SEED_DIR="$PWD/$corpus/las" "$build/tests/io/test_las" \
+  --gtest_filter='LasFuzz.LayeredSeedsForTheCorpus:LasFuzz.PointwiseSeedsForTheCorpus' --gtest_brief=1 >/dev/null
 for f in tests/fuzz/ows/*; do
   # kept text answers are named <decoder digit>_<name>: the input is decoder, width, height, body
   d="$(basename "$f" | cut -c1)"

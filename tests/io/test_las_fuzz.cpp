@@ -127,6 +127,22 @@ TEST(LasFuzz, LayeredSeedsForTheCorpus) {
   }
 }
 
+// The same for the point-wise seeds of LASzip 1.x and format 5 (laz_pointwise_encoder.hpp).
+TEST(LasFuzz, PointwiseSeedsForTheCorpus) {
+  const std::vector<std::string> seeds = pointwiseSeeds();
+  if (seeds.empty()) GTEST_SKIP() << "laz_samples not in the shared data";
+  for (const std::string& s : seeds) {
+    io::LasMemoryBytes m(s.data(), s.size());
+    const io::LasHeader h = io::readLasHeader(m, "seed.laz");
+    EXPECT_EQ(io::readLasPoints(m, h, {}, "seed.laz").size(), h.pointCount);
+  }
+  if (const char* dir = std::getenv("TG_FUZZ_SEED_DIR")) {
+    std::filesystem::create_directories(dir);
+    for (std::size_t i = 0; i < seeds.size(); ++i)
+      std::ofstream(std::filesystem::path(dir) / ("pointwise" + std::to_string(i) + ".laz"), std::ios::binary) << seeds[i];
+  }
+}
+
 struct Field {
   std::size_t offset, size;
 };
