@@ -3,8 +3,9 @@
 // IGN LiDAR HD file (layered, format 8, extra bytes) decode to exactly their twins' point records
 // (every byte of every record, extra bytes included) and to the same cloud through readLasPoints;
 // layered LAZ skips the fields not asked for (0 in the records); damaged inputs (truncations, a
-// broken chunk table, wrong layer sizes, corrupted bytes, deterministic mutants) give a tg::Error
-// naming the file (and the chunk), never a crash or a hang.
+// broken chunk table, wrong layer sizes, corrupted bytes, deterministic mutants, also of LASzip 1.x
+// and format 5 files made by the tests' encoder) give a tg::Error naming the file (and the chunk),
+// never a crash or a hang. LASzip 1.x and wave packets: test_laz_pointwise.cpp.
 #include <gtest/gtest.h>
 
 #include <chrono>
