@@ -8,8 +8,10 @@
 // and predictors against records they chose.
 //  - base/length of 32 bits; a symbol adds its interval's low end to `base` (a carry runs back
 //    through the bytes already written) and renormalises byte-wise below 2^24;
-//  - done() ends the stream as LASzip 3 does: one or two bytes that pin the interval, then zero
-//    bytes up to 4 in all (LASzip 2: always 3 zero bytes, Tail::Laszip2).
+//  - done() ends the stream as LASzip 3 (and laz-perf) do: one or two bytes that pin the
+//    interval, then zero bytes up to 4 in all; Tail::Laszip2: always 3 zero bytes, as LASzip 2's
+//    encoder did (files whose VLR says LASzip 2.2 may have either: laz-perf writes that version
+//    with the short tail, e.g. laz_samples/point-color-time.las.laz).
 #include <cstdint>
 #include <stdexcept>
 #include <string>
