@@ -96,14 +96,14 @@ void LazPointReader::checkItems() const {
                 hint);
   std::uint32_t total = 0;
   for (const LazItem& it : vlr_.items) {
-    const bool known = layered ? it.version == 3 && laz::layeredItemKnown(it.type, it.size)
+    const bool known = layered ? laz::layeredItemKnown(it.type, it.size, it.version)
                                : laz::pointwiseItemKnown(it.type, it.size, it.version);
     if (!known)
       throw Error(where + ": LASzip item " + itemName(it.type) + " version " + std::to_string(it.version) + " (" +
                       std::to_string(it.size) + " bytes) of the " + (layered ? "layered" : "point-wise") +
                       " compressor is not read (theatergen reads POINT10, GPSTIME11, RGB12 and BYTE versions 1 and 2 "
                       "and WAVEPACKET13 version 1, point formats 0-5 of LASzip 1 and 2, and POINT14, RGB14, RGBNIR14, "
-                      "BYTE14 and WAVEPACKET14 version 3, point formats 6-10 of LASzip 3)",
+                      "BYTE14 (versions 2, 3, 4) and WAVEPACKET14 (versions 3, 4), point formats 6-10 of LASzip 3 and 4)",
                   hint);
     total += it.size;
   }
@@ -230,7 +230,7 @@ void LazPointReader::startLayeredChunk() {
   layered_.clear();
   std::size_t layers = 0;
   for (const LazItem& it : vlr_.items) {
-    layered_.push_back(laz::makeLayeredItemDecoder(it.type, it.size, fields_));
+    layered_.push_back(laz::makeLayeredItemDecoder(it.type, it.size, it.version, fields_));
     layers += layered_.back()->layers();
   }
   std::vector<std::uint32_t> sizes(1 + layers);

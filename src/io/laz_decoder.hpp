@@ -15,10 +15,11 @@
 // first point raw, then one stream for all the others, read through a sliding window) and chunked
 // (2), with items POINT10, GPSTIME11, RGB12 and BYTE of versions 1 (laz_items_v1.hpp) and 2
 // (laz_items.hpp) and WAVEPACKET13 of version 1 (point formats 0-5 with extra bytes); the layered
-// chunked compressor (3) with version-3 items POINT14, RGB14, RGBNIR14, BYTE14 and WAVEPACKET14
-// (LAS 1.4 point formats 6-10 with extra bytes); fixed or variable chunk sizes. Layered LAZ can
-// skip the fields an operation does not need (LazFields).
-// Refused with a tg::Error naming the item and its version: version-4 items, WAVEPACKET13 of
+// chunked compressor (3) with items POINT14, RGB14, RGBNIR14, BYTE14 of versions 2, 3 and 4 and
+// WAVEPACKET14 of versions 3 and 4 (LAS 1.4 point formats 6-10 with extra bytes; the versions'
+// scanner channel rules in laz_layered.hpp); fixed or variable chunk sizes. Layered LAZ can skip
+// the fields an operation does not need (LazFields).
+// Refused with a tg::Error naming the item and its version: other item versions, WAVEPACKET13 of
 // another version, an item of the other compressor family, other compressors and coders.
 // Every offset and count is checked against the file size; a damaged chunk gives a tg::Error
 // naming the file and the chunk.

@@ -1,9 +1,10 @@
-// LASzip layered item decompressors of version 3 beside POINT14: RGB14, RGBNIR14, BYTE14 and
-// WAVEPACKET14, after the LASzip specification (M. Isenburg, "LASzip: lossless compression of
+// LASzip layered item decompressors of versions 3 and 4 beside POINT14: RGB14, RGBNIR14, BYTE14
+// and WAVEPACKET14, after the LASzip specification (M. Isenburg, "LASzip: lossless compression of
 // LiDAR data", PE&RS 79(2), 2013; LASzip/design/specification.rst; LASzip 3's "native LAS 1.4
 // extension"): see laz_layered.hpp. Written from the published description of the layers and
-// models, not from LASzip's code. Each keeps its models and its last item per scanner channel,
-// the channel being POINT14's:
+// models, not from LASzip's code; the scanner channel handling of the two versions (Channels)
+// checked against LASzip's readers (lasreaditemcompressed_v3.cpp, _v4.cpp). Each keeps its models
+// and its last item per scanner channel, the channel being what POINT14 hands on:
 //  - RGB: as RGB12 (laz_fields.hpp) in its layer; NIR: a 2-bit mask of the changed bytes, then
 //    per-byte corrections to the last NIR, in a second layer;
 //  - BYTE14: each extra byte in a layer of its own, a correction to the last value of that byte;
@@ -25,10 +26,15 @@ namespace {
 
 // The per-channel states of an item following POINT14's scanner channel: a channel first met in
 // a chunk starts from the last item of the channel before. `make(bytes)` builds a state whose
-// last item is `bytes`.
+// last item is `bytes`. at() also gives the last item to predict from and update: the state's
+// own, except (version 3, LASzip's LASreadItemCompressed_*_v3::read) on a switch to a channel
+// already used in the chunk, where the previous channel's last item is kept for that point (the
+// new channel's models predicting from it, and it taking the result); version 4 always takes the
+// new channel's own.
 template <class State>
 class Channels {
  public:
+  explicit Channels(bool v4) : v4_(v4) {}
   template <class Make>
   void start(std::uint32_t context, const unsigned char* first, Make&& make) {
     for (auto& s : s_) s.reset();
@@ -36,18 +42,26 @@ class Channels {
     s_[cur_] = make(first);
   }
   template <class Make>
-  State& at(std::uint32_t context, Make&& make) {
+  State& at(std::uint32_t context, Make&& make, unsigned char*& last) {
+    State* s = s_[cur_].get();
+    last = s->last.data();
     if (context != cur_) [[unlikely]] {
-      const State& prev = *s_[cur_];
       cur_ = context & 3u;
-      if (!s_[cur_]) s_[cur_] = make(prev.last.data());
+      if (!s_[cur_]) {
+        s_[cur_] = make(last);
+        last = s_[cur_]->last.data();
+      } else if (v4_) {
+        last = s_[cur_]->last.data();
+      }
+      s = s_[cur_].get();
     }
-    return *s_[cur_];
+    return *s;
   }
 
  private:
   std::array<std::unique_ptr<State>, 4> s_;
   std::uint32_t cur_ = 0;
+  bool v4_;
 };
 
 // The common part: the layers' decoders, which of them are wanted and active (wanted, not empty).
@@ -90,8 +104,8 @@ struct RgbNirState {
 // RGB14 (6 bytes, 1 layer) and RGBNIR14 (8 bytes, 2 layers).
 class RgbNir14 final : public Layered {
  public:
-  RgbNir14(bool withNir, const LazFields& f)
-      : Layered(withNir ? std::vector<bool>{f.rgb, f.nir} : std::vector<bool>{f.rgb}), size_(withNir ? 8 : 6) {}
+  RgbNir14(bool withNir, bool v4, const LazFields& f)
+      : Layered(withNir ? std::vector<bool>{f.rgb, f.nir} : std::vector<bool>{f.rgb}), size_(withNir ? 8 : 6), ch_(v4) {}
 
   void init(unsigned char* item, const Layer* layer, std::uint32_t& context) override {
     if (!wants_[0]) std::memset(item, 0, 6);
@@ -101,20 +115,20 @@ class RgbNir14 final : public Layered {
   }
 
   void read(unsigned char* item, std::uint32_t& context) override {
-    RgbNirState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); });
+    unsigned char* last = nullptr;
+    RgbNirState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); }, last);
     if (active_[0]) {
-      std::array<std::uint16_t, 3> v{ld<std::uint16_t>(s.last.data()), ld<std::uint16_t>(s.last.data() + 2),
-                                     ld<std::uint16_t>(s.last.data() + 4)};
+      std::array<std::uint16_t, 3> v{ld<std::uint16_t>(last), ld<std::uint16_t>(last + 2), ld<std::uint16_t>(last + 4)};
       s.rgb.read(v.data(), v.data());
-      for (std::size_t c = 0; c < 3; ++c) st(s.last.data() + 2 * c, v[c]);
+      for (std::size_t c = 0; c < 3; ++c) st(last + 2 * c, v[c]);
     }
     if (size_ == 8 && active_[1]) {
       ArithDecoder& d = dec_[1];
       const std::uint32_t sym = d.decodeSymbol(s.nirUsed);
       for (std::size_t b = 0; b < 2; ++b)
-        if (sym & (1u << b)) s.last[6 + b] = static_cast<unsigned char>(s.last[6 + b] + d.decodeTable(s.nir[b]));
+        if (sym & (1u << b)) last[6 + b] = static_cast<unsigned char>(last[6 + b] + d.decodeTable(s.nir[b]));
     }
-    std::memcpy(item, s.last.data(), size_);
+    std::memcpy(item, last, size_);
   }
 
  private:
@@ -134,7 +148,7 @@ struct BytesState {
 // its instructions, not by a chain of symbols; no pointer is chased in it.
 class Bytes14 final : public Layered {
  public:
-  Bytes14(std::size_t n, const LazFields& f) : Layered(std::vector<bool>(n, f.extraBytes)) {}
+  Bytes14(std::size_t n, bool v4, const LazFields& f) : Layered(std::vector<bool>(n, f.extraBytes)), ch_(v4) {}
 
   [[nodiscard]] std::uint64_t overrun() const override {
     std::uint64_t n = 0;
@@ -152,8 +166,8 @@ class Bytes14 final : public Layered {
   }
 
   void read(unsigned char* item, std::uint32_t& context) override {
-    BytesState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); });
-    unsigned char* last = s.last.data();
+    unsigned char* last = nullptr;
+    BytesState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); }, last);
     SymbolModel* models = s.models.data();
     Lane* lane = lanes_.data();
     for (std::size_t j = 0, n = lanes_.size(); j < n; ++j) {
@@ -191,7 +205,7 @@ struct WaveState {
 // WAVEPACKET14 (29 bytes, 1 layer).
 class Wave14 final : public Layered {
  public:
-  explicit Wave14(const LazFields& f) : Layered({f.wavePacket}) {}
+  Wave14(bool v4, const LazFields& f) : Layered({f.wavePacket}), ch_(v4) {}
 
   void init(unsigned char* item, const Layer* layer, std::uint32_t& context) override {
     if (!wants_[0]) std::memset(item, 0, 29);
@@ -200,15 +214,15 @@ class Wave14 final : public Layered {
   }
 
   void read(unsigned char* item, std::uint32_t& context) override {
-    WaveState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); });
-    if (active_[0]) decode(s);
-    std::memcpy(item, s.last.data(), s.last.size());
+    unsigned char* last = nullptr;
+    WaveState& s = ch_.at(context, [this](const unsigned char* f) { return fresh(f); }, last);
+    if (active_[0]) decode(s, last);
+    std::memcpy(item, last, s.last.size());
   }
 
  private:
-  void decode(WaveState& s) {
+  void decode(WaveState& s, unsigned char* p) {
     ArithDecoder& d = dec_[0];
-    unsigned char* p = s.last.data();
     p[0] = static_cast<unsigned char>(d.decodeTable(s.index));
     s.lastKind = d.decodeSymbol(s.offsetKind[s.lastKind]);
     const std::uint64_t offset = ld<std::uint64_t>(p + 1);
@@ -232,7 +246,9 @@ class Wave14 final : public Layered {
 
 }  // namespace
 
-bool layeredItemKnown(std::uint16_t type, std::uint16_t size) {
+bool layeredItemKnown(std::uint16_t type, std::uint16_t size, std::uint16_t version) {
+  // LASzip reads version 2 ("from lasproto") as 3, except of WAVEPACKET14
+  if (version != 3 && version != 4 && (version != 2 || type == 13)) return false;
   switch (type) {
     case 10: return size == 30;
     case 11: return size == 6;
@@ -243,14 +259,16 @@ bool layeredItemKnown(std::uint16_t type, std::uint16_t size) {
   }
 }
 
-std::unique_ptr<LayeredItemDecoder> makeLayeredItemDecoder(std::uint16_t type, std::uint16_t size, const LazFields& fields) {
-  if (!layeredItemKnown(type, size)) return nullptr;
+std::unique_ptr<LayeredItemDecoder> makeLayeredItemDecoder(std::uint16_t type, std::uint16_t size, std::uint16_t version,
+                                                           const LazFields& fields) {
+  if (!layeredItemKnown(type, size, version)) return nullptr;
+  const bool v4 = version == 4;
   switch (type) {
-    case 10: return makePoint14Decoder(fields);
-    case 11: return std::make_unique<RgbNir14>(false, fields);
-    case 12: return std::make_unique<RgbNir14>(true, fields);
-    case 13: return std::make_unique<Wave14>(fields);
-    default: return std::make_unique<Bytes14>(size, fields);
+    case 10: return makePoint14Decoder(v4, fields);
+    case 11: return std::make_unique<RgbNir14>(false, v4, fields);
+    case 12: return std::make_unique<RgbNir14>(true, v4, fields);
+    case 13: return std::make_unique<Wave14>(v4, fields);
+    default: return std::make_unique<Bytes14>(size, v4, fields);
   }
 }
 

@@ -1,6 +1,7 @@
 #pragma once
-// The layered LASzip item decompressors, version 3 (LASzip 3.x, as laz-perf and PDAL write them;
-// LAS 1.4 point formats 6-10), after the LASzip specification (M. Isenburg, "LASzip: lossless
+// The layered LASzip item decompressors, versions 3 (LASzip 3.x, laz-perf and laz-rs write it;
+// PDAL through them) and 4 (laszip.net writes it), LAS 1.4 point formats 6-10, after the LASzip
+// specification (M. Isenburg, "LASzip: lossless
 // compression of LiDAR data", PE&RS 79(2), 2013; LASzip/design/specification.rst and LASzip 3's
 // description of the "native LAS 1.4 extension"). A layered chunk holds its first point raw, then
 // its point count (u32), then for every item the byte size (u32) of each of its layers, then the
@@ -15,6 +16,17 @@
 // channel changes, and a channel first met in a chunk starts from the last point of the one
 // before. A layer of 0 bytes means the field keeps the chunk's first value. Because the layers
 // are separate, those an operation does not need are skipped unread (LazFields).
+// Versions 3 and 4 code the same bits with the same models; they differ only in the scanner
+// channel POINT14 hands on to the items after it (RGB14, RGBNIR14, WAVEPACKET14, BYTE14), as
+// LASzip's readers and writers do it (lasreadpoint.cpp, lasreaditemcompressed_v3.cpp, _v4.cpp):
+//  - version 3: the new channel on a point where it changed, else 0 (a point starts from context
+//    0); an item whose context switches to one already used in the chunk predicts that point from
+//    the previous context's last item (and stores the point there), with the new context's models;
+//  - version 4: the point's channel on every point; an item always predicts from its context's
+//    own last item.
+// On one scanner channel they decode alike; on several, a file read with the other version's
+// rules gives other colours, extra bytes and wave packets. Version 2 is read as 3 (LASzip: "from
+// lasproto"), but for WAVEPACKET14.
 #include <cstdint>
 #include <memory>
 
@@ -64,9 +76,11 @@ class LayeredItemDecoder {
 };
 
 // `type` the LASzip item type (10 POINT14, 11 RGB14, 12 RGBNIR14, 13 WAVEPACKET14, 14 BYTE14)
-// with version 3, `size` its byte size (BYTE14: the number of extra bytes). Null for any other.
-bool layeredItemKnown(std::uint16_t type, std::uint16_t size);
-std::unique_ptr<LayeredItemDecoder> makeLayeredItemDecoder(std::uint16_t type, std::uint16_t size, const LazFields& fields);
-std::unique_ptr<LayeredItemDecoder> makePoint14Decoder(const LazFields& fields);  // laz_point14.cpp
+// of `version` 3 or 4 (2 read as 3, as LASzip does, but for WAVEPACKET14), `size` its byte size
+// (BYTE14: the number of extra bytes). Null for any other.
+bool layeredItemKnown(std::uint16_t type, std::uint16_t size, std::uint16_t version);
+std::unique_ptr<LayeredItemDecoder> makeLayeredItemDecoder(std::uint16_t type, std::uint16_t size, std::uint16_t version,
+                                                           const LazFields& fields);
+std::unique_ptr<LayeredItemDecoder> makePoint14Decoder(bool v4, const LazFields& fields);  // laz_point14.cpp
 
 }  // namespace tg::io::laz

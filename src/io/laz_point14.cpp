@@ -1,13 +1,14 @@
-// LASzip POINT14 item decompressor, version 3 (layered, LAS 1.4 point formats 6-10), after the
-// LASzip specification (M. Isenburg, "LASzip: lossless compression of LiDAR data", PE&RS 79(2),
-// 2013; LASzip/design/specification.rst; LASzip 3's "native LAS 1.4 extension"): see
+// LASzip POINT14 item decompressor, versions 3 and 4 (layered, LAS 1.4 point formats 6-10), after
+// the LASzip specification (M. Isenburg, "LASzip: lossless compression of LiDAR data", PE&RS
+// 79(2), 2013; LASzip/design/specification.rst; LASzip 3's "native LAS 1.4 extension"): see
 // laz_layered.hpp. Written from the published description of the layers, models and contexts,
 // not from LASzip's code. Per point, in layer 0 a 7-bit mask of what changed, coded in the
 // context of the last point's return (single/first/last/intermediate) and whether its GPS time
 // changed: bits 0-1 the return number (same, +1, -1, coded), 2 the number of returns, 3 the
 // scan angle, 4 the GPS time, 5 the point source, 6 the scanner channel; then x and y as
 // corrections to the median of the last 5 differences per return context; the other fields in
-// their own layers, each predicted from the same channel's last point.
+// their own layers, each predicted from the same channel's last point. The two versions decode
+// POINT14 alike; they differ in the channel handed on to the items after it (laz_layered.hpp).
 #include <algorithm>
 #include <array>
 #include <cstring>
@@ -22,21 +23,6 @@ namespace tg::io::laz {
 namespace {
 
 enum LayerId : std::size_t { kXY, kZ, kClass, kFlags, kIntensity, kAngle, kUser, kSource, kGps, kLayers };
-
-// x/y context m of a (number of returns n, return number r) pair (LASzip's 6-context map, which
-// also separates the combinations of files numbering from 0 or swapping r and n).
-constexpr std::uint8_t kReturnMap6[16][16] = {
-    {0, 1, 2, 3, 4, 5, 3, 4, 4, 5, 5, 5, 5, 5, 5, 5}, {1, 0, 1, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3, 3},
-    {2, 1, 2, 4, 4, 4, 4, 4, 4, 4, 4, 3, 3, 3, 3, 3}, {3, 3, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
-    {4, 3, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4}, {5, 3, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4},
-    {3, 3, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4, 4}, {4, 3, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4, 4},
-    {4, 3, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4, 4}, {5, 3, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4, 4},
-    {5, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 4, 4, 4, 4, 4}, {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 4, 4, 4},
-    {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 5, 4, 4}, {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 5, 4},
-    {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5, 5}, {5, 3, 3, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 4, 5, 5}};
-
-// z context: the penetration level |n - r|, capped at 7.
-constexpr std::uint32_t returnLevel(std::uint32_t n, std::uint32_t r) { return n > r ? std::min(n - r, 7u) : std::min(r - n, 7u); }
 
 // The fields of a LAS 1.4 point record (formats 6-10, bytes 0-29).
 struct P14 {
@@ -111,8 +97,8 @@ struct Channel {
 
 class Point14 final : public LayeredItemDecoder {
  public:
-  explicit Point14(const LazFields& f)
-      : wants_{{true, f.z, f.classification, f.flags, f.intensity, f.scanAngle, f.userData, f.pointSourceId, f.gpsTime}} {}
+  Point14(bool v4, const LazFields& f)
+      : keep_(v4 ? 3u : 0u), wants_{{true, f.z, f.classification, f.flags, f.intensity, f.scanAngle, f.userData, f.pointSourceId, f.gpsTime}} {}
 
   [[nodiscard]] std::size_t layers() const override { return kLayers; }
   [[nodiscard]] bool wants(std::size_t layer) const override { return layer < kLayers && wants_[layer]; }
@@ -138,6 +124,7 @@ class Point14 final : public LayeredItemDecoder {
   void readXYZ(ArithDecoder& d, Channel& c, bool gpsChange);
   void readLayers(Channel& c, std::uint32_t changed, bool gpsChange);
 
+  std::uint32_t keep_;  // the channel handed on when it did not change: version 4 the channel, 3 none (0)
   std::array<bool, kLayers> wants_;
   std::array<bool, kLayers> active_{};  // wanted and not empty in this chunk
   std::array<ArithDecoder, kLayers> dec_;
@@ -241,6 +228,8 @@ void Point14::read(unsigned char* item, std::uint32_t& context) {
   if (changed & 64) {
     c = &switchChannel(d, *c);
     context = cur_;
+  } else {
+    context = cur_ & keep_;  // LASzip's v3 reader hands on 0 (LASreadPoint::read), v4 the channel
   }
   const bool gpsChange = (changed & 16) != 0;
   readReturns(d, *c, changed, gpsChange);
@@ -253,6 +242,6 @@ void Point14::read(unsigned char* item, std::uint32_t& context) {
 
 }  // namespace
 
-std::unique_ptr<LayeredItemDecoder> makePoint14Decoder(const LazFields& fields) { return std::make_unique<Point14>(fields); }
+std::unique_ptr<LayeredItemDecoder> makePoint14Decoder(bool v4, const LazFields& fields) { return std::make_unique<Point14>(v4, fields); }
 
 }  // namespace tg::io::laz

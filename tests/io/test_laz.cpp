@@ -326,7 +326,7 @@ TEST(LazLayered, DamagedFilesNameTheFileAndTheChunk) {
   }
 }
 
-// What stays unread is refused clearly: item version 4, an item of the other family, point-wise
+// What stays unread is refused clearly: item version 5, an item of the other family, point-wise
 // compression of layered items, an unknown compressor.
 TEST(LazLayered, UnreadVariantsAreClearErrors) {
   TG_REQUIRE_SHARED(laz, kIgnLaz);
@@ -335,11 +335,11 @@ TEST(LazLayered, UnreadVariantsAreClearErrors) {
   while (getAt<std::uint16_t>(f, body + 18) != 22204) body += 54 + getAt<std::uint16_t>(f, body + 20);
   body += 54;
   std::string v4 = f, unknown = f, unchunked = f, compressor = f;
-  putAt<std::uint16_t>(v4, body + 34 + 6 + 4, 4);  // RGBNIR14 version 4
+  putAt<std::uint16_t>(v4, body + 34 + 6 + 4, 5);  // RGBNIR14 version 5
   putAt<std::uint16_t>(unknown, body + 34 + 6, 9);  // WAVEPACKET13 in a layered file
   putAt<std::uint16_t>(unchunked, body, 1);         // layered items with the point-wise compressor
   putAt<std::uint16_t>(compressor, body, 7);
-  for (const auto& [bytes, what] : {std::pair{v4, "RGBNIR14 version 4 (8 bytes) of the layered compressor is not read"},
+  for (const auto& [bytes, what] : {std::pair{v4, "RGBNIR14 version 5 (8 bytes) of the layered compressor is not read"},
                                     std::pair{unknown, "WAVEPACKET13 version 3"},
                                     std::pair{unchunked, "POINT14 version 3 (30 bytes) of the point-wise compressor is not read"},
                                     std::pair{compressor, "LASzip compressor 7 is not read"}}) {
