@@ -7,7 +7,7 @@ tg_test(test_io
 # LAS reader (src/io/las_*): shared LAS files, hand-built 1.4 files, acquisitions, and the fuzz
 # regression that feeds the libFuzzer entry point (fuzz_las.cpp) deterministic mutations.
 tg_test(test_las
-  SOURCES test_las.cpp test_las_fuzz.cpp fuzz_las.cpp test_laz.cpp test_laz_encoder.cpp test_laz_waveforms.cpp test_laz_pointwise.cpp laz_pointwise_encoder.cpp test_copc.cpp
+  SOURCES test_las.cpp test_las_fuzz.cpp fuzz_las.cpp test_laz.cpp test_laz_encoder.cpp test_laz_waveforms.cpp test_laz_pointwise.cpp laz_pointwise_encoder.cpp test_laz_channels.cpp laz_layered_encoder.cpp test_copc.cpp
   DEPS tg_io)
 
 # OWS answer decoders (src/io/ows_w*.cpp): the fuzz regression of fuzz_ows.cpp (no server needed).

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "io/laz_common.hpp"
+#include "laz_item_coders.hpp"
 #include "laz_test_helpers.hpp"
 #include "support/support.hpp"
 
@@ -99,115 +100,25 @@ class Point10V2 final : public Item {
   unsigned char last_[20] = {};
 };
 
-// LASzip's I32_QUANTIZE of the float ratio (clamped first: beyond +-1e6 every ratio codes alike).
-std::int32_t quantize(float f) {
-  f = std::clamp(f, -1e6f, 1e6f);
-  return f >= 0 ? static_cast<std::int32_t>(f + 0.5f) : static_cast<std::int32_t>(f - 0.5f);
-}
 std::int32_t mul(std::int32_t a, std::int32_t b) { return i32(static_cast<std::uint32_t>(a) * static_cast<std::uint32_t>(b)); }
 bool fits32(std::int64_t v) { return v == static_cast<std::int32_t>(v); }
 
 class GpsTime11V2 final : public Item {
  public:
-  static constexpr std::uint32_t kMulti = 500, kUnchanged = 511, kCodeFull = 512;
-  static constexpr std::int32_t kMinus = -10;
-  explicit GpsTime11V2(ArithEncoder& e) : e_(e), multi_(516), zeroDiff_(6), ic_(e, 32, 9) {}
-  void init(const unsigned char* item) override { time_[0] = ld<std::int64_t>(item); }
-  void write(const unsigned char* item) override { write(ld<std::int64_t>(item)); }
+  explicit GpsTime11V2(ArithEncoder& e) : gps_(e, false) {}
+  void init(const unsigned char* item) override { gps_.init(ld<std::int64_t>(item)); }
+  void write(const unsigned char* item) override { gps_.write(ld<std::int64_t>(item)); }
 
  private:
-  void write(std::int64_t t) {
-    if (t == time_[last_]) return e_.encodeSymbol(diff_[last_] == 0 ? zeroDiff_ : multi_, diff_[last_] == 0 ? 0 : kUnchanged);
-    const std::int64_t d64 = t - time_[last_];
-    if (!fits32(d64)) {
-      for (std::uint32_t i = 1; i < 4; ++i)
-        if (fits32(t - time_[(last_ + i) & 3])) {  // another sequence
-          e_.encodeSymbol(diff_[last_] == 0 ? zeroDiff_ : multi_, diff_[last_] == 0 ? i + 2 : kCodeFull + i);
-          last_ = (last_ + i) & 3;
-          return write(t);
-        }
-      e_.encodeSymbol(diff_[last_] == 0 ? zeroDiff_ : multi_, diff_[last_] == 0 ? 2 : kCodeFull);
-      ic_.compress(i32(static_cast<std::uint32_t>(static_cast<std::uint64_t>(time_[last_]) >> 32)),
-                   i32(static_cast<std::uint32_t>(static_cast<std::uint64_t>(t) >> 32)), 8);
-      e_.writeInt(static_cast<std::uint32_t>(static_cast<std::uint64_t>(t)));
-      next_ = (next_ + 1) & 3;
-      last_ = next_;
-      diff_[last_] = 0;
-      extreme_[last_] = 0;
-      time_[last_] = t;
-      return;
-    }
-    const auto d = static_cast<std::int32_t>(d64);
-    if (diff_[last_] == 0) {
-      e_.encodeSymbol(zeroDiff_, 1);
-      ic_.compress(0, d, 0);
-      diff_[last_] = d;
-      extreme_[last_] = 0;
-    } else {
-      const std::int32_t last = diff_[last_];
-      const std::int32_t multi = quantize(static_cast<float>(d) / static_cast<float>(last));
-      if (multi == 1) {
-        e_.encodeSymbol(multi_, 1);
-        ic_.compress(last, d, 1);
-        extreme_[last_] = 0;
-      } else if (multi > 0 && multi < static_cast<std::int32_t>(kMulti)) {
-        e_.encodeSymbol(multi_, static_cast<std::uint32_t>(multi));
-        ic_.compress(mul(multi, last), d, multi < 10 ? 2 : 3);
-      } else if (multi > 0) {
-        e_.encodeSymbol(multi_, kMulti);
-        ic_.compress(mul(kMulti, last), d, 4);
-        extreme(d);
-      } else if (multi < 0 && multi > kMinus) {
-        e_.encodeSymbol(multi_, static_cast<std::uint32_t>(static_cast<std::int32_t>(kMulti) - multi));
-        ic_.compress(mul(multi, last), d, 5);
-      } else if (multi < 0) {
-        e_.encodeSymbol(multi_, static_cast<std::uint32_t>(static_cast<std::int32_t>(kMulti) - kMinus));
-        ic_.compress(mul(kMinus, last), d, 6);
-        extreme(d);
-      } else {
-        e_.encodeSymbol(multi_, 0);
-        ic_.compress(0, d, 7);
-        extreme(d);
-      }
-    }
-    time_[last_] = t;
-  }
-  void extreme(std::int32_t d) {
-    if (++extreme_[last_] > 3) {
-      diff_[last_] = d;
-      extreme_[last_] = 0;
-    }
-  }
-  ArithEncoder& e_;
-  SymbolModel multi_, zeroDiff_;
-  IntegerCompressor ic_;
-  std::uint32_t last_ = 0, next_ = 0;
-  std::array<std::int64_t, 4> time_{};
-  std::array<std::int32_t, 4> diff_{}, extreme_{};
+  GpsTimeEncoder gps_;
 };
-
-int clamp8(int v) { return std::clamp(v, 0, 255); }
 
 class Rgb12V2 final : public Item {
  public:
   explicit Rgb12V2(ArithEncoder& e) : e_(e), used_(128), diff_(6, SymbolModel(256)) {}
   void init(const unsigned char* item) override { std::memcpy(last_, item, 6); }
   void write(const unsigned char* it) override {
-    // bytes: 0 red low, 1 red high, 2 green low, 3 green high, 4 blue low, 5 blue high
-    std::uint32_t sym = 0;
-    for (int b = 0; b < 6; ++b) sym |= (last_[b] != it[b] ? 1u : 0u) << b;
-    sym |= (it[0] != it[2] || it[0] != it[4] || it[1] != it[3] || it[1] != it[5] ? 1u : 0u) << 6;
-    e_.encodeSymbol(used_, sym);
-    const auto code = [&](int model, int value) { e_.encodeSymbol(diff_[static_cast<std::size_t>(model)], static_cast<std::uint8_t>(value)); };
-    int dl = 0, dh = 0;
-    if (sym & 1) code(0, dl = it[0] - last_[0]);
-    if (sym & 2) code(1, dh = it[1] - last_[1]);
-    if (sym & 64) {
-      if (sym & 4) code(2, it[2] - clamp8(dl + last_[2]));
-      if (sym & 16) code(4, it[4] - clamp8((dl + it[2] - last_[2]) / 2 + last_[4]));
-      if (sym & 8) code(3, it[3] - clamp8(dh + last_[3]));
-      if (sym & 32) code(5, it[5] - clamp8((dh + it[3] - last_[3]) / 2 + last_[5]));
-    }
+    encodeRgb(e_, used_, diff_, last_, it);
     std::memcpy(last_, it, 6);
   }
 

@@ -4,6 +4,7 @@
 // of every layer long enough for them, and a new chunk table, written by the arithmetic encoder
 // of laz_encoder.hpp.
 #include <algorithm>
+#include <array>
 #include <cstdint>
 #include <cstring>
 #include <stdexcept>
@@ -11,6 +12,7 @@
 #include <vector>
 
 #include "io/las_header.hpp"
+#include "io/laz_decoder.hpp"
 #include "laz_encoder.hpp"
 
 namespace tg::test {
@@ -55,6 +57,17 @@ inline std::string lasRecords(const std::string& las) {
   io::LasMemoryBytes m(las.data(), las.size());
   const io::LasHeader h = io::readLasHeader(m, "twin.las");
   return las.substr(h.pointOffset, static_cast<std::size_t>(h.pointCount) * h.recordLength);
+}
+
+// Every record of the LAZ file `laz`, decoded with `fields`.
+inline std::string decodeLazRecords(const std::string& laz, const io::LazFields& fields = {}) {
+  io::LasMemoryBytes m(laz.data(), laz.size());
+  const io::LasHeader h = io::readLasHeader(m, "test.laz");
+  io::LazPointReader r(m, h, "test.laz", fields);
+  std::string out(static_cast<std::size_t>(h.pointCount) * h.recordLength, '\0');
+  const std::size_t n = r.read(reinterpret_cast<unsigned char*>(out.data()), static_cast<std::size_t>(h.pointCount));
+  out.resize(n * h.recordLength);
+  return out;
 }
 
 struct LayeredCut {
@@ -119,6 +132,124 @@ inline LayeredCut cutLayered(const std::string& laz, std::size_t n, std::size_t 
   putAt<std::int64_t>(offset, 0, static_cast<std::int64_t>(pointOffset + 8 + body.size()));
   cut.laz = head + offset + body + table;
   return cut;
+}
+
+// A layered LAZ taken apart: the header and VLRs, the LASzip items, and each chunk's raw first
+// record, point count and layers.
+struct Layered {
+  std::string header;                 // the public header block
+  std::vector<std::string> vlrs;      // each whole (54-byte header and body); laszip: the LASzip one
+  std::size_t laszip = 0;
+  std::vector<io::LazItem> items;
+  bool variable = false;
+  struct Chunk {
+    std::string first;
+    std::uint32_t count = 0;
+    std::vector<std::string> layers;
+  };
+  std::vector<Chunk> chunks;
+};
+
+inline std::size_t layersOf(const io::LazItem& it) { return it.type == 10 ? 9 : it.type == 12 ? 2 : it.type == 14 ? it.size : 1; }
+
+inline Layered takeApart(const std::string& laz) {
+  io::LasMemoryBytes m(laz.data(), laz.size());
+  const io::LasHeader h = io::readLasHeader(m, "ign.laz");
+  io::LazPointReader r(m, h, "ign.laz");
+  Layered f;
+  f.header = laz.substr(0, getAt<std::uint16_t>(laz, 94));
+  std::size_t at = f.header.size();
+  for (std::uint32_t v = 0; v < getAt<std::uint32_t>(laz, 100); ++v) {
+    const std::size_t len = 54 + getAt<std::uint16_t>(laz, at + 20);
+    if (getAt<std::uint16_t>(laz, at + 18) == 22204) f.laszip = f.vlrs.size();
+    f.vlrs.push_back(laz.substr(at, len));
+    at += len;
+  }
+  const io::LazVlr vlr = io::parseLazVlr(h.laszip, "ign.laz");
+  f.items = vlr.items;
+  f.variable = vlr.chunkSize == 0xffffffffu;
+  std::size_t layers = 0;
+  for (const auto& it : f.items) layers += layersOf(it);
+  const auto table = static_cast<std::size_t>(getAt<std::int64_t>(laz, h.pointOffset));
+  for (std::size_t c = 0; c < r.chunkCount(); ++c) {
+    std::size_t p = r.chunkStart(c);
+    Layered::Chunk ch;
+    ch.first = laz.substr(p, h.recordLength);
+    p += h.recordLength;
+    ch.count = getAt<std::uint32_t>(laz, p);
+    std::size_t data = p + 4 + 4 * layers;
+    for (std::size_t j = 0; j < layers; ++j) {
+      const auto n = getAt<std::uint32_t>(laz, p + 4 + 4 * j);
+      ch.layers.push_back(laz.substr(data, n));
+      data += n;
+    }
+    if (data != (c + 1 < r.chunkCount() ? r.chunkStart(c + 1) : table)) throw std::runtime_error("takeApart: the layers do not fill chunk " + std::to_string(c));
+    f.chunks.push_back(std::move(ch));
+  }
+  return f;
+}
+
+// The LAZ file of `f` with point format `format` (records of `recordLength` bytes); no EVLRs.
+inline std::string putTogether(Layered f, int format, std::uint16_t recordLength) {
+  std::string& v = f.vlrs[f.laszip];
+  v.resize(54 + 34);
+  putAt<std::uint16_t>(v, 54 + 32, static_cast<std::uint16_t>(f.items.size()));
+  for (const auto& it : f.items) {
+    std::string e(6, '\0');
+    putAt<std::uint16_t>(e, 0, it.type);
+    putAt<std::uint16_t>(e, 2, it.size);
+    putAt<std::uint16_t>(e, 4, it.version);
+    v += e;
+  }
+  putAt<std::uint16_t>(v, 20, static_cast<std::uint16_t>(v.size() - 54));
+  std::string head = f.header;
+  for (const auto& x : f.vlrs) head += x;
+  head[104] = static_cast<char>((head[104] & 0xc0) | format);
+  putAt<std::uint16_t>(head, 105, recordLength);
+  putAt<std::uint32_t>(head, 96, static_cast<std::uint32_t>(head.size()));
+  putAt<std::uint64_t>(head, 235, 0);
+  putAt<std::uint32_t>(head, 243, 0);
+  std::string body;
+  std::vector<std::uint32_t> points, bytes;
+  for (const auto& c : f.chunks) {
+    std::string out = c.first;
+    out.append(4, '\0');
+    putAt<std::uint32_t>(out, out.size() - 4, c.count);
+    for (const auto& l : c.layers) {
+      out.append(4, '\0');
+      putAt<std::uint32_t>(out, out.size() - 4, static_cast<std::uint32_t>(l.size()));
+    }
+    for (const auto& l : c.layers) out += l;
+    if (f.variable) points.push_back(c.count);
+    bytes.push_back(static_cast<std::uint32_t>(out.size()));
+    body += out;
+  }
+  std::string offset(8, '\0');
+  putAt<std::int64_t>(offset, 0, static_cast<std::int64_t>(head.size() + 8 + body.size()));
+  return head + offset + body + chunkTable(points, bytes);
+}
+
+// The wave packet of point i: descriptor index, byte offset, packet size, return point and the
+// wave's x/y/z step (floats, coded as their bits), as a digitiser's: packets follow each other,
+// a return shares its packet now and then, the offset jumps at times (a 32-bit step) and once in
+// a long while beyond 32 bits.
+inline std::array<unsigned char, 29> wavePacket(std::size_t i, std::uint64_t& offset, std::uint32_t& lastSize) {
+  std::array<unsigned char, 29> w{};
+  w[0] = static_cast<unsigned char>(i % 97 == 0 ? 2 : 1);
+  if (i % 50 != 7) offset += lastSize;                  // kind 1: the next packet (0: the same)
+  if (i % 83 == 5) offset += 4096 * (i % 5) + 24;       // kind 2
+  if (i % 83 == 40) offset -= 1000;                      // kind 2, backwards
+  if (i % 5000 == 4999) offset += std::uint64_t{3} << 33;  // kind 3
+  lastSize = i % 11 == 0 ? 96 : 160;
+  const float rp = 1000.0f + 12.5f * static_cast<float>(i % 7), dx = 1e-4f * static_cast<float>(i % 5), dy = -2e-4f,
+              dz = -0.15f + 1e-3f * static_cast<float>(i % 3);
+  std::memcpy(w.data() + 1, &offset, 8);
+  std::memcpy(w.data() + 9, &lastSize, 4);
+  std::memcpy(w.data() + 13, &rp, 4);
+  std::memcpy(w.data() + 17, &dx, 4);
+  std::memcpy(w.data() + 21, &dy, 4);
+  std::memcpy(w.data() + 25, &dz, 4);
+  return w;
 }
 
 }  // namespace tg::test
