@@ -1,8 +1,9 @@
 #pragma once
-// Small layered LAZ files for the tests and the fuzz seeds, cut from a real one (the shared IGN
+// Layered LAZ for the tests and the fuzz seeds: small files cut from a real one (the shared IGN
 // file; nothing of it is kept in the repository): the first points of each chunk, with a prefix
 // of every layer long enough for them, and a new chunk table, written by the arithmetic encoder
-// of laz_encoder.hpp.
+// of laz_encoder.hpp; a layered file taken apart into its header, VLRs and chunks' layers and
+// put together again; the records a file decodes to; the wave packets of test points.
 #include <algorithm>
 #include <array>
 #include <cstdint>
