@@ -102,7 +102,7 @@ void LazPointReader::checkItems() const {
       throw Error(where + ": LASzip item " + itemName(it.type) + " version " + std::to_string(it.version) + " (" +
                       std::to_string(it.size) + " bytes) of the " + (layered ? "layered" : "point-wise") +
                       " compressor is not read (theatergen reads POINT10, GPSTIME11, RGB12 and BYTE versions 1 and 2 "
-                      "and WAVEPACKET13 version 1, point formats 0-5 of LASzip 1 and 2, and POINT14, RGB14, RGBNIR14, "
+                      "and WAVEPACKET13 version 1 (or 2, as laz-rs labels it), point formats 0-5 of LASzip 1 and 2, and POINT14, RGB14, RGBNIR14, "
                       "BYTE14 (versions 2, 3, 4) and WAVEPACKET14 (versions 3, 4), point formats 6-10 of LASzip 3 and 4)",
                   hint);
     total += it.size;

@@ -265,16 +265,17 @@ std::unique_ptr<PointDecoder> makeV1(ArithDecoder& dec, const PointwiseItem& it)
 }  // namespace
 
 bool pointwiseItemKnown(std::uint16_t type, std::uint16_t size, std::uint16_t version) {
-  if (version == 2) return type != 9 && itemKnown(type, size);
-  if (version != 1) return false;
-  return type == 9 ? size == 29 : itemKnown(type, size);
+  if (type == 9) return size == 29 && (version == 1 || version == 2);  // 2: laz-rs's label for the same coding
+  if (version == 2) return itemKnown(type, size);
+  return version == 1 && itemKnown(type, size);
 }
 
 std::unique_ptr<PointDecoder> makePointwiseDecoder(ArithDecoder& dec, const std::vector<PointwiseItem>& items) {
   for (const PointwiseItem& it : items)
     if (!pointwiseItemKnown(it.type, it.size, it.version)) return nullptr;
   std::vector<ItemSpec> run;  // consecutive version-2 items
-  if (std::all_of(items.begin(), items.end(), [](const PointwiseItem& it) { return it.version == 2; })) {
+  const auto v2 = [](const PointwiseItem& it) { return it.version == 2 && it.type != 9; };  // WAVEPACKET13: its one coding
+  if (std::all_of(items.begin(), items.end(), v2)) {
     for (const PointwiseItem& it : items) run.push_back({it.type, it.size});
     return makePointDecoder(dec, run);
   }
@@ -285,7 +286,7 @@ std::unique_ptr<PointDecoder> makePointwiseDecoder(ArithDecoder& dec, const std:
     run.clear();
   };
   for (const PointwiseItem& it : items) {
-    if (it.version == 2) {
+    if (v2(it)) {
       if (run.empty()) runAt = offset;
       run.push_back({it.type, it.size});
     } else {

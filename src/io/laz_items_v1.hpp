@@ -32,7 +32,8 @@ struct PointwiseItem {
 };
 
 // Whether the point-wise compressors (1, 2) read `type` of `size` bytes in `version`: POINT10,
-// GPSTIME11, RGB12 and BYTE in versions 1 and 2, WAVEPACKET13 in version 1.
+// GPSTIME11, RGB12 and BYTE in versions 1 and 2, WAVEPACKET13 in version 1 (LASzip) and 2 (what
+// laz-rs labels the same coding; LASzip refuses that label).
 bool pointwiseItemKnown(std::uint16_t type, std::uint16_t size, std::uint16_t version);
 // The decoder of records made of `items` (in record order) from `dec`: the version-2 decoder of
 // laz_items.hpp when every item is version 2, else one that runs each item's decoder in turn

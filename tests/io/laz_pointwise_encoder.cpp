@@ -359,7 +359,7 @@ std::vector<LazItemSpec> pointwiseItems(int pointFormat, std::uint16_t extra, st
   std::vector<LazItemSpec> v = {{6, 20, version}};
   if (pointFormat == 1 || pointFormat >= 3) v.push_back({7, 8, version});
   if (pointFormat == 2 || pointFormat == 3 || pointFormat == 5) v.push_back({8, 6, version});
-  if (pointFormat >= 4) v.push_back({9, 29, 1});
+  if (pointFormat >= 4) v.push_back({9, 29, 1});  // (its one coding: version 1, laz-rs says 2)
   if (extra > 0) v.push_back({0, extra, version});
   return v;
 }

@@ -16,6 +16,7 @@
 #include "core/diagnostics.hpp"
 #include "io/las_reader.hpp"
 #include "io/laz_decoder.hpp"
+#include "laz_mutants.hpp"
 #include "laz_pointwise_encoder.hpp"
 #include "laz_test_helpers.hpp"
 #include "support/support.hpp"
@@ -239,37 +240,31 @@ TEST(LazPointwise, WavePacketsOfFormats4And5Decode) {
     expectRoundTrip(las, layoutOf(2, 5000, pointwiseItems(format, x, 1)), name + ", v1 items, chunks of 5000", records, format, rl);
     expectRoundTrip(las, layoutOf(2, 5000, pointwiseItems(format, x, 2)), name + ", v2 items + WAVEPACKET13 v1, chunks of 5000",
                     records, format, rl);
+    // laz-rs labels WAVEPACKET13 version 2 (the same coding as LASzip's version 1)
+    auto lazrs = pointwiseItems(format, x, 2);
+    for (auto& it : lazrs)
+      if (it.type == 9) it.version = 2;
+    expectRoundTrip(las, layoutOf(2, 5000, lazrs), name + ", v2 items + WAVEPACKET13 labelled v2 (laz-rs)", records, format, rl);
   }
-}
-
-std::string errorOf(const std::string& bytes) {
-  try {
-    io::LasMemoryBytes m(bytes.data(), bytes.size());
-    const io::LasHeader h = io::readLasHeader(m, "p.laz");
-    (void)io::readLasPoints(m, h, io::LasReadOptions{}, "p.laz");
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return {};
 }
 
 TEST(LazPointwise, DamagedUnchunkedStreamsNameTheFileAndTheStream) {
   const std::vector<std::string> seeds = pointwiseSeeds();
   if (seeds.empty()) GTEST_SKIP() << "laz_samples not in the shared data";
   const std::string& one = seeds[0];  // point10, compressor 1
-  EXPECT_EQ(errorOf(one), "");
+  EXPECT_EQ(errorOfRead(one, "p.laz"), "");
   // cut in the middle of the stream: it runs past its end
-  const std::string cut = errorOf(one.substr(0, one.size() * 2 / 3));
+  const std::string cut = errorOfRead(one.substr(0, one.size() * 2 / 3), "p.laz");
   EXPECT_NE(cut.find("'p.laz'"), std::string::npos) << cut;
   EXPECT_NE(cut.find("the point stream (unchunked, compressor 1) is damaged"), std::string::npos) << cut;
   // cut before the first point's end
   const auto pointOffset = getAt<std::uint32_t>(one, 96);
-  const std::string first = errorOf(one.substr(0, pointOffset + 10));
+  const std::string first = errorOfRead(one.substr(0, pointOffset + 10), "p.laz");
   EXPECT_NE(first.find("does not hold the first point"), std::string::npos) << first;
   // more points declared than the stream holds
   std::string more = one;
   putAt<std::uint32_t>(more, 107, getAt<std::uint32_t>(one, 107) * 4);
-  const std::string m = errorOf(more);
+  const std::string m = errorOfRead(more, "p.laz");
   EXPECT_NE(m.find("the point stream (unchunked, compressor 1) is damaged"), std::string::npos) << m;
 }
 
@@ -289,10 +284,10 @@ TEST(LazPointwise, UnreadVariantsAreClearErrors) {
   const std::size_t item = body + 34;
   for (const auto& [bytes, what] :
        {std::pair{with(item + 4, 4), "POINT10 version 4 (20 bytes) of the point-wise compressor is not read"},
-        std::pair{with(item + 18 + 4, 2), "WAVEPACKET13 version 2 (29 bytes) of the point-wise compressor is not read"},
+        std::pair{with(item + 18 + 4, 3), "WAVEPACKET13 version 3 (29 bytes) of the point-wise compressor is not read"},
         std::pair{with(item + 6, 20), "item type 20 version 2"}, std::pair{with(item + 18, 12), "RGBNIR14 version 1"},
         std::pair{with(body, 4), "LASzip compressor 4 is not read"}}) {
-    const std::string err = errorOf(bytes);
+    const std::string err = errorOfRead(bytes, "p.laz");
     EXPECT_NE(err.find("'p.laz'"), std::string::npos) << err;
     EXPECT_NE(err.find(what), std::string::npos) << err;
   }
