@@ -4,21 +4,30 @@
 // and CPU rate per core), and the full LAS reader path (records to a cloud) per second, CPU
 // seconds beside wall time.
 //
+// Every repeat is also timed on its own (CPU time of the process, CLOCK_PROCESS_CPUTIME_ID): a
+// line under the totals gives the median repeat's rate per core and the fastest repeat's ("best
+// of N repeats (least disturbed)"). On a shared, noisy host the totals and medians move with the
+// load; the best repeat is the closest to what the decoder does undisturbed (a repeat is never
+// faster than the code allows, only slower). The first repeat starts cold (caches, page faults).
+//
 //   bench_laz [--repeat N] [--lazperf node_modules/laz-perf] [--decode-only | --decode-cloud] [file.laz ...]
 //
 // --decode-only runs only the one-core record decode with every field (--decode-cloud: with the
 // cloud's fields, layered LAZ), e.g. under `valgrind --tool=callgrind` to count instructions per
 // point.
 // --lazperf runs the npm laz-perf WebAssembly decoder (node bench/lazperf.js) on the same files
-// in the same run and prints the ratios of the speeds per core (install it anywhere with
-// `npm install laz-perf`).
+// in the same run and prints the ratios of the speeds per core, for the totals, the median
+// repeats and the best repeats (lazperf.js times its repeats the same way; install it anywhere
+// with `npm install laz-perf`).
 //
 // Without a file, the shared samples laz_samples/autzen_trim.laz (point format 3, point-wise,
 // 110,000 points) and ign_lidarhd/lidarhd_870000_6618000_subset.laz (point format 8, layered,
 // extra bytes, 70,840 points) are used (../shared/data, or TG_SHARED_DATA). The machine's load
 // average is printed first: on a loaded machine the figures are lower bounds.
 #include <sys/resource.h>
+#include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -55,27 +64,56 @@ std::vector<std::filesystem::path> defaultFiles() {
   return {};
 }
 
+double processCpuSeconds() {  // nanosecond resolution, for one repeat
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 struct Timing {
   double wall = 0, cpu = 0;
   std::uint64_t points = 0;
+  std::size_t repeats = 0;
+  double median = 0, best = 0;  // the median and the fastest repeat's M points per CPU second
   [[nodiscard]] double perCore() const { return cpu > 0 ? 1e-6 * static_cast<double>(points) / cpu : 0; }
 };
+
+double medianOf(std::vector<double> v) {  // the mean of the two middle values for an even count (as lazperf.js)
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t h = v.size() / 2;
+  return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
 
 template <typename F>
 Timing measure(int repeat, F&& f) {
   Timing t;
+  std::vector<double> rates;
   const double c0 = cpuSeconds();
   const auto w0 = std::chrono::steady_clock::now();
-  for (int r = 0; r < repeat; ++r) t.points += f();
+  for (int r = 0; r < repeat; ++r) {
+    const double rc = processCpuSeconds();
+    const std::uint64_t n = f();
+    const double dc = processCpuSeconds() - rc;
+    t.points += n;
+    if (dc > 0) rates.push_back(1e-6 * static_cast<double>(n) / dc);
+  }
   t.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   t.cpu = cpuSeconds() - c0;
+  t.repeats = rates.size();
+  t.median = medianOf(rates);
+  t.best = rates.empty() ? 0 : *std::max_element(rates.begin(), rates.end());
   return t;
 }
 
+// The totals' line, then the repeats' line (the same format as lazperf.js's, which
+// lazperfRepeats parses).
 void print(const char* what, const std::string& file, const Timing& t) {
   std::printf("%-9s %-28s %10llu points  wall %7.3f s  cpu %7.3f s  %6.2f M points/s (wall)  %6.2f M points/s per core (cpu)\n",
               what, file.c_str(), static_cast<unsigned long long>(t.points), t.wall, t.cpu,
               1e-6 * static_cast<double>(t.points) / t.wall, t.perCore());
+  std::printf("%-9s %-28s per repeat, M points/s per core (cpu): median %6.2f, best of %zu repeats (least disturbed) %6.2f\n",
+              "", "", t.median, t.repeats, t.best);
 }
 
 // laz-perf on `file` through node: its line is printed as it is; the timing is parsed from it.
@@ -89,6 +127,10 @@ std::optional<Timing> lazperf(const std::string& module, int repeat, const std::
   std::optional<Timing> t;
   while (std::fgets(line, sizeof line, p)) {
     std::fputs(line, stdout);
+    // the repeats' line after the totals' line
+    const char* rep = std::strstr(line, "(cpu): median");
+    if (t && rep && std::sscanf(rep, "(cpu): median %lf, best of %zu repeats (least disturbed) %lf", &t->median, &t->repeats, &t->best) == 3)
+      continue;
     Timing got;
     const char* at = std::strstr(line, " points  wall");
     if (!at || std::sscanf(at, " points  wall %lf s  cpu %lf s", &got.wall, &got.cpu) != 2) continue;
@@ -162,8 +204,12 @@ void benchFile(const std::filesystem::path& file, int repeat, const std::string&
           return static_cast<std::uint64_t>(tg::io::readLasPoints(bytes, h, {}, file.string()).size());
         }));
   if (module.empty()) return;
-  if (const auto lp = lazperf(module, repeat, file.string()); lp && lp->perCore() > 0)
+  if (const auto lp = lazperf(module, repeat, file.string()); lp && lp->perCore() > 0) {
     std::printf("ratio     %-28s records per core: theatergen / laz-perf = %.2f\n", name.c_str(), all.perCore() / lp->perCore());
+    if (lp->median > 0 && lp->best > 0)
+      std::printf("ratio     %-28s per repeat: median / median = %.2f, best / best = %.2f\n", name.c_str(), all.median / lp->median,
+                  all.best / lp->best);
+  }
 }
 
 }  // namespace
