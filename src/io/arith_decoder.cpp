@@ -78,7 +78,7 @@ void SymbolModel::update() {
       s = std::max(s, w);
     }
     table_[0] = 0;
-    while (s <= tableSize_) table_[++s] = static_cast<std::uint16_t>(symbols_ - 1);
+    while (s <= tableSize_ + 1) table_[++s] = static_cast<std::uint16_t>(symbols_ - 1);  // to tableSize_ + 2 (decodeTable)
   }
   updateCycle_ = (5 * updateCycle_) >> 2;
   updateCycle_ = std::min(updateCycle_, (symbols_ + 6) << 3);

@@ -183,7 +183,9 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
     }
   }
   const std::uint32_t dv = value_ / length_;
-  const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
+  // No clamp: value_ < length_ (every step keeps it, value_ <= length_ after init), so dv <
+  // 2^15 + 2^6 and t <= tableSize_ + 1 (tableShift_ >= 5), t + 1 within the table (update()).
+  const std::uint32_t t = dv >> m.tableShift_;
   sym = m.table_[t];
   const std::uint32_t n = m.table_[t + 1] + 1;
   // The symbol is the last one of the bracket [sym, n) whose distribution_ entry is <= dv.
