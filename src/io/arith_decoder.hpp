@@ -112,7 +112,8 @@ class ArithDecoder {
   // end once past it, where the zero padding gives the zeros that bytes past the end are (and
   // pos_ keeps counting them). No slow path: the many inline copies of the decoder stay small.
   TG_LAZ_INLINE void renorm() {
-    const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_ | 1u)) >> 3;  // bytes: 0 when >= 2^24
+    // bytes: 0 when >= 2^24; length_ is never 0 (a symbol leaves at least 2^5)
+    const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_)) >> 3;
     std::uint32_t w;
     std::memcpy(&w, data_ + std::min(pos_, n_), 4);
     w = __builtin_bswap32(w);  // the next 4 bytes, first one highest
