@@ -4,9 +4,11 @@
 // and contexts, not from LASzip's code.
 #include "io/laz_items.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cstring>
 #include <deque>
+#include <initializer_list>
 #include <vector>
 
 #include "io/laz_common.hpp"
@@ -138,6 +140,12 @@ class Record final : public PointDecoder {
       steps_.push_back(s);
       offset += it.size;
     }
+    // point formats 1 and 3 (the usual point-wise LAZ): their items in straight-line code
+    const auto kinds = [&](std::initializer_list<Kind> k) {
+      return steps_.size() == k.size() && std::equal(k.begin(), k.end(), steps_.begin(), [](Kind a, const Step& b) { return a == b.kind; });
+    };
+    if (kinds({Kind::Point, Kind::Gps, Kind::Rgb})) fixed_ = &Record::readFixed<Point10, GpsTime11, Rgb12>;
+    else if (kinds({Kind::Point, Kind::Gps})) fixed_ = &Record::readFixed<Point10, GpsTime11>;
   }
 
   void init(const unsigned char* record) override {
@@ -152,6 +160,7 @@ class Record final : public PointDecoder {
   }
 
   void read(unsigned char* record) override {
+    if (fixed_ != nullptr) return (this->*fixed_)(record);
     ArithDecoder d = dec_;
     for (const Step& s : steps_) {
       switch (s.kind) {
@@ -171,6 +180,16 @@ class Record final : public PointDecoder {
     std::size_t offset;  // in the record
     void* item;          // the item's decoder, of the kind's class
   };
+  // The steps known to be of the classes `I`, in this order: one function without the switch,
+  // whose decoder copy the compiler keeps in registers across the items.
+  template <typename... I>
+  void readFixed(unsigned char* record) {
+    ArithDecoder d = dec_;
+    std::size_t k = 0;
+    ((static_cast<I*>(steps_[k].item)->read(d, record + steps_[k].offset), ++k), ...);
+    dec_ = d;
+  }
+  void (Record::*fixed_)(unsigned char*) = nullptr;
   ArithDecoder& dec_;
   std::vector<Step> steps_;
   std::vector<std::unique_ptr<Point10>> points_;
