@@ -254,12 +254,10 @@ TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(ArithDecoder& dec,
   k_ = dec.decodeTable(bitsModel);
   if (k_ == 0) return static_cast<std::int32_t>(dec.decodeBit(corrector0_));
   if (k_ >= 32) return corrMin_;
-  std::uint32_t c = 0;
-  if (k_ <= bitsHigh_) {
-    c = dec.decodeTable(corrector_[k_ - 1]);
-  } else {
+  // one inline copy of the table decode for every k (the high bits of a wide correction)
+  std::uint32_t c = dec.decodeTable(corrector_[k_ - 1]);
+  if (k_ > bitsHigh_) {
     const std::uint32_t k1 = k_ - bitsHigh_;
-    c = dec.decodeTable(corrector_[k_ - 1]);
     c = (c << k1) | dec.readBits(k1);
   }
   // c in [0, 2^k): the upper half is positive (2^(k-1) .. 2^k - 1 -> +2^(k-1) + 1 ..), the lower
