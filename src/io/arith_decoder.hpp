@@ -112,15 +112,18 @@ class ArithDecoder {
   // end once past it, where the zero padding gives the zeros that bytes past the end are (and
   // pos_ keeps counting them). No slow path: the many inline copies of the decoder stay small.
   TG_LAZ_INLINE void renorm() {
-    // bytes: 0 when >= 2^24; length_ is never 0 (a symbol leaves at least 2^5)
-    const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_)) >> 3;
+    // From the highest set bit b of length_ (bsr; length_ is never 0: a symbol leaves at least
+    // 2^5): r = b & 24 is 24 - 8 * bytes (bytes: 0 when >= 2^24). Every shift is by r, right,
+    // of values shifted before (off the chain of symbols): 3 steps after bsr, not 6.
+    const std::uint32_t r = (31u ^ static_cast<std::uint32_t>(__builtin_clz(length_))) & 24u;
     std::uint32_t w;
     std::memcpy(&w, data_ + std::min(pos_, n_), 4);
-    w = __builtin_bswap32(w);  // the next 4 bytes, first one highest
-    value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << (8 * s)) | (std::uint64_t{w} >> (32 - 8 * s)));
-    length_ <<= 8 * s;
-    pos_ += s;
+    w = __builtin_bswap32(w) >> 8;  // the next 3 bytes, first one highest
+    value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << 24) >> r) | (w >> r);
+    length_ = static_cast<std::uint32_t>((std::uint64_t{length_} << 24) >> r);
+    pos_ += (24u - r) >> 3;
   }
+
   const unsigned char* data_ = kNoInput;
   std::uint64_t n_ = 0, pos_ = 0;
   std::uint32_t value_ = 0, length_ = 0;
