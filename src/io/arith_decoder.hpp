@@ -160,13 +160,11 @@ class IntegerDecompressor {
 TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
   const std::uint32_t x = m.bit0Prob_ * (length_ >> kLazBitShift);
   const std::uint32_t sym = value_ >= x ? 1u : 0u;
-  if (sym == 0) {
-    length_ = x;
-    ++m.bit0Count_;
-  } else {
-    value_ -= x;
-    length_ -= x;
-  }
+  // branch-free (masks; GCC turns selects into a branch): the bit is a coin toss
+  const std::uint32_t one = 0u - sym;  // all ones for a 1
+  value_ -= x & one;
+  length_ = (x & ~one) | ((length_ - x) & one);
+  m.bit0Count_ += sym ^ 1u;
   renorm();
   if (--m.untilUpdate_ == 0) m.update();
   return sym;
