@@ -71,14 +71,14 @@ void SymbolModel::update() {
       // later symbol, which overwrites it), a loop only for a wide bracket; the trip count of a
       // plain loop is a misprediction per symbol
       const std::uint32_t w = d >> tableShift_;
-      const auto v = static_cast<std::uint16_t>(k - 1);
+      const auto v = static_cast<std::uint16_t>(2 * (k - 1));  // a byte offset (decodeTable)
       std::uint16_t* t = table_.data() + s;
       for (std::uint32_t u = 1; u <= 8; ++u) t[u] = v;
       for (std::uint32_t u = s + 9; u <= w; ++u) table_[u] = v;
       s = std::max(s, w);
     }
     table_[0] = 0;
-    while (s <= tableSize_ + 1) table_[++s] = static_cast<std::uint16_t>(symbols_ - 1);  // to tableSize_ + 2 (decodeTable)
+    while (s <= tableSize_ + 1) table_[++s] = static_cast<std::uint16_t>(2 * (symbols_ - 1));  // to tableSize_ + 2 (decodeTable)
   }
   updateCycle_ = (5 * updateCycle_) >> 2;
   updateCycle_ = std::min(updateCycle_, (symbols_ + 6) << 3);

@@ -47,7 +47,8 @@ class SymbolModel {
   std::uint32_t mps_ = 0, mpsLow_ = 0, mpsHigh_ = 0;
   std::uint32_t totalCount_ = 0, updateCycle_ = 0, untilUpdate_ = 0;
   // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache
-  // footprint. distribution_ has 2 sentinels (0xffff) past the last symbol.
+  // footprint. distribution_ has 2 sentinels (0xffff) past the last symbol; table_ holds byte
+  // offsets (2 symbol) into distribution_.
   std::vector<std::uint16_t> distribution_, count_, table_;
 };
 
@@ -187,18 +188,26 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
   const std::uint32_t dv = value_ / length_;
   // No clamp: value_ < length_ (every step keeps it, value_ <= length_ after init), so dv <
   // 2^15 + 2^6 and t <= tableSize_ + 1 (tableShift_ >= 5), t + 1 within the table (update()).
+  // table_ holds byte offsets (2 sym) into distribution_: the loads below need no scaling step
   const std::uint32_t t = dv >> m.tableShift_;
-  sym = m.table_[t];
-  const std::uint32_t n = m.table_[t + 1] + 1;
+  std::uint32_t off = m.table_[t];
+  sym = off >> 1;
+  const std::uint32_t n = (m.table_[t + 1] >> 1) + 1;
   // The symbol is the last one of the bracket [sym, n) whose distribution_ entry is <= dv.
   // With 4 table entries a symbol the bracket mostly holds 1 or 2 symbols: bisection only
   // narrows a wider one to 2, then one comparison picks (the sentinels past the last symbol
   // exceed any dv). GCC compiles the pick into a branch, mostly right (the bracket mostly holds
   // one symbol), which lets the next symbol start early: the same with masks is 7 % slower.
-  if (n > sym + 2) [[unlikely]] sym = m.narrow(sym, n, dv);
-  const std::uint16_t* d = m.distribution_.data() + sym;
-  const std::uint32_t x0 = d[0] * length_, x1 = d[1] * length_, x2 = d[2] * length_;
-  const bool up = d[1] <= dv;
+  if (n > sym + 2) [[unlikely]] off = 2 * (sym = m.narrow(sym, n, dv));
+  const auto* d = reinterpret_cast<const unsigned char*>(m.distribution_.data()) + off;
+  const auto dist = [d](int i) {
+    std::uint16_t v;
+    std::memcpy(&v, d + 2 * i, 2);
+    return std::uint32_t{v};
+  };
+  const std::uint32_t d1 = dist(1);
+  const std::uint32_t x0 = dist(0) * length_, x1 = d1 * length_, x2 = dist(2) * length_;
+  const bool up = d1 <= dv;
   sym += up ? 1u : 0u;
   x = up ? x1 : x0;
   if (sym != m.lastSymbol_) y = up ? x2 : x1;
