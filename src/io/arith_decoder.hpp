@@ -115,12 +115,12 @@ class ArithDecoder {
   TG_LAZ_INLINE void renorm() {
     // From the highest set bit b of length_ (bsr; length_ is never 0: a symbol leaves at least
     // 2^5): r = b & 24 is 24 - 8 * bytes (bytes: 0 when >= 2^24). Every shift is by r, right,
-    // of values shifted before (off the chain of symbols): 3 steps after bsr, not 6.
+    // of values shifted and joined before (off the chain of symbols): 2 steps after bsr, not 6.
     const std::uint32_t r = (31u ^ static_cast<std::uint32_t>(__builtin_clz(length_))) & 24u;
     std::uint32_t w;
     std::memcpy(&w, data_ + std::min(pos_, n_), 4);
     w = __builtin_bswap32(w) >> 8;  // the next 3 bytes, first one highest
-    value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << 24) >> r) | (w >> r);
+    value_ = static_cast<std::uint32_t>(((std::uint64_t{value_} << 24) | w) >> r);  // joined before the shift
     length_ = static_cast<std::uint32_t>((std::uint64_t{length_} << 24) >> r);
     pos_ += (24u - r) >> 3;
   }
