@@ -110,6 +110,10 @@ void ArithDecoder::init() {
   length_ = 0xffffffffu;
   value_ = 0;
   for (int i = 0; i < 4; ++i) value_ = (value_ << 8) | byte();
+  // An encoder's first 4 bytes are below 2^32 - 1 (its code value lies in [0, length_)); only a
+  // damaged stream starts with ff ff ff ff. Taken as ff ff ff fe, every step keeps value_ <
+  // length_, which bounds the decoder table's index (decodeTable) and keeps length_ above 0.
+  value_ = std::min(value_, length_ - 1);
 }
 
 IntegerDecompressor::IntegerDecompressor(ArithDecoder& dec, std::uint32_t bits, std::uint32_t contexts,

@@ -113,9 +113,9 @@ class ArithDecoder {
   // end once past it, where the zero padding gives the zeros that bytes past the end are (and
   // pos_ keeps counting them). No slow path: the many inline copies of the decoder stay small.
   TG_LAZ_INLINE void renorm() {
-    // From the highest set bit b of length_ (bsr; length_ is never 0: a symbol leaves at least
-    // 2^5): r = b & 24 is 24 - 8 * bytes (bytes: 0 when >= 2^24). Every shift is by r, right,
-    // of values shifted and joined before (off the chain of symbols): 2 steps after bsr, not 6.
+    // From the highest set bit b of length_ (bsr; length_ is never 0: it stays above value_):
+    // r = b & 24 is 24 - 8 * bytes (bytes: 0 when >= 2^24). Every shift is by r, right, of
+    // values shifted and joined before (off the chain of symbols): 2 steps after bsr, not 6.
     const std::uint32_t r = (31u ^ static_cast<std::uint32_t>(__builtin_clz(length_))) & 24u;
     std::uint32_t w;
     std::memcpy(&w, data_ + std::min(pos_, n_), 4);
@@ -124,7 +124,6 @@ class ArithDecoder {
     length_ = static_cast<std::uint32_t>((std::uint64_t{length_} << 24) >> r);
     pos_ += (24u - r) >> 3;
   }
-
   const unsigned char* data_ = kNoInput;
   std::uint64_t n_ = 0, pos_ = 0;
   std::uint32_t value_ = 0, length_ = 0;
@@ -186,8 +185,8 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
     }
   }
   const std::uint32_t dv = value_ / length_;
-  // No clamp: value_ < length_ (every step keeps it, value_ <= length_ after init), so dv <
-  // 2^15 + 2^6 and t <= tableSize_ + 1 (tableShift_ >= 5), t + 1 within the table (update()).
+  // No clamp: value_ < length_ (init() makes it so and every step keeps it), so dv < 2^15 +
+  // 2^6 and t <= tableSize_ + 1 (tableShift_ >= 5), t + 1 within the table (update()).
   // table_ holds byte offsets (2 sym) into distribution_: the loads below need no scaling step
   const std::uint32_t t = dv >> m.tableShift_;
   std::uint32_t off = m.table_[t];

@@ -167,6 +167,13 @@ TEST(LazReader, DamagedFilesNameTheFileAndTheChunk) {
     EXPECT_NE(z.find("'zeroed.laz'"), std::string::npos) << z;
     EXPECT_NE(z.find("chunk 2 of 3"), std::string::npos) << z;
   }
+  // Chunk 0's stream starting with ff ff ff ff, which no encoder writes (its code value would be
+  // the whole interval; the decoder takes it as ff ff ff fe, which keeps value < length, the
+  // bound of its tables' index): the garbage runs past the chunk's bytes, an error naming it.
+  std::string ones = laz;
+  std::memset(ones.data() + h.pointOffset + 8 + h.recordLength, 0xff, 4);
+  const std::string o = errorOfRead(ones, "ones.laz");
+  EXPECT_NE(o.find("'ones.laz': chunk 0 of 3 is damaged"), std::string::npos) << o;
   // The header's point count beyond what the chunk table holds.
   std::string more = laz;
   const std::uint32_t count = 160000;
