@@ -172,9 +172,11 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
 
 TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
   std::uint32_t sym = 0, x = 0, y = length_;
-  length_ >>= kLazSymShift;
+  // the unit in a local: length_ written once (a decoder in memory, as the extra bytes' lanes,
+  // would else be stored before every load from the model, which may alias it)
+  const std::uint32_t unit = length_ >> kLazSymShift;
   if (m.mpsHigh_ != 0) {  // the most probable symbol's interval first (exact: the symbol is the one whose interval holds value_)
-    const std::uint32_t lo = m.mpsLow_ * length_, hi = m.mpsHigh_ * length_;
+    const std::uint32_t lo = m.mpsLow_ * unit, hi = m.mpsHigh_ * unit;
     if (value_ - lo < hi - lo) [[likely]] {
       value_ -= lo;
       length_ = hi - lo;
@@ -184,7 +186,7 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
       return m.mps_;
     }
   }
-  const std::uint32_t dv = value_ / length_;
+  const std::uint32_t dv = value_ / unit;
   // No clamp: value_ < length_ (init() makes it so and every step keeps it), so dv < 2^15 +
   // 2^6 and t <= tableSize_ + 1 (tableShift_ >= 5), t + 1 within the table (update()).
   // table_ holds byte offsets (2 sym) into distribution_: the loads below need no scaling step
@@ -205,7 +207,7 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
     return std::uint32_t{v};
   };
   const std::uint32_t d1 = dist(1);
-  const std::uint32_t x0 = dist(0) * length_, x1 = d1 * length_, x2 = dist(2) * length_;
+  const std::uint32_t x0 = dist(0) * unit, x1 = d1 * unit, x2 = dist(2) * unit;
   const bool up = d1 <= dv;
   sym += up ? 1u : 0u;
   x = up ? x1 : x0;
