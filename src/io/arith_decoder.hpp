@@ -48,7 +48,8 @@ class SymbolModel {
   std::uint32_t mps_ = 0, mpsLow_ = 0, mpsHigh_ = 0;
   std::uint32_t totalCount_ = 0, updateCycle_ = 0, untilUpdate_ = 0;
   // 16 bits suffice (distribution and counts below 2^16, symbols below 2048): half the cache
-  // footprint. distribution_ has 2 sentinels (0xffff) past the last symbol.
+  // footprint. distribution_ has 2 sentinels (0xffff) past the last symbol; table_ holds byte
+  // offsets (2 symbol) into distribution_.
   std::vector<std::uint16_t> distribution_, count_, table_;
 };
 
@@ -117,13 +118,16 @@ class ArithDecoder {
   // end once past it, where the zero padding gives the zeros that bytes past the end are (and
   // pos_ keeps counting them). No slow path: the many inline copies of the decoder stay small.
   TG_LAZ_INLINE void renorm() {
-    const std::uint32_t s = static_cast<std::uint32_t>(__builtin_clz(length_ | 1u)) >> 3;  // bytes: 0 when >= 2^24
+    // From the highest set bit b of length_ (bsr; length_ is never 0: it stays above value_):
+    // r = b & 24 is 24 - 8 * bytes (bytes: 0 when >= 2^24). Every shift is by r, right, of
+    // values shifted and joined before (off the chain of symbols): 2 steps after bsr, not 6.
+    const std::uint32_t r = (31u ^ static_cast<std::uint32_t>(__builtin_clz(length_))) & 24u;
     std::uint32_t w;
     std::memcpy(&w, data_ + std::min(pos_, n_), 4);
-    w = __builtin_bswap32(w);  // the next 4 bytes, first one highest
-    value_ = static_cast<std::uint32_t>((std::uint64_t{value_} << (8 * s)) | (std::uint64_t{w} >> (32 - 8 * s)));
-    length_ <<= 8 * s;
-    pos_ += s;
+    w = __builtin_bswap32(w) >> 8;  // the next 3 bytes, first one highest
+    value_ = static_cast<std::uint32_t>(((std::uint64_t{value_} << 24) | w) >> r);  // joined before the shift
+    length_ = static_cast<std::uint32_t>((std::uint64_t{length_} << 24) >> r);
+    pos_ += (24u - r) >> 3;
   }
   const unsigned char* data_ = kNoInput;
   std::uint64_t n_ = 0, pos_ = 0;
@@ -161,13 +165,11 @@ class IntegerDecompressor {
 TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
   const std::uint32_t x = m.bit0Prob_ * (length_ >> kLazBitShift);
   const std::uint32_t sym = value_ >= x ? 1u : 0u;
-  if (sym == 0) {
-    length_ = x;
-    ++m.bit0Count_;
-  } else {
-    value_ -= x;
-    length_ -= x;
-  }
+  // branch-free (masks; GCC turns selects into a branch): the bit is a coin toss
+  const std::uint32_t one = 0u - sym;  // all ones for a 1
+  value_ -= x & one;
+  length_ = (x & ~one) | ((length_ - x) & one);
+  m.bit0Count_ += sym ^ 1u;
   renorm();
   if (--m.untilUpdate_ == 0) m.update();
   return sym;
@@ -175,9 +177,11 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeBit(BitModel& m) {
 
 TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
   std::uint32_t sym = 0, x = 0, y = length_;
-  length_ >>= kLazSymShift;
+  // the unit in a local: length_ written once (a decoder in memory, as the extra bytes' lanes,
+  // would else be stored before every load from the model, which may alias it)
+  const std::uint32_t unit = length_ >> kLazSymShift;
   if (m.mpsHigh_ != 0) {  // the most probable symbol's interval first (exact: the symbol is the one whose interval holds value_)
-    const std::uint32_t lo = m.mpsLow_ * length_, hi = m.mpsHigh_ * length_;
+    const std::uint32_t lo = m.mpsLow_ * unit, hi = m.mpsHigh_ * unit;
     if (value_ - lo < hi - lo) [[likely]] {
       value_ -= lo;
       length_ = hi - lo;
@@ -187,19 +191,29 @@ TG_LAZ_INLINE std::uint32_t ArithDecoder::decodeTable(SymbolModel& m) {
       return m.mps_;
     }
   }
-  const std::uint32_t dv = value_ / length_;
-  const std::uint32_t t = std::min(dv >> m.tableShift_, m.tableSize_);
-  sym = m.table_[t];
-  const std::uint32_t n = m.table_[t + 1] + 1;
+  const std::uint32_t dv = value_ / unit;
+  // No clamp: value_ < length_ (init() makes it so and every step keeps it), so dv < 2^15 +
+  // 2^6 and t <= tableSize_ + 1 (tableShift_ >= 5), t + 1 within the table (update()).
+  // table_ holds byte offsets (2 sym) into distribution_: the loads below need no scaling step
+  const std::uint32_t t = dv >> m.tableShift_;
+  std::uint32_t off = m.table_[t];
+  sym = off >> 1;
+  const std::uint32_t n = (m.table_[t + 1] >> 1) + 1;
   // The symbol is the last one of the bracket [sym, n) whose distribution_ entry is <= dv.
   // With 4 table entries a symbol the bracket mostly holds 1 or 2 symbols: bisection only
   // narrows a wider one to 2, then one comparison picks (the sentinels past the last symbol
   // exceed any dv). GCC compiles the pick into a branch, mostly right (the bracket mostly holds
   // one symbol), which lets the next symbol start early: the same with masks is 7 % slower.
-  if (n > sym + 2) [[unlikely]] sym = m.narrow(sym, n, dv);
-  const std::uint16_t* d = m.distribution_.data() + sym;
-  const std::uint32_t x0 = d[0] * length_, x1 = d[1] * length_, x2 = d[2] * length_;
-  const bool up = d[1] <= dv;
+  if (n > sym + 2) [[unlikely]] off = 2 * (sym = m.narrow(sym, n, dv));
+  const auto* d = reinterpret_cast<const unsigned char*>(m.distribution_.data()) + off;
+  const auto dist = [d](int i) {
+    std::uint16_t v;
+    std::memcpy(&v, d + 2 * i, 2);
+    return std::uint32_t{v};
+  };
+  const std::uint32_t d1 = dist(1);
+  const std::uint32_t x0 = dist(0) * unit, x1 = d1 * unit, x2 = dist(2) * unit;
+  const bool up = d1 <= dv;
   sym += up ? 1u : 0u;
   x = up ? x1 : x0;
   if (sym != m.lastSymbol_) y = up ? x2 : x1;
@@ -256,12 +270,10 @@ TG_LAZ_INLINE std::int32_t IntegerDecompressor::readCorrector(ArithDecoder& dec,
   k_ = dec.decodeTable(bitsModel);
   if (k_ == 0) return static_cast<std::int32_t>(dec.decodeBit(corrector0_));
   if (k_ >= 32) return corrMin_;
-  std::uint32_t c = 0;
-  if (k_ <= bitsHigh_) {
-    c = dec.decodeTable(corrector_[k_ - 1]);
-  } else {
+  // one inline copy of the table decode for every k (the high bits of a wide correction)
+  std::uint32_t c = dec.decodeTable(corrector_[k_ - 1]);
+  if (k_ > bitsHigh_) {
     const std::uint32_t k1 = k_ - bitsHigh_;
-    c = dec.decodeTable(corrector_[k_ - 1]);
     c = (c << k1) | dec.readBits(k1);
   }
   // c in [0, 2^k): the upper half is positive (2^(k-1) .. 2^k - 1 -> +2^(k-1) + 1 ..), the lower
