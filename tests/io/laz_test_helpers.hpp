@@ -60,15 +60,28 @@ inline std::string lasRecords(const std::string& las) {
   return las.substr(h.pointOffset, static_cast<std::size_t>(h.pointCount) * h.recordLength);
 }
 
-// Every record of the LAZ file `laz`, decoded with `fields`.
-inline std::string decodeLazRecords(const std::string& laz, const io::LazFields& fields = {}) {
-  io::LasMemoryBytes m(laz.data(), laz.size());
-  const io::LasHeader h = io::readLasHeader(m, "test.laz");
-  io::LazPointReader r(m, h, "test.laz", fields);
+// Every record of the LAZ in `m` (read as `name`), decoded with `fields` in batches of `batch`
+// points (until the reader gives none).
+inline std::string decodeLazRecords(io::LasBytes& m, const std::string& name, std::size_t batch, const io::LazFields& fields = {}) {
+  const io::LasHeader h = io::readLasHeader(m, name);
+  io::LazPointReader r(m, h, name, fields);
   std::string out(static_cast<std::size_t>(h.pointCount) * h.recordLength, '\0');
-  const std::size_t n = r.read(reinterpret_cast<unsigned char*>(out.data()), static_cast<std::size_t>(h.pointCount));
-  out.resize(n * h.recordLength);
+  std::size_t done = 0;
+  while (done < h.pointCount) {
+    const std::size_t n = r.read(reinterpret_cast<unsigned char*>(out.data()) + done * h.recordLength,
+                                 std::min<std::size_t>(batch, static_cast<std::size_t>(h.pointCount) - done));
+    if (n == 0) break;
+    done += n;
+  }
+  out.resize(done * h.recordLength);
   return out;
+}
+
+// The same for a LAZ held in memory.
+inline std::string decodeLazRecords(const std::string& laz, const io::LazFields& fields = {}, std::size_t batch = SIZE_MAX,
+                                    const std::string& name = "test.laz") {
+  io::LasMemoryBytes m(laz.data(), laz.size());
+  return decodeLazRecords(m, name, batch, fields);
 }
 
 struct LayeredCut {

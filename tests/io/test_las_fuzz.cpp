@@ -110,27 +110,9 @@ std::vector<std::string> layeredSeeds() {
   return {cutLayered(ign, 300).laz, cutLayered(ign, 30, 1).laz};
 }
 
-// With TG_FUZZ_SEED_DIR set, the layered seeds are written there for the libFuzzer corpus
-// (scripts/fuzz.sh); each is a valid file.
-TEST(LasFuzz, LayeredSeedsForTheCorpus) {
-  const std::vector<std::string> layered = layeredSeeds();
-  if (layered.empty()) GTEST_SKIP() << "ign_lidarhd/lidarhd_870000_6618000_subset.laz not in the shared data";
-  for (const std::string& s : layered) {
-    io::LasMemoryBytes m(s.data(), s.size());
-    const io::LasHeader h = io::readLasHeader(m, "seed.laz");
-    EXPECT_EQ(io::readLasPoints(m, h, {}, "seed.laz").size(), h.pointCount);
-  }
-  if (const char* dir = std::getenv("TG_FUZZ_SEED_DIR")) {
-    std::filesystem::create_directories(dir);
-    for (std::size_t i = 0; i < layered.size(); ++i)
-      std::ofstream(std::filesystem::path(dir) / ("layered" + std::to_string(i) + ".laz"), std::ios::binary) << layered[i];
-  }
-}
-
-// The same for the point-wise seeds of LASzip 1.x and format 5 (laz_pointwise_encoder.hpp).
-TEST(LasFuzz, PointwiseSeedsForTheCorpus) {
-  const std::vector<std::string> seeds = pointwiseSeeds();
-  if (seeds.empty()) GTEST_SKIP() << "laz_samples not in the shared data";
+// Each seed reads every point; with TG_FUZZ_SEED_DIR set, the seeds are written there for the
+// libFuzzer corpus (scripts/fuzz.sh) as <prefix><i>.laz.
+void expectSeedsReadAndWrite(const std::vector<std::string>& seeds, const std::string& prefix) {
   for (const std::string& s : seeds) {
     io::LasMemoryBytes m(s.data(), s.size());
     const io::LasHeader h = io::readLasHeader(m, "seed.laz");
@@ -139,8 +121,22 @@ TEST(LasFuzz, PointwiseSeedsForTheCorpus) {
   if (const char* dir = std::getenv("TG_FUZZ_SEED_DIR")) {
     std::filesystem::create_directories(dir);
     for (std::size_t i = 0; i < seeds.size(); ++i)
-      std::ofstream(std::filesystem::path(dir) / ("pointwise" + std::to_string(i) + ".laz"), std::ios::binary) << seeds[i];
+      std::ofstream(std::filesystem::path(dir) / (prefix + std::to_string(i) + ".laz"), std::ios::binary) << seeds[i];
   }
+}
+
+// The layered seeds (cuts of the IGN file).
+TEST(LasFuzz, LayeredSeedsForTheCorpus) {
+  const std::vector<std::string> layered = layeredSeeds();
+  if (layered.empty()) GTEST_SKIP() << "ign_lidarhd/lidarhd_870000_6618000_subset.laz not in the shared data";
+  expectSeedsReadAndWrite(layered, "layered");
+}
+
+// The point-wise seeds of LASzip 1.x and format 5 (laz_pointwise_encoder.hpp).
+TEST(LasFuzz, PointwiseSeedsForTheCorpus) {
+  const std::vector<std::string> seeds = pointwiseSeeds();
+  if (seeds.empty()) GTEST_SKIP() << "laz_samples not in the shared data";
+  expectSeedsReadAndWrite(seeds, "pointwise");
 }
 
 struct Field {

@@ -37,23 +37,6 @@ const std::vector<Twin>& twins() {
   return t;
 }
 
-// Every record of a LAZ held in memory, decoded in batches of `batch` points.
-std::string decodeAll(const std::string& bytes, const std::string& name, std::size_t batch = 1000) {
-  io::LasMemoryBytes m(bytes.data(), bytes.size());
-  const io::LasHeader h = io::readLasHeader(m, name);
-  io::LazPointReader r(m, h, name);
-  std::string out(static_cast<std::size_t>(h.pointCount) * h.recordLength, '\0');
-  std::size_t done = 0;
-  while (done < h.pointCount) {
-    const std::size_t n = r.read(reinterpret_cast<unsigned char*>(out.data()) + done * h.recordLength,
-                                 std::min<std::size_t>(batch, static_cast<std::size_t>(h.pointCount) - done));
-    if (n == 0) break;
-    done += n;
-  }
-  out.resize(done * h.recordLength);
-  return out;
-}
-
 void expectSameCloud(const PointCloud& a, const PointCloud& b) {
   EXPECT_EQ(a.x, b.x);
   EXPECT_EQ(a.y, b.y);
@@ -84,7 +67,7 @@ TEST(LazReader, TwinsDecodeToTheSameRecords) {
     ASSERT_EQ(hz.pointCount, hl.pointCount);
     const std::string expected = las.substr(hl.pointOffset, static_cast<std::size_t>(hl.pointCount) * hl.recordLength);
     for (std::size_t batch : {std::size_t{1}, std::size_t{777}, std::size_t{1} << 20}) {
-      const std::string got = decodeAll(laz, t.laz, batch);
+      const std::string got = decodeLazRecords(laz, {}, batch, t.laz);
       ASSERT_EQ(got.size(), expected.size()) << "batch " << batch;
       std::size_t firstDiff = 0;
       while (firstDiff < got.size() && got[firstDiff] == expected[firstDiff]) ++firstDiff;
@@ -119,7 +102,7 @@ TEST(LazReader, TwinsDecodeToTheSameRecords) {
   io::LasMemoryBytes m14(p14.data(), p14.size());
   const io::LasHeader h14 = io::readLasHeader(m14, "p14");
   EXPECT_EQ(h14.pointCount, 1065u);
-  EXPECT_EQ(decodeAll(p14, "p14").size(), 1065u * h14.recordLength);
+  EXPECT_EQ(decodeLazRecords(p14, {}, SIZE_MAX, "p14").size(), 1065u * h14.recordLength);
 }
 
 TEST(LazReader, DamagedFilesNameTheFileAndTheChunk) {
@@ -199,7 +182,7 @@ TEST(LazLayered, IgnDecodesToItsTwin) {
   ASSERT_EQ(hz.pointCount, hs.pointCount);
   const std::string expected = lasRecords(s);
   for (std::size_t batch : {std::size_t{1}, std::size_t{777}, std::size_t{1} << 20}) {
-    const std::string got = decodeAll(z, "ign.laz", batch);
+    const std::string got = decodeLazRecords(z, {}, batch, "ign.laz");
     EXPECT_EQ(got.size(), expected.size()) << "batch " << batch;
     EXPECT_EQ(firstDifference(got, expected, hz.recordLength), "") << "batch " << batch;
   }
@@ -220,16 +203,6 @@ TEST(LazLayered, IgnDecodesToItsTwin) {
   EXPECT_EQ(a.y, b.y);
   EXPECT_EQ(sa.outside, sb.outside);
   EXPECT_EQ(sa.otherClass, sb.otherClass);
-}
-
-// Every record of a LAZ held in memory, decoding only `fields` (layered LAZ).
-std::string decodeFields(const std::string& bytes, const io::LazFields& fields) {
-  io::LasMemoryBytes m(bytes.data(), bytes.size());
-  const io::LasHeader h = io::readLasHeader(m, "f.laz");
-  io::LazPointReader r(m, h, "f.laz", fields);
-  std::string out(static_cast<std::size_t>(h.pointCount) * h.recordLength, '\0');
-  out.resize(r.read(reinterpret_cast<unsigned char*>(out.data()), static_cast<std::size_t>(h.pointCount)) * h.recordLength);
-  return out;
 }
 
 // Record bytes of a format 8 record (94 bytes: 38 + 56 extra) per LazFields member; x, y (0-7),
@@ -261,7 +234,7 @@ TEST(LazLayered, SelectiveDecompressionZeroesTheSkippedFields) {
   noExtra.extraBytes = false;
   noTimeNoColour.gpsTime = noTimeNoColour.rgb = noTimeNoColour.nir = false;
   for (const io::LazFields& sel : {none, xyzClass, noExtra, noTimeNoColour}) {
-    const std::string got = decodeFields(z, sel);
+    const std::string got = decodeLazRecords(z, sel);
     ASSERT_EQ(got.size(), expected.size());
     std::size_t wrong = 0, nonZero = 0;
     for (std::size_t r = 0; r < got.size() / rl; ++r) {
@@ -295,7 +268,7 @@ TEST(LazLayered, SmallCutDecodesToTheTwinsRecords) {
   TG_REQUIRE_SHARED(las, kIgnLas);
   const LayeredCut cut = smallIgn(laz);
   EXPECT_LT(cut.laz.size(), 120000u);  // from 1 MB
-  const std::string got = decodeAll(cut.laz, "cut.laz", 100);
+  const std::string got = decodeLazRecords(cut.laz, {}, 100, "cut.laz");
   EXPECT_EQ(firstDifference(got, expectedOfCut(cut, lasRecords(readFile(las))), 94), "");
 }
 

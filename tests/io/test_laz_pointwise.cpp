@@ -42,29 +42,11 @@ class CountingBytes final : public io::LasBytes {
 };
 
 // Every record of a LAZ in memory, in batches of `batch`; `largestRead`: the largest single read.
-std::string decodeRecords(const std::string& laz, std::size_t batch = 1000, std::size_t* largestRead = nullptr) {
+std::string decodeRecords(const std::string& laz, std::size_t batch, std::size_t* largestRead) {
   CountingBytes m(laz);
-  const io::LasHeader h = io::readLasHeader(m, "enc.laz");
-  io::LazPointReader r(m, h, "enc.laz");
-  std::string out(static_cast<std::size_t>(h.pointCount) * h.recordLength, '\0');
-  std::size_t done = 0;
-  while (done < h.pointCount) {
-    const std::size_t n = r.read(reinterpret_cast<unsigned char*>(out.data()) + done * h.recordLength,
-                                 std::min<std::size_t>(batch, static_cast<std::size_t>(h.pointCount) - done));
-    if (n == 0) break;
-    done += n;
-  }
-  if (largestRead) *largestRead = m.largest;
-  out.resize(done * h.recordLength);
+  std::string out = decodeLazRecords(m, "enc.laz", batch);
+  *largestRead = m.largest;
   return out;
-}
-
-std::string firstDiff(const std::string& got, const std::string& want, std::size_t rl) {
-  std::size_t i = 0;
-  while (i < got.size() && i < want.size() && got[i] == want[i]) ++i;
-  if (i == got.size() && i == want.size()) return {};
-  return "sizes " + std::to_string(got.size()) + " / " + std::to_string(want.size()) + ", first difference in record " +
-         std::to_string(i / rl) + " at offset " + std::to_string(i % rl);
 }
 
 struct Pair {
@@ -122,7 +104,7 @@ void expectRoundTrip(const std::string& las, const LazLayout& layout, const std:
   const std::size_t recordLength = rl ? rl : getAt<std::uint16_t>(las, 105);
   std::size_t largest = 0;
   const std::string got = decodeRecords(laz, 777, &largest);
-  EXPECT_EQ(firstDiff(got, want, recordLength), "");
+  EXPECT_EQ(firstDifference(got, want, recordLength), "");
   const std::size_t data = laz.size() - getAt<std::uint32_t>(laz, 96);
   EXPECT_LT(data, want.size() * 3 / 4) << "not compressed";
   std::cout << "[ round trip ] " << what << ": " << want.size() / recordLength << " points, " << want.size() << " record bytes -> "
@@ -207,7 +189,7 @@ TEST(LazPointwise, UnchunkedStreamIsReadThroughAWindow) {
   const std::string laz = lazFromLas(las, layoutOf(1, 0, pointwiseItems(3, 0, 1)), records);
   ASSERT_GT(laz.size(), 3u << 19);  // 1.5 MiB: the window slides
   std::size_t largest = 0;
-  EXPECT_EQ(firstDiff(decodeRecords(laz, 4096, &largest), records, 34), "");
+  EXPECT_EQ(firstDifference(decodeRecords(laz, 4096, &largest), records, 34), "");
   EXPECT_LE(largest, (1u << 20) + 64) << "the stream was not read through the window";
   std::cout << "[ window ] " << records.size() / 34 << " points, " << laz.size() << " bytes, largest read " << largest << "\n";
 }
